@@ -1,0 +1,257 @@
+//! Result tables (trajectories, events, sweeps) written as CSV or Parquet,
+//! chosen by the file's extension. Every file is written to a temporary
+//! file beside the target and renamed into place, so a failed or
+//! interrupted run never leaves a partly written output.
+
+use std::fs::File;
+use std::io::{BufWriter, Write};
+use std::path::{Path, PathBuf};
+
+/// Errors writing a table.
+#[derive(Debug, thiserror::Error)]
+pub enum TableError {
+    #[error("{path}: unsupported extension; expected .csv or .parquet")]
+    Extension { path: PathBuf },
+    #[error("{path}: {message}")]
+    Write { path: PathBuf, message: String },
+    #[error("table: column `{name}` has {len} rows, expected {expected}")]
+    Ragged {
+        name: String,
+        len: usize,
+        expected: usize,
+    },
+}
+
+/// One column of a table.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Column {
+    F64(Vec<f64>),
+    Str(Vec<&'static str>),
+}
+
+impl Column {
+    fn len(&self) -> usize {
+        match self {
+            Column::F64(v) => v.len(),
+            Column::Str(v) => v.len(),
+        }
+    }
+}
+
+/// Named columns of equal length.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct Table {
+    pub columns: Vec<(String, Column)>,
+}
+
+/// File formats by extension.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Format {
+    Csv,
+    Parquet,
+}
+
+impl Format {
+    /// The format a path's extension names.
+    ///
+    /// # Errors
+    /// [`TableError::Extension`] for anything but `.csv` and `.parquet`.
+    pub fn of(path: &Path) -> Result<Format, TableError> {
+        match path.extension().and_then(|e| e.to_str()) {
+            Some(e) if e.eq_ignore_ascii_case("csv") => Ok(Format::Csv),
+            Some(e) if e.eq_ignore_ascii_case("parquet") => Ok(Format::Parquet),
+            _ => Err(TableError::Extension {
+                path: path.to_path_buf(),
+            }),
+        }
+    }
+}
+
+impl Table {
+    pub fn new() -> Table {
+        Table::default()
+    }
+
+    /// Adds a column (builder style).
+    pub fn with(mut self, name: &str, column: Column) -> Table {
+        self.columns.push((name.to_string(), column));
+        self
+    }
+
+    /// Number of rows.
+    pub fn rows(&self) -> usize {
+        self.columns.first().map_or(0, |(_, c)| c.len())
+    }
+
+    fn check(&self) -> Result<(), TableError> {
+        let n = self.rows();
+        for (name, c) in &self.columns {
+            if c.len() != n {
+                return Err(TableError::Ragged {
+                    name: name.clone(),
+                    len: c.len(),
+                    expected: n,
+                });
+            }
+        }
+        Ok(())
+    }
+
+    /// Writes the table to `path` (CSV or Parquet by extension), atomically.
+    ///
+    /// # Errors
+    /// [`TableError`] for an unknown extension, ragged columns or I/O failure.
+    pub fn write(&self, path: &Path) -> Result<(), TableError> {
+        let format = Format::of(path)?;
+        self.check()?;
+        write_atomically(path, |file| match format {
+            Format::Csv => self.write_csv(file),
+            Format::Parquet => self.write_parquet(file),
+        })
+    }
+
+    fn write_csv(&self, file: File) -> Result<(), String> {
+        let mut w = BufWriter::new(file);
+        let io = |e: std::io::Error| e.to_string();
+        let names: Vec<&str> = self.columns.iter().map(|(n, _)| n.as_str()).collect();
+        writeln!(w, "{}", names.join(",")).map_err(io)?;
+        let mut line = String::new();
+        for r in 0..self.rows() {
+            line.clear();
+            for (i, (_, c)) in self.columns.iter().enumerate() {
+                if i > 0 {
+                    line.push(',');
+                }
+                match c {
+                    // `{:?}` is the shortest representation that reads back
+                    // to the same f64 (and uses an exponent when short).
+                    Column::F64(v) => {
+                        use std::fmt::Write as _;
+                        let _ = write!(line, "{:?}", v[r]);
+                    }
+                    Column::Str(v) => line.push_str(v[r]),
+                }
+            }
+            line.push('\n');
+            w.write_all(line.as_bytes()).map_err(io)?;
+        }
+        w.flush().map_err(io)
+    }
+
+    fn write_parquet(&self, file: File) -> Result<(), String> {
+        use polars::prelude::{Column as PColumn, DataFrame, ParquetWriter};
+        let cols: Vec<PColumn> = self
+            .columns
+            .iter()
+            .map(|(name, c)| match c {
+                Column::F64(v) => PColumn::new(name.as_str().into(), v.as_slice()),
+                Column::Str(v) => PColumn::new(name.as_str().into(), v.as_slice()),
+            })
+            .collect();
+        let mut df = DataFrame::new(self.rows(), cols).map_err(|e| e.to_string())?;
+        ParquetWriter::new(BufWriter::new(file))
+            .finish(&mut df)
+            .map(|_| ())
+            .map_err(|e| e.to_string())
+    }
+}
+
+/// Runs `write` on a temporary file beside `path` and renames it into place
+/// when it succeeds; removes it otherwise.
+///
+/// # Errors
+/// [`TableError::Write`] naming `path`.
+pub fn write_atomically(
+    path: &Path,
+    write: impl FnOnce(File) -> Result<(), String>,
+) -> Result<(), TableError> {
+    let err = |message: String| TableError::Write {
+        path: path.to_path_buf(),
+        message,
+    };
+    let dir = match path.parent() {
+        Some(d) if !d.as_os_str().is_empty() => d.to_path_buf(),
+        _ => PathBuf::from("."),
+    };
+    let name = path
+        .file_name()
+        .ok_or_else(|| err("not a file name".into()))?
+        .to_string_lossy()
+        .into_owned();
+    let tmp = dir.join(format!(".{name}.{}.tmp", std::process::id()));
+    let file = File::create(&tmp).map_err(|e| err(format!("cannot create: {e}")))?;
+    let result = write(file).and_then(|()| {
+        File::open(&tmp)
+            .and_then(|f| f.sync_all())
+            .map_err(|e| e.to_string())
+    });
+    match result {
+        Ok(()) => std::fs::rename(&tmp, path).map_err(|e| {
+            let _ = std::fs::remove_file(&tmp);
+            err(format!("cannot move into place: {e}"))
+        }),
+        Err(m) => {
+            let _ = std::fs::remove_file(&tmp);
+            Err(err(m))
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn csv_round_trips_floats_exactly() {
+        let dir = std::env::temp_dir().join(format!("fl-table-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let path = dir.join("t.csv");
+        let values = vec![0.1, 1.0 / 3.0, -2.5e-300, 12345.678];
+        Table::new()
+            .with("x", Column::F64(values.clone()))
+            .with(
+                "phase",
+                Column::Str(vec!["stick", "slip+", "slip-", "open"]),
+            )
+            .write(&path)
+            .unwrap();
+        let text = std::fs::read_to_string(&path).unwrap();
+        let mut lines = text.lines();
+        assert_eq!(lines.next(), Some("x,phase"));
+        for (line, v) in lines.zip(&values) {
+            let x: f64 = line.split(',').next().unwrap().parse().unwrap();
+            assert_eq!(x.to_bits(), v.to_bits());
+        }
+        // No temporary file is left behind.
+        let leftovers: Vec<_> = std::fs::read_dir(&dir)
+            .unwrap()
+            .filter(|e| {
+                e.as_ref()
+                    .unwrap()
+                    .file_name()
+                    .to_string_lossy()
+                    .ends_with(".tmp")
+            })
+            .collect();
+        assert!(leftovers.is_empty());
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
+
+    #[test]
+    fn bad_extension_and_ragged_tables_are_refused_before_writing() {
+        let dir = std::env::temp_dir().join(format!("fl-table-bad-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let t = Table::new().with("x", Column::F64(vec![1.0]));
+        assert!(matches!(
+            t.write(&dir.join("t.xlsx")),
+            Err(TableError::Extension { .. })
+        ));
+        let ragged = t.with("y", Column::F64(vec![]));
+        assert!(matches!(
+            ragged.write(&dir.join("t.csv")),
+            Err(TableError::Ragged { .. })
+        ));
+        assert!(!dir.join("t.csv").exists());
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
+}
