@@ -8,6 +8,7 @@ use std::time::Instant;
 use serde::Serialize;
 
 use crate::model::rig::{PhysicalRig, RigFile, Scales};
+use crate::model::FrictionLaw;
 use crate::model::{
     Contact, Conventions, LawKind, Model, ModelError, Params, RigKind, PARAM_NAMES,
 };

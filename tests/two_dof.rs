@@ -2,7 +2,7 @@
 //! independent SciPy implementation, convergence in the tolerance, event
 //! states on their switching surfaces, and stick segments on x2 = vb.
 
-use frictionlab::model::{Contact, Conventions, LawKind, Model, Params, RigKind};
+use frictionlab::model::{Contact, Conventions, FrictionLaw, LawKind, Model, Params, RigKind};
 use frictionlab::simulate::{
     Event, EventKind, EventLog, Phase, Settings, Simulator, Sink, TrajectoryRecorder,
 };

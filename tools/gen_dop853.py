@@ -34,14 +34,8 @@ out.append("pub const STAGES_EXTENDED: usize = 16;")
 out.append("")
 # The nodes c_i are not written: the systems integrated are autonomous
 # (time is a state component), so no stage needs them.
-out.append("/// Stage matrix, row s lists a_{s,j} for j < s (rows 0..16; row 12 equals B).")
-out.append("pub const A: [&[(usize, f64)]; 16] = [")
-for s in range(16):
-    out.append("    " + sparse(c.A[s], s) + ",")
-out.append("];")
-out.append("")
-out.append("/// Weights of the 8th-order solution.")
-out.append("pub const B: &[(usize, f64)] = " + sparse(c.B, 12) + ";")
+# The stage matrix (whose row 12 is the solution weights B) is written out
+# as explicit sums in `stage_input` below.
 out.append("/// 5th-order error weights (over stages 0..13).")
 out.append("pub const E5: &[(usize, f64)] = " + sparse(c.E5, 13) + ";")
 out.append("/// 3rd-order error weights (over stages 0..13).")
@@ -52,4 +46,27 @@ out.append("pub const D: [&[(usize, f64)]; 4] = [")
 for r in range(4):
     out.append("    " + sparse(c.D[r], 16) + ",")
 out.append("];")
+
+# Explicit stage sums: with the coefficients as literals and fixed indices
+# the compiler schedules them freely (no slice walking, no bounds checks).
+def expr(row, upto):
+    terms = [f"{f(row[j])} * k[{j}][i]" for j in range(upto) if row[j] != 0.0]
+    return " + ".join(terms)
+
+out.append("")
+out.append("/// `y + h·Σ_j a_{s,j}·k_j` for stage `s` (1 ≤ s < 16; s = 12 is the solution).")
+out.append("#[inline(always)]")
+out.append("pub fn stage_input<const N: usize>(s: usize, y: &[f64; N], h: f64, k: &[[f64; N]; 16]) -> [f64; N] {")
+out.append("    let mut o = *y;")
+out.append("    match s {")
+for st in range(1, 16):
+    out.append(f"        {st} => {{")
+    out.append("            for i in 0..N {")
+    out.append(f"                o[i] += h * ({expr(c.A[st], st)});")
+    out.append("            }")
+    out.append("        }")
+out.append("        _ => unreachable!(\"DOP853 has stages 1..16\"),")
+out.append("    }")
+out.append("    o")
+out.append("}")
 print("\n".join(out))

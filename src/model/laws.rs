@@ -13,6 +13,7 @@
 //!   direction, each with its own static value, forces independent of N.
 
 use std::fmt::Debug;
+use std::sync::Arc;
 
 /// Direction of slip: the sign of `v_rel = vb − x2`.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
@@ -69,6 +70,7 @@ pub trait FrictionLaw: Debug + Send + Sync {
 /// Coefficient laws (μ1, μ2, Coulomb): `T = sgn(v_rel)·N·μ(|v_rel|)` and the
 /// band `±static_factor·N`, where `static_factor` is 1 in the derived
 /// convention and μ0 in the printed one.
+#[inline]
 fn coefficient_kinetic(slip: Slip, normal: f64, mu: f64, dmu: f64) -> Kinetic {
     let s = slip.sign();
     Kinetic {
@@ -78,6 +80,7 @@ fn coefficient_kinetic(slip: Slip, normal: f64, mu: f64, dmu: f64) -> Kinetic {
     }
 }
 
+#[inline]
 fn coefficient_band(static_factor: f64, normal: f64) -> StickBand {
     StickBand {
         lower: -static_factor * normal,
@@ -98,6 +101,7 @@ impl FrictionLaw for Mu1 {
     fn name(&self) -> &'static str {
         "mu1"
     }
+    #[inline]
     fn kinetic(&self, slip: Slip, speed: f64, normal: f64) -> Kinetic {
         let d = 1.0 / (1.0 + self.gamma1 * speed);
         coefficient_kinetic(slip, normal, d, -self.gamma1 * d * d)
@@ -298,6 +302,55 @@ impl FrictionLaw for Asymmetric {
             d_lower_d_normal: 0.0,
             d_upper_d_normal: 0.0,
         }
+    }
+}
+
+/// The law a model holds: the built-in laws by value, so that the
+/// integrator's inner loop dispatches with a `match` the compiler inlines;
+/// any other law through the trait object.
+#[derive(Debug, Clone)]
+pub enum Law {
+    Mu1(Mu1),
+    Mu2(Mu2),
+    Coulomb(Coulomb),
+    Asymmetric(Asymmetric),
+    Custom(Arc<dyn FrictionLaw>),
+}
+
+macro_rules! dispatch {
+    ($self:ident, $l:ident => $e:expr) => {
+        match $self {
+            Law::Mu1($l) => $e,
+            Law::Mu2($l) => $e,
+            Law::Coulomb($l) => $e,
+            Law::Asymmetric($l) => $e,
+            Law::Custom($l) => $e,
+        }
+    };
+}
+
+impl FrictionLaw for Law {
+    fn name(&self) -> &'static str {
+        dispatch!(self, l => l.name())
+    }
+    #[inline]
+    fn kinetic(&self, slip: Slip, speed: f64, normal: f64) -> Kinetic {
+        dispatch!(self, l => l.kinetic(slip, speed, normal))
+    }
+    #[inline]
+    fn stick_band(&self, normal: f64) -> StickBand {
+        dispatch!(self, l => l.stick_band(normal))
+    }
+}
+
+macro_rules! law_from {
+    ($($t:ident),+) => { $( impl From<$t> for Law { fn from(l: $t) -> Law { Law::$t(l) } } )+ };
+}
+law_from!(Mu1, Mu2, Coulomb, Asymmetric);
+
+impl From<Arc<dyn FrictionLaw>> for Law {
+    fn from(l: Arc<dyn FrictionLaw>) -> Law {
+        Law::Custom(l)
     }
 }
 

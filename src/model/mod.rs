@@ -22,11 +22,10 @@ pub mod rig;
 
 use std::fmt;
 use std::str::FromStr;
-use std::sync::Arc;
 
 use serde::Serialize;
 
-pub use laws::{Asymmetric, Branch, Coulomb, FrictionLaw, Kinetic, Mu1, Mu2, Slip, StickBand};
+pub use laws::{Asymmetric, Branch, Coulomb, FrictionLaw, Kinetic, Law, Mu1, Mu2, Slip, StickBand};
 
 /// Errors in model parameters and options.
 #[derive(Debug, thiserror::Error, Clone, PartialEq)]
@@ -270,7 +269,7 @@ pub struct Model {
     pub rig: RigKind,
     pub conventions: Conventions,
     pub contact: Contact,
-    pub law: Arc<dyn FrictionLaw>,
+    pub law: Law,
     pub coef: Coefficients,
 }
 
@@ -291,10 +290,10 @@ impl Model {
             _ => 1.0,
         };
         validate_common(&params, rig)?;
-        let law: Arc<dyn FrictionLaw> = match law {
+        let law: Law = match law {
             LawKind::Mu1 => {
                 check(params.gamma1, "gamma1", |g| g >= 0.0, "γ1 ≥ 0")?;
-                Arc::new(Mu1 {
+                Law::Mu1(Mu1 {
                     gamma1: params.gamma1,
                     static_factor,
                 })
@@ -308,7 +307,7 @@ impl Model {
                     |m| m < params.mu0,
                     "μd < μ0 (μ2 divides by μ0 − μd)",
                 )?;
-                Arc::new(Mu2 {
+                Law::Mu2(Mu2 {
                     gamma2: params.gamma2,
                     mu0: params.mu0,
                     mud: params.mud,
@@ -318,7 +317,7 @@ impl Model {
             LawKind::Coulomb => {
                 check(params.mud, "mud", |m| m >= 0.0, "μd ≥ 0")?;
                 check(params.mud, "mud", |m| m <= params.mu0, "μd ≤ μ0")?;
-                Arc::new(Coulomb {
+                Law::Coulomb(Coulomb {
                     mu0: params.mu0,
                     mud: params.mud,
                     static_factor,
@@ -336,12 +335,13 @@ impl Model {
     /// stick band.
     pub fn with_law(
         params: Params,
-        law: Arc<dyn FrictionLaw>,
+        law: impl Into<Law>,
         rig: RigKind,
         conventions: Conventions,
         contact: Contact,
     ) -> Result<Model, ModelError> {
         validate_common(&params, rig)?;
+        let law = law.into();
         let band = law.stick_band(1.0);
         if band.lower.is_nan() || band.upper.is_nan() || band.lower > band.upper {
             return Err(invalid(
@@ -354,7 +354,7 @@ impl Model {
 
     fn assemble(
         params: Params,
-        law: Arc<dyn FrictionLaw>,
+        law: Law,
         rig: RigKind,
         conventions: Conventions,
         contact: Contact,

@@ -32,13 +32,14 @@ use std::fmt;
 
 use serde::Serialize;
 
-use crate::model::{Model, Slip};
+use crate::model::{FrictionLaw, Model, Slip};
 use rk::{DenseStep, Dop853, Tolerances};
 pub use sink::{EventLog, Segment, Sink, Summary, TrajectoryRecorder};
 
-/// The integrator's state: x1, x2, y1, y2 and, last, the time τ.
-pub type State = [f64; 5];
-const TIME: usize = 4;
+/// The state x1, x2, y1, y2 (the block-only rig leaves y1 = y2 = 0).
+pub type State = [f64; 4];
+/// The state with the time τ appended: what Hénon's steps integrate.
+type Timed = [f64; 5];
 
 /// A phase of motion.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize)]
@@ -237,10 +238,11 @@ pub struct Simulator {
     model: Model,
     settings: Settings,
     tol: Tolerances,
-    rk: Dop853<5>,
+    rk: Dop853<4>,
     /// A second stepper for Hénon's steps, so that locating an event never
     /// overwrites the stages the trial step's dense output is built from.
     rk_event: Dop853<5>,
+    t: f64,
     s: State,
     f: State,
     phase: Phase,
@@ -310,9 +312,8 @@ impl Simulator {
         if let Some(h) = settings.fixed_step {
             positive("fixed_step", h)?;
         }
-        let mut s = [0.0; 5];
+        let mut s = [0.0; 4];
         s[..dim].copy_from_slice(x0);
-        s[TIME] = t0;
         let mut sim = Simulator {
             tol: Tolerances {
                 rtol: settings.rtol,
@@ -320,10 +321,11 @@ impl Simulator {
             },
             rk: Dop853::new(dim),
             rk_event: Dop853::new(dim),
+            t: t0,
             model,
             settings,
             s,
-            f: [0.0; 5],
+            f: [0.0; 4],
             phase: Phase::Open,
             h: 0.0,
             stats: Stats::default(),
@@ -355,11 +357,11 @@ impl Simulator {
     }
     /// Current time τ.
     pub fn time(&self) -> f64 {
-        self.s[TIME]
+        self.t
     }
     /// Current x1, x2, y1, y2.
-    pub fn state(&self) -> [f64; 4] {
-        [self.s[0], self.s[1], self.s[2], self.s[3]]
+    pub fn state(&self) -> State {
+        self.s
     }
     pub fn phase(&self) -> Phase {
         self.phase
@@ -420,7 +422,7 @@ impl Simulator {
     /// events accumulate or a budget is exhausted.
     pub fn step(&mut self, sink: &mut impl Sink) -> Result<StepOutcome, SimError> {
         let t_end = self.settings.t_end;
-        let t = self.s[TIME];
+        let t = self.t;
         if self.finished || t >= t_end {
             self.finished = true;
             return Ok(StepOutcome::End);
@@ -435,17 +437,14 @@ impl Simulator {
         let guards = &guards[..n_guards];
 
         // 1. An accepted trial step inside the phase.
-        let (h, trial) = self.accepted_trial(t_end)?;
-        let mut y1 = trial;
+        let (h, y1) = self.accepted_trial(t_end)?;
         let reaches_end = t + h >= t_end;
-        if reaches_end {
-            y1[TIME] = t_end;
-        }
+        let t1 = if reaches_end { t_end } else { t + h };
         let f1 = self.rk.last_derivative();
 
         // 2. Which guards crossed? Endpoint sign changes, plus dips found by
         //    the cubic Hermite interpolant of g and confirmed on the dense output.
-        let mut dense: Option<DenseStep<5>> = None;
+        let mut dense: Option<DenseStep<4>> = None;
         let mut crossed: [(Guard, f64); 3] = [(Guard::ContactOpens, 1.0); 3];
         let mut n_crossed = 0;
         for &g in guards {
@@ -471,11 +470,18 @@ impl Simulator {
 
         if n_crossed == 0 {
             // No event: accept the step.
-            if sink.wants_dense(t, y1[TIME]) {
+            if sink.wants_dense(t, t1) {
                 self.dense_for(phase, &y1, h, &mut dense);
             }
-            sink.segment(&Segment::new(phase, &self.s, &y1, dense.as_ref(), t, h));
+            sink.segment(&Segment::new(
+                phase,
+                (t, &self.s),
+                (t1, &y1),
+                dense.as_ref(),
+                h,
+            ));
             self.s = y1;
+            self.t = t1;
             self.f = f1;
             self.stats.steps += 1;
             if reaches_end {
@@ -494,7 +500,7 @@ impl Simulator {
         } else {
             None
         };
-        let (guard, landed, residual) = match classic {
+        let (guard, (t_event, landed), residual) = match classic {
             Some((y, r)) => (crossed[0].0, y, r),
             None => {
                 let d = self.dense_for(phase, &y1, h, &mut dense);
@@ -509,21 +515,27 @@ impl Simulator {
                         _ => Some(c),
                     })
                     .expect("at least one crossing");
-                let (y, r) = self.henon_from(guard, phase, &d.at(theta), h)?;
+                let (y, r) = self.henon_from(guard, phase, (t + theta * h, &d.at(theta)), h)?;
                 (guard, y, r)
             }
         };
-        let t_event = landed[TIME];
         if dense.is_none() && sink.wants_dense(t, t_event) {
             self.dense_for(phase, &y1, h, &mut dense);
         }
-        sink.segment(&Segment::new(phase, &self.s, &landed, dense.as_ref(), t, h));
+        sink.segment(&Segment::new(
+            phase,
+            (t, &self.s),
+            (t_event, &landed),
+            dense.as_ref(),
+            h,
+        ));
         self.stats.steps += 1;
 
         // 4. Decide the next phase.
         let mut s = landed;
         let (to, kind) = self.transition(phase, guard, &mut s);
         self.s = s;
+        self.t = t_event;
         self.phase = to;
         self.f = self.rhs(to, &self.s);
         if self.settings.fixed_step.is_none() {
@@ -538,7 +550,7 @@ impl Simulator {
             kind,
             from: phase,
             to,
-            state: [s[0], s[1], s[2], s[3]],
+            state: s,
             residual,
         };
         self.register_event(t_event)?;
@@ -558,7 +570,7 @@ impl Simulator {
     /// Tries steps until one passes the error test; returns its size and end
     /// state (and leaves its stages in the stepper).
     fn accepted_trial(&mut self, t_end: f64) -> Result<(f64, State), SimError> {
-        let t = self.s[TIME];
+        let t = self.t;
         let phase = self.phase;
         let model = &self.model;
         let mut f = |y: &State| rhs(model, phase, y);
@@ -600,8 +612,8 @@ impl Simulator {
         phase: Phase,
         y1: &State,
         h: f64,
-        slot: &mut Option<DenseStep<5>>,
-    ) -> DenseStep<5> {
+        slot: &mut Option<DenseStep<4>>,
+    ) -> DenseStep<4> {
         if let Some(d) = slot {
             return *d;
         }
@@ -619,7 +631,7 @@ impl Simulator {
 
     /// The first θ in (0, θ_hi] where the guard vanishes on the dense
     /// output (bracketed: g ≥ 0 at 0, g < 0 at θ_hi); Illinois regula falsi.
-    fn first_root(&self, g: Guard, phase: Phase, d: &DenseStep<5>, g0: f64, theta_hi: f64) -> f64 {
+    fn first_root(&self, g: Guard, phase: Phase, d: &DenseStep<4>, g0: f64, theta_hi: f64) -> f64 {
         let value = |th: f64| self.guard_at(g, phase, &d.at(th)).0;
         let (mut a, mut fa) = (0.0, g0.max(0.0));
         let (mut b, mut fb) = (theta_hi, value(theta_hi));
@@ -672,18 +684,23 @@ impl Simulator {
     /// Hénon's classic landing from the step's start, when the guard
     /// approaches its surface there; `None` if the step fails its error test
     /// or leaves the trial step's time span.
-    fn henon_from_start(&mut self, guard: Guard, phase: Phase, h: f64) -> Option<(State, f64)> {
+    fn henon_from_start(
+        &mut self,
+        guard: Guard,
+        phase: Phase,
+        h: f64,
+    ) -> Option<((f64, State), f64)> {
         let (g0, gd0) = guard_value(&self.model, guard, &self.s, &self.f);
         if !(g0 > 0.0 && gd0 < 0.0) {
             return None;
         }
-        let start = self.s;
-        let (y, err) = self.henon_step(guard, phase, &start, -g0)?;
-        let t_ok = y[TIME] >= start[TIME] && y[TIME] <= start[TIME] + h * (1.0 + 1e-9);
+        let (t0, start) = (self.t, self.s);
+        let ((t, y), err) = self.henon_step(guard, phase, (t0, &start), -g0)?;
+        let t_ok = t >= t0 && t <= t0 + h * (1.0 + 1e-9);
         let fixed = self.settings.fixed_step.is_some();
         (t_ok && (fixed || err <= 1.0)).then(|| {
             let r = self.guard_at(guard, phase, &y).0;
-            (y, r)
+            ((t, y), r)
         })
     }
 
@@ -693,56 +710,56 @@ impl Simulator {
         &mut self,
         guard: Guard,
         phase: Phase,
-        start: &State,
+        start: (f64, &State),
         h: f64,
-    ) -> Result<(State, f64), SimError> {
+    ) -> Result<((f64, State), f64), SimError> {
         let fail = SimError::EventLocation {
-            t: self.s[TIME],
+            t: self.t,
             guard: guard.name(),
         };
-        let (gs, _) = self.guard_at(guard, phase, start);
-        let (y, _err) = self
+        let (gs, _) = self.guard_at(guard, phase, start.1);
+        let ((t, y), _err) = self
             .henon_step(guard, phase, start, -gs)
             .ok_or(fail.clone())?;
-        let t0 = self.s[TIME];
-        if !(y[TIME] >= t0 - 1e-12 * h && y[TIME] <= t0 + h * (1.0 + 1e-9)) {
+        let t0 = self.t;
+        if !(t >= t0 - 1e-12 * h && t <= t0 + h * (1.0 + 1e-9)) {
             return Err(fail);
         }
         let r = self.guard_at(guard, phase, &y).0;
-        Ok((y, r))
+        Ok(((t, y), r))
     }
 
-    /// One Runge–Kutta step in the independent variable g, of size `dg`.
+    /// One Runge–Kutta step in the independent variable g, of size `dg`, on
+    /// the state with time appended: `d(s, t)/dg = (f(s), 1)/ġ(s)`.
     fn henon_step(
         &mut self,
         guard: Guard,
         phase: Phase,
-        start: &State,
+        start: (f64, &State),
         dg: f64,
-    ) -> Option<(State, f64)> {
+    ) -> Option<((f64, State), f64)> {
+        let (t0, x0) = start;
         if dg == 0.0 {
-            return Some((*start, 0.0));
+            return Some(((t0, *x0), 0.0));
         }
         let model = &self.model;
-        let mut fg = |y: &State| {
-            let f = rhs(model, phase, y);
-            let (_, gd) = guard_value(model, guard, y, &f);
+        let mut fg = |y: &Timed| {
+            let x = [y[0], y[1], y[2], y[3]];
+            let f = rhs(model, phase, &x);
+            let (_, gd) = guard_value(model, guard, &x, &f);
             let inv = 1.0 / gd;
-            let mut out = f;
-            for v in out.iter_mut() {
-                *v *= inv;
-            }
-            out
+            [f[0] * inv, f[1] * inv, f[2] * inv, f[3] * inv, inv]
         };
-        let f0 = fg(start);
+        let y0: Timed = [x0[0], x0[1], x0[2], x0[3], t0];
+        let f0 = fg(&y0);
         if !f0.iter().all(|v| v.is_finite()) {
             return None;
         }
-        let a = self.rk_event.attempt(&mut fg, start, &f0, dg, self.tol);
-        a.y_new
-            .iter()
+        let a = self.rk_event.attempt(&mut fg, &y0, &f0, dg, self.tol);
+        let y = a.y_new;
+        y.iter()
             .all(|v| v.is_finite())
-            .then_some((a.y_new, a.error))
+            .then_some(((y[4], [y[0], y[1], y[2], y[3]]), a.error))
     }
 
     /// The phase after landing on `guard`, with the state projected onto the
@@ -808,13 +825,12 @@ impl Simulator {
 fn rhs(m: &Model, phase: Phase, s: &State) -> State {
     let vb = m.coef.vb;
     match phase {
-        Phase::Stick => [vb, 0.0, s[3], m.angle_acceleration(s, vb), 1.0],
+        Phase::Stick => [vb, 0.0, s[3], m.angle_acceleration(s, vb)],
         Phase::Open => [
             s[1],
             m.block_acceleration(s, 0.0),
             s[3],
             m.angle_acceleration(s, s[1]),
-            1.0,
         ],
         Phase::SlipPositive | Phase::SlipNegative => {
             let slip = phase.slip().expect("slip phase");
@@ -827,7 +843,6 @@ fn rhs(m: &Model, phase: Phase, s: &State) -> State {
                 m.block_acceleration(s, t),
                 s[3],
                 m.angle_acceleration(s, s[1]),
-                1.0,
             ]
         }
     }
@@ -882,7 +897,7 @@ fn decide_in_contact(m: &Model, s: &State) -> Phase {
 
 /// A guard's value and its rate along the flow `f`.
 #[inline]
-fn guard_value(m: &Model, g: Guard, s: &State, f: &State) -> (f64, f64) {
+fn guard_value(m: &Model, g: Guard, s: &[f64], f: &[f64]) -> (f64, f64) {
     let c = &m.coef;
     let n_rate = || -c.beta2 * f[2] - c.eta2 * f[3];
     match g {

@@ -3,10 +3,9 @@
 //! with its 7th-order dense output, for autonomous systems `y' = f(y)` on
 //! fixed-size states `[f64; N]`.
 //!
-//! Time is carried as the **last component** of the state (`t' = 1` in time
-//! stepping), so that Hénon's change of independent variable is just another
-//! right-hand side: `d(y, t)/dg = f(y, t) / ġ`. The error norm skips that last
-//! component.
+//! Hénon's change of independent variable is just another right-hand side
+//! on the state with time appended, `d(y, t)/dg = (f(y), 1)/ġ`; the error
+//! norm covers the first `norm_len` components, so it can leave time out.
 
 use super::dop853_tableau as tab;
 
@@ -30,28 +29,8 @@ pub struct Dop853<const N: usize> {
     k: [[f64; N]; tab::STAGES_EXTENDED],
     /// Number of right-hand-side evaluations so far.
     pub evaluations: u64,
-    /// Components that enter the error norm (the first `norm_len`; time excluded).
+    /// Components that enter the error norm (the first `norm_len`).
     norm_len: usize,
-}
-
-#[inline]
-fn combine<const N: usize>(
-    y: &[f64; N],
-    h: f64,
-    k: &[[f64; N]; tab::STAGES_EXTENDED],
-    row: &[(usize, f64)],
-) -> [f64; N] {
-    let mut acc = [0.0; N];
-    for &(j, a) in row {
-        for (acc_i, k_i) in acc.iter_mut().zip(k[j].iter()) {
-            *acc_i += a * k_i;
-        }
-    }
-    let mut out = *y;
-    for (o, a) in out.iter_mut().zip(acc.iter()) {
-        *o += h * a;
-    }
-    out
 }
 
 impl<const N: usize> Dop853<N> {
@@ -60,7 +39,7 @@ impl<const N: usize> Dop853<N> {
         Dop853 {
             k: [[0.0; N]; tab::STAGES_EXTENDED],
             evaluations: 0,
-            norm_len: norm_len.clamp(1, N.saturating_sub(1).max(1)),
+            norm_len: norm_len.clamp(1, N),
         }
     }
 
@@ -76,11 +55,13 @@ impl<const N: usize> Dop853<N> {
         tol: Tolerances,
     ) -> Attempt<N> {
         self.k[0] = *f0;
-        for s in 1..tab::STAGES {
-            let ys = combine(y, h, &self.k, tab::A[s]);
-            self.k[s] = f(&ys);
+        // Unrolled so that every stage's coefficients are literals.
+        macro_rules! stages {
+            ($($s:literal)+) => { $( let ys = tab::stage_input($s, y, h, &self.k); self.k[$s] = f(&ys); )+ };
         }
-        let y_new = combine(y, h, &self.k, tab::B);
+        stages!(1 2 3 4 5 6 7 8 9 10 11);
+        // Row 12 of the stage matrix is the 8th-order solution (FSAL).
+        let y_new = tab::stage_input(12, y, h, &self.k);
         self.k[tab::STAGES] = f(&y_new);
         self.evaluations += tab::STAGES as u64;
 
@@ -123,8 +104,8 @@ impl<const N: usize> Dop853<N> {
         y_new: &[f64; N],
         h: f64,
     ) -> DenseStep<N> {
-        for s in tab::STAGES + 1..tab::STAGES_EXTENDED {
-            let ys = combine(y, h, &self.k, tab::A[s]);
+        for s in [13, 14, 15] {
+            let ys = tab::stage_input(s, y, h, &self.k);
             self.k[s] = f(&ys);
         }
         self.evaluations += 3;
@@ -221,7 +202,8 @@ pub fn step_factor(error: f64) -> f64 {
     if error == 0.0 {
         FAC_MAX
     } else {
-        (SAFETY * error.powf(-1.0 / 8.0)).clamp(FAC_MIN, FAC_MAX)
+        // err^(−1/8) by three square roots: much cheaper than `powf`.
+        (SAFETY / error.sqrt().sqrt().sqrt()).clamp(FAC_MIN, FAC_MAX)
     }
 }
 

@@ -6,7 +6,7 @@
 use std::collections::BTreeMap;
 
 use super::rk::DenseStep;
-use super::{Event, EventKind, Phase, State, TIME};
+use super::{Event, EventKind, Phase, State};
 
 /// One step of the trajectory inside one phase, from `t0` to `t1`.
 #[derive(Debug, Clone, Copy)]
@@ -16,33 +16,31 @@ pub struct Segment<'a> {
     pub t1: f64,
     pub start: [f64; 4],
     pub end: [f64; 4],
-    dense: Option<&'a DenseStep<5>>,
+    dense: Option<&'a DenseStep<4>>,
     /// Start and length of the step the dense output belongs to.
     dense_t0: f64,
     dense_h: f64,
 }
 
-fn xy(s: &State) -> [f64; 4] {
-    [s[0], s[1], s[2], s[3]]
-}
-
 impl<'a> Segment<'a> {
+    /// A segment from `start` to `end` (each a time and a state); `dense`,
+    /// when given, belongs to a step that starts at `start` and has length
+    /// `dense_h` (the segment may end earlier, at an event).
     pub(crate) fn new(
         phase: Phase,
-        start: &State,
-        end: &State,
-        dense: Option<&'a DenseStep<5>>,
-        dense_t0: f64,
+        start: (f64, &State),
+        end: (f64, &State),
+        dense: Option<&'a DenseStep<4>>,
         dense_h: f64,
     ) -> Segment<'a> {
         Segment {
             phase,
-            t0: start[TIME],
-            t1: end[TIME],
-            start: xy(start),
-            end: xy(end),
+            t0: start.0,
+            t1: end.0,
+            start: *start.1,
+            end: *end.1,
             dense,
-            dense_t0,
+            dense_t0: start.0,
             dense_h,
         }
     }
@@ -57,7 +55,7 @@ impl<'a> Segment<'a> {
             return Some(self.end);
         }
         let d = self.dense?;
-        Some(xy(&d.at((t - self.dense_t0) / self.dense_h)))
+        Some(d.at((t - self.dense_t0) / self.dense_h))
     }
 }
 
