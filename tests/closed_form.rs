@@ -194,3 +194,73 @@ fn event_states_lie_on_their_switching_surfaces() {
         }
     }
 }
+
+#[test]
+fn measured_branch_law_runs_the_same_cycle_in_either_direction() {
+    use frictionlab::model::{Asymmetric, Branch};
+    // A double-exponential branch with t1 → ∞ is a constant kinetic force
+    // ts + a1; with ts = ±1, a1 = ∓0.6 it is Coulomb's k = 0.4 with static
+    // limits ±1, so the closed-form cycle must come out, for a belt moving
+    // either way (the negative branch mirrors the positive one).
+    let branch = |sign: f64| Branch::DoubleExponential {
+        ts: sign,
+        a1: -0.6 * sign,
+        t1: 1e300,
+        a2: 0.0,
+        t2: 1.0,
+        v0: 0.0,
+    };
+    let law = Asymmetric {
+        positive: branch(1.0),
+        negative: branch(-1.0),
+    };
+    for sign in [1.0, -1.0] {
+        let p = Params {
+            vb: sign * VB,
+            ..Params::default()
+        };
+        let m = Model::with_law(
+            p,
+            law,
+            RigKind::BlockOnly,
+            Conventions::Derived,
+            Contact::Unilateral,
+        )
+        .unwrap();
+        let settings = Settings {
+            rtol: 1e-12,
+            atol: 1e-14,
+            t_end: 3.5 * (slip_duration() + stick_duration()),
+            ..Settings::default()
+        };
+        let mut sim =
+            Simulator::new(m, &[sign * (2.0 * K - 1.0), sign * VB], 0.0, settings).unwrap();
+        let mut log = EventLog::from(0.0);
+        sim.run(&mut log).unwrap();
+        let period = slip_duration() + stick_duration();
+        assert!(log.events.len() >= 6);
+        for (i, e) in log.events.iter().enumerate() {
+            let cycle = (i / 2) as f64;
+            let t = if i % 2 == 0 {
+                stick_duration() + cycle * period
+            } else {
+                period + cycle * period
+            };
+            assert!(
+                (e.t - t).abs() < 1e-9,
+                "vb sign {sign}, event {i}: {} vs {t}",
+                e.t
+            );
+            let to = if i % 2 == 0 {
+                if sign > 0.0 {
+                    Phase::SlipPositive
+                } else {
+                    Phase::SlipNegative
+                }
+            } else {
+                Phase::Stick
+            };
+            assert_eq!(e.to, to);
+        }
+    }
+}

@@ -297,3 +297,57 @@ fn bad_inputs_are_refused_with_named_errors() {
     };
     assert!(Simulator::new(m, &X0, 0.0, bad).is_err());
 }
+
+#[test]
+fn printed_convention_with_mu0_below_one_sticks_until_the_kinetic_limit() {
+    // Fig. 2 caption (μ1): α1 3, α2 1.159, β2 0.577, β3 1.825, γ1 0.203,
+    // vb 0.6, μ0 0.7, x0 = (0, 0.6, 0, 0). In the printed convention the
+    // static limit μ0·N = 0.7·N is below the kinetic force at zero speed,
+    // N·μ1(0) = N, so breaking away at 0.7·N would stop at once. The
+    // simulator must neither chatter nor stop: it holds the block until the
+    // needed force reaches N, and every breakaway happens exactly there.
+    let p = Params {
+        alpha1: 3.0,
+        alpha2: 1.159,
+        beta2: 0.577,
+        beta3: 1.825,
+        gamma1: 0.203,
+        vb: 0.6,
+        mu0: 0.7,
+        ..fig6()
+    };
+    let m = Model::new(
+        p,
+        LawKind::Mu1,
+        RigKind::TwoDof,
+        Conventions::Printed,
+        Contact::Unilateral,
+    )
+    .unwrap();
+    let mut log = EventLog::from(0.0);
+    let mut sim = Simulator::new(
+        m.clone(),
+        &[0.0, 0.6, 0.0, 0.0],
+        0.0,
+        Settings {
+            t_end: 150.0,
+            ..Settings::default()
+        },
+    )
+    .unwrap();
+    sim.run(&mut log).unwrap();
+    let breakaways: Vec<_> = log
+        .events
+        .iter()
+        .filter(|e| e.kind == EventKind::StickToSlip)
+        .collect();
+    // The printed model leaves stick-slip after its first breakaway (it
+    // keeps slipping with reversals and contact loss), so one is all there is.
+    assert!(!breakaways.is_empty());
+    for e in breakaways {
+        let n = m.normal(&e.state);
+        let need = m.required_force(&e.state);
+        assert!((need.abs() - n).abs() < 1e-12, "{e:?}: need {need}, N {n}");
+        assert!(need.abs() > 0.7 * n);
+    }
+}

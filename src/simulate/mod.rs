@@ -958,6 +958,46 @@ mod tests {
     use super::*;
 
     #[test]
+    fn accumulating_events_stop_the_run_with_an_error() {
+        // 65 events within 1e-9 time units are a Zeno point, not a motion.
+        let model = Model::new(
+            crate::model::Params::default(),
+            crate::model::LawKind::Mu1,
+            crate::model::RigKind::TwoDof,
+            crate::model::Conventions::Derived,
+            crate::model::Contact::Unilateral,
+        )
+        .unwrap();
+        let mut sim = Simulator::new(model, &[0.0; 4], 0.0, Settings::default()).unwrap();
+        // Events spread out are fine…
+        for i in 0..200 {
+            sim.register_event(f64::from(i) * 0.1).unwrap();
+        }
+        // …but a burst at one instant is refused once the window fills.
+        let mut result = Ok(());
+        for i in 0..=ZENO_WINDOW {
+            result = sim.register_event(30.0 + i as f64 * 1e-12);
+            if result.is_err() {
+                break;
+            }
+        }
+        assert!(matches!(result, Err(SimError::EventAccumulation { .. })));
+        let budget = Settings {
+            max_events: Some(3),
+            ..Settings::default()
+        };
+        let model = sim.model().clone();
+        let mut sim = Simulator::new(model, &[0.0; 4], 0.0, budget).unwrap();
+        for i in 0..3 {
+            sim.register_event(f64::from(i)).unwrap();
+        }
+        assert!(matches!(
+            sim.register_event(4.0),
+            Err(SimError::EventBudget { max: 3, .. })
+        ));
+    }
+
+    #[test]
     fn hermite_minimum_finds_a_dip() {
         // g(θ) = (θ − 0.5)² − 0.01 sampled at the ends: p0 = p1 = 0.24,
         // slopes −1 and +1; the cubic equals the parabola (a = 0), minimum

@@ -1,0 +1,181 @@
+//! The `frictionlab` binary end to end: outputs, summaries and errors.
+
+use std::path::PathBuf;
+use std::process::Command;
+
+fn bin() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_frictionlab"))
+}
+
+fn scratch(name: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("frictionlab-cli-{}-{name}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    dir
+}
+
+#[test]
+fn simulate_writes_trajectory_events_and_a_json_summary() {
+    let dir = scratch("sim");
+    let out = dir.join("traj.csv");
+    let events = dir.join("events.csv");
+    let pq = dir.join("traj.parquet");
+    let run = bin()
+        .args([
+            "simulate",
+            "--x0=0,-0.1,0,-0.1",
+            "--t-start",
+            "10",
+            "--t-end",
+            "60",
+        ])
+        .args(["--dt-out", "0.5", "--json", "--out"])
+        .arg(&out)
+        .arg("--events")
+        .arg(&events)
+        .output()
+        .unwrap();
+    assert!(
+        run.status.success(),
+        "{}",
+        String::from_utf8_lossy(&run.stderr)
+    );
+    let report: serde_json::Value = serde_json::from_slice(&run.stdout).unwrap();
+    // Grid 10, 10.5, …, 60: 101 rows.
+    assert_eq!(report["rows_written"], 101);
+    let text = std::fs::read_to_string(&out).unwrap();
+    let mut lines = text.lines();
+    assert_eq!(lines.next(), Some("t,x1,x2,y1,y2,phase"));
+    let rows: Vec<&str> = lines.collect();
+    assert_eq!(rows.len(), 101);
+    assert!(rows[0].starts_with("10.0,"));
+    assert!(rows[100].starts_with("60.0,"));
+    let ev = std::fs::read_to_string(&events).unwrap();
+    assert!(ev.starts_with("t,kind,x1,x2,y1,y2\n"));
+    let n_events = ev.lines().count() - 1;
+    let counted: u64 = report["events"]
+        .as_object()
+        .unwrap()
+        .values()
+        .map(|v| v.as_u64().unwrap())
+        .sum();
+    assert_eq!(n_events as u64, counted);
+    assert!(counted > 0);
+    for line in ev.lines().skip(1) {
+        let t: f64 = line.split(',').next().unwrap().parse().unwrap();
+        assert!((10.0..=60.0).contains(&t));
+    }
+    let f = report["stick_fraction"].as_f64().unwrap();
+    assert!(f > 0.0 && f < 1.0);
+
+    // Parquet by extension; PAR1 magic at both ends.
+    let run = bin()
+        .args(["simulate", "--t-end", "5", "--out"])
+        .arg(&pq)
+        .output()
+        .unwrap();
+    assert!(
+        run.status.success(),
+        "{}",
+        String::from_utf8_lossy(&run.stderr)
+    );
+    let bytes = std::fs::read(&pq).unwrap();
+    assert_eq!(&bytes[..4], b"PAR1");
+    assert_eq!(&bytes[bytes.len() - 4..], b"PAR1");
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
+fn bad_input_gives_a_named_error_and_writes_nothing() {
+    let dir = scratch("bad");
+    let out = dir.join("traj.csv");
+    let cases: [&[&str]; 5] = [
+        &["simulate", "--param", "alpha1=-1"],
+        &["simulate", "--param", "alpha9=1"],
+        &[
+            "simulate", "--law", "mu2", "--param", "mud=2", "--param", "mu0=1",
+        ],
+        &["simulate", "--x0=0,0"],
+        &["simulate", "--t-end", "nan"],
+    ];
+    let expect = ["alpha1", "alpha9", "mud", "4 values", "t_end"];
+    for (args, word) in cases.iter().zip(expect) {
+        let run = bin().args(*args).arg("--out").arg(&out).output().unwrap();
+        assert!(!run.status.success(), "{args:?} should fail");
+        let err = String::from_utf8_lossy(&run.stderr);
+        assert!(err.contains(word), "{args:?}: {err}");
+        assert!(!out.exists(), "{args:?} left an output file");
+    }
+    let run = bin()
+        .args(["simulate", "--out"])
+        .arg(dir.join("traj.xlsx"))
+        .output()
+        .unwrap();
+    assert!(!run.status.success());
+    assert!(String::from_utf8_lossy(&run.stderr).contains(".csv or .parquet"));
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
+fn config_file_and_flags_combine() {
+    let dir = scratch("cfg");
+    let cfg = dir.join("model.toml");
+    std::fs::write(
+        &cfg,
+        "rig_kind = \"block-only\"\nlaw = \"coulomb\"\nmu0 = 1.0\nmud = 0.4\nvb = 0.3\nx0 = [-0.2, 0.3]\nt_end = 20\n",
+    )
+    .unwrap();
+    let run = bin()
+        .args(["simulate", "--json", "--config"])
+        .arg(&cfg)
+        .args(["--t-end", "30"])
+        .output()
+        .unwrap();
+    assert!(
+        run.status.success(),
+        "{}",
+        String::from_utf8_lossy(&run.stderr)
+    );
+    let r: serde_json::Value = serde_json::from_slice(&run.stdout).unwrap();
+    assert_eq!(r["t_end"], 30.0);
+    assert_eq!(r["rig_kind"], "block-only");
+    // Closed-form period π + 2·atan(0.3/0.6) + 2·0.6/0.3 ≈ 8.069: four
+    // stick→slip transitions by τ = 30 (at 4, 12.07, 20.14, 28.21).
+    assert_eq!(r["events"]["stick_to_slip"], 4);
+    std::fs::write(&cfg, "alpha1 = 2\nbogus = 1\n").unwrap();
+    let run = bin()
+        .args(["simulate", "--config"])
+        .arg(&cfg)
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&run.stderr);
+    assert!(
+        !run.status.success() && err.contains("bogus") && err.contains("model.toml"),
+        "{err}"
+    );
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
+fn params_prints_the_rig_in_nondimensional_form() {
+    let run = bin()
+        .args(["params", "--rig", "recordings/rig.toml", "--json"])
+        .output()
+        .unwrap();
+    assert!(
+        run.status.success(),
+        "{}",
+        String::from_utf8_lossy(&run.stderr)
+    );
+    let r: serde_json::Value = serde_json::from_slice(&run.stdout).unwrap();
+    let p = &r["params"];
+    assert!((p["alpha1"].as_f64().unwrap() - 1.87).abs() < 1e-12);
+    assert!((p["beta3"].as_f64().unwrap() - 2.47).abs() < 1e-12);
+    assert!((p["vb"].as_f64().unwrap() - 0.06).abs() < 1e-5);
+    assert!((r["scales"]["length_m"].as_f64().unwrap() - 0.01815).abs() < 1e-15);
+    let run = bin()
+        .args(["params", "--rig", "no/such/rig.toml"])
+        .output()
+        .unwrap();
+    assert!(!run.status.success());
+    assert!(String::from_utf8_lossy(&run.stderr).contains("no/such/rig.toml"));
+}
