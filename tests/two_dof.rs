@@ -44,6 +44,14 @@ fn events(m: Model, settings: Settings) -> Vec<Event> {
     log.events
 }
 
+fn slip_to_stick_times(log: &EventLog) -> Vec<f64> {
+    log.events
+        .iter()
+        .filter(|e| e.kind == EventKind::SlipToStick)
+        .map(|e| e.t)
+        .collect()
+}
+
 fn kind_of(s: &str) -> EventKind {
     *EventKind::ALL.iter().find(|k| k.as_str() == s).unwrap()
 }
@@ -208,12 +216,7 @@ fn fig6_settles_on_periodic_stick_slip_with_stick_on_the_belt() {
         ..Settings::default()
     };
     run(m, settings, &mut (&mut traj, &mut log));
-    let starts: Vec<f64> = log
-        .events
-        .iter()
-        .filter(|e| e.kind == EventKind::SlipToStick)
-        .map(|e| e.t)
-        .collect();
+    let starts = slip_to_stick_times(&log);
     assert!(starts.len() > 30);
     for w in starts.windows(2) {
         // One stick per period; periods repeat to 1e-8.
@@ -254,12 +257,7 @@ fn fig4_parameters_give_periodic_stick_slip() {
     )
     .unwrap();
     sim.run(&mut (&mut log, &mut traj)).unwrap();
-    let starts: Vec<f64> = log
-        .events
-        .iter()
-        .filter(|e| e.kind == EventKind::SlipToStick)
-        .map(|e| e.t)
-        .collect();
+    let starts = slip_to_stick_times(&log);
     assert!(starts.len() > 30);
     let period = starts[1] - starts[0];
     for w in starts.windows(2) {
