@@ -7,6 +7,17 @@ fn bin() -> Command {
     Command::new(env!("CARGO_BIN_EXE_frictionlab"))
 }
 
+/// Runs the command and insists that it succeeds, showing its stderr if not.
+fn run_ok(cmd: &mut Command) -> std::process::Output {
+    let run = cmd.output().unwrap();
+    assert!(
+        run.status.success(),
+        "{}",
+        String::from_utf8_lossy(&run.stderr)
+    );
+    run
+}
+
 fn scratch(name: &str) -> PathBuf {
     let dir = std::env::temp_dir().join(format!("frictionlab-cli-{}-{name}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
@@ -19,25 +30,20 @@ fn simulate_writes_trajectory_events_and_a_json_summary() {
     let out = dir.join("traj.csv");
     let events = dir.join("events.csv");
     let pq = dir.join("traj.parquet");
-    let run = bin()
-        .args([
-            "simulate",
-            "--x0=0,-0.1,0,-0.1",
-            "--t-start",
-            "10",
-            "--t-end",
-            "60",
-        ])
-        .args(["--dt-out", "0.5", "--json", "--out"])
-        .arg(&out)
-        .arg("--events")
-        .arg(&events)
-        .output()
-        .unwrap();
-    assert!(
-        run.status.success(),
-        "{}",
-        String::from_utf8_lossy(&run.stderr)
+    let run = run_ok(
+        bin()
+            .args([
+                "simulate",
+                "--x0=0,-0.1,0,-0.1",
+                "--t-start",
+                "10",
+                "--t-end",
+                "60",
+            ])
+            .args(["--dt-out", "0.5", "--json", "--out"])
+            .arg(&out)
+            .arg("--events")
+            .arg(&events),
     );
     let report: serde_json::Value = serde_json::from_slice(&run.stdout).unwrap();
     // Grid 10, 10.5, …, 60: 101 rows.
@@ -68,16 +74,7 @@ fn simulate_writes_trajectory_events_and_a_json_summary() {
     assert!(f > 0.0 && f < 1.0);
 
     // Parquet by extension; PAR1 magic at both ends.
-    let run = bin()
-        .args(["simulate", "--t-end", "5", "--out"])
-        .arg(&pq)
-        .output()
-        .unwrap();
-    assert!(
-        run.status.success(),
-        "{}",
-        String::from_utf8_lossy(&run.stderr)
-    );
+    run_ok(bin().args(["simulate", "--t-end", "5", "--out"]).arg(&pq));
     let bytes = std::fs::read(&pq).unwrap();
     assert_eq!(&bytes[..4], b"PAR1");
     assert_eq!(&bytes[bytes.len() - 4..], b"PAR1");
@@ -124,16 +121,11 @@ fn config_file_and_flags_combine() {
         "rig_kind = \"block-only\"\nlaw = \"coulomb\"\nmu0 = 1.0\nmud = 0.4\nvb = 0.3\nx0 = [-0.2, 0.3]\nt_end = 20\n",
     )
     .unwrap();
-    let run = bin()
-        .args(["simulate", "--json", "--config"])
-        .arg(&cfg)
-        .args(["--t-end", "30"])
-        .output()
-        .unwrap();
-    assert!(
-        run.status.success(),
-        "{}",
-        String::from_utf8_lossy(&run.stderr)
+    let run = run_ok(
+        bin()
+            .args(["simulate", "--json", "--config"])
+            .arg(&cfg)
+            .args(["--t-end", "30"]),
     );
     let r: serde_json::Value = serde_json::from_slice(&run.stdout).unwrap();
     assert_eq!(r["t_end"], 30.0);
@@ -157,15 +149,7 @@ fn config_file_and_flags_combine() {
 
 #[test]
 fn params_prints_the_rig_in_nondimensional_form() {
-    let run = bin()
-        .args(["params", "--rig", "recordings/rig.toml", "--json"])
-        .output()
-        .unwrap();
-    assert!(
-        run.status.success(),
-        "{}",
-        String::from_utf8_lossy(&run.stderr)
-    );
+    let run = run_ok(bin().args(["params", "--rig", "recordings/rig.toml", "--json"]));
     let r: serde_json::Value = serde_json::from_slice(&run.stdout).unwrap();
     let p = &r["params"];
     assert!((p["alpha1"].as_f64().unwrap() - 1.87).abs() < 1e-12);

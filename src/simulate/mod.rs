@@ -40,6 +40,8 @@ pub use sink::{EventLog, Segment, Sink, Summary, TrajectoryRecorder};
 pub type State = [f64; 4];
 /// The state with the time τ appended: what Hénon's steps integrate.
 type Timed = [f64; 5];
+/// Where a Hénon step landed, (τ, state), and the guard's residual there.
+type Landing = ((f64, State), f64);
 
 /// A phase of motion.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize)]
@@ -445,7 +447,8 @@ impl Simulator {
         // 2. Which guards crossed? Endpoint sign changes, plus dips found by
         //    the cubic Hermite interpolant of g and confirmed on the dense output.
         let mut dense: Option<DenseStep<4>> = None;
-        let mut crossed: [(Guard, f64); 3] = [(Guard::ContactOpens, 1.0); 3];
+        // (guard, g at the step's start, θ by which it is negative)
+        let mut crossed: [(Guard, f64, f64); 3] = [(Guard::ContactOpens, 0.0, 1.0); 3];
         let mut n_crossed = 0;
         for &g in guards {
             let (g0, gd0) = guard_value(&self.model, g, &self.s, &self.f);
@@ -463,7 +466,7 @@ impl Simulator {
                 }
             };
             if let Some(theta_hi) = theta_hi {
-                crossed[n_crossed] = (g, theta_hi);
+                crossed[n_crossed] = (g, g0, theta_hi);
                 n_crossed += 1;
             }
         }
@@ -495,7 +498,7 @@ impl Simulator {
         //    step's start when a single guard crossed by the step's end (the
         //    classic method), otherwise — or when that step fails its error
         //    test — from the dense-output state at the first root.
-        let classic = if n_crossed == 1 && crossed[0].1 == 1.0 {
+        let classic = if n_crossed == 1 && crossed[0].2 == 1.0 {
             self.henon_from_start(crossed[0].0, phase, h)
         } else {
             None
@@ -506,10 +509,7 @@ impl Simulator {
                 let d = self.dense_for(phase, &y1, h, &mut dense);
                 let (guard, theta) = crossed[..n_crossed]
                     .iter()
-                    .map(|&(g, hi)| {
-                        let (g0, _) = guard_value(&self.model, g, &self.s, &self.f);
-                        (g, self.first_root(g, phase, &d, g0, hi))
-                    })
+                    .map(|&(g, g0, hi)| (g, self.first_root(g, phase, &d, g0, hi)))
                     .fold(None, |best: Option<(Guard, f64)>, c| match best {
                         Some(b) if b.1 <= c.1 => Some(b),
                         _ => Some(c),
@@ -538,9 +538,6 @@ impl Simulator {
         self.t = t_event;
         self.phase = to;
         self.f = self.rhs(to, &self.s);
-        if self.settings.fixed_step.is_none() {
-            self.h = self.h.min(self.settings.max_step);
-        }
         let Some(kind) = kind else {
             // A grazing touch that keeps the phase: not an event.
             return Ok(StepOutcome::Continue);
@@ -641,9 +638,9 @@ impl Simulator {
             let mut lo = theta_hi;
             for _ in 0..60 {
                 let mid = 0.5 * lo;
-                if value(mid) > 0.0 {
-                    a = mid;
-                    fa = value(mid);
+                let v = value(mid);
+                if v > 0.0 {
+                    (a, fa) = (mid, v);
                     break;
                 }
                 lo = mid;
@@ -684,49 +681,54 @@ impl Simulator {
     /// Hénon's classic landing from the step's start, when the guard
     /// approaches its surface there; `None` if the step fails its error test
     /// or leaves the trial step's time span.
-    fn henon_from_start(
-        &mut self,
-        guard: Guard,
-        phase: Phase,
-        h: f64,
-    ) -> Option<((f64, State), f64)> {
+    fn henon_from_start(&mut self, guard: Guard, phase: Phase, h: f64) -> Option<Landing> {
         let (g0, gd0) = guard_value(&self.model, guard, &self.s, &self.f);
         if !(g0 > 0.0 && gd0 < 0.0) {
             return None;
         }
-        let (t0, start) = (self.t, self.s);
-        let ((t, y), err) = self.henon_step(guard, phase, (t0, &start), -g0)?;
-        let t_ok = t >= t0 && t <= t0 + h * (1.0 + 1e-9);
-        let fixed = self.settings.fixed_step.is_some();
-        (t_ok && (fixed || err <= 1.0)).then(|| {
-            let r = self.guard_at(guard, phase, &y).0;
-            ((t, y), r)
-        })
+        let start = self.s;
+        let (landed, err) = self.henon_land(guard, phase, (self.t, &start), -g0, h)?;
+        (self.settings.fixed_step.is_some() || err <= 1.0).then_some(landed)
     }
 
     /// Hénon's landing from `start`, a dense-output state next to the
-    /// surface (a step of size −g(start) in g).
+    /// surface (a step of size −g(start) in g, far below the tolerance's
+    /// scale, so its error estimate is not consulted).
     fn henon_from(
         &mut self,
         guard: Guard,
         phase: Phase,
         start: (f64, &State),
         h: f64,
-    ) -> Result<((f64, State), f64), SimError> {
-        let fail = SimError::EventLocation {
-            t: self.t,
-            guard: guard.name(),
-        };
+    ) -> Result<Landing, SimError> {
         let (gs, _) = self.guard_at(guard, phase, start.1);
-        let ((t, y), _err) = self
-            .henon_step(guard, phase, start, -gs)
-            .ok_or(fail.clone())?;
+        match self.henon_land(guard, phase, start, -gs, h) {
+            Some((landed, _err)) => Ok(landed),
+            None => Err(SimError::EventLocation {
+                t: self.t,
+                guard: guard.name(),
+            }),
+        }
+    }
+
+    /// A Hénon step of size `dg` from `start` that must end inside the trial
+    /// step `[t, t + h]`: the landed time and state with the guard's
+    /// residual there, and the step's error norm.
+    fn henon_land(
+        &mut self,
+        guard: Guard,
+        phase: Phase,
+        start: (f64, &State),
+        dg: f64,
+        h: f64,
+    ) -> Option<(Landing, f64)> {
+        let ((t, y), err) = self.henon_step(guard, phase, start, dg)?;
         let t0 = self.t;
         if !(t >= t0 - 1e-12 * h && t <= t0 + h * (1.0 + 1e-9)) {
-            return Err(fail);
+            return None;
         }
-        let r = self.guard_at(guard, phase, &y).0;
-        Ok(((t, y), r))
+        let residual = self.guard_at(guard, phase, &y).0;
+        Some((((t, y), residual), err))
     }
 
     /// One Runge–Kutta step in the independent variable g, of size `dg`, on
