@@ -7,6 +7,7 @@
 //! subcommands do, so that `main.rs` only parses arguments.
 
 pub mod app;
+pub mod condition;
 pub mod model;
 pub mod simulate;
 pub mod table;

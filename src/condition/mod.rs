@@ -1,0 +1,22 @@
+//! Signal conditioning: elliptic (Cauer) filter design at SciPy parity,
+//! second-order-section cascades and zero-phase filtering, despiking, and
+//! differentiation.
+//!
+//! - [`elliptic`]: Jacobi elliptic functions and the analog prototype.
+//! - [`design`]: digital designs of every band type, second-order
+//!   sections, minimum order.
+//! - [`sos`]: running cascades, causal and zero-phase.
+//! - [`hampel`]: running-median despiking.
+//! - [`differentiate`]: the real differentiator and central differences.
+
+pub mod complex;
+pub mod design;
+pub mod differentiate;
+pub mod elliptic;
+pub mod hampel;
+pub mod sos;
+
+pub use complex::Complex;
+pub use design::{Band, Design, DesignError, EllipticSpec, MinimumOrder, OrderSpec};
+pub use elliptic::Zpk;
+pub use sos::{FilterError, PadLen, Sos};
