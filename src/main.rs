@@ -33,6 +33,174 @@ enum Command {
         #[arg(long)]
         json: bool,
     },
+    /// Elliptic (Cauer) filters: design, minimum order, and applying one to
+    /// a column of a table.
+    #[command(subcommand)]
+    Filter(FilterCommand),
+}
+
+#[derive(Subcommand)]
+enum FilterCommand {
+    /// Design a digital elliptic filter (as scipy.signal.ellip, output
+    /// second-order sections).
+    Design {
+        #[command(flatten)]
+        design: DesignArgs,
+        /// Print JSON: {"sos", "gain", "zeros", "poles"}.
+        #[arg(long)]
+        json: bool,
+    },
+    /// The minimum elliptic order for passband/stopband edges (as
+    /// scipy.signal.ellipord).
+    Order {
+        /// Passband edge(s), Hz: F or F1,F2.
+        #[arg(long, value_delimiter = ',', required = true)]
+        passband_hz: Vec<f64>,
+        /// Stopband edge(s), Hz: F or F1,F2.
+        #[arg(long, value_delimiter = ',', required = true)]
+        stopband_hz: Vec<f64>,
+        /// Maximum passband ripple, dB.
+        #[arg(long)]
+        ripple_db: f64,
+        /// Minimum stopband attenuation, dB.
+        #[arg(long)]
+        attenuation_db: f64,
+        #[arg(long)]
+        sample_rate_hz: f64,
+        /// Print JSON: {"order", "band", "natural_hz"}.
+        #[arg(long)]
+        json: bool,
+    },
+    /// Filter (and optionally despike and differentiate) one column of a
+    /// CSV or Parquet table; the new columns are written beside the original.
+    Apply(Box<ApplyArgs>),
+}
+
+#[derive(clap::Args)]
+struct DesignArgs {
+    /// Filter kind (only elliptic).
+    #[arg(long, default_value = "elliptic", value_parser = ["elliptic"])]
+    kind: String,
+    /// Order, 1 to 20.
+    #[arg(long)]
+    order: usize,
+    /// Passband ripple, dB.
+    #[arg(long)]
+    ripple_db: f64,
+    /// Stopband attenuation, dB.
+    #[arg(long)]
+    attenuation_db: f64,
+    /// Edge frequency, Hz: F, or F1,F2 for band filters.
+    #[arg(long, value_delimiter = ',', required = true)]
+    cutoff_hz: Vec<f64>,
+    #[arg(long)]
+    sample_rate_hz: f64,
+    /// lowpass, highpass, bandpass or bandstop.
+    #[arg(long, default_value = "lowpass")]
+    band: String,
+}
+
+impl DesignArgs {
+    fn spec(&self) -> anyhow::Result<frictionlab::condition::EllipticSpec> {
+        Ok(frictionlab::condition::EllipticSpec {
+            order: self.order,
+            ripple_db: self.ripple_db,
+            attenuation_db: self.attenuation_db,
+            cutoff_hz: self.cutoff_hz.clone(),
+            sample_rate_hz: self.sample_rate_hz,
+            band: self.band.parse()?,
+        })
+    }
+}
+
+#[derive(clap::Args)]
+struct ApplyArgs {
+    /// Input table (.csv with a header row, or .parquet).
+    #[arg(long, value_name = "FILE")]
+    input: PathBuf,
+    /// The column to filter.
+    #[arg(long)]
+    column: String,
+    #[command(flatten)]
+    design: DesignArgs,
+    /// Forward–backward (zero-phase) filtering as scipy.signal.sosfiltfilt;
+    /// without it the filter runs causally (sosfilt).
+    #[arg(long)]
+    zero_phase: bool,
+    /// Zero-phase padding: scipy (default), decay (long enough for the
+    /// slowest pole) or a number of samples.
+    #[arg(long, default_value = "scipy", value_parser = app::filter::parse_padlen)]
+    padlen: frictionlab::condition::PadLen,
+    /// Scale the cascade to unit DC gain (an even-order elliptic low-pass
+    /// otherwise sits at −ripple dB at DC).
+    #[arg(long)]
+    unit_dc_gain: bool,
+    /// Hampel despiking before filtering: window length in samples (odd).
+    #[arg(long)]
+    despike_window: Option<usize>,
+    /// Hampel threshold in robust standard deviations.
+    #[arg(long, default_value_t = 4.0)]
+    despike_threshold: f64,
+    /// Differentiate the filtered column: central (zero-phase central
+    /// differences) or real (derivative with a first-order lag).
+    #[arg(long, value_parser = ["central", "real"])]
+    derivative: Option<String>,
+    /// Time constant of the real differentiator, seconds.
+    #[arg(long)]
+    time_constant_s: Option<f64>,
+    /// Discretisation of the real differentiator: bilinear or backward-euler.
+    #[arg(long, default_value = "bilinear", value_parser = ["bilinear", "backward-euler"])]
+    discretisation: String,
+    /// Output table (.csv or .parquet): the input's columns plus the new ones.
+    #[arg(long, value_name = "FILE")]
+    output: PathBuf,
+    /// Print a JSON summary.
+    #[arg(long)]
+    json: bool,
+}
+
+impl ApplyArgs {
+    fn spec(&self) -> anyhow::Result<app::filter::ApplySpec> {
+        use frictionlab::condition::differentiate::Discretisation;
+        let derivative = match self.derivative.as_deref() {
+            None => {
+                if self.time_constant_s.is_some() {
+                    anyhow::bail!("--time-constant-s is for --derivative real");
+                }
+                None
+            }
+            Some("central") => Some(app::filter::Derivative::Central),
+            Some(_) => {
+                let time_constant_s = self
+                    .time_constant_s
+                    .ok_or_else(|| anyhow::anyhow!("--derivative real needs --time-constant-s"))?;
+                let method = if self.discretisation == "bilinear" {
+                    Discretisation::Bilinear
+                } else {
+                    Discretisation::BackwardEuler
+                };
+                Some(app::filter::Derivative::Real {
+                    time_constant_s,
+                    method,
+                })
+            }
+        };
+        let despike = self
+            .despike_window
+            .map(|w| frictionlab::condition::hampel::Hampel::new(w, self.despike_threshold))
+            .transpose()?;
+        Ok(app::filter::ApplySpec {
+            input: self.input.clone(),
+            column: self.column.clone(),
+            filter: self.design.spec()?,
+            zero_phase: self.zero_phase,
+            padlen: self.padlen,
+            unit_dc_gain: self.unit_dc_gain,
+            despike,
+            derivative,
+            output: self.output.clone(),
+        })
+    }
 }
 
 #[derive(clap::Args)]
@@ -161,6 +329,7 @@ fn run(cli: Cli) -> anyhow::Result<()> {
                 }
             }
         }
+        Command::Filter(command) => filter(command)?,
         Command::Params { rig, json } => {
             let report = app::params(&rig)?;
             if json {
@@ -179,6 +348,68 @@ fn run(cli: Cli) -> anyhow::Result<()> {
                 println!("  length   {:.6e} m", s.length_m);
                 println!("  velocity {:.6e} m/s", s.velocity_m_per_s);
                 println!("  force    {:.6} N", s.force_n);
+            }
+        }
+    }
+    Ok(())
+}
+
+fn filter(command: FilterCommand) -> anyhow::Result<()> {
+    match command {
+        FilterCommand::Design { design, json } => {
+            let report = app::filter::design(&design.spec()?)?;
+            if json {
+                println!("{}", serde_json::to_string_pretty(&report)?);
+            } else {
+                print!("{}", report.text());
+            }
+        }
+        FilterCommand::Order {
+            passband_hz,
+            stopband_hz,
+            ripple_db,
+            attenuation_db,
+            sample_rate_hz,
+            json,
+        } => {
+            let spec = frictionlab::condition::OrderSpec {
+                passband_hz,
+                stopband_hz,
+                ripple_db,
+                attenuation_db,
+                sample_rate_hz,
+            };
+            let result = app::filter::order(&spec)?;
+            if json {
+                println!("{}", serde_json::to_string_pretty(&result)?);
+            } else {
+                let natural: Vec<String> =
+                    result.natural_hz.iter().map(|f| format!("{f}")).collect();
+                println!(
+                    "order {} ({}, natural frequency {} Hz)",
+                    result.order,
+                    result.band,
+                    natural.join(",")
+                );
+            }
+        }
+        FilterCommand::Apply(a) => {
+            let spec = a.spec()?;
+            app::filter::check_table_path(&spec.output)?;
+            let report = app::filter::apply(&spec)?;
+            if a.json {
+                println!("{}", serde_json::to_string_pretty(&report)?);
+            } else {
+                println!(
+                    "{}: {} samples, wrote {} ({})",
+                    report.input.display(),
+                    report.samples,
+                    report.output.display(),
+                    report.columns_added.join(", ")
+                );
+                if let Some(n) = report.despiked {
+                    println!("  despiking replaced {n} samples");
+                }
             }
         }
     }

@@ -14,6 +14,23 @@ pub enum TableError {
     Extension { path: PathBuf },
     #[error("{path}: {message}")]
     Write { path: PathBuf, message: String },
+    #[error("{path}: cannot read: {message}")]
+    Read { path: PathBuf, message: String },
+    #[error("{path}: no column `{name}`; the file has {available}")]
+    MissingColumn {
+        path: PathBuf,
+        name: String,
+        available: String,
+    },
+    #[error("{path}: column `{column}`, row {row}: {message}")]
+    Value {
+        path: PathBuf,
+        column: String,
+        row: usize,
+        message: String,
+    },
+    #[error("{path}: column `{name}` already exists; choose another output name")]
+    Exists { path: PathBuf, name: String },
     #[error("table: column `{name}` has {len} rows, expected {expected}")]
     Ragged {
         name: String,
@@ -154,6 +171,100 @@ impl Table {
             .map(|_| ())
             .map_err(|e| e.to_string())
     }
+}
+
+/// Reads a whole CSV (header row, comma separated) or Parquet file.
+///
+/// # Errors
+/// [`TableError`] naming the file.
+pub fn read_frame(path: &Path) -> Result<polars::prelude::DataFrame, TableError> {
+    use polars::prelude::{CsvReadOptions, ParquetReader, SerReader};
+    let err = |e: &dyn std::fmt::Display| TableError::Read {
+        path: path.to_path_buf(),
+        message: e.to_string(),
+    };
+    match Format::of(path)? {
+        Format::Csv => CsvReadOptions::default()
+            .with_has_header(true)
+            .with_infer_schema_length(None)
+            .try_into_reader_with_file_path(Some(path.to_path_buf()))
+            .and_then(|r| r.finish())
+            .map_err(|e| err(&e)),
+        Format::Parquet => {
+            let file = File::open(path).map_err(|e| err(&e))?;
+            ParquetReader::new(file).finish().map_err(|e| err(&e))
+        }
+    }
+}
+
+/// One column of `df` (read from `path`) as finite f64 values.
+///
+/// # Errors
+/// [`TableError::MissingColumn`] listing the columns there are;
+/// [`TableError::Value`] naming the row (1-based, header excluded) of the
+/// first empty, non-numeric or non-finite value.
+pub fn f64_column(
+    df: &polars::prelude::DataFrame,
+    name: &str,
+    path: &Path,
+) -> Result<Vec<f64>, TableError> {
+    use polars::prelude::DataType;
+    let column = df.column(name).map_err(|_| TableError::MissingColumn {
+        path: path.to_path_buf(),
+        name: name.to_string(),
+        available: df
+            .get_column_names()
+            .iter()
+            .map(|n| format!("`{n}`"))
+            .collect::<Vec<_>>()
+            .join(", "),
+    })?;
+    let value_err = |row: usize, message: String| TableError::Value {
+        path: path.to_path_buf(),
+        column: name.to_string(),
+        row: row + 1,
+        message,
+    };
+    let original = column.as_materialized_series();
+    let cast = original
+        .cast(&DataType::Float64)
+        .map_err(|e| value_err(0, e.to_string()))?;
+    let values = cast.f64().map_err(|e| value_err(0, e.to_string()))?;
+    let mut out = Vec::with_capacity(values.len());
+    for (row, v) in values.iter().enumerate() {
+        match v {
+            Some(x) if x.is_finite() => out.push(x),
+            Some(x) => return Err(value_err(row, format!("{x} is not a finite number"))),
+            None => {
+                let raw = original.get(row).map(|a| a.to_string()).unwrap_or_default();
+                let message = if raw == "null" || raw.is_empty() {
+                    "empty field; expected a number".to_string()
+                } else {
+                    format!("{raw} is not a number")
+                };
+                return Err(value_err(row, message));
+            }
+        }
+    }
+    Ok(out)
+}
+
+/// Writes a polars frame to `path` (CSV or Parquet by extension),
+/// atomically.
+///
+/// # Errors
+/// [`TableError`] for an unknown extension or I/O failure.
+pub fn write_frame(path: &Path, df: &mut polars::prelude::DataFrame) -> Result<(), TableError> {
+    use polars::prelude::{CsvWriter, ParquetWriter, SerWriter};
+    let format = Format::of(path)?;
+    write_atomically(path, |file| {
+        let w = BufWriter::new(file);
+        match format {
+            Format::Csv => CsvWriter::new(w).finish(df),
+            Format::Parquet => ParquetWriter::new(w).finish(df).map(|_| ()),
+        }
+        .map_err(|e| e.to_string())
+    })
 }
 
 /// Runs `write` on a temporary file beside `path` and renames it into place

@@ -163,3 +163,208 @@ fn params_prints_the_rig_in_nondimensional_form() {
     assert!(!run.status.success());
     assert!(String::from_utf8_lossy(&run.stderr).contains("no/such/rig.toml"));
 }
+
+fn scipy_fixture(name: &str) -> serde_json::Value {
+    let path = PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+        .join("fixtures/scipy/signal")
+        .join(name);
+    let v: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap();
+    v["data"].clone()
+}
+
+fn design_flags(case: &serde_json::Value) -> Vec<String> {
+    let cutoff: Vec<String> = case["cutoff_hz"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|v| v.as_f64().unwrap().to_string())
+        .collect();
+    vec![
+        "--order".into(),
+        case["order"].to_string(),
+        "--ripple-db".into(),
+        case["ripple_db"].to_string(),
+        "--attenuation-db".into(),
+        case["attenuation_db"].to_string(),
+        "--cutoff-hz".into(),
+        cutoff.join(","),
+        "--sample-rate-hz".into(),
+        case["sample_rate_hz"].to_string(),
+        "--band".into(),
+        case["band"].as_str().unwrap().to_string(),
+    ]
+}
+
+#[test]
+fn filter_design_and_order_print_scipy_values() {
+    let designs = scipy_fixture("designs.json");
+    // A band-stop design of order 7: 14 poles, 7 sections.
+    let case = designs
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|c| c["band"] == "bandstop" && c["order"] == 7)
+        .unwrap();
+    let run = run_ok(
+        bin()
+            .args(["filter", "design", "--kind", "elliptic", "--json"])
+            .args(design_flags(case)),
+    );
+    let got: serde_json::Value = serde_json::from_slice(&run.stdout).unwrap();
+    let rows = |v: &serde_json::Value| -> Vec<f64> {
+        v.as_array()
+            .unwrap()
+            .iter()
+            .flat_map(|r| r.as_array().unwrap().iter().map(|x| x.as_f64().unwrap()))
+            .collect()
+    };
+    let (a, b) = (rows(&got["sos"]), rows(&case["sos"]));
+    assert_eq!(a.len(), 7 * 6);
+    for (x, y) in a.iter().zip(&b) {
+        assert!((x - y).abs() <= 1e-9 * y.abs().max(1.0), "{x} vs {y}");
+    }
+    assert_eq!(got["poles"].as_array().unwrap().len(), 14);
+    assert_eq!(got["zeros"].as_array().unwrap().len(), 14);
+    let k = case["gain"].as_f64().unwrap();
+    assert!((got["gain"].as_f64().unwrap() - k).abs() <= 1e-12 * k);
+
+    let run = run_ok(bin().args([
+        "filter",
+        "order",
+        "--passband-hz",
+        "100,200",
+        "--stopband-hz",
+        "80,230",
+        "--ripple-db",
+        "0.5",
+        "--attenuation-db",
+        "60",
+        "--sample-rate-hz",
+        "1000",
+        "--json",
+    ]));
+    let got: serde_json::Value = serde_json::from_slice(&run.stdout).unwrap();
+    assert_eq!(got["order"], 6, "ellipord gives 6");
+    assert_eq!(got["band"], "bandpass");
+}
+
+#[test]
+fn filter_apply_zero_phase_matches_sosfiltfilt_and_adds_columns() {
+    let data = scipy_fixture("filtfilt.json");
+    let x: Vec<f64> = data["x"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|v| v.as_f64().unwrap())
+        .collect();
+    let case = &data["cases"][0];
+    assert!(case["padlen"].is_null() && case["order"] == 8);
+    let want: Vec<f64> = case["y"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|v| v.as_f64().unwrap())
+        .collect();
+    let dir = scratch("apply");
+    let input = dir.join("in.csv");
+    let mut text = String::from("t,laser\n");
+    for (i, v) in x.iter().enumerate() {
+        text.push_str(&format!("{:?},{v:?}\n", i as f64 * 1e-3));
+    }
+    std::fs::write(&input, text).unwrap();
+    for ext in ["csv", "parquet"] {
+        let output = dir.join(format!("out.{ext}"));
+        run_ok(
+            bin()
+                .args(["filter", "apply", "--column", "laser", "--zero-phase"])
+                .args(["--derivative", "central", "--input"])
+                .arg(&input)
+                .args(design_flags(case))
+                .arg("--output")
+                .arg(&output),
+        );
+        let df = frictionlab::table::read_frame(&output).unwrap();
+        let names: Vec<String> = df
+            .get_column_names()
+            .iter()
+            .map(|n| n.to_string())
+            .collect();
+        assert_eq!(names, ["t", "laser", "laser_filtered", "laser_derivative"]);
+        let y = frictionlab::table::f64_column(&df, "laser_filtered", &output).unwrap();
+        let worst = y
+            .iter()
+            .zip(&want)
+            .map(|(a, b)| (a - b).abs())
+            .fold(0.0, f64::max);
+        assert!(worst < 1e-9, "{ext}: worst {worst:e}");
+        // The derivative column is the central difference of the filtered one.
+        let d = frictionlab::table::f64_column(&df, "laser_derivative", &output).unwrap();
+        let mid = 1000;
+        let expected = (y[mid + 1] - y[mid - 1]) / 2e-3;
+        assert!((d[mid] - expected).abs() < 1e-9 * expected.abs().max(1.0));
+    }
+}
+
+#[test]
+fn filter_apply_names_bad_rows_and_columns_and_writes_nothing() {
+    let dir = scratch("apply-bad");
+    let input = dir.join("in.csv");
+    let mut text = String::from("t,laser\n");
+    for i in 0..200 {
+        let v = if i == 120 {
+            "abc".to_string()
+        } else {
+            format!("{}", (i as f64 * 0.1).sin())
+        };
+        text.push_str(&format!("{},{v}\n", i as f64 * 1e-3));
+    }
+    std::fs::write(&input, text).unwrap();
+    let output = dir.join("out.csv");
+    let flags = [
+        "--order",
+        "4",
+        "--ripple-db",
+        "0.1",
+        "--attenuation-db",
+        "60",
+    ];
+    let base = |column: &str, fs: &str| {
+        let mut c = bin();
+        c.args(["filter", "apply", "--column", column])
+            .args(flags)
+            .args([
+                "--cutoff-hz",
+                "40",
+                &format!("--sample-rate-hz={fs}"),
+                "--input",
+            ])
+            .arg(&input)
+            .arg("--output")
+            .arg(&output);
+        c
+    };
+    let stderr = |mut c: Command| {
+        let run = c.output().unwrap();
+        assert_eq!(run.status.code(), Some(2));
+        String::from_utf8_lossy(&run.stderr).into_owned()
+    };
+    let e = stderr(base("laser", "1000"));
+    assert!(
+        e.contains("in.csv") && e.contains("`laser`") && e.contains("row 121"),
+        "{e}"
+    );
+    let e = stderr(base("force", "1000"));
+    assert!(
+        e.contains("no column `force`") && e.contains("`t`, `laser`"),
+        "{e}"
+    );
+    let e = stderr(base("t", "-5"));
+    assert!(e.contains("`sample_rate_hz`"), "{e}");
+    assert!(!output.exists());
+    assert_eq!(
+        std::fs::read_dir(&dir).unwrap().count(),
+        1,
+        "no temporary file left"
+    );
+}

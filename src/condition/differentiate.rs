@@ -16,6 +16,18 @@
 //! [`central_difference`] is the zero-phase alternative for offline use:
 //! second-order central differences, second-order one-sided at the ends.
 //!
+//! # Which one identification uses
+//!
+//! Offline identification (`rig.toml`'s default `differentiator = { kind =
+//! "central" }`) differentiates the *zero-phase-filtered* signal by central
+//! differences. The elliptic filter already removes the noise above its
+//! cutoff, so nothing is left for a lag to suppress, and the result has no
+//! delay. The real differentiator, being causal, delays the velocity by
+//! about T (its phase at ω is −atan(ωT)): plotted against the undelayed
+//! force, that delay draws a loop in F(v) — false hysteresis that the
+//! friction fit would take for physics. It remains the choice for causal
+//! (on-line) use and for comparing with set-ups that used it.
+//!
 //! # Initial condition
 //!
 //! The real differentiator starts at rest: x\[−1\] = x\[0\] and y\[−1\] = 0.

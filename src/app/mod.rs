@@ -17,6 +17,8 @@ use crate::simulate::{
 };
 use crate::table::{Column, Table, TableError};
 
+pub mod filter;
+
 /// Errors of the subcommands.
 #[derive(Debug, thiserror::Error)]
 pub enum AppError {
@@ -28,6 +30,8 @@ pub enum AppError {
     Rig(#[from] crate::model::rig::RigError),
     #[error(transparent)]
     Table(#[from] TableError),
+    #[error(transparent)]
+    Design(#[from] crate::condition::DesignError),
     #[error("{origin}: {message}")]
     Spec { origin: String, message: String },
 }
