@@ -6,6 +6,7 @@
 //! sinks); [`table`] writes result tables; [`app`] holds what the CLI
 //! subcommands do, so that `main.rs` only parses arguments.
 
+pub mod acquire;
 pub mod app;
 pub mod condition;
 pub mod model;

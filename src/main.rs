@@ -33,10 +33,215 @@ enum Command {
         #[arg(long)]
         json: bool,
     },
+    /// What a recording holds: format, segments, and per channel its name,
+    /// unit, samples, rate, first value, min and max.
+    Inspect {
+        /// A recording: .lvm, .tdms, .csv or .parquet.
+        file: PathBuf,
+        #[command(flatten)]
+        read: ReadArgs,
+        /// Print JSON.
+        #[arg(long)]
+        json: bool,
+    },
+    /// The virtual rig: simulate the physical rig of a rig.toml and write
+    /// what its sensors would record (noise, hum, drift, ADC), with the truth
+    /// beside it (FILE.truth.json).
+    Emulate(Box<EmulateArgs>),
+    /// Calibrate a recording: volts to metres and radians (t, x, phi, y).
+    Calibrate {
+        /// A recording: .lvm, .tdms, .csv or .parquet.
+        recording: PathBuf,
+        #[arg(long)]
+        rig: PathBuf,
+        /// Take the offsets from the mean of the first SECONDS (the rig at
+        /// rest) instead of the rig file's offset_volts.
+        #[arg(long, value_name = "SECONDS")]
+        tare: Option<f64>,
+        #[command(flatten)]
+        read: ReadArgs,
+        /// Output table (.csv or .parquet).
+        #[arg(long)]
+        out: PathBuf,
+        /// Print a JSON summary.
+        #[arg(long)]
+        json: bool,
+    },
     /// Elliptic (Cauer) filters: design, minimum order, and applying one to
     /// a column of a table.
     #[command(subcommand)]
     Filter(FilterCommand),
+}
+
+/// How to read recordings that do not carry their own sampling.
+#[derive(clap::Args)]
+struct ReadArgs {
+    /// Sample rate for tables without a time column (and TDMS channels
+    /// without wf_increment).
+    #[arg(long)]
+    sample_rate_hz: Option<f64>,
+    /// The time column of a CSV/Parquet recording (default t, time or time_s).
+    #[arg(long)]
+    time_column: Option<String>,
+}
+
+impl ReadArgs {
+    fn options(&self) -> frictionlab::acquire::ReadOptions {
+        frictionlab::acquire::ReadOptions {
+            sample_rate_hz: self.sample_rate_hz,
+            time_column: self.time_column.clone(),
+        }
+    }
+}
+
+#[derive(clap::Args)]
+struct EmulateArgs {
+    /// The rig description (rig.toml).
+    #[arg(long)]
+    rig: PathBuf,
+    /// Friction law: measured (the paper's identified T+/T− branches,
+    /// default), mu1, mu2 or coulomb.
+    #[arg(long, default_value = "measured", value_parser = ["measured", "mu1", "mu2", "coulomb"])]
+    law: String,
+    /// Law parameter for mu1/mu2 (gamma1, gamma2, mud), NAME=VALUE.
+    #[arg(long = "param", value_name = "NAME=VALUE")]
+    params: Vec<String>,
+    /// Recorded duration, seconds.
+    #[arg(long)]
+    duration: f64,
+    #[arg(long)]
+    sample_rate_hz: f64,
+    /// Seed of the noise generator.
+    #[arg(long, default_value_t = 1)]
+    seed: u64,
+    /// Simulated before recording starts, seconds.
+    #[arg(long, default_value_t = 0.0)]
+    settle: f64,
+    /// Recorded at rest before the belt starts, seconds (for --tare).
+    #[arg(long, default_value_t = 0.0)]
+    rest: f64,
+    /// Override the rig's belt speed, m/s (signed).
+    #[arg(long, allow_negative_numbers = true)]
+    belt_speed_m_per_s: Option<f64>,
+    /// White noise, V rms.
+    #[arg(long, default_value_t = 1e-3)]
+    noise_volts: f64,
+    /// Mains hum amplitude, V.
+    #[arg(long, default_value_t = 5e-4)]
+    hum_volts: f64,
+    #[arg(long, default_value_t = 50.0)]
+    hum_hz: f64,
+    /// Sensor drift, V/s.
+    #[arg(long, default_value_t = 2e-5, allow_negative_numbers = true)]
+    drift_volts_per_s: f64,
+    /// ADC resolution in bits (0: no quantisation).
+    #[arg(long, default_value_t = 16)]
+    adc_bits: u32,
+    /// ADC input range, V: LO,HI.
+    #[arg(
+        long,
+        value_delimiter = ',',
+        default_value = "-10,10",
+        allow_negative_numbers = true
+    )]
+    adc_range_volts: Vec<f64>,
+    /// Output: .lvm, .tdms, .csv or .parquet.
+    #[arg(long)]
+    out: PathBuf,
+    /// Print a JSON summary.
+    #[arg(long)]
+    json: bool,
+}
+
+impl EmulateArgs {
+    fn spec(&self) -> anyhow::Result<frictionlab::acquire::emulate::EmulateSpec> {
+        use frictionlab::acquire::emulate::{EmulateSpec, EmulatedLaw, SensorModel};
+        let rig = frictionlab::model::rig::RigFile::read(&self.rig)?;
+        let law = if self.law == "measured" {
+            if !self.params.is_empty() {
+                anyhow::bail!("--param is for --law mu1|mu2|coulomb");
+            }
+            EmulatedLaw::paper()
+        } else {
+            let (mut gamma1, mut gamma2, mut mud) = (0.0, 0.0, 0.0);
+            for p in &self.params {
+                let (name, value) = p
+                    .split_once('=')
+                    .ok_or_else(|| anyhow::anyhow!("--param {p}: expected NAME=VALUE"))?;
+                let value: f64 = value
+                    .trim()
+                    .parse()
+                    .map_err(|_| anyhow::anyhow!("--param {p}: `{value}` is not a number"))?;
+                match name.trim() {
+                    "gamma1" => gamma1 = value,
+                    "gamma2" => gamma2 = value,
+                    "mud" => mud = value,
+                    other => anyhow::bail!("--param {other}: expected gamma1, gamma2 or mud"),
+                }
+            }
+            EmulatedLaw::Coefficient {
+                law: self.law.clone(),
+                gamma1,
+                gamma2,
+                mud,
+            }
+        };
+        let [lo, hi] = self.adc_range_volts[..] else {
+            anyhow::bail!("--adc-range-volts: expected LO,HI");
+        };
+        Ok(EmulateSpec {
+            rig,
+            rig_path: self.rig.clone(),
+            law,
+            duration_s: self.duration,
+            sample_rate_hz: self.sample_rate_hz,
+            settle_s: self.settle,
+            rest_s: self.rest,
+            seed: self.seed,
+            sensor: SensorModel {
+                noise_volts: self.noise_volts,
+                hum_volts: self.hum_volts,
+                hum_hz: self.hum_hz,
+                drift_volts_per_s: self.drift_volts_per_s,
+                adc_bits: (self.adc_bits > 0).then_some(self.adc_bits),
+                adc_range_volts: [lo, hi],
+            },
+            belt_speed_m_per_s: self.belt_speed_m_per_s,
+        })
+    }
+}
+
+/// A progress bar on stderr for reading `path`, when stderr is a terminal.
+fn progress_bar(path: &std::path::Path) -> Option<indicatif::ProgressBar> {
+    use std::io::IsTerminal;
+    if !std::io::stderr().is_terminal() {
+        return None;
+    }
+    let size = std::fs::metadata(path).ok()?.len();
+    let bar = indicatif::ProgressBar::new(size);
+    bar.set_style(
+        indicatif::ProgressStyle::with_template("{msg} [{bar:40}] {bytes}/{total_bytes} ({eta})")
+            .ok()?
+            .progress_chars("=> "),
+    );
+    bar.set_message(format!("reading {}", path.display()));
+    Some(bar)
+}
+
+/// Runs `f` with a progress callback feeding a bar (if any).
+fn with_progress<T>(
+    path: &std::path::Path,
+    f: impl FnOnce(Option<frictionlab::acquire::Progress>) -> T,
+) -> T {
+    match progress_bar(path) {
+        None => f(None),
+        Some(bar) => {
+            let mut update = |bytes: u64| bar.set_position(bytes);
+            let out = f(Some(&mut update));
+            bar.finish_and_clear();
+            out
+        }
+    }
 }
 
 #[derive(Subcommand)]
@@ -330,6 +535,69 @@ fn run(cli: Cli) -> anyhow::Result<()> {
             }
         }
         Command::Filter(command) => filter(command)?,
+        Command::Inspect { file, read, json } => {
+            let report =
+                with_progress(&file, |p| app::acquire::inspect(&file, &read.options(), p))?;
+            if json {
+                println!("{}", serde_json::to_string_pretty(&report)?);
+            } else {
+                print!("{}", report.text());
+            }
+        }
+        Command::Emulate(a) => {
+            let spec = a.spec()?;
+            let report = app::acquire::emulate(&spec, &a.out)?;
+            if a.json {
+                println!("{}", serde_json::to_string_pretty(&report)?);
+            } else {
+                println!(
+                    "wrote {} ({} samples of {}) and {}",
+                    report.recording.display(),
+                    report.samples,
+                    report.channels.join(", "),
+                    report.truth.display()
+                );
+                let events: Vec<String> = report
+                    .events
+                    .iter()
+                    .map(|(k, n)| format!("{k} {n}"))
+                    .collect();
+                println!(
+                    "  events: {}; stick fraction {:.3}",
+                    events.join(", "),
+                    report.stick_fraction
+                );
+            }
+        }
+        Command::Calibrate {
+            recording,
+            rig,
+            tare,
+            read,
+            out,
+            json,
+        } => {
+            let report = with_progress(&recording, |p| {
+                app::acquire::calibrate(&recording, &rig, tare, &read.options(), &out, p)
+            })?;
+            if json {
+                println!("{}", serde_json::to_string_pretty(&report)?);
+            } else {
+                println!(
+                    "{}: {} samples at {} Hz -> {}",
+                    report.recording.display(),
+                    report.samples,
+                    report.sample_rate_hz,
+                    report.output.display()
+                );
+                for r in &report.out_of_range {
+                    eprintln!(
+                        "warning: {} channel `{}`: {} readings below and {} above its range [{}, {}] V, first at {} s",
+                        r.channel, r.column, r.below, r.above, r.range_volts[0], r.range_volts[1], r.first_time_s
+                    );
+                }
+            }
+        }
         Command::Params { rig, json } => {
             let report = app::params(&rig)?;
             if json {

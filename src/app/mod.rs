@@ -17,6 +17,7 @@ use crate::simulate::{
 };
 use crate::table::{Column, Table, TableError};
 
+pub mod acquire;
 pub mod filter;
 
 /// Errors of the subcommands.
@@ -32,6 +33,8 @@ pub enum AppError {
     Table(#[from] TableError),
     #[error(transparent)]
     Design(#[from] crate::condition::DesignError),
+    #[error(transparent)]
+    Acquire(crate::acquire::AcquireError),
     #[error("{origin}: {message}")]
     Spec { origin: String, message: String },
 }
