@@ -368,3 +368,85 @@ fn filter_apply_names_bad_rows_and_columns_and_writes_nothing() {
         "no temporary file left"
     );
 }
+
+#[test]
+fn emulate_inspect_and_calibrate_end_to_end() {
+    let dir = scratch("emulate");
+    let rig = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("recordings/rig.toml");
+    let out = dir.join("rec.csv");
+    let run = run_ok(
+        bin()
+            .args([
+                "emulate",
+                "--duration",
+                "3",
+                "--sample-rate-hz",
+                "500",
+                "--seed",
+                "9",
+                "--rest",
+                "0.5",
+                "--json",
+            ])
+            .arg("--rig")
+            .arg(&rig)
+            .arg("--out")
+            .arg(&out),
+    );
+    let report: serde_json::Value = serde_json::from_slice(&run.stdout).unwrap();
+    assert_eq!(report["samples"], 1501);
+    let truth: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("rec.csv.truth.json")).unwrap())
+            .unwrap();
+    assert_eq!(truth["schema"], "frictionlab.emulate-truth.v1");
+    assert_eq!(truth["seed"], 9);
+    assert_eq!(truth["law"]["kind"], "measured");
+    assert_eq!(truth["law"]["positive"]["form"], "linear");
+
+    let run = run_ok(bin().arg("inspect").arg(&out).arg("--json"));
+    let info: serde_json::Value = serde_json::from_slice(&run.stdout).unwrap();
+    assert_eq!(info["format"], "csv");
+    let names: Vec<&str> = info["channels"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|c| c["name"].as_str().unwrap())
+        .collect();
+    assert_eq!(names, ["Laser", "Hall"]);
+    assert_eq!(info["channels"][0]["samples"], 1501);
+    assert!((info["channels"][0]["sample_rate_hz"].as_f64().unwrap() - 500.0).abs() < 1e-9);
+
+    let cal = dir.join("cal.parquet");
+    let run = run_ok(
+        bin()
+            .arg("calibrate")
+            .arg(&out)
+            .arg("--rig")
+            .arg(&rig)
+            .args(["--tare", "0.5", "--json", "--out"])
+            .arg(&cal),
+    );
+    let report: serde_json::Value = serde_json::from_slice(&run.stdout).unwrap();
+    assert!((report["displacement_offset_volts"].as_f64().unwrap() - 5.0).abs() < 1e-3);
+    let df = frictionlab::table::read_frame(&cal).unwrap();
+    let cols: Vec<String> = df
+        .get_column_names()
+        .iter()
+        .map(|c| c.to_string())
+        .collect();
+    assert_eq!(cols, ["t", "x", "phi", "y"]);
+
+    // Bad settings: a named error and no files.
+    let bad = dir.join("bad.csv");
+    let run = bin()
+        .args(["emulate", "--duration", "3", "--sample-rate-hz=-5"])
+        .arg("--rig")
+        .arg(&rig)
+        .arg("--out")
+        .arg(&bad)
+        .output()
+        .unwrap();
+    assert_eq!(run.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&run.stderr).contains("`sample_rate_hz`"));
+    assert!(!bad.exists() && !dir.join("bad.csv.truth.json").exists());
+}
