@@ -9,6 +9,7 @@
 pub mod acquire;
 pub mod app;
 pub mod condition;
+pub mod identify;
 pub mod model;
 pub mod simulate;
 pub mod table;

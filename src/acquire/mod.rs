@@ -3,6 +3,8 @@
 //! virtual rig that writes realistic recordings with known truth.
 //!
 //! - [`recording`]: the [`Recording`] type and [`AcquireError`].
+//! - [`lvm`]: LabVIEW measurement files (text), read streaming and written.
+//! - [`tdms`]: NI TDMS files (binary), read streaming and written.
 //! - [`table`]: CSV and Parquet recordings (a time column or a given rate).
 //! - [`calibrate`]: volts → physical units with the rig's channels, range
 //!   checks, tare.
@@ -10,8 +12,10 @@
 
 pub mod calibrate;
 pub mod emulate;
+pub mod lvm;
 pub mod recording;
 pub mod table;
+pub mod tdms;
 
 use std::path::Path;
 
@@ -49,12 +53,13 @@ pub fn read(
     }
     match SourceFormat::of(path) {
         Some(SourceFormat::Csv | SourceFormat::Parquet) => table::read_table(path, options),
-        _ => {
-            let _ = progress;
-            Err(AcquireError::file(
-                path,
-                "unsupported extension; expected .lvm, .tdms, .csv or .parquet",
-            ))
+        Some(SourceFormat::Lvm) => lvm::read_lvm(path, progress),
+        Some(SourceFormat::Tdms) => {
+            tdms::read_tdms(path, options.sample_rate_hz.map(|fs| 1.0 / fs), progress)
         }
+        None => Err(AcquireError::file(
+            path,
+            "unsupported extension; expected .lvm, .tdms, .csv or .parquet",
+        )),
     }
 }

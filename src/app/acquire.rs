@@ -141,7 +141,18 @@ pub fn write_recording(path: &Path, rec: &Recording) -> Result<(), AppError> {
             }
             Ok(table.write(path)?)
         }
-        _ => Err(spec_error(
+        Some(format @ (SourceFormat::Lvm | SourceFormat::Tdms)) => {
+            write_atomically(path, |file| {
+                let w = std::io::BufWriter::new(file);
+                match format {
+                    SourceFormat::Lvm => acquire::lvm::write_lvm(w, rec),
+                    _ => acquire::tdms::write_tdms(w, rec),
+                }
+                .map_err(|e| e.to_string())
+            })?;
+            Ok(())
+        }
+        None => Err(spec_error(
             &path.display().to_string(),
             "unsupported extension; expected .lvm, .tdms, .csv or .parquet",
         )),

@@ -1,0 +1,15 @@
+//! Friction identification (the seed's Sec. 4.2): conditioned states, the
+//! friction and normal forces back-solved from the equations of motion,
+//! stick/slip segmentation, and fits of the friction–velocity branches.
+//!
+//! - [`chain`]: conditioning and back-solving.
+//! - [`segment`]: stick/slip classification, period, breakaway forces.
+//! - [`fit`]: least-squares fits of the branch forms, standard errors.
+//! - [`model_file`]: the fitted model file and its provenance.
+//! - [`sha256`]: input hashes for provenance.
+
+pub mod chain;
+//TMP pub mod fit;
+//TMP pub mod model_file;
+pub mod segment;
+//TMP pub mod sha256;

@@ -1,0 +1,323 @@
+//! Stick/slip classification of a conditioned recording: a velocity
+//! threshold derived from the noise floor, minimum durations, the
+//! intervals, the stick-slip period and the static force at each
+//! breakaway.
+
+use serde::Serialize;
+
+/// The motion phase of one sample.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+pub enum Motion {
+    #[serde(rename = "stick")]
+    Stick,
+    /// Slip with v_rel > 0 (the belt faster than the block): branch T+.
+    #[serde(rename = "slip+")]
+    SlipPositive,
+    /// Slip with v_rel < 0: branch T−.
+    #[serde(rename = "slip-")]
+    SlipNegative,
+}
+
+impl Motion {
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Motion::Stick => "stick",
+            Motion::SlipPositive => "slip+",
+            Motion::SlipNegative => "slip-",
+        }
+    }
+
+    pub fn parse(s: &str) -> Option<Motion> {
+        match s {
+            "stick" => Some(Motion::Stick),
+            "slip+" => Some(Motion::SlipPositive),
+            "slip-" => Some(Motion::SlipNegative),
+            _ => None,
+        }
+    }
+
+    fn of(v_rel: f64, threshold: f64) -> Motion {
+        if v_rel.abs() <= threshold {
+            Motion::Stick
+        } else if v_rel > 0.0 {
+            Motion::SlipPositive
+        } else {
+            Motion::SlipNegative
+        }
+    }
+}
+
+/// A run of samples in one phase, `start..end` (sample indices).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct Interval {
+    pub motion: Motion,
+    pub start: usize,
+    pub end: usize,
+    pub start_s: f64,
+    pub duration_s: f64,
+}
+
+/// How samples are classified.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct SegmentSettings {
+    /// |v_rel| at or below which a sample sticks, m/s; derived from the
+    /// noise floor when `None`.
+    pub threshold_m_per_s: Option<f64>,
+    /// Shorter stick runs are slip, shorter slip runs stick, s.
+    pub min_stick_s: f64,
+    pub min_slip_s: f64,
+}
+
+impl Default for SegmentSettings {
+    fn default() -> SegmentSettings {
+        SegmentSettings {
+            threshold_m_per_s: None,
+            min_stick_s: 0.005,
+            min_slip_s: 0.005,
+        }
+    }
+}
+
+/// The classification and what it says about the motion.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Segmentation {
+    #[serde(skip)]
+    pub motion: Vec<Motion>,
+    pub threshold_m_per_s: f64,
+    /// Robust standard deviation of v_rel while sticking, m/s.
+    pub noise_floor_m_per_s: f64,
+    #[serde(skip)]
+    pub intervals: Vec<Interval>,
+    pub stick_fraction: f64,
+    /// Stick→slip transitions.
+    pub slip_events: usize,
+    /// Mean and standard deviation of the time between breakaways, s.
+    pub period_s: Option<f64>,
+    pub period_std_s: Option<f64>,
+    /// The friction force at the end of each stick interval followed by
+    /// slip, by the direction of that slip.
+    pub breakaway_positive: Vec<f64>,
+    pub breakaway_negative: Vec<f64>,
+}
+
+fn median(mut v: Vec<f64>) -> f64 {
+    if v.is_empty() {
+        return f64::NAN;
+    }
+    let mid = v.len() / 2;
+    let (_, m, _) = v.select_nth_unstable_by(mid, |a, b| a.total_cmp(b));
+    *m
+}
+
+/// The noise floor of v_rel: the robust standard deviation (1.4826·MAD)
+/// of the samples within a quarter of the belt speed of sticking.
+pub fn noise_floor(v_rel: &[f64], belt: f64) -> f64 {
+    let near: Vec<f64> = v_rel
+        .iter()
+        .copied()
+        .filter(|v| v.abs() < 0.25 * belt.abs())
+        .collect();
+    if near.len() < 20 {
+        return f64::NAN;
+    }
+    let m = median(near.clone());
+    1.4826 * median(near.iter().map(|v| (v - m).abs()).collect())
+}
+
+fn runs(motion: &[Motion]) -> Vec<(Motion, usize, usize)> {
+    let mut out: Vec<(Motion, usize, usize)> = Vec::new();
+    for (i, &m) in motion.iter().enumerate() {
+        match out.last_mut() {
+            Some(last) if last.0 == m => last.2 = i + 1,
+            _ => out.push((m, i, i + 1)),
+        }
+    }
+    out
+}
+
+/// Classifies each sample of `v_rel` (m/s, spacing `dt_s`) as stick or
+/// slip, with the belt speed `belt` for the noise-floor estimate, and
+/// collects intervals, period and breakaway forces from `friction`.
+pub fn segment(
+    v_rel: &[f64],
+    friction: &[f64],
+    t0_s: f64,
+    dt_s: f64,
+    belt: f64,
+    settings: &SegmentSettings,
+) -> Segmentation {
+    let floor = noise_floor(v_rel, belt);
+    // Five robust standard deviations, but never below 0.2 % or above 25 %
+    // of the belt speed.
+    let threshold = settings.threshold_m_per_s.unwrap_or_else(|| {
+        let derived = if floor.is_finite() {
+            5.0 * floor
+        } else {
+            0.05 * belt.abs()
+        };
+        derived.clamp(0.002 * belt.abs(), 0.25 * belt.abs())
+    });
+    let mut motion: Vec<Motion> = v_rel.iter().map(|&v| Motion::of(v, threshold)).collect();
+    let min_stick = (settings.min_stick_s / dt_s).round() as usize;
+    let min_slip = (settings.min_slip_s / dt_s).round() as usize;
+    // Short stick runs inside slip are slip (a velocity zero crossing, not
+    // sticking); then short slip runs are stick (noise excursions).
+    for (m, start, end) in runs(&motion) {
+        if m == Motion::Stick && end - start < min_stick && start > 0 && end < motion.len() {
+            for i in start..end {
+                motion[i] = if v_rel[i] >= 0.0 {
+                    Motion::SlipPositive
+                } else {
+                    Motion::SlipNegative
+                };
+            }
+        }
+    }
+    for (m, start, end) in runs(&motion) {
+        if m != Motion::Stick && end - start < min_slip && start > 0 && end < motion.len() {
+            for x in &mut motion[start..end] {
+                *x = Motion::Stick;
+            }
+        }
+    }
+    let runs = runs(&motion);
+    let intervals: Vec<Interval> = runs
+        .iter()
+        .map(|&(motion, start, end)| Interval {
+            motion,
+            start,
+            end,
+            start_s: t0_s + start as f64 * dt_s,
+            duration_s: (end - start) as f64 * dt_s,
+        })
+        .collect();
+    let mut breakaway_times = Vec::new();
+    let (mut positive, mut negative) = (Vec::new(), Vec::new());
+    for pair in runs.windows(2) {
+        let ((m0, s0, e0), (m1, _, _)) = (pair[0], pair[1]);
+        // A stick interval that starts after the recording does (so that
+        // it is a whole interval) and ends in slip.
+        if m0 == Motion::Stick && m1 != Motion::Stick && s0 > 0 {
+            breakaway_times.push(t0_s + e0 as f64 * dt_s);
+            let f = friction[e0 - 1];
+            if m1 == Motion::SlipPositive {
+                positive.push(f);
+            } else {
+                negative.push(f);
+            }
+        }
+    }
+    let slip_events = runs
+        .windows(2)
+        .filter(|p| p[0].0 == Motion::Stick && p[1].0 != Motion::Stick)
+        .count();
+    let gaps: Vec<f64> = breakaway_times.windows(2).map(|w| w[1] - w[0]).collect();
+    let (period_s, period_std_s) = if gaps.is_empty() {
+        (None, None)
+    } else {
+        let mean = gaps.iter().sum::<f64>() / gaps.len() as f64;
+        let var = gaps.iter().map(|g| (g - mean).powi(2)).sum::<f64>()
+            / gaps.len().max(2).saturating_sub(1) as f64;
+        (Some(mean), Some(var.sqrt()))
+    };
+    let stick = motion.iter().filter(|&&m| m == Motion::Stick).count();
+    Segmentation {
+        stick_fraction: stick as f64 / motion.len().max(1) as f64,
+        motion,
+        threshold_m_per_s: threshold,
+        noise_floor_m_per_s: floor,
+        intervals,
+        slip_events,
+        period_s,
+        period_std_s,
+        breakaway_positive: positive,
+        breakaway_negative: negative,
+    }
+}
+
+/// Samples of slip in direction `which` at least `guard` samples away from
+/// any stick/slip boundary: the filter smears transitions over about that
+/// many samples, and the force there is neither static nor kinetic.
+pub fn slip_samples(motion: &[Motion], which: Motion, guard: usize) -> Vec<usize> {
+    let mut out = Vec::new();
+    for (m, start, end) in runs(motion) {
+        if m != which {
+            continue;
+        }
+        let lo = if start == 0 { 0 } else { start + guard };
+        let hi = if end == motion.len() {
+            end
+        } else {
+            end.saturating_sub(guard)
+        };
+        out.extend(lo..hi.max(lo));
+    }
+    out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_square_wave_of_velocity_segments_exactly() {
+        // 1 kHz, belt 0.03 m/s: 100 ms stick (v_rel = 0 ± tiny noise), 50 ms
+        // slip+ (v_rel = 0.05), repeated 10 times.
+        let mut v_rel = Vec::new();
+        let mut friction = Vec::new();
+        for c in 0..10 {
+            for i in 0..100 {
+                v_rel.push(1e-5 * (((c * 100 + i) * 7919 % 13) as f64 - 6.0));
+                friction.push(i as f64 * 0.01);
+            }
+            for _ in 0..50 {
+                v_rel.push(0.05);
+                friction.push(-1.0);
+            }
+        }
+        let s = segment(
+            &v_rel,
+            &friction,
+            0.0,
+            1e-3,
+            0.03,
+            &SegmentSettings::default(),
+        );
+        assert_eq!(s.slip_events, 10);
+        // Breakaways at 0.1, 0.25, …: the first stick starts at sample 0 and
+        // is not a whole interval, so 9 breakaways, period 0.15 s exactly.
+        assert_eq!(s.breakaway_positive.len(), 9);
+        assert!((s.period_s.unwrap() - 0.15).abs() < 1e-12);
+        assert!(s.period_std_s.unwrap() < 1e-12);
+        assert!(s
+            .breakaway_positive
+            .iter()
+            .all(|&f| (f - 0.99).abs() < 1e-12));
+        assert!((s.stick_fraction - 1000.0 / 1500.0).abs() < 1e-12);
+        assert!(s.threshold_m_per_s < 0.01 && s.threshold_m_per_s >= 6e-5);
+        let used = slip_samples(&s.motion, Motion::SlipPositive, 5);
+        assert_eq!(used.len(), 10 * 50 - 9 * 10 - 5);
+    }
+
+    #[test]
+    fn short_runs_are_merged() {
+        // A 2-sample slip blip inside stick and a 2-sample stick blip inside
+        // slip, with 5 ms minimum durations at 1 kHz.
+        let mut v_rel = vec![0.0; 100];
+        v_rel.extend(vec![0.05; 100]);
+        v_rel[40] = 0.05;
+        v_rel[41] = 0.05;
+        v_rel[150] = 0.0;
+        v_rel[151] = 0.0;
+        let s = segment(
+            &v_rel,
+            &vec![0.0; 200],
+            0.0,
+            1e-3,
+            0.03,
+            &SegmentSettings::default(),
+        );
+        assert_eq!(s.intervals.len(), 2, "{:?}", s.intervals);
+        assert_eq!(s.intervals[0].end, 100);
+    }
+}
