@@ -67,10 +67,137 @@ enum Command {
         #[arg(long)]
         json: bool,
     },
+    /// Condition a recording and back-solve the friction and normal forces:
+    /// writes t,x,v,a,y,vy,ay,friction,normal,v_rel,phase.
+    Ingest {
+        /// A recording: .lvm, .tdms, .csv or .parquet.
+        recording: PathBuf,
+        #[command(flatten)]
+        identify: IdentifyArgs,
+        /// Output table (.csv or .parquet).
+        #[arg(long)]
+        out: PathBuf,
+    },
+    /// Fit the friction branches to a states table written by `ingest`.
+    Fit {
+        /// The states table (.csv or .parquet).
+        states: PathBuf,
+        #[command(flatten)]
+        identify: IdentifyArgs,
+        /// The model file to write (models/NAME.json).
+        #[arg(long)]
+        out: PathBuf,
+    },
+    /// Ingest and fit in one go: one or more recordings of one rig (for
+    /// example at several belt speeds) into one friction model.
+    Identify {
+        /// Recordings: .lvm, .tdms, .csv or .parquet.
+        #[arg(required = true)]
+        recordings: Vec<PathBuf>,
+        #[command(flatten)]
+        identify: IdentifyArgs,
+        /// The model file to write (models/NAME.json).
+        #[arg(long)]
+        out: PathBuf,
+    },
     /// Elliptic (Cauer) filters: design, minimum order, and applying one to
     /// a column of a table.
     #[command(subcommand)]
     Filter(FilterCommand),
+}
+
+/// Settings of ingest, fit and identify.
+#[derive(clap::Args)]
+struct IdentifyArgs {
+    /// The rig description (rig.toml).
+    #[arg(long)]
+    rig: PathBuf,
+    /// Take sensor offsets from the first SECONDS (rig at rest).
+    #[arg(long, value_name = "SECONDS")]
+    tare: Option<f64>,
+    /// Form of the positive branch: linear, double-exponential,
+    /// negative-slope, stribeck or coulomb-viscous.
+    #[arg(long, default_value = "linear")]
+    positive: String,
+    /// Form of the negative branch.
+    #[arg(long, default_value = "double-exponential")]
+    negative: String,
+    /// Fit the normalised coefficient F/N instead of the force.
+    #[arg(long)]
+    coefficient: bool,
+    /// Slip samples skipped next to each stick/slip boundary (default: half
+    /// a period of the filter cutoff).
+    #[arg(long)]
+    guard_samples: Option<usize>,
+    /// |v_rel| below which a sample sticks, m/s (default: 5 robust standard
+    /// deviations of the noise floor).
+    #[arg(long)]
+    stick_threshold_m_per_s: Option<f64>,
+    /// Belt speed of the recordings, m/s (signed): one for all, or one per
+    /// recording in order (repeat the flag); default the rig file's.
+    #[arg(long = "belt-speed-m-per-s", allow_negative_numbers = true)]
+    belt_speeds: Vec<f64>,
+    #[command(flatten)]
+    read: ReadArgs,
+    /// Print the result as JSON.
+    #[arg(long)]
+    json: bool,
+}
+
+impl IdentifyArgs {
+    fn settings(&self) -> app::identify::IdentifySettings {
+        app::identify::IdentifySettings {
+            tare_s: self.tare,
+            positive: self.positive.clone(),
+            negative: self.negative.clone(),
+            normalise: self.coefficient,
+            guard_samples: self.guard_samples,
+            stick_threshold_m_per_s: self.stick_threshold_m_per_s,
+            belt_speeds_m_per_s: self.belt_speeds.clone(),
+            read: self.read.options(),
+        }
+    }
+}
+
+fn print_model(
+    model: &frictionlab::identify::model_file::ModelFile,
+    out: &std::path::Path,
+    json: bool,
+) -> anyhow::Result<()> {
+    if json {
+        println!("{}", serde_json::to_string_pretty(model)?);
+        return Ok(());
+    }
+    println!(
+        "wrote {} ({} points, rmse {:.4})",
+        out.display(),
+        model.fit.n,
+        model.fit.rmse
+    );
+    for (name, b) in &model.branches {
+        let params: Vec<String> = b
+            .params
+            .iter()
+            .map(|(k, v)| match b.stderr.get(k) {
+                Some(Some(e)) => format!("{k} {v:.5} ± {e:.2e}"),
+                Some(None) => format!("{k} {v:.5} (not identifiable)"),
+                None => format!("{k} {v:.5} (fixed)"),
+            })
+            .collect();
+        println!("  {name} ({}): {}", b.form, params.join(", "));
+        for w in &b.warnings {
+            println!("    warning: {w}");
+        }
+    }
+    for (input, s) in &model.segments {
+        println!(
+            "  {input}: {} slip events, period {}, stick fraction {:.3}",
+            s.slip_events,
+            s.period_s.map_or("-".to_string(), |p| format!("{p:.4} s")),
+            s.stick_fraction
+        );
+    }
+    Ok(())
 }
 
 /// How to read recordings that do not carry their own sampling.
@@ -535,6 +662,55 @@ fn run(cli: Cli) -> anyhow::Result<()> {
             }
         }
         Command::Filter(command) => filter(command)?,
+        Command::Ingest {
+            recording,
+            identify,
+            out,
+        } => {
+            let report = with_progress(&recording, |p| {
+                app::identify::ingest(&recording, &identify.rig, &identify.settings(), &out, p)
+            })?;
+            if identify.json {
+                println!("{}", serde_json::to_string_pretty(&report)?);
+            } else {
+                let s = &report.segments;
+                println!(
+                    "{}: {} samples -> {}; {} slip events, stick fraction {:.3}, period {}",
+                    report.recording.display(),
+                    s.samples,
+                    report.output.display(),
+                    s.slip_events,
+                    s.stick_fraction,
+                    s.period_s.map_or("-".to_string(), |p| format!("{p:.4} s"))
+                );
+            }
+        }
+        Command::Fit {
+            states,
+            identify,
+            out,
+        } => {
+            let model = app::identify::fit(&states, &identify.rig, &identify.settings(), &out)?;
+            print_model(&model, &out, identify.json)?;
+        }
+        Command::Identify {
+            recordings,
+            identify,
+            out,
+        } => {
+            let model = app::identify::identify(
+                &recordings,
+                &identify.rig,
+                &identify.settings(),
+                &out,
+                |path| {
+                    progress_bar(path).map(|bar| {
+                        Box::new(move |b: u64| bar.set_position(b)) as Box<dyn FnMut(u64)>
+                    })
+                },
+            )?;
+            print_model(&model, &out, identify.json)?;
+        }
         Command::Inspect { file, read, json } => {
             let report =
                 with_progress(&file, |p| app::acquire::inspect(&file, &read.options(), p))?;

@@ -50,6 +50,22 @@ impl Calibrated {
         self.x_m.is_empty()
     }
 
+    /// The same recording without its first `n` samples (the rest period
+    /// used for tare, during which the belt does not run).
+    pub fn skip(&self, n: usize) -> Calibrated {
+        let n = n.min(self.len());
+        let cut = |v: &Vec<f64>| v[n..].to_vec();
+        Calibrated {
+            t0_s: self.t0_s + n as f64 * self.dt_s,
+            x_m: cut(&self.x_m),
+            phi_rad: self.phi_rad.as_ref().map(cut),
+            y_m: self.y_m.as_ref().map(cut),
+            out_of_range: self.out_of_range.clone(),
+            source: self.source.clone(),
+            ..*self
+        }
+    }
+
     /// Sample times, seconds.
     pub fn times(&self) -> Vec<f64> {
         (0..self.len())

@@ -19,7 +19,7 @@ use crate::table::{Column, Table, TableError};
 
 pub mod acquire;
 pub mod filter;
-//TMP pub mod identify;
+pub mod identify;
 
 /// Errors of the subcommands.
 #[derive(Debug, thiserror::Error)]

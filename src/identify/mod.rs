@@ -9,7 +9,7 @@
 //! - [`sha256`]: input hashes for provenance.
 
 pub mod chain;
-//TMP pub mod fit;
-//TMP pub mod model_file;
+pub mod fit;
+pub mod model_file;
 pub mod segment;
-//TMP pub mod sha256;
+pub mod sha256;

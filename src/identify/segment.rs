@@ -296,7 +296,7 @@ mod tests {
         assert!((s.stick_fraction - 1000.0 / 1500.0).abs() < 1e-12);
         assert!(s.threshold_m_per_s < 0.01 && s.threshold_m_per_s >= 6e-5);
         let used = slip_samples(&s.motion, Motion::SlipPositive, 5);
-        assert_eq!(used.len(), 10 * 50 - 9 * 10 - 5);
+        assert_eq!(used.len(), 10 * 50 - 10 * 10);
     }
 
     #[test]

@@ -1,0 +1,194 @@
+//! Identification twin experiments: emulated recordings with known branches
+//! go through the whole chain (calibrate, condition, back-solve, segment,
+//! fit) and the fitted model is compared with the truth.
+
+use std::path::{Path, PathBuf};
+
+use frictionlab::acquire::emulate::{BranchSpec, EmulateSpec, EmulatedLaw, SensorModel};
+use frictionlab::app::acquire::write_recording;
+use frictionlab::app::identify::{identify, IdentifySettings};
+use frictionlab::identify::model_file::ModelFile;
+use frictionlab::model::rig::RigFile;
+
+fn rig_path() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("recordings/rig.toml")
+}
+
+fn scratch(name: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("frictionlab-id-{}-{name}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    dir
+}
+
+fn quiet() -> SensorModel {
+    SensorModel {
+        noise_volts: 0.0,
+        hum_volts: 0.0,
+        hum_hz: 50.0,
+        drift_volts_per_s: 0.0,
+        adc_bits: None,
+        adc_range_volts: [-10.0, 10.0],
+    }
+}
+
+/// Emulates, writes the recording, and identifies it.
+fn twin(
+    dir: &Path,
+    rig: RigFile,
+    law: EmulatedLaw,
+    sensor: SensorModel,
+    belt: f64,
+    fs: f64,
+) -> ModelFile {
+    let spec = EmulateSpec {
+        rig,
+        rig_path: rig_path(),
+        law,
+        duration_s: 10.0,
+        sample_rate_hz: fs,
+        settle_s: 0.0,
+        rest_s: 0.5,
+        seed: 11,
+        sensor,
+        belt_speed_m_per_s: Some(belt),
+    };
+    let e = frictionlab::acquire::emulate::emulate(&spec).unwrap();
+    let rec = dir.join("rec.csv");
+    write_recording(&rec, &e.recording).unwrap();
+    let rig_file = dir.join("rig.toml");
+    std::fs::write(&rig_file, toml::to_string(&spec.rig).unwrap()).unwrap();
+    let settings = IdentifySettings {
+        tare_s: Some(0.5),
+        belt_speeds_m_per_s: vec![belt],
+        ..IdentifySettings::default()
+    };
+    identify(
+        &[rec],
+        &rig_file,
+        &settings,
+        &dir.join("model.json"),
+        |_| None,
+    )
+    .unwrap()
+}
+
+fn paper_positive() -> (f64, f64, f64) {
+    (3.63, 0.86, 0.27)
+}
+
+#[test]
+fn noise_free_emulation_recovers_the_linear_branch_to_1e4() {
+    // Without noise no filter is needed: central differences at 5 kHz are
+    // accurate to O(dt²) ≈ 1e−5 of the force on the smooth slip phases.
+    let dir = scratch("clean");
+    let mut rig = RigFile::read(&rig_path()).unwrap();
+    rig.conditioning = None;
+    let model = twin(&dir, rig, EmulatedLaw::paper(), quiet(), 0.0333, 5000.0);
+    let b = &model.branches["positive"];
+    let (ts, tmin, vmax) = paper_positive();
+    let truth = |v: f64| ts - v * (ts - tmin) / vmax;
+    assert!(
+        (b.params["ts"] - ts).abs() < 1e-4 * ts,
+        "ts {}",
+        b.params["ts"]
+    );
+    let (lo, hi) = (b.speed_range[0], b.speed_range[1]);
+    assert!(hi > 0.15, "the slips reach {hi} m/s");
+    let law = b.branch().unwrap();
+    for k in 0..=20 {
+        let v = lo + (hi - lo) * k as f64 / 20.0;
+        let (f, _) = law.eval(v);
+        assert!(
+            (f - truth(v)).abs() < 1e-4 * ts,
+            "v {v}: {f} vs {}",
+            truth(v)
+        );
+    }
+    let seg = &model.segments.values().next().unwrap();
+    assert!(seg.slip_events >= 50);
+    // Breakaway happens where the needed force reaches Ts+ = 3.63 N.
+    let breakaway = seg.breakaway_positive_mean.unwrap();
+    assert!((breakaway - ts).abs() < 5e-3 * ts, "breakaway {breakaway}");
+    assert!(
+        seg.angle_residual.unwrap() < 1e-3,
+        "angle residual {:?}",
+        seg.angle_residual
+    );
+}
+
+#[test]
+fn noisy_emulation_meets_the_issue_tolerances() {
+    // The shipped recordings' sensor model (1 mV noise, hum, drift, 16-bit
+    // ADC) at 1 kHz with the rig's 40 Hz elliptic filter: static value
+    // within 2 %, fitted curve within 3 % of |Ts| over the observed speeds.
+    let dir = scratch("noisy");
+    let rig = RigFile::read(&rig_path()).unwrap();
+    let model = twin(
+        &dir,
+        rig,
+        EmulatedLaw::paper(),
+        SensorModel::default(),
+        0.0333,
+        1000.0,
+    );
+    let b = &model.branches["positive"];
+    let (ts, tmin, vmax) = paper_positive();
+    assert!(
+        (b.params["ts"] - ts).abs() < 0.02 * ts,
+        "ts {}",
+        b.params["ts"]
+    );
+    let law = b.branch().unwrap();
+    let (lo, hi) = (b.speed_range[0], b.speed_range[1]);
+    for k in 0..=20 {
+        let v = lo + (hi - lo) * k as f64 / 20.0;
+        let truth = ts - v * (ts - tmin) / vmax;
+        let (f, _) = law.eval(v);
+        assert!((f - truth).abs() < 0.03 * ts, "v {v}: {f} vs {truth}");
+    }
+    assert!(
+        !model.branches.contains_key("negative"),
+        "no negative slip on a positive belt"
+    );
+}
+
+#[test]
+fn a_velocity_weakening_negative_branch_is_recovered() {
+    // A double-exponential T− whose magnitude falls with speed (both terms
+    // matter), on a negative belt: sustained stick-slip covers the branch.
+    let law = EmulatedLaw::Measured {
+        positive: BranchSpec::Linear {
+            ts: 3.63,
+            tmin: 0.86,
+            vmax: 0.27,
+        },
+        negative: BranchSpec::DoubleExponential {
+            ts: -2.0,
+            a1: -1.5,
+            t1: 0.02,
+            a2: -1.0,
+            t2: 0.2,
+            v0: 0.0,
+        },
+    };
+    let dir = scratch("weak");
+    let mut rig = RigFile::read(&rig_path()).unwrap();
+    rig.conditioning = None;
+    let model = twin(&dir, rig, law, quiet(), -0.0333, 5000.0);
+    let b = &model.branches["negative"];
+    let fitted = b.branch().unwrap();
+    let truth = |v: f64| -2.0 - 1.5 * (-v / 0.02).exp() - 1.0 * (-v / 0.2).exp();
+    let (lo, hi) = (b.speed_range[0], b.speed_range[1]);
+    assert!(hi - lo > 0.05, "speeds {lo}..{hi}");
+    for k in 0..=20 {
+        let v = lo + (hi - lo) * k as f64 / 20.0;
+        let (f, _) = fitted.eval(v);
+        // 3e−4 of |T(0)| = 4.5 N: near zero slip the truth falls by 75 N per
+        // m/s (t1 = 0.02 m/s), where differencing errors are largest.
+        assert!(
+            (f - truth(v)).abs() < 3e-4 * 4.5,
+            "v {v}: {f} vs {}",
+            truth(v)
+        );
+    }
+}
