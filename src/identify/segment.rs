@@ -236,20 +236,17 @@ pub fn segment(
 }
 
 /// Samples of slip in direction `which` at least `guard` samples away from
-/// any stick/slip boundary: the filter smears transitions over about that
-/// many samples, and the force there is neither static nor kinetic.
+/// any stick/slip boundary and from both ends of the recording: the filter
+/// smears transitions (and its start-up and run-out) over about that many
+/// samples, and the force there is neither static nor kinetic.
 pub fn slip_samples(motion: &[Motion], which: Motion, guard: usize) -> Vec<usize> {
     let mut out = Vec::new();
     for (m, start, end) in runs(motion) {
         if m != which {
             continue;
         }
-        let lo = if start == 0 { 0 } else { start + guard };
-        let hi = if end == motion.len() {
-            end
-        } else {
-            end.saturating_sub(guard)
-        };
+        let lo = start + guard;
+        let hi = end.saturating_sub(guard);
         out.extend(lo..hi.max(lo));
     }
     out
