@@ -290,3 +290,20 @@ fn tables_read_with_a_time_column_or_a_rate_and_name_bad_fields() {
     .to_string();
     assert!(e.contains("sample rate"), "{e}");
 }
+
+#[test]
+fn emulated_recordings_read_back_identically_from_every_format() {
+    let e = emulate(&spec(0.0333, SensorModel::default())).unwrap();
+    let dir = scratch("formats");
+    for ext in ["lvm", "tdms", "csv", "parquet"] {
+        let path = dir.join(format!("rec.{ext}"));
+        frictionlab::app::acquire::write_recording(&path, &e.recording).unwrap();
+        let back = read(&path, &ReadOptions::default(), None).unwrap();
+        assert_eq!(back.channels.len(), 2, "{ext}");
+        for (a, b) in back.channels.iter().zip(&e.recording.channels) {
+            assert_eq!(a.name, b.name, "{ext}");
+            assert_eq!(a.values, b.values, "{ext}: values bit for bit");
+            assert!((a.dt_s - b.dt_s).abs() < 1e-15, "{ext}: dt");
+        }
+    }
+}
