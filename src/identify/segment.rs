@@ -110,18 +110,29 @@ fn median(mut v: Vec<f64>) -> f64 {
 }
 
 /// The noise floor of v_rel: the robust standard deviation (1.4826·MAD)
-/// of the samples within a quarter of the belt speed of sticking.
+/// of the samples in a window about zero, starting at a quarter of the
+/// belt speed and widened until the noise sits well inside it (σ below a
+/// third of the window). Rigs whose sensors are noisy compared with the
+/// belt speed (a slow puller, fast slips) thus get a floor from their
+/// noise, not from the belt.
 pub fn noise_floor(v_rel: &[f64], belt: f64) -> f64 {
-    let near: Vec<f64> = v_rel
-        .iter()
-        .copied()
-        .filter(|v| v.abs() < 0.25 * belt.abs())
-        .collect();
-    if near.len() < 20 {
-        return f64::NAN;
+    let largest = v_rel.iter().fold(0.0_f64, |m, v| m.max(v.abs()));
+    let mut window = 0.25 * belt.abs();
+    while window > 0.0 {
+        let near: Vec<f64> = v_rel.iter().copied().filter(|v| v.abs() < window).collect();
+        if near.len() >= 20 {
+            let m = median(near.clone());
+            let sigma = 1.4826 * median(near.iter().map(|v| (v - m).abs()).collect());
+            if sigma < window / 3.0 {
+                return sigma;
+            }
+        }
+        if window > largest {
+            break;
+        }
+        window *= 2.0;
     }
-    let m = median(near.clone());
-    1.4826 * median(near.iter().map(|v| (v - m).abs()).collect())
+    f64::NAN
 }
 
 fn runs(motion: &[Motion]) -> Vec<(Motion, usize, usize)> {
@@ -147,15 +158,14 @@ pub fn segment(
     settings: &SegmentSettings,
 ) -> Segmentation {
     let floor = noise_floor(v_rel, belt);
-    // Five robust standard deviations, but never below 0.2 % or above 25 %
-    // of the belt speed.
+    // Five robust standard deviations, never below 0.2 % of the belt speed.
     let threshold = settings.threshold_m_per_s.unwrap_or_else(|| {
         let derived = if floor.is_finite() {
             5.0 * floor
         } else {
             0.05 * belt.abs()
         };
-        derived.clamp(0.002 * belt.abs(), 0.25 * belt.abs())
+        derived.max(0.002 * belt.abs())
     });
     let mut motion: Vec<Motion> = v_rel.iter().map(|&v| Motion::of(v, threshold)).collect();
     let min_stick = (settings.min_stick_s / dt_s).round() as usize;
@@ -294,6 +304,31 @@ mod tests {
         assert!(s.threshold_m_per_s < 0.01 && s.threshold_m_per_s >= 6e-5);
         let used = slip_samples(&s.motion, Motion::SlipPositive, 5);
         assert_eq!(used.len(), 10 * 50 - 10 * 10);
+    }
+
+    #[test]
+    fn the_noise_floor_comes_from_the_noise_when_it_exceeds_the_belt_speed() {
+        // A slow puller (42 µm/s) with velocity noise σ = 3e−5 m/s: the
+        // window widens until it holds the noise. Deterministic Gaussian
+        // samples by Box–Muller from a fixed sequence.
+        let sigma = 3e-5;
+        let mut v = Vec::new();
+        let mut state: u64 = 0x2545_F491_4F6C_DD1D;
+        let mut uniform = || {
+            state ^= state << 13;
+            state ^= state >> 7;
+            state ^= state << 17;
+            ((state >> 11) as f64 + 0.5) / (1u64 << 53) as f64
+        };
+        for _ in 0..20_000 {
+            let (u, w) = (uniform(), uniform());
+            v.push(sigma * (-2.0 * u.ln()).sqrt() * (2.0 * std::f64::consts::PI * w).cos());
+        }
+        let floor = noise_floor(&v, -42e-6);
+        assert!((floor / sigma - 1.0).abs() < 0.1, "floor {floor}");
+        // A belt rig with tiny noise keeps the first window.
+        let quiet: Vec<f64> = v.iter().map(|x| x * 1e-3).collect();
+        assert!((noise_floor(&quiet, 0.0333) / (sigma * 1e-3) - 1.0).abs() < 0.1);
     }
 
     #[test]
