@@ -459,17 +459,29 @@ fn identify_on_the_shipped_recordings_writes_a_model_file() {
     run_ok(
         bin()
             .current_dir(&root)
-            .args(["identify", "recordings/belt_positive.lvm", "recordings/belt_negative.lvm"])
+            .args([
+                "identify",
+                "recordings/belt_positive.lvm",
+                "recordings/belt_negative.lvm",
+            ])
             .args(["--rig", "recordings/rig.toml", "--tare", "1"])
-            .args(["--belt-speed-m-per-s", "0.0333", "--belt-speed-m-per-s=-0.0333", "--out"])
+            .args([
+                "--belt-speed-m-per-s",
+                "0.0333",
+                "--belt-speed-m-per-s=-0.0333",
+                "--out",
+            ])
             .arg(&out),
     );
-    let model: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&out).unwrap()).unwrap();
+    let model: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&out).unwrap()).unwrap();
     assert_eq!(model["schema"], "frictionlab.friction-model.v1");
     assert_eq!(model["branches"]["positive"]["form"], "linear");
     assert_eq!(model["branches"]["negative"]["form"], "double-exponential");
     // The truth of the shipped recordings: Ts+ = 3.63 N (recordings/README.md).
-    let ts = model["branches"]["positive"]["params"]["ts"].as_f64().unwrap();
+    let ts = model["branches"]["positive"]["params"]["ts"]
+        .as_f64()
+        .unwrap();
     assert!((ts - 3.63).abs() < 0.02 * 3.63, "ts+ {ts}");
     let hashes = model["provenance"]["sha256"].as_array().unwrap();
     assert_eq!(hashes.len(), 2);
