@@ -1615,13 +1615,13 @@ mod tests {
     use super::*;
     use std::io::Cursor;
 
-    /// A file of `/work/shared/data/lvm-samples` (real LabVIEW files, see
-    /// its README), from both /work/main and a crate beside it.
+    /// A file of `fixtures/lvm-samples` (real LabVIEW files copied from
+    /// `../shared/data/lvm-samples`, MIT, see its README and LICENSE).
     macro_rules! sample {
         ($name:literal) => {
             Path::new(concat!(
                 env!("CARGO_MANIFEST_DIR"),
-                "/../shared/data/lvm-samples/",
+                "/fixtures/lvm-samples/",
                 $name
             ))
         };
