@@ -231,7 +231,11 @@ pub fn states(
             )
         }
     };
-    let segmentation = segment(&v_rel, &friction, cal.t0_s, dt, belt, &settings.segment);
+    let mut segment_settings = settings.segment;
+    if segment_settings.peak_window == 0 {
+        segment_settings.peak_window = settings.guard_samples(1.0 / dt);
+    }
+    let segmentation = segment(&v_rel, &friction, cal.t0_s, dt, belt, &segment_settings);
     Ok(States {
         t: cal.times(),
         x,

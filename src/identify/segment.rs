@@ -66,6 +66,12 @@ pub struct SegmentSettings {
     /// Shorter stick runs are slip, shorter slip runs stick, s.
     pub min_stick_s: f64,
     pub min_slip_s: f64,
+    /// Half-width, in samples, of the window about each stick→slip
+    /// transition where the breakaway force is the force's extreme in the
+    /// direction of the slip (0: the last stick sample). A filtered
+    /// velocity crosses the threshold only after the force has begun to
+    /// drop, so the last stick sample underestimates the static force.
+    pub peak_window: usize,
 }
 
 impl Default for SegmentSettings {
@@ -74,6 +80,7 @@ impl Default for SegmentSettings {
             threshold_m_per_s: None,
             min_stick_s: 0.005,
             min_slip_s: 0.005,
+            peak_window: 0,
         }
     }
 }
@@ -209,7 +216,16 @@ pub fn segment(
         // it is a whole interval) and ends in slip.
         if m0 == Motion::Stick && m1 != Motion::Stick && s0 > 0 {
             breakaway_times.push(t0_s + e0 as f64 * dt_s);
-            let f = friction[e0 - 1];
+            let (lo, hi) = (
+                e0.saturating_sub(settings.peak_window.max(1)),
+                (e0 + settings.peak_window).min(friction.len()),
+            );
+            let window = &friction[lo..hi];
+            let f = if m1 == Motion::SlipPositive {
+                window.iter().copied().fold(f64::NEG_INFINITY, f64::max)
+            } else {
+                window.iter().copied().fold(f64::INFINITY, f64::min)
+            };
             if m1 == Motion::SlipPositive {
                 positive.push(f);
             } else {
