@@ -192,3 +192,68 @@ fn a_velocity_weakening_negative_branch_is_recovered() {
         );
     }
 }
+
+#[test]
+fn the_coefficient_mode_recovers_mu_on_a_block_only_rig() {
+    // Block-only: N = N0 exactly, so μ = F/N0 and the fitted coefficient
+    // branch is the force branch divided by N0 = 3.3 N.
+    let mut rig = RigFile::read(&rig_path()).unwrap();
+    rig.rig.kind = frictionlab::model::rig::RigKindName::BlockOnly;
+    for key in [
+        &mut rig.rig.angle_inertia_kg_m2,
+        &mut rig.rig.lever_arm_m,
+        &mut rig.rig.k2_n_per_m,
+        &mut rig.rig.k3_n_per_m,
+        &mut rig.rig.c1_n_s_per_m,
+        &mut rig.rig.c2_n_s_per_m,
+    ] {
+        *key = None;
+    }
+    rig.channels.angle = None;
+    rig.conditioning = None;
+    let dir = scratch("coefficient");
+    let spec = EmulateSpec {
+        rig: rig.clone(),
+        rig_path: rig_path(),
+        law: EmulatedLaw::paper(),
+        duration_s: 10.0,
+        sample_rate_hz: 5000.0,
+        settle_s: 0.0,
+        rest_s: 0.0,
+        seed: 1,
+        sensor: quiet(),
+        belt_speed_m_per_s: Some(0.0333),
+    };
+    let e = frictionlab::acquire::emulate::emulate(&spec).unwrap();
+    assert!(
+        e.truth.events["stick_to_slip"] > 10,
+        "block-only stick-slip"
+    );
+    let rec = dir.join("rec.csv");
+    write_recording(&rec, &e.recording).unwrap();
+    let rig_file = dir.join("rig.toml");
+    std::fs::write(&rig_file, toml::to_string(&rig).unwrap()).unwrap();
+    let settings = IdentifySettings {
+        normalise: true,
+        belt_speeds_m_per_s: vec![0.0333],
+        ..IdentifySettings::default()
+    };
+    let model = identify(&[rec], &rig_file, &settings, &dir.join("m.json"), |_| None).unwrap();
+    assert_eq!(model.quantity, "coefficient");
+    assert!(
+        model.law().is_err(),
+        "a coefficient model is not simulated as forces"
+    );
+    let b = &model.branches["positive"];
+    let (ts, tmin, vmax) = paper_positive();
+    let fitted = b.branch().unwrap();
+    for k in 0..=10 {
+        let v = b.speed_range[0] + (b.speed_range[1] - b.speed_range[0]) * k as f64 / 10.0;
+        let truth = (ts - v * (ts - tmin) / vmax) / 3.3;
+        let (mu, _) = fitted.eval(v);
+        assert!(
+            (mu - truth).abs() < 1e-4 * ts / 3.3,
+            "v {v}: μ {mu} vs {truth}"
+        );
+    }
+}

@@ -177,6 +177,8 @@ pub struct IngestReport {
     pub recording: PathBuf,
     pub output: PathBuf,
     pub segments: SegmentSummary,
+    /// Every stick and slip interval (start, duration, sample range).
+    pub intervals: Vec<crate::identify::segment::Interval>,
 }
 
 /// `ingest RECORDING --rig rig.toml --out states.parquet|.csv`.
@@ -199,6 +201,7 @@ pub fn ingest(
         recording: recording.to_path_buf(),
         output: out.to_path_buf(),
         segments: summary(&s),
+        intervals: s.segmentation.intervals.clone(),
     })
 }
 
