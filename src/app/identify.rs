@@ -394,6 +394,13 @@ pub fn identify(
         return Err(spec_error("identify", "no recordings given"));
     }
     let (file, rig) = load_rig(rig_path)?;
+    // Hashing the inputs for provenance reads every byte again: do it on a
+    // second thread while the chain runs.
+    let hashing = {
+        let (inputs, rig_path) = (recordings.to_vec(), rig_path.to_path_buf());
+        let settings = settings.clone();
+        std::thread::spawn(move || provenance(&inputs, &rig_path, &settings))
+    };
     let mut points = Vec::new();
     let mut segments = BTreeMap::new();
     let mut guard_used = 0;
@@ -429,7 +436,9 @@ pub fn identify(
         branches,
         fit,
         segments,
-        provenance: provenance(recordings, rig_path, settings)?,
+        provenance: hashing
+            .join()
+            .map_err(|_| spec_error("provenance", "the hashing thread panicked"))??,
     };
     write_model(out, &model)?;
     Ok(model)
