@@ -12,6 +12,14 @@
 //! exactly, and every guard of the built-in laws is affine in the state, so
 //! the landed state satisfies `g = 0` to round-off.
 //!
+//! When a guard's value and rate predict its surface within the coming
+//! step, that Hénon step from the step's start is tried first: when it
+//! passes its error test and no other guard leaves the phase before it, it
+//! is the step, and the trial step that would only have found the crossing
+//! is saved. The step-size controller predicts too (Gustafsson's controller,
+//! taking the smaller step), and the first step after a transition takes the
+//! size that suited the previous occurrence of the same transition.
+//!
 //! Decisions at `v_rel = 0` (MODEL.md): the block sticks when the force
 //! needed to keep ẋ2 = 0 lies within the static band, otherwise it slips in
 //! the direction the net force drives. When a law's kinetic force at zero
@@ -32,7 +40,7 @@ use std::fmt;
 
 use serde::Serialize;
 
-use crate::model::{FrictionLaw, Model, Slip};
+use crate::model::{FrictionLaw, Law, Model, Slip};
 use rk::{DenseStep, Dop853, Tolerances};
 pub use sink::{EventLog, Segment, Sink, Summary, TrajectoryRecorder};
 
@@ -63,14 +71,6 @@ impl Phase {
             Phase::SlipNegative => "slip-",
             Phase::Stick => "stick",
             Phase::Open => "open",
-        }
-    }
-
-    fn slip(self) -> Option<Slip> {
-        match self {
-            Phase::SlipPositive => Some(Slip::Positive),
-            Phase::SlipNegative => Some(Slip::Negative),
-            _ => None,
         }
     }
 }
@@ -248,7 +248,22 @@ pub struct Simulator {
     s: State,
     f: State,
     phase: Phase,
+    /// The proposed size of the next step.
     h: f64,
+    /// Size and error (at least 0.01) of the last accepted step of this
+    /// phase, for the predictive step-size controller; cleared at events.
+    last_accepted: Option<(f64, f64)>,
+    /// The transition just made, until the first step after it is accepted.
+    entered: Option<(Phase, Phase)>,
+    /// For each transition (from, to), the size the first step after its
+    /// last occurrence should have had (from that step's error). Stick-slip
+    /// motion repeats its transitions, so this is a far better first step
+    /// than the size left over from the phase before, which fails often
+    /// (stick allows much longer steps than the slip that follows).
+    first_step: [[Option<f64>; 4]; 4],
+    /// The phase's guards at the current state, value and rate, when the
+    /// last step computed them at its end.
+    guards_here: Option<[(f64, f64); 3]>,
     stats: Stats,
     recent_events: [f64; ZENO_WINDOW],
     finished: bool,
@@ -330,6 +345,10 @@ impl Simulator {
             f: [0.0; 4],
             phase: Phase::Open,
             h: 0.0,
+            last_accepted: None,
+            entered: None,
+            first_step: [[None; 4]; 4],
+            guards_here: None,
             stats: Stats::default(),
             recent_events: [f64::NEG_INFINITY; ZENO_WINDOW],
             finished: false,
@@ -437,36 +456,66 @@ impl Simulator {
         let phase = self.phase;
         let (guards, n_guards) = self.guards(phase);
         let guards = &guards[..n_guards];
+        let at_start = match self.guards_here.take() {
+            Some(values) => values,
+            None => {
+                let mut values = [(0.0, 0.0); 3];
+                for (v, &g) in values.iter_mut().zip(guards) {
+                    *v = guard_value(&self.model, g, &self.s, &self.f);
+                }
+                values
+            }
+        };
+        let at_start = &at_start[..n_guards];
 
-        // 1. An accepted trial step inside the phase.
+        // 1. A guard heading for its surface within the coming step: try
+        //    Hénon's classic landing from here before any trial step. When it
+        //    passes, it is the step; otherwise the trial step below decides
+        //    (and does not repeat a landing that failed its error test).
+        let mut failed_classic = None;
+        if let Some(i) = self.predicted_crossing(at_start, t_end) {
+            let h = self.proposed_step(t_end);
+            match self.henon_from_start(guards[i], at_start[i], phase, h) {
+                Some(landing) if self.lands_first(i, phase, guards, at_start, &landing) => {
+                    self.report_landing_span(sink, phase, &landing);
+                    return self.land(sink, phase, guards[i], landing);
+                }
+                Some(_) => {}
+                None => failed_classic = Some(guards[i]),
+            }
+        }
+
+        // 2. An accepted trial step inside the phase.
         let (h, y1) = self.accepted_trial(t_end)?;
         let reaches_end = t + h >= t_end;
         let t1 = if reaches_end { t_end } else { t + h };
         let f1 = self.rk.last_derivative();
 
-        // 2. Which guards crossed? Endpoint sign changes, plus dips found by
+        // 3. Which guards crossed? Endpoint sign changes, plus dips found by
         //    the cubic Hermite interpolant of g and confirmed on the dense output.
         let mut dense: Option<DenseStep<4>> = None;
-        // (guard, g at the step's start, θ by which it is negative)
-        let mut crossed: [(Guard, f64, f64); 3] = [(Guard::ContactOpens, 0.0, 1.0); 3];
+        // (index of the guard, θ by which it is negative)
+        let mut crossed = [(0, 1.0); 3];
         let mut n_crossed = 0;
-        for &g in guards {
-            let (g0, gd0) = guard_value(&self.model, g, &self.s, &self.f);
+        let mut at_end = [(0.0, 0.0); 3];
+        for (i, &g) in guards.iter().enumerate() {
+            let (g0, gd0) = at_start[i];
             let (g1, gd1) = guard_value(&self.model, g, &y1, &f1);
+            at_end[i] = (g1, gd1);
             let theta_hi = if g1 < 0.0 {
                 Some(1.0)
             } else {
                 match hermite_minimum(g0, h * gd0, g1, h * gd1) {
                     Some((theta, value)) if value < 0.0 => {
                         let d = self.dense_for(phase, &y1, h, &mut dense);
-                        let (gm, _) = self.guard_at(g, phase, &d.at(theta));
+                        let gm = guard_level(&self.model, g, &d.at(theta));
                         (gm < 0.0).then_some(theta)
                     }
                     _ => None,
                 }
             };
             if let Some(theta_hi) = theta_hi {
-                crossed[n_crossed] = (g, g0, theta_hi);
+                crossed[n_crossed] = (i, theta_hi);
                 n_crossed += 1;
             }
         }
@@ -486,6 +535,7 @@ impl Simulator {
             self.s = y1;
             self.t = t1;
             self.f = f1;
+            self.guards_here = Some(at_end);
             self.stats.steps += 1;
             if reaches_end {
                 self.finished = true;
@@ -494,31 +544,36 @@ impl Simulator {
             return Ok(StepOutcome::Continue);
         }
 
-        // 3. Land on the first crossing with Hénon's step: straight from the
+        // 4. Land on the first crossing with Hénon's step: straight from the
         //    step's start when a single guard crossed by the step's end (the
         //    classic method), otherwise — or when that step fails its error
         //    test — from the dense-output state at the first root.
-        let classic = if n_crossed == 1 && crossed[0].2 == 1.0 {
-            self.henon_from_start(crossed[0].0, phase, h)
+        let (i, theta_hi) = crossed[0];
+        let classic = if n_crossed == 1 && theta_hi == 1.0 && failed_classic != Some(guards[i]) {
+            self.henon_from_start(guards[i], at_start[i], phase, h)
         } else {
             None
         };
-        let (guard, (t_event, landed), residual) = match classic {
-            Some((y, r)) => (crossed[0].0, y, r),
+        let (guard, landing) = match classic {
+            Some(landing) => (guards[i], landing),
             None => {
                 let d = self.dense_for(phase, &y1, h, &mut dense);
                 let (guard, theta) = crossed[..n_crossed]
                     .iter()
-                    .map(|&(g, g0, hi)| (g, self.first_root(g, phase, &d, g0, hi)))
+                    .map(|&(i, hi)| {
+                        let g = guards[i];
+                        (g, self.first_root(g, &d, at_start[i].0, hi))
+                    })
                     .fold(None, |best: Option<(Guard, f64)>, c| match best {
                         Some(b) if b.1 <= c.1 => Some(b),
                         _ => Some(c),
                     })
                     .expect("at least one crossing");
-                let (y, r) = self.henon_from(guard, phase, (t + theta * h, &d.at(theta)), h)?;
-                (guard, y, r)
+                let landing = self.henon_from(guard, phase, (t + theta * h, &d.at(theta)), h)?;
+                (guard, landing)
             }
         };
+        let (t_event, landed) = landing.0;
         if dense.is_none() && sink.wants_dense(t, t_event) {
             self.dense_for(phase, &y1, h, &mut dense);
         }
@@ -529,15 +584,138 @@ impl Simulator {
             dense.as_ref(),
             h,
         ));
+        self.land(sink, phase, guard, landing)
+    }
+
+    /// The size of the coming trial step.
+    fn proposed_step(&self, t_end: f64) -> f64 {
+        let h = match self.settings.fixed_step {
+            Some(fixed) => fixed,
+            None => self.h.min(self.settings.max_step),
+        };
+        let t = self.t;
+        if t + h > t_end || (t_end - (t + h)) < 1e-12 * h {
+            t_end - t
+        } else {
+            h
+        }
+    }
+
+    /// Which guard (index) is predicted, linearly from its value and rate
+    /// `at_start`, to reach its surface first within the coming step.
+    fn predicted_crossing(&self, at_start: &[(f64, f64)], t_end: f64) -> Option<usize> {
+        if self.settings.fixed_step.is_some() {
+            // Convergence studies take the steps they are given.
+            return None;
+        }
+        let h = self.proposed_step(t_end);
+        let mut first: Option<(usize, f64)> = None;
+        for (i, &(g0, gd0)) in at_start.iter().enumerate() {
+            if g0 > 0.0 && gd0 < 0.0 {
+                let tau = -g0 / gd0;
+                if tau <= h && first.is_none_or(|(_, best)| tau < best) {
+                    first = Some((i, tau));
+                }
+            }
+        }
+        first.map(|(i, _)| i)
+    }
+
+    /// Whether `landing`, on guard `index` and made without a trial step, is
+    /// the first crossing: that guard arrives transversally, and every other
+    /// guard stays positive over the span (at its end, and on the cubic
+    /// Hermite interpolant in between, as the trial step checks).
+    fn lands_first(
+        &self,
+        index: usize,
+        phase: Phase,
+        guards: &[Guard],
+        at_start: &[(f64, f64)],
+        landing: &Landing,
+    ) -> bool {
+        let ((t_event, landed), _) = *landing;
+        let h = t_event - self.t;
+        if h <= 0.0 {
+            return false;
+        }
+        let f1 = self.rhs(phase, &landed);
+        guards.iter().enumerate().all(|(i, &g)| {
+            let (g1, gd1) = guard_value(&self.model, g, &landed, &f1);
+            if i == index {
+                return gd1 < 0.0;
+            }
+            let (g0, gd0) = at_start[i];
+            g1 >= 0.0
+                && !matches!(hermite_minimum(g0, h * gd0, g1, h * gd1), Some((_, v)) if v < 0.0)
+        })
+    }
+
+    /// Reports the segment from the current state to a landing made without
+    /// a trial step. A sink that wants dense output gets it from one step
+    /// over the segment (no longer than the step the controller proposed),
+    /// or from several sub-segments if that one fails its error test; the
+    /// stepping itself never depends on the sink.
+    fn report_landing_span(&mut self, sink: &mut impl Sink, phase: Phase, landing: &Landing) {
+        let ((t_event, landed), _) = *landing;
+        if !sink.wants_dense(self.t, t_event) {
+            let segment = Segment::new(phase, (self.t, &self.s), (t_event, &landed), None, 0.0);
+            sink.segment(&segment);
+            return;
+        }
+        let (mut t0, mut y, mut fy) = (self.t, self.s, self.f);
+        let mut h = t_event - t0;
+        loop {
+            let rest = t_event - t0;
+            let a = with_rhs!(&self.model, phase, |f| self
+                .rk
+                .attempt(f, &y, &fy, h, self.tol));
+            let passes = a.error <= 1.0 && a.y_new.iter().all(|v| v.is_finite());
+            if !passes && h > 1e-3 * (t_event - self.t) {
+                h *= rk::step_factor(a.error).min(0.9);
+                continue;
+            }
+            let d = with_rhs!(&self.model, phase, |f| self.rk.dense(f, &y, &a.y_new, h));
+            let last = h == rest;
+            let (t1, y1) = if last {
+                (t_event, landed)
+            } else {
+                (t0 + h, a.y_new)
+            };
+            sink.segment(&Segment::new(phase, (t0, &y), (t1, &y1), Some(&d), h));
+            if last {
+                return;
+            }
+            (t0, y, fy) = (t1, y1, self.rk.last_derivative());
+            h = t_event - t0;
+        }
+    }
+
+    /// Ends the step on `guard`'s surface (its segment already reported)
+    /// and moves into the next phase.
+    fn land(
+        &mut self,
+        sink: &mut impl Sink,
+        phase: Phase,
+        guard: Guard,
+        ((t_event, landed), residual): Landing,
+    ) -> Result<StepOutcome, SimError> {
         self.stats.steps += 1;
 
-        // 4. Decide the next phase.
+        // Decide the next phase.
         let mut s = landed;
         let (to, kind) = self.transition(phase, guard, &mut s);
         self.s = s;
         self.t = t_event;
         self.phase = to;
+        self.guards_here = None;
         self.f = self.rhs(to, &self.s);
+        self.last_accepted = None;
+        if to != phase {
+            self.entered = Some((phase, to));
+            if let Some(h) = self.first_step[phase as usize][to as usize] {
+                self.h = h;
+            }
+        }
         let Some(kind) = kind else {
             // A grazing touch that keeps the phase: not an event.
             return Ok(StepOutcome::Continue);
@@ -569,18 +747,12 @@ impl Simulator {
     fn accepted_trial(&mut self, t_end: f64) -> Result<(f64, State), SimError> {
         let t = self.t;
         let phase = self.phase;
-        let model = &self.model;
-        let mut f = |y: &State| rhs(model, phase, y);
         let mut rejected = false;
         loop {
-            let mut h = self.h.min(self.settings.max_step);
-            if let Some(fixed) = self.settings.fixed_step {
-                h = fixed;
-            }
-            if t + h > t_end || (t_end - (t + h)) < 1e-12 * h {
-                h = t_end - t;
-            }
-            let a = self.rk.attempt(&mut f, &self.s, &self.f, h, self.tol);
+            let h = self.proposed_step(t_end);
+            let a = with_rhs!(&self.model, phase, |f| self
+                .rk
+                .attempt(f, &self.s, &self.f, h, self.tol));
             if !a.y_new.iter().all(|v| v.is_finite()) {
                 if self.settings.fixed_step.is_some() {
                     return Err(SimError::NonFinite { t });
@@ -588,8 +760,13 @@ impl Simulator {
                 self.h = h * 0.2;
             } else if self.settings.fixed_step.is_some() || a.error <= 1.0 {
                 if self.settings.fixed_step.is_none() {
+                    if let Some((from, to)) = self.entered.take() {
+                        self.first_step[from as usize][to as usize] =
+                            Some(h * rk::step_factor(a.error));
+                    }
+                    let grow = rk::predictive_factor(a.error, h, self.last_accepted);
+                    self.last_accepted = Some((h, a.error.max(0.01)));
                     // As in Hairer's code: no growth right after a rejection.
-                    let grow = rk::step_factor(a.error);
                     self.h = h * if rejected { grow.min(1.0) } else { grow };
                 }
                 return Ok((h, a.y_new));
@@ -614,22 +791,15 @@ impl Simulator {
         if let Some(d) = slot {
             return *d;
         }
-        let model = &self.model;
-        let mut f = |y: &State| rhs(model, phase, y);
-        let d = self.rk.dense(&mut f, &self.s, y1, h);
+        let d = with_rhs!(&self.model, phase, |f| self.rk.dense(f, &self.s, y1, h));
         *slot = Some(d);
         d
     }
 
-    fn guard_at(&self, g: Guard, phase: Phase, s: &State) -> (f64, f64) {
-        let f = self.rhs(phase, s);
-        guard_value(&self.model, g, s, &f)
-    }
-
     /// The first θ in (0, θ_hi] where the guard vanishes on the dense
     /// output (bracketed: g ≥ 0 at 0, g < 0 at θ_hi); Illinois regula falsi.
-    fn first_root(&self, g: Guard, phase: Phase, d: &DenseStep<4>, g0: f64, theta_hi: f64) -> f64 {
-        let value = |th: f64| self.guard_at(g, phase, &d.at(th)).0;
+    fn first_root(&self, g: Guard, d: &DenseStep<4>, g0: f64, theta_hi: f64) -> f64 {
+        let value = |th: f64| guard_level(&self.model, g, &d.at(th));
         let (mut a, mut fa) = (0.0, g0.max(0.0));
         let (mut b, mut fb) = (theta_hi, value(theta_hi));
         if fa == 0.0 {
@@ -679,10 +849,15 @@ impl Simulator {
     }
 
     /// Hénon's classic landing from the step's start, when the guard
-    /// approaches its surface there; `None` if the step fails its error test
-    /// or leaves the trial step's time span.
-    fn henon_from_start(&mut self, guard: Guard, phase: Phase, h: f64) -> Option<Landing> {
-        let (g0, gd0) = guard_value(&self.model, guard, &self.s, &self.f);
+    /// approaches its surface there (value and rate `(g0, gd0)`); `None` if
+    /// the step fails its error test or leaves the span `h` of the step.
+    fn henon_from_start(
+        &mut self,
+        guard: Guard,
+        (g0, gd0): (f64, f64),
+        phase: Phase,
+        h: f64,
+    ) -> Option<Landing> {
         if !(g0 > 0.0 && gd0 < 0.0) {
             return None;
         }
@@ -701,7 +876,7 @@ impl Simulator {
         start: (f64, &State),
         h: f64,
     ) -> Result<Landing, SimError> {
-        let (gs, _) = self.guard_at(guard, phase, start.1);
+        let gs = guard_level(&self.model, guard, start.1);
         match self.henon_land(guard, phase, start, -gs, h) {
             Some((landed, _err)) => Ok(landed),
             None => Err(SimError::EventLocation {
@@ -727,7 +902,7 @@ impl Simulator {
         if !(t >= t0 - 1e-12 * h && t <= t0 + h * (1.0 + 1e-9)) {
             return None;
         }
-        let residual = self.guard_at(guard, phase, &y).0;
+        let residual = guard_level(&self.model, guard, &y);
         Some((((t, y), residual), err))
     }
 
@@ -744,20 +919,22 @@ impl Simulator {
         if dg == 0.0 {
             return Some(((t0, *x0), 0.0));
         }
-        let model = &self.model;
-        let mut fg = |y: &Timed| {
-            let x = [y[0], y[1], y[2], y[3]];
-            let f = rhs(model, phase, &x);
-            let (_, gd) = guard_value(model, guard, &x, &f);
-            let inv = 1.0 / gd;
-            [f[0] * inv, f[1] * inv, f[2] * inv, f[3] * inv, inv]
-        };
         let y0: Timed = [x0[0], x0[1], x0[2], x0[3], t0];
-        let f0 = fg(&y0);
-        if !f0.iter().all(|v| v.is_finite()) {
-            return None;
-        }
-        let a = self.rk_event.attempt(&mut fg, &y0, &f0, dg, self.tol);
+        let model = &self.model;
+        let a = with_rhs!(model, phase, |f| {
+            let mut fg = |y: &Timed| {
+                let x = [y[0], y[1], y[2], y[3]];
+                let fx = f(&x);
+                let gd = guard_rate(model, guard, &x, &fx);
+                let inv = 1.0 / gd;
+                [fx[0] * inv, fx[1] * inv, fx[2] * inv, fx[3] * inv, inv]
+            };
+            let f0 = fg(&y0);
+            if !f0.iter().all(|v| v.is_finite()) {
+                return None;
+            }
+            self.rk_event.attempt(&mut fg, &y0, &f0, dg, self.tol)
+        });
         let y = a.y_new;
         y.iter()
             .all(|v| v.is_finite())
@@ -825,29 +1002,82 @@ impl Simulator {
 /// The right-hand side of a phase.
 #[inline]
 fn rhs(m: &Model, phase: Phase, s: &State) -> State {
-    let vb = m.coef.vb;
     match phase {
-        Phase::Stick => [vb, 0.0, s[3], m.angle_acceleration(s, vb)],
-        Phase::Open => [
-            s[1],
-            m.block_acceleration(s, 0.0),
-            s[3],
-            m.angle_acceleration(s, s[1]),
-        ],
-        Phase::SlipPositive | Phase::SlipNegative => {
-            let slip = phase.slip().expect("slip phase");
-            // The phase's smooth extension: speed = ±v_rel even where a stage
-            // overshoots the surface, so that the guard is a smooth function.
-            let speed = slip.sign() * m.relative_velocity(s);
-            let t = m.law.kinetic(slip, speed, m.normal(s)).value;
-            [
-                s[1],
-                m.block_acceleration(s, t),
-                s[3],
-                m.angle_acceleration(s, s[1]),
-            ]
-        }
+        Phase::SlipPositive => slip_rhs(m, &m.law, Slip::Positive, s),
+        Phase::SlipNegative => slip_rhs(m, &m.law, Slip::Negative, s),
+        Phase::Stick => stick_rhs(m, s),
+        Phase::Open => open_rhs(m, s),
     }
+}
+
+/// Binds `$f` to the right-hand side of `$phase` and evaluates `$body`.
+/// Each arm (phase, and law for the slip phases) gets its own closure type,
+/// so the stepper is monomorphised per arm and its stages inline a
+/// branch-free right-hand side instead of calling the dispatching [`rhs`].
+macro_rules! with_rhs {
+    ($model:expr, $phase:expr, |$f:ident| $body:expr) => {{
+        let model: &Model = $model;
+        match $phase {
+            Phase::SlipPositive => with_rhs!(@slip model, Slip::Positive, |$f| $body),
+            Phase::SlipNegative => with_rhs!(@slip model, Slip::Negative, |$f| $body),
+            Phase::Stick => {
+                let $f = &mut |s: &State| stick_rhs(model, s);
+                $body
+            }
+            Phase::Open => {
+                let $f = &mut |s: &State| open_rhs(model, s);
+                $body
+            }
+        }
+    }};
+    (@slip $model:ident, $slip:expr, |$f:ident| $body:expr) => {
+        match &$model.law {
+            Law::Mu1(law) => with_rhs!(@law $model, law, $slip, |$f| $body),
+            Law::Mu2(law) => with_rhs!(@law $model, law, $slip, |$f| $body),
+            Law::Coulomb(law) => with_rhs!(@law $model, law, $slip, |$f| $body),
+            Law::Asymmetric(law) => with_rhs!(@law $model, law, $slip, |$f| $body),
+            Law::Custom(law) => with_rhs!(@law $model, law.as_ref(), $slip, |$f| $body),
+        }
+    };
+    (@law $model:ident, $law:expr, $slip:expr, |$f:ident| $body:expr) => {{
+        let law = $law;
+        let $f = &mut |s: &State| slip_rhs($model, law, $slip, s);
+        $body
+    }};
+}
+use with_rhs;
+
+/// Slip in direction `slip` under `law` (the model's), with the phase's
+/// smooth extension: speed = ±v_rel even where a stage overshoots the
+/// surface, so that the guard is a smooth function.
+#[inline(always)]
+fn slip_rhs<L: FrictionLaw + ?Sized>(m: &Model, law: &L, slip: Slip, s: &State) -> State {
+    let speed = slip.sign() * m.relative_velocity(s);
+    let t = law.kinetic(slip, speed, m.normal(s)).value;
+    [
+        s[1],
+        m.block_acceleration(s, t),
+        s[3],
+        m.angle_acceleration(s, s[1]),
+    ]
+}
+
+/// The block carried by the belt (x2 = vb).
+#[inline(always)]
+fn stick_rhs(m: &Model, s: &State) -> State {
+    let vb = m.coef.vb;
+    [vb, 0.0, s[3], m.angle_acceleration(s, vb)]
+}
+
+/// Open contact: no friction.
+#[inline(always)]
+fn open_rhs(m: &Model, s: &State) -> State {
+    [
+        s[1],
+        m.block_acceleration(s, 0.0),
+        s[3],
+        m.angle_acceleration(s, s[1]),
+    ]
 }
 
 /// The stick band widened by the kinetic forces at zero speed (see the
@@ -900,26 +1130,56 @@ fn decide_in_contact(m: &Model, s: &State) -> Phase {
 /// A guard's value and its rate along the flow `f`.
 #[inline]
 fn guard_value(m: &Model, g: Guard, s: &[f64], f: &[f64]) -> (f64, f64) {
-    let c = &m.coef;
-    let n_rate = || -c.beta2 * f[2] - c.eta2 * f[3];
     match g {
-        Guard::SlipEnds(sign) => {
-            let sg = f64::from(sign);
-            (sg * (c.vb - s[1]), -sg * f[1])
-        }
-        Guard::ContactOpens => (m.normal(s), n_rate()),
-        Guard::ContactCloses => (-m.normal(s), -n_rate()),
+        Guard::StickUpper | Guard::StickLower => stick_guard(m, g, s, f),
+        _ => (guard_level(m, g, s), guard_rate(m, g, s, f)),
+    }
+}
+
+/// A guard's value at `s` (no right-hand side needed).
+#[inline]
+fn guard_level(m: &Model, g: Guard, s: &[f64]) -> f64 {
+    match g {
+        Guard::SlipEnds(sign) => f64::from(sign) * m.relative_velocity(s),
+        Guard::ContactOpens => m.normal(s),
+        Guard::ContactCloses => -m.normal(s),
         Guard::StickUpper | Guard::StickLower => {
-            let n = m.normal(s);
-            let (lo, hi, dlo, dhi) = effective_band(m, n);
+            let (lo, hi, _, _) = effective_band(m, m.normal(s));
             let need = m.required_force(s);
-            let need_rate = c.ax * f[0] + c.ay * f[2] + c.eta1 * f[3];
             if g == Guard::StickUpper {
-                (hi - need, dhi * n_rate() - need_rate)
+                hi - need
             } else {
-                (need - lo, need_rate - dlo * n_rate())
+                need - lo
             }
         }
+    }
+}
+
+/// A guard's rate along the flow `f` at `s`: what Hénon's right-hand side
+/// divides by, so the affine guards are written out to stay inlined there.
+#[inline(always)]
+fn guard_rate(m: &Model, g: Guard, s: &[f64], f: &[f64]) -> f64 {
+    let c = &m.coef;
+    match g {
+        Guard::SlipEnds(sign) => -f64::from(sign) * f[1],
+        Guard::ContactOpens => -c.beta2 * f[2] - c.eta2 * f[3],
+        Guard::ContactCloses => c.beta2 * f[2] + c.eta2 * f[3],
+        Guard::StickUpper | Guard::StickLower => stick_guard(m, g, s, f).1,
+    }
+}
+
+/// The stick guards' value and rate: the band's end against the force
+/// needed to stick, both moving with the state.
+fn stick_guard(m: &Model, g: Guard, s: &[f64], f: &[f64]) -> (f64, f64) {
+    let c = &m.coef;
+    let n_rate = -c.beta2 * f[2] - c.eta2 * f[3];
+    let (lo, hi, dlo, dhi) = effective_band(m, m.normal(s));
+    let need = m.required_force(s);
+    let need_rate = c.ax * f[0] + c.ay * f[2] + c.eta1 * f[3];
+    if g == Guard::StickUpper {
+        (hi - need, dhi * n_rate - need_rate)
+    } else {
+        (need - lo, need_rate - dlo * n_rate)
     }
 }
 
@@ -1008,5 +1268,46 @@ mod tests {
         assert!((t - 0.5).abs() < 1e-12 && (v + 0.01).abs() < 1e-12);
         // A monotone guard has no interior minimum.
         assert!(hermite_minimum(1.0, -0.5, 0.5, -0.5).is_none());
+    }
+    #[test]
+    fn asking_for_dense_output_does_not_change_the_stepping() {
+        // Landings made without a trial step compute dense output only for
+        // the sink; events and step counts must come out bit for bit the
+        // same whether or not a sink wants it.
+        let model = Model::new(
+            crate::model::Params::default(),
+            crate::model::LawKind::Mu1,
+            crate::model::RigKind::TwoDof,
+            crate::model::Conventions::Derived,
+            crate::model::Contact::Unilateral,
+        )
+        .unwrap();
+        let settings = Settings {
+            t_end: 200.0,
+            ..Settings::default()
+        };
+        let x0 = [0.0, -0.1, 0.0, -0.1];
+        let run = |dense: bool| {
+            let mut sim = Simulator::new(model.clone(), &x0, 0.0, settings).unwrap();
+            let mut log = EventLog::from(0.0);
+            let mut traj = TrajectoryRecorder::uniform(0.0, 0.01);
+            let stats = if dense {
+                sim.run(&mut (&mut log, &mut traj)).unwrap()
+            } else {
+                sim.run(&mut log).unwrap()
+            };
+            (log.events, stats.steps, stats.rejected, traj)
+        };
+        let (plain, steps, rejected, _) = run(false);
+        let (with_dense, steps_dense, rejected_dense, traj) = run(true);
+        assert!(plain.len() > 50, "{} events", plain.len());
+        assert_eq!(plain, with_dense);
+        assert_eq!((steps, rejected), (steps_dense, rejected_dense));
+        // The samples are continuous across the landings: no sample lies
+        // more than a step's motion from its neighbours.
+        assert_eq!(traj.len(), 20_000);
+        for w in traj.x.windows(2) {
+            assert!((w[1][0] - w[0][0]).abs() < 0.05, "{w:?}");
+        }
     }
 }

@@ -67,20 +67,25 @@ impl<const N: usize> Dop853<N> {
 
         // Hairer's error estimate: the 5th-order estimate damped by the
         // 3rd-order one, err = |h|·e5² / sqrt((e5² + 0.01·e3²)·n).
+        // Stage-major sums, so that the components are summed side by side.
+        let mut d5 = [0.0; N];
+        for &(j, c) in tab::E5 {
+            for (d, k) in d5.iter_mut().zip(&self.k[j]) {
+                *d += c * k;
+            }
+        }
+        let mut d3 = [0.0; N];
+        for &(j, c) in tab::E3 {
+            for (d, k) in d3.iter_mut().zip(&self.k[j]) {
+                *d += c * k;
+            }
+        }
         let mut e5 = 0.0;
         let mut e3 = 0.0;
         for i in 0..self.norm_len {
             let scale = tol.atol + tol.rtol * y[i].abs().max(y_new[i].abs());
-            let mut d5 = 0.0;
-            for &(j, c) in tab::E5 {
-                d5 += c * self.k[j][i];
-            }
-            let mut d3 = 0.0;
-            for &(j, c) in tab::E3 {
-                d3 += c * self.k[j][i];
-            }
-            e5 += (d5 / scale).powi(2);
-            e3 += (d3 / scale).powi(2);
+            e5 += (d5[i] / scale).powi(2);
+            e3 += (d3[i] / scale).powi(2);
         }
         let error = if e5 == 0.0 && e3 == 0.0 {
             0.0
@@ -191,20 +196,45 @@ pub fn initial_step<const N: usize>(
     (100.0 * h0).min(h1).min(h_max)
 }
 
+/// Hairer's safety factor and bounds of the step-size factor.
+const SAFETY: f64 = 0.9;
+const FAC_MIN: f64 = 0.2;
+const FAC_MAX: f64 = 6.0;
+
+/// `x^(1/8)` by three square roots: much cheaper than `powf`.
+fn eighth_root(x: f64) -> f64 {
+    x.sqrt().sqrt().sqrt()
+}
+
 /// Step-size factor from the error norm of an attempt (order 8 → exponent
 /// 1/8), with Hairer's safety factor and bounds. (A PI controller was tried
 /// on the Fig. 9 case: it trades rejected steps for more accepted ones and
 /// never lowered the number of evaluations.)
 pub fn step_factor(error: f64) -> f64 {
-    const SAFETY: f64 = 0.9;
-    const FAC_MIN: f64 = 0.2;
-    const FAC_MAX: f64 = 6.0;
     if error == 0.0 {
         FAC_MAX
     } else {
-        // err^(−1/8) by three square roots: much cheaper than `powf`.
-        (SAFETY / error.sqrt().sqrt().sqrt()).clamp(FAC_MIN, FAC_MAX)
+        (SAFETY / eighth_root(error)).clamp(FAC_MIN, FAC_MAX)
     }
+}
+
+/// The factor after an accepted step of size `h` with error norm `error`:
+/// the smaller of [`step_factor`] and Gustafsson's predictive factor, as in
+/// Hairer's RADAU5. `previous` is the size and error (at least 0.01) of the
+/// accepted step before. When the error grows from step to step faster than
+/// the step sizes explain (the error constant rises, as when a slip phase
+/// nears its end), the prediction cuts the next step before it fails;
+/// otherwise the standard factor stands.
+pub fn predictive_factor(error: f64, h: f64, previous: Option<(f64, f64)>) -> f64 {
+    let standard = step_factor(error);
+    let Some((h_prev, error_prev)) = previous else {
+        return standard;
+    };
+    let predicted = SAFETY * (h / h_prev) * eighth_root(error_prev / (error * error));
+    if predicted.is_nan() {
+        return standard;
+    }
+    standard.min(predicted.clamp(FAC_MIN, FAC_MAX))
 }
 
 #[cfg(test)]
@@ -286,6 +316,27 @@ mod tests {
         for i in 0..3 {
             assert!((d.at(1.0)[i] - a.y_new[i]).abs() < 1e-15);
         }
+    }
+
+    #[test]
+    fn predictive_factor_cuts_only_a_growing_error_constant() {
+        // err = C·h^8. With C constant the prediction equals the standard
+        // factor; when C doubles from one step to the next, the prediction
+        // expects it to double again and cuts the step by a further 2^(1/8).
+        let err = |c: f64, h: f64| c * h.powi(8);
+        let (h1, h2) = (0.3, 0.25);
+        let steady = predictive_factor(err(1e4, h2), h2, Some((h1, err(1e4, h1))));
+        assert!((steady - step_factor(err(1e4, h2))).abs() < 1e-12);
+        let growing = predictive_factor(err(2e4, h2), h2, Some((h1, err(1e4, h1))));
+        let expected = step_factor(err(2e4, h2)) / 2f64.powf(0.125);
+        assert!(
+            (growing - expected).abs() < 1e-12,
+            "{growing} vs {expected}"
+        );
+        // A shrinking constant keeps the standard factor, as does a first step.
+        let shrinking = predictive_factor(err(1e4, h2), h2, Some((h1, err(2e4, h1))));
+        assert_eq!(shrinking, step_factor(err(1e4, h2)));
+        assert_eq!(predictive_factor(0.5, h2, None), step_factor(0.5));
     }
 
     #[test]
