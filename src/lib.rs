@@ -8,8 +8,10 @@
 
 pub mod acquire;
 pub mod app;
+pub mod compare;
 pub mod condition;
 pub mod identify;
 pub mod model;
+pub mod report;
 pub mod simulate;
 pub mod table;

@@ -104,6 +104,82 @@ enum Command {
     /// a column of a table.
     #[command(subcommand)]
     Filter(FilterCommand),
+    /// Simulate a fitted model on the rig from a recording's measured state
+    /// and compare: metrics.json, overlay.csv, figures (SVG, PNG) and a
+    /// self-contained report.html in the output directory.
+    Compare(Box<CompareArgs>),
+    /// The main job: identify one model from the recordings, compare it
+    /// with each and write the reports. With no recordings, processes the
+    /// shipped ones as recordings/run.toml describes.
+    Run(Box<RunArgs>),
+}
+
+#[derive(clap::Args)]
+struct CompareArgs {
+    /// The fitted model (models/NAME.json).
+    #[arg(long)]
+    model: PathBuf,
+    /// The recording to compare with.
+    #[arg(long)]
+    recording: PathBuf,
+    /// The rig description (rig.toml).
+    #[arg(long)]
+    rig: PathBuf,
+    /// Where to write the report.
+    #[arg(long)]
+    out_dir: PathBuf,
+    /// Take sensor offsets from the first SECONDS (default: as the model's
+    /// identification did for this recording).
+    #[arg(long, value_name = "SECONDS")]
+    tare: Option<f64>,
+    /// The recording's belt speed, m/s (signed; default: as the model's
+    /// identification had it, else the rig file's).
+    #[arg(long = "belt-speed-m-per-s", allow_negative_numbers = true)]
+    belt_speed: Option<f64>,
+    /// Start of the compared window, s on the recording's clock (default:
+    /// its first sample after the tare).
+    #[arg(long)]
+    start_s: Option<f64>,
+    /// Length of the compared window, s (default: to the end).
+    #[arg(long)]
+    duration_s: Option<f64>,
+    #[arg(long, default_value_t = 1e-9)]
+    rtol: f64,
+    #[arg(long, default_value_t = 1e-12)]
+    atol: f64,
+    #[command(flatten)]
+    read: ReadArgs,
+    /// Print the metrics as JSON.
+    #[arg(long)]
+    json: bool,
+}
+
+#[derive(clap::Args)]
+struct RunArgs {
+    /// Recordings of one rig; none: those of --manifest.
+    recordings: Vec<PathBuf>,
+    /// The rig description (default: rig.toml beside the first recording).
+    #[arg(long)]
+    rig: Option<PathBuf>,
+    /// What to run with no recordings given.
+    #[arg(long, default_value = "recordings/run.toml")]
+    manifest: PathBuf,
+    /// Where the reports go.
+    #[arg(long, default_value = "report")]
+    out_dir: PathBuf,
+    /// Where the model goes (NAME.json; with recordings given, model.json).
+    #[arg(long, default_value = "models")]
+    models_dir: PathBuf,
+    /// Take sensor offsets from the first SECONDS (rig at rest).
+    #[arg(long, value_name = "SECONDS")]
+    tare: Option<f64>,
+    /// Belt speed of the recordings, m/s (signed): one for all, or one per
+    /// recording in order (repeat the flag); default the rig file's.
+    #[arg(long = "belt-speed-m-per-s", allow_negative_numbers = true)]
+    belt_speeds: Vec<f64>,
+    /// Print what was written as JSON.
+    #[arg(long)]
+    json: bool,
 }
 
 /// Settings of ingest, fit and identify.
@@ -711,6 +787,77 @@ fn run(cli: Cli) -> anyhow::Result<()> {
             )?;
             print_model(&model, &out, identify.json)?;
         }
+        Command::Compare(a) => {
+            let request = app::compare::CompareRequest {
+                identify: app::identify::IdentifySettings {
+                    tare_s: a.tare,
+                    belt_speeds_m_per_s: a.belt_speed.into_iter().collect(),
+                    read: a.read.options(),
+                    ..Default::default()
+                },
+                compare: frictionlab::compare::CompareSettings {
+                    start_s: a.start_s,
+                    duration_s: a.duration_s,
+                    rtol: a.rtol,
+                    atol: a.atol,
+                },
+            };
+            let report = with_progress(&a.recording, |p| {
+                app::compare::compare(&a.model, &a.recording, &a.rig, &a.out_dir, &request, p)
+            })?;
+            if a.json {
+                println!("{}", serde_json::to_string_pretty(&report)?);
+            } else {
+                print_comparison(&report);
+            }
+        }
+        Command::Run(a) => {
+            let plan = if a.recordings.is_empty() {
+                app::compare::RunPlan::from_manifest(&a.manifest, &a.models_dir, &a.out_dir)?
+            } else {
+                let rig = match &a.rig {
+                    Some(r) => r.clone(),
+                    None => a.recordings[0]
+                        .parent()
+                        .unwrap_or(std::path::Path::new("."))
+                        .join("rig.toml"),
+                };
+                app::compare::RunPlan {
+                    recordings: a.recordings.clone(),
+                    rig,
+                    model_out: a.models_dir.join("model.json"),
+                    out_dir: a.out_dir.clone(),
+                    settings: app::identify::IdentifySettings {
+                        tare_s: a.tare,
+                        belt_speeds_m_per_s: a.belt_speeds.clone(),
+                        ..Default::default()
+                    },
+                }
+            };
+            let started = std::time::Instant::now();
+            let report = app::compare::run(
+                &plan,
+                |line| eprintln!("frictionlab run: {line}"),
+                |path| {
+                    progress_bar(path).map(|bar| {
+                        Box::new(move |b: u64| bar.set_position(b)) as Box<dyn FnMut(u64)>
+                    })
+                },
+            )?;
+            if a.json {
+                println!("{}", serde_json::to_string_pretty(&report)?);
+            } else {
+                println!("model: {}", report.model.display());
+                for r in &report.reports {
+                    print_comparison(r);
+                }
+                println!(
+                    "report: {} ({:.1} s)",
+                    report.index.display(),
+                    started.elapsed().as_secs_f64()
+                );
+            }
+        }
         Command::Inspect { file, read, json } => {
             let report =
                 with_progress(&file, |p| app::acquire::inspect(&file, &read.options(), p))?;
@@ -858,6 +1005,24 @@ fn filter(command: FilterCommand) -> anyhow::Result<()> {
         }
     }
     Ok(())
+}
+
+fn print_comparison(r: &app::compare::CompareReport) {
+    let m = &r.metrics;
+    let num = |v: Option<f64>| v.map_or("—".to_string(), |v| format!("{v:.4}"));
+    println!(
+        "{}: period {} s measured, {} s simulated; displacement NRMSE {:.2} % resynchronised, {:.2} % free run (within 5 % for {}); stick fraction {} / {}; report {}",
+        r.recording.display(),
+        num(m.period_s.measured),
+        num(m.period_s.simulated),
+        100.0 * m.displacement_resync.nrmse,
+        100.0 * m.displacement.nrmse,
+        m.free_run_horizon_s
+            .map_or("the whole window".to_string(), |h| format!("{h:.3} s")),
+        num(m.stick_fraction.measured),
+        num(m.stick_fraction.simulated),
+        r.report.display()
+    );
 }
 
 fn main() -> ExitCode {

@@ -53,7 +53,7 @@ impl Default for IdentifySettings {
 }
 
 /// The rig for recording `k` of `count`, with its belt speed.
-fn rig_for(
+pub(crate) fn rig_for(
     rig: &PhysicalRig,
     settings: &IdentifySettings,
     k: usize,
@@ -83,13 +83,13 @@ fn rig_for(
     })
 }
 
-fn load_rig(path: &Path) -> Result<(RigFile, PhysicalRig), AppError> {
+pub(crate) fn load_rig(path: &Path) -> Result<(RigFile, PhysicalRig), AppError> {
     let file = RigFile::read(path)?;
     let physical = file.physical(path)?;
     Ok((file, physical))
 }
 
-fn chain_settings(rig: &RigFile, settings: &IdentifySettings) -> ChainSettings {
+pub(crate) fn chain_settings(rig: &RigFile, settings: &IdentifySettings) -> ChainSettings {
     let mut chain = ChainSettings::from_rig(rig.conditioning.as_ref());
     chain.segment.threshold_m_per_s = settings.stick_threshold_m_per_s;
     chain
@@ -212,7 +212,7 @@ struct Points {
     negative: (Vec<f64>, Vec<f64>),
 }
 
-fn guard(rig: &RigFile, settings: &IdentifySettings, sample_rate_hz: f64) -> usize {
+pub(crate) fn guard(rig: &RigFile, settings: &IdentifySettings, sample_rate_hz: f64) -> usize {
     settings
         .guard_samples
         .unwrap_or_else(|| chain_settings(rig, settings).guard_samples(sample_rate_hz))

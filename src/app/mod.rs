@@ -18,6 +18,7 @@ use crate::simulate::{
 use crate::table::{Column, Table, TableError};
 
 pub mod acquire;
+pub mod compare;
 pub mod filter;
 pub mod identify;
 

@@ -203,4 +203,49 @@ impl ModelFile {
             negative: get("negative")?,
         })
     }
+
+    /// The law to simulate, as [`ModelFile::law`], except that a model with
+    /// one branch gets the other as its mirror image (same magnitudes,
+    /// opposite sign), with a warning saying so: a recording with the belt
+    /// running one way rarely slips the other way, but the simulator needs
+    /// both static limits.
+    ///
+    /// # Errors
+    /// As [`ModelFile::law`] when neither branch can be simulated.
+    pub fn law_or_mirror(&self) -> Result<(Asymmetric, Vec<String>), String> {
+        match (
+            self.branches.contains_key("positive"),
+            self.branches.contains_key("negative"),
+        ) {
+            (true, true) | (false, false) => self.law().map(|l| (l, Vec::new())),
+            (has_positive, _) => {
+                let (have, missing) = if has_positive {
+                    ("positive", "negative")
+                } else {
+                    ("negative", "positive")
+                };
+                let mut with_mirror = self.clone();
+                let record = self.branches[have].clone();
+                with_mirror.branches.insert(missing.to_string(), record);
+                let law = with_mirror.law()?;
+                let law = if has_positive {
+                    Asymmetric {
+                        negative: law.positive.mirrored(),
+                        ..law
+                    }
+                } else {
+                    Asymmetric {
+                        positive: law.negative.mirrored(),
+                        ..law
+                    }
+                };
+                Ok((
+                    law,
+                    vec![format!(
+                        "the model has no {missing} branch: the simulation uses the {have} branch mirrored (same magnitudes, opposite sign)"
+                    )],
+                ))
+            }
+        }
+    }
 }

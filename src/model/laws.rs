@@ -203,6 +203,33 @@ impl Branch {
         }
     }
 
+    /// The branch of the opposite slip direction with the same magnitude:
+    /// every force negated, speeds unchanged.
+    pub fn mirrored(&self) -> Branch {
+        match *self {
+            Branch::Linear { ts, tmin, vmax } => Branch::Linear {
+                ts: -ts,
+                tmin: -tmin,
+                vmax,
+            },
+            Branch::DoubleExponential {
+                ts,
+                a1,
+                t1,
+                a2,
+                t2,
+                v0,
+            } => Branch::DoubleExponential {
+                ts: -ts,
+                a1: -a1,
+                t1,
+                a2: -a2,
+                t2,
+                v0,
+            },
+        }
+    }
+
     /// The same branch with forces divided by `force` and velocities by
     /// `velocity` (physical → nondimensional with the rig's scales).
     pub fn scaled(&self, force: f64, velocity: f64) -> Branch {

@@ -1,0 +1,392 @@
+//! The report's figures, as data: the seed's Figs. 14–19 from a comparison
+//! and a fitted model.
+
+use super::plot::{Colour, Figure, Series, SeriesKind};
+use crate::compare::Comparison;
+use crate::identify::fit::{model_gradient, Form};
+use crate::identify::model_file::{BranchRecord, ModelFile};
+
+/// The friction–velocity points of one recording: signed v_rel and the
+/// friction force, per slip direction.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct Characteristic {
+    pub positive: (Vec<f64>, Vec<f64>),
+    pub negative: (Vec<f64>, Vec<f64>),
+}
+
+/// At most `max` evenly spaced points of a scatter, so that plots stay
+/// small; every point when there are fewer.
+fn thin(x: &[f64], y: &[f64], max: usize) -> (Vec<f64>, Vec<f64>) {
+    let step = x.len().div_ceil(max.max(1)).max(1);
+    (
+        x.iter().step_by(step).copied().collect(),
+        y.iter().step_by(step).copied().collect(),
+    )
+}
+
+fn line(label: &str, colour: Colour, x: Vec<f64>, y: Vec<f64>) -> Series {
+    Series {
+        label: label.to_string(),
+        kind: SeriesKind::Line,
+        colour,
+        x,
+        y,
+    }
+}
+
+fn points(label: &str, colour: Colour, x: Vec<f64>, y: Vec<f64>) -> Series {
+    Series {
+        label: label.to_string(),
+        kind: SeriesKind::Points,
+        colour,
+        x,
+        y,
+    }
+}
+
+fn figure(id: &str, title: &str, x_label: &str, y_label: &str, series: Vec<Series>) -> Figure {
+    Figure {
+        id: id.to_string(),
+        title: title.to_string(),
+        x_label: x_label.to_string(),
+        y_label: y_label.to_string(),
+        series,
+        x_range: None,
+        y_range: None,
+    }
+}
+
+/// The samples shown in time histories: the first five measured periods
+/// (at least 1 s, at most the whole window), so that single cycles are
+/// readable; the metrics cover the whole window.
+pub fn display_samples(c: &Comparison) -> usize {
+    let n = c.t.len();
+    if n < 2 {
+        return n;
+    }
+    let dt = (c.t[n - 1] - c.t[0]) / (n - 1) as f64;
+    let span = c
+        .metrics
+        .period_s
+        .measured
+        .map_or(1.0, |p| (5.0 * p).max(1.0));
+    ((span / dt).round() as usize + 1).min(n)
+}
+
+/// Fig. 14: measured time histories of displacement, velocity and
+/// acceleration (block; the angle body's leg displacement on two-dof rigs).
+pub fn time_histories(c: &Comparison) -> Vec<Figure> {
+    let k = display_samples(c);
+    let t = c.t[..k].to_vec();
+    let m = &c.measured;
+    let mut figs = vec![
+        figure(
+            "fig14_displacement",
+            "Block displacement (measured)",
+            "t (s)",
+            "x (m)",
+            vec![line(
+                "measured",
+                Colour::Measured,
+                t.clone(),
+                m.x[..k].to_vec(),
+            )],
+        ),
+        figure(
+            "fig14_velocity",
+            "Block velocity (measured)",
+            "t (s)",
+            "v (m/s)",
+            vec![line(
+                "measured",
+                Colour::Measured,
+                t.clone(),
+                m.v[..k].to_vec(),
+            )],
+        ),
+        figure(
+            "fig14_acceleration",
+            "Block acceleration (measured)",
+            "t (s)",
+            "a (m/s²)",
+            vec![line(
+                "measured",
+                Colour::Measured,
+                t.clone(),
+                m.a[..k].to_vec(),
+            )],
+        ),
+    ];
+    if let Some(y) = &m.y {
+        figs.push(figure(
+            "fig14_angle_displacement",
+            "Angle body, y = r·φ (measured)",
+            "t (s)",
+            "y (m)",
+            vec![line("measured", Colour::Measured, t, y[..k].to_vec())],
+        ));
+    }
+    figs
+}
+
+/// Fig. 15: phase planes of the block and the angle body, measured points
+/// with the simulated orbit over them.
+pub fn phase_planes(c: &Comparison) -> Vec<Figure> {
+    let (m, s) = (&c.measured, &c.simulated);
+    let (mx, mv) = thin(&m.x, &m.v, 4000);
+    let mut figs = vec![figure(
+        "fig15_phase_block",
+        "Phase plane of the block",
+        "x (m)",
+        "v (m/s)",
+        vec![
+            points("measured", Colour::Measured, mx, mv),
+            line("simulated", Colour::Simulated, s.x.clone(), s.v.clone()),
+        ],
+    )];
+    if let (Some(my), Some(mvy), Some(sy), Some(svy)) = (&m.y, &m.vy, &s.y, &s.vy) {
+        let (my, mvy) = thin(my, mvy, 4000);
+        figs.push(figure(
+            "fig15_phase_angle",
+            "Phase plane of the angle body",
+            "y (m)",
+            "dy/dt (m/s)",
+            vec![
+                points("measured", Colour::Measured, my, mvy),
+                line("simulated", Colour::Simulated, sy.clone(), svy.clone()),
+            ],
+        ));
+    }
+    figs
+}
+
+/// Fig. 19: simulated over measured displacement and velocity.
+pub fn overlays(c: &Comparison) -> Vec<Figure> {
+    let k = display_samples(c);
+    let t = c.t[..k].to_vec();
+    let (m, s) = (&c.measured, &c.simulated);
+    let pair = |id: &str, title: &str, y_label: &str, mv: &[f64], sv: &[f64]| {
+        figure(
+            id,
+            title,
+            "t (s)",
+            y_label,
+            vec![
+                line("measured", Colour::Measured, t.clone(), mv[..k].to_vec()),
+                line("simulated", Colour::Simulated, t.clone(), sv[..k].to_vec()),
+            ],
+        )
+    };
+    let mut figs = vec![
+        pair(
+            "fig19_displacement",
+            "Displacement: simulated over measured",
+            "x (m)",
+            &m.x,
+            &s.x,
+        ),
+        pair(
+            "fig19_velocity",
+            "Velocity: simulated over measured",
+            "v (m/s)",
+            &m.v,
+            &s.v,
+        ),
+    ];
+    // The resynchronised run over the window's last displayed span, where
+    // a free run of a motion sensitive to its initial state has drifted.
+    let n = c.t.len();
+    let from = n - k;
+    let tail = c.t[from..].to_vec();
+    figs.push(figure(
+        "fig19_resync_displacement",
+        "Displacement at the window's end: restarted at each stick onset",
+        "t (s)",
+        "x (m)",
+        vec![
+            line(
+                "measured",
+                Colour::Measured,
+                tail.clone(),
+                m.x[from..].to_vec(),
+            ),
+            line(
+                "free run",
+                Colour::Other(0),
+                tail.clone(),
+                s.x[from..].to_vec(),
+            ),
+            line(
+                "resynchronised",
+                Colour::Simulated,
+                tail,
+                c.resync.x[from..].to_vec(),
+            ),
+        ],
+    ));
+    if let (Some(my), Some(sy)) = (&m.y, &s.y) {
+        figs.push(pair(
+            "fig19_angle_displacement",
+            "Angle body y: simulated over measured",
+            "y (m)",
+            my,
+            sy,
+        ));
+    }
+    figs
+}
+
+/// A confidence band: lower and upper edges.
+pub type Band = (Vec<f64>, Vec<f64>);
+
+/// The fitted branch's curve and its 95 % confidence band (1.96 standard
+/// errors by the delta method, from the model file's standard errors and
+/// correlations) at the slip speeds `speeds`. The band is `None` when a
+/// parameter has no standard error (not identifiable).
+pub fn branch_curve(
+    record: &BranchRecord,
+    speeds: &[f64],
+) -> Result<(Vec<f64>, Option<Band>), String> {
+    let form: Form = record.form.parse().map_err(|e| format!("{e}"))?;
+    let get = |name: &str| {
+        record
+            .params
+            .get(name)
+            .copied()
+            .ok_or_else(|| format!("branch `{}` has no parameter `{name}`", record.form))
+    };
+    let fitted: Vec<f64> = form
+        .fitted()
+        .iter()
+        .map(|n| get(n))
+        .collect::<Result<_, _>>()?;
+    let fixed: Vec<f64> = form
+        .fixed()
+        .iter()
+        .map(|n| get(n))
+        .collect::<Result<_, _>>()?;
+    let stderr: Option<Vec<f64>> = form
+        .fitted()
+        .iter()
+        .map(|n| record.stderr.get(*n).copied().flatten())
+        .collect();
+    let names = form.fitted();
+    let corr = |i: usize, j: usize| -> f64 {
+        if i == j {
+            return 1.0;
+        }
+        let key = |a: &str, b: &str| format!("{a}:{b}");
+        record
+            .correlation
+            .get(&key(names[i], names[j]))
+            .or_else(|| record.correlation.get(&key(names[j], names[i])))
+            .copied()
+            .unwrap_or(0.0)
+    };
+    let mut values = Vec::with_capacity(speeds.len());
+    let mut lower = Vec::with_capacity(speeds.len());
+    let mut upper = Vec::with_capacity(speeds.len());
+    let mut grad = vec![0.0; fitted.len()];
+    for &v in speeds {
+        let value =
+            model_gradient(form, &fitted, &fixed, v, &mut grad).map_err(|e| e.to_string())?;
+        values.push(value);
+        if let Some(se) = &stderr {
+            let mut var = 0.0;
+            for i in 0..grad.len() {
+                for j in 0..grad.len() {
+                    var += grad[i] * se[i] * corr(i, j) * se[j] * grad[j];
+                }
+            }
+            let half = 1.96 * var.max(0.0).sqrt();
+            lower.push(value - half);
+            upper.push(value + half);
+        }
+    }
+    Ok((values, stderr.map(|_| (lower, upper))))
+}
+
+fn speeds_over(range: [f64; 2], count: usize) -> Vec<f64> {
+    (0..count)
+        .map(|k| range[0] + (range[1] - range[0]) * k as f64 / (count - 1) as f64)
+        .collect()
+}
+
+/// Figs. 16–18: the measured friction–velocity points of both slip
+/// directions with both fitted branches (Fig. 16), and each branch alone
+/// with its 95 % confidence band (Figs. 17, 18). The horizontal axis is
+/// the signed relative velocity v_rel = belt − block.
+///
+/// # Errors
+/// A message for a branch whose form or parameters cannot be evaluated.
+pub fn characteristics(
+    model: &ModelFile,
+    points_of: &Characteristic,
+) -> Result<Vec<Figure>, String> {
+    let unit = if model.quantity == "coefficient" {
+        "F/N"
+    } else {
+        "F (N)"
+    };
+    let mut all = Vec::new();
+    let mut single = Vec::new();
+    for (name, sign, pts, fig_id, title) in [
+        (
+            "positive",
+            1.0,
+            &points_of.positive,
+            "fig17_branch_positive",
+            "T+ (v_rel > 0): fitted branch and 95 % band",
+        ),
+        (
+            "negative",
+            -1.0,
+            &points_of.negative,
+            "fig18_branch_negative",
+            "T− (v_rel < 0): fitted branch and 95 % band",
+        ),
+    ] {
+        let (px, py) = thin(&pts.0, &pts.1, 3000);
+        let label = format!("measured {name}");
+        if !px.is_empty() {
+            all.push(points(&label, Colour::Measured, px.clone(), py.clone()));
+        }
+        let Some(record) = model.branches.get(name) else {
+            continue;
+        };
+        let speeds = speeds_over(record.speed_range, 200);
+        let (values, band) = branch_curve(record, &speeds)?;
+        let signed: Vec<f64> = speeds.iter().map(|v| sign * v).collect();
+        let fit_label = format!("fit {} ({})", name, record.form);
+        all.push(line(
+            &fit_label,
+            Colour::Fit,
+            signed.clone(),
+            values.clone(),
+        ));
+        let mut series = Vec::new();
+        if let Some((lo, hi)) = band {
+            series.push(Series {
+                label: "95 % band".into(),
+                kind: SeriesKind::Band { upper: hi },
+                colour: Colour::Band,
+                x: signed.clone(),
+                y: lo,
+            });
+        }
+        if !px.is_empty() {
+            series.push(points("measured", Colour::Measured, px, py));
+        }
+        series.push(line(&fit_label, Colour::Fit, signed, values));
+        single.push(figure(fig_id, title, "v_rel (m/s)", unit, series));
+    }
+    let mut figs = vec![figure(
+        "fig16_characteristic",
+        "Friction characteristic: measured points and fitted branches",
+        "v_rel (m/s)",
+        unit,
+        all,
+    )];
+    figs.extend(single);
+    Ok(figs)
+}

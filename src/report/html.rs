@@ -1,0 +1,316 @@
+//! The self-contained HTML report: inline SVG, inline CSS, no script and
+//! no network, readable without the tool.
+
+use std::fmt::Write as _;
+
+use crate::compare::{Comparison, Difference, Pair, DEFINITIONS};
+use crate::identify::model_file::ModelFile;
+
+/// Escapes text for HTML element content and attribute values.
+pub fn escape(s: &str) -> String {
+    let mut out = String::with_capacity(s.len());
+    for c in s.chars() {
+        match c {
+            '&' => out.push_str("&amp;"),
+            '<' => out.push_str("&lt;"),
+            '>' => out.push_str("&gt;"),
+            '"' => out.push_str("&quot;"),
+            '\'' => out.push_str("&#39;"),
+            c => out.push(c),
+        }
+    }
+    out
+}
+
+/// A figure as the page shows it.
+pub struct PageFigure {
+    pub id: String,
+    /// Caption text, naming the seed figure it reproduces.
+    pub caption: String,
+    /// The `<svg>` document to inline.
+    pub svg: String,
+}
+
+/// Everything on one report page.
+pub struct Page<'a> {
+    pub title: String,
+    pub recording: String,
+    pub model_path: String,
+    pub rig_path: String,
+    pub model: &'a ModelFile,
+    pub comparison: &'a Comparison,
+    /// (section heading, figures) in order.
+    pub sections: Vec<(String, Vec<PageFigure>)>,
+    /// Settings of the comparison, as JSON.
+    pub settings: serde_json::Value,
+    /// Caveats of the comparison, shown first.
+    pub warnings: Vec<String>,
+}
+
+const STYLE: &str = "body{font-family:DejaVu Sans,Helvetica,Arial,sans-serif;max-width:1100px;margin:2em auto;padding:0 1em;color:#222;line-height:1.4}\
+h1{font-size:1.6em}h2{border-bottom:1px solid #ccc;padding-bottom:.2em;margin-top:2em}\
+table{border-collapse:collapse;margin:1em 0}td,th{border:1px solid #ccc;padding:.25em .6em;text-align:right}\
+th{background:#f3f3f3}td.l,th.l{text-align:left}\
+figure{margin:1.5em 0}figure svg{width:100%;height:auto;max-width:900px;display:block}\
+figcaption{font-size:.9em;color:#444;margin-top:.3em}pre{background:#f6f6f6;padding:.6em;overflow:auto;font-size:.85em}\
+dl dt{font-weight:bold;margin-top:.4em}dl dd{margin-left:1.5em}";
+
+fn number(v: Option<f64>) -> String {
+    match v {
+        Some(v) if v.is_finite() => {
+            let a = v.abs();
+            if a != 0.0 && !(1e-3..1e4).contains(&a) {
+                format!("{v:.4e}")
+            } else {
+                format!("{v:.5}")
+            }
+        }
+        Some(v) if v.is_infinite() => "∞".into(),
+        _ => "—".into(),
+    }
+}
+
+fn percent(v: Option<f64>) -> String {
+    match v {
+        Some(v) if v.is_finite() => format!("{:+.2} %", 100.0 * v),
+        _ => "—".into(),
+    }
+}
+
+fn pair_row(out: &mut String, name: &str, unit: &str, p: &Pair) {
+    let _ = write!(
+        out,
+        "<tr><td class=\"l\">{}</td><td class=\"l\">{}</td><td>{}</td><td>{}</td><td>{}</td></tr>",
+        escape(name),
+        escape(unit),
+        number(p.measured),
+        number(p.simulated),
+        percent(p.relative_error)
+    );
+}
+
+fn difference_row(out: &mut String, name: &str, unit: &str, d: &Difference) {
+    let _ = write!(
+        out,
+        "<tr><td class=\"l\">{}</td><td>{} {}</td><td>{}</td><td>{}</td></tr>",
+        escape(name),
+        number(Some(d.rmse)),
+        escape(unit),
+        percent(Some(d.nrmse)),
+        percent(Some(d.aligned_nrmse))
+    );
+}
+
+/// The page as one HTML document.
+pub fn render(page: &Page<'_>) -> String {
+    let c = page.comparison;
+    let m = &c.metrics;
+    let mut out = String::with_capacity(1 << 20);
+    let _ = write!(
+        out,
+        "<!DOCTYPE html>\n<html lang=\"en\">\n<head>\n<meta charset=\"utf-8\">\n<title>{}</title>\n<style>{STYLE}</style>\n</head>\n<body>\n<h1>{}</h1>\n",
+        escape(&page.title),
+        escape(&page.title)
+    );
+    let _ = writeln!(
+        out,
+        "<p>Recording <code>{}</code>, model <code>{}</code>, rig <code>{}</code>. \
+         The fitted law was simulated on the rig from the measured state at t = {:.4} s \
+         (x = {}, v = {}, y = {}, dy/dt = {}, SI units) for {} samples, to t = {:.4} s, \
+         and sampled on the recording's own time grid. The simulation runs free: \
+         nothing pulls it towards the measurement.</p>",
+        escape(&page.recording),
+        escape(&page.model_path),
+        escape(&page.rig_path),
+        m.window_s[0],
+        number(Some(c.initial_state[0])),
+        number(Some(c.initial_state[1])),
+        number(Some(c.initial_state[2])),
+        number(Some(c.initial_state[3])),
+        m.samples,
+        m.window_s[1],
+    );
+
+    if !page.warnings.is_empty() {
+        out.push_str("<ul id=\"warnings\">");
+        for w in &page.warnings {
+            let _ = write!(out, "<li>{}</li>", escape(w));
+        }
+        out.push_str("</ul>\n");
+    }
+    out.push_str("<h2 id=\"metrics\">Agreement</h2>\n<table id=\"metrics-table\"><tr><th class=\"l\">quantity</th><th class=\"l\">unit</th><th>measured</th><th>simulated</th><th>error</th></tr>");
+    pair_row(&mut out, "stick-slip period", "s", &m.period_s);
+    pair_row(&mut out, "breakaway interval", "s", &m.breakaway_interval_s);
+    pair_row(&mut out, "stick fraction", "", &m.stick_fraction);
+    pair_row(&mut out, "stick velocity", "m/s", &m.stick_velocity_m_per_s);
+    pair_row(&mut out, "displacement amplitude", "m", &m.amplitude_m);
+    pair_row(
+        &mut out,
+        "velocity amplitude",
+        "m/s",
+        &m.velocity_amplitude_m_per_s,
+    );
+    out.push_str("</table>\n<table id=\"differences-table\"><tr><th class=\"l\">signal</th><th>RMSE</th><th>NRMSE</th><th>NRMSE aligned</th></tr>");
+    difference_row(&mut out, "block displacement x", "m", &m.displacement);
+    difference_row(&mut out, "block velocity v", "m/s", &m.velocity);
+    if let Some(d) = &m.angle_displacement {
+        difference_row(&mut out, "angle body y", "m", d);
+    }
+    if let Some(d) = &m.angle_velocity {
+        difference_row(&mut out, "angle body dy/dt", "m/s", d);
+    }
+    let _ = write!(
+        out,
+        "<tr><td class=\"l\">x, resynchronised ({} restarts)</td><td>{} m</td><td>{}</td><td>—</td></tr>\
+         <tr><td class=\"l\">v, resynchronised</td><td>{} m/s</td><td>{}</td><td>—</td></tr>",
+        m.resync_restarts,
+        number(Some(m.displacement_resync.rmse)),
+        percent(Some(m.displacement_resync.nrmse)),
+        number(Some(m.velocity_resync.rmse)),
+        percent(Some(m.velocity_resync.nrmse)),
+    );
+    out.push_str("</table>\n");
+    let _ = writeln!(
+        out,
+        "<p>{}</p>",
+        match m.free_run_horizon_s {
+            Some(h) => format!(
+                "The free run stays within 5 % of the measured displacement range for the first {h:.3} s of the window, then drifts away: the motion is sensitive to its initial state (the seed's Sec. 3), so over longer spans the resynchronised run, the period, the amplitudes and the phase-plane distance are the measures of agreement."
+            ),
+            None => "The free run stays within 5 % of the measured displacement range over the whole window.".to_string(),
+        }
+    );
+    let _ = writeln!(
+        out,
+        "<p>Phase lag {} s ({} °); phase-plane distance, block {}{}. Simulated events: {}.</p>",
+        number(Some(m.phase_lag_s)),
+        number(m.phase_lag_deg),
+        number(Some(m.phase_plane_block)),
+        m.phase_plane_angle
+            .map(|d| format!(", angle body {}", number(Some(d))))
+            .unwrap_or_default(),
+        escape(
+            &m.simulated_events
+                .iter()
+                .map(|(k, v)| format!("{k} {v}"))
+                .collect::<Vec<_>>()
+                .join(", ")
+        ),
+    );
+    out.push_str("<dl id=\"definitions\">");
+    for (name, text) in DEFINITIONS {
+        let _ = write!(out, "<dt>{}</dt><dd>{}</dd>", escape(name), escape(text));
+    }
+    out.push_str("</dl>\n");
+
+    for (heading, figs) in &page.sections {
+        let _ = writeln!(out, "<h2>{}</h2>", escape(heading));
+        for f in figs {
+            let id = escape(&f.id);
+            let _ = write!(
+                out,
+                "<figure id=\"{id}\" class=\"plot\">\n{}\n<figcaption>{} Files: <a href=\"{id}.svg\">SVG</a>, <a href=\"{id}.png\">PNG</a>.</figcaption>\n</figure>\n",
+                f.svg,
+                escape(&f.caption)
+            );
+        }
+    }
+
+    out.push_str("<h2 id=\"parameters\">Fitted parameters</h2>\n");
+    let _ = writeln!(
+        out,
+        "<p>Quantity: {} (SI units: N and m/s). Overall fit RMSE {} over {} points; {} samples skipped next to each stick/slip boundary.</p>",
+        escape(&page.model.quantity),
+        number(Some(page.model.fit.rmse)),
+        page.model.fit.n,
+        page.model.fit.guard_samples
+    );
+    for (name, b) in &page.model.branches {
+        let _ = write!(
+            out,
+            "<h3>{} branch: {}</h3>\n<table class=\"params\"><tr><th class=\"l\">parameter</th><th>value</th><th>standard error</th></tr>",
+            escape(name),
+            escape(&b.form)
+        );
+        for (p, v) in &b.params {
+            let se = match b.stderr.get(p) {
+                Some(Some(s)) => number(Some(*s)),
+                Some(None) => "not identifiable".into(),
+                None => "fixed".into(),
+            };
+            let _ = write!(
+                out,
+                "<tr><td class=\"l\">{}</td><td>{}</td><td>{}</td></tr>",
+                escape(p),
+                number(Some(*v)),
+                escape(&se)
+            );
+        }
+        let _ = writeln!(
+            out,
+            "</table>\n<p>RMSE {}, {} points, slip speeds {} – {} m/s.{}</p>",
+            number(Some(b.rmse)),
+            b.n,
+            number(Some(b.speed_range[0])),
+            number(Some(b.speed_range[1])),
+            if b.warnings.is_empty() {
+                String::new()
+            } else {
+                format!(" Warnings: {}", escape(&b.warnings.join("; ")))
+            }
+        );
+        if !b.correlation.is_empty() {
+            let _ = writeln!(
+                out,
+                "<p>Correlations: {}.</p>",
+                escape(
+                    &b.correlation
+                        .iter()
+                        .map(|(k, r)| format!("{k} {r:+.3}"))
+                        .collect::<Vec<_>>()
+                        .join(", ")
+                )
+            );
+        }
+    }
+
+    out.push_str("<h2 id=\"provenance\">Provenance</h2>\n<table class=\"provenance\">");
+    let p = &page.model.provenance;
+    for (input, sha) in p.input.iter().zip(&p.sha256) {
+        let _ = write!(
+            out,
+            "<tr><td class=\"l\">model input</td><td class=\"l\"><code>{}</code> sha256 <code>{}</code></td></tr>",
+            escape(input),
+            escape(sha)
+        );
+    }
+    let _ = writeln!(
+        out,
+        "<tr><td class=\"l\">rig</td><td class=\"l\"><code>{}</code> sha256 <code>{}</code></td></tr><tr><td class=\"l\">fitted by</td><td class=\"l\">{}</td></tr><tr><td class=\"l\">report by</td><td class=\"l\">frictionlab {}</td></tr></table>",
+        escape(&p.rig),
+        escape(&p.rig_sha256),
+        escape(&p.version),
+        env!("CARGO_PKG_VERSION")
+    );
+    let pretty = |v: &serde_json::Value| serde_json::to_string_pretty(v).unwrap_or_default();
+    let _ = write!(
+        out,
+        "<p>Identification settings:</p><pre>{}</pre><p>Comparison settings:</p><pre>{}</pre>\n</body>\n</html>\n",
+        escape(&pretty(&p.settings)),
+        escape(&pretty(&page.settings))
+    );
+    out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::escape;
+
+    #[test]
+    fn escape_covers_markup_characters() {
+        assert_eq!(
+            escape("a<b & \"c\" 'd'>"),
+            "a&lt;b &amp; &quot;c&quot; &#39;d&#39;&gt;"
+        );
+    }
+}
