@@ -12,17 +12,6 @@ fn rig_path() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("recordings/rig.toml")
 }
 
-fn quiet() -> SensorModel {
-    SensorModel {
-        noise_volts: 0.0,
-        hum_volts: 0.0,
-        hum_hz: 50.0,
-        drift_volts_per_s: 0.0,
-        adc_bits: None,
-        adc_range_volts: [-10.0, 10.0],
-    }
-}
-
 fn spec(belt: f64, sensor: SensorModel) -> EmulateSpec {
     EmulateSpec {
         rig: RigFile::read(&rig_path()).unwrap(),
@@ -51,7 +40,7 @@ fn calibrated_emulation_sticks_at_exactly_the_belt_speed() {
     // noise-free displacement equal the belt speed — which checks the
     // sensor gain, the time base and the scales L·ω together.
     for belt in [0.0333, -0.0333] {
-        let e = emulate(&spec(belt, quiet())).unwrap();
+        let e = emulate(&spec(belt, SensorModel::ideal())).unwrap();
         let rig = RigFile::read(&rig_path()).unwrap();
         let cal = calibrate(&e.recording, &rig, None).unwrap();
         let x = &cal.x_m;
@@ -163,7 +152,7 @@ fn tare_takes_offsets_from_the_rest_period() {
 
 #[test]
 fn readings_outside_the_sensor_range_are_reported() {
-    let e = emulate(&spec(0.0333, quiet())).unwrap();
+    let e = emulate(&spec(0.0333, SensorModel::ideal())).unwrap();
     let mut rig = RigFile::read(&rig_path()).unwrap();
     rig.channels.displacement.as_mut().unwrap().range_volts = Some([4.0, 6.0]);
     let cal = calibrate(&e.recording, &rig, None).unwrap();
@@ -205,7 +194,7 @@ fn bad_emulation_settings_name_the_field() {
         ),
     ];
     for (change, field) in cases {
-        let mut s = spec(0.0333, quiet());
+        let mut s = spec(0.0333, SensorModel::ideal());
         change(&mut s);
         let e = emulate(&s).unwrap_err().to_string();
         assert!(e.contains(&format!("`{field}`")), "{e}");

@@ -488,3 +488,84 @@ fn identify_on_the_shipped_recordings_writes_a_model_file() {
     assert_eq!(hashes[0].as_str().unwrap().len(), 64);
     assert!(model["fit"]["recordings"].as_array().unwrap().len() == 2);
 }
+
+#[test]
+fn run_with_no_arguments_reports_the_shipped_recordings() {
+    // The README's first command (`run`), with models/ and report/ in a
+    // scratch dir: one model from both recordings, one report per
+    // recording, an index linking them, and on the positive belt (sustained
+    // stick-slip) the agreement: displacement NRMSE of the
+    // resynchronised run under 5 %, period within 1 %.
+    let root = PathBuf::from(env!("CARGO_MANIFEST_DIR"));
+    let dir = scratch("run");
+    let out = run_ok(
+        bin()
+            .current_dir(&root)
+            .arg("run")
+            .arg("--out-dir")
+            .arg(dir.join("report"))
+            .arg("--models-dir")
+            .arg(dir.join("models")),
+    );
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(stdout.contains("report: "), "{stdout}");
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        stderr.contains("identifying") && stderr.contains("comparing"),
+        "{stderr}"
+    );
+    let model: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("models/paper.json")).unwrap())
+            .unwrap();
+    assert_eq!(model["provenance"]["input"].as_array().unwrap().len(), 2);
+    let index = std::fs::read_to_string(dir.join("report/index.html")).unwrap();
+    for name in ["belt_positive", "belt_negative"] {
+        assert!(
+            index.contains(&format!("href=\"{name}/report.html\"")),
+            "{name}"
+        );
+        let m: serde_json::Value = serde_json::from_str(
+            &std::fs::read_to_string(dir.join(format!("report/{name}/metrics.json"))).unwrap(),
+        )
+        .unwrap();
+        assert!(m["metrics"]["samples"].as_u64().unwrap() > 20_000);
+    }
+    let m: serde_json::Value = serde_json::from_str(
+        &std::fs::read_to_string(dir.join("report/belt_positive/metrics.json")).unwrap(),
+    )
+    .unwrap();
+    let nrmse = m["metrics"]["displacement_resync"]["nrmse"]
+        .as_f64()
+        .unwrap();
+    assert!(nrmse < 0.05, "resynchronised NRMSE {nrmse}");
+    let period = m["metrics"]["period_s"]["relative_error"].as_f64().unwrap();
+    assert!(period.abs() < 0.01, "period error {period}");
+}
+
+#[test]
+fn run_refuses_a_bad_manifest_and_writes_nothing() {
+    let dir = scratch("bad-run");
+    let manifest = dir.join("run.toml");
+    std::fs::write(
+        &manifest,
+        "rig = \"rig.toml\"\nmodel = \"m\"\n[[recording]]\nfile = \"a.lvm\"\nbelt_speed = 1.0\n",
+    )
+    .unwrap();
+    let out = bin()
+        .arg("run")
+        .arg("--manifest")
+        .arg(&manifest)
+        .arg("--out-dir")
+        .arg(dir.join("report"))
+        .arg("--models-dir")
+        .arg(dir.join("models"))
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(2));
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        stderr.contains("run.toml") && stderr.contains("belt_speed"),
+        "{stderr}"
+    );
+    assert!(!dir.join("report").exists() && !dir.join("models").exists());
+}

@@ -9,11 +9,11 @@ use frictionlab::app::acquire::write_recording;
 use frictionlab::app::compare::{compare, CompareRequest};
 use frictionlab::app::identify::{identify, ingest_states, IdentifySettings};
 use frictionlab::compare::{compare as compare_motion, CompareSettings};
-use frictionlab::identify::chain::ChainSettings;
+use frictionlab::identify::chain::{ChainSettings, States};
 use frictionlab::identify::fit::{fit_branch, BranchData, FitOptions, Form};
 use frictionlab::identify::model_file::BranchRecord;
 use frictionlab::model::laws::{Asymmetric, Branch};
-use frictionlab::model::rig::RigFile;
+use frictionlab::model::rig::{PhysicalRig, RigFile};
 use frictionlab::report::figures;
 
 fn rig_path() -> PathBuf {
@@ -25,17 +25,6 @@ fn scratch(name: &str) -> PathBuf {
     let _ = std::fs::remove_dir_all(&dir);
     std::fs::create_dir_all(&dir).unwrap();
     dir
-}
-
-fn quiet() -> SensorModel {
-    SensorModel {
-        noise_volts: 0.0,
-        hum_volts: 0.0,
-        hum_hz: 50.0,
-        drift_volts_per_s: 0.0,
-        adc_bits: None,
-        adc_range_volts: [-10.0, 10.0],
-    }
 }
 
 /// The paper's measured law in physical units (N, m/s), as the virtual rig
@@ -79,6 +68,19 @@ fn emulate(
     (rec, rig_file)
 }
 
+/// A noise-free 10 s emulation read without a filter: the rig file, the
+/// physical rig at the belt speed, and the conditioned states.
+fn clean_states(dir: &Path, fs: f64) -> (RigFile, PhysicalRig, States) {
+    let mut rig = RigFile::read(&rig_path()).unwrap();
+    rig.conditioning = None;
+    let (rec, rig_file) = emulate(dir, rig, SensorModel::ideal(), fs, 10.0);
+    let file = RigFile::read(&rig_file).unwrap();
+    let mut physical = file.physical(&rig_file).unwrap();
+    physical.belt_speed_m_per_s = 0.0333;
+    let states = ingest_states(&rec, &file, &physical, &settings(), None).unwrap();
+    (file, physical, states)
+}
+
 fn chain(rig: &RigFile) -> ChainSettings {
     ChainSettings::from_rig(rig.conditioning.as_ref())
 }
@@ -102,13 +104,7 @@ fn the_true_law_reproduces_a_noise_free_recording() {
     // follow for several seconds, and the run restarted at every stick
     // onset (one cycle per leg) must follow over the whole window.
     let dir = scratch("truth");
-    let mut rig = RigFile::read(&rig_path()).unwrap();
-    rig.conditioning = None;
-    let (rec, rig_file) = emulate(&dir, rig, quiet(), 5000.0, 10.0);
-    let file = RigFile::read(&rig_file).unwrap();
-    let mut physical = file.physical(&rig_file).unwrap();
-    physical.belt_speed_m_per_s = 0.0333;
-    let states = ingest_states(&rec, &file, &physical, &settings(), None).unwrap();
+    let (file, physical, states) = clean_states(&dir, 5000.0);
     let first = CompareSettings {
         duration_s: Some(3.0),
         ..CompareSettings::default()
@@ -171,13 +167,7 @@ fn a_wrong_law_is_seen_by_the_metrics() {
     // by the coupled oscillation of block and angle body, so the period
     // alone cannot validate a law.)
     let dir = scratch("wrong");
-    let mut rig = RigFile::read(&rig_path()).unwrap();
-    rig.conditioning = None;
-    let (rec, rig_file) = emulate(&dir, rig, quiet(), 2000.0, 10.0);
-    let file = RigFile::read(&rig_file).unwrap();
-    let mut physical = file.physical(&rig_file).unwrap();
-    physical.belt_speed_m_per_s = 0.0333;
-    let states = ingest_states(&rec, &file, &physical, &settings(), None).unwrap();
+    let (file, physical, states) = clean_states(&dir, 2000.0);
     let mut law = paper_law();
     if let Branch::Linear { ts, tmin, vmax } = law.positive {
         law.positive = Branch::Linear {
@@ -322,13 +312,7 @@ fn figures_carry_the_comparison_data() {
     // simulated displacement over the displayed samples, and the phase
     // plane's simulated orbit is the whole simulated window.
     let dir = scratch("figs");
-    let mut rig = RigFile::read(&rig_path()).unwrap();
-    rig.conditioning = None;
-    let (rec, rig_file) = emulate(&dir, rig, quiet(), 1000.0, 10.0);
-    let file = RigFile::read(&rig_file).unwrap();
-    let mut physical = file.physical(&rig_file).unwrap();
-    physical.belt_speed_m_per_s = 0.0333;
-    let states = ingest_states(&rec, &file, &physical, &settings(), None).unwrap();
+    let (file, physical, states) = clean_states(&dir, 1000.0);
     let c = compare_motion(
         &states,
         &physical,
@@ -403,7 +387,7 @@ fn a_window_outside_the_recording_is_refused_and_nothing_is_written() {
     let dir = scratch("bad");
     let mut rig = RigFile::read(&rig_path()).unwrap();
     rig.conditioning = None;
-    let (rec, rig_file) = emulate(&dir, rig, quiet(), 1000.0, 10.0);
+    let (rec, rig_file) = emulate(&dir, rig, SensorModel::ideal(), 1000.0, 10.0);
     let model_path = dir.join("model.json");
     identify(
         std::slice::from_ref(&rec),

@@ -20,17 +20,6 @@ fn scratch(name: &str) -> PathBuf {
     dir
 }
 
-fn quiet() -> SensorModel {
-    SensorModel {
-        noise_volts: 0.0,
-        hum_volts: 0.0,
-        hum_hz: 50.0,
-        drift_volts_per_s: 0.0,
-        adc_bits: None,
-        adc_range_volts: [-10.0, 10.0],
-    }
-}
-
 /// Emulates, writes the recording, and identifies it.
 fn twin(
     dir: &Path,
@@ -83,7 +72,14 @@ fn noise_free_emulation_recovers_the_linear_branch_to_1e4() {
     let dir = scratch("clean");
     let mut rig = RigFile::read(&rig_path()).unwrap();
     rig.conditioning = None;
-    let model = twin(&dir, rig, EmulatedLaw::paper(), quiet(), 0.0333, 5000.0);
+    let model = twin(
+        &dir,
+        rig,
+        EmulatedLaw::paper(),
+        SensorModel::ideal(),
+        0.0333,
+        5000.0,
+    );
     let b = &model.branches["positive"];
     let (ts, tmin, vmax) = paper_positive();
     let truth = |v: f64| ts - v * (ts - tmin) / vmax;
@@ -174,7 +170,7 @@ fn a_velocity_weakening_negative_branch_is_recovered() {
     let dir = scratch("weak");
     let mut rig = RigFile::read(&rig_path()).unwrap();
     rig.conditioning = None;
-    let model = twin(&dir, rig, law, quiet(), -0.0333, 5000.0);
+    let model = twin(&dir, rig, law, SensorModel::ideal(), -0.0333, 5000.0);
     let b = &model.branches["negative"];
     let fitted = b.branch().unwrap();
     let truth = |v: f64| -2.0 - 1.5 * (-v / 0.02).exp() - 1.0 * (-v / 0.2).exp();
@@ -221,7 +217,7 @@ fn the_coefficient_mode_recovers_mu_on_a_block_only_rig() {
         settle_s: 0.0,
         rest_s: 0.0,
         seed: 1,
-        sensor: quiet(),
+        sensor: SensorModel::ideal(),
         belt_speed_m_per_s: Some(0.0333),
     };
     let e = frictionlab::acquire::emulate::emulate(&spec).unwrap();

@@ -165,6 +165,21 @@ pub struct SensorModel {
     pub adc_range_volts: [f64; 2],
 }
 
+impl SensorModel {
+    /// Ideal sensors: no noise, hum, drift or quantisation (a ±10 V range,
+    /// never clipping what the rig's gains produce).
+    pub fn ideal() -> SensorModel {
+        SensorModel {
+            noise_volts: 0.0,
+            hum_volts: 0.0,
+            hum_hz: 50.0,
+            drift_volts_per_s: 0.0,
+            adc_bits: None,
+            adc_range_volts: [-10.0, 10.0],
+        }
+    }
+}
+
 impl Default for SensorModel {
     /// A 16-bit ±10 V DAQ card, 1 mV rms noise, 0.5 mV of 50 Hz hum and
     /// 20 µV/s drift.

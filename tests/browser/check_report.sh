@@ -75,7 +75,10 @@ frame.addEventListener('load', () => {
 HTML
   chrome --virtual-time-budget=15000 --enable-logging=stderr --v=0 \
     --dump-dom "http://127.0.0.1:$port/check_$name" >"$work/dom_$name" 2>"$work/log_$name" || true
-  result=$(grep -o 'RESULT .*' "$work/dom_$name" | sed 's/<\/pre>.*//; s/^RESULT //' || true)
+  result=$(python3 -c '
+import html, re, sys
+m = re.search(r"<pre id=\"result\">RESULT (.*?)</pre>", open(sys.argv[1]).read(), re.S)
+print(html.unescape(m.group(1)) if m else "")' "$work/dom_$name")
   if [ -z "$result" ]; then
     echo "check_report: $page: the checking page did not finish" >&2
     status=1
