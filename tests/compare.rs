@@ -426,3 +426,70 @@ fn a_window_outside_the_recording_is_refused_and_nothing_is_written() {
     assert!(err.to_string().contains("coefficient"), "{err}");
     assert!(!out.exists());
 }
+
+#[test]
+fn on_a_periodic_rig_the_free_run_keeps_the_period() {
+    // A block-only rig (one degree of freedom: its stick-slip cycle is a
+    // stable limit cycle, not an irregular motion) with the shipped sensor
+    // model, conditioning and the paper's law: identify, then simulate
+    // freely over the whole 10 s. The free run keeps the period within
+    // 1 % (measured: 0.9 %) and the stick fraction; but even here a free
+    // run cannot keep the displacement NRMSE under 5 % over 23 cycles: a
+    // 0.9 % period error accumulates to a fifth of a cycle by the end
+    // (measured NRMSE 22 %), so the 5 % is met by the
+    // resynchronised run, as on the two-dof rig.
+    let mut rig = RigFile::read(&rig_path()).unwrap();
+    rig.rig.kind = frictionlab::model::rig::RigKindName::BlockOnly;
+    for key in [
+        &mut rig.rig.angle_inertia_kg_m2,
+        &mut rig.rig.lever_arm_m,
+        &mut rig.rig.k2_n_per_m,
+        &mut rig.rig.k3_n_per_m,
+        &mut rig.rig.c1_n_s_per_m,
+        &mut rig.rig.c2_n_s_per_m,
+    ] {
+        *key = None;
+    }
+    rig.channels.angle = None;
+    let dir = scratch("block-only");
+    let (rec, rig_file) = emulate(&dir, rig, SensorModel::default(), 1000.0, 10.0);
+    let model_path = dir.join("model.json");
+    identify(
+        std::slice::from_ref(&rec),
+        &rig_file,
+        &settings(),
+        &model_path,
+        |_| None,
+    )
+    .unwrap();
+    let r = compare(
+        &model_path,
+        &rec,
+        &rig_file,
+        &dir.join("report"),
+        &CompareRequest::default(),
+        None,
+    )
+    .unwrap();
+    let m = &r.metrics;
+    assert!(
+        m.period_s.relative_error.unwrap().abs() < 0.01,
+        "{:?}",
+        m.period_s
+    );
+    assert!(
+        m.stick_fraction.relative_error.unwrap().abs() < 0.02,
+        "{:?}",
+        m.stick_fraction
+    );
+    assert!(
+        m.displacement_resync.nrmse < 0.05,
+        "{:?}",
+        m.displacement_resync
+    );
+    // The drift is a phase drift: the phase-blind orbit distance is small.
+    assert!(m.phase_plane_block < 0.05, "{}", m.phase_plane_block);
+    assert!(m.angle_displacement.is_none() && m.phase_plane_angle.is_none());
+    let html = std::fs::read_to_string(dir.join("report/report.html")).unwrap();
+    assert!(!html.contains("fig15_phase_angle"), "no angle body to plot");
+}
