@@ -7,6 +7,7 @@
 //! subcommands do, so that `main.rs` only parses arguments.
 
 pub mod acquire;
+pub mod analysis;
 pub mod app;
 pub mod compare;
 pub mod condition;

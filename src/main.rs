@@ -108,6 +108,13 @@ enum Command {
     /// and compare: metrics.json, overlay.csv, figures (SVG, PNG) and a
     /// self-contained report.html in the output directory.
     Compare(Box<CompareArgs>),
+    /// Poincaré section of the model's flow: the crossings of a section
+    /// (Eq. 5 maxima, or a hyperplane), each landed with Hénon's method.
+    Poincare(Box<PoincareArgs>),
+    /// Bifurcation diagram: sweep a parameter and record each value's
+    /// Poincaré points (restart: in parallel; continue: following the
+    /// attractor).
+    Bifurcation(Box<BifurcationArgs>),
     /// The main job: identify one model from the recordings, compare it
     /// with each and write the reports. With no recordings, processes the
     /// shipped ones as recordings/run.toml describes.
@@ -613,6 +620,34 @@ impl ApplyArgs {
 
 #[derive(clap::Args)]
 struct SimulateArgs {
+    #[command(flatten)]
+    model: ModelArgs,
+    /// Nondimensional end time (default 100).
+    #[arg(long)]
+    t_end: Option<f64>,
+    /// Recording (output, events, summary) starts at this time (default 0).
+    #[arg(long)]
+    t_start: Option<f64>,
+    /// Spacing of the output grid (default 0.01).
+    #[arg(long)]
+    dt_out: Option<f64>,
+    /// Record every integration step instead of the uniform grid.
+    #[arg(long)]
+    every_step: bool,
+    /// Trajectory table: columns t,x1,x2,y1,y2,phase (.csv or .parquet).
+    #[arg(long, value_name = "FILE")]
+    out: Option<PathBuf>,
+    /// Event table: columns t,kind,x1,x2,y1,y2 (.csv or .parquet).
+    #[arg(long, value_name = "FILE")]
+    events: Option<PathBuf>,
+    /// Print a JSON summary on stdout.
+    #[arg(long)]
+    json: bool,
+}
+
+/// The model flags shared by simulate, poincare and bifurcation.
+#[derive(clap::Args)]
+struct ModelArgs {
     /// A parameter, NAME=VALUE (repeatable); names: alpha1 alpha2 beta1
     /// beta2 beta3 eta1 eta2 eta12 gamma1 gamma2 vb mu0 mud. Unset ones take
     /// the seed's Fig. 6 values (beta1 = alpha1 + 1).
@@ -637,36 +672,98 @@ struct SimulateArgs {
     /// Initial state x1,x2,y1,y2 (block-only: x1,x2); default all zero.
     #[arg(long, value_name = "x1,x2,y1,y2", allow_hyphen_values = true)]
     x0: Option<String>,
-    /// Nondimensional end time (default 100).
-    #[arg(long)]
-    t_end: Option<f64>,
-    /// Recording (output, events, summary) starts at this time (default 0).
-    #[arg(long)]
-    t_start: Option<f64>,
-    /// Spacing of the output grid (default 0.01).
-    #[arg(long)]
-    dt_out: Option<f64>,
-    /// Record every integration step instead of the uniform grid.
-    #[arg(long)]
-    every_step: bool,
     /// Relative tolerance (default 1e-9).
     #[arg(long)]
     rtol: Option<f64>,
     /// Absolute tolerance (default 1e-12).
     #[arg(long)]
     atol: Option<f64>,
-    /// Trajectory table: columns t,x1,x2,y1,y2,phase (.csv or .parquet).
-    #[arg(long, value_name = "FILE")]
+}
+
+#[derive(clap::Args)]
+struct PoincareArgs {
+    #[command(flatten)]
+    model: ModelArgs,
+    /// The section: max-x1 (Eq. 5, local maxima of x1), max-y1, or
+    /// plane:N1,N2,N3,N4,C[,up|down|both] (N·s = C; default both ways).
+    #[arg(long, default_value = "max-x1")]
+    section: String,
+    /// Record crossings from this time on (the transient before it).
+    #[arg(long, default_value_t = 0.0)]
+    t_start: f64,
+    /// End time.
+    #[arg(long)]
+    t_end: f64,
+    /// Points table: t,x1,x2,y1,y2,phase (.csv or .parquet).
+    #[arg(long)]
     out: Option<PathBuf>,
-    /// Event table: columns t,kind,x1,x2,y1,y2 (.csv or .parquet).
-    #[arg(long, value_name = "FILE")]
-    events: Option<PathBuf>,
-    /// Print a JSON summary on stdout.
+    /// Plot the points (with the coordinates of --plot-axes) as SVG.
+    #[arg(long, value_name = "FILE.svg")]
+    plot: Option<PathBuf>,
+    /// The plot's axes, two of x1,x2,y1,y2.
+    #[arg(long, default_value = "x1,y1")]
+    plot_axes: String,
+    #[arg(long)]
+    json: bool,
+}
+
+#[derive(clap::Args)]
+struct BifurcationArgs {
+    #[command(flatten)]
+    model: ModelArgs,
+    /// The swept parameter (a name of --param).
+    #[arg(long)]
+    sweep: String,
+    #[arg(long, allow_negative_numbers = true)]
+    from: f64,
+    #[arg(long, allow_negative_numbers = true)]
+    to: f64,
+    /// Number of steps: steps + 1 values from --from to --to.
+    #[arg(long)]
+    steps: usize,
+    /// continue (each value from the previous one's final state) or
+    /// restart (every value from --x0, in parallel).
+    #[arg(long, default_value = "restart")]
+    mode: String,
+    /// Points are recorded from the transient's end …
+    #[arg(long)]
+    transient: f64,
+    /// … for this long.
+    #[arg(long)]
+    record: f64,
+    /// The section (as for poincare).
+    #[arg(long, default_value = "max-x1")]
+    section: String,
+    /// The coordinate plotted against the parameter.
+    #[arg(long, default_value = "x1")]
+    coordinate: String,
+    /// Give up on a value after this many events.
+    #[arg(long, default_value_t = 10_000_000)]
+    max_events: u64,
+    /// Rows: value,t,x1,x2,y1,y2,status (.csv or .parquet); a failed value
+    /// is one row of NaN with its reason.
+    #[arg(long)]
+    out: PathBuf,
+    /// The diagram as SVG.
+    #[arg(long, value_name = "FILE.svg")]
+    plot: Option<PathBuf>,
     #[arg(long)]
     json: bool,
 }
 
 fn simulate_spec(a: &SimulateArgs) -> anyhow::Result<SimulateSpec> {
+    let mut spec = model_spec(&a.model)?;
+    let flags = SimulateSpec {
+        t_end: a.t_end,
+        t_start: a.t_start,
+        dt_out: a.dt_out,
+        ..SimulateSpec::default()
+    };
+    spec = spec.overlay(flags);
+    Ok(spec)
+}
+
+fn model_spec(a: &ModelArgs) -> anyhow::Result<SimulateSpec> {
     let base = match &a.config {
         Some(path) => SimulateSpec::read(path)?,
         None => SimulateSpec::default(),
@@ -685,9 +782,6 @@ fn simulate_spec(a: &SimulateArgs) -> anyhow::Result<SimulateSpec> {
             anyhow::anyhow!("--x0: `{x0}` is not a comma-separated list of numbers")
         })?);
     }
-    flags.t_end = a.t_end;
-    flags.t_start = a.t_start;
-    flags.dt_out = a.dt_out;
     flags.rtol = a.rtol;
     flags.atol = a.atol;
     Ok(base.overlay(flags))
@@ -856,6 +950,85 @@ fn run(cli: Cli) -> anyhow::Result<()> {
                     report.index.display(),
                     started.elapsed().as_secs_f64()
                 );
+            }
+        }
+        Command::Poincare(a) => {
+            let spec = model_spec(&a.model)?;
+            let section = app::dynamics::parse_section(&a.section)?;
+            let axes: Vec<&str> = a.plot_axes.split(',').map(str::trim).collect();
+            let index = |name: &str| ["x1", "x2", "y1", "y2"].iter().position(|c| *c == name);
+            let plot_axes = match axes.as_slice() {
+                [x, y] => match (index(x), index(y)) {
+                    (Some(i), Some(j)) => [i, j],
+                    _ => {
+                        anyhow::bail!("--plot-axes `{}`: expected two of x1,x2,y1,y2", a.plot_axes)
+                    }
+                },
+                _ => anyhow::bail!("--plot-axes `{}`: expected two of x1,x2,y1,y2", a.plot_axes),
+            };
+            let report = app::dynamics::poincare(
+                &spec,
+                section,
+                (a.t_start, a.t_end),
+                a.out.as_deref(),
+                a.plot.as_deref().map(|p| (p, plot_axes)),
+            )?;
+            if a.json {
+                println!("{}", serde_json::to_string_pretty(&report)?);
+            } else {
+                println!(
+                    "{} section points from t = {} to {} (largest residual {:.1e}, {} failed landings)",
+                    report.points, report.t_start, report.t_end, report.max_residual, report.failed_landings
+                );
+            }
+        }
+        Command::Bifurcation(a) => {
+            let spec = model_spec(&a.model)?;
+            let request = app::dynamics::BifurcationRequest {
+                parameter: a.sweep.clone(),
+                from: a.from,
+                to: a.to,
+                steps: a.steps,
+                mode: a.mode.clone(),
+                transient: a.transient,
+                record: a.record,
+                section: app::dynamics::parse_section(&a.section)?,
+                coordinate: a.coordinate.clone(),
+                max_events: a.max_events,
+                out: a.out.clone(),
+                plot: a.plot.clone(),
+            };
+            let bar = {
+                use std::io::IsTerminal;
+                let bar = indicatif::ProgressBar::new(a.steps as u64 + 1);
+                if std::io::stderr().is_terminal() {
+                    if let Ok(style) = indicatif::ProgressStyle::with_template(
+                        "bifurcation [{bar:40}] {pos}/{len} values ({eta})",
+                    ) {
+                        bar.set_style(style.progress_chars("=> "));
+                    }
+                } else {
+                    bar.set_draw_target(indicatif::ProgressDrawTarget::hidden());
+                }
+                bar
+            };
+            let report = app::dynamics::bifurcation(&spec, &request, &|| bar.inc(1))?;
+            bar.finish_and_clear();
+            if a.json {
+                println!("{}", serde_json::to_string_pretty(&report)?);
+            } else {
+                println!(
+                    "{} values of {}, {} section points, {} failed values, {:.1} s: {}",
+                    report.values,
+                    report.parameter,
+                    report.points,
+                    report.failed_values,
+                    report.wall_time_s,
+                    report.output.display()
+                );
+                if let Some((v, why)) = &report.first_failure {
+                    println!("first failure at {} = {v}: {why}", report.parameter);
+                }
             }
         }
         Command::Inspect { file, read, json } => {

@@ -44,6 +44,8 @@ pub enum TableError {
 pub enum Column {
     F64(Vec<f64>),
     Str(Vec<&'static str>),
+    /// Free text (quoted in CSV when it needs to be).
+    Text(Vec<String>),
 }
 
 impl Column {
@@ -51,6 +53,7 @@ impl Column {
         match self {
             Column::F64(v) => v.len(),
             Column::Str(v) => v.len(),
+            Column::Text(v) => v.len(),
         }
     }
 }
@@ -147,6 +150,16 @@ impl Table {
                         let _ = write!(line, "{:?}", v[r]);
                     }
                     Column::Str(v) => line.push_str(v[r]),
+                    Column::Text(v) => {
+                        let text = &v[r];
+                        if text.contains([',', '"', '\n', '\r']) {
+                            line.push('"');
+                            line.push_str(&text.replace('"', "\"\""));
+                            line.push('"');
+                        } else {
+                            line.push_str(text);
+                        }
+                    }
                 }
             }
             line.push('\n');
@@ -163,6 +176,7 @@ impl Table {
             .map(|(name, c)| match c {
                 Column::F64(v) => PColumn::new(name.as_str().into(), v.as_slice()),
                 Column::Str(v) => PColumn::new(name.as_str().into(), v.as_slice()),
+                Column::Text(v) => PColumn::new(name.as_str().into(), v.as_slice()),
             })
             .collect();
         let mut df = DataFrame::new(self.rows(), cols).map_err(|e| e.to_string())?;

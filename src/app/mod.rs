@@ -19,6 +19,7 @@ use crate::table::{Column, Table, TableError};
 
 pub mod acquire;
 pub mod compare;
+pub mod dynamics;
 pub mod filter;
 pub mod identify;
 

@@ -999,6 +999,13 @@ impl Simulator {
     }
 }
 
+/// The right-hand side of `phase` at the state `s` (for sinks that
+/// integrate along the flow, such as Poincaré sections landing on their
+/// surface with Hénon's method).
+pub fn phase_rhs(m: &Model, phase: Phase, s: &State) -> State {
+    rhs(m, phase, s)
+}
+
 /// The right-hand side of a phase.
 #[inline]
 fn rhs(m: &Model, phase: Phase, s: &State) -> State {

@@ -1,0 +1,252 @@
+//! Bifurcation diagrams: a parameter swept over a grid, the attractor at
+//! each value recorded as its Poincaré points (the seed's Sec. 3.4).
+//!
+//! `restart` mode starts every value from the same initial state, so the
+//! values are independent and run in parallel; `continue` mode starts each
+//! value from the previous value's final state (forward or backward along
+//! the grid), following one attractor and showing hysteresis, and runs in
+//! order. A value whose simulation fails (blows up, exceeds the event
+//! budget, is an invalid parameter) gives one row of NaN with the reason;
+//! in continue mode the next value then restarts from the initial state.
+
+use rayon::prelude::*;
+use serde::Serialize;
+
+use super::poincare::{PoincareRecorder, Section};
+use crate::model::Model;
+use crate::simulate::{Settings, Simulator};
+
+/// How each value starts.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Mode {
+    Continue,
+    Restart,
+}
+
+/// A sweep: everything but the model, which `model_at` builds per value.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Sweep {
+    pub parameter: String,
+    /// The grid, in the order it is swept (descending for a backward
+    /// continuation).
+    pub values: Vec<f64>,
+    pub mode: Mode,
+    /// Points are recorded from `transient` to `transient + record`.
+    pub transient: f64,
+    pub record: f64,
+    pub section: Section,
+    pub x0: [f64; 4],
+    pub rtol: f64,
+    pub atol: f64,
+    /// Give up on a value after this many events (a Zeno-like run or a
+    /// runaway); `None`: no limit.
+    pub max_events: Option<u64>,
+}
+
+/// A section point: time and state.
+pub type Point = (f64, [f64; 4]);
+
+/// The attractor at one value.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Row {
+    pub value: f64,
+    /// Section points (time and state), in order.
+    pub points: Vec<Point>,
+    /// Why the value has no points, when it failed.
+    pub failure: Option<String>,
+}
+
+/// The grid from `from` to `to` in `steps` equal steps (`steps + 1`
+/// values); descending when `to < from`.
+///
+/// # Errors
+/// A message for non-finite ends, equal ends or zero steps.
+pub fn grid(from: f64, to: f64, steps: usize) -> Result<Vec<f64>, String> {
+    if !(from.is_finite() && to.is_finite()) {
+        return Err(format!("--from {from} --to {to}: expected finite values"));
+    }
+    if steps == 0 || from == to {
+        return Err("expected --steps ≥ 1 and --from ≠ --to".into());
+    }
+    // Each value from its index, so that no rounding accumulates and a
+    // sharded sweep computes the same values.
+    Ok((0..=steps)
+        .map(|k| {
+            if k == steps {
+                to
+            } else {
+                from + (to - from) * (k as f64 / steps as f64)
+            }
+        })
+        .collect())
+}
+
+fn simulate(model: Model, x0: &[f64; 4], sweep: &Sweep) -> Result<(Vec<Point>, [f64; 4]), String> {
+    let dim = model.dim();
+    let settings = Settings {
+        rtol: sweep.rtol,
+        atol: sweep.atol,
+        t_end: sweep.transient + sweep.record,
+        max_events: sweep.max_events,
+        ..Settings::default()
+    };
+    let mut recorder = PoincareRecorder::new(
+        &model,
+        sweep.section,
+        sweep.transient,
+        sweep.rtol,
+        sweep.atol,
+    );
+    let mut sim = Simulator::new(model, &x0[..dim], 0.0, settings).map_err(|e| e.to_string())?;
+    sim.run(&mut recorder).map_err(|e| e.to_string())?;
+    let end = sim.state();
+    if !end.iter().all(|v| v.is_finite()) {
+        return Err("the state is not finite".into());
+    }
+    Ok((
+        recorder.points.iter().map(|p| (p.t, p.state)).collect(),
+        end,
+    ))
+}
+
+/// Runs the sweep; `model_at(value)` builds the model at a value (or says
+/// why it cannot); `progress()` is called once per finished value.
+pub fn run(
+    sweep: &Sweep,
+    model_at: &(dyn Fn(f64) -> Result<Model, String> + Sync),
+    progress: &(dyn Fn() + Sync),
+) -> Vec<Row> {
+    let row = |value: f64, x0: &[f64; 4]| -> (Row, Option<[f64; 4]>) {
+        let outcome = model_at(value).and_then(|m| simulate(m, x0, sweep));
+        progress();
+        match outcome {
+            Ok((points, end)) => (
+                Row {
+                    value,
+                    points,
+                    failure: None,
+                },
+                Some(end),
+            ),
+            Err(reason) => (
+                Row {
+                    value,
+                    points: Vec::new(),
+                    failure: Some(reason),
+                },
+                None,
+            ),
+        }
+    };
+    match sweep.mode {
+        Mode::Restart => sweep
+            .values
+            .par_iter()
+            .map(|&v| row(v, &sweep.x0).0)
+            .collect(),
+        Mode::Continue => {
+            let mut x = sweep.x0;
+            sweep
+                .values
+                .iter()
+                .map(|&v| {
+                    let (r, end) = row(v, &x);
+                    x = end.unwrap_or(sweep.x0);
+                    r
+                })
+                .collect()
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::model::{Contact, Conventions, LawKind, Params, RigKind};
+
+    fn fig2(alpha1: f64) -> Result<Model, String> {
+        let p = Params {
+            alpha1,
+            alpha2: 1.159,
+            beta2: 0.577,
+            beta3: 1.825,
+            gamma1: 0.203,
+            vb: 0.6,
+            mu0: 0.7,
+            ..Params::default()
+        };
+        Model::new(
+            p,
+            LawKind::Mu1,
+            RigKind::TwoDof,
+            Conventions::Derived,
+            Contact::Unilateral,
+        )
+        .map_err(|e| e.to_string())
+    }
+
+    fn sweep(values: Vec<f64>, mode: Mode) -> Sweep {
+        Sweep {
+            parameter: "alpha1".into(),
+            values,
+            mode,
+            transient: 200.0,
+            record: 100.0,
+            section: Section::MaxX1,
+            x0: [0.0, 0.6, 0.0, 0.0],
+            rtol: 1e-9,
+            atol: 1e-12,
+            max_events: Some(100_000),
+        }
+    }
+
+    #[test]
+    fn the_grid_hits_both_ends_exactly_in_either_direction() {
+        let g = grid(2.72, 4.32, 1600).unwrap();
+        assert_eq!(g.len(), 1601);
+        assert_eq!((g[0], g[1600]), (2.72, 4.32));
+        assert!((g[800] - 3.52).abs() < 1e-15);
+        let back = grid(4.32, 2.72, 1600).unwrap();
+        assert_eq!((back[0], back[1600]), (4.32, 2.72));
+        assert!(grid(1.0, 1.0, 10).is_err() && grid(0.0, 1.0, 0).is_err());
+        assert!(grid(f64::NAN, 1.0, 10).is_err());
+    }
+
+    #[test]
+    fn restart_rows_equal_single_runs_and_failures_are_rows() {
+        // Each restart row is exactly the single simulation at its value,
+        // whatever thread ran it; an invalid value (α1 ≤ 0) is a row with
+        // its reason, not an abort.
+        let values = vec![2.8, 3.0, -1.0, 3.2];
+        let s = sweep(values.clone(), Mode::Restart);
+        let rows = run(&s, &fig2, &|| {});
+        assert_eq!(rows.len(), 4);
+        for (row, &v) in rows.iter().zip(&values) {
+            assert_eq!(row.value, v);
+            if v < 0.0 {
+                assert!(row.points.is_empty());
+                assert!(
+                    row.failure.as_deref().unwrap().contains("alpha1"),
+                    "{:?}",
+                    row.failure
+                );
+            } else {
+                let (single, _) = simulate(fig2(v).unwrap(), &s.x0, &s).unwrap();
+                assert_eq!(row.points, single);
+                assert!(!single.is_empty());
+                assert!(single.iter().all(|(t, _)| *t >= 200.0 && *t <= 300.0));
+            }
+        }
+    }
+
+    #[test]
+    fn continue_starts_each_value_where_the_last_ended() {
+        let values = vec![2.8, 2.9, 3.0];
+        let s = sweep(values.clone(), Mode::Continue);
+        let rows = run(&s, &fig2, &|| {});
+        let (_, end0) = simulate(fig2(2.8).unwrap(), &s.x0, &s).unwrap();
+        let (second, _) = simulate(fig2(2.9).unwrap(), &end0, &s).unwrap();
+        assert_eq!(rows[1].points, second);
+    }
+}

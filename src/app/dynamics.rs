@@ -1,0 +1,395 @@
+//! `frictionlab poincare` and `frictionlab bifurcation`.
+
+use std::path::{Path, PathBuf};
+
+use serde::Serialize;
+
+use super::{spec_error, AppError, SimulateSpec};
+use crate::analysis::bifurcation::{self, Mode, Row, Sweep};
+use crate::analysis::poincare::{PoincareRecorder, Section};
+use crate::report::plot::{self, Colour, Figure, Series, SeriesKind};
+use crate::simulate::{Settings, Simulator};
+use crate::table::{write_atomically, Column, Format, Table};
+
+const COORDINATES: [&str; 4] = ["x1", "x2", "y1", "y2"];
+
+/// Parses `max-x1`, `max-y1` or `plane:N1,N2,N3,N4,C[,up|down|both]`.
+///
+/// # Errors
+/// [`AppError::Spec`] naming `--section` and what was expected.
+pub fn parse_section(text: &str) -> Result<Section, AppError> {
+    let bad = |why: &str| spec_error("--section", format!("`{text}`: {why}"));
+    match text {
+        "max-x1" => return Ok(Section::MaxX1),
+        "max-y1" => return Ok(Section::MaxY1),
+        _ => {}
+    }
+    let Some(rest) = text.strip_prefix("plane:") else {
+        return Err(bad(
+            "expected max-x1, max-y1 or plane:N1,N2,N3,N4,C[,up|down|both]",
+        ));
+    };
+    let parts: Vec<&str> = rest.split(',').map(str::trim).collect();
+    if !(5..=6).contains(&parts.len()) {
+        return Err(bad("a plane needs four normal components and an offset"));
+    }
+    let mut v = [0.0; 5];
+    for (slot, p) in v.iter_mut().zip(&parts) {
+        *slot = p
+            .parse::<f64>()
+            .ok()
+            .filter(|x| x.is_finite())
+            .ok_or_else(|| bad(&format!("`{p}` is not a finite number")))?;
+    }
+    let normal = [v[0], v[1], v[2], v[3]];
+    if normal.iter().all(|&n| n == 0.0) {
+        return Err(bad("the normal is zero"));
+    }
+    let direction = match parts.get(5).copied() {
+        None | Some("both") => 0,
+        Some("up") => 1,
+        Some("down") => -1,
+        Some(other) => {
+            return Err(bad(&format!(
+                "direction `{other}`: expected up, down or both"
+            )))
+        }
+    };
+    Ok(Section::Hyperplane {
+        normal,
+        offset: v[4],
+        direction,
+    })
+}
+
+fn coordinate_index(name: &str, origin: &str) -> Result<usize, AppError> {
+    COORDINATES
+        .iter()
+        .position(|&c| c == name)
+        .ok_or_else(|| spec_error(origin, format!("`{name}`: expected one of x1, x2, y1, y2")))
+}
+
+fn initial_state(spec: &SimulateSpec, dim: usize) -> Result<[f64; 4], AppError> {
+    let x0 = spec.x0.clone().unwrap_or_else(|| vec![0.0; dim]);
+    if x0.len() != dim || !x0.iter().all(|v| v.is_finite()) {
+        return Err(spec_error(
+            "--x0",
+            format!("expected {dim} finite numbers, got {x0:?}"),
+        ));
+    }
+    let mut s = [0.0; 4];
+    s[..dim].copy_from_slice(&x0);
+    Ok(s)
+}
+
+fn tolerances(spec: &SimulateSpec) -> Result<(f64, f64), AppError> {
+    let d = Settings::default();
+    let (rtol, atol) = (spec.rtol.unwrap_or(d.rtol), spec.atol.unwrap_or(d.atol));
+    for (name, v) in [("rtol", rtol), ("atol", atol)] {
+        if !(v.is_finite() && v > 0.0) {
+            return Err(spec_error(
+                name,
+                format!("{v}: expected a positive tolerance"),
+            ));
+        }
+    }
+    Ok((rtol, atol))
+}
+
+fn write_svg(path: &Path, fig: &Figure) -> Result<(), AppError> {
+    let svg = plot::svg(fig, (900, 600))
+        .map_err(|e| spec_error(&path.display().to_string(), e.to_string()))?;
+    write_atomically(path, |mut f| {
+        use std::io::Write;
+        f.write_all(svg.as_bytes()).map_err(|e| e.to_string())
+    })?;
+    Ok(())
+}
+
+/// What `poincare` found.
+#[derive(Debug, Clone, Serialize)]
+pub struct PoincareReport {
+    pub section: Section,
+    pub points: usize,
+    pub failed_landings: usize,
+    /// Largest |g| at a landed point.
+    pub max_residual: f64,
+    pub t_start: f64,
+    pub t_end: f64,
+    pub output: Option<PathBuf>,
+    pub plot: Option<PathBuf>,
+}
+
+/// `poincare`: simulate to `t_end` and record the section's crossings from
+/// `t_start` on.
+///
+/// # Errors
+/// [`AppError`] for bad flags or a failed simulation; nothing is written
+/// then.
+pub fn poincare(
+    spec: &SimulateSpec,
+    section: Section,
+    (t_start, t_end): (f64, f64),
+    out: Option<&Path>,
+    plot_to: Option<(&Path, [usize; 2])>,
+) -> Result<PoincareReport, AppError> {
+    if !(t_start.is_finite() && t_end.is_finite() && 0.0 <= t_start && t_start < t_end) {
+        return Err(spec_error(
+            "--t-start/--t-end",
+            format!("expected 0 ≤ t_start < t_end, got {t_start} and {t_end}"),
+        ));
+    }
+    if let Some(p) = out {
+        Format::of(p)?;
+    }
+    let model = spec.model()?;
+    let dim = model.dim();
+    let x0 = initial_state(spec, dim)?;
+    let (rtol, atol) = tolerances(spec)?;
+    let settings = Settings {
+        rtol,
+        atol,
+        t_end,
+        ..Settings::default()
+    };
+    let mut rec = PoincareRecorder::new(&model, section, t_start, rtol, atol);
+    let mut sim = Simulator::new(model, &x0[..dim], 0.0, settings)?;
+    sim.run(&mut rec)?;
+    if let Some(path) = out {
+        let col = |i: usize| Column::F64(rec.points.iter().map(|p| p.state[i]).collect());
+        let mut t = Table::new().with("t", Column::F64(rec.points.iter().map(|p| p.t).collect()));
+        for (i, name) in COORDINATES.iter().enumerate().take(dim) {
+            t = t.with(name, col(i));
+        }
+        t = t.with(
+            "phase",
+            Column::Str(rec.points.iter().map(|p| p.phase.as_str()).collect()),
+        );
+        t.write(path)?;
+    }
+    if let Some((path, [a, b])) = plot_to {
+        let fig = Figure {
+            id: "poincare".into(),
+            title: format!("Poincaré section ({} points)", rec.points.len()),
+            x_label: COORDINATES[a].into(),
+            y_label: COORDINATES[b].into(),
+            series: vec![Series {
+                label: "section points".into(),
+                kind: SeriesKind::Points,
+                colour: Colour::Measured,
+                x: rec.points.iter().map(|p| p.state[a]).collect(),
+                y: rec.points.iter().map(|p| p.state[b]).collect(),
+            }],
+            x_range: None,
+            y_range: None,
+        };
+        write_svg(path, &fig)?;
+    }
+    Ok(PoincareReport {
+        section,
+        points: rec.points.len(),
+        failed_landings: rec.failed,
+        max_residual: rec.points.iter().map(|p| p.residual).fold(0.0, f64::max),
+        t_start,
+        t_end,
+        output: out.map(Path::to_path_buf),
+        plot: plot_to.map(|(p, _)| p.to_path_buf()),
+    })
+}
+
+/// What `bifurcation` is asked to do.
+#[derive(Debug, Clone)]
+pub struct BifurcationRequest {
+    pub parameter: String,
+    pub from: f64,
+    pub to: f64,
+    pub steps: usize,
+    pub mode: String,
+    pub transient: f64,
+    pub record: f64,
+    pub section: Section,
+    pub coordinate: String,
+    pub max_events: u64,
+    pub out: PathBuf,
+    pub plot: Option<PathBuf>,
+}
+
+/// What `bifurcation` wrote.
+#[derive(Debug, Clone, Serialize)]
+pub struct BifurcationReport {
+    pub parameter: String,
+    pub values: usize,
+    pub points: usize,
+    pub failed_values: usize,
+    /// The first failure's value and reason.
+    pub first_failure: Option<(f64, String)>,
+    pub output: PathBuf,
+    pub plot: Option<PathBuf>,
+    pub wall_time_s: f64,
+}
+
+/// The sweep's table: one row per section point, one NaN row with the
+/// reason per failed value.
+pub fn sweep_table(rows: &[Row], dim: usize) -> Table {
+    let mut value = Vec::new();
+    let mut t = Vec::new();
+    let mut x: [Vec<f64>; 4] = Default::default();
+    let mut status: Vec<String> = Vec::new();
+    for r in rows {
+        if let Some(reason) = &r.failure {
+            value.push(r.value);
+            t.push(f64::NAN);
+            for c in &mut x {
+                c.push(f64::NAN);
+            }
+            status.push(format!("failed: {reason}"));
+            continue;
+        }
+        for (tp, s) in &r.points {
+            value.push(r.value);
+            t.push(*tp);
+            for (c, v) in x.iter_mut().zip(s) {
+                c.push(*v);
+            }
+            status.push("ok".to_string());
+        }
+    }
+    let mut table = Table::new()
+        .with("value", Column::F64(value))
+        .with("t", Column::F64(t));
+    for (name, c) in COORDINATES.iter().zip(x).take(dim) {
+        table = table.with(name, Column::F64(c));
+    }
+    table.with("status", Column::Text(status))
+}
+
+/// `bifurcation`: sweep a parameter, record each value's section points.
+///
+/// # Errors
+/// [`AppError`] for bad flags (before anything runs); failed values are
+/// rows, not errors.
+pub fn bifurcation(
+    spec: &SimulateSpec,
+    req: &BifurcationRequest,
+    progress: &(dyn Fn() + Sync),
+) -> Result<BifurcationReport, AppError> {
+    let started = std::time::Instant::now();
+    Format::of(&req.out)?;
+    let values = bifurcation::grid(req.from, req.to, req.steps)
+        .map_err(|e| spec_error("--from/--to/--steps", e))?;
+    let mode = match req.mode.as_str() {
+        "continue" => Mode::Continue,
+        "restart" => Mode::Restart,
+        other => {
+            return Err(spec_error(
+                "--mode",
+                format!("`{other}`: expected continue or restart"),
+            ))
+        }
+    };
+    for (name, v) in [("--transient", req.transient), ("--record", req.record)] {
+        if !(v.is_finite() && v >= 0.0) {
+            return Err(spec_error(name, format!("{v}: expected a finite time ≥ 0")));
+        }
+    }
+    if req.record <= 0.0 {
+        return Err(spec_error("--record", "expected a positive recording time"));
+    }
+    let coordinate = coordinate_index(&req.coordinate, "--coordinate")?;
+    // The model must be valid at some value: a typo in a fixed parameter
+    // (every value fails alike) is an error, not a sweep of NaN rows.
+    let mut first_error = None;
+    let mut dim = None;
+    for &v in &values {
+        let mut probe = spec.clone();
+        probe.set_param(&format!("{}={v}", req.parameter))?;
+        match probe.model() {
+            Ok(m) => {
+                dim = Some(m.dim());
+                break;
+            }
+            Err(e) => {
+                first_error.get_or_insert(e);
+            }
+        }
+    }
+    let dim = match (dim, first_error) {
+        (Some(d), _) => d,
+        (None, Some(e)) => return Err(e),
+        (None, None) => unreachable!("the grid has values"),
+    };
+    if coordinate >= dim {
+        return Err(spec_error(
+            "--coordinate",
+            format!("`{}`: a block-only rig has x1 and x2 only", req.coordinate),
+        ));
+    }
+    let x0 = initial_state(spec, dim)?;
+    let (rtol, atol) = tolerances(spec)?;
+    let sweep = Sweep {
+        parameter: req.parameter.clone(),
+        values,
+        mode,
+        transient: req.transient,
+        record: req.record,
+        section: req.section,
+        x0,
+        rtol,
+        atol,
+        max_events: Some(req.max_events),
+    };
+    let model_at = |v: f64| -> Result<crate::model::Model, String> {
+        let mut s = spec.clone();
+        s.set_param(&format!("{}={v}", req.parameter))
+            .map_err(|e| e.to_string())?;
+        s.model().map_err(|e| e.to_string())
+    };
+    let rows = bifurcation::run(&sweep, &model_at, progress);
+    let table = sweep_table(&rows, dim);
+    // Render before writing anything.
+    let svg = match &req.plot {
+        Some(_) => {
+            let (mut px, mut py) = (Vec::new(), Vec::new());
+            for r in &rows {
+                for (_, s) in &r.points {
+                    px.push(r.value);
+                    py.push(s[coordinate]);
+                }
+            }
+            let fig = Figure {
+                id: "bifurcation".into(),
+                title: format!("Bifurcation diagram: {} at the section", req.coordinate),
+                x_label: req.parameter.clone(),
+                y_label: req.coordinate.clone(),
+                series: vec![Series {
+                    label: "section points".into(),
+                    kind: SeriesKind::Points,
+                    colour: Colour::Measured,
+                    x: px,
+                    y: py,
+                }],
+                x_range: None,
+                y_range: None,
+            };
+            Some(fig)
+        }
+        None => None,
+    };
+    table.write(&req.out)?;
+    if let (Some(path), Some(fig)) = (&req.plot, &svg) {
+        write_svg(path, fig)?;
+    }
+    let failed: Vec<&Row> = rows.iter().filter(|r| r.failure.is_some()).collect();
+    Ok(BifurcationReport {
+        parameter: req.parameter.clone(),
+        values: rows.len(),
+        points: rows.iter().map(|r| r.points.len()).sum(),
+        failed_values: failed.len(),
+        first_failure: failed
+            .first()
+            .map(|r| (r.value, r.failure.clone().unwrap_or_default())),
+        output: req.out.clone(),
+        plot: req.plot.clone(),
+        wall_time_s: started.elapsed().as_secs_f64(),
+    })
+}

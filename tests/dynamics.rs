@@ -1,0 +1,234 @@
+//! `poincare` and `bifurcation` end to end.
+
+use std::path::PathBuf;
+use std::process::Command;
+
+fn bin() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_frictionlab"))
+}
+
+fn scratch(name: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("frictionlab-dyn-{}-{name}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    dir
+}
+
+fn run_ok(cmd: &mut Command) -> String {
+    let out = cmd.output().unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    String::from_utf8(out.stdout).unwrap()
+}
+
+/// The seed's Fig. 4 set (μ1, periodic stick-slip) as flags.
+const FIG4: [&str; 16] = [
+    "--param",
+    "alpha1=2.4",
+    "--param",
+    "alpha2=0.927",
+    "--param",
+    "beta2=2.304",
+    "--param",
+    "beta3=2.8",
+    "--param",
+    "gamma1=0.289",
+    "--param",
+    "vb=0.55",
+    "--param",
+    "mu0=1.28",
+    "--law",
+    "mu1",
+];
+
+/// The seed's Fig. 2 set without α1 (Fig. 10 sweeps it).
+const FIG2: [&str; 14] = [
+    "--param",
+    "alpha2=1.159",
+    "--param",
+    "beta2=0.577",
+    "--param",
+    "beta3=1.825",
+    "--param",
+    "gamma1=0.203",
+    "--param",
+    "vb=0.6",
+    "--param",
+    "mu0=0.7",
+    "--law",
+    "mu1",
+];
+
+fn csv(path: &PathBuf) -> (Vec<String>, Vec<Vec<String>>) {
+    let text = std::fs::read_to_string(path).unwrap();
+    let mut lines = text.lines();
+    let header = lines.next().unwrap().split(',').map(String::from).collect();
+    let rows = lines
+        .map(|l| l.splitn(7, ',').map(String::from).collect())
+        .collect();
+    (header, rows)
+}
+
+#[test]
+fn poincare_writes_the_maxima_of_x1_on_the_section() {
+    let dir = scratch("poincare");
+    let out = dir.join("p.csv");
+    let plot = dir.join("p.svg");
+    let json = run_ok(
+        bin()
+            .arg("poincare")
+            .args(FIG4)
+            .args([
+                "--x0=0,-0.1,-0.1,-0.1",
+                "--t-start",
+                "100",
+                "--t-end",
+                "400",
+                "--json",
+            ])
+            .arg("--out")
+            .arg(&out)
+            .arg("--plot")
+            .arg(&plot),
+    );
+    let report: serde_json::Value = serde_json::from_str(&json).unwrap();
+    let (header, rows) = csv(&out);
+    assert_eq!(header, ["t", "x1", "x2", "y1", "y2", "phase"]);
+    assert_eq!(rows.len() as u64, report["points"].as_u64().unwrap());
+    assert!(rows.len() > 10);
+    for r in &rows {
+        let t: f64 = r[0].parse().unwrap();
+        let x2: f64 = r[2].parse().unwrap();
+        assert!((100.0..=400.0).contains(&t));
+        // On the section x2 = 0 to round-off (Hénon's landing).
+        assert!(x2.abs() < 1e-12, "x2 {x2}");
+    }
+    assert!(report["max_residual"].as_f64().unwrap() < 1e-12);
+    let svg = std::fs::read_to_string(&plot).unwrap();
+    assert!(svg.matches("<circle").count() >= 1);
+}
+
+#[test]
+fn bifurcation_restart_and_continue_write_their_rows() {
+    let dir = scratch("bifurcation");
+    let out = dir.join("b.csv");
+    let plot = dir.join("b.svg");
+    let common = [
+        "--sweep",
+        "alpha1",
+        "--transient",
+        "300",
+        "--record",
+        "100",
+        "--x0=0,0.6,0,0",
+    ];
+    run_ok(
+        bin()
+            .arg("bifurcation")
+            .args(FIG2)
+            .args(common)
+            .args([
+                "--from", "2.8", "--to", "3.2", "--steps", "4", "--mode", "restart",
+            ])
+            .arg("--out")
+            .arg(&out)
+            .arg("--plot")
+            .arg(&plot),
+    );
+    let (header, rows) = csv(&out);
+    assert_eq!(header, ["value", "t", "x1", "x2", "y1", "y2", "status"]);
+    let values: Vec<f64> = rows.iter().map(|r| r[0].parse().unwrap()).collect();
+    for v in [2.8, 2.9, 3.0, 3.1, 3.2] {
+        assert!(values.iter().any(|&x| (x - v).abs() < 1e-12), "{v} missing");
+    }
+    assert!(rows.iter().all(|r| r[6] == "ok"));
+    // Backward continuation: the values come in descending order.
+    let back = dir.join("back.csv");
+    run_ok(
+        bin()
+            .arg("bifurcation")
+            .args(FIG2)
+            .args(common)
+            .args([
+                "--from", "3.2", "--to", "2.8", "--steps", "4", "--mode", "continue",
+            ])
+            .arg("--out")
+            .arg(&back),
+    );
+    let (_, rows) = csv(&back);
+    let values: Vec<f64> = rows.iter().map(|r| r[0].parse().unwrap()).collect();
+    assert!(values.windows(2).all(|w| w[0] >= w[1]));
+    assert_eq!((values[0], values[values.len() - 1]), (3.2, 2.8));
+    // The plot has a point per row (at most one circle per 2×2 pixels).
+    let svg = std::fs::read_to_string(&plot).unwrap();
+    assert!(svg.contains("alpha1") && svg.matches("<circle").count() >= 5);
+}
+
+#[test]
+fn failed_values_are_nan_rows_with_their_reason() {
+    // α1 ≤ 0 is not a rig: those values fail, the sweep goes on.
+    let dir = scratch("failed");
+    let out = dir.join("f.csv");
+    let json = run_ok(
+        bin()
+            .arg("bifurcation")
+            .args(FIG2)
+            .args([
+                "--sweep", "alpha1", "--from", "-1", "--to", "3", "--steps", "4",
+            ])
+            .args([
+                "--transient",
+                "100",
+                "--record",
+                "50",
+                "--x0=0,0.6,0,0",
+                "--json",
+            ])
+            .arg("--out")
+            .arg(&out),
+    );
+    let report: serde_json::Value = serde_json::from_str(&json).unwrap();
+    assert_eq!(report["failed_values"], 2);
+    let (_, rows) = csv(&out);
+    let failed: Vec<&Vec<String>> = rows.iter().filter(|r| r[6].starts_with("failed")).collect();
+    assert_eq!(failed.len(), 2);
+    for r in failed {
+        assert_eq!(r[2], "NaN");
+        assert!(r[6].contains("alpha1"), "{}", r[6]);
+    }
+    assert!(rows.iter().any(|r| r[0] == "3.0" && r[6] == "ok"));
+}
+
+#[test]
+fn bad_sweep_flags_are_refused_and_nothing_is_written() {
+    let dir = scratch("bad");
+    let out = dir.join("bad.csv");
+    for (flags, needle) in [
+        (vec!["--mode", "sideways"], "--mode"),
+        (vec!["--coordinate", "z9"], "--coordinate"),
+        (vec!["--section", "plane:1,0,0"], "--section"),
+        (vec!["--sweep", "alpha9"], "alpha9"),
+    ] {
+        let mut cmd = bin();
+        cmd.arg("bifurcation").args(FIG2);
+        let mut base = vec!["--from", "2.8", "--to", "3.0", "--steps", "2"];
+        base.extend(["--transient", "10", "--record", "10"]);
+        if !flags.contains(&"--sweep") {
+            base.extend(["--sweep", "alpha1"]);
+        }
+        let o = cmd
+            .args(base)
+            .args(&flags)
+            .arg("--out")
+            .arg(&out)
+            .output()
+            .unwrap();
+        assert_eq!(o.status.code(), Some(2), "{flags:?}");
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert!(err.contains(needle), "{flags:?}: {err}");
+        assert!(!out.exists());
+    }
+}
