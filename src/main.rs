@@ -740,6 +740,10 @@ struct BifurcationArgs {
     /// Give up on a value after this many events.
     #[arg(long, default_value_t = 10_000_000)]
     max_events: u64,
+    /// Keep the last N section points of each value (the seed draws 500);
+    /// 0 keeps all.
+    #[arg(long, default_value_t = 500)]
+    max_points: usize,
     /// Rows: value,t,x1,x2,y1,y2,status (.csv or .parquet); a failed value
     /// is one row of NaN with its reason.
     #[arg(long)]
@@ -995,6 +999,7 @@ fn run(cli: Cli) -> anyhow::Result<()> {
                 section: app::dynamics::parse_section(&a.section)?,
                 coordinate: a.coordinate.clone(),
                 max_events: a.max_events,
+                max_points: a.max_points,
                 out: a.out.clone(),
                 plot: a.plot.clone(),
             };

@@ -42,6 +42,9 @@ pub struct Sweep {
     /// Give up on a value after this many events (a Zeno-like run or a
     /// runaway); `None`: no limit.
     pub max_events: Option<u64>,
+    /// Keep only the last this many section points of each value (the
+    /// seed draws 500); `None`: all.
+    pub max_points: Option<usize>,
 }
 
 /// A section point: time and state.
@@ -104,8 +107,14 @@ fn simulate(model: Model, x0: &[f64; 4], sweep: &Sweep) -> Result<(Vec<Point>, [
     if !end.iter().all(|v| v.is_finite()) {
         return Err("the state is not finite".into());
     }
+    let skip = sweep
+        .max_points
+        .map_or(0, |m| recorder.points.len().saturating_sub(m));
     Ok((
-        recorder.points.iter().map(|p| (p.t, p.state)).collect(),
+        recorder.points[skip..]
+            .iter()
+            .map(|p| (p.t, p.state))
+            .collect(),
         end,
     ))
 }
@@ -198,6 +207,7 @@ mod tests {
             rtol: 1e-9,
             atol: 1e-12,
             max_events: Some(100_000),
+            max_points: None,
         }
     }
 
@@ -238,6 +248,16 @@ mod tests {
                 assert!(single.iter().all(|(t, _)| *t >= 200.0 && *t <= 300.0));
             }
         }
+    }
+
+    #[test]
+    fn max_points_keeps_the_last_points() {
+        let mut s = sweep(vec![3.0], Mode::Restart);
+        let all = run(&s, &fig2, &|| {}).remove(0).points;
+        s.max_points = Some(5);
+        let last = run(&s, &fig2, &|| {}).remove(0).points;
+        assert!(all.len() > 5);
+        assert_eq!(last, all[all.len() - 5..]);
     }
 
     #[test]

@@ -210,6 +210,8 @@ pub struct BifurcationRequest {
     pub section: Section,
     pub coordinate: String,
     pub max_events: u64,
+    /// Last points kept per value; 0: all.
+    pub max_points: usize,
     pub out: PathBuf,
     pub plot: Option<PathBuf>,
 }
@@ -337,6 +339,7 @@ pub fn bifurcation(
         rtol,
         atol,
         max_events: Some(req.max_events),
+        max_points: (req.max_points > 0).then_some(req.max_points),
     };
     let model_at = |v: f64| -> Result<crate::model::Model, String> {
         let mut s = spec.clone();
