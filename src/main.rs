@@ -115,6 +115,9 @@ enum Command {
     /// Poincaré points (restart: in parallel; continue: following the
     /// attractor).
     Bifurcation(Box<BifurcationArgs>),
+    /// Lyapunov spectrum: variational equations with saltation matrices at
+    /// every event and QR re-orthonormalisation.
+    Lyapunov(Box<LyapunovArgs>),
     /// The main job: identify one model from the recordings, compare it
     /// with each and write the reports. With no recordings, processes the
     /// shipped ones as recordings/run.toml describes.
@@ -708,6 +711,28 @@ struct PoincareArgs {
 }
 
 #[derive(clap::Args)]
+struct LyapunovArgs {
+    #[command(flatten)]
+    model: ModelArgs,
+    /// saltation (variational equations with saltation matrices).
+    #[arg(long, default_value = "saltation")]
+    method: String,
+    /// Simulate this long before the tangent space is propagated.
+    #[arg(long)]
+    transient: f64,
+    #[arg(long)]
+    t_end: f64,
+    /// Re-orthonormalise at least this often.
+    #[arg(long, default_value_t = 1.0)]
+    qr_interval: f64,
+    /// Convergence history: t and the running estimates (.csv or .parquet).
+    #[arg(long, value_name = "FILE")]
+    history: Option<PathBuf>,
+    #[arg(long)]
+    json: bool,
+}
+
+#[derive(clap::Args)]
 struct BifurcationArgs {
     #[command(flatten)]
     model: ModelArgs,
@@ -983,6 +1008,33 @@ fn run(cli: Cli) -> anyhow::Result<()> {
                 println!(
                     "{} section points from t = {} to {} (largest residual {:.1e}, {} failed landings)",
                     report.points, report.t_start, report.t_end, report.max_residual, report.failed_landings
+                );
+            }
+        }
+        Command::Lyapunov(a) => {
+            let spec = model_spec(&a.model)?;
+            let started = std::time::Instant::now();
+            let sp = app::dynamics::lyapunov(
+                &spec,
+                &a.method,
+                (a.transient, a.t_end),
+                a.qr_interval,
+                a.history.as_deref(),
+            )?;
+            if a.json {
+                let mut v = serde_json::to_value(&sp)?;
+                v["wall_time_s"] = started.elapsed().as_secs_f64().into();
+                println!("{}", serde_json::to_string_pretty(&v)?);
+            } else {
+                let l: Vec<String> = sp.exponents.iter().map(|x| format!("{x:.6}")).collect();
+                println!(
+                    "Lyapunov exponents: {} (sum of the finite ones {:.6}; mean contraction {:.6}; {} events, {} singular) in {:.2} s",
+                    l.join(", "),
+                    sp.sum_of_finite,
+                    sp.mean_contraction,
+                    sp.events,
+                    sp.singular_events,
+                    started.elapsed().as_secs_f64()
                 );
             }
         }

@@ -232,3 +232,41 @@ fn bad_sweep_flags_are_refused_and_nothing_is_written() {
         assert!(!out.exists());
     }
 }
+
+#[test]
+fn lyapunov_reports_minus_infinity_for_stick_slip_and_refuses_what_is_not_built() {
+    let dir = scratch("lyapunov");
+    let history = dir.join("h.csv");
+    let json = run_ok(
+        bin()
+            .arg("lyapunov")
+            .args(FIG4)
+            .args([
+                "--x0=0,-0.1,-0.1,-0.1",
+                "--transient",
+                "3000",
+                "--t-end",
+                "5000",
+                "--json",
+            ])
+            .arg("--history")
+            .arg(&history),
+    );
+    let v: serde_json::Value = serde_json::from_str(&json).unwrap();
+    let l = v["exponents"].as_array().unwrap();
+    assert_eq!(l.len(), 4);
+    assert_eq!(l[3], "-inf");
+    // A periodic orbit: the largest exponent is the flow direction's zero.
+    assert!(l[0].as_f64().unwrap().abs() < 1e-3, "{l:?}");
+    let (header, rows) = csv(&history);
+    assert_eq!(header, ["t", "lambda1", "lambda2", "lambda3", "lambda4"]);
+    assert!(rows.len() > 100);
+    let o = bin()
+        .arg("lyapunov")
+        .args(FIG4)
+        .args(["--method", "series", "--transient", "0", "--t-end", "10"])
+        .output()
+        .unwrap();
+    assert_eq!(o.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("not built yet"));
+}

@@ -2,4 +2,5 @@
 //! seed's Sec. 3.3–3.4), on the event-driven simulator's sinks.
 
 pub mod bifurcation;
+pub mod lyapunov;
 pub mod poincare;

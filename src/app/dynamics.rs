@@ -396,3 +396,58 @@ pub fn bifurcation(
         wall_time_s: started.elapsed().as_secs_f64(),
     })
 }
+
+/// `lyapunov`: the spectrum by the variational equations with saltation
+/// matrices; `history` gets the convergence history (t and the running
+/// estimates).
+///
+/// # Errors
+/// [`AppError`] for bad flags, an unknown method, or a failed run; nothing
+/// is written then.
+pub fn lyapunov(
+    spec: &SimulateSpec,
+    method: &str,
+    (transient, t_end): (f64, f64),
+    qr_interval: f64,
+    history: Option<&Path>,
+) -> Result<crate::analysis::lyapunov::Spectrum, AppError> {
+    match method {
+        "saltation" => {}
+        "series" => return Err(spec_error(
+            "--method",
+            "series (the seed's Lagrange-resampled time series) is not built yet; use saltation",
+        )),
+        other => {
+            return Err(spec_error(
+                "--method",
+                format!("`{other}`: expected saltation"),
+            ))
+        }
+    }
+    if let Some(p) = history {
+        Format::of(p)?;
+    }
+    let model = spec.model()?;
+    let dim = model.dim();
+    let x0 = initial_state(spec, dim)?;
+    let tol = tolerances(spec)?;
+    let sp = crate::analysis::lyapunov::spectrum(
+        &model,
+        &x0[..dim],
+        (transient, t_end),
+        tol,
+        qr_interval,
+    )
+    .map_err(|e| spec_error("lyapunov", e))?;
+    if let Some(path) = history {
+        let mut t = Table::new().with("t", Column::F64(sp.history.iter().map(|h| h.0).collect()));
+        for k in 0..dim {
+            t = t.with(
+                &format!("lambda{}", k + 1),
+                Column::F64(sp.history.iter().map(|h| h.1[k]).collect()),
+            );
+        }
+        t.write(path)?;
+    }
+    Ok(sp)
+}

@@ -1006,6 +1006,73 @@ pub fn phase_rhs(m: &Model, phase: Phase, s: &State) -> State {
     rhs(m, phase, s)
 }
 
+/// The Jacobian ∂f/∂s of `phase`'s right-hand side at `s` (row i, column
+/// j: ∂fᵢ/∂sⱼ), for tangent-space propagation. In stick x2 is held at the
+/// belt speed, so nothing depends on it.
+pub fn phase_jacobian(m: &Model, phase: Phase, s: &State) -> [[f64; 4]; 4] {
+    let c = &m.coef;
+    let mut j = [[0.0; 4]; 4];
+    // The angle body's row (zero on a block-only rig: inv_alpha2 = 0).
+    let a2 = c.inv_alpha2;
+    j[2][3] = if c.angle_body { 1.0 } else { 0.0 };
+    j[3] = [-a2, -c.eta1 * a2, -c.beta3 * a2, -c.eta12 * a2];
+    match phase {
+        Phase::Stick => {
+            j[3][1] = 0.0;
+        }
+        Phase::Open | Phase::SlipPositive | Phase::SlipNegative => {
+            let (ds, dn, sign) = match phase {
+                Phase::SlipPositive | Phase::SlipNegative => {
+                    let slip = if phase == Phase::SlipPositive {
+                        Slip::Positive
+                    } else {
+                        Slip::Negative
+                    };
+                    let speed = slip.sign() * m.relative_velocity(s);
+                    let k = m.law.kinetic(slip, speed, m.normal(s));
+                    (k.d_speed, k.d_normal, slip.sign())
+                }
+                _ => (0.0, 0.0, 1.0),
+            };
+            let a1 = c.inv_alpha1;
+            j[0][1] = 1.0;
+            // T depends on x2 through speed = sign·(vb − x2) and on y1, y2
+            // through N = 1 − β2·y1 − η2·y2.
+            j[1] = [
+                -c.ax * a1,
+                (-c.eta1 - sign * ds) * a1,
+                (-c.ay - c.beta2 * dn) * a1,
+                (-c.eta1 - c.eta2 * dn) * a1,
+            ];
+        }
+    }
+    j
+}
+
+/// The gradient of the switching surface an event of `kind` from `from`
+/// to `to` crossed, at the event state `s` (any non-zero multiple serves
+/// the saltation matrix).
+pub fn surface_gradient(m: &Model, kind: EventKind, to: Phase, s: &State) -> [f64; 4] {
+    let c = &m.coef;
+    let normal_gradient = [0.0, 0.0, -c.beta2, -c.eta2];
+    match kind {
+        EventKind::SlipToStick | EventKind::Reversal => [0.0, 1.0, 0.0, 0.0],
+        EventKind::ContactOpen | EventKind::ContactClose => normal_gradient,
+        EventKind::StickToSlip => {
+            // The band's end (moving with N) against the force needed to
+            // stick, ax·x1 + ay·y1 + η1·(vb + y2).
+            let (_, _, dlo, dhi) = effective_band(m, m.normal(s));
+            let d = if to == Phase::SlipPositive { dhi } else { dlo };
+            [
+                -c.ax,
+                0.0,
+                d * normal_gradient[2] - c.ay,
+                d * normal_gradient[3] - c.eta1,
+            ]
+        }
+    }
+}
+
 /// The right-hand side of a phase.
 #[inline]
 fn rhs(m: &Model, phase: Phase, s: &State) -> State {
