@@ -118,6 +118,18 @@ enum Command {
     /// Lyapunov spectrum: variational equations with saltation matrices at
     /// every event and QR re-orthonormalisation.
     Lyapunov(Box<LyapunovArgs>),
+    /// The seed's Sec. 3 figures (fig2 … fig12) and Table 1 from their
+    /// captions' parameters: data (CSV), SVG and PNG, Table 1 also as
+    /// Markdown with the paper's values beside ours.
+    Reproduce {
+        /// fig2 … fig12, table1, or all.
+        #[arg(required = true)]
+        targets: Vec<String>,
+        #[arg(long, default_value = "reproduce")]
+        out_dir: PathBuf,
+        #[arg(long)]
+        json: bool,
+    },
     /// The main job: identify one model from the recordings, compare it
     /// with each and write the reports. With no recordings, processes the
     /// shipped ones as recordings/run.toml describes.
@@ -1009,6 +1021,43 @@ fn run(cli: Cli) -> anyhow::Result<()> {
                     "{} section points from t = {} to {} (largest residual {:.1e}, {} failed landings)",
                     report.points, report.t_start, report.t_end, report.max_residual, report.failed_landings
                 );
+            }
+        }
+        Command::Reproduce {
+            targets,
+            out_dir,
+            json,
+        } => {
+            let list: Vec<String> = if targets.iter().any(|t| t == "all") {
+                app::reproduce::TARGETS
+                    .iter()
+                    .map(|t| t.to_string())
+                    .collect()
+            } else {
+                targets
+            };
+            for t in &list {
+                if !app::reproduce::TARGETS.contains(&t.as_str()) {
+                    anyhow::bail!(
+                        "reproduce: `{t}`: expected one of {} or all",
+                        app::reproduce::TARGETS.join(", ")
+                    );
+                }
+            }
+            let mut done = Vec::new();
+            for t in &list {
+                eprintln!("frictionlab reproduce: {t}");
+                let r = app::reproduce::reproduce(t, &out_dir)?;
+                if !json {
+                    println!("{t}: {} files in {}", r.files.len(), out_dir.display());
+                    for remark in &r.remarks {
+                        println!("  differs from the paper: {remark}");
+                    }
+                }
+                done.push(r);
+            }
+            if json {
+                println!("{}", serde_json::to_string_pretty(&done)?);
             }
         }
         Command::Lyapunov(a) => {

@@ -270,3 +270,49 @@ fn lyapunov_reports_minus_infinity_for_stick_slip_and_refuses_what_is_not_built(
     assert_eq!(o.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&o.stderr).contains("not built yet"));
 }
+
+#[test]
+fn reproduce_writes_the_figures_and_table1_with_the_paper_beside_ours() {
+    let dir = scratch("reproduce");
+    let json = run_ok(
+        bin()
+            .args(["reproduce", "fig2", "fig6", "table1", "--json", "--out-dir"])
+            .arg(&dir),
+    );
+    let done: serde_json::Value = serde_json::from_str(&json).unwrap();
+    assert_eq!(done.as_array().unwrap().len(), 3);
+    for stem in ["fig2", "fig6"] {
+        for ext in ["svg", "png", "csv"] {
+            assert!(dir.join(format!("{stem}.{ext}")).exists(), "{stem}.{ext}");
+        }
+    }
+    // Fig. 2: both laws' x1 over τ ∈ [0, 150] on the 0.01 grid.
+    let (header, rows) = csv(&dir.join("fig2.csv"));
+    assert_eq!(header, ["t", "x1_mu1", "x2_mu1", "x1_mu2", "x2_mu2"]);
+    assert_eq!(rows.len(), 15_001);
+    // Table 1: the paper's values as printed, ours beside them.
+    let text = std::fs::read_to_string(dir.join("table1.csv")).unwrap();
+    let mut lines = text.lines();
+    let header: Vec<&str> = lines.next().unwrap().split(',').collect();
+    let rows: Vec<Vec<&str>> = lines.map(|l| l.split(',').collect()).collect();
+    assert_eq!(header[0], "figure");
+    assert_eq!(rows.len(), 4);
+    let paper_9: Vec<f64> = rows[3][5..9].iter().map(|v| v.parse().unwrap()).collect();
+    assert_eq!(paper_9, [0.0146, -0.0030, -0.0400, -0.5869]);
+    let md = std::fs::read_to_string(dir.join("table1.md")).unwrap();
+    assert!(md.contains("−∞"));
+    // Every row whose kind differs from the paper's is named in the
+    // remarks, and no other.
+    let remarks = done[2]["remarks"].as_array().unwrap();
+    for line in md
+        .lines()
+        .filter(|l| l.starts_with("| ") && !l.starts_with("| Fig."))
+    {
+        let cells: Vec<&str> = line.split('|').map(str::trim).collect();
+        let (fig, ours, paper) = (cells[1], cells[7], cells[12]);
+        let named = remarks
+            .iter()
+            .any(|r| r.as_str().unwrap().starts_with(&format!("Fig. {fig}:")));
+        assert_eq!(named, ours != paper, "Fig. {fig}: {ours} vs {paper}");
+    }
+}

@@ -22,6 +22,7 @@ pub mod compare;
 pub mod dynamics;
 pub mod filter;
 pub mod identify;
+pub mod reproduce;
 
 /// Errors of the subcommands.
 #[derive(Debug, thiserror::Error)]
