@@ -130,6 +130,9 @@ enum Command {
         #[arg(long)]
         json: bool,
     },
+    /// Two-parameter map of the largest Lyapunov exponent or the period,
+    /// every cell from --x0, in parallel.
+    Map(Box<MapArgs>),
     /// The main job: identify one model from the recordings, compare it
     /// with each and write the reports. With no recordings, processes the
     /// shipped ones as recordings/run.toml describes.
@@ -723,6 +726,42 @@ struct PoincareArgs {
 }
 
 #[derive(clap::Args)]
+struct MapArgs {
+    #[command(flatten)]
+    model: ModelArgs,
+    /// The first parameter and its grid.
+    #[arg(long = "x")]
+    x_name: String,
+    #[arg(long, allow_negative_numbers = true)]
+    x_from: f64,
+    #[arg(long, allow_negative_numbers = true)]
+    x_to: f64,
+    #[arg(long)]
+    x_steps: usize,
+    /// The second parameter and its grid.
+    #[arg(long = "y")]
+    y_name: String,
+    #[arg(long, allow_negative_numbers = true)]
+    y_from: f64,
+    #[arg(long, allow_negative_numbers = true)]
+    y_to: f64,
+    #[arg(long)]
+    y_steps: usize,
+    /// lyapunov (the largest exponent) or period.
+    #[arg(long, default_value = "lyapunov")]
+    quantity: String,
+    #[arg(long)]
+    transient: f64,
+    #[arg(long)]
+    t_end: f64,
+    /// One row per cell: X,Y,QUANTITY,status (.csv or .parquet).
+    #[arg(long)]
+    out: PathBuf,
+    #[arg(long)]
+    json: bool,
+}
+
+#[derive(clap::Args)]
 struct LyapunovArgs {
     #[command(flatten)]
     model: ModelArgs,
@@ -1058,6 +1097,38 @@ fn run(cli: Cli) -> anyhow::Result<()> {
             }
             if json {
                 println!("{}", serde_json::to_string_pretty(&done)?);
+            }
+        }
+        Command::Map(a) => {
+            let spec = model_spec(&a.model)?;
+            let request = app::dynamics::MapRequest {
+                x: (a.x_name.clone(), a.x_from, a.x_to, a.x_steps),
+                y: (a.y_name.clone(), a.y_from, a.y_to, a.y_steps),
+                quantity: a.quantity.clone(),
+                transient: a.transient,
+                t_end: a.t_end,
+                out: a.out.clone(),
+            };
+            let bar = {
+                use std::io::IsTerminal;
+                let bar = indicatif::ProgressBar::new(((a.x_steps + 1) * (a.y_steps + 1)) as u64);
+                if !std::io::stderr().is_terminal() {
+                    bar.set_draw_target(indicatif::ProgressDrawTarget::hidden());
+                }
+                bar
+            };
+            let report = app::dynamics::map(&spec, &request, &|| bar.inc(1))?;
+            bar.finish_and_clear();
+            if a.json {
+                println!("{}", serde_json::to_string_pretty(&report)?);
+            } else {
+                println!(
+                    "{} cells ({} failed) in {:.1} s: {}",
+                    report.cells,
+                    report.failed_cells,
+                    report.wall_time_s,
+                    report.output.display()
+                );
             }
         }
         Command::Lyapunov(a) => {

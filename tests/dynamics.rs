@@ -316,3 +316,116 @@ fn reproduce_writes_the_figures_and_table1_with_the_paper_beside_ours() {
         assert_eq!(named, ours != paper, "Fig. {fig}: {ours} vs {paper}");
     }
 }
+
+#[test]
+fn map_cells_equal_the_single_runs_at_their_parameters() {
+    // A 2×2 map around the Fig. 4 set: each cell's largest exponent is the
+    // `lyapunov` command's at the same parameters (bit for bit: the same
+    // computation, whichever thread ran it), and the period map gives the
+    // period of the repeating section points.
+    let dir = scratch("map");
+    let out = dir.join("m.csv");
+    let grid = [
+        "--x",
+        "alpha1",
+        "--x-from",
+        "2.4",
+        "--x-to",
+        "2.5",
+        "--x-steps",
+        "1",
+        "--y",
+        "beta2",
+        "--y-from",
+        "2.3",
+        "--y-to",
+        "2.4",
+        "--y-steps",
+        "1",
+    ];
+    let base: Vec<&str> = FIG4
+        .iter()
+        .copied()
+        .filter(|a| !a.starts_with("alpha1=") && !a.starts_with("beta2="))
+        .collect();
+    // Drop the dangling `--param` flags of the removed entries.
+    let mut flags: Vec<&str> = Vec::new();
+    for (i, a) in base.iter().enumerate() {
+        if *a == "--param" && base.get(i + 1).is_some_and(|n| n.starts_with("--")) {
+            continue;
+        }
+        flags.push(a);
+    }
+    run_ok(
+        bin()
+            .arg("map")
+            .args(&flags)
+            .args(grid)
+            .args([
+                "--x0=0,-0.1,-0.1,-0.1",
+                "--transient",
+                "1000",
+                "--t-end",
+                "2000",
+            ])
+            .arg("--out")
+            .arg(&out),
+    );
+    let text = std::fs::read_to_string(&out).unwrap();
+    let rows: Vec<Vec<&str>> = text
+        .lines()
+        .skip(1)
+        .map(|l| l.split(',').collect())
+        .collect();
+    assert_eq!(rows.len(), 4);
+    for r in &rows {
+        let json = run_ok(
+            bin()
+                .arg("lyapunov")
+                .args(&flags)
+                .args([
+                    "--param",
+                    &format!("alpha1={}", r[0]),
+                    "--param",
+                    &format!("beta2={}", r[1]),
+                ])
+                .args([
+                    "--x0=0,-0.1,-0.1,-0.1",
+                    "--transient",
+                    "1000",
+                    "--t-end",
+                    "2000",
+                    "--json",
+                ]),
+        );
+        let v: serde_json::Value = serde_json::from_str(&json).unwrap();
+        let single = v["exponents"][0].as_f64().unwrap();
+        let cell: f64 = r[2].parse().unwrap();
+        assert_eq!(cell, single, "cell {r:?}");
+    }
+    let period = dir.join("p.csv");
+    run_ok(
+        bin()
+            .arg("map")
+            .args(&flags)
+            .args(grid)
+            .args([
+                "--quantity",
+                "period",
+                "--x0=0,-0.1,-0.1,-0.1",
+                "--transient",
+                "1000",
+                "--t-end",
+                "2000",
+            ])
+            .arg("--out")
+            .arg(&period),
+    );
+    let text = std::fs::read_to_string(&period).unwrap();
+    let first: Vec<&str> = text.lines().nth(1).unwrap().split(',').collect();
+    let p: f64 = first[2].parse().unwrap();
+    // Next to the Fig. 4 set the orbit is periodic (its spectrum above has
+    // the flow's zero exponent and −∞): the period map gives a finite
+    // period of the order of the stick-slip cycle.
+    assert!(p.is_finite() && p > 1.0 && p < 100.0, "period {p}");
+}

@@ -3,4 +3,5 @@
 
 pub mod bifurcation;
 pub mod lyapunov;
+pub mod map;
 pub mod poincare;

@@ -451,3 +451,116 @@ pub fn lyapunov(
     }
     Ok(sp)
 }
+
+/// What `map` is asked to do.
+#[derive(Debug, Clone)]
+pub struct MapRequest {
+    pub x: (String, f64, f64, usize),
+    pub y: (String, f64, f64, usize),
+    pub quantity: String,
+    pub transient: f64,
+    pub t_end: f64,
+    pub out: PathBuf,
+}
+
+/// What `map` wrote.
+#[derive(Debug, Clone, Serialize)]
+pub struct MapReport {
+    pub cells: usize,
+    pub failed_cells: usize,
+    pub output: PathBuf,
+    pub wall_time_s: f64,
+}
+
+/// `map`: a two-parameter map of the largest exponent or the period; one
+/// row per cell (`x,y,value,status`).
+///
+/// # Errors
+/// [`AppError`] for bad flags; failed cells are rows of NaN with reasons.
+pub fn map(
+    spec: &SimulateSpec,
+    req: &MapRequest,
+    progress: &(dyn Fn() + Sync),
+) -> Result<MapReport, AppError> {
+    use crate::analysis::map::{self as pmap, MapSpec, Quantity};
+    let started = std::time::Instant::now();
+    Format::of(&req.out)?;
+    let quantity = match req.quantity.as_str() {
+        "lyapunov" => Quantity::Lyapunov,
+        "period" => Quantity::Period,
+        other => {
+            return Err(spec_error(
+                "--quantity",
+                format!("`{other}`: expected lyapunov or period"),
+            ))
+        }
+    };
+    if !(req.transient.is_finite()
+        && req.t_end.is_finite()
+        && 0.0 <= req.transient
+        && req.transient < req.t_end)
+    {
+        return Err(spec_error(
+            "--transient/--t-end",
+            "expected 0 ≤ transient < t_end",
+        ));
+    }
+    let axis = |(name, from, to, steps): &(String, f64, f64, usize), flag: &str| {
+        let mut probe = spec.clone();
+        probe.set_param(&format!("{name}={from}"))?;
+        bifurcation::grid(*from, *to, *steps).map_err(|e| spec_error(flag, e))
+    };
+    let xs = axis(&req.x, "--x")?;
+    let ys = axis(&req.y, "--y")?;
+    let dim = spec.model().map(|m| m.dim()).unwrap_or(4);
+    let x0 = initial_state(spec, dim)?;
+    let (rtol, atol) = tolerances(spec)?;
+    let map_spec = MapSpec {
+        x_parameter: req.x.0.clone(),
+        x_values: xs,
+        y_parameter: req.y.0.clone(),
+        y_values: ys,
+        quantity,
+        transient: req.transient,
+        t_end: req.t_end,
+        x0,
+        rtol,
+        atol,
+        repeat_tolerance: 1e-6,
+    };
+    let model_at = |x: f64, y: f64| -> Result<crate::model::Model, String> {
+        let mut s = spec.clone();
+        s.set_param(&format!("{}={x}", req.x.0))
+            .map_err(|e| e.to_string())?;
+        s.set_param(&format!("{}={y}", req.y.0))
+            .map_err(|e| e.to_string())?;
+        s.model().map_err(|e| e.to_string())
+    };
+    let cells = pmap::run(&map_spec, &model_at, progress);
+    let table = Table::new()
+        .with(&req.x.0, Column::F64(cells.iter().map(|c| c.x).collect()))
+        .with(&req.y.0, Column::F64(cells.iter().map(|c| c.y).collect()))
+        .with(
+            &req.quantity,
+            Column::F64(cells.iter().map(|c| c.value).collect()),
+        )
+        .with(
+            "status",
+            Column::Text(
+                cells
+                    .iter()
+                    .map(|c| match &c.failure {
+                        Some(f) => format!("failed: {f}"),
+                        None => "ok".into(),
+                    })
+                    .collect(),
+            ),
+        );
+    table.write(&req.out)?;
+    Ok(MapReport {
+        cells: cells.len(),
+        failed_cells: cells.iter().filter(|c| c.failure.is_some()).count(),
+        output: req.out.clone(),
+        wall_time_s: started.elapsed().as_secs_f64(),
+    })
+}
