@@ -765,9 +765,17 @@ struct MapArgs {
 struct LyapunovArgs {
     #[command(flatten)]
     model: ModelArgs,
-    /// saltation (variational equations with saltation matrices).
+    /// saltation (variational equations with saltation matrices) or
+    /// series (the seed's: Lagrange-resampled trajectory, spectrum
+    /// estimated from the series).
     #[arg(long, default_value = "saltation")]
     method: String,
+    /// series: uniform points per integration step (the seed's R).
+    #[arg(long, default_value_t = 20)]
+    ratio: usize,
+    /// series: evolution time between fits.
+    #[arg(long, default_value_t = 0.5)]
+    evolve: f64,
     /// Simulate this long before the tangent space is propagated.
     #[arg(long)]
     transient: f64,
@@ -1128,6 +1136,32 @@ fn run(cli: Cli) -> anyhow::Result<()> {
                     report.failed_cells,
                     report.wall_time_s,
                     report.output.display()
+                );
+            }
+        }
+        Command::Lyapunov(a) if a.method == "series" => {
+            let spec = model_spec(&a.model)?;
+            let started = std::time::Instant::now();
+            let settings = frictionlab::analysis::series::SeriesSettings {
+                ratio: a.ratio,
+                evolve: a.evolve,
+                ..Default::default()
+            };
+            let sp = app::dynamics::lyapunov_series(&spec, (a.transient, a.t_end), &settings)?;
+            if a.json {
+                let mut v = serde_json::to_value(&sp)?;
+                v["wall_time_s"] = started.elapsed().as_secs_f64().into();
+                println!("{}", serde_json::to_string_pretty(&v)?);
+            } else {
+                let l: Vec<String> = sp.exponents.iter().map(|x| format!("{x:.6}")).collect();
+                println!(
+                    "Lyapunov exponents (series, R = {}): {} ({} fits, {} skipped, {} samples) in {:.2} s",
+                    a.ratio,
+                    l.join(", "),
+                    sp.fits,
+                    sp.skipped,
+                    sp.samples,
+                    started.elapsed().as_secs_f64()
                 );
             }
         }

@@ -234,7 +234,7 @@ fn bad_sweep_flags_are_refused_and_nothing_is_written() {
 }
 
 #[test]
-fn lyapunov_reports_minus_infinity_for_stick_slip_and_refuses_what_is_not_built() {
+fn lyapunov_reports_minus_infinity_for_stick_slip_and_both_methods_run() {
     let dir = scratch("lyapunov");
     let history = dir.join("h.csv");
     let json = run_ok(
@@ -264,11 +264,27 @@ fn lyapunov_reports_minus_infinity_for_stick_slip_and_refuses_what_is_not_built(
     let o = bin()
         .arg("lyapunov")
         .args(FIG4)
-        .args(["--method", "series", "--transient", "0", "--t-end", "10"])
+        .args(["--method", "wolf", "--transient", "0", "--t-end", "10"])
         .output()
         .unwrap();
     assert_eq!(o.status.code(), Some(2));
-    assert!(String::from_utf8_lossy(&o.stderr).contains("not built yet"));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("--method"));
+    // The seed's method runs from the same flags and reports four numbers.
+    let json = run_ok(bin().arg("lyapunov").args(FIG4).args([
+        "--method",
+        "series",
+        "--x0=0,-0.1,-0.1,-0.1",
+        "--transient",
+        "3000",
+        "--t-end",
+        "3500",
+        "--json",
+    ]));
+    let v: serde_json::Value = serde_json::from_str(&json).unwrap();
+    let l = v["exponents"].as_array().unwrap();
+    assert_eq!(l.len(), 4);
+    assert!(l[0].as_f64().unwrap().abs() < 0.02, "{l:?}");
+    assert!(v["fits"].as_u64().unwrap() > 100);
 }
 
 #[test]

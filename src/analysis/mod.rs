@@ -5,3 +5,4 @@ pub mod bifurcation;
 pub mod lyapunov;
 pub mod map;
 pub mod poincare;
+pub mod series;

@@ -413,14 +413,16 @@ pub fn lyapunov(
 ) -> Result<crate::analysis::lyapunov::Spectrum, AppError> {
     match method {
         "saltation" => {}
-        "series" => return Err(spec_error(
-            "--method",
-            "series (the seed's Lagrange-resampled time series) is not built yet; use saltation",
-        )),
+        "series" => {
+            return Err(spec_error(
+                "--method",
+                "series results have their own form: call lyapunov_series",
+            ))
+        }
         other => {
             return Err(spec_error(
                 "--method",
-                format!("`{other}`: expected saltation"),
+                format!("`{other}`: expected saltation or series"),
             ))
         }
     }
@@ -563,4 +565,29 @@ pub fn map(
         output: req.out.clone(),
         wall_time_s: started.elapsed().as_secs_f64(),
     })
+}
+
+/// `lyapunov --method series`: the seed's method, the trajectory resampled
+/// by Lagrange interpolation (`ratio` points per step) and the spectrum
+/// estimated from the series.
+///
+/// # Errors
+/// [`AppError`] for bad flags or a failed run.
+pub fn lyapunov_series(
+    spec: &SimulateSpec,
+    (transient, t_end): (f64, f64),
+    settings: &crate::analysis::series::SeriesSettings,
+) -> Result<crate::analysis::series::SeriesSpectrum, AppError> {
+    if !(transient.is_finite() && t_end.is_finite() && 0.0 <= transient && transient < t_end) {
+        return Err(spec_error(
+            "--transient/--t-end",
+            "expected 0 ≤ transient < t_end",
+        ));
+    }
+    let model = spec.model()?;
+    let dim = model.dim();
+    let x0 = initial_state(spec, dim)?;
+    let tol = tolerances(spec)?;
+    crate::analysis::series::spectrum(&model, &x0[..dim], (transient, t_end), tol, settings)
+        .map_err(|e| spec_error("lyapunov", e))
 }
