@@ -1117,14 +1117,7 @@ fn run(cli: Cli) -> anyhow::Result<()> {
                 t_end: a.t_end,
                 out: a.out.clone(),
             };
-            let bar = {
-                use std::io::IsTerminal;
-                let bar = indicatif::ProgressBar::new(((a.x_steps + 1) * (a.y_steps + 1)) as u64);
-                if !std::io::stderr().is_terminal() {
-                    bar.set_draw_target(indicatif::ProgressDrawTarget::hidden());
-                }
-                bar
-            };
+            let bar = count_bar(((a.x_steps + 1) * (a.y_steps + 1)) as u64, "map");
             let report = app::dynamics::map(&spec, &request, &|| bar.inc(1))?;
             bar.finish_and_clear();
             if a.json {
@@ -1209,20 +1202,7 @@ fn run(cli: Cli) -> anyhow::Result<()> {
                 out: a.out.clone(),
                 plot: a.plot.clone(),
             };
-            let bar = {
-                use std::io::IsTerminal;
-                let bar = indicatif::ProgressBar::new(a.steps as u64 + 1);
-                if std::io::stderr().is_terminal() {
-                    if let Ok(style) = indicatif::ProgressStyle::with_template(
-                        "bifurcation [{bar:40}] {pos}/{len} values ({eta})",
-                    ) {
-                        bar.set_style(style.progress_chars("=> "));
-                    }
-                } else {
-                    bar.set_draw_target(indicatif::ProgressDrawTarget::hidden());
-                }
-                bar
-            };
+            let bar = count_bar(a.steps as u64 + 1, "bifurcation");
             let report = app::dynamics::bifurcation(&spec, &request, &|| bar.inc(1))?;
             bar.finish_and_clear();
             if a.json {
@@ -1389,6 +1369,22 @@ fn filter(command: FilterCommand) -> anyhow::Result<()> {
         }
     }
     Ok(())
+}
+
+/// A bar counting finished items on a terminal (hidden otherwise).
+fn count_bar(len: u64, what: &str) -> indicatif::ProgressBar {
+    use std::io::IsTerminal;
+    let bar = indicatif::ProgressBar::new(len);
+    if std::io::stderr().is_terminal() {
+        if let Ok(style) = indicatif::ProgressStyle::with_template(&format!(
+            "{what} [{{bar:40}}] {{pos}}/{{len}} ({{eta}})"
+        )) {
+            bar.set_style(style.progress_chars("=> "));
+        }
+    } else {
+        bar.set_draw_target(indicatif::ProgressDrawTarget::hidden());
+    }
+    bar
 }
 
 fn print_comparison(r: &app::compare::CompareReport) {

@@ -507,17 +507,7 @@ mod tests {
         // differences of the flow map with ε = 1e-6, valid while the
         // perturbed runs see the same events; the difference is O(ε²) plus
         // the integration error amplified by 1/ε, about 1e-4 at rtol 1e-12.
-        let p = Params {
-            alpha1: 2.4,
-            alpha2: 0.927,
-            beta2: 2.304,
-            beta3: 2.8,
-            gamma1: 0.289,
-            vb: 0.55,
-            mu0: 1.28,
-            ..Params::default()
-        };
-        let m = model(p, LawKind::Mu1);
+        let m = crate::analysis::fig4_model();
         let (t0, t1) = (0.0, 20.0);
         let x0 = [0.3, 0.55, -0.1, 0.1];
         let settings = Settings {
@@ -563,17 +553,7 @@ mod tests {
         // The Fig. 4 set after its transient: periodic stick-slip. The flow
         // direction gives one exponent zero; every stick forgets the
         // block's velocity, so the smallest is −∞.
-        let p = Params {
-            alpha1: 2.4,
-            alpha2: 0.927,
-            beta2: 2.304,
-            beta3: 2.8,
-            gamma1: 0.289,
-            vb: 0.55,
-            mu0: 1.28,
-            ..Params::default()
-        };
-        let m = model(p, LawKind::Mu1);
+        let m = crate::analysis::fig4_model();
         let sp = spectrum(
             &m,
             &[0.0, -0.1, -0.1, -0.1],

@@ -180,29 +180,10 @@ impl Sink for PoincareRecorder {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::model::{Contact, Conventions, LawKind, Params, RigKind};
     use crate::simulate::{Settings, Simulator, TrajectoryRecorder};
 
     fn fig4() -> Model {
-        // The seed's Fig. 4 set (μ1): periodic stick-slip.
-        let p = Params {
-            alpha1: 2.4,
-            alpha2: 0.927,
-            beta2: 2.304,
-            beta3: 2.8,
-            gamma1: 0.289,
-            vb: 0.55,
-            mu0: 1.28,
-            ..Params::default()
-        };
-        Model::new(
-            p,
-            LawKind::Mu1,
-            RigKind::TwoDof,
-            Conventions::Derived,
-            Contact::Unilateral,
-        )
-        .unwrap()
+        crate::analysis::fig4_model()
     }
 
     fn run(

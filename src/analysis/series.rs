@@ -365,25 +365,7 @@ mod tests {
         // The Fig. 4 set after its transient: the reference method gives
         // λ1 ≈ 0 (the flow direction); the series estimate of λ1 must agree
         // to 0.01 (its spread over windows, measured).
-        use crate::model::{Contact, Conventions, LawKind, Params, RigKind};
-        let p = Params {
-            alpha1: 2.4,
-            alpha2: 0.927,
-            beta2: 2.304,
-            beta3: 2.8,
-            gamma1: 0.289,
-            vb: 0.55,
-            mu0: 1.28,
-            ..Params::default()
-        };
-        let m = Model::new(
-            p,
-            LawKind::Mu1,
-            RigKind::TwoDof,
-            Conventions::Derived,
-            Contact::Unilateral,
-        )
-        .unwrap();
+        let m = super::super::fig4_model();
         let x0 = [0.0, -0.1, -0.1, -0.1];
         let series = spectrum(
             &m,
