@@ -609,6 +609,73 @@ mod tests {
     }
 
     #[test]
+    fn saltation_determinants_close_liouville_across_events() {
+        // Between two sticks of the Fig. 9 set the block slips, reverses
+        // and loses and regains contact: every event is non-singular, and
+        // ln |det Φ| = ∫ tr J dt + Σ ln |det S| (Liouville with jumps) must
+        // hold to the integration's accuracy — the sum rule's content.
+        let p = Params {
+            alpha1: 4.5,
+            alpha2: 1.739,
+            beta2: 6.766,
+            beta3: 3.333,
+            gamma1: 0.976,
+            vb: 0.689,
+            mu0: 2.9,
+            ..Params::default()
+        };
+        let m = model(p, LawKind::Mu1);
+        let settings = |t_end| Settings {
+            rtol: 1e-11,
+            atol: 1e-14,
+            t_end,
+            ..Settings::default()
+        };
+        // Find a breakaway and the next stick after it.
+        let mut sim =
+            Simulator::new(m.clone(), &[0.0, -0.1, 0.0, -0.1], 0.0, settings(3000.0)).unwrap();
+        let mut log = crate::simulate::EventLog::from(2000.0);
+        sim.run(&mut log).unwrap();
+        let (i, start) = log
+            .events
+            .iter()
+            .enumerate()
+            .find(|(_, e)| e.kind == EventKind::StickToSlip)
+            .map(|(i, e)| (i, *e))
+            .unwrap();
+        let stick = log.events[i + 1..]
+            .iter()
+            .find(|e| e.kind == EventKind::SlipToStick)
+            .unwrap();
+        let between = log.events[i + 1..]
+            .iter()
+            .take_while(|e| e.t < stick.t)
+            .count();
+        assert!(between >= 2, "{between} events between the sticks");
+        let t_end = 0.5 * (stick.t + log.events[i + between].t);
+        let mut sim = Simulator::new(m.clone(), &start.state, start.t, settings(t_end)).unwrap();
+        let mut tangent = TangentPropagator::new(&m, start.t, 1e9, 1, 1e-11, 1e-14);
+        sim.run(&mut tangent).unwrap();
+        assert!(tangent.failure.is_none());
+        assert_eq!(tangent.singular_events(), 0);
+        assert!(tangent.events() >= 2);
+        let phi = tangent.tangent_map();
+        let mut a = [[0.0; 4]; 4];
+        for r in 0..4 {
+            for c in 0..4 {
+                a[r][c] = phi[r * 4 + c];
+            }
+        }
+        let lhs = determinant(&a, 4).abs().ln();
+        let rhs = tangent.trace_integral + tangent.log_det_saltation;
+        assert!(
+            (lhs - rhs).abs() < 1e-6 * (1.0 + rhs.abs()),
+            "{lhs} vs {rhs}"
+        );
+        assert!(tangent.log_det_saltation != 0.0, "the events contribute");
+    }
+
+    #[test]
     fn determinant_by_elimination() {
         let a = [
             [2.0, 1.0, 0.0, 0.0],
