@@ -133,6 +133,9 @@ enum Command {
     /// Two-parameter map of the largest Lyapunov exponent or the period,
     /// every cell from --x0, in parallel.
     Map(Box<MapArgs>),
+    /// Sharded sweeps: join parts, or write Slurm batch scripts.
+    #[command(subcommand)]
+    Sweep(SweepCommand),
     /// The main job: identify one model from the recordings, compare it
     /// with each and write the reports. With no recordings, processes the
     /// shipped ones as recordings/run.toml describes.
@@ -725,6 +728,44 @@ struct PoincareArgs {
     json: bool,
 }
 
+#[derive(Subcommand)]
+enum SweepCommand {
+    /// Join the parts written with --shard into the table one process
+    /// would have written; refuses parts of different sweeps and missing
+    /// or duplicate shards.
+    Merge {
+        #[arg(required = true)]
+        parts: Vec<PathBuf>,
+        #[arg(long)]
+        out: PathBuf,
+        #[arg(long)]
+        json: bool,
+    },
+    /// Write sweep.sbatch (a job array over the shards), merge.sbatch and
+    /// submit.sh for a sweep given after `--` (bifurcation … or map …,
+    /// without --out and --shard).
+    Slurm {
+        #[arg(long)]
+        shards: usize,
+        /// CPUs per array task (also rayon's threads).
+        #[arg(long, default_value_t = 1)]
+        cpus_per_task: usize,
+        #[arg(long)]
+        out_dir: PathBuf,
+        /// csv or parquet.
+        #[arg(long, default_value = "csv")]
+        format: String,
+        #[arg(long)]
+        partition: Option<String>,
+        /// Slurm time limit per task, e.g. 01:00:00.
+        #[arg(long)]
+        time: Option<String>,
+        /// The sweep: `-- bifurcation --sweep alpha1 …`.
+        #[arg(last = true, required = true)]
+        command: Vec<String>,
+    },
+}
+
 #[derive(clap::Args)]
 struct MapArgs {
     #[command(flatten)]
@@ -754,6 +795,9 @@ struct MapArgs {
     transient: f64,
     #[arg(long)]
     t_end: f64,
+    /// Compute only shard I of N of the cells (x-major order).
+    #[arg(long, value_name = "I/N")]
+    shard: Option<String>,
     /// One row per cell: X,Y,QUANTITY,status (.csv or .parquet).
     #[arg(long)]
     out: PathBuf,
@@ -828,6 +872,10 @@ struct BifurcationArgs {
     /// 0 keeps all.
     #[arg(long, default_value_t = 500)]
     max_points: usize,
+    /// Compute only shard I of N (a contiguous block of the grid) and
+    /// write OUT.part.json beside the table, for `sweep merge`.
+    #[arg(long, value_name = "I/N")]
+    shard: Option<String>,
     /// Rows: value,t,x1,x2,y1,y2,status (.csv or .parquet); a failed value
     /// is one row of NaN with its reason.
     #[arg(long)]
@@ -1107,6 +1155,43 @@ fn run(cli: Cli) -> anyhow::Result<()> {
                 println!("{}", serde_json::to_string_pretty(&done)?);
             }
         }
+        Command::Sweep(SweepCommand::Merge { parts, out, json }) => {
+            let r = app::sweep::merge(&parts, &out)?;
+            if json {
+                println!("{}", serde_json::to_string_pretty(&r)?);
+            } else {
+                println!(
+                    "merged {} parts, {} rows of sweep {}: {}",
+                    r.parts,
+                    r.rows,
+                    &r.definition_sha256[..12],
+                    r.output.display()
+                );
+            }
+        }
+        Command::Sweep(SweepCommand::Slurm {
+            shards,
+            cpus_per_task,
+            out_dir,
+            format,
+            partition,
+            time,
+            command,
+        }) => {
+            let files = app::sweep::slurm(&app::sweep::SlurmRequest {
+                shards,
+                cpus_per_task,
+                out_dir,
+                format,
+                partition,
+                time_limit: time,
+                binary: std::env::current_exe()?,
+                command,
+            })?;
+            for f in &files {
+                println!("wrote {}", f.display());
+            }
+        }
         Command::Map(a) => {
             let spec = model_spec(&a.model)?;
             let request = app::dynamics::MapRequest {
@@ -1115,6 +1200,11 @@ fn run(cli: Cli) -> anyhow::Result<()> {
                 quantity: a.quantity.clone(),
                 transient: a.transient,
                 t_end: a.t_end,
+                shard: a
+                    .shard
+                    .as_deref()
+                    .map(app::sweep::Shard::parse)
+                    .transpose()?,
                 out: a.out.clone(),
             };
             let bar = count_bar(((a.x_steps + 1) * (a.y_steps + 1)) as u64, "map");
@@ -1199,6 +1289,11 @@ fn run(cli: Cli) -> anyhow::Result<()> {
                 coordinate: a.coordinate.clone(),
                 max_events: a.max_events,
                 max_points: a.max_points,
+                shard: a
+                    .shard
+                    .as_deref()
+                    .map(app::sweep::Shard::parse)
+                    .transpose()?,
                 out: a.out.clone(),
                 plot: a.plot.clone(),
             };

@@ -38,6 +38,9 @@ pub struct MapSpec {
     pub atol: f64,
     /// Section points repeat when they agree to this (max norm).
     pub repeat_tolerance: f64,
+    /// Only the cells `[lo, hi)` of the x-major grid (a shard); `None`:
+    /// all.
+    pub subset: Option<[usize; 2]>,
 }
 
 /// One cell.
@@ -115,6 +118,10 @@ pub fn run(
         .iter()
         .flat_map(|&x| spec.y_values.iter().map(move |&y| (x, y)))
         .collect();
+    let grid = match spec.subset {
+        Some([lo, hi]) => grid[lo.min(grid.len())..hi.min(grid.len())].to_vec(),
+        None => grid,
+    };
     grid.par_iter()
         .map(|&(x, y)| {
             let outcome = model_at(x, y).and_then(|m| cell_value(m, spec));

@@ -212,6 +212,9 @@ pub struct BifurcationRequest {
     pub max_events: u64,
     /// Last points kept per value; 0: all.
     pub max_points: usize,
+    /// Compute only this contiguous block of the grid (and write the
+    /// part's sidecar).
+    pub shard: Option<super::sweep::Shard>,
     pub out: PathBuf,
     pub plot: Option<PathBuf>,
 }
@@ -277,8 +280,14 @@ pub fn bifurcation(
 ) -> Result<BifurcationReport, AppError> {
     let started = std::time::Instant::now();
     Format::of(&req.out)?;
-    let values = bifurcation::grid(req.from, req.to, req.steps)
+    let all_values = bifurcation::grid(req.from, req.to, req.steps)
         .map_err(|e| spec_error("--from/--to/--steps", e))?;
+    if req.shard.is_some() && req.plot.is_some() {
+        return Err(spec_error(
+            "--plot",
+            "a shard holds part of the sweep: plot the merged table",
+        ));
+    }
     let mode = match req.mode.as_str() {
         "continue" => Mode::Continue,
         "restart" => Mode::Restart,
@@ -289,6 +298,28 @@ pub fn bifurcation(
             ))
         }
     };
+    // A continued shard warms up on the values before its block (see
+    // README: its rows match a single run where the followed attractor is
+    // the same).
+    let (grid_range, warmup) = match req.shard {
+        None => (0..all_values.len(), 0),
+        Some(shard) => {
+            let r = shard.range(all_values.len());
+            let w = if mode == Mode::Continue {
+                r.start.min(20)
+            } else {
+                0
+            };
+            (r, w)
+        }
+    };
+    let values = all_values[grid_range.start - warmup..grid_range.end].to_vec();
+    if values.is_empty() {
+        return Err(spec_error(
+            "--shard",
+            "this shard holds no grid values (more shards than values)",
+        ));
+    }
     for (name, v) in [("--transient", req.transient), ("--record", req.record)] {
         if !(v.is_finite() && v >= 0.0) {
             return Err(spec_error(name, format!("{v}: expected a finite time ≥ 0")));
@@ -347,7 +378,8 @@ pub fn bifurcation(
             .map_err(|e| e.to_string())?;
         s.model().map_err(|e| e.to_string())
     };
-    let rows = bifurcation::run(&sweep, &model_at, progress);
+    let mut rows = bifurcation::run(&sweep, &model_at, progress);
+    rows.drain(..warmup);
     let table = sweep_table(&rows, dim);
     // Render before writing anything.
     let svg = match &req.plot {
@@ -379,6 +411,35 @@ pub fn bifurcation(
         None => None,
     };
     table.write(&req.out)?;
+    if let Some(shard) = req.shard {
+        let definition = serde_json::json!({
+            "command": "bifurcation",
+            "model": super::sweep::spec_definition(spec),
+            "parameter": req.parameter,
+            "from": req.from,
+            "to": req.to,
+            "steps": req.steps,
+            "mode": req.mode,
+            "transient": req.transient,
+            "record": req.record,
+            "section": req.section,
+            "coordinate": req.coordinate,
+            "max_events": req.max_events,
+            "max_points": req.max_points,
+        });
+        super::sweep::write_part(
+            &req.out,
+            &super::sweep::PartFile {
+                schema: super::sweep::PART_SCHEMA.into(),
+                definition_sha256: super::sweep::definition_hash(&definition),
+                definition,
+                shard,
+                grid_range: [grid_range.start, grid_range.end],
+                grid_points: all_values.len(),
+                rows: table.rows(),
+            },
+        )?;
+    }
     if let (Some(path), Some(fig)) = (&req.plot, &svg) {
         write_svg(path, fig)?;
     }
@@ -462,6 +523,7 @@ pub struct MapRequest {
     pub quantity: String,
     pub transient: f64,
     pub t_end: f64,
+    pub shard: Option<super::sweep::Shard>,
     pub out: PathBuf,
 }
 
@@ -529,6 +591,19 @@ pub fn map(
         rtol,
         atol,
         repeat_tolerance: 1e-6,
+        subset: None,
+    };
+    let total = map_spec.x_values.len() * map_spec.y_values.len();
+    let grid_range = req.shard.map_or(0..total, |sh| sh.range(total));
+    if grid_range.is_empty() {
+        return Err(spec_error(
+            "--shard",
+            "this shard holds no cells (more shards than cells)",
+        ));
+    }
+    let map_spec = MapSpec {
+        subset: Some([grid_range.start, grid_range.end]),
+        ..map_spec
     };
     let model_at = |x: f64, y: f64| -> Result<crate::model::Model, String> {
         let mut s = spec.clone();
@@ -559,6 +634,29 @@ pub fn map(
             ),
         );
     table.write(&req.out)?;
+    if let Some(shard) = req.shard {
+        let definition = serde_json::json!({
+            "command": "map",
+            "model": super::sweep::spec_definition(spec),
+            "x": req.x,
+            "y": req.y,
+            "quantity": req.quantity,
+            "transient": req.transient,
+            "t_end": req.t_end,
+        });
+        super::sweep::write_part(
+            &req.out,
+            &super::sweep::PartFile {
+                schema: super::sweep::PART_SCHEMA.into(),
+                definition_sha256: super::sweep::definition_hash(&definition),
+                definition,
+                shard,
+                grid_range: [grid_range.start, grid_range.end],
+                grid_points: total,
+                rows: table.rows(),
+            },
+        )?;
+    }
     Ok(MapReport {
         cells: cells.len(),
         failed_cells: cells.iter().filter(|c| c.failure.is_some()).count(),

@@ -23,6 +23,7 @@ pub mod dynamics;
 pub mod filter;
 pub mod identify;
 pub mod reproduce;
+pub mod sweep;
 
 /// Errors of the subcommands.
 #[derive(Debug, thiserror::Error)]
