@@ -219,3 +219,42 @@ fn slurm_scripts_run_the_shards_as_an_array_and_merge_after() {
     let o = bin().args(&bad).output().unwrap();
     assert_eq!(o.status.code(), Some(2));
 }
+
+#[test]
+fn continue_mode_shards_warm_up_and_cover_their_blocks() {
+    // Each continued shard runs the values before its block unrecorded,
+    // then records exactly its block, in grid order.
+    let dir = scratch("continue");
+    let mut args = sweep_args();
+    let mode = args.iter().position(|a| *a == "restart").unwrap();
+    args[mode] = "continue";
+    let mut values = Vec::new();
+    for i in 1..=3 {
+        let out = dir.join(format!("c-{i}.csv"));
+        run_ok(
+            bin()
+                .args(&args)
+                .args(["--shard", &format!("{i}/3")])
+                .arg("--out")
+                .arg(&out),
+        );
+        let text = std::fs::read_to_string(&out).unwrap();
+        let mut vs: Vec<f64> = text
+            .lines()
+            .skip(1)
+            .map(|l| l.split(',').next().unwrap().parse().unwrap())
+            .collect();
+        vs.dedup();
+        values.extend(vs);
+    }
+    let expect: Vec<f64> = (0..=8)
+        .map(|k| {
+            if k == 8 {
+                4.2
+            } else {
+                3.8 + (4.2 - 3.8) * (k as f64 / 8.0)
+            }
+        })
+        .collect();
+    assert_eq!(values, expect);
+}
