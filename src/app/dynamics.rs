@@ -429,15 +429,13 @@ pub fn bifurcation(
         });
         super::sweep::write_part(
             &req.out,
-            &super::sweep::PartFile {
-                schema: super::sweep::PART_SCHEMA.into(),
-                definition_sha256: super::sweep::definition_hash(&definition),
+            &super::sweep::PartFile::new(
                 definition,
                 shard,
-                grid_range: [grid_range.start, grid_range.end],
-                grid_points: all_values.len(),
-                rows: table.rows(),
-            },
+                grid_range,
+                all_values.len(),
+                table.rows(),
+            ),
         )?;
     }
     if let (Some(path), Some(fig)) = (&req.plot, &svg) {
@@ -646,15 +644,7 @@ pub fn map(
         });
         super::sweep::write_part(
             &req.out,
-            &super::sweep::PartFile {
-                schema: super::sweep::PART_SCHEMA.into(),
-                definition_sha256: super::sweep::definition_hash(&definition),
-                definition,
-                shard,
-                grid_range: [grid_range.start, grid_range.end],
-                grid_points: total,
-                rows: table.rows(),
-            },
+            &super::sweep::PartFile::new(definition, shard, grid_range, total, table.rows()),
         )?;
     }
     Ok(MapReport {

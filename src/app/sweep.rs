@@ -81,6 +81,28 @@ pub struct PartFile {
     pub rows: usize,
 }
 
+impl PartFile {
+    /// The sidecar of shard `shard` holding the grid points `range` of
+    /// `grid_points`, in `rows` table rows, of the sweep `definition`.
+    pub fn new(
+        definition: serde_json::Value,
+        shard: Shard,
+        range: std::ops::Range<usize>,
+        grid_points: usize,
+        rows: usize,
+    ) -> PartFile {
+        PartFile {
+            schema: PART_SCHEMA.into(),
+            definition_sha256: definition_hash(&definition),
+            definition,
+            shard,
+            grid_range: [range.start, range.end],
+            grid_points,
+            rows,
+        }
+    }
+}
+
 /// `TABLE.part.json` beside `TABLE`.
 pub fn part_path(table: &Path) -> PathBuf {
     let mut name = table
