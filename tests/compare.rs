@@ -438,19 +438,7 @@ fn on_a_periodic_rig_the_free_run_keeps_the_period() {
     // 0.9 % period error accumulates to a fifth of a cycle by the end
     // (measured NRMSE 22 %), so the 5 % is met by the
     // resynchronised run, as on the two-dof rig.
-    let mut rig = RigFile::read(&rig_path()).unwrap();
-    rig.rig.kind = frictionlab::model::rig::RigKindName::BlockOnly;
-    for key in [
-        &mut rig.rig.angle_inertia_kg_m2,
-        &mut rig.rig.lever_arm_m,
-        &mut rig.rig.k2_n_per_m,
-        &mut rig.rig.k3_n_per_m,
-        &mut rig.rig.c1_n_s_per_m,
-        &mut rig.rig.c2_n_s_per_m,
-    ] {
-        *key = None;
-    }
-    rig.channels.angle = None;
+    let rig = RigFile::read(&rig_path()).unwrap().block_only();
     let dir = scratch("block-only");
     let (rec, rig_file) = emulate(&dir, rig, SensorModel::default(), 1000.0, 10.0);
     let model_path = dir.join("model.json");

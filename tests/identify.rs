@@ -193,19 +193,7 @@ fn a_velocity_weakening_negative_branch_is_recovered() {
 fn the_coefficient_mode_recovers_mu_on_a_block_only_rig() {
     // Block-only: N = N0 exactly, so μ = F/N0 and the fitted coefficient
     // branch is the force branch divided by N0 = 3.3 N.
-    let mut rig = RigFile::read(&rig_path()).unwrap();
-    rig.rig.kind = frictionlab::model::rig::RigKindName::BlockOnly;
-    for key in [
-        &mut rig.rig.angle_inertia_kg_m2,
-        &mut rig.rig.lever_arm_m,
-        &mut rig.rig.k2_n_per_m,
-        &mut rig.rig.k3_n_per_m,
-        &mut rig.rig.c1_n_s_per_m,
-        &mut rig.rig.c2_n_s_per_m,
-    ] {
-        *key = None;
-    }
-    rig.channels.angle = None;
+    let mut rig = RigFile::read(&rig_path()).unwrap().block_only();
     rig.conditioning = None;
     let dir = scratch("coefficient");
     let spec = EmulateSpec {

@@ -200,6 +200,26 @@ pub struct Anchor {
 }
 
 impl RigFile {
+    /// The same rig without its angle body: a block-only rig with the
+    /// block's mass, k1, normal force, μ0 and belt speed, and no angle
+    /// channel (for twins of the one-degree-of-freedom rig).
+    pub fn block_only(&self) -> RigFile {
+        let mut rig = self.clone();
+        rig.rig.kind = RigKindName::BlockOnly;
+        for key in [
+            &mut rig.rig.angle_inertia_kg_m2,
+            &mut rig.rig.lever_arm_m,
+            &mut rig.rig.k2_n_per_m,
+            &mut rig.rig.k3_n_per_m,
+            &mut rig.rig.c1_n_s_per_m,
+            &mut rig.rig.c2_n_s_per_m,
+        ] {
+            *key = None;
+        }
+        rig.channels.angle = None;
+        rig
+    }
+
     /// Reads and validates a `rig.toml`.
     ///
     /// # Errors
