@@ -510,6 +510,7 @@ pub fn run(
         &plan.model_out,
         &mut progress,
     )?;
+    let (_, rig) = load_rig(&plan.rig)?;
     let mut reports: Vec<(String, CompareReport)> = Vec::new();
     for (k, recording) in plan.recordings.iter().enumerate() {
         let taken: Vec<String> = reports.iter().map(|(d, _)| d.clone()).collect();
@@ -519,13 +520,7 @@ pub fn run(
             recording.display(),
             plan.out_dir.join(&dir).display()
         ));
-        let belt = rig_for(
-            &load_rig(&plan.rig)?.1,
-            &plan.settings,
-            k,
-            plan.recordings.len(),
-        )?
-        .belt_speed_m_per_s;
+        let belt = rig_for(&rig, &plan.settings, k, plan.recordings.len())?.belt_speed_m_per_s;
         let request = CompareRequest {
             identify: IdentifySettings {
                 belt_speeds_m_per_s: vec![belt],
