@@ -9,22 +9,12 @@
 use criterion::{criterion_group, criterion_main, Criterion};
 use std::hint::black_box;
 
-use frictionlab::model::{Contact, Conventions, LawKind, Model, Params, RigKind};
+use frictionlab::model::{paper, Contact, Conventions, LawKind, Model, RigKind};
 use frictionlab::simulate::{Settings, Simulator, Summary};
 
 fn fig9() -> Model {
-    let p = Params {
-        alpha1: 4.5,
-        alpha2: 1.739,
-        beta2: 6.766,
-        beta3: 3.333,
-        gamma1: 0.976,
-        vb: 0.689,
-        mu0: 2.9,
-        ..Params::default()
-    };
     Model::new(
-        p,
+        paper::fig9(),
         LawKind::Mu1,
         RigKind::TwoDof,
         Conventions::Derived,

@@ -65,13 +65,21 @@ pub struct Table {
 }
 
 /// File formats by extension.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
 pub enum Format {
     Csv,
     Parquet,
 }
 
 impl Format {
+    /// `csv` or `parquet`.
+    pub fn extension(self) -> &'static str {
+        match self {
+            Format::Csv => "csv",
+            Format::Parquet => "parquet",
+        }
+    }
+
     /// The format a path's extension names.
     ///
     /// # Errors
@@ -286,9 +294,9 @@ pub fn write_frame(path: &Path, df: &mut polars::prelude::DataFrame) -> Result<(
 ///
 /// # Errors
 /// [`TableError::Write`] naming `path`.
-pub fn write_atomically(
+pub fn write_atomically<E: std::fmt::Display>(
     path: &Path,
-    write: impl FnOnce(File) -> Result<(), String>,
+    write: impl FnOnce(File) -> Result<(), E>,
 ) -> Result<(), TableError> {
     let err = |message: String| TableError::Write {
         path: path.to_path_buf(),
@@ -305,7 +313,7 @@ pub fn write_atomically(
         .into_owned();
     let tmp = dir.join(format!(".{name}.{}.tmp", std::process::id()));
     let file = File::create(&tmp).map_err(|e| err(format!("cannot create: {e}")))?;
-    let result = write(file).and_then(|()| {
+    let result = write(file).map_err(|e| e.to_string()).and_then(|()| {
         File::open(&tmp)
             .and_then(|f| f.sync_all())
             .map_err(|e| e.to_string())

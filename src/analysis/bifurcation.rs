@@ -13,15 +13,28 @@ use rayon::prelude::*;
 use serde::Serialize;
 
 use super::poincare::{PoincareRecorder, Section};
-use crate::model::Model;
+use super::AnalysisError;
+use crate::model::{Model, ModelError};
 use crate::simulate::{Settings, Simulator};
 
 /// How each value starts.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, clap::ValueEnum)]
 #[serde(rename_all = "lowercase")]
 pub enum Mode {
+    /// From the previous value's final state, following the attractor.
     Continue,
+    /// From the initial state, every value independent (in parallel).
     Restart,
+}
+
+impl Mode {
+    /// `continue` or `restart`.
+    pub fn name(self) -> &'static str {
+        match self {
+            Mode::Continue => "continue",
+            Mode::Restart => "restart",
+        }
+    }
 }
 
 /// A sweep: everything but the model, which `model_at` builds per value.
@@ -64,13 +77,10 @@ pub struct Row {
 /// values); descending when `to < from`.
 ///
 /// # Errors
-/// A message for non-finite ends, equal ends or zero steps.
-pub fn grid(from: f64, to: f64, steps: usize) -> Result<Vec<f64>, String> {
-    if !(from.is_finite() && to.is_finite()) {
-        return Err(format!("--from {from} --to {to}: expected finite values"));
-    }
-    if steps == 0 || from == to {
-        return Err("expected --steps ≥ 1 and --from ≠ --to".into());
+/// [`AnalysisError::Grid`] for non-finite ends, equal ends or zero steps.
+pub fn grid(from: f64, to: f64, steps: usize) -> Result<Vec<f64>, AnalysisError> {
+    if !(from.is_finite() && to.is_finite()) || steps == 0 || from == to {
+        return Err(AnalysisError::Grid { from, to, steps });
     }
     // Each value from its index, so that no rounding accumulates and a
     // sharded sweep computes the same values.
@@ -85,7 +95,11 @@ pub fn grid(from: f64, to: f64, steps: usize) -> Result<Vec<f64>, String> {
         .collect())
 }
 
-fn simulate(model: Model, x0: &[f64; 4], sweep: &Sweep) -> Result<(Vec<Point>, [f64; 4]), String> {
+fn simulate(
+    model: Model,
+    x0: &[f64; 4],
+    sweep: &Sweep,
+) -> Result<(Vec<Point>, [f64; 4]), AnalysisError> {
     let dim = model.dim();
     let settings = Settings {
         rtol: sweep.rtol,
@@ -101,11 +115,11 @@ fn simulate(model: Model, x0: &[f64; 4], sweep: &Sweep) -> Result<(Vec<Point>, [
         sweep.rtol,
         sweep.atol,
     );
-    let mut sim = Simulator::new(model, &x0[..dim], 0.0, settings).map_err(|e| e.to_string())?;
-    sim.run(&mut recorder).map_err(|e| e.to_string())?;
+    let mut sim = Simulator::new(model, &x0[..dim], 0.0, settings)?;
+    sim.run(&mut recorder)?;
     let end = sim.state();
     if !end.iter().all(|v| v.is_finite()) {
-        return Err("the state is not finite".into());
+        return Err(AnalysisError::NonFinite);
     }
     let skip = sweep
         .max_points
@@ -123,11 +137,13 @@ fn simulate(model: Model, x0: &[f64; 4], sweep: &Sweep) -> Result<(Vec<Point>, [
 /// why it cannot); `progress()` is called once per finished value.
 pub fn run(
     sweep: &Sweep,
-    model_at: &(dyn Fn(f64) -> Result<Model, String> + Sync),
+    model_at: &(dyn Fn(f64) -> Result<Model, ModelError> + Sync),
     progress: &(dyn Fn() + Sync),
 ) -> Vec<Row> {
     let row = |value: f64, x0: &[f64; 4]| -> (Row, Option<[f64; 4]>) {
-        let outcome = model_at(value).and_then(|m| simulate(m, x0, sweep));
+        let outcome = model_at(value)
+            .map_err(AnalysisError::from)
+            .and_then(|m| simulate(m, x0, sweep));
         progress();
         match outcome {
             Ok((points, end)) => (
@@ -142,7 +158,7 @@ pub fn run(
                 Row {
                     value,
                     points: Vec::new(),
-                    failure: Some(reason),
+                    failure: Some(reason.to_string()),
                 },
                 None,
             ),
@@ -174,16 +190,10 @@ mod tests {
     use super::*;
     use crate::model::{Contact, Conventions, LawKind, Params, RigKind};
 
-    fn fig2(alpha1: f64) -> Result<Model, String> {
+    fn fig2(alpha1: f64) -> Result<Model, ModelError> {
         let p = Params {
             alpha1,
-            alpha2: 1.159,
-            beta2: 0.577,
-            beta3: 1.825,
-            gamma1: 0.203,
-            vb: 0.6,
-            mu0: 0.7,
-            ..Params::default()
+            ..crate::model::paper::fig2()
         };
         Model::new(
             p,
@@ -192,7 +202,6 @@ mod tests {
             Conventions::Derived,
             Contact::Unilateral,
         )
-        .map_err(|e| e.to_string())
     }
 
     fn sweep(values: Vec<f64>, mode: Mode) -> Sweep {

@@ -14,11 +14,12 @@
 
 use serde::Serialize;
 
+use super::AnalysisError;
 use crate::model::Model;
 use crate::simulate::rk::{Dop853, Tolerances};
 use crate::simulate::{
-    phase_jacobian, phase_rhs, surface_gradient, Event, EventKind, Segment, Settings, SimError,
-    Simulator, Sink, State,
+    phase_jacobian, phase_rhs, surface_gradient, Event, EventKind, Segment, Settings, Simulator,
+    Sink, State,
 };
 
 /// Augmented state: s (4), Φ row-major (16), ∫ tr J dt (1).
@@ -49,7 +50,7 @@ pub struct TangentPropagator {
     rk: Dop853<AUG>,
     tol: Tolerances,
     /// The first failure of the tangent integration, if any.
-    pub failure: Option<String>,
+    pub failure: Option<AnalysisError>,
     /// Whether a segment has been seen (a start in stick forgets δx2).
     started: bool,
 }
@@ -105,7 +106,7 @@ impl TangentPropagator {
     }
 
     /// Integrates s and Φ over one segment of one phase.
-    fn propagate(&mut self, seg: &Segment<'_>) -> Result<(), String> {
+    fn propagate(&mut self, seg: &Segment<'_>) -> Result<(), AnalysisError> {
         let (model, dim, phase) = (&self.model, self.dim, seg.phase);
         let mut f = |y: &[f64; AUG]| {
             let s = [y[0], y[1], y[2], y[3]];
@@ -134,7 +135,7 @@ impl TangentPropagator {
         while t < t1 {
             attempts += 1;
             if attempts > 100_000 {
-                return Err(format!("the tangent integration stalled at t = {t}"));
+                return Err(AnalysisError::Tangent { what: "stalled", t });
             }
             let h_try = h.min(t1 - t);
             let f0 = f(&y);
@@ -146,7 +147,10 @@ impl TangentPropagator {
             } else {
                 h = h_try * 0.25;
                 if h < 1e-14 * t1.abs().max(1.0) {
-                    return Err(format!("the tangent step underflowed at t = {t}"));
+                    return Err(AnalysisError::Tangent {
+                        what: "step underflowed",
+                        t,
+                    });
                 }
             }
         }
@@ -166,8 +170,9 @@ impl TangentPropagator {
         let denom: f64 = (0..4).map(|i| grad[i] * f_minus[i]).sum();
         self.events += 1;
         if denom == 0.0 || !denom.is_finite() {
-            self.failure.get_or_insert_with(|| {
-                format!("a grazing {} event at t = {}", e.kind.as_str(), e.t)
+            self.failure.get_or_insert(AnalysisError::Grazing {
+                event: e.kind.as_str(),
+                t: e.t,
             });
             return;
         }
@@ -381,24 +386,24 @@ fn finite_or_text<S: serde::Serializer>(v: &[f64], s: S) -> Result<S::Ok, S::Err
 /// propagate the tangent space to `t_end`.
 ///
 /// # Errors
-/// [`SimError`] from the simulation, or a message from the tangent
-/// integration (as `SimError::EventLocation`-free text in `Err`).
+/// [`AnalysisError`]: a bad window or interval, a failed simulation, or
+/// a failed tangent integration.
 pub fn spectrum(
     model: &Model,
     x0: &[f64],
     (transient, t_end): (f64, f64),
     (rtol, atol): (f64, f64),
     qr_interval: f64,
-) -> Result<Spectrum, String> {
+) -> Result<Spectrum, AnalysisError> {
     if !(transient.is_finite() && t_end.is_finite() && 0.0 <= transient && transient < t_end) {
-        return Err(format!(
-            "expected 0 ≤ transient < t_end, got {transient} and {t_end}"
-        ));
+        return Err(AnalysisError::Window { transient, t_end });
     }
     if !(qr_interval.is_finite() && qr_interval > 0.0) {
-        return Err(format!(
-            "qr interval {qr_interval}: expected a positive time"
-        ));
+        return Err(AnalysisError::Setting {
+            name: "qr_interval",
+            value: qr_interval,
+            expected: "a positive time",
+        });
     }
     let settings = |end: f64| Settings {
         rtol,
@@ -408,24 +413,22 @@ pub fn spectrum(
     };
     let dim = model.dim();
     let start = if transient > 0.0 {
-        let mut sim = Simulator::new(model.clone(), x0, 0.0, settings(transient))
-            .map_err(|e: SimError| e.to_string())?;
-        sim.run(&mut ()).map_err(|e| e.to_string())?;
+        let mut sim = Simulator::new(model.clone(), x0, 0.0, settings(transient))?;
+        sim.run(&mut ())?;
         sim.state()
     } else {
         let mut s = [0.0; 4];
         s[..dim].copy_from_slice(&x0[..dim]);
         s
     };
-    let mut sim = Simulator::new(model.clone(), &start[..dim], transient, settings(t_end))
-        .map_err(|e| e.to_string())?;
+    let mut sim = Simulator::new(model.clone(), &start[..dim], transient, settings(t_end))?;
     let mut tangent = TangentPropagator::new(model, transient, qr_interval, 1, rtol, atol);
     let expected_qr = ((t_end - transient) / qr_interval).ceil() as usize;
     tangent.history_every = (expected_qr / 500).max(1);
-    sim.run(&mut tangent).map_err(|e| e.to_string())?;
+    sim.run(&mut tangent)?;
     tangent.finish();
-    if let Some(f) = &tangent.failure {
-        return Err(f.clone());
+    if let Some(f) = tangent.failure.take() {
+        return Err(f);
     }
     let exponents = tangent.exponents()[..dim].to_vec();
     Ok(Spectrum {
@@ -614,17 +617,7 @@ mod tests {
         // and loses and regains contact: every event is non-singular, and
         // ln |det Φ| = ∫ tr J dt + Σ ln |det S| (Liouville with jumps) must
         // hold to the integration's accuracy — the sum rule's content.
-        let p = Params {
-            alpha1: 4.5,
-            alpha2: 1.739,
-            beta2: 6.766,
-            beta3: 3.333,
-            gamma1: 0.976,
-            vb: 0.689,
-            mu0: 2.9,
-            ..Params::default()
-        };
-        let m = model(p, LawKind::Mu1);
+        let m = model(crate::model::paper::fig9(), LawKind::Mu1);
         let settings = |t_end| Settings {
             rtol: 1e-11,
             atol: 1e-14,

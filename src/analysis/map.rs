@@ -7,11 +7,12 @@ use serde::Serialize;
 
 use super::lyapunov::spectrum;
 use super::poincare::{PoincareRecorder, Section};
-use crate::model::Model;
+use super::AnalysisError;
+use crate::model::{Model, ModelError};
 use crate::simulate::{Settings, Simulator};
 
 /// What each cell holds.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, clap::ValueEnum)]
 #[serde(rename_all = "lowercase")]
 pub enum Quantity {
     /// The largest Lyapunov exponent (variational equations with
@@ -21,6 +22,16 @@ pub enum Quantity {
     /// section points (x1 maxima); NaN when the points do not repeat
     /// within 16 crossings (chaotic or quasi-periodic motion).
     Period,
+}
+
+impl Quantity {
+    /// `lyapunov` or `period`: the name of the map's value column.
+    pub fn name(self) -> &'static str {
+        match self {
+            Quantity::Lyapunov => "lyapunov",
+            Quantity::Period => "period",
+        }
+    }
 }
 
 /// A map's definition, apart from the model.
@@ -75,7 +86,7 @@ pub fn period_of(points: &[(f64, [f64; 4])], tol: f64) -> Option<f64> {
     })
 }
 
-fn cell_value(model: Model, spec: &MapSpec) -> Result<f64, String> {
+fn cell_value(model: Model, spec: &MapSpec) -> Result<f64, AnalysisError> {
     let dim = model.dim();
     match spec.quantity {
         Quantity::Lyapunov => {
@@ -97,9 +108,8 @@ fn cell_value(model: Model, spec: &MapSpec) -> Result<f64, String> {
             };
             let mut rec =
                 PoincareRecorder::new(&model, Section::MaxX1, spec.transient, spec.rtol, spec.atol);
-            let mut sim =
-                Simulator::new(model, &spec.x0[..dim], 0.0, settings).map_err(|e| e.to_string())?;
-            sim.run(&mut rec).map_err(|e| e.to_string())?;
+            let mut sim = Simulator::new(model, &spec.x0[..dim], 0.0, settings)?;
+            sim.run(&mut rec)?;
             let points: Vec<(f64, [f64; 4])> = rec.points.iter().map(|p| (p.t, p.state)).collect();
             Ok(period_of(&points, spec.repeat_tolerance).unwrap_or(f64::NAN))
         }
@@ -110,7 +120,7 @@ fn cell_value(model: Model, spec: &MapSpec) -> Result<f64, String> {
 /// cell.
 pub fn run(
     spec: &MapSpec,
-    model_at: &(dyn Fn(f64, f64) -> Result<Model, String> + Sync),
+    model_at: &(dyn Fn(f64, f64) -> Result<Model, ModelError> + Sync),
     progress: &(dyn Fn() + Sync),
 ) -> Vec<Cell> {
     let grid: Vec<(f64, f64)> = spec
@@ -124,7 +134,9 @@ pub fn run(
     };
     grid.par_iter()
         .map(|&(x, y)| {
-            let outcome = model_at(x, y).and_then(|m| cell_value(m, spec));
+            let outcome = model_at(x, y)
+                .map_err(AnalysisError::from)
+                .and_then(|m| cell_value(m, spec));
             progress();
             match outcome {
                 Ok(value) => Cell {
@@ -137,7 +149,7 @@ pub fn run(
                     x,
                     y,
                     value: f64::NAN,
-                    failure: Some(e),
+                    failure: Some(e.to_string()),
                 },
             }
         })

@@ -35,6 +35,61 @@ pub enum Section {
     },
 }
 
+impl std::str::FromStr for Section {
+    type Err = super::AnalysisError;
+
+    /// `max-x1`, `max-y1` or `plane:N1,N2,N3,N4,C[,up|down|both]`.
+    fn from_str(text: &str) -> Result<Section, Self::Err> {
+        let bad = |why: String| super::AnalysisError::Section {
+            text: text.to_string(),
+            why,
+        };
+        match text {
+            "max-x1" => return Ok(Section::MaxX1),
+            "max-y1" => return Ok(Section::MaxY1),
+            _ => {}
+        }
+        let Some(rest) = text.strip_prefix("plane:") else {
+            return Err(bad(
+                "expected max-x1, max-y1 or plane:N1,N2,N3,N4,C[,up|down|both]".into(),
+            ));
+        };
+        let parts: Vec<&str> = rest.split(',').map(str::trim).collect();
+        if !(5..=6).contains(&parts.len()) {
+            return Err(bad(
+                "a plane needs four normal components and an offset".into()
+            ));
+        }
+        let mut v = [0.0; 5];
+        for (slot, p) in v.iter_mut().zip(&parts) {
+            *slot = p
+                .parse::<f64>()
+                .ok()
+                .filter(|x| x.is_finite())
+                .ok_or_else(|| bad(format!("`{p}` is not a finite number")))?;
+        }
+        let normal = [v[0], v[1], v[2], v[3]];
+        if normal.iter().all(|&n| n == 0.0) {
+            return Err(bad("the normal is zero".into()));
+        }
+        let direction = match parts.get(5).copied() {
+            None | Some("both") => 0,
+            Some("up") => 1,
+            Some("down") => -1,
+            Some(other) => {
+                return Err(bad(format!(
+                    "direction `{other}`: expected up, down or both"
+                )))
+            }
+        };
+        Ok(Section::Hyperplane {
+            normal,
+            offset: v[4],
+            direction,
+        })
+    }
+}
+
 impl Section {
     /// The signed distance g whose zero is the section, oriented so that a
     /// counted crossing goes from g > 0 to g < 0 (both signs for a

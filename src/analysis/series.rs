@@ -17,6 +17,7 @@ use std::collections::HashMap;
 
 use serde::Serialize;
 
+use super::AnalysisError;
 use crate::model::Model;
 use crate::simulate::{Settings, Simulator, TrajectoryRecorder};
 
@@ -302,12 +303,25 @@ pub fn spectrum(
     (transient, t_end): (f64, f64),
     (rtol, atol): (f64, f64),
     settings: &SeriesSettings,
-) -> Result<SeriesSpectrum, String> {
-    if settings.ratio == 0
-        || settings.neighbours == 0
-        || !(settings.evolve > 0.0 && settings.radius > 0.0)
-    {
-        return Err(format!("bad series settings {settings:?}"));
+) -> Result<SeriesSpectrum, AnalysisError> {
+    let bad = |name: &'static str, value: f64, expected: &'static str| {
+        Err(AnalysisError::Setting {
+            name,
+            value,
+            expected,
+        })
+    };
+    if settings.ratio == 0 {
+        return bad("ratio", 0.0, "at least 1 point per step");
+    }
+    if settings.neighbours == 0 {
+        return bad("neighbours", 0.0, "at least 1");
+    }
+    if settings.evolve.is_nan() || settings.evolve <= 0.0 {
+        return bad("evolve", settings.evolve, "a positive time");
+    }
+    if settings.radius.is_nan() || settings.radius <= 0.0 {
+        return bad("radius", settings.radius, "a positive distance");
     }
     let sim_settings = Settings {
         rtol,
@@ -316,11 +330,10 @@ pub fn spectrum(
         ..Settings::default()
     };
     let mut rec = TrajectoryRecorder::every_step(transient);
-    let mut sim =
-        Simulator::new(model.clone(), x0, 0.0, sim_settings).map_err(|e| e.to_string())?;
-    sim.run(&mut rec).map_err(|e| e.to_string())?;
+    let mut sim = Simulator::new(model.clone(), x0, 0.0, sim_settings)?;
+    sim.run(&mut rec)?;
     if rec.len() < 8 {
-        return Err("too few integration steps to resample".into());
+        return Err(AnalysisError::TooFewSteps { steps: rec.len() });
     }
     let steps = rec.len();
     let (t0, t1) = (rec.t[0], rec.t[steps - 1]);

@@ -5,10 +5,10 @@ use std::path::{Path, PathBuf};
 
 use serde::Serialize;
 
-use super::{spec_error, AppError};
 use crate::acquire::calibrate::{calibrate as calibrate_recording, RangeReport};
 use crate::acquire::emulate::{emulate as run_emulation, EmulateSpec, Truth};
 use crate::acquire::{self, AcquireError, ReadOptions, Recording, SourceFormat};
+use crate::error::Result;
 use crate::model::rig::RigFile;
 use crate::table::{write_atomically, Column, Table};
 
@@ -93,12 +93,12 @@ impl InspectReport {
 /// Reads a recording, with a progress callback when one is given.
 ///
 /// # Errors
-/// [`AppError::Acquire`] naming the file, line and column.
+/// [`Error::Acquire`] naming the file, line and column.
 pub fn read(
     path: &Path,
     options: &ReadOptions,
     progress: Option<acquire::Progress>,
-) -> Result<Recording, AppError> {
+) -> Result<Recording> {
     Ok(acquire::read(path, options, progress)?)
 }
 
@@ -110,7 +110,7 @@ pub fn inspect(
     path: &Path,
     options: &ReadOptions,
     progress: Option<acquire::Progress>,
-) -> Result<InspectReport, AppError> {
+) -> Result<InspectReport> {
     Ok(InspectReport::of(&read(path, options, progress)?))
 }
 
@@ -118,20 +118,22 @@ pub fn inspect(
 /// column and one per channel), `.lvm`, `.tdms`. Atomic.
 ///
 /// # Errors
-/// [`AppError`] for an unknown extension, channels of different sampling
+/// [`Error`] for an unknown extension, channels of different sampling
 /// in a table, or I/O failure.
-pub fn write_recording(path: &Path, rec: &Recording) -> Result<(), AppError> {
+pub fn write_recording(path: &Path, rec: &Recording) -> Result<()> {
     match SourceFormat::of(path) {
         Some(SourceFormat::Csv | SourceFormat::Parquet) => {
-            let first = rec.channels.first().ok_or_else(|| {
-                spec_error(&path.display().to_string(), "a recording without channels")
-            })?;
+            let first = rec
+                .channels
+                .first()
+                .ok_or_else(|| AcquireError::file(path, "a recording without channels"))?;
             for c in &rec.channels {
                 if c.len() != first.len() || c.dt_s != first.dt_s || c.t0_s != first.t0_s {
-                    return Err(spec_error(
-                        &path.display().to_string(),
+                    return Err(AcquireError::file(
+                        path,
                         format!("channel `{}` is sampled differently from `{}`; a table needs one time base", c.name, first.name),
-                    ));
+                    )
+                    .into());
                 }
             }
             let t: Vec<f64> = (0..first.len()).map(|i| first.time(i)).collect();
@@ -148,14 +150,14 @@ pub fn write_recording(path: &Path, rec: &Recording) -> Result<(), AppError> {
                     SourceFormat::Lvm => acquire::lvm::write_lvm(w, rec),
                     _ => acquire::tdms::write_tdms(w, rec),
                 }
-                .map_err(|e| e.to_string())
             })?;
             Ok(())
         }
-        None => Err(spec_error(
-            &path.display().to_string(),
+        None => Err(AcquireError::file(
+            path,
             "unsupported extension; expected .lvm, .tdms, .csv or .parquet",
-        )),
+        )
+        .into()),
     }
 }
 
@@ -183,24 +185,21 @@ pub fn truth_path(out: &Path) -> PathBuf {
 /// `emulate`: runs the virtual rig and writes the recording and its truth.
 ///
 /// # Errors
-/// [`AppError`] for bad settings, a failed simulation or I/O; nothing is
+/// [`Error`] for bad settings, a failed simulation or I/O; nothing is
 /// written then.
-pub fn emulate(spec: &EmulateSpec, out: &Path) -> Result<EmulateReport, AppError> {
+pub fn emulate(spec: &EmulateSpec, out: &Path) -> Result<EmulateReport> {
     if SourceFormat::of(out).is_none() {
-        return Err(spec_error(
-            &out.display().to_string(),
+        return Err(AcquireError::file(
+            out,
             "unsupported extension; expected .lvm, .tdms, .csv or .parquet",
-        ));
+        )
+        .into());
     }
-    let emulated = run_emulation(spec).map_err(|e| spec_error("emulate", e.to_string()))?;
+    let emulated = run_emulation(spec)?;
     let truth = truth_path(out);
-    let json = serde_json::to_string_pretty(&emulated.truth)
-        .map_err(|e| spec_error("emulate", e.to_string()))?;
+    let json = serde_json::to_string_pretty(&emulated.truth).expect("the truth serialises");
     write_recording(out, &emulated.recording)?;
-    write_atomically(&truth, |mut f| {
-        use std::io::Write;
-        f.write_all(json.as_bytes()).map_err(|e| e.to_string())
-    })?;
+    super::write_bytes(&truth, json.as_bytes())?;
     let Truth {
         events,
         stick_fraction,
@@ -236,7 +235,7 @@ pub struct CalibrateReport {
 /// `calibrate`: volts to `t, x, phi, y` (SI units) with the rig's channels.
 ///
 /// # Errors
-/// [`AppError`] naming the file, channel or rig field at fault.
+/// [`Error`] naming the file, channel or rig field at fault.
 pub fn calibrate(
     recording: &Path,
     rig_path: &Path,
@@ -244,7 +243,7 @@ pub fn calibrate(
     options: &ReadOptions,
     output: &Path,
     progress: Option<acquire::Progress>,
-) -> Result<CalibrateReport, AppError> {
+) -> Result<CalibrateReport> {
     crate::table::Format::of(output)?;
     let rig = RigFile::read(rig_path)?;
     rig.physical(rig_path)?;
@@ -268,10 +267,4 @@ pub fn calibrate(
         angle_offset_volts: cal.angle_offset_volts,
         out_of_range: cal.out_of_range,
     })
-}
-
-impl From<AcquireError> for AppError {
-    fn from(e: AcquireError) -> AppError {
-        AppError::Acquire(e)
-    }
 }

@@ -1,34 +1,30 @@
 //! `frictionlab compare` (one recording against a fitted model, with its
-//! report) and `frictionlab run` (identify, compare and report in one go).
+//! report) and `frictionlab run` (identify, compare and report in one go,
+//! every recording read and conditioned once).
 
 use std::path::{Path, PathBuf};
 
 use serde::{Deserialize, Serialize};
 
-use super::identify::{
-    chain_settings, guard, identify, ingest_states, load_rig, rig_for, IdentifySettings,
-};
-use super::{spec_error, AppError};
-use crate::compare::{compare as compare_motion, CompareSettings, Comparison, Metrics};
-use crate::identify::chain::characteristic;
-use crate::identify::model_file::ModelFile;
-use crate::identify::segment::Motion;
-use crate::report::figures::{self, Characteristic};
-use crate::report::html::{self, Page, PageFigure};
-use crate::report::plot::{self, Figure};
-use crate::table::{write_atomically, Column, Table};
-
-/// Sizes of the drawn figures, pixels.
-const WIDE: (u32, u32) = (960, 420);
-const SQUARE: (u32, u32) = (640, 520);
+use super::identify::{identify_files, ingest_file, write_model, IdentifyRequest};
+use super::{load_rig, write_bytes, Observer};
+use crate::compare::{compare as compare_motion, CompareSettings, Metrics};
+use crate::error::{read_text, Error, Result};
+use crate::identify::chain::States;
+use crate::identify::{FrictionModel, RecordingSetup};
+use crate::report::html;
+use crate::report::{Report, ReportContext};
 
 /// What `compare` needs besides the files.
 #[derive(Debug, Clone, Default)]
 pub struct CompareRequest {
-    /// Tare and belt speed of the recording (one speed) and read options;
-    /// tare and speed default to what the model's identification used for
-    /// this recording.
-    pub identify: IdentifySettings,
+    /// Take sensor offsets from the first SECONDS (default: as the model's
+    /// identification did for this recording).
+    pub tare_s: Option<f64>,
+    /// The recording's belt speed, m/s (default: as the model's
+    /// identification had it, else the rig file's).
+    pub belt_speed_m_per_s: Option<f64>,
+    pub read: crate::acquire::ReadOptions,
     pub compare: CompareSettings,
 }
 
@@ -43,78 +39,32 @@ pub struct CompareReport {
     pub warnings: Vec<String>,
 }
 
-/// The tare and belt speed the model's identification used for
-/// `recording`, if it was one of its inputs.
-fn identification_defaults(model: &ModelFile, recording: &Path) -> (Option<f64>, Option<f64>) {
-    let settings = &model.provenance.settings;
-    let tare = settings.get("tare_s").and_then(|v| v.as_f64());
-    let same = |input: &str| {
-        let a = Path::new(input);
-        a == recording
-            || matches!(
-                (a.canonicalize(), recording.canonicalize()),
-                (Ok(x), Ok(y)) if x == y
-            )
+/// A comparison of one conditioned recording, compared and reported in
+/// memory.
+fn report_of(
+    model: &FrictionModel,
+    model_name: &str,
+    rig_name: &str,
+    states: &States,
+    setup: &RecordingSetup,
+    settings: &CompareSettings,
+) -> Result<(Report, Metrics)> {
+    let comparison = compare_motion(model, states, &setup.rig, &setup.chain, settings)
+        .map_err(|e| Error::from(e).at(&setup.name))?;
+    let guard = setup.chain.guard_samples(1.0 / states.dt_s);
+    let context = ReportContext {
+        recording: setup.name.clone(),
+        model: model_name.to_string(),
+        rig: rig_name.to_string(),
+        settings: serde_json::json!({
+            "compare": settings,
+            "tare_s": setup.tare_s,
+            "belt_speed_m_per_s": setup.rig.belt_speed_m_per_s,
+            "guard_samples": guard,
+        }),
     };
-    let index = model.provenance.input.iter().position(|i| same(i));
-    let speeds: Vec<f64> = settings
-        .get("belt_speeds_m_per_s")
-        .and_then(|v| v.as_array())
-        .map(|a| a.iter().filter_map(|v| v.as_f64()).collect())
-        .unwrap_or_default();
-    let belt = match (index, speeds.len()) {
-        (Some(_), 1) => Some(speeds[0]),
-        (Some(k), n) if n == model.provenance.input.len() => Some(speeds[k]),
-        _ => None,
-    };
-    (index.and(tare), belt)
-}
-
-struct Rendered {
-    id: String,
-    svg: String,
-    png: Vec<u8>,
-}
-
-fn render(fig: &Figure, size: (u32, u32)) -> Result<Rendered, AppError> {
-    let err = |e: plot::PlotError| spec_error(&format!("figure {}", fig.id), e.to_string());
-    Ok(Rendered {
-        id: fig.id.clone(),
-        svg: plot::svg(fig, size).map_err(err)?,
-        png: plot::png(fig, size).map_err(err)?,
-    })
-}
-
-fn write_bytes(path: &Path, bytes: &[u8]) -> Result<(), AppError> {
-    write_atomically(path, |mut f| {
-        use std::io::Write;
-        f.write_all(bytes).map_err(|e| e.to_string())
-    })?;
-    Ok(())
-}
-
-fn overlay_table(c: &Comparison) -> Table {
-    let (m, s) = (&c.measured, &c.simulated);
-    let flag = |v: &[bool]| Column::F64(v.iter().map(|&b| f64::from(u8::from(b))).collect());
-    let mut t = Table::new()
-        .with("t", Column::F64(c.t.clone()))
-        .with("x_measured", Column::F64(m.x.clone()))
-        .with("x_simulated", Column::F64(s.x.clone()))
-        .with("v_measured", Column::F64(m.v.clone()))
-        .with("v_simulated", Column::F64(s.v.clone()))
-        .with("a_measured", Column::F64(m.a.clone()))
-        .with("a_simulated", Column::F64(s.a.clone()))
-        .with("x_resync", Column::F64(c.resync.x.clone()))
-        .with("v_resync", Column::F64(c.resync.v.clone()));
-    if let (Some(my), Some(sy), Some(mvy), Some(svy)) = (&m.y, &s.y, &m.vy, &s.vy) {
-        t = t
-            .with("y_measured", Column::F64(my.clone()))
-            .with("y_simulated", Column::F64(sy.clone()))
-            .with("vy_measured", Column::F64(mvy.clone()))
-            .with("vy_simulated", Column::F64(svy.clone()));
-    }
-    t.with("stick_measured", flag(&m.stick))
-        .with("stick_simulated", flag(&s.stick))
+    let report = Report::build(model, states, &comparison, guard, &context)?;
+    Ok((report, comparison.metrics))
 }
 
 /// `compare --model M --recording R --rig rig.toml --out-dir DIR`: simulate
@@ -124,7 +74,7 @@ fn overlay_table(c: &Comparison) -> Table {
 /// and each file is written to a temporary name and renamed.
 ///
 /// # Errors
-/// [`AppError`] naming the file, setting or stage at fault.
+/// [`Error`] naming the file, setting or stage at fault.
 pub fn compare(
     model_path: &Path,
     recording: &Path,
@@ -132,188 +82,38 @@ pub fn compare(
     out_dir: &Path,
     request: &CompareRequest,
     progress: Option<crate::acquire::Progress>,
-) -> Result<CompareReport, AppError> {
-    let model = ModelFile::read(model_path)
-        .map_err(|e| spec_error(&model_path.display().to_string(), e))?;
-    let (law, mut warnings) = model
+) -> Result<CompareReport> {
+    let model = FrictionModel::read(model_path)?;
+    // Refuse a model that cannot be simulated before reading the recording.
+    model
         .law_or_mirror()
-        .map_err(|e| spec_error(&model_path.display().to_string(), e))?;
+        .map_err(|e| Error::from(e).at(model_path))?;
     let (rig_file, rig) = load_rig(rig_path)?;
-    let (tare, belt) = identification_defaults(&model, recording);
-    let mut settings = request.identify.clone();
-    if settings.tare_s.is_none() {
-        settings.tare_s = tare;
-    }
-    if settings.belt_speeds_m_per_s.is_empty() {
-        settings.belt_speeds_m_per_s.extend(belt);
-    }
-    let rig = rig_for(&rig, &settings, 0, 1)?;
-    let states = ingest_states(recording, &rig_file, &rig, &settings, progress)?;
-    let chain = chain_settings(&rig_file, &settings);
-    let comparison = compare_motion(&states, &rig, &law, &chain, &request.compare)
-        .map_err(|e| spec_error(&recording.display().to_string(), e.to_string()))?;
-
-    if !warnings.is_empty() {
-        // Did the simulation slip in the mirrored direction?
-        let mirrored_positive = !model.branches.contains_key("positive");
-        let belt = rig.belt_speed_m_per_s;
-        let used = comparison
-            .simulated
-            .v
-            .iter()
-            .zip(&comparison.simulated.stick)
-            .filter(|(&v, &stick)| !stick && ((belt - v > 0.0) == mirrored_positive))
-            .count();
-        warnings.push(format!(
-            "{used} simulated samples slip in the direction of the mirrored branch"
-        ));
-    }
-    let g = guard(&rig_file, &settings, 1.0 / states.dt_s);
-    let normalise = model.quantity == "coefficient";
-    let signed = |(speed, force): (Vec<f64>, Vec<f64>), sign: f64| {
-        (speed.into_iter().map(|v| sign * v).collect(), force)
+    let (tare, belt) = model.setup_of(recording).unwrap_or((None, None));
+    let identify = IdentifyRequest {
+        tare_s: request.tare_s.or(tare),
+        belt_speeds_m_per_s: request.belt_speed_m_per_s.or(belt).into_iter().collect(),
+        read: request.read.clone(),
+        ..IdentifyRequest::default()
     };
-    let points = Characteristic {
-        positive: signed(
-            characteristic(&states, Motion::SlipPositive, g, normalise),
-            1.0,
-        ),
-        negative: signed(
-            characteristic(&states, Motion::SlipNegative, g, normalise),
-            -1.0,
-        ),
-    };
-
-    // Figures, rendered in memory.
-    let captions = |id: &str| -> &'static str {
-        match id {
-            "fig14_displacement" | "fig14_velocity" | "fig14_acceleration" => {
-                "As the seed's Fig. 14: the conditioned measurement (zero-phase elliptic filter, central differences), the first five stick-slip periods."
-            }
-            "fig14_angle_displacement" => "As Fig. 14, the angle body's leg displacement y = r·φ.",
-            "fig15_phase_block" | "fig15_phase_angle" => {
-                "As the seed's Fig. 15: measured states (points) and the simulated orbit (line) over the whole window."
-            }
-            "fig16_characteristic" => {
-                "As the seed's Fig. 16: the friction force of every slip sample (away from stick/slip boundaries) against the relative velocity, with both fitted branches."
-            }
-            "fig17_branch_positive" => {
-                "As the seed's Fig. 17: the T+ branch, its measured points and the 95 % confidence band of the fitted curve (delta method)."
-            }
-            "fig18_branch_negative" => {
-                "As the seed's Fig. 18: the T− branch, its measured points and the 95 % confidence band of the fitted curve (delta method)."
-            }
-            "fig19_resync_displacement" => {
-                "The last five stick-slip periods of the window: the free run from the window's start, and the simulation restarted from the measured state at every measured stick onset (one cycle per leg)."
-            }
-            _ => "As the seed's Fig. 19: the fitted law simulated on the rig, over the measured motion; the first five stick-slip periods.",
-        }
-    };
-    let characteristic_figs = figures::characteristics(&model, &points)
-        .map_err(|e| spec_error(&model_path.display().to_string(), e))?;
-    let groups: Vec<(&str, Vec<Figure>, (u32, u32))> = vec![
-        (
-            "Simulated over measured (Fig. 19)",
-            figures::overlays(&comparison),
-            WIDE,
-        ),
-        (
-            "Measured time histories (Fig. 14)",
-            figures::time_histories(&comparison),
-            WIDE,
-        ),
-        (
-            "Phase planes (Fig. 15)",
-            figures::phase_planes(&comparison),
-            SQUARE,
-        ),
-        (
-            "Friction characteristic (Figs. 16–18)",
-            characteristic_figs,
-            SQUARE,
-        ),
-    ];
-    let mut rendered = Vec::new();
-    let mut sections = Vec::new();
-    for (heading, figs, size) in &groups {
-        let mut page_figs = Vec::new();
-        for f in figs {
-            let r = render(f, *size)?;
-            page_figs.push(PageFigure {
-                id: r.id.clone(),
-                caption: format!("{} {}", f.title, captions(&f.id)),
-                svg: r.svg.clone(),
-            });
-            rendered.push(r);
-        }
-        sections.push((heading.to_string(), page_figs));
-    }
-    let compare_settings = serde_json::json!({
-        "compare": request.compare,
-        "tare_s": settings.tare_s,
-        "belt_speed_m_per_s": rig.belt_speed_m_per_s,
-        "guard_samples": g,
-    });
-    let page = Page {
-        title: format!(
-            "frictionlab: {} against {}",
-            recording.file_name().map_or_else(
-                || recording.display().to_string(),
-                |n| n.to_string_lossy().into_owned()
-            ),
-            model_path.display()
-        ),
-        recording: recording.display().to_string(),
-        model_path: model_path.display().to_string(),
-        rig_path: rig_path.display().to_string(),
-        model: &model,
-        comparison: &comparison,
-        sections,
-        settings: compare_settings.clone(),
-        warnings: warnings.clone(),
-    };
-    let page_html = html::render(&page);
-    let metrics_json = serde_json::to_string_pretty(&serde_json::json!({
-        "schema": "frictionlab.compare-metrics.v1",
-        "recording": recording.display().to_string(),
-        "model": model_path.display().to_string(),
-        "rig": rig_path.display().to_string(),
-        "settings": compare_settings,
-        "initial_state": comparison.initial_state,
-        "metrics": comparison.metrics,
-        "warnings": warnings,
-        "definitions": crate::compare::DEFINITIONS
-            .iter()
-            .map(|(k, v)| (k.to_string(), serde_json::Value::from(*v)))
-            .collect::<serde_json::Map<_, _>>(),
-    }))
-    .map_err(|e| spec_error("metrics", e.to_string()))?;
-
-    // Files, each written atomically; the page last.
-    std::fs::create_dir_all(out_dir)
-        .map_err(|e| spec_error(&out_dir.display().to_string(), e.to_string()))?;
-    let mut files = Vec::new();
-    for r in &rendered {
-        let svg = out_dir.join(format!("{}.svg", r.id));
-        write_bytes(&svg, r.svg.as_bytes())?;
-        let png = out_dir.join(format!("{}.png", r.id));
-        write_bytes(&png, &r.png)?;
-        files.extend([svg, png]);
-    }
-    let overlay = out_dir.join("overlay.csv");
-    overlay_table(&comparison).write(&overlay)?;
-    let metrics_path = out_dir.join("metrics.json");
-    write_bytes(&metrics_path, metrics_json.as_bytes())?;
-    let report = out_dir.join("report.html");
-    write_bytes(&report, page_html.as_bytes())?;
-    files.extend([overlay, metrics_path, report.clone()]);
+    let setup = identify.setup(&recording.display().to_string(), &rig_file, &rig, 0, 1)?;
+    let states = ingest_file(recording, &rig_file, &setup, &identify.read, progress)?;
+    let (report, metrics) = report_of(
+        &model,
+        &model_path.display().to_string(),
+        &rig_path.display().to_string(),
+        &states,
+        &setup,
+        &request.compare,
+    )?;
+    let files = report.write(out_dir)?;
     Ok(CompareReport {
         recording: recording.to_path_buf(),
         out_dir: out_dir.to_path_buf(),
-        report,
+        report: out_dir.join("report.html"),
         files,
-        metrics: comparison.metrics,
-        warnings,
+        metrics,
+        warnings: report.warnings,
     })
 }
 
@@ -341,21 +141,23 @@ impl Manifest {
     /// Reads a manifest.
     ///
     /// # Errors
-    /// [`AppError`] naming the file and what is wrong.
-    pub fn read(path: &Path) -> Result<Manifest, AppError> {
-        let origin = path.display().to_string();
-        let text = std::fs::read_to_string(path)
-            .map_err(|e| spec_error(&origin, format!("cannot read: {e}")))?;
+    /// [`Error`] naming the file and what is wrong.
+    pub fn read(path: &Path) -> Result<Manifest> {
+        let syntax = |message: String| Error::Syntax {
+            path: path.to_path_buf(),
+            message,
+        };
+        let text = read_text(path)?;
         let m: Manifest =
-            toml::from_str(&text).map_err(|e| spec_error(&origin, e.to_string().trim_end()))?;
+            toml::from_str(&text).map_err(|e| syntax(e.to_string().trim_end().to_string()))?;
         if m.recording.is_empty() {
-            return Err(spec_error(&origin, "no [[recording]] tables"));
+            return Err(syntax("no [[recording]] tables".into()));
         }
         if m.model.is_empty() || m.model.contains(['/', '\\']) {
-            return Err(spec_error(
-                &origin,
-                format!("model = {:?}: expected a plain file stem", m.model),
-            ));
+            return Err(syntax(format!(
+                "model = {:?}: expected a plain file stem",
+                m.model
+            )));
         }
         let given = m
             .recording
@@ -363,9 +165,8 @@ impl Manifest {
             .filter(|r| r.belt_speed_m_per_s.is_some())
             .count();
         if given != 0 && given != m.recording.len() {
-            return Err(spec_error(
-                &origin,
-                "give belt_speed_m_per_s for every recording or for none",
+            return Err(syntax(
+                "give belt_speed_m_per_s for every recording or for none".into(),
             ));
         }
         Ok(m)
@@ -387,7 +188,7 @@ pub struct RunPlan {
     pub rig: PathBuf,
     pub model_out: PathBuf,
     pub out_dir: PathBuf,
-    pub settings: IdentifySettings,
+    pub request: IdentifyRequest,
 }
 
 impl RunPlan {
@@ -396,28 +197,24 @@ impl RunPlan {
     ///
     /// # Errors
     /// As [`Manifest::read`].
-    pub fn from_manifest(
-        path: &Path,
-        models_dir: &Path,
-        out_dir: &Path,
-    ) -> Result<RunPlan, AppError> {
+    pub fn from_manifest(path: &Path, models_dir: &Path, out_dir: &Path) -> Result<RunPlan> {
         let m = Manifest::read(path)?;
         let base = path.parent().unwrap_or(Path::new("."));
-        let settings = IdentifySettings {
+        let request = IdentifyRequest {
             tare_s: m.tare_s,
             belt_speeds_m_per_s: m
                 .recording
                 .iter()
                 .filter_map(|r| r.belt_speed_m_per_s)
                 .collect(),
-            ..IdentifySettings::default()
+            ..IdentifyRequest::default()
         };
         Ok(RunPlan {
             recordings: m.recording.iter().map(|r| base.join(&r.file)).collect(),
             rig: base.join(&m.rig),
             model_out: models_dir.join(format!("{}.json", m.model)),
             out_dir: out_dir.to_path_buf(),
-            settings,
+            request,
         })
     }
 }
@@ -485,62 +282,68 @@ fn index_html(plan: &RunPlan, reports: &[(String, CompareReport)]) -> String {
 }
 
 /// `run`: identify one model from all recordings, then compare and report
-/// each; writes the model, `OUT/NAME/…` per recording and `OUT/index.html`.
+/// each. Every recording is read and conditioned once; the model is
+/// compared in memory. Writes each report into `OUT/NAME/`, then
+/// `OUT/index.html`, then the model.
 ///
 /// # Errors
-/// [`AppError`] from the first stage that fails; files of earlier stages
-/// stay (each is complete).
-pub fn run(
-    plan: &RunPlan,
-    mut say: impl FnMut(&str),
-    mut progress: impl FnMut(&Path) -> Option<Box<dyn FnMut(u64)>>,
-) -> Result<RunReport, AppError> {
+/// [`Error`] from the first stage that fails; nothing is written when a
+/// stage before the writing fails.
+pub fn run(plan: &RunPlan, observer: &mut dyn Observer) -> Result<RunReport> {
     if plan.recordings.is_empty() {
-        return Err(spec_error("run", "no recordings"));
+        return Err(crate::identify::IdentifyError::NoRecordings.into());
     }
-    say(&format!(
+    observer.stage(&format!(
         "identifying {} from {} recording(s)",
         plan.model_out.display(),
         plan.recordings.len()
     ));
-    identify(
-        &plan.recordings,
-        &plan.rig,
-        &plan.settings,
-        &plan.model_out,
-        &mut progress,
-    )?;
-    let (_, rig) = load_rig(&plan.rig)?;
-    let mut reports: Vec<(String, CompareReport)> = Vec::new();
-    for (k, recording) in plan.recordings.iter().enumerate() {
-        let taken: Vec<String> = reports.iter().map(|(d, _)| d.clone()).collect();
-        let dir = report_dir_name(recording, &taken);
-        say(&format!(
+    let identified = identify_files(&plan.recordings, &plan.rig, &plan.request, observer)?;
+    let model_name = plan.model_out.display().to_string();
+    let rig_name = plan.rig.display().to_string();
+    let mut built = Vec::new();
+    let mut taken: Vec<String> = Vec::new();
+    for (states, setup) in &identified.recordings {
+        let recording = PathBuf::from(&setup.name);
+        let dir = report_dir_name(&recording, &taken);
+        taken.push(dir.clone());
+        observer.stage(&format!(
             "comparing {} → {}",
             recording.display(),
             plan.out_dir.join(&dir).display()
         ));
-        let belt = rig_for(&rig, &plan.settings, k, plan.recordings.len())?.belt_speed_m_per_s;
-        let request = CompareRequest {
-            identify: IdentifySettings {
-                belt_speeds_m_per_s: vec![belt],
-                ..plan.settings.clone()
-            },
-            compare: CompareSettings::default(),
-        };
-        let mut bar = progress(recording);
-        let report = compare(
-            &plan.model_out,
-            recording,
-            &plan.rig,
-            &plan.out_dir.join(&dir),
-            &request,
-            bar.as_mut().map(|b| b.as_mut() as &mut dyn FnMut(u64)),
+        let (report, metrics) = report_of(
+            &identified.model,
+            &model_name,
+            &rig_name,
+            states,
+            setup,
+            &CompareSettings::default(),
         )?;
-        reports.push((dir, report));
+        for w in &report.warnings {
+            observer.warning(&format!("{}: {w}", recording.display()));
+        }
+        built.push((recording, dir, report, metrics));
+    }
+    let mut reports = Vec::new();
+    for (recording, dir, report, metrics) in built {
+        let out_dir = plan.out_dir.join(&dir);
+        let files = report.write(&out_dir)?;
+        reports.push((
+            dir,
+            CompareReport {
+                recording,
+                report: out_dir.join("report.html"),
+                out_dir,
+                files,
+                metrics,
+                warnings: report.warnings,
+            },
+        ));
     }
     let index = plan.out_dir.join("index.html");
     write_bytes(&index, index_html(plan, &reports).as_bytes())?;
+    write_model(&plan.model_out, &identified.model)?;
     Ok(RunReport {
         model: plan.model_out.clone(),
         index,

@@ -1,80 +1,26 @@
-//! `frictionlab poincare` and `frictionlab bifurcation`.
+//! `frictionlab poincare`, `bifurcation`, `lyapunov` and `map`.
 
 use std::path::{Path, PathBuf};
 
 use serde::Serialize;
 
-use super::{spec_error, AppError, SimulateSpec};
+use super::SimulateSpec;
 use crate::analysis::bifurcation::{self, Mode, Row, Sweep};
+use crate::analysis::map::Quantity;
 use crate::analysis::poincare::{PoincareRecorder, Section};
+use crate::analysis::Coordinate;
+use crate::error::{Error, Result};
 use crate::report::plot::{self, Colour, Figure, Series, SeriesKind};
 use crate::simulate::{Settings, Simulator};
-use crate::table::{write_atomically, Column, Format, Table};
+use crate::table::{Column, Format, Table};
 
-const COORDINATES: [&str; 4] = ["x1", "x2", "y1", "y2"];
-
-/// Parses `max-x1`, `max-y1` or `plane:N1,N2,N3,N4,C[,up|down|both]`.
-///
-/// # Errors
-/// [`AppError::Spec`] naming `--section` and what was expected.
-pub fn parse_section(text: &str) -> Result<Section, AppError> {
-    let bad = |why: &str| spec_error("--section", format!("`{text}`: {why}"));
-    match text {
-        "max-x1" => return Ok(Section::MaxX1),
-        "max-y1" => return Ok(Section::MaxY1),
-        _ => {}
-    }
-    let Some(rest) = text.strip_prefix("plane:") else {
-        return Err(bad(
-            "expected max-x1, max-y1 or plane:N1,N2,N3,N4,C[,up|down|both]",
-        ));
-    };
-    let parts: Vec<&str> = rest.split(',').map(str::trim).collect();
-    if !(5..=6).contains(&parts.len()) {
-        return Err(bad("a plane needs four normal components and an offset"));
-    }
-    let mut v = [0.0; 5];
-    for (slot, p) in v.iter_mut().zip(&parts) {
-        *slot = p
-            .parse::<f64>()
-            .ok()
-            .filter(|x| x.is_finite())
-            .ok_or_else(|| bad(&format!("`{p}` is not a finite number")))?;
-    }
-    let normal = [v[0], v[1], v[2], v[3]];
-    if normal.iter().all(|&n| n == 0.0) {
-        return Err(bad("the normal is zero"));
-    }
-    let direction = match parts.get(5).copied() {
-        None | Some("both") => 0,
-        Some("up") => 1,
-        Some("down") => -1,
-        Some(other) => {
-            return Err(bad(&format!(
-                "direction `{other}`: expected up, down or both"
-            )))
-        }
-    };
-    Ok(Section::Hyperplane {
-        normal,
-        offset: v[4],
-        direction,
-    })
-}
-
-fn coordinate_index(name: &str, origin: &str) -> Result<usize, AppError> {
-    COORDINATES
-        .iter()
-        .position(|&c| c == name)
-        .ok_or_else(|| spec_error(origin, format!("`{name}`: expected one of x1, x2, y1, y2")))
-}
-
-fn initial_state(spec: &SimulateSpec, dim: usize) -> Result<[f64; 4], AppError> {
+fn initial_state(spec: &SimulateSpec, dim: usize) -> Result<[f64; 4]> {
     let x0 = spec.x0.clone().unwrap_or_else(|| vec![0.0; dim]);
     if x0.len() != dim || !x0.iter().all(|v| v.is_finite()) {
-        return Err(spec_error(
-            "--x0",
-            format!("expected {dim} finite numbers, got {x0:?}"),
+        return Err(Error::setting(
+            "x0",
+            format!("{x0:?}"),
+            format!("{dim} finite numbers"),
         ));
     }
     let mut s = [0.0; 4];
@@ -82,28 +28,30 @@ fn initial_state(spec: &SimulateSpec, dim: usize) -> Result<[f64; 4], AppError> 
     Ok(s)
 }
 
-fn tolerances(spec: &SimulateSpec) -> Result<(f64, f64), AppError> {
+fn tolerances(spec: &SimulateSpec) -> Result<(f64, f64)> {
     let d = Settings::default();
     let (rtol, atol) = (spec.rtol.unwrap_or(d.rtol), spec.atol.unwrap_or(d.atol));
     for (name, v) in [("rtol", rtol), ("atol", atol)] {
         if !(v.is_finite() && v > 0.0) {
-            return Err(spec_error(
-                name,
-                format!("{v}: expected a positive tolerance"),
-            ));
+            return Err(Error::setting(name, v, "a positive tolerance"));
         }
     }
     Ok((rtol, atol))
 }
 
-fn write_svg(path: &Path, fig: &Figure) -> Result<(), AppError> {
-    let svg = plot::svg(fig, (900, 600))
-        .map_err(|e| spec_error(&path.display().to_string(), e.to_string()))?;
-    write_atomically(path, |mut f| {
-        use std::io::Write;
-        f.write_all(svg.as_bytes()).map_err(|e| e.to_string())
-    })?;
+fn window(transient: f64, t_end: f64) -> Result<()> {
+    if !(transient.is_finite() && t_end.is_finite() && 0.0 <= transient && transient < t_end) {
+        return Err(crate::analysis::AnalysisError::Window { transient, t_end }.into());
+    }
     Ok(())
+}
+
+fn write_svg(path: &Path, fig: &Figure) -> Result<()> {
+    let svg = plot::svg(fig, (900, 600)).map_err(|source| crate::report::ReportError::Plot {
+        figure: fig.id.clone(),
+        source,
+    })?;
+    super::write_bytes(path, svg.as_bytes())
 }
 
 /// What `poincare` found.
@@ -124,19 +72,20 @@ pub struct PoincareReport {
 /// `t_start` on.
 ///
 /// # Errors
-/// [`AppError`] for bad flags or a failed simulation; nothing is written
+/// [`Error`] for bad settings or a failed simulation; nothing is written
 /// then.
 pub fn poincare(
     spec: &SimulateSpec,
     section: Section,
     (t_start, t_end): (f64, f64),
     out: Option<&Path>,
-    plot_to: Option<(&Path, [usize; 2])>,
-) -> Result<PoincareReport, AppError> {
+    plot_to: Option<(&Path, [Coordinate; 2])>,
+) -> Result<PoincareReport> {
     if !(t_start.is_finite() && t_end.is_finite() && 0.0 <= t_start && t_start < t_end) {
-        return Err(spec_error(
-            "--t-start/--t-end",
-            format!("expected 0 ≤ t_start < t_end, got {t_start} and {t_end}"),
+        return Err(Error::setting(
+            "t_start",
+            format!("{t_start} (t_end {t_end})"),
+            "0 ≤ t_start < t_end",
         ));
     }
     if let Some(p) = out {
@@ -158,8 +107,8 @@ pub fn poincare(
     if let Some(path) = out {
         let col = |i: usize| Column::F64(rec.points.iter().map(|p| p.state[i]).collect());
         let mut t = Table::new().with("t", Column::F64(rec.points.iter().map(|p| p.t).collect()));
-        for (i, name) in COORDINATES.iter().enumerate().take(dim) {
-            t = t.with(name, col(i));
+        for c in Coordinate::ALL.iter().take(dim) {
+            t = t.with(c.name(), col(c.index()));
         }
         t = t.with(
             "phase",
@@ -167,12 +116,13 @@ pub fn poincare(
         );
         t.write(path)?;
     }
-    if let Some((path, [a, b])) = plot_to {
+    if let Some((path, [ca, cb])) = plot_to {
+        let (a, b) = (ca.index(), cb.index());
         let fig = Figure {
             id: "poincare".into(),
             title: format!("Poincaré section ({} points)", rec.points.len()),
-            x_label: COORDINATES[a].into(),
-            y_label: COORDINATES[b].into(),
+            x_label: ca.name().into(),
+            y_label: cb.name().into(),
             series: vec![Series {
                 label: "section points".into(),
                 kind: SeriesKind::Points,
@@ -204,11 +154,11 @@ pub struct BifurcationRequest {
     pub from: f64,
     pub to: f64,
     pub steps: usize,
-    pub mode: String,
+    pub mode: Mode,
     pub transient: f64,
     pub record: f64,
     pub section: Section,
-    pub coordinate: String,
+    pub coordinate: Coordinate,
     pub max_events: u64,
     /// Last points kept per value; 0: all.
     pub max_points: usize,
@@ -262,8 +212,8 @@ pub fn sweep_table(rows: &[Row], dim: usize) -> Table {
     let mut table = Table::new()
         .with("value", Column::F64(value))
         .with("t", Column::F64(t));
-    for (name, c) in COORDINATES.iter().zip(x).take(dim) {
-        table = table.with(name, Column::F64(c));
+    for (name, c) in Coordinate::ALL.iter().zip(x).take(dim) {
+        table = table.with(name.name(), Column::F64(c));
     }
     table.with("status", Column::Text(status))
 }
@@ -271,33 +221,24 @@ pub fn sweep_table(rows: &[Row], dim: usize) -> Table {
 /// `bifurcation`: sweep a parameter, record each value's section points.
 ///
 /// # Errors
-/// [`AppError`] for bad flags (before anything runs); failed values are
+/// [`Error`] for bad settings (before anything runs); failed values are
 /// rows, not errors.
 pub fn bifurcation(
     spec: &SimulateSpec,
     req: &BifurcationRequest,
     progress: &(dyn Fn() + Sync),
-) -> Result<BifurcationReport, AppError> {
+) -> Result<BifurcationReport> {
     let started = std::time::Instant::now();
     Format::of(&req.out)?;
-    let all_values = bifurcation::grid(req.from, req.to, req.steps)
-        .map_err(|e| spec_error("--from/--to/--steps", e))?;
+    let all_values = bifurcation::grid(req.from, req.to, req.steps)?;
     if req.shard.is_some() && req.plot.is_some() {
-        return Err(spec_error(
-            "--plot",
-            "a shard holds part of the sweep: plot the merged table",
+        return Err(Error::setting(
+            "plot",
+            "a plot of one shard",
+            "no plot with a shard: plot the merged table",
         ));
     }
-    let mode = match req.mode.as_str() {
-        "continue" => Mode::Continue,
-        "restart" => Mode::Restart,
-        other => {
-            return Err(spec_error(
-                "--mode",
-                format!("`{other}`: expected continue or restart"),
-            ))
-        }
-    };
+    let mode = req.mode;
     // A continued shard warms up on the values before its block (see
     // README: its rows match a single run where the followed attractor is
     // the same).
@@ -315,27 +256,34 @@ pub fn bifurcation(
     };
     let values = all_values[grid_range.start - warmup..grid_range.end].to_vec();
     if values.is_empty() {
-        return Err(spec_error(
-            "--shard",
-            "this shard holds no grid values (more shards than values)",
+        return Err(Error::setting(
+            "shard",
+            "a shard with no grid values",
+            "at most as many shards as grid values",
         ));
     }
-    for (name, v) in [("--transient", req.transient), ("--record", req.record)] {
-        if !(v.is_finite() && v >= 0.0) {
-            return Err(spec_error(name, format!("{v}: expected a finite time ≥ 0")));
-        }
+    if !(req.transient.is_finite() && req.transient >= 0.0) {
+        return Err(Error::setting(
+            "transient",
+            req.transient,
+            "a finite time ≥ 0",
+        ));
     }
-    if req.record <= 0.0 {
-        return Err(spec_error("--record", "expected a positive recording time"));
+    if !(req.record.is_finite() && req.record > 0.0) {
+        return Err(Error::setting(
+            "record",
+            req.record,
+            "a positive, finite recording time",
+        ));
     }
-    let coordinate = coordinate_index(&req.coordinate, "--coordinate")?;
+    let coordinate = req.coordinate.index();
     // The model must be valid at some value: a typo in a fixed parameter
     // (every value fails alike) is an error, not a sweep of NaN rows.
     let mut first_error = None;
     let mut dim = None;
     for &v in &values {
         let mut probe = spec.clone();
-        probe.set_param(&format!("{}={v}", req.parameter))?;
+        probe.set_param(&req.parameter, v)?;
         match probe.model() {
             Ok(m) => {
                 dim = Some(m.dim());
@@ -348,13 +296,14 @@ pub fn bifurcation(
     }
     let dim = match (dim, first_error) {
         (Some(d), _) => d,
-        (None, Some(e)) => return Err(e),
+        (None, Some(e)) => return Err(e.into()),
         (None, None) => unreachable!("the grid has values"),
     };
     if coordinate >= dim {
-        return Err(spec_error(
-            "--coordinate",
-            format!("`{}`: a block-only rig has x1 and x2 only", req.coordinate),
+        return Err(Error::setting(
+            "coordinate",
+            req.coordinate.name(),
+            "x1 or x2: a block-only rig has no angle body",
         ));
     }
     let x0 = initial_state(spec, dim)?;
@@ -372,11 +321,10 @@ pub fn bifurcation(
         max_events: Some(req.max_events),
         max_points: (req.max_points > 0).then_some(req.max_points),
     };
-    let model_at = |v: f64| -> Result<crate::model::Model, String> {
+    let model_at = |v: f64| -> Result<crate::model::Model, crate::model::ModelError> {
         let mut s = spec.clone();
-        s.set_param(&format!("{}={v}", req.parameter))
-            .map_err(|e| e.to_string())?;
-        s.model().map_err(|e| e.to_string())
+        s.params.insert(req.parameter.clone(), v);
+        s.model()
     };
     let mut rows = bifurcation::run(&sweep, &model_at, progress);
     rows.drain(..warmup);
@@ -393,9 +341,12 @@ pub fn bifurcation(
             }
             let fig = Figure {
                 id: "bifurcation".into(),
-                title: format!("Bifurcation diagram: {} at the section", req.coordinate),
+                title: format!(
+                    "Bifurcation diagram: {} at the section",
+                    req.coordinate.name()
+                ),
                 x_label: req.parameter.clone(),
-                y_label: req.coordinate.clone(),
+                y_label: req.coordinate.name().into(),
                 series: vec![Series {
                     label: "section points".into(),
                     kind: SeriesKind::Points,
@@ -419,11 +370,11 @@ pub fn bifurcation(
             "from": req.from,
             "to": req.to,
             "steps": req.steps,
-            "mode": req.mode,
+            "mode": req.mode.name(),
             "transient": req.transient,
             "record": req.record,
             "section": req.section,
-            "coordinate": req.coordinate,
+            "coordinate": req.coordinate.name(),
             "max_events": req.max_events,
             "max_points": req.max_points,
         });
@@ -461,30 +412,13 @@ pub fn bifurcation(
 /// estimates).
 ///
 /// # Errors
-/// [`AppError`] for bad flags, an unknown method, or a failed run; nothing
-/// is written then.
+/// [`Error`] for bad settings or a failed run; nothing is written then.
 pub fn lyapunov(
     spec: &SimulateSpec,
-    method: &str,
     (transient, t_end): (f64, f64),
     qr_interval: f64,
     history: Option<&Path>,
-) -> Result<crate::analysis::lyapunov::Spectrum, AppError> {
-    match method {
-        "saltation" => {}
-        "series" => {
-            return Err(spec_error(
-                "--method",
-                "series results have their own form: call lyapunov_series",
-            ))
-        }
-        other => {
-            return Err(spec_error(
-                "--method",
-                format!("`{other}`: expected saltation or series"),
-            ))
-        }
-    }
+) -> Result<crate::analysis::lyapunov::Spectrum> {
     if let Some(p) = history {
         Format::of(p)?;
     }
@@ -498,8 +432,7 @@ pub fn lyapunov(
         (transient, t_end),
         tol,
         qr_interval,
-    )
-    .map_err(|e| spec_error("lyapunov", e))?;
+    )?;
     if let Some(path) = history {
         let mut t = Table::new().with("t", Column::F64(sp.history.iter().map(|h| h.0).collect()));
         for k in 0..dim {
@@ -518,7 +451,7 @@ pub fn lyapunov(
 pub struct MapRequest {
     pub x: (String, f64, f64, usize),
     pub y: (String, f64, f64, usize),
-    pub quantity: String,
+    pub quantity: Quantity,
     pub transient: f64,
     pub t_end: f64,
     pub shard: Option<super::sweep::Shard>,
@@ -538,42 +471,24 @@ pub struct MapReport {
 /// row per cell (`x,y,value,status`).
 ///
 /// # Errors
-/// [`AppError`] for bad flags; failed cells are rows of NaN with reasons.
+/// [`Error`] for bad settings; failed cells are rows of NaN with reasons.
 pub fn map(
     spec: &SimulateSpec,
     req: &MapRequest,
     progress: &(dyn Fn() + Sync),
-) -> Result<MapReport, AppError> {
-    use crate::analysis::map::{self as pmap, MapSpec, Quantity};
+) -> Result<MapReport> {
+    use crate::analysis::map::{self as pmap, MapSpec};
     let started = std::time::Instant::now();
     Format::of(&req.out)?;
-    let quantity = match req.quantity.as_str() {
-        "lyapunov" => Quantity::Lyapunov,
-        "period" => Quantity::Period,
-        other => {
-            return Err(spec_error(
-                "--quantity",
-                format!("`{other}`: expected lyapunov or period"),
-            ))
-        }
-    };
-    if !(req.transient.is_finite()
-        && req.t_end.is_finite()
-        && 0.0 <= req.transient
-        && req.transient < req.t_end)
-    {
-        return Err(spec_error(
-            "--transient/--t-end",
-            "expected 0 ≤ transient < t_end",
-        ));
-    }
-    let axis = |(name, from, to, steps): &(String, f64, f64, usize), flag: &str| {
+    let quantity = req.quantity;
+    window(req.transient, req.t_end)?;
+    let axis = |(name, from, to, steps): &(String, f64, f64, usize)| -> Result<Vec<f64>> {
         let mut probe = spec.clone();
-        probe.set_param(&format!("{name}={from}"))?;
-        bifurcation::grid(*from, *to, *steps).map_err(|e| spec_error(flag, e))
+        probe.set_param(name, *from)?;
+        Ok(bifurcation::grid(*from, *to, *steps)?)
     };
-    let xs = axis(&req.x, "--x")?;
-    let ys = axis(&req.y, "--y")?;
+    let xs = axis(&req.x)?;
+    let ys = axis(&req.y)?;
     let dim = spec.model().map(|m| m.dim()).unwrap_or(4);
     let x0 = initial_state(spec, dim)?;
     let (rtol, atol) = tolerances(spec)?;
@@ -594,29 +509,28 @@ pub fn map(
     let total = map_spec.x_values.len() * map_spec.y_values.len();
     let grid_range = req.shard.map_or(0..total, |sh| sh.range(total));
     if grid_range.is_empty() {
-        return Err(spec_error(
-            "--shard",
-            "this shard holds no cells (more shards than cells)",
+        return Err(Error::setting(
+            "shard",
+            "a shard with no cells",
+            "at most as many shards as cells",
         ));
     }
     let map_spec = MapSpec {
         subset: Some([grid_range.start, grid_range.end]),
         ..map_spec
     };
-    let model_at = |x: f64, y: f64| -> Result<crate::model::Model, String> {
+    let model_at = |x: f64, y: f64| -> Result<crate::model::Model, crate::model::ModelError> {
         let mut s = spec.clone();
-        s.set_param(&format!("{}={x}", req.x.0))
-            .map_err(|e| e.to_string())?;
-        s.set_param(&format!("{}={y}", req.y.0))
-            .map_err(|e| e.to_string())?;
-        s.model().map_err(|e| e.to_string())
+        s.params.insert(req.x.0.clone(), x);
+        s.params.insert(req.y.0.clone(), y);
+        s.model()
     };
     let cells = pmap::run(&map_spec, &model_at, progress);
     let table = Table::new()
         .with(&req.x.0, Column::F64(cells.iter().map(|c| c.x).collect()))
         .with(&req.y.0, Column::F64(cells.iter().map(|c| c.y).collect()))
         .with(
-            &req.quantity,
+            req.quantity.name(),
             Column::F64(cells.iter().map(|c| c.value).collect()),
         )
         .with(
@@ -638,7 +552,7 @@ pub fn map(
             "model": super::sweep::spec_definition(spec),
             "x": req.x,
             "y": req.y,
-            "quantity": req.quantity,
+            "quantity": req.quantity.name(),
             "transient": req.transient,
             "t_end": req.t_end,
         });
@@ -660,22 +574,22 @@ pub fn map(
 /// estimated from the series.
 ///
 /// # Errors
-/// [`AppError`] for bad flags or a failed run.
+/// [`Error`] for bad settings or a failed run.
 pub fn lyapunov_series(
     spec: &SimulateSpec,
     (transient, t_end): (f64, f64),
     settings: &crate::analysis::series::SeriesSettings,
-) -> Result<crate::analysis::series::SeriesSpectrum, AppError> {
-    if !(transient.is_finite() && t_end.is_finite() && 0.0 <= transient && transient < t_end) {
-        return Err(spec_error(
-            "--transient/--t-end",
-            "expected 0 ≤ transient < t_end",
-        ));
-    }
+) -> Result<crate::analysis::series::SeriesSpectrum> {
+    window(transient, t_end)?;
     let model = spec.model()?;
     let dim = model.dim();
     let x0 = initial_state(spec, dim)?;
     let tol = tolerances(spec)?;
-    crate::analysis::series::spectrum(&model, &x0[..dim], (transient, t_end), tol, settings)
-        .map_err(|e| spec_error("lyapunov", e))
+    Ok(crate::analysis::series::spectrum(
+        &model,
+        &x0[..dim],
+        (transient, t_end),
+        tol,
+        settings,
+    )?)
 }

@@ -1,14 +1,15 @@
 //! `frictionlab filter design | order | apply`.
 
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 
 use polars::prelude::{Column as PColumn, NamedFrom, Series};
 use serde::Serialize;
 
-use super::{spec_error, AppError};
 use crate::condition::differentiate::{central_difference, real_derivative, Discretisation};
 use crate::condition::hampel::Hampel;
+use crate::condition::ConditionError;
 use crate::condition::{Design, EllipticSpec, MinimumOrder, OrderSpec, PadLen};
+use crate::error::{Error, Result};
 use crate::table::{f64_column, read_frame, write_frame, TableError};
 
 /// `filter design --json`: the sections, gain, zeros and poles.
@@ -54,16 +55,16 @@ impl DesignReport {
 /// `filter design`.
 ///
 /// # Errors
-/// [`AppError::Design`] naming the bad field.
-pub fn design(spec: &EllipticSpec) -> Result<DesignReport, AppError> {
+/// [`Error::Design`] naming the bad field.
+pub fn design(spec: &EllipticSpec) -> Result<DesignReport> {
     Ok(DesignReport::of(&spec.design()?))
 }
 
 /// `filter order`.
 ///
 /// # Errors
-/// [`AppError::Design`] naming the bad field.
-pub fn order(spec: &OrderSpec) -> Result<MinimumOrder, AppError> {
+/// [`Error::Design`] naming the bad field.
+pub fn order(spec: &OrderSpec) -> Result<MinimumOrder> {
     Ok(spec.minimum_order()?)
 }
 
@@ -109,15 +110,16 @@ pub struct ApplyReport {
 /// original.
 ///
 /// # Errors
-/// [`AppError`] naming the file, column, row or setting at fault; the
-/// output is not touched on error.
-pub fn apply(spec: &ApplySpec) -> Result<ApplyReport, AppError> {
+/// [`Error`] naming the file, column, row or setting at fault; the output
+/// is not touched on error.
+pub fn apply(spec: &ApplySpec) -> Result<ApplyReport> {
     let mut design = spec.filter.design()?;
     if spec.unit_dc_gain {
         if spec.filter.band != crate::condition::Band::Lowpass {
-            return Err(spec_error(
-                "--unit-dc-gain",
-                "only a low-pass filter has a pass band at DC",
+            return Err(Error::setting(
+                "unit_dc_gain",
+                spec.filter.band.as_str(),
+                "a low-pass filter: only it has a pass band at DC",
             ));
         }
         design.sos = design.sos.with_unit_dc_gain();
@@ -125,7 +127,11 @@ pub fn apply(spec: &ApplySpec) -> Result<ApplyReport, AppError> {
     let input = spec.input.as_path();
     let mut df = read_frame(input)?;
     let x = f64_column(&df, &spec.column, input)?;
-    let origin = |what: &str| format!("{}: column `{}`: {what}", input.display(), spec.column);
+    let at = |e: ConditionError| Error::Signal {
+        path: input.to_path_buf(),
+        column: spec.column.clone(),
+        source: e,
+    };
 
     let mut added: Vec<(String, Vec<f64>)> = Vec::new();
     let mut despiked = None;
@@ -133,7 +139,7 @@ pub fn apply(spec: &ApplySpec) -> Result<ApplyReport, AppError> {
     if let Some(hampel) = &spec.despike {
         let d = hampel
             .apply(&signal)
-            .map_err(|e| spec_error(&origin("despiking"), e.to_string()))?;
+            .map_err(|e| at(ConditionError::from(e)))?;
         despiked = Some(d.replaced_count());
         signal = d.values;
         added.push((format!("{}_despiked", spec.column), signal.clone()));
@@ -143,13 +149,10 @@ pub fn apply(spec: &ApplySpec) -> Result<ApplyReport, AppError> {
         let y = design
             .sos
             .filtfilt(&signal, spec.padlen)
-            .map_err(|e| spec_error(&origin("filtering"), e.to_string()))?;
+            .map_err(|e| at(e.into()))?;
         (y, Some(n))
     } else {
-        let y = design
-            .sos
-            .filter(&signal)
-            .map_err(|e| spec_error(&origin("filtering"), e.to_string()))?;
+        let y = design.sos.filter(&signal).map_err(|e| at(e.into()))?;
         (y, None)
     };
     let dt = 1.0 / spec.filter.sample_rate_hz;
@@ -161,7 +164,7 @@ pub fn apply(spec: &ApplySpec) -> Result<ApplyReport, AppError> {
                 method,
             } => real_derivative(&filtered, dt, time_constant_s, method),
         }
-        .map_err(|e| spec_error(&origin("differentiating"), e.to_string()))?;
+        .map_err(|e| at(e.into()))?;
         added.push((format!("{}_filtered", spec.column), filtered));
         added.push((format!("{}_derivative", spec.column), d));
     } else {
@@ -179,7 +182,10 @@ pub fn apply(spec: &ApplySpec) -> Result<ApplyReport, AppError> {
         }
         let series = Series::new(name.as_str().into(), values);
         df.with_column(PColumn::from(series))
-            .map_err(|e| spec_error(&origin("adding a column"), e.to_string()))?;
+            .map_err(|e| TableError::Write {
+                path: spec.output.clone(),
+                message: format!("adding column `{name}`: {e}"),
+            })?;
     }
     write_frame(&spec.output, &mut df)?;
     Ok(ApplyReport {
@@ -190,25 +196,4 @@ pub fn apply(spec: &ApplySpec) -> Result<ApplyReport, AppError> {
         despiked,
         padlen,
     })
-}
-
-/// Parses `--padlen`: `scipy`, `decay` or a number of samples.
-///
-/// # Errors
-/// A message naming what is accepted.
-pub fn parse_padlen(s: &str) -> Result<PadLen, String> {
-    match s {
-        "scipy" => Ok(PadLen::Scipy),
-        "decay" => Ok(PadLen::Decay),
-        n => n
-            .parse::<usize>()
-            .map(PadLen::Samples)
-            .map_err(|_| format!("`{n}`: expected `scipy`, `decay` or a number of samples")),
-    }
-}
-
-/// Whether `path` names a supported table.
-pub fn check_table_path(path: &Path) -> Result<(), AppError> {
-    crate::table::Format::of(path)?;
-    Ok(())
 }

@@ -1,440 +1,74 @@
-//! What the CLI subcommands do, as library functions (`main.rs` only parses
-//! arguments and prints).
+//! The layer at the edges: what the front ends (the command line, the
+//! Python package) call. Its functions take typed requests and paths, read
+//! the files, run the library's in-memory stages once each, and write the
+//! results; each returns a typed report of what it did (`Display` prints
+//! it, [`print`]).
 
-use std::collections::BTreeMap;
-use std::path::{Path, PathBuf};
-use std::time::Instant;
+use std::path::Path;
 
-use serde::Serialize;
-
-use crate::model::rig::{PhysicalRig, RigFile, Scales};
-use crate::model::FrictionLaw;
-use crate::model::{
-    Contact, Conventions, LawKind, Model, ModelError, Params, RigKind, PARAM_NAMES,
-};
-use crate::simulate::{
-    EventLog, Phase, Settings, SimError, Simulator, Stats, Summary, TrajectoryRecorder,
-};
-use crate::table::{Column, Table, TableError};
+use crate::error::Result;
+use crate::model::rig::{PhysicalRig, RigFile};
 
 pub mod acquire;
 pub mod compare;
 pub mod dynamics;
 pub mod filter;
 pub mod identify;
+pub mod print;
 pub mod reproduce;
+pub mod simulate;
 pub mod sweep;
 
-/// Errors of the subcommands.
-#[derive(Debug, thiserror::Error)]
-pub enum AppError {
-    #[error(transparent)]
-    Model(#[from] ModelError),
-    #[error(transparent)]
-    Sim(#[from] SimError),
-    #[error(transparent)]
-    Rig(#[from] crate::model::rig::RigError),
-    #[error(transparent)]
-    Table(#[from] TableError),
-    #[error(transparent)]
-    Design(#[from] crate::condition::DesignError),
-    #[error(transparent)]
-    Acquire(crate::acquire::AcquireError),
-    #[error("{origin}: {message}")]
-    Spec { origin: String, message: String },
+pub use simulate::{params, simulate, Outputs, ParamsReport, SimulateReport, SimulateSpec};
+
+/// What a long job tells its caller as it goes: the stages it starts,
+/// the files it reads (for a progress bar), its warnings. Every method
+/// has a default that does nothing.
+pub trait Observer {
+    /// A stage starts (`identifying …`, `comparing …`).
+    fn stage(&mut self, _what: &str) {}
+    /// A file is about to be read; the callback, if any, gets the bytes
+    /// read so far.
+    fn reading(&mut self, _path: &Path) -> Option<Box<dyn FnMut(u64)>> {
+        None
+    }
+    /// Something the user should know about a result.
+    fn warning(&mut self, _message: &str) {}
 }
 
-fn spec_error(origin: &str, message: impl Into<String>) -> AppError {
-    AppError::Spec {
-        origin: origin.to_string(),
-        message: message.into(),
-    }
-}
+/// An observer that ignores everything.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct Quiet;
 
-/// Everything that defines a simulation; every field optional so that a
-/// config file and command-line flags can be layered (flags win).
-#[derive(Debug, Clone, Default, PartialEq)]
-pub struct SimulateSpec {
-    pub params: BTreeMap<String, f64>,
-    pub law: Option<LawKind>,
-    pub conventions: Option<Conventions>,
-    pub contact: Option<Contact>,
-    pub rig_kind: Option<RigKind>,
-    pub x0: Option<Vec<f64>>,
-    pub t_start: Option<f64>,
-    pub t_end: Option<f64>,
-    pub dt_out: Option<f64>,
-    pub rtol: Option<f64>,
-    pub atol: Option<f64>,
-}
+impl Observer for Quiet {}
 
-/// The keys a config file may hold besides the parameter names.
-const SPEC_KEYS: [&str; 10] = [
-    "law",
-    "conventions",
-    "contact",
-    "rig_kind",
-    "x0",
-    "t_start",
-    "t_end",
-    "dt_out",
-    "rtol",
-    "atol",
-];
-
-impl SimulateSpec {
-    /// Reads a `model.toml`: parameter names and the option keys of
-    /// [`SimulateSpec`] at the top level. Unknown keys are errors.
-    ///
-    /// # Errors
-    /// [`AppError::Spec`] naming the file and key.
-    pub fn read(path: &Path) -> Result<SimulateSpec, AppError> {
-        let origin = path.display().to_string();
-        let text = std::fs::read_to_string(path)
-            .map_err(|e| spec_error(&origin, format!("cannot read: {e}")))?;
-        Self::parse(&text, &origin)
-    }
-
-    /// Parses config text; `origin` names it in messages.
-    ///
-    /// # Errors
-    /// [`AppError::Spec`] naming the key at fault.
-    pub fn parse(text: &str, origin: &str) -> Result<SimulateSpec, AppError> {
-        let table: toml::Table = toml::from_str(text)
-            .map_err(|e| spec_error(origin, e.to_string().trim_end().to_string()))?;
-        let mut spec = SimulateSpec::default();
-        for (key, value) in table {
-            let number = || match &value {
-                toml::Value::Float(f) => Ok(*f),
-                toml::Value::Integer(i) => Ok(*i as f64),
-                _ => Err(spec_error(origin, format!("`{key}`: expected a number"))),
-            };
-            let text = || match &value {
-                toml::Value::String(s) => Ok(s.clone()),
-                _ => Err(spec_error(origin, format!("`{key}`: expected a string"))),
-            };
-            let option = |e: ModelError| spec_error(origin, e.to_string());
-            match key.as_str() {
-                k if PARAM_NAMES.contains(&k) => {
-                    spec.params.insert(key.clone(), number()?);
-                }
-                "law" => spec.law = Some(text()?.parse().map_err(option)?),
-                "conventions" => spec.conventions = Some(text()?.parse().map_err(option)?),
-                "contact" => spec.contact = Some(text()?.parse().map_err(option)?),
-                "rig_kind" => spec.rig_kind = Some(text()?.parse().map_err(option)?),
-                "x0" => {
-                    let arr = value
-                        .as_array()
-                        .ok_or_else(|| spec_error(origin, "`x0`: expected an array of numbers"))?;
-                    let mut x0 = Vec::new();
-                    for v in arr {
-                        x0.push(match v {
-                            toml::Value::Float(f) => *f,
-                            toml::Value::Integer(i) => *i as f64,
-                            _ => return Err(spec_error(origin, "`x0`: expected numbers")),
-                        });
-                    }
-                    spec.x0 = Some(x0);
-                }
-                "t_start" => spec.t_start = Some(number()?),
-                "t_end" => spec.t_end = Some(number()?),
-                "dt_out" => spec.dt_out = Some(number()?),
-                "rtol" => spec.rtol = Some(number()?),
-                "atol" => spec.atol = Some(number()?),
-                _ => {
-                    return Err(spec_error(
-                        origin,
-                        format!(
-                            "unknown key `{key}`; expected a parameter ({}) or one of {}",
-                            PARAM_NAMES.join(", "),
-                            SPEC_KEYS.join(", ")
-                        ),
-                    ))
-                }
-            }
-        }
-        Ok(spec)
-    }
-
-    /// Parses `NAME=VALUE` (the `--param` flag).
-    ///
-    /// # Errors
-    /// [`AppError::Spec`] for a missing `=`, an unknown name or a bad number.
-    pub fn set_param(&mut self, assignment: &str) -> Result<(), AppError> {
-        let origin = "--param";
-        let (name, value) = assignment
-            .split_once('=')
-            .ok_or_else(|| spec_error(origin, format!("`{assignment}`: expected NAME=VALUE")))?;
-        let name = name.trim();
-        if !PARAM_NAMES.contains(&name) {
-            return Err(spec_error(
-                origin,
-                format!(
-                    "unknown parameter `{name}`; known: {}",
-                    PARAM_NAMES.join(", ")
-                ),
-            ));
-        }
-        let v: f64 = value
-            .trim()
-            .parse()
-            .map_err(|_| spec_error(origin, format!("`{name}`: `{value}` is not a number")))?;
-        self.params.insert(name.to_string(), v);
-        Ok(())
-    }
-
-    /// `self` with every field `over` sets replaced by it.
-    pub fn overlay(mut self, over: SimulateSpec) -> SimulateSpec {
-        self.params.extend(over.params);
-        macro_rules! take {
-            ($($f:ident),+) => { $( if over.$f.is_some() { self.$f = over.$f; } )+ };
-        }
-        take!(
-            law,
-            conventions,
-            contact,
-            rig_kind,
-            x0,
-            t_start,
-            t_end,
-            dt_out,
-            rtol,
-            atol
-        );
-        self
-    }
-
-    /// The model this spec describes (defaults: Fig. 6 parameters, μ1,
-    /// derived, unilateral, two-dof).
-    ///
-    /// # Errors
-    /// [`AppError::Model`] naming the bad parameter.
-    pub fn model(&self) -> Result<Model, AppError> {
-        let mut p = Params::default();
-        for (name, value) in &self.params {
-            p.set(name, *value)?;
-        }
-        Ok(Model::new(
-            p,
-            self.law.unwrap_or_default(),
-            self.rig_kind.unwrap_or_default(),
-            self.conventions.unwrap_or_default(),
-            self.contact.unwrap_or_default(),
-        )?)
-    }
-}
-
-/// How to record a simulation.
-#[derive(Debug, Clone, Default, PartialEq)]
-pub struct Outputs {
-    pub trajectory: Option<PathBuf>,
-    pub events: Option<PathBuf>,
-    /// Record every step instead of the uniform grid.
-    pub every_step: bool,
-}
-
-/// The `--json` summary of `simulate`.
-#[derive(Debug, Clone, Serialize)]
-pub struct SimulateReport {
-    pub law: &'static str,
-    pub conventions: Conventions,
-    pub contact: Contact,
-    pub rig_kind: RigKind,
-    pub t_start: f64,
-    pub t_end: f64,
-    pub rtol: f64,
-    pub atol: f64,
-    /// Events per kind within [t_start, t_end].
-    pub events: BTreeMap<&'static str, u64>,
-    /// Fraction of [t_start, t_end] spent sticking.
-    pub stick_fraction: f64,
-    pub steps: u64,
-    pub rejected_steps: u64,
-    pub rhs_evaluations: u64,
-    /// Wall time of the integration alone (not of writing files).
-    pub wall_time_s: f64,
-    pub rows_written: usize,
-    pub final_time: f64,
-    pub final_state: Vec<f64>,
-    pub final_phase: Phase,
-}
-
-/// Runs `simulate`: builds the model, integrates, writes the outputs.
+/// Reads a rig file and checks its physical rig.
 ///
 /// # Errors
-/// Any [`AppError`]; no output file is left half written.
-pub fn simulate(spec: &SimulateSpec, outputs: &Outputs) -> Result<SimulateReport, AppError> {
-    let model = spec.model()?;
-    let dim = model.dim();
-    let x0 = spec.x0.clone().unwrap_or_else(|| vec![0.0; dim]);
-    let t_start = spec.t_start.unwrap_or(0.0);
-    let defaults = Settings::default();
-    let settings = Settings {
-        rtol: spec.rtol.unwrap_or(defaults.rtol),
-        atol: spec.atol.unwrap_or(defaults.atol),
-        t_end: spec.t_end.unwrap_or(defaults.t_end),
-        ..defaults
-    };
-    if !(t_start.is_finite() && t_start >= 0.0 && t_start <= settings.t_end) {
-        return Err(spec_error(
-            "t_start",
-            format!(
-                "expected 0 ≤ t_start ≤ t_end = {}, got {t_start}",
-                settings.t_end
-            ),
-        ));
-    }
-    let dt_out = spec.dt_out.unwrap_or(0.01);
-    if !(dt_out.is_finite() && dt_out > 0.0) {
-        return Err(spec_error(
-            "dt_out",
-            format!("expected a positive step, got {dt_out}"),
-        ));
-    }
-    for path in [&outputs.trajectory, &outputs.events].into_iter().flatten() {
-        crate::table::Format::of(path)?;
-    }
-    let mut sim = Simulator::new(model.clone(), &x0, 0.0, settings)?;
-    let mut traj = if outputs.every_step {
-        TrajectoryRecorder::every_step(t_start)
-    } else {
-        TrajectoryRecorder::uniform(t_start, dt_out)
-    };
-    let mut log = EventLog::from(t_start);
-    let mut summary = Summary::from(t_start);
-    let started = Instant::now();
-    let stats: Stats = if outputs.trajectory.is_some() {
-        sim.run(&mut (&mut traj, &mut log, &mut summary))?
-    } else {
-        sim.run(&mut (&mut log, &mut summary))?
-    };
-    let wall = started.elapsed().as_secs_f64();
-    traj.finish(sim.time(), sim.state(), sim.phase());
-
-    if let Some(path) = &outputs.trajectory {
-        trajectory_table(&traj, dim).write(path)?;
-    }
-    if let Some(path) = &outputs.events {
-        events_table(&log, dim).write(path)?;
-    }
-    Ok(SimulateReport {
-        law: model.law.name(),
-        conventions: model.conventions,
-        contact: model.contact,
-        rig_kind: model.rig,
-        t_start,
-        t_end: settings.t_end,
-        rtol: settings.rtol,
-        atol: settings.atol,
-        events: summary.counts(),
-        stick_fraction: summary.stick_fraction(),
-        steps: stats.steps,
-        rejected_steps: stats.rejected,
-        rhs_evaluations: stats.evaluations,
-        wall_time_s: wall,
-        rows_written: if outputs.trajectory.is_some() {
-            traj.len()
-        } else {
-            0
-        },
-        final_time: sim.time(),
-        final_state: sim.state()[..dim].to_vec(),
-        final_phase: sim.phase(),
-    })
+/// [`Error::Rig`] naming the file and key.
+pub fn load_rig(path: &Path) -> Result<(RigFile, PhysicalRig)> {
+    let file = RigFile::read(path)?;
+    let physical = file.physical(path)?;
+    Ok((file, physical))
 }
 
-const STATE_NAMES: [&str; 4] = ["x1", "x2", "y1", "y2"];
-
-/// Columns `t, x1, x2[, y1, y2], phase`.
-pub fn trajectory_table(traj: &TrajectoryRecorder, dim: usize) -> Table {
-    let mut t = Table::new().with("t", Column::F64(traj.t.clone()));
-    for (i, name) in STATE_NAMES.iter().enumerate().take(dim) {
-        t = t.with(name, Column::F64(traj.x.iter().map(|x| x[i]).collect()));
-    }
-    t.with(
-        "phase",
-        Column::Str(traj.phase.iter().map(|p| p.as_str()).collect()),
-    )
-}
-
-/// Columns `t, kind, x1, x2[, y1, y2]`.
-pub fn events_table(log: &EventLog, dim: usize) -> Table {
-    let ev = &log.events;
-    let mut t = Table::new()
-        .with("t", Column::F64(ev.iter().map(|e| e.t).collect()))
-        .with(
-            "kind",
-            Column::Str(ev.iter().map(|e| e.kind.as_str()).collect()),
-        );
-    for (i, name) in STATE_NAMES.iter().enumerate().take(dim) {
-        t = t.with(name, Column::F64(ev.iter().map(|e| e.state[i]).collect()));
-    }
-    t
-}
-
-/// What `params --rig` reports.
-#[derive(Debug, Clone, Serialize)]
-pub struct ParamsReport {
-    pub rig: PathBuf,
-    pub kind: RigKind,
-    /// Nondimensional parameters of the rig (law parameters are not the
-    /// rig's and are omitted).
-    pub params: BTreeMap<&'static str, f64>,
-    pub scales: Scales,
-}
-
-/// Runs `params --rig FILE`.
+/// Writes `bytes` to `path` atomically (a temporary name, then a rename).
 ///
 /// # Errors
-/// [`AppError::Rig`] naming the file and key.
-pub fn params(rig_path: &Path) -> Result<ParamsReport, AppError> {
-    let file = RigFile::read(rig_path)?;
-    let rig: PhysicalRig = file.physical(rig_path)?;
-    let p = rig.params();
-    let names: &[&str] = match rig.kind {
-        RigKind::TwoDof => &[
-            "alpha1", "alpha2", "beta1", "beta2", "beta3", "eta1", "eta2", "eta12", "vb", "mu0",
-        ],
-        RigKind::BlockOnly => &["vb", "mu0"],
-    };
-    let params = names
-        .iter()
-        .map(|&n| (n, p.get(n).expect("known parameter")))
-        .collect();
-    Ok(ParamsReport {
-        rig: rig_path.to_path_buf(),
-        kind: rig.kind,
-        params,
-        scales: rig.scales(),
-    })
+/// [`Error::Io`] naming the file.
+pub fn write_bytes(path: &Path, bytes: &[u8]) -> Result<()> {
+    crate::table::write_atomically(path, |mut f| {
+        use std::io::Write;
+        f.write_all(bytes)
+    })?;
+    Ok(())
 }
 
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn config_keys_are_checked_and_flags_win() {
-        let spec = SimulateSpec::parse(
-            "alpha1 = 3\nlaw = \"mu2\"\nx0 = [0, 0.6, 0, 0]\nt_end = 150\n",
-            "model.toml",
-        )
-        .unwrap();
-        assert_eq!(spec.params["alpha1"], 3.0);
-        assert_eq!(spec.law, Some(LawKind::Mu2));
-        let mut flags = SimulateSpec::default();
-        flags.set_param("alpha1=2.5").unwrap();
-        let merged = spec.overlay(flags);
-        assert_eq!(merged.params["alpha1"], 2.5);
-        assert_eq!(merged.t_end, Some(150.0));
-
-        let e = SimulateSpec::parse("alpha_1 = 3\n", "model.toml").unwrap_err();
-        assert!(e.to_string().contains("model.toml") && e.to_string().contains("alpha_1"));
-        let e = SimulateSpec::parse("law = \"mu7\"\n", "model.toml").unwrap_err();
-        assert!(e.to_string().contains("mu7"), "{e}");
-        let mut s = SimulateSpec::default();
-        assert!(s.set_param("gamma1").is_err());
-        assert!(s.set_param("gamma1=abc").is_err());
-        assert!(s.set_param("gamma9=1").is_err());
-    }
+/// Refuses a table path without a `.csv` or `.parquet` extension.
+///
+/// # Errors
+/// [`Error::Table`].
+pub fn check_table_path(path: &Path) -> Result<()> {
+    crate::table::Format::of(path)?;
+    Ok(())
 }

@@ -8,20 +8,66 @@ use std::path::{Path, PathBuf};
 
 use serde::Serialize;
 
-use super::{spec_error, AppError, SimulateSpec};
+use super::{write_bytes, SimulateSpec};
 use crate::analysis::bifurcation::{self, Mode, Sweep};
 use crate::analysis::lyapunov::spectrum;
 use crate::analysis::poincare::{PoincareRecorder, Section};
+use crate::error::{Error, Result};
+use crate::model::paper::{FIG11, FIG2, FIG3, FIG4, FIG5, FIG6, FIG7, FIG8, FIG9, X_FIG6, X_NEG};
 use crate::model::LawKind;
-use crate::report::plot::{self, Colour, Figure, Series, SeriesKind};
+use crate::report::plot::{Colour, Figure, Series, SeriesKind};
 use crate::simulate::{Settings, Simulator, TrajectoryRecorder};
-use crate::table::{write_atomically, Column, Table};
+use crate::table::{Column, Table};
 
-/// Every target `reproduce` knows, in order.
-pub const TARGETS: [&str; 12] = [
-    "fig2", "fig3", "fig4", "fig5", "fig6", "fig7", "fig8", "fig9", "fig10", "fig11", "fig12",
-    "table1",
-];
+/// What `reproduce` can compute: one of the seed's figures, or Table 1.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize, clap::ValueEnum)]
+#[serde(rename_all = "lowercase")]
+pub enum Target {
+    Fig2,
+    Fig3,
+    Fig4,
+    Fig5,
+    Fig6,
+    Fig7,
+    Fig8,
+    Fig9,
+    Fig10,
+    Fig11,
+    Fig12,
+    Table1,
+}
+
+impl Target {
+    /// Every target, in order.
+    pub const ALL: [Target; 12] = [
+        Target::Fig2,
+        Target::Fig3,
+        Target::Fig4,
+        Target::Fig5,
+        Target::Fig6,
+        Target::Fig7,
+        Target::Fig8,
+        Target::Fig9,
+        Target::Fig10,
+        Target::Fig11,
+        Target::Fig12,
+        Target::Table1,
+    ];
+
+    /// `fig2` … `fig12`, `table1`.
+    pub fn name(self) -> &'static str {
+        [
+            "fig2", "fig3", "fig4", "fig5", "fig6", "fig7", "fig8", "fig9", "fig10", "fig11",
+            "fig12", "table1",
+        ][self as usize]
+    }
+}
+
+impl std::fmt::Display for Target {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.name())
+    }
+}
 
 /// A caption's parameter set: (name, value) pairs, law, x0, window.
 struct Case {
@@ -31,105 +77,7 @@ struct Case {
     window: (f64, f64),
 }
 
-const FIG2: &[(&str, f64)] = &[
-    ("alpha1", 3.0),
-    ("alpha2", 1.159),
-    ("beta2", 0.577),
-    ("beta3", 1.825),
-    ("gamma1", 0.203),
-    ("gamma2", 0.813),
-    ("vb", 0.6),
-    ("mu0", 0.7),
-    ("mud", 0.18),
-];
-const FIG3: &[(&str, f64)] = &[
-    ("alpha1", 2.4),
-    ("alpha2", 0.928),
-    ("beta2", 0.84),
-    ("beta3", 2.2),
-    ("gamma1", 0.203),
-    ("gamma2", 0.813),
-    ("vb", 0.2),
-    ("mu0", 0.7),
-    ("mud", 0.6),
-];
-const FIG4: &[(&str, f64)] = &[
-    ("alpha1", 2.4),
-    ("alpha2", 0.927),
-    ("beta2", 2.304),
-    ("beta3", 2.8),
-    ("gamma1", 0.289),
-    ("gamma2", 1.0),
-    ("vb", 0.55),
-    ("mu0", 1.28),
-    ("mud", 0.3),
-];
-const FIG5: &[(&str, f64)] = &[
-    ("alpha1", 2.83),
-    ("alpha2", 1.093),
-    ("beta2", 1.873),
-    ("beta3", 2.441),
-    ("gamma1", 0.132),
-    ("gamma2", 0.66),
-    ("vb", 0.4),
-    ("mu0", 1.3),
-];
-const FIG6: &[(&str, f64)] = &[
-    ("alpha1", 2.4),
-    ("alpha2", 0.927),
-    ("beta2", 2.304),
-    ("beta3", 2.8),
-    ("gamma1", 0.289),
-    ("gamma2", 0.999),
-    ("vb", 0.55),
-    ("mu0", 1.28),
-];
-const FIG7: &[(&str, f64)] = &[
-    ("alpha1", 2.5),
-    ("alpha2", 0.966),
-    ("beta2", 3.712),
-    ("beta3", 2.125),
-    ("gamma1", 0.577),
-    ("gamma2", 2.047),
-    ("vb", 0.63),
-    ("mu0", 3.3),
-    ("mud", 0.3),
-];
-const FIG8: &[(&str, f64)] = &[
-    ("alpha1", 2.874),
-    ("alpha2", 1.111),
-    ("beta2", 0.412),
-    ("beta3", 2.472),
-    ("gamma1", 0.035),
-    ("gamma2", 0.141),
-    ("vb", 0.1),
-    ("mu0", 0.28),
-];
-const FIG9: &[(&str, f64)] = &[
-    ("alpha1", 4.5),
-    ("alpha2", 1.739),
-    ("beta2", 6.766),
-    ("beta3", 3.333),
-    ("gamma1", 0.976),
-    ("gamma2", 3.551),
-    ("vb", 0.689),
-    ("mu0", 2.9),
-];
-const FIG11: &[(&str, f64)] = &[
-    ("alpha2", 1.093),
-    ("beta2", 1.729),
-    ("beta3", 2.441),
-    ("gamma1", 0.152),
-    ("gamma2", 0.609),
-    ("vb", 0.1),
-    ("mu0", 1.2),
-    ("mud", 0.3),
-];
-
-const X_NEG: [f64; 4] = [0.0, -0.1, -0.1, -0.1];
-const X_FIG6: [f64; 4] = [0.0, -0.1, 0.0, -0.1];
-
-fn spec_of(case: &Case, law: LawKind, overrides: &[(&str, f64)]) -> Result<SimulateSpec, AppError> {
+fn spec_of(case: &Case, law: LawKind, overrides: &[(&str, f64)]) -> Result<SimulateSpec> {
     let mut s = SimulateSpec {
         law: Some(law),
         x0: Some(case.x0.to_vec()),
@@ -138,7 +86,7 @@ fn spec_of(case: &Case, law: LawKind, overrides: &[(&str, f64)]) -> Result<Simul
         ..SimulateSpec::default()
     };
     for (k, v) in case.params.iter().chain(overrides) {
-        s.set_param(&format!("{k}={v}"))?;
+        s.set_param(k, *v)?;
     }
     Ok(s)
 }
@@ -158,25 +106,20 @@ struct Out<'a> {
 }
 
 impl Out<'_> {
-    fn bytes(&mut self, name: &str, bytes: &[u8]) -> Result<(), AppError> {
+    fn bytes(&mut self, name: &str, bytes: &[u8]) -> Result<()> {
         let path = self.dir.join(name);
-        write_atomically(&path, |mut f| {
-            use std::io::Write;
-            f.write_all(bytes).map_err(|e| e.to_string())
-        })?;
+        write_bytes(&path, bytes)?;
         self.files.push(path);
         Ok(())
     }
 
-    fn figure(&mut self, fig: &Figure) -> Result<(), AppError> {
-        let err = |e: plot::PlotError| spec_error(&fig.id, e.to_string());
-        let svg = plot::svg(fig, (900, 600)).map_err(err)?;
-        let png = plot::png(fig, (900, 600)).map_err(err)?;
-        self.bytes(&format!("{}.svg", fig.id), svg.as_bytes())?;
-        self.bytes(&format!("{}.png", fig.id), &png)
+    fn figure(&mut self, fig: &Figure) -> Result<()> {
+        let files = crate::report::Rendered::of(fig, (900, 600))?.write(self.dir)?;
+        self.files.extend(files);
+        Ok(())
     }
 
-    fn table(&mut self, name: &str, t: &Table) -> Result<(), AppError> {
+    fn table(&mut self, name: &str, t: &Table) -> Result<()> {
         let path = self.dir.join(name);
         t.write(&path)?;
         self.files.push(path);
@@ -189,7 +132,7 @@ fn trajectory(
     spec: &SimulateSpec,
     window: (f64, f64),
     dt: f64,
-) -> Result<(TrajectoryRecorder, Vec<[f64; 4]>), AppError> {
+) -> Result<(TrajectoryRecorder, Vec<[f64; 4]>)> {
     let model = spec.model()?;
     let x0 = spec.x0.clone().unwrap_or_else(|| vec![0.0; 4]);
     let settings = Settings {
@@ -244,7 +187,7 @@ fn phase_figure(
     case: &Case,
     variants: &[Variant],
     time_history: bool,
-) -> Result<(), AppError> {
+) -> Result<()> {
     let mut all = Vec::new();
     let mut table = Table::new();
     for (i, (label, law, over)) in variants.iter().enumerate() {
@@ -321,10 +264,10 @@ fn bifurcation_figure(
     base: SimulateSpec,
     (from, to, steps): (f64, f64, usize),
     x0: [f64; 4],
-) -> Result<(), AppError> {
+) -> Result<()> {
     let sweep = Sweep {
         parameter: "alpha1".into(),
-        values: bifurcation::grid(from, to, steps).map_err(|e| spec_error(id, e))?,
+        values: bifurcation::grid(from, to, steps)?,
         mode: Mode::Restart,
         transient: 1000.0,
         record: 50_000.0,
@@ -337,9 +280,8 @@ fn bifurcation_figure(
     };
     let model_at = |v: f64| {
         let mut s = base.clone();
-        s.set_param(&format!("alpha1={v}"))
-            .map_err(|e| e.to_string())?;
-        s.model().map_err(|e| e.to_string())
+        s.params.insert("alpha1".into(), v);
+        s.model()
     };
     let rows = bifurcation::run(&sweep, &model_at, &|| {});
     let table = super::dynamics::sweep_table(&rows, 4);
@@ -454,10 +396,9 @@ fn fmt_l(x: f64) -> String {
 /// Reproduces one target into `dir`.
 ///
 /// # Errors
-/// [`AppError`] for an unknown target or a failed computation.
-pub fn reproduce(target: &str, dir: &Path) -> Result<Reproduced, AppError> {
-    std::fs::create_dir_all(dir)
-        .map_err(|e| spec_error(&dir.display().to_string(), e.to_string()))?;
+/// [`Error`] for a failed computation or a file that cannot be written.
+pub fn reproduce(target: Target, dir: &Path) -> Result<Reproduced> {
+    std::fs::create_dir_all(dir).map_err(|e| Error::io(dir, "create", e))?;
     let mut out = Out {
         dir,
         files: Vec::new(),
@@ -465,7 +406,7 @@ pub fn reproduce(target: &str, dir: &Path) -> Result<Reproduced, AppError> {
     let mut remarks = Vec::new();
     let mu = |label, law| -> Variant { (label, law, &[]) };
     match target {
-        "fig2" => phase_figure(
+        Target::Fig2 => phase_figure(
             &mut out,
             "fig2",
             &Case {
@@ -477,7 +418,7 @@ pub fn reproduce(target: &str, dir: &Path) -> Result<Reproduced, AppError> {
             &[mu("mu1", LawKind::Mu1), mu("mu2", LawKind::Mu2)],
             true,
         )?,
-        "fig3" => phase_figure(
+        Target::Fig3 => phase_figure(
             &mut out,
             "fig3",
             &Case {
@@ -489,7 +430,7 @@ pub fn reproduce(target: &str, dir: &Path) -> Result<Reproduced, AppError> {
             &[mu("mu1", LawKind::Mu1), mu("mu2", LawKind::Mu2)],
             true,
         )?,
-        "fig4" => phase_figure(
+        Target::Fig4 => phase_figure(
             &mut out,
             "fig4",
             &Case {
@@ -505,7 +446,7 @@ pub fn reproduce(target: &str, dir: &Path) -> Result<Reproduced, AppError> {
             ],
             false,
         )?,
-        "fig5" => phase_figure(
+        Target::Fig5 => phase_figure(
             &mut out,
             "fig5",
             &Case {
@@ -517,7 +458,7 @@ pub fn reproduce(target: &str, dir: &Path) -> Result<Reproduced, AppError> {
             &[mu("mu1", LawKind::Mu1)],
             false,
         )?,
-        "fig6" => phase_figure(
+        Target::Fig6 => phase_figure(
             &mut out,
             "fig6",
             &Case {
@@ -529,7 +470,7 @@ pub fn reproduce(target: &str, dir: &Path) -> Result<Reproduced, AppError> {
             &[mu("mu1", LawKind::Mu1)],
             false,
         )?,
-        "fig7" => phase_figure(
+        Target::Fig7 => phase_figure(
             &mut out,
             "fig7",
             &Case {
@@ -541,7 +482,7 @@ pub fn reproduce(target: &str, dir: &Path) -> Result<Reproduced, AppError> {
             &[mu("mu1", LawKind::Mu1), mu("mu2", LawKind::Mu2)],
             false,
         )?,
-        "fig8" => phase_figure(
+        Target::Fig8 => phase_figure(
             &mut out,
             "fig8",
             &Case {
@@ -553,7 +494,7 @@ pub fn reproduce(target: &str, dir: &Path) -> Result<Reproduced, AppError> {
             &[mu("mu1", LawKind::Mu1)],
             false,
         )?,
-        "fig9" => phase_figure(
+        Target::Fig9 => phase_figure(
             &mut out,
             "fig9",
             &Case {
@@ -565,7 +506,7 @@ pub fn reproduce(target: &str, dir: &Path) -> Result<Reproduced, AppError> {
             &[mu("mu1", LawKind::Mu1)],
             false,
         )?,
-        "fig10" => {
+        Target::Fig10 => {
             let base = spec_of(
                 &Case {
                     params: FIG2,
@@ -585,7 +526,7 @@ pub fn reproduce(target: &str, dir: &Path) -> Result<Reproduced, AppError> {
             )?;
             remarks.push("the seed reports a period tripling near α1 ≈ 3.1 and again near 4.0; in the derived model the motion stays period-1 up to α1 ≈ 3.95 and doubles there".into());
         }
-        "fig11" => {
+        Target::Fig11 => {
             let base = spec_of(
                 &Case {
                     params: FIG11,
@@ -604,7 +545,7 @@ pub fn reproduce(target: &str, dir: &Path) -> Result<Reproduced, AppError> {
                 [0.0, 0.1, 0.0, 0.0],
             )?;
         }
-        "fig12" => {
+        Target::Fig12 => {
             let case = Case {
                 params: FIG9,
                 law: LawKind::Mu1,
@@ -612,8 +553,7 @@ pub fn reproduce(target: &str, dir: &Path) -> Result<Reproduced, AppError> {
                 window: (2000.0, 10000.0),
             };
             let spec = spec_of(&case, LawKind::Mu1, &[])?;
-            let sp = spectrum(&spec.model()?, &case.x0, case.window, (1e-10, 1e-13), 1.0)
-                .map_err(|e| spec_error("fig12", e))?;
+            let sp = spectrum(&spec.model()?, &case.x0, case.window, (1e-10, 1e-13), 1.0)?;
             let t: Vec<f64> = sp.history.iter().map(|h| h.0).collect();
             let mut table = Table::new().with("t", Column::F64(t.clone()));
             let mut lines = Vec::new();
@@ -637,7 +577,7 @@ pub fn reproduce(target: &str, dir: &Path) -> Result<Reproduced, AppError> {
                 lines,
             ))?;
         }
-        "table1" => {
+        Target::Table1 => {
             let mut md = String::from("| Fig. | λ1 | λ2 | λ3 | λ4 | τ·10³ | kind | paper λ1 | paper λ2 | paper λ3 | paper λ4 | paper kind |\n|---|---|---|---|---|---|---|---|---|---|---|---|\n");
             let mut cols: Vec<Vec<f64>> = vec![Vec::new(); 9];
             let mut kinds = Vec::new();
@@ -650,8 +590,7 @@ pub fn reproduce(target: &str, dir: &Path) -> Result<Reproduced, AppError> {
             } in table1_cases()
             {
                 let spec = spec_of(&case, case.law, &[])?;
-                let sp = spectrum(&spec.model()?, &case.x0, window, (1e-10, 1e-13), 1.0)
-                    .map_err(|e| spec_error("table1", e))?;
+                let sp = spectrum(&spec.model()?, &case.x0, window, (1e-10, 1e-13), 1.0)?;
                 let l = &sp.exponents;
                 let kind = kind_of(l, 1e-3);
                 let _ = writeln!(
@@ -694,15 +633,9 @@ pub fn reproduce(target: &str, dir: &Path) -> Result<Reproduced, AppError> {
             out.table("table1.csv", &t)?;
             out.bytes("table1.md", md.as_bytes())?;
         }
-        other => {
-            return Err(spec_error(
-                "reproduce",
-                format!("`{other}`: expected one of {} or all", TARGETS.join(", ")),
-            ))
-        }
     }
     Ok(Reproduced {
-        target: target.into(),
+        target: target.name().into(),
         files: out.files,
         remarks,
     })

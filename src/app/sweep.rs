@@ -10,11 +10,62 @@ use std::path::{Path, PathBuf};
 
 use serde::{Deserialize, Serialize};
 
-use super::{spec_error, AppError, SimulateSpec};
-use crate::identify::sha256::{hex, Sha256};
-use crate::table::write_atomically;
+use super::{write_bytes, SimulateSpec};
+use crate::error::{read_text, Error, Result};
+use crate::util::sha256::hex_digest;
 
 pub const PART_SCHEMA: &str = "frictionlab.sweep-part.v1";
+
+/// Why parts cannot be merged, or batch scripts written.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[non_exhaustive]
+pub enum SweepError {
+    #[error("`{text}`: expected I/N with 1 ≤ I ≤ N")]
+    Shard { text: String },
+    #[error("no parts given")]
+    NoParts,
+    #[error("{}: schema `{found}`, expected `{PART_SCHEMA}`", sidecar.display())]
+    Schema { sidecar: PathBuf, found: String },
+    #[error("{}: the definition does not match its hash (edited?)", sidecar.display())]
+    Edited { sidecar: PathBuf },
+    #[error("{}: a part of another sweep than {} (definition {found} against {expected})", part.display(), first.display())]
+    OtherSweep {
+        part: PathBuf,
+        first: PathBuf,
+        found: String,
+        expected: String,
+    },
+    #[error("{}: shard {index}/{count} among parts of {expected}", part.display())]
+    ShardCount {
+        part: PathBuf,
+        index: usize,
+        count: usize,
+        expected: usize,
+    },
+    #[error("{}: shard {index}/{count} given twice (also {})", part.display(), other.display())]
+    Duplicate {
+        part: PathBuf,
+        other: PathBuf,
+        index: usize,
+        count: usize,
+    },
+    #[error("missing shards {}", missing.join(", "))]
+    Missing { missing: Vec<String> },
+    #[error("{}: parts and output must have the same format", part.display())]
+    Format { part: PathBuf },
+    #[error("{}: its columns differ from the first part's", part.display())]
+    Columns { part: PathBuf },
+    #[error("{}: {found} rows, its sidecar says {expected}", part.display())]
+    Rows {
+        part: PathBuf,
+        found: usize,
+        expected: usize,
+    },
+    #[error("{}: {message}", part.display())]
+    Join { part: PathBuf, message: String },
+    #[error("{message}")]
+    Slurm { message: &'static str },
+}
 
 /// Shard `index` (1-based) of `count`.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
@@ -27,9 +78,11 @@ impl Shard {
     /// Parses `I/N` with 1 ≤ I ≤ N.
     ///
     /// # Errors
-    /// [`AppError::Spec`] naming `--shard`.
-    pub fn parse(text: &str) -> Result<Shard, AppError> {
-        let bad = || spec_error("--shard", format!("`{text}`: expected I/N with 1 ≤ I ≤ N"));
+    /// [`SweepError::Shard`].
+    pub fn parse(text: &str) -> Result<Shard, SweepError> {
+        let bad = || SweepError::Shard {
+            text: text.to_string(),
+        };
         let (i, n) = text.split_once('/').ok_or_else(bad)?;
         let index: usize = i.trim().parse().map_err(|_| bad())?;
         let count: usize = n.trim().parse().map_err(|_| bad())?;
@@ -64,7 +117,7 @@ pub fn spec_definition(spec: &SimulateSpec) -> serde_json::Value {
 
 /// The SHA-256 of a definition's canonical JSON (serde_json sorts keys).
 pub fn definition_hash(definition: &serde_json::Value) -> String {
-    hex(&Sha256::digest(definition.to_string().as_bytes()))
+    hex_digest(definition.to_string().as_bytes())
 }
 
 /// The sidecar of one part.
@@ -116,14 +169,10 @@ pub fn part_path(table: &Path) -> PathBuf {
 /// Writes a part's sidecar (after its table).
 ///
 /// # Errors
-/// [`AppError`] for I/O.
-pub fn write_part(table: &Path, part: &PartFile) -> Result<(), AppError> {
-    let json = serde_json::to_string_pretty(part).map_err(|e| spec_error("part", e.to_string()))?;
-    write_atomically(&part_path(table), |mut f| {
-        use std::io::Write;
-        f.write_all(json.as_bytes()).map_err(|e| e.to_string())
-    })?;
-    Ok(())
+/// [`Error`] for I/O.
+pub fn write_part(table: &Path, part: &PartFile) -> Result<()> {
+    let json = serde_json::to_string_pretty(part).expect("a part serialises");
+    write_bytes(&part_path(table), json.as_bytes())
 }
 
 /// What `sweep merge` did.
@@ -141,31 +190,29 @@ pub struct MergeReport {
 /// what one process writes); Parquet parts through polars.
 ///
 /// # Errors
-/// [`AppError`] naming the part at fault: another sweep, a missing or
+/// [`Error`] naming the part at fault: another sweep, a missing or
 /// duplicate shard, a different table layout; nothing is written then.
-pub fn merge(parts: &[PathBuf], out: &Path) -> Result<MergeReport, AppError> {
+pub fn merge(parts: &[PathBuf], out: &Path) -> Result<MergeReport> {
     if parts.is_empty() {
-        return Err(spec_error("sweep merge", "no parts given"));
+        return Err(SweepError::NoParts.into());
     }
     let mut loaded = Vec::new();
     for p in parts {
         let side = part_path(p);
-        let origin = side.display().to_string();
-        let text = std::fs::read_to_string(&side)
-            .map_err(|e| spec_error(&origin, format!("cannot read: {e}")))?;
-        let part: PartFile =
-            serde_json::from_str(&text).map_err(|e| spec_error(&origin, e.to_string()))?;
+        let text = read_text(&side)?;
+        let part: PartFile = serde_json::from_str(&text).map_err(|e| Error::Syntax {
+            path: side.clone(),
+            message: e.to_string(),
+        })?;
         if part.schema != PART_SCHEMA {
-            return Err(spec_error(
-                &origin,
-                format!("schema `{}`, expected `{PART_SCHEMA}`", part.schema),
-            ));
+            return Err(SweepError::Schema {
+                sidecar: side,
+                found: part.schema,
+            }
+            .into());
         }
         if definition_hash(&part.definition) != part.definition_sha256 {
-            return Err(spec_error(
-                &origin,
-                "the definition does not match its hash (edited?)",
-            ));
+            return Err(SweepError::Edited { sidecar: side }.into());
         }
         loaded.push((p.clone(), part));
     }
@@ -175,34 +222,32 @@ pub fn merge(parts: &[PathBuf], out: &Path) -> Result<MergeReport, AppError> {
     for entry in &loaded {
         let (p, part) = entry;
         if part.definition_sha256 != first.definition_sha256 {
-            return Err(spec_error(
-                &p.display().to_string(),
-                format!(
-                    "a part of another sweep than {} (definition {} against {})",
-                    first_path.display(),
-                    &part.definition_sha256[..12],
-                    &first.definition_sha256[..12]
-                ),
-            ));
+            let short = |h: &str| h.chars().take(12).collect::<String>();
+            return Err(SweepError::OtherSweep {
+                part: p.clone(),
+                first: first_path.clone(),
+                found: short(&part.definition_sha256),
+                expected: short(&first.definition_sha256),
+            }
+            .into());
         }
         if part.shard.count != count {
-            return Err(spec_error(
-                &p.display().to_string(),
-                format!(
-                    "shard {}/{} among parts of {count}",
-                    part.shard.index, part.shard.count
-                ),
-            ));
+            return Err(SweepError::ShardCount {
+                part: p.clone(),
+                index: part.shard.index,
+                count: part.shard.count,
+                expected: count,
+            }
+            .into());
         }
         if let Some((other, _)) = by_index.insert(part.shard.index, entry) {
-            return Err(spec_error(
-                &p.display().to_string(),
-                format!(
-                    "shard {}/{count} given twice (also {})",
-                    part.shard.index,
-                    other.display()
-                ),
-            ));
+            return Err(SweepError::Duplicate {
+                part: p.clone(),
+                other: other.clone(),
+                index: part.shard.index,
+                count,
+            }
+            .into());
         }
     }
     let missing: Vec<String> = (1..=count)
@@ -210,18 +255,12 @@ pub fn merge(parts: &[PathBuf], out: &Path) -> Result<MergeReport, AppError> {
         .map(|i| format!("{i}/{count}"))
         .collect();
     if !missing.is_empty() {
-        return Err(spec_error(
-            "sweep merge",
-            format!("missing shards {}", missing.join(", ")),
-        ));
+        return Err(SweepError::Missing { missing }.into());
     }
     let format = crate::table::Format::of(out)?;
     for (p, _) in &loaded {
         if crate::table::Format::of(p)? != format {
-            return Err(spec_error(
-                &p.display().to_string(),
-                "parts and output must have the same format",
-            ));
+            return Err(SweepError::Format { part: p.clone() }.into());
         }
     }
     let mut rows = 0;
@@ -230,8 +269,7 @@ pub fn merge(parts: &[PathBuf], out: &Path) -> Result<MergeReport, AppError> {
             let mut merged = String::new();
             let mut header: Option<String> = None;
             for (p, part) in by_index.values() {
-                let text = std::fs::read_to_string(p)
-                    .map_err(|e| spec_error(&p.display().to_string(), e.to_string()))?;
+                let text = read_text(p)?;
                 let mut lines = text.split_inclusive('\n');
                 let h = lines.next().unwrap_or_default().to_string();
                 match &header {
@@ -240,44 +278,43 @@ pub fn merge(parts: &[PathBuf], out: &Path) -> Result<MergeReport, AppError> {
                         header = Some(h);
                     }
                     Some(first) if *first != h => {
-                        return Err(spec_error(
-                            &p.display().to_string(),
-                            "its columns differ from the first part's",
-                        ));
+                        return Err(SweepError::Columns { part: p.clone() }.into());
                     }
                     Some(_) => {}
                 }
                 let body: Vec<&str> = lines.collect();
                 if body.len() != part.rows {
-                    return Err(spec_error(
-                        &p.display().to_string(),
-                        format!("{} rows, its sidecar says {}", body.len(), part.rows),
-                    ));
+                    return Err(SweepError::Rows {
+                        part: p.clone(),
+                        found: body.len(),
+                        expected: part.rows,
+                    }
+                    .into());
                 }
                 rows += body.len();
                 merged.extend(body);
             }
-            write_atomically(out, |mut f| {
-                use std::io::Write;
-                f.write_all(merged.as_bytes()).map_err(|e| e.to_string())
-            })?;
+            write_bytes(out, merged.as_bytes())?;
         }
         crate::table::Format::Parquet => {
             let mut frame: Option<polars::prelude::DataFrame> = None;
             for (p, part) in by_index.values() {
                 let df = crate::table::read_frame(p)?;
                 if df.height() != part.rows {
-                    return Err(spec_error(
-                        &p.display().to_string(),
-                        format!("{} rows, its sidecar says {}", df.height(), part.rows),
-                    ));
+                    return Err(SweepError::Rows {
+                        part: p.clone(),
+                        found: df.height(),
+                        expected: part.rows,
+                    }
+                    .into());
                 }
                 rows += df.height();
                 frame = Some(match frame {
                     None => df,
-                    Some(acc) => acc
-                        .vstack(&df)
-                        .map_err(|e| spec_error(&p.display().to_string(), e.to_string()))?,
+                    Some(acc) => acc.vstack(&df).map_err(|e| SweepError::Join {
+                        part: p.clone(),
+                        message: e.to_string(),
+                    })?,
                 });
             }
             let mut df = frame.expect("at least one part");
@@ -298,8 +335,8 @@ pub struct SlurmRequest {
     pub shards: usize,
     pub cpus_per_task: usize,
     pub out_dir: PathBuf,
-    /// The part and merged table extension: csv or parquet.
-    pub format: String,
+    /// The part and merged tables' format.
+    pub format: crate::table::Format,
     pub partition: Option<String>,
     pub time_limit: Option<String>,
     /// The frictionlab binary the jobs run.
@@ -327,21 +364,21 @@ fn sh_quote(word: &str) -> String {
 /// `--dependency=afterok`) into `out_dir`.
 ///
 /// # Errors
-/// [`AppError`] for bad settings or I/O.
-pub fn slurm(req: &SlurmRequest) -> Result<Vec<PathBuf>, AppError> {
-    if req.shards == 0 || req.cpus_per_task == 0 {
-        return Err(spec_error(
-            "sweep slurm",
-            "expected --shards ≥ 1 and --cpus-per-task ≥ 1",
-        ));
+/// [`Error`] for bad settings or I/O.
+pub fn slurm(req: &SlurmRequest) -> Result<Vec<PathBuf>> {
+    if req.shards == 0 {
+        return Err(Error::setting("shards", 0, "at least 1 shard"));
+    }
+    if req.cpus_per_task == 0 {
+        return Err(Error::setting("cpus_per_task", 0, "at least 1 CPU"));
     }
     match req.command.first().map(String::as_str) {
         Some("bifurcation") | Some("map") => {}
         _ => {
-            return Err(spec_error(
-                "sweep slurm",
-                "expected the sweep after --: bifurcation … or map …",
-            ))
+            return Err(SweepError::Slurm {
+                message: "expected the sweep after --: bifurcation … or map …",
+            }
+            .into())
         }
     }
     if req.command.iter().any(|a| {
@@ -351,23 +388,16 @@ pub fn slurm(req: &SlurmRequest) -> Result<Vec<PathBuf>, AppError> {
             || a.starts_with("--shard=")
             || a == "--plot"
     }) {
-        return Err(spec_error(
-            "sweep slurm",
-            "leave --out, --shard and --plot to the scripts",
-        ));
+        return Err(SweepError::Slurm {
+            message: "leave --out, --shard and --plot to the scripts",
+        }
+        .into());
     }
-    if !matches!(req.format.as_str(), "csv" | "parquet") {
-        return Err(spec_error(
-            "--format",
-            format!("`{}`: expected csv or parquet", req.format),
-        ));
-    }
-    std::fs::create_dir_all(&req.out_dir)
-        .map_err(|e| spec_error(&req.out_dir.display().to_string(), e.to_string()))?;
+    std::fs::create_dir_all(&req.out_dir).map_err(|e| Error::io(&req.out_dir, "create", e))?;
     let dir = req
         .out_dir
         .canonicalize()
-        .map_err(|e| spec_error(&req.out_dir.display().to_string(), e.to_string()))?;
+        .map_err(|e| Error::io(&req.out_dir, "resolve", e))?;
     let d = sh_quote(&dir.display().to_string());
     let bin = sh_quote(&req.binary.display().to_string());
     let args: Vec<String> = req.command.iter().map(|a| sh_quote(a)).collect();
@@ -378,7 +408,7 @@ pub fn slurm(req: &SlurmRequest) -> Result<Vec<PathBuf>, AppError> {
     if let Some(t) = &req.time_limit {
         header.push_str(&format!("#SBATCH --time={}\n", sh_quote(t)));
     }
-    let ext = &req.format;
+    let ext = req.format.extension();
     let sweep = format!(
         "{header}#SBATCH --job-name=frictionlab-sweep\n#SBATCH --array=1-{n}\n#SBATCH --cpus-per-task={c}\n#SBATCH --output={d}/slurm-%A_%a.out\n# One shard of the sweep per array task; rayon uses the task's CPUs.\nset -euo pipefail\nexport RAYON_NUM_THREADS=\"${{SLURM_CPUS_PER_TASK:-{c}}}\"\n{bin} {args} --shard \"${{SLURM_ARRAY_TASK_ID}}/{n}\" --out {d}/part-\"${{SLURM_ARRAY_TASK_ID}}\".{ext}\n",
         n = req.shards,
@@ -402,10 +432,7 @@ pub fn slurm(req: &SlurmRequest) -> Result<Vec<PathBuf>, AppError> {
         ("submit.sh", submit),
     ] {
         let path = dir.join(name);
-        write_atomically(&path, |mut f| {
-            use std::io::Write;
-            f.write_all(text.as_bytes()).map_err(|e| e.to_string())
-        })?;
+        write_bytes(&path, text.as_bytes())?;
         #[cfg(unix)]
         {
             use std::os::unix::fs::PermissionsExt;

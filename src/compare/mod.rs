@@ -18,7 +18,7 @@ use serde::Serialize;
 
 use crate::acquire::calibrate::Calibrated;
 use crate::identify::chain::{ChainSettings, States};
-use crate::identify::segment::Motion;
+use crate::identify::FrictionModel;
 use crate::model::laws::Asymmetric;
 use crate::model::rig::PhysicalRig;
 use crate::model::{Contact, Conventions, Model, RigKind};
@@ -35,6 +35,8 @@ pub enum CompareError {
     },
     #[error("the fitted law cannot be simulated on this rig: {0}")]
     Model(#[from] crate::model::ModelError),
+    #[error("the model's law cannot be simulated: {0}")]
+    Law(#[from] crate::identify::model_file::ModelFileError),
     #[error("the simulation failed: {0}")]
     Simulation(#[from] crate::simulate::SimError),
 }
@@ -199,6 +201,60 @@ pub struct Comparison {
     /// The simulation's initial state (x, v, y, vy), SI units.
     pub initial_state: [f64; 4],
     pub metrics: Metrics,
+    /// What the reader of the comparison should know (a mirrored branch).
+    pub warnings: Vec<String>,
+}
+
+/// Simulates the model's law on `rig` from the measured state at the
+/// window's start and compares with `states` (conditioned by `chain`). A
+/// model with one branch is simulated with that branch mirrored for the
+/// other direction, with a warning that says so and how many simulated
+/// samples slipped that way.
+///
+/// ```no_run
+/// # fn main() -> frictionlab::Result<()> {
+/// use frictionlab::app::identify::{identify_files, IdentifyRequest};
+/// use frictionlab::compare::{compare, CompareSettings};
+/// let recordings = [std::path::PathBuf::from("recordings/belt_positive.lvm")];
+/// let rig = std::path::Path::new("recordings/rig.toml");
+/// let request = IdentifyRequest { tare_s: Some(1.0), ..Default::default() };
+/// let id = identify_files(&recordings, rig, &request, &mut frictionlab::app::Quiet)?;
+/// let (states, setup) = &id.recordings[0];
+/// let c = compare(&id.model, states, &setup.rig, &setup.chain, &CompareSettings::default())?;
+/// println!("period {:?} s", c.metrics.period_s.measured);
+/// # Ok(())
+/// # }
+/// ```
+///
+/// # Errors
+/// [`CompareError`] for a law that cannot be simulated, a window outside
+/// the recording, or a failed simulation.
+pub fn compare(
+    model: &FrictionModel,
+    states: &States,
+    rig: &PhysicalRig,
+    chain: &ChainSettings,
+    settings: &CompareSettings,
+) -> Result<Comparison, CompareError> {
+    let (law, mut warnings) = model.law_or_mirror()?;
+    let mut comparison = compare_law(states, rig, &law, chain, settings)?;
+    if !warnings.is_empty() {
+        // Did the simulation slip in the mirrored direction?
+        let mirrored_positive = model.positive.is_none();
+        let belt = rig.belt_speed_m_per_s;
+        let used = comparison
+            .simulated
+            .v
+            .iter()
+            .zip(&comparison.simulated.stick)
+            .filter(|(&v, &stick)| !stick && ((belt - v > 0.0) == mirrored_positive))
+            .count();
+        warnings.push(format!(
+            "{used} simulated samples slip in the direction of the mirrored branch"
+        ));
+    }
+    comparison.warnings.extend(warnings);
+    Ok(comparison)
 }
 
 /// Simulates `law` (physical units) on `rig` from the measured state at
@@ -207,7 +263,7 @@ pub struct Comparison {
 /// # Errors
 /// [`CompareError`] for a window outside the recording, a law the rig
 /// cannot carry, or a failed simulation.
-pub fn compare(
+pub fn compare_law(
     states: &States,
     rig: &PhysicalRig,
     law: &Asymmetric,
@@ -275,7 +331,7 @@ pub fn compare(
 
     // The measured state at the start; a sticking block moves with the
     // belt exactly, so that the simulator starts in stick too.
-    let sticking = states.segmentation.motion[i0] == Motion::Stick;
+    let sticking = states.segmentation.motion[i0] == Phase::Stick;
     let v0 = if sticking {
         rig.belt_speed_m_per_s
     } else {
@@ -393,6 +449,7 @@ pub fn compare(
         resync,
         initial_state,
         metrics,
+        warnings: Vec::new(),
     })
 }
 
@@ -403,7 +460,7 @@ fn trace_of(states: &States, range: std::ops::Range<usize>, two_dof: bool) -> Tr
     let motion = &states.segmentation.motion[range.clone()];
     let t = &states.t[range.clone()];
     let breakaways_s = (1..motion.len())
-        .filter(|&k| motion[k - 1] == Motion::Stick && motion[k] != Motion::Stick)
+        .filter(|&k| motion[k - 1] == Phase::Stick && motion[k] != Phase::Stick)
         .map(|k| t[k])
         .collect();
     Trace {
@@ -413,7 +470,7 @@ fn trace_of(states: &States, range: std::ops::Range<usize>, two_dof: bool) -> Tr
         y: slice(&states.y).filter(|_| two_dof),
         vy: slice(&states.vy).filter(|_| two_dof),
         ay: slice(&states.ay).filter(|_| two_dof),
-        stick: motion.iter().map(|&m| m == Motion::Stick).collect(),
+        stick: motion.iter().map(|&m| m == Phase::Stick).collect(),
         breakaways_s,
     }
 }

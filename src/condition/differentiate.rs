@@ -75,7 +75,7 @@ pub enum DifferentiateError {
 ///
 /// Both give y\[n\] = 0 for a constant input and unit area (∑ y·dt = 1)
 /// under the response to a unit step.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, clap::ValueEnum)]
 pub enum Discretisation {
     /// Tustin's method, s → (2/dt)·(1 − z⁻¹)/(1 + z⁻¹):
     ///

@@ -20,3 +20,17 @@ pub use complex::Complex;
 pub use design::{Band, Design, DesignError, EllipticSpec, MinimumOrder, OrderSpec};
 pub use elliptic::Zpk;
 pub use sos::{FilterError, PadLen, Sos};
+
+/// Why a signal could not be despiked, filtered or differentiated.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[non_exhaustive]
+pub enum ConditionError {
+    #[error("despike: {0}")]
+    Despike(#[from] hampel::HampelError),
+    #[error(transparent)]
+    Design(#[from] DesignError),
+    #[error(transparent)]
+    Filter(#[from] FilterError),
+    #[error("differentiate: {0}")]
+    Differentiate(#[from] differentiate::DifferentiateError),
+}

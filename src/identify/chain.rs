@@ -6,30 +6,37 @@
 
 use serde::Serialize;
 
-use super::segment::{segment, Motion, SegmentSettings, Segmentation};
+use super::model_file::Quantity;
+use super::segment::{segment, SegmentSettings, Segmentation};
 use crate::acquire::calibrate::Calibrated;
 use crate::condition::differentiate::{central_difference, real_derivative, Discretisation};
 use crate::condition::hampel::Hampel;
-use crate::condition::{EllipticSpec, PadLen};
+use crate::condition::{ConditionError, EllipticSpec, PadLen};
 use crate::model::rig::{Conditioning, Despike, Differentiator, FilterSpec, PhysicalRig};
+use crate::model::Phase;
 use crate::model::RigKind;
 
 /// Errors of the identification chain.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[non_exhaustive]
 pub enum ChainError {
-    #[error("{stage}: {message}")]
-    Stage {
-        stage: &'static str,
-        message: String,
+    /// Too few samples to condition.
+    #[error("{samples} samples are too few to condition; at least {needed} are needed")]
+    TooShort { samples: usize, needed: usize },
+    /// A two-dof rig recording without its angle channel.
+    #[error("a two-dof rig needs the angle channel")]
+    NoAngleChannel,
+    /// Conditioning one signal failed.
+    #[error("conditioning the {signal}: {source}")]
+    Condition {
+        /// `displacement` or `angle`.
+        signal: &'static str,
+        source: ConditionError,
     },
 }
 
-fn stage(stage: &'static str, e: impl std::fmt::Display) -> ChainError {
-    ChainError::Stage {
-        stage,
-        message: e.to_string(),
-    }
-}
+/// The fewest samples the chain conditions.
+const MIN_SAMPLES: usize = 8;
 
 /// How signals are conditioned before differentiation.
 #[derive(Debug, Clone, PartialEq, Serialize)]
@@ -110,12 +117,15 @@ struct Conditioned {
 }
 
 /// Despikes, filters and differentiates one signal.
-fn condition(signal: &[f64], dt: f64, settings: &ChainSettings) -> Result<Conditioned, ChainError> {
+fn condition(
+    signal: &[f64],
+    dt: f64,
+    settings: &ChainSettings,
+) -> Result<Conditioned, ConditionError> {
     let mut x = signal.to_vec();
     let mut replaced = 0;
     if let Some(Despike::Hampel { window, threshold }) = &settings.despike {
-        let h = Hampel::new(*window, *threshold).map_err(|e| stage("despike", e))?;
-        let d = h.apply(&x).map_err(|e| stage("despike", e))?;
+        let d = Hampel::new(*window, *threshold)?.apply(&x)?;
         replaced = d.replaced_count();
         x = d.values;
     }
@@ -127,22 +137,18 @@ fn condition(signal: &[f64], dt: f64, settings: &ChainSettings) -> Result<Condit
     }) = &settings.filter
     {
         let sos = EllipticSpec::lowpass(*order, *ripple_db, *attenuation_db, *cutoff_hz, 1.0 / dt)
-            .design()
-            .map_err(|e| stage("filter", e))?
+            .design()?
             .sos
             .with_unit_dc_gain();
-        x = sos
-            .filtfilt(&x, PadLen::Decay)
-            .map_err(|e| stage("filter", e))?;
+        x = sos.filtfilt(&x, PadLen::Decay)?;
     }
-    let diff = |s: &[f64]| -> Result<Vec<f64>, ChainError> {
-        match settings.differentiator {
+    let diff = |s: &[f64]| -> Result<Vec<f64>, ConditionError> {
+        Ok(match settings.differentiator {
             Differentiator::Central => central_difference(s, dt),
             Differentiator::Real { time_constant_s } => {
                 real_derivative(s, dt, time_constant_s, Discretisation::Bilinear)
             }
-        }
-        .map_err(|e| stage("differentiate", e))
+        }?)
     };
     let v = diff(&x)?;
     let a = diff(&v)?;
@@ -169,18 +175,21 @@ pub fn states(
     settings: &ChainSettings,
 ) -> Result<States, ChainError> {
     let dt = cal.dt_s;
-    if cal.len() < 8 {
-        return Err(stage(
-            "ingest",
-            format!("{} samples are too few", cal.len()),
-        ));
+    if cal.len() < MIN_SAMPLES {
+        return Err(ChainError::TooShort {
+            samples: cal.len(),
+            needed: MIN_SAMPLES,
+        });
     }
     let Conditioned {
         x,
         v,
         a,
         replaced: dx,
-    } = condition(&cal.x_m, dt, settings)?;
+    } = condition(&cal.x_m, dt, settings).map_err(|source| ChainError::Condition {
+        signal: "displacement",
+        source,
+    })?;
     let mut despiked = vec![dx];
     let n = x.len();
     let (m, k1, c1) = (rig.block_mass_kg, rig.k1_n_per_m, rig.c1_n_s_per_m);
@@ -193,7 +202,10 @@ pub fn states(
                 v: vy,
                 a: ay,
                 replaced: dy,
-            } = condition(y_raw, dt, settings)?;
+            } = condition(y_raw, dt, settings).map_err(|source| ChainError::Condition {
+                signal: "angle",
+                source,
+            })?;
             despiked.push(dy);
             let (k2, k3, c2) = (rig.k2_n_per_m, rig.k3_n_per_m, rig.c2_n_s_per_m);
             let jr2 = rig.angle_inertia_kg_m2 / (rig.lever_arm_m * rig.lever_arm_m);
@@ -216,9 +228,7 @@ pub fn states(
                 (scale > 0.0).then(|| residual / scale),
             )
         }
-        (RigKind::TwoDof, None) => {
-            return Err(stage("ingest", "a two-dof rig needs the angle channel"))
-        }
+        (RigKind::TwoDof, None) => return Err(ChainError::NoAngleChannel),
         (RigKind::BlockOnly, _) => {
             let friction = (0..n).map(|i| m * a[i] + k1 * x[i] + c1 * v[i]).collect();
             (
@@ -255,14 +265,15 @@ pub fn states(
 }
 
 /// The friction–velocity characteristic of one slip direction: slip speeds
-/// |v_rel| and the signed friction force (or F/N with `normalise`), away
-/// from transitions by `guard` samples.
+/// |v_rel| and the signed friction force (or F/N), away from transitions
+/// by `guard` samples.
 pub fn characteristic(
     states: &States,
-    which: Motion,
+    which: Phase,
     guard: usize,
-    normalise: bool,
+    quantity: Quantity,
 ) -> (Vec<f64>, Vec<f64>) {
+    let normalise = quantity == Quantity::Coefficient;
     let idx = super::segment::slip_samples(&states.segmentation.motion, which, guard);
     let speed = idx.iter().map(|&i| states.v_rel[i].abs()).collect();
     let force = idx

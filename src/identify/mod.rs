@@ -5,11 +5,378 @@
 //! - [`chain`]: conditioning and back-solving.
 //! - [`segment`]: stick/slip classification, period, breakaway forces.
 //! - [`fit`]: least-squares fits of the branch forms, standard errors.
-//! - [`model_file`]: the fitted model file and its provenance.
-//! - [`sha256`]: input hashes for provenance.
+//! - [`model_file`]: the fitted model ([`FrictionModel`]) and its file.
+//!
+//! In memory, from a calibrated recording to a model:
+//!
+//! ```
+//! use std::path::Path;
+//! use frictionlab::identify::{self, IdentifyOptions, RecordingSetup};
+//! use frictionlab::model::rig::RigFile;
+//! # fn main() -> frictionlab::Result<()> {
+//! let rig_path = Path::new("recordings/rig.toml");
+//! let rig_file = RigFile::read(rig_path)?;
+//! let rig = rig_file.physical(rig_path)?;
+//! let path = Path::new("recordings/belt_positive.lvm");
+//! let recording = frictionlab::acquire::read(path, &Default::default(), None)?;
+//! // The first second is the rig at rest: the sensors' offsets.
+//! let cal = frictionlab::acquire::calibrate::calibrate(&recording, &rig_file, Some(1.0))?;
+//! let mut setup = RecordingSetup::new("belt_positive", rig, &rig_file);
+//! setup.tare_s = Some(1.0);
+//! let states = identify::ingest(&cal, &setup)?;
+//! let model = identify::fit_recordings(&[(states, setup)], &IdentifyOptions::default())?;
+//! // The emulated recording's true static force is Ts+ = 3.63 N.
+//! let ts = model.positive.as_ref().unwrap().params["ts"];
+//! assert!((ts - 3.63).abs() < 0.2, "{ts}");
+//! # Ok(())
+//! # }
+//! ```
 
 pub mod chain;
 pub mod fit;
 pub mod model_file;
 pub mod segment;
-pub mod sha256;
+
+use std::collections::BTreeMap;
+
+use serde::Serialize;
+
+pub use chain::{ChainError, ChainSettings, States};
+pub use fit::{FitError, FitOptions, Form};
+pub use model_file::{
+    FitSummary, FittedBranch, FrictionModel, ModelFile, Provenance, Quantity, RecordingFit,
+    SegmentSummary,
+};
+
+use crate::acquire::calibrate::Calibrated;
+use crate::model::rig::{PhysicalRig, RigFile};
+use crate::model::Phase;
+use fit::{fit_branch, BranchData};
+
+/// Why identification failed.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[non_exhaustive]
+pub enum IdentifyError {
+    /// No recordings to identify from.
+    #[error("no recordings given")]
+    NoRecordings,
+    /// No recording had enough slip samples in either direction.
+    #[error("no slip samples in either direction: nothing to fit")]
+    NothingToFit,
+    /// Fitting a branch failed.
+    #[error("fitting the {branch} branch: {source}")]
+    Branch {
+        /// `positive` or `negative`.
+        branch: &'static str,
+        source: FitError,
+    },
+}
+
+/// How one recording was made and is to be conditioned.
+#[derive(Debug, Clone, PartialEq)]
+pub struct RecordingSetup {
+    /// The recording's name in the model (its path, for a file).
+    pub name: String,
+    /// The rig, with this recording's belt speed.
+    pub rig: PhysicalRig,
+    /// Despiking, filter, differentiator, segmentation.
+    pub chain: ChainSettings,
+    /// The rig at rest for the first `tare_s` seconds: its offsets were
+    /// taken there (by calibration), and those samples are not motion.
+    pub tare_s: Option<f64>,
+}
+
+impl RecordingSetup {
+    /// A recording of `rig` conditioned as `rig_file` says, without tare.
+    pub fn new(name: impl Into<String>, rig: PhysicalRig, rig_file: &RigFile) -> RecordingSetup {
+        RecordingSetup {
+            name: name.into(),
+            rig,
+            chain: ChainSettings::from_rig(rig_file.conditioning.as_ref()),
+            tare_s: None,
+        }
+    }
+}
+
+/// Conditions a calibrated recording: skips the tare period, then
+/// despikes, filters, differentiates, back-solves and segments.
+///
+/// # Errors
+/// [`ChainError`] naming the stage that failed.
+pub fn ingest(cal: &Calibrated, setup: &RecordingSetup) -> Result<States, ChainError> {
+    // The tare period is the rig at rest with the belt stopped: not part
+    // of the motion to identify.
+    let skipped;
+    let cal = match setup.tare_s {
+        Some(tare) => {
+            skipped = cal.skip((tare / cal.dt_s).round() as usize);
+            &skipped
+        }
+        None => cal,
+    };
+    chain::states(cal, &setup.rig, &setup.chain)
+}
+
+/// What to fit.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct IdentifyOptions {
+    /// Form of the positive branch (v_rel > 0).
+    pub positive: Form,
+    /// Form of the negative branch.
+    pub negative: Form,
+    /// Fit the force, or the coefficient F/N.
+    pub quantity: Quantity,
+    /// Slip samples skipped next to each stick/slip boundary (default:
+    /// half a period of the filter cutoff).
+    pub guard_samples: Option<usize>,
+    pub fit: FitOptions,
+}
+
+impl Default for IdentifyOptions {
+    /// The seed's forms: linear T+, double-exponential T−, in forces.
+    fn default() -> IdentifyOptions {
+        IdentifyOptions {
+            positive: Form::Linear,
+            negative: Form::DoubleExponential,
+            quantity: Quantity::Force,
+            guard_samples: None,
+            fit: FitOptions::default(),
+        }
+    }
+}
+
+impl IdentifyOptions {
+    /// The guard for a recording conditioned by `chain` at `sample_rate_hz`.
+    pub fn guard(&self, chain: &ChainSettings, sample_rate_hz: f64) -> usize {
+        self.guard_samples
+            .unwrap_or_else(|| chain.guard_samples(sample_rate_hz))
+    }
+}
+
+/// The friction–velocity points of one recording, both slip directions:
+/// (|v_rel|, force or F/N).
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct Characteristic {
+    /// The recording's name.
+    pub input: String,
+    pub positive: (Vec<f64>, Vec<f64>),
+    pub negative: (Vec<f64>, Vec<f64>),
+}
+
+/// A branch needs at least this many points from a recording, and 2 % of
+/// that recording's slip points: a few samples of the other direction (the
+/// filtered velocity overshooting the belt's at a transition) are ringing,
+/// not a branch.
+const MIN_BRANCH_POINTS: usize = 50;
+
+impl Characteristic {
+    /// The slip points of `states` away from transitions by `guard`
+    /// samples; a direction with too few points (ringing at transitions,
+    /// not a branch) is left empty.
+    pub fn of(states: &States, input: &str, guard: usize, quantity: Quantity) -> Characteristic {
+        let mut positive = chain::characteristic(states, Phase::SlipPositive, guard, quantity);
+        let mut negative = chain::characteristic(states, Phase::SlipNegative, guard, quantity);
+        let total = positive.0.len() + negative.0.len();
+        let enough = |n: usize| n >= MIN_BRANCH_POINTS && 50 * n >= total;
+        if !enough(positive.0.len()) {
+            positive = (Vec::new(), Vec::new());
+        }
+        if !enough(negative.0.len()) {
+            negative = (Vec::new(), Vec::new());
+        }
+        Characteristic {
+            input: input.to_string(),
+            positive,
+            negative,
+        }
+    }
+}
+
+/// Both fitted branches and the fit's statistics.
+pub type Branches = (Option<FittedBranch>, Option<FittedBranch>, FitSummary);
+
+/// Fits both branches to the points of several recordings. Each
+/// recording's points are weighted by 1/σ², σ its residual RMS about a
+/// first unweighted fit (the noise level of that recording).
+///
+/// # Errors
+/// [`IdentifyError::NothingToFit`] when no recording has slip points, or
+/// the failure of a branch fit.
+pub fn fit_characteristics(
+    points: &[Characteristic],
+    options: &IdentifyOptions,
+    guard_samples: usize,
+) -> Result<Branches, IdentifyError> {
+    let forms = [
+        ("positive", options.positive, true),
+        ("negative", options.negative, false),
+    ];
+    let mut weights = vec![1.0; points.len()];
+    let mut fitted: [Option<FittedBranch>; 2] = [None, None];
+    let mut total_sq = 0.0;
+    let mut total_n = 0;
+    for pass in 0..2 {
+        fitted = [None, None];
+        total_sq = 0.0;
+        total_n = 0;
+        let mut residual_sq = vec![0.0; points.len()];
+        let mut residual_n = vec![0usize; points.len()];
+        for (slot, (name, form, positive)) in forms.into_iter().enumerate() {
+            let (mut speed, mut force, mut weight, mut owner) =
+                (Vec::new(), Vec::new(), Vec::new(), Vec::new());
+            for (k, p) in points.iter().enumerate() {
+                let (s, f) = if positive { &p.positive } else { &p.negative };
+                speed.extend_from_slice(s);
+                force.extend_from_slice(f);
+                weight.extend(std::iter::repeat_n(weights[k], s.len()));
+                owner.extend(std::iter::repeat_n(k, s.len()));
+            }
+            if speed.is_empty() {
+                continue;
+            }
+            let data = BranchData {
+                speed: &speed,
+                force: &force,
+                weight: (points.len() > 1).then_some(weight.as_slice()),
+            };
+            let fit =
+                fit_branch(form, &data, &options.fit).map_err(|source| IdentifyError::Branch {
+                    branch: name,
+                    source,
+                })?;
+            for i in 0..speed.len() {
+                let r = force[i] - fit.eval(speed[i]);
+                residual_sq[owner[i]] += r * r;
+                residual_n[owner[i]] += 1;
+                total_sq += r * r;
+                total_n += 1;
+            }
+            fitted[slot] = Some(FittedBranch::of(&fit));
+        }
+        if pass == 0 && points.len() > 1 {
+            let var: Vec<f64> = residual_sq
+                .iter()
+                .zip(&residual_n)
+                .map(|(s, &n)| if n > 0 { s / n as f64 } else { f64::NAN })
+                .collect();
+            let best = var
+                .iter()
+                .copied()
+                .filter(|v| v.is_finite() && *v > 0.0)
+                .fold(f64::INFINITY, f64::min);
+            for (w, v) in weights.iter_mut().zip(&var) {
+                *w = if v.is_finite() && *v > 0.0 {
+                    best / v
+                } else {
+                    1.0
+                };
+            }
+        } else {
+            break;
+        }
+    }
+    let [positive, negative] = fitted;
+    if positive.is_none() && negative.is_none() {
+        return Err(IdentifyError::NothingToFit);
+    }
+    let recordings = points
+        .iter()
+        .zip(&weights)
+        .map(|(p, &w)| RecordingFit {
+            input: p.input.clone(),
+            weight: w,
+            positive_points: p.positive.0.len(),
+            negative_points: p.negative.0.len(),
+            tare_s: None,
+            belt_speed_m_per_s: None,
+        })
+        .collect();
+    Ok((
+        positive,
+        negative,
+        FitSummary {
+            rmse: (total_sq / total_n.max(1) as f64).sqrt(),
+            n: total_n,
+            guard_samples,
+            recordings,
+        },
+    ))
+}
+
+/// What segmentation found in `states`, as the model file keeps it.
+pub fn segment_summary(states: &States) -> SegmentSummary {
+    let s = &states.segmentation;
+    let mean = |v: &[f64]| (!v.is_empty()).then(|| v.iter().sum::<f64>() / v.len() as f64);
+    SegmentSummary {
+        samples: states.len(),
+        sample_rate_hz: 1.0 / states.dt_s,
+        stick_fraction: s.stick_fraction,
+        slip_events: s.slip_events,
+        period_s: s.period_s,
+        period_std_s: s.period_std_s,
+        stick_threshold_m_per_s: s.threshold_m_per_s,
+        noise_floor_m_per_s: s
+            .noise_floor_m_per_s
+            .is_finite()
+            .then_some(s.noise_floor_m_per_s),
+        breakaway_positive_mean: mean(&s.breakaway_positive),
+        breakaway_negative_mean: mean(&s.breakaway_negative),
+        breakaway_positive_count: s.breakaway_positive.len(),
+        breakaway_negative_count: s.breakaway_negative.len(),
+        angle_residual: states.angle_residual,
+        despiked_samples: states.despiked.clone(),
+    }
+}
+
+/// Identifies one friction model from conditioned recordings of one rig,
+/// each with its setup (name, rig with its belt speed, tare, chain).
+///
+/// The model's provenance names the recordings and the options; inputs
+/// that came from files get their hashes from the caller
+/// ([`crate::app::identify`] fills them in).
+///
+/// # Errors
+/// [`IdentifyError`]: no recordings, no slip points, or a branch fit that
+/// failed.
+pub fn fit_recordings(
+    recordings: &[(States, RecordingSetup)],
+    options: &IdentifyOptions,
+) -> Result<FrictionModel, IdentifyError> {
+    if recordings.is_empty() {
+        return Err(IdentifyError::NoRecordings);
+    }
+    let mut points = Vec::with_capacity(recordings.len());
+    let mut segments = BTreeMap::new();
+    let mut guard_used = 0;
+    for (states, setup) in recordings {
+        let guard = options.guard(&setup.chain, 1.0 / states.dt_s);
+        guard_used = guard;
+        points.push(Characteristic::of(
+            states,
+            &setup.name,
+            guard,
+            options.quantity,
+        ));
+        segments.insert(setup.name.clone(), segment_summary(states));
+    }
+    let (positive, negative, mut fit) = fit_characteristics(&points, options, guard_used)?;
+    for (r, (_, setup)) in fit.recordings.iter_mut().zip(recordings) {
+        r.tare_s = setup.tare_s;
+        r.belt_speed_m_per_s = Some(setup.rig.belt_speed_m_per_s);
+    }
+    Ok(FrictionModel {
+        quantity: options.quantity,
+        positive,
+        negative,
+        fit,
+        segments,
+        provenance: Provenance {
+            input: recordings.iter().map(|(_, s)| s.name.clone()).collect(),
+            sha256: Vec::new(),
+            rig: String::new(),
+            rig_sha256: String::new(),
+            settings: serde_json::to_value(options).unwrap_or_default(),
+            version: format!("frictionlab {}", env!("CARGO_PKG_VERSION")),
+        },
+    })
+}

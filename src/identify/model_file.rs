@@ -1,22 +1,95 @@
-//! The fitted friction model file, `models/NAME.json`
-//! (schema `frictionlab.friction-model.v1`, SI units: N and m/s, or a
-//! normalised coefficient when `quantity` is `coefficient`).
+//! The fitted friction model: [`FrictionModel`] in memory and
+//! [`ModelFile`], its stored form `models/NAME.json` (schema
+//! `frictionlab.friction-model.v1`, SI units: N and m/s, or a normalised
+//! coefficient when `quantity` is `coefficient`).
+//!
+//! The two hold the same values. The file keeps the branches in a map
+//! keyed `positive` / `negative` and the quantity as text, as the schema
+//! has always had them; [`FrictionModel`] has them as typed fields. Fields
+//! added to the schema since its first version have defaults, so older
+//! files still read.
 
 use std::collections::BTreeMap;
 use std::path::Path;
 
 use serde::{Deserialize, Serialize};
 
-use super::fit::{BranchFit, Form};
+use super::fit::{model_gradient, model_value, BranchFit, FitError, Form};
 use crate::model::laws::{Asymmetric, Branch};
 
 pub const SCHEMA: &str = "frictionlab.friction-model.v1";
 
+/// A confidence band: its lower and upper edges.
+pub type Band = (Vec<f64>, Vec<f64>);
+
+/// Why a model file or a fitted model cannot be read or used.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[non_exhaustive]
+pub enum ModelFileError {
+    /// Not JSON of the model file's shape.
+    #[error("{message}")]
+    Json { message: String },
+    /// Another schema.
+    #[error("schema `{found}`, expected `{SCHEMA}`")]
+    Schema { found: String },
+    /// A branch key other than `positive` and `negative`.
+    #[error("branch `{name}`: expected `positive` or `negative`")]
+    UnknownBranch { name: String },
+    /// A branch without one of its form's parameters.
+    #[error("branch `{branch}` ({form}) has no parameter `{name}`")]
+    MissingParameter {
+        branch: String,
+        form: Form,
+        name: &'static str,
+    },
+    /// The model has no branch of that name.
+    #[error("the model has no `{branch}` branch")]
+    MissingBranch { branch: &'static str },
+    /// A model of the normalised coefficient asked for as forces.
+    #[error("a `coefficient` model cannot be simulated as forces")]
+    NotForces,
+    /// A form the simulator's measured law does not have yet.
+    #[error("form `{form}` cannot be simulated yet; use linear or double-exponential")]
+    NotSimulable { form: Form },
+    /// A parameter value a form cannot take.
+    #[error("branch `{branch}`: {source}")]
+    Evaluate { branch: String, source: FitError },
+}
+
+/// What a model's branches are fitted to.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Quantity {
+    /// The friction force, N.
+    #[default]
+    Force,
+    /// The friction coefficient F/N.
+    Coefficient,
+}
+
+impl Quantity {
+    /// `force` or `coefficient`, as the file spells it.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Quantity::Force => "force",
+            Quantity::Coefficient => "coefficient",
+        }
+    }
+
+    /// The axis label of the quantity.
+    pub fn unit_label(self) -> &'static str {
+        match self {
+            Quantity::Force => "F (N)",
+            Quantity::Coefficient => "F/N",
+        }
+    }
+}
+
 /// One fitted branch.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
-pub struct BranchRecord {
-    pub form: String,
+pub struct FittedBranch {
+    pub form: Form,
     pub params: BTreeMap<String, f64>,
     /// Standard errors of the fitted parameters; `null` where a parameter
     /// is not identifiable (infinite standard error).
@@ -30,10 +103,11 @@ pub struct BranchRecord {
     pub warnings: Vec<String>,
 }
 
-impl BranchRecord {
-    pub fn of(fit: &BranchFit) -> BranchRecord {
-        BranchRecord {
-            form: fit.form.name().to_string(),
+impl FittedBranch {
+    /// The stored form of a fit.
+    pub fn of(fit: &BranchFit) -> FittedBranch {
+        FittedBranch {
+            form: fit.form,
             params: fit.params.clone(),
             stderr: fit
                 .stderr
@@ -52,24 +126,105 @@ impl BranchRecord {
         }
     }
 
-    fn param(&self, name: &str) -> Result<f64, String> {
+    fn param(&self, name: &'static str) -> Result<f64, ModelFileError> {
         self.params
             .get(name)
             .copied()
-            .ok_or_else(|| format!("branch `{}` has no parameter `{name}`", self.form))
+            .ok_or_else(|| ModelFileError::MissingParameter {
+                branch: String::new(),
+                form: self.form,
+                name,
+            })
+    }
+
+    /// The fitted and fixed parameters in [`Form::fitted`] and
+    /// [`Form::fixed`] order.
+    ///
+    /// # Errors
+    /// [`ModelFileError::MissingParameter`].
+    pub fn values(&self) -> Result<(Vec<f64>, Vec<f64>), ModelFileError> {
+        let get = |names: &[&'static str]| -> Result<Vec<f64>, ModelFileError> {
+            names.iter().map(|n| self.param(n)).collect()
+        };
+        Ok((get(self.form.fitted())?, get(self.form.fixed())?))
+    }
+
+    /// T(v) of the branch.
+    ///
+    /// # Errors
+    /// A missing parameter or one outside the form's domain.
+    pub fn eval(&self, v: f64) -> Result<f64, ModelFileError> {
+        let (fitted, fixed) = self.values()?;
+        model_value(self.form, &fitted, &fixed, v).map_err(|source| ModelFileError::Evaluate {
+            branch: self.form.to_string(),
+            source,
+        })
+    }
+
+    /// The curve at `speeds` and its 95 % confidence band (1.96 standard
+    /// errors by the delta method, from the standard errors and
+    /// correlations). The band is `None` when a parameter has no standard
+    /// error (not identifiable).
+    ///
+    /// # Errors
+    /// A missing parameter or one outside the form's domain.
+    pub fn curve_with_band(
+        &self,
+        speeds: &[f64],
+    ) -> Result<(Vec<f64>, Option<Band>), ModelFileError> {
+        let form = self.form;
+        let (fitted, fixed) = self.values()?;
+        let stderr: Option<Vec<f64>> = form
+            .fitted()
+            .iter()
+            .map(|n| self.stderr.get(*n).copied().flatten())
+            .collect();
+        let names = form.fitted();
+        let corr = |i: usize, j: usize| -> f64 {
+            if i == j {
+                return 1.0;
+            }
+            let key = |a: &str, b: &str| format!("{a}:{b}");
+            self.correlation
+                .get(&key(names[i], names[j]))
+                .or_else(|| self.correlation.get(&key(names[j], names[i])))
+                .copied()
+                .unwrap_or(0.0)
+        };
+        let mut values = Vec::with_capacity(speeds.len());
+        let mut lower = Vec::with_capacity(speeds.len());
+        let mut upper = Vec::with_capacity(speeds.len());
+        let mut grad = vec![0.0; fitted.len()];
+        for &v in speeds {
+            let value = model_gradient(form, &fitted, &fixed, v, &mut grad).map_err(|source| {
+                ModelFileError::Evaluate {
+                    branch: form.to_string(),
+                    source,
+                }
+            })?;
+            values.push(value);
+            if let Some(se) = &stderr {
+                let mut var = 0.0;
+                for i in 0..grad.len() {
+                    for j in 0..grad.len() {
+                        var += grad[i] * se[i] * corr(i, j) * se[j] * grad[j];
+                    }
+                }
+                let half = 1.96 * var.max(0.0).sqrt();
+                lower.push(value - half);
+                upper.push(value + half);
+            }
+        }
+        Ok((values, stderr.map(|_| (lower, upper))))
     }
 
     /// The branch as the simulator's [`Branch`] (physical units).
     ///
     /// # Errors
-    /// A message for a form the simulator's measured law does not have or a
-    /// missing parameter.
-    pub fn branch(&self) -> Result<Branch, String> {
-        let form: Form = self
-            .form
-            .parse()
-            .map_err(|e: super::fit::FitError| e.to_string())?;
-        match form {
+    /// A form the simulator's measured law does not have, or a missing
+    /// parameter.
+    pub fn branch(&self) -> Result<Branch, ModelFileError> {
+        match self.form {
             Form::Linear => Ok(Branch::Linear {
                 ts: self.param("ts")?,
                 tmin: self.param("tmin")?,
@@ -83,10 +238,7 @@ impl BranchRecord {
                 t2: self.param("t2")?,
                 v0: self.param("v0")?,
             }),
-            other => Err(format!(
-                "form `{}` cannot be simulated yet; use linear or double-exponential",
-                other.name()
-            )),
+            form => Err(ModelFileError::NotSimulable { form }),
         }
     }
 }
@@ -100,6 +252,13 @@ pub struct RecordingFit {
     pub weight: f64,
     pub positive_points: usize,
     pub negative_points: usize,
+    /// The tare the recording was identified with, s (absent in files
+    /// written before it was recorded here; see [`FrictionModel::setup_of`]).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub tare_s: Option<f64>,
+    /// The recording's belt speed, m/s.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub belt_speed_m_per_s: Option<f64>,
 }
 
 /// Fit statistics.
@@ -140,6 +299,7 @@ pub struct SegmentSummary {
 #[serde(deny_unknown_fields)]
 pub struct Provenance {
     pub input: Vec<String>,
+    /// SHA-256 of each input file (empty for inputs that were not files).
     pub sha256: Vec<String>,
     pub rig: String,
     pub rig_sha256: String,
@@ -147,105 +307,241 @@ pub struct Provenance {
     pub version: String,
 }
 
-/// The whole model file.
+/// The stored form of [`FrictionModel`]: the model file as it is on disk.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct ModelFile {
     pub schema: String,
     /// `force` (N) or `coefficient` (F/N).
-    pub quantity: String,
-    pub branches: BTreeMap<String, BranchRecord>,
+    pub quantity: Quantity,
+    pub branches: BTreeMap<String, FittedBranch>,
     pub fit: FitSummary,
     pub segments: BTreeMap<String, SegmentSummary>,
     pub provenance: Provenance,
 }
 
 impl ModelFile {
-    /// Reads and checks a model file.
+    /// Parses a model file's text and checks its schema.
     ///
     /// # Errors
-    /// A message naming the file and what is wrong.
-    pub fn read(path: &Path) -> Result<ModelFile, String> {
-        let text = std::fs::read_to_string(path)
-            .map_err(|e| format!("{}: cannot read: {e}", path.display()))?;
-        let m: ModelFile =
-            serde_json::from_str(&text).map_err(|e| format!("{}: {e}", path.display()))?;
+    /// [`ModelFileError::Json`] or [`ModelFileError::Schema`].
+    pub fn parse(text: &str) -> Result<ModelFile, ModelFileError> {
+        let m: ModelFile = serde_json::from_str(text).map_err(|e| ModelFileError::Json {
+            message: e.to_string(),
+        })?;
         if m.schema != SCHEMA {
-            return Err(format!(
-                "{}: schema `{}`, expected `{SCHEMA}`",
-                path.display(),
-                m.schema
-            ));
+            return Err(ModelFileError::Schema { found: m.schema });
         }
         Ok(m)
+    }
+
+    /// The file's text.
+    pub fn to_json(&self) -> String {
+        serde_json::to_string_pretty(self).expect("a model file always serialises")
+    }
+}
+
+/// A fitted friction model: one branch per slip direction that the data
+/// had, the fit's statistics, what segmentation found in each recording,
+/// and where it came from.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct FrictionModel {
+    pub quantity: Quantity,
+    /// T+ (v_rel > 0).
+    pub positive: Option<FittedBranch>,
+    /// T− (v_rel < 0).
+    pub negative: Option<FittedBranch>,
+    pub fit: FitSummary,
+    pub segments: BTreeMap<String, SegmentSummary>,
+    pub provenance: Provenance,
+}
+
+impl From<&FrictionModel> for ModelFile {
+    fn from(m: &FrictionModel) -> ModelFile {
+        let mut branches = BTreeMap::new();
+        for (name, b) in m.branches() {
+            branches.insert(name.to_string(), b.clone());
+        }
+        ModelFile {
+            schema: SCHEMA.to_string(),
+            quantity: m.quantity,
+            branches,
+            fit: m.fit.clone(),
+            segments: m.segments.clone(),
+            provenance: m.provenance.clone(),
+        }
+    }
+}
+
+impl TryFrom<ModelFile> for FrictionModel {
+    type Error = ModelFileError;
+
+    fn try_from(mut f: ModelFile) -> Result<FrictionModel, ModelFileError> {
+        if f.schema != SCHEMA {
+            return Err(ModelFileError::Schema { found: f.schema });
+        }
+        if let Some(name) = f
+            .branches
+            .keys()
+            .find(|k| *k != "positive" && *k != "negative")
+        {
+            return Err(ModelFileError::UnknownBranch { name: name.clone() });
+        }
+        let mut take = |name: &str| -> Result<Option<FittedBranch>, ModelFileError> {
+            let Some(b) = f.branches.remove(name) else {
+                return Ok(None);
+            };
+            b.values().map_err(|e| match e {
+                ModelFileError::MissingParameter { form, name: p, .. } => {
+                    ModelFileError::MissingParameter {
+                        branch: name.to_string(),
+                        form,
+                        name: p,
+                    }
+                }
+                other => other,
+            })?;
+            Ok(Some(b))
+        };
+        let positive = take("positive")?;
+        let negative = take("negative")?;
+        Ok(FrictionModel {
+            quantity: f.quantity,
+            positive,
+            negative,
+            fit: f.fit,
+            segments: f.segments,
+            provenance: f.provenance,
+        })
+    }
+}
+
+impl FrictionModel {
+    /// Parses a model file's text.
+    ///
+    /// # Errors
+    /// [`ModelFileError`] for text that is not a valid model file.
+    pub fn parse(text: &str) -> Result<FrictionModel, ModelFileError> {
+        FrictionModel::try_from(ModelFile::parse(text)?)
+    }
+
+    /// Reads a model file.
+    ///
+    /// # Errors
+    /// [`crate::Error`]: the file cannot be read, or is not a valid model
+    /// file (named by its path).
+    pub fn read(path: &Path) -> crate::Result<FrictionModel> {
+        let text = crate::error::read_text(path)?;
+        FrictionModel::parse(&text).map_err(|e| crate::Error::from(e).at(path))
+    }
+
+    /// The model file's text.
+    pub fn to_json(&self) -> String {
+        ModelFile::from(self).to_json()
+    }
+
+    /// The branches the model has, by name (`positive` first).
+    pub fn branches(&self) -> impl Iterator<Item = (&'static str, &FittedBranch)> {
+        [("positive", &self.positive), ("negative", &self.negative)]
+            .into_iter()
+            .filter_map(|(n, b)| b.as_ref().map(|b| (n, b)))
     }
 
     /// The measured asymmetric law (physical units) from both branches.
     ///
     /// # Errors
-    /// A message when a branch is missing or cannot be simulated, or when
-    /// the model is of the normalised coefficient.
-    pub fn law(&self) -> Result<Asymmetric, String> {
-        if self.quantity != "force" {
-            return Err(format!(
-                "a `{}` model cannot be simulated as forces",
-                self.quantity
-            ));
+    /// A missing branch, one that cannot be simulated, or a model of the
+    /// normalised coefficient.
+    pub fn law(&self) -> Result<Asymmetric, ModelFileError> {
+        if self.quantity != Quantity::Force {
+            return Err(ModelFileError::NotForces);
         }
-        let get = |name: &str| {
-            self.branches
-                .get(name)
-                .ok_or_else(|| format!("the model has no `{name}` branch"))
-                .and_then(|b| b.branch())
+        let get = |name: &'static str, b: &Option<FittedBranch>| {
+            b.as_ref()
+                .ok_or(ModelFileError::MissingBranch { branch: name })?
+                .branch()
         };
         Ok(Asymmetric {
-            positive: get("positive")?,
-            negative: get("negative")?,
+            positive: get("positive", &self.positive)?,
+            negative: get("negative", &self.negative)?,
         })
     }
 
-    /// The law to simulate, as [`ModelFile::law`], except that a model with
-    /// one branch gets the other as its mirror image (same magnitudes,
-    /// opposite sign), with a warning saying so: a recording with the belt
-    /// running one way rarely slips the other way, but the simulator needs
-    /// both static limits.
+    /// The law to simulate, as [`FrictionModel::law`], except that a model
+    /// with one branch gets the other as its mirror image (same
+    /// magnitudes, opposite sign), with a warning saying so: a recording
+    /// with the belt running one way rarely slips the other way, but the
+    /// simulator needs both static limits.
     ///
     /// # Errors
-    /// As [`ModelFile::law`] when neither branch can be simulated.
-    pub fn law_or_mirror(&self) -> Result<(Asymmetric, Vec<String>), String> {
-        match (
-            self.branches.contains_key("positive"),
-            self.branches.contains_key("negative"),
-        ) {
-            (true, true) | (false, false) => self.law().map(|l| (l, Vec::new())),
-            (has_positive, _) => {
-                let (have, missing) = if has_positive {
-                    ("positive", "negative")
-                } else {
-                    ("negative", "positive")
-                };
-                let mut with_mirror = self.clone();
-                let record = self.branches[have].clone();
-                with_mirror.branches.insert(missing.to_string(), record);
-                let law = with_mirror.law()?;
-                let law = if has_positive {
-                    Asymmetric {
-                        negative: law.positive.mirrored(),
-                        ..law
-                    }
-                } else {
-                    Asymmetric {
-                        positive: law.negative.mirrored(),
-                        ..law
-                    }
-                };
+    /// As [`FrictionModel::law`] when neither branch can be simulated.
+    pub fn law_or_mirror(&self) -> Result<(Asymmetric, Vec<String>), ModelFileError> {
+        if self.quantity != Quantity::Force {
+            return Err(ModelFileError::NotForces);
+        }
+        match (&self.positive, &self.negative) {
+            (Some(_), Some(_)) | (None, None) => self.law().map(|l| (l, Vec::new())),
+            (Some(p), None) => {
+                let positive = p.branch()?;
                 Ok((
-                    law,
-                    vec![format!(
-                        "the model has no {missing} branch: the simulation uses the {have} branch mirrored (same magnitudes, opposite sign)"
-                    )],
+                    Asymmetric {
+                        positive,
+                        negative: positive.mirrored(),
+                    },
+                    vec![mirror_warning("negative", "positive")],
+                ))
+            }
+            (None, Some(n)) => {
+                let negative = n.branch()?;
+                Ok((
+                    Asymmetric {
+                        positive: negative.mirrored(),
+                        negative,
+                    },
+                    vec![mirror_warning("positive", "negative")],
                 ))
             }
         }
     }
+
+    /// The tare and belt speed the model's identification used for the
+    /// input named `input` (matched by name, or as the same file), if it
+    /// was one of its inputs. Models written before these were recorded per
+    /// recording give them from the provenance's settings.
+    pub fn setup_of(&self, input: &Path) -> Option<(Option<f64>, Option<f64>)> {
+        let same = |name: &str| {
+            let a = Path::new(name);
+            a == input
+                || matches!(
+                    (a.canonicalize(), input.canonicalize()),
+                    (Ok(x), Ok(y)) if x == y
+                )
+        };
+        if let Some(r) = self.fit.recordings.iter().find(|r| same(&r.input)) {
+            if r.tare_s.is_some() || r.belt_speed_m_per_s.is_some() {
+                return Some((r.tare_s, r.belt_speed_m_per_s));
+            }
+        }
+        let p = &self.provenance;
+        let index = p.input.iter().position(|i| same(i))?;
+        let settings = &p.settings;
+        let tare = settings.get("tare_s").and_then(|v| v.as_f64());
+        let speeds: Vec<f64> = settings
+            .get("belt_speeds_m_per_s")
+            .and_then(|v| v.as_array())
+            .map(|a| a.iter().filter_map(|v| v.as_f64()).collect())
+            .unwrap_or_default();
+        let belt = match speeds.len() {
+            1 => Some(speeds[0]),
+            n if n == p.input.len() => Some(speeds[index]),
+            _ => None,
+        };
+        Some((tare, belt))
+    }
+}
+
+fn mirror_warning(missing: &str, have: &str) -> String {
+    format!(
+        "the model has no {missing} branch: the simulation uses the {have} branch mirrored (same magnitudes, opposite sign)"
+    )
 }

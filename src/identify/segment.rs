@@ -5,52 +5,12 @@
 
 use serde::Serialize;
 
-/// The motion phase of one sample.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
-pub enum Motion {
-    #[serde(rename = "stick")]
-    Stick,
-    /// Slip with v_rel > 0 (the belt faster than the block): branch T+.
-    #[serde(rename = "slip+")]
-    SlipPositive,
-    /// Slip with v_rel < 0: branch T−.
-    #[serde(rename = "slip-")]
-    SlipNegative,
-}
-
-impl Motion {
-    pub fn as_str(self) -> &'static str {
-        match self {
-            Motion::Stick => "stick",
-            Motion::SlipPositive => "slip+",
-            Motion::SlipNegative => "slip-",
-        }
-    }
-
-    pub fn parse(s: &str) -> Option<Motion> {
-        match s {
-            "stick" => Some(Motion::Stick),
-            "slip+" => Some(Motion::SlipPositive),
-            "slip-" => Some(Motion::SlipNegative),
-            _ => None,
-        }
-    }
-
-    fn of(v_rel: f64, threshold: f64) -> Motion {
-        if v_rel.abs() <= threshold {
-            Motion::Stick
-        } else if v_rel > 0.0 {
-            Motion::SlipPositive
-        } else {
-            Motion::SlipNegative
-        }
-    }
-}
+use crate::model::Phase;
 
 /// A run of samples in one phase, `start..end` (sample indices).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
 pub struct Interval {
-    pub motion: Motion,
+    pub motion: Phase,
     pub start: usize,
     pub end: usize,
     pub start_s: f64,
@@ -89,7 +49,7 @@ impl Default for SegmentSettings {
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct Segmentation {
     #[serde(skip)]
-    pub motion: Vec<Motion>,
+    pub motion: Vec<Phase>,
     pub threshold_m_per_s: f64,
     /// Robust standard deviation of v_rel while sticking, m/s.
     pub noise_floor_m_per_s: f64,
@@ -142,8 +102,8 @@ pub fn noise_floor(v_rel: &[f64], belt: f64) -> f64 {
     f64::NAN
 }
 
-fn runs(motion: &[Motion]) -> Vec<(Motion, usize, usize)> {
-    let mut out: Vec<(Motion, usize, usize)> = Vec::new();
+fn runs(motion: &[Phase]) -> Vec<(Phase, usize, usize)> {
+    let mut out: Vec<(Phase, usize, usize)> = Vec::new();
     for (i, &m) in motion.iter().enumerate() {
         match out.last_mut() {
             Some(last) if last.0 == m => last.2 = i + 1,
@@ -174,26 +134,26 @@ pub fn segment(
         };
         derived.max(0.002 * belt.abs())
     });
-    let mut motion: Vec<Motion> = v_rel.iter().map(|&v| Motion::of(v, threshold)).collect();
+    let mut motion: Vec<Phase> = v_rel.iter().map(|&v| Phase::of(v, threshold)).collect();
     let min_stick = (settings.min_stick_s / dt_s).round() as usize;
     let min_slip = (settings.min_slip_s / dt_s).round() as usize;
     // Short stick runs inside slip are slip (a velocity zero crossing, not
     // sticking); then short slip runs are stick (noise excursions).
     for (m, start, end) in runs(&motion) {
-        if m == Motion::Stick && end - start < min_stick && start > 0 && end < motion.len() {
+        if m == Phase::Stick && end - start < min_stick && start > 0 && end < motion.len() {
             for i in start..end {
                 motion[i] = if v_rel[i] >= 0.0 {
-                    Motion::SlipPositive
+                    Phase::SlipPositive
                 } else {
-                    Motion::SlipNegative
+                    Phase::SlipNegative
                 };
             }
         }
     }
     for (m, start, end) in runs(&motion) {
-        if m != Motion::Stick && end - start < min_slip && start > 0 && end < motion.len() {
+        if m != Phase::Stick && end - start < min_slip && start > 0 && end < motion.len() {
             for x in &mut motion[start..end] {
-                *x = Motion::Stick;
+                *x = Phase::Stick;
             }
         }
     }
@@ -214,19 +174,19 @@ pub fn segment(
         let ((m0, s0, e0), (m1, _, _)) = (pair[0], pair[1]);
         // A stick interval that starts after the recording does (so that
         // it is a whole interval) and ends in slip.
-        if m0 == Motion::Stick && m1 != Motion::Stick && s0 > 0 {
+        if m0 == Phase::Stick && m1 != Phase::Stick && s0 > 0 {
             breakaway_times.push(t0_s + e0 as f64 * dt_s);
             let (lo, hi) = (
                 e0.saturating_sub(settings.peak_window.max(1)),
                 (e0 + settings.peak_window).min(friction.len()),
             );
             let window = &friction[lo..hi];
-            let f = if m1 == Motion::SlipPositive {
+            let f = if m1 == Phase::SlipPositive {
                 window.iter().copied().fold(f64::NEG_INFINITY, f64::max)
             } else {
                 window.iter().copied().fold(f64::INFINITY, f64::min)
             };
-            if m1 == Motion::SlipPositive {
+            if m1 == Phase::SlipPositive {
                 positive.push(f);
             } else {
                 negative.push(f);
@@ -235,7 +195,7 @@ pub fn segment(
     }
     let slip_events = runs
         .windows(2)
-        .filter(|p| p[0].0 == Motion::Stick && p[1].0 != Motion::Stick)
+        .filter(|p| p[0].0 == Phase::Stick && p[1].0 != Phase::Stick)
         .count();
     let gaps: Vec<f64> = breakaway_times.windows(2).map(|w| w[1] - w[0]).collect();
     let (period_s, period_std_s) = if gaps.is_empty() {
@@ -246,7 +206,7 @@ pub fn segment(
             / gaps.len().max(2).saturating_sub(1) as f64;
         (Some(mean), Some(var.sqrt()))
     };
-    let stick = motion.iter().filter(|&&m| m == Motion::Stick).count();
+    let stick = motion.iter().filter(|&&m| m == Phase::Stick).count();
     Segmentation {
         stick_fraction: stick as f64 / motion.len().max(1) as f64,
         motion,
@@ -265,7 +225,7 @@ pub fn segment(
 /// any stick/slip boundary and from both ends of the recording: the filter
 /// smears transitions (and its start-up and run-out) over about that many
 /// samples, and the force there is neither static nor kinetic.
-pub fn slip_samples(motion: &[Motion], which: Motion, guard: usize) -> Vec<usize> {
+pub fn slip_samples(motion: &[Phase], which: Phase, guard: usize) -> Vec<usize> {
     let mut out = Vec::new();
     for (m, start, end) in runs(motion) {
         if m != which {
@@ -318,7 +278,7 @@ mod tests {
             .all(|&f| (f - 0.99).abs() < 1e-12));
         assert!((s.stick_fraction - 1000.0 / 1500.0).abs() < 1e-12);
         assert!(s.threshold_m_per_s < 0.01 && s.threshold_m_per_s >= 6e-5);
-        let used = slip_samples(&s.motion, Motion::SlipPositive, 5);
+        let used = slip_samples(&s.motion, Phase::SlipPositive, 5);
         assert_eq!(used.len(), 10 * 50 - 10 * 10);
     }
 

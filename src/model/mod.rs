@@ -18,6 +18,7 @@
 //! `ẋ2 = −x1 + T` with N = 1.
 
 pub mod laws;
+pub mod paper;
 pub mod rig;
 
 use std::fmt;
@@ -26,6 +27,64 @@ use std::str::FromStr;
 use serde::Serialize;
 
 pub use laws::{Asymmetric, Branch, Coulomb, FrictionLaw, Kinetic, Law, Mu1, Mu2, Slip, StickBand};
+
+/// The phase of motion: of the simulated rig, and of each sample of a
+/// recording as segmentation reads it (a recording is never `Open`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize)]
+pub enum Phase {
+    /// Slip with v_rel > 0 (the belt faster than the block): branch T+.
+    #[serde(rename = "slip+")]
+    SlipPositive,
+    /// Slip with v_rel < 0: branch T−.
+    #[serde(rename = "slip-")]
+    SlipNegative,
+    #[serde(rename = "stick")]
+    Stick,
+    /// The contact is open (N ≤ 0 under the unilateral reading).
+    #[serde(rename = "open")]
+    Open,
+}
+
+impl Phase {
+    /// `slip+`, `slip-`, `stick` or `open`.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Phase::SlipPositive => "slip+",
+            Phase::SlipNegative => "slip-",
+            Phase::Stick => "stick",
+            Phase::Open => "open",
+        }
+    }
+
+    /// The phase named by [`Phase::as_str`].
+    pub fn parse(s: &str) -> Option<Phase> {
+        match s {
+            "slip+" => Some(Phase::SlipPositive),
+            "slip-" => Some(Phase::SlipNegative),
+            "stick" => Some(Phase::Stick),
+            "open" => Some(Phase::Open),
+            _ => None,
+        }
+    }
+
+    /// The phase of a sample with relative velocity `v_rel` when |v_rel| up
+    /// to `threshold` counts as sticking.
+    pub fn of(v_rel: f64, threshold: f64) -> Phase {
+        if v_rel.abs() <= threshold {
+            Phase::Stick
+        } else if v_rel > 0.0 {
+            Phase::SlipPositive
+        } else {
+            Phase::SlipNegative
+        }
+    }
+}
+
+impl std::fmt::Display for Phase {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.as_str())
+    }
+}
 
 /// Errors in model parameters and options.
 #[derive(Debug, thiserror::Error, Clone, PartialEq)]
@@ -167,8 +226,8 @@ impl Params {
 macro_rules! option_enum {
     ($(#[$m:meta])* $name:ident, $option:literal, { $($(#[$vm:meta])* $variant:ident => $text:literal),+ $(,)? }) => {
         $(#[$m])*
-        #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize)]
-        pub enum $name { #[default] $($(#[$vm])* #[serde(rename = $text)] $variant),+ }
+        #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, clap::ValueEnum)]
+        pub enum $name { #[default] $($(#[$vm])* #[serde(rename = $text)] #[value(name = $text)] $variant),+ }
 
         impl $name {
             /// The spelling used by the CLI and the files.

@@ -535,13 +535,13 @@ differentiator = { kind = "central" }
         // β3 2.47, vb 0.06) to the printed precision.
         let f = parse(SEED_RIG).unwrap();
         let p = f.physical(Path::new("rig.toml")).unwrap().params();
-        assert!((p.alpha1 - 1.87).abs() < 5e-3);
-        assert!((p.alpha2 - 0.72).abs() < 5e-3);
-        assert!((p.beta1() - 2.87).abs() < 5e-3);
-        assert!((p.beta2 - 1.62).abs() < 5e-3);
-        assert!((p.beta3 - 2.47).abs() < 5e-3);
+        let fig19 = crate::model::paper::params(crate::model::paper::FIG19);
+        for name in ["alpha1", "alpha2", "beta1", "beta2", "beta3"] {
+            let (got, want) = (p.get(name).unwrap(), fig19.get(name).unwrap());
+            assert!((got - want).abs() < 5e-3, "{name}: {got} vs {want}");
+        }
         // The example's belt speed 0.033 m/s has two digits: 0.0595.
-        assert!((p.vb - 0.06).abs() < 1e-3);
+        assert!((p.vb - fig19.vb).abs() < 1e-3);
         assert_eq!(p.eta12, 0.0);
     }
 
@@ -615,16 +615,7 @@ belt_speed_m_per_s = -4.2e-5
 
     #[test]
     fn unrealisable_parameters_are_refused() {
-        let mut p = Params {
-            alpha1: 1.87,
-            alpha2: 0.72,
-            beta1: Some(2.87),
-            beta2: 1.62,
-            beta3: 2.47,
-            mu0: 1.1,
-            vb: 0.06,
-            ..Params::default()
-        };
+        let mut p = crate::model::paper::params(crate::model::paper::FIG19);
         let anchor = Anchor {
             block_mass_kg: 0.4,
             k1_n_per_m: 374.0,

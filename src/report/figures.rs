@@ -3,13 +3,12 @@
 
 use super::plot::{Colour, Figure, Series, SeriesKind};
 use crate::compare::Comparison;
-use crate::identify::fit::{model_gradient, Form};
-use crate::identify::model_file::{BranchRecord, ModelFile};
+use crate::identify::model_file::{FittedBranch, FrictionModel, ModelFileError};
 
 /// The friction–velocity points of one recording: signed v_rel and the
 /// friction force, per slip direction.
 #[derive(Debug, Clone, Default, PartialEq)]
-pub struct Characteristic {
+pub struct SignedCharacteristic {
     pub positive: (Vec<f64>, Vec<f64>),
     pub negative: (Vec<f64>, Vec<f64>),
 }
@@ -237,73 +236,20 @@ pub fn overlays(c: &Comparison) -> Vec<Figure> {
 }
 
 /// A confidence band: lower and upper edges.
-pub type Band = (Vec<f64>, Vec<f64>);
+pub use crate::identify::model_file::Band;
 
 /// The fitted branch's curve and its 95 % confidence band (1.96 standard
 /// errors by the delta method, from the model file's standard errors and
 /// correlations) at the slip speeds `speeds`. The band is `None` when a
 /// parameter has no standard error (not identifiable).
+///
+/// # Errors
+/// A missing parameter or one outside the form's domain.
 pub fn branch_curve(
-    record: &BranchRecord,
+    branch: &FittedBranch,
     speeds: &[f64],
-) -> Result<(Vec<f64>, Option<Band>), String> {
-    let form: Form = record.form.parse().map_err(|e| format!("{e}"))?;
-    let get = |name: &str| {
-        record
-            .params
-            .get(name)
-            .copied()
-            .ok_or_else(|| format!("branch `{}` has no parameter `{name}`", record.form))
-    };
-    let fitted: Vec<f64> = form
-        .fitted()
-        .iter()
-        .map(|n| get(n))
-        .collect::<Result<_, _>>()?;
-    let fixed: Vec<f64> = form
-        .fixed()
-        .iter()
-        .map(|n| get(n))
-        .collect::<Result<_, _>>()?;
-    let stderr: Option<Vec<f64>> = form
-        .fitted()
-        .iter()
-        .map(|n| record.stderr.get(*n).copied().flatten())
-        .collect();
-    let names = form.fitted();
-    let corr = |i: usize, j: usize| -> f64 {
-        if i == j {
-            return 1.0;
-        }
-        let key = |a: &str, b: &str| format!("{a}:{b}");
-        record
-            .correlation
-            .get(&key(names[i], names[j]))
-            .or_else(|| record.correlation.get(&key(names[j], names[i])))
-            .copied()
-            .unwrap_or(0.0)
-    };
-    let mut values = Vec::with_capacity(speeds.len());
-    let mut lower = Vec::with_capacity(speeds.len());
-    let mut upper = Vec::with_capacity(speeds.len());
-    let mut grad = vec![0.0; fitted.len()];
-    for &v in speeds {
-        let value =
-            model_gradient(form, &fitted, &fixed, v, &mut grad).map_err(|e| e.to_string())?;
-        values.push(value);
-        if let Some(se) = &stderr {
-            let mut var = 0.0;
-            for i in 0..grad.len() {
-                for j in 0..grad.len() {
-                    var += grad[i] * se[i] * corr(i, j) * se[j] * grad[j];
-                }
-            }
-            let half = 1.96 * var.max(0.0).sqrt();
-            lower.push(value - half);
-            upper.push(value + half);
-        }
-    }
-    Ok((values, stderr.map(|_| (lower, upper))))
+) -> Result<(Vec<f64>, Option<Band>), ModelFileError> {
+    branch.curve_with_band(speeds)
 }
 
 fn speeds_over(range: [f64; 2], count: usize) -> Vec<f64> {
@@ -318,23 +264,20 @@ fn speeds_over(range: [f64; 2], count: usize) -> Vec<f64> {
 /// the signed relative velocity v_rel = belt − block.
 ///
 /// # Errors
-/// A message for a branch whose form or parameters cannot be evaluated.
+/// A branch whose form or parameters cannot be evaluated.
 pub fn characteristics(
-    model: &ModelFile,
-    points_of: &Characteristic,
-) -> Result<Vec<Figure>, String> {
-    let unit = if model.quantity == "coefficient" {
-        "F/N"
-    } else {
-        "F (N)"
-    };
+    model: &FrictionModel,
+    points_of: &SignedCharacteristic,
+) -> Result<Vec<Figure>, ModelFileError> {
+    let unit = model.quantity.unit_label();
     let mut all = Vec::new();
     let mut single = Vec::new();
-    for (name, sign, pts, fig_id, title) in [
+    for (name, sign, pts, record, fig_id, title) in [
         (
             "positive",
             1.0,
             &points_of.positive,
+            &model.positive,
             "fig17_branch_positive",
             "T+ (v_rel > 0): fitted branch and 95 % band",
         ),
@@ -342,6 +285,7 @@ pub fn characteristics(
             "negative",
             -1.0,
             &points_of.negative,
+            &model.negative,
             "fig18_branch_negative",
             "T− (v_rel < 0): fitted branch and 95 % band",
         ),
@@ -351,7 +295,7 @@ pub fn characteristics(
         if !px.is_empty() {
             all.push(points(&label, Colour::Measured, px.clone(), py.clone()));
         }
-        let Some(record) = model.branches.get(name) else {
+        let Some(record) = record else {
             continue;
         };
         let speeds = speeds_over(record.speed_range, 200);

@@ -4,7 +4,7 @@
 use std::fmt::Write as _;
 
 use crate::compare::{Comparison, Difference, Pair, DEFINITIONS};
-use crate::identify::model_file::ModelFile;
+use crate::identify::model_file::FrictionModel;
 
 /// Escapes text for HTML element content and attribute values.
 pub fn escape(s: &str) -> String {
@@ -37,7 +37,7 @@ pub struct Page<'a> {
     pub recording: String,
     pub model_path: String,
     pub rig_path: String,
-    pub model: &'a ModelFile,
+    pub model: &'a FrictionModel,
     pub comparison: &'a Comparison,
     /// (section heading, figures) in order.
     pub sections: Vec<(String, Vec<PageFigure>)>,
@@ -220,17 +220,17 @@ pub fn render(page: &Page<'_>) -> String {
     let _ = writeln!(
         out,
         "<p>Quantity: {} (SI units: N and m/s). Overall fit RMSE {} over {} points; {} samples skipped next to each stick/slip boundary.</p>",
-        escape(&page.model.quantity),
+        escape(page.model.quantity.as_str()),
         number(Some(page.model.fit.rmse)),
         page.model.fit.n,
         page.model.fit.guard_samples
     );
-    for (name, b) in &page.model.branches {
+    for (name, b) in page.model.branches() {
         let _ = write!(
             out,
             "<h3>{} branch: {}</h3>\n<table class=\"params\"><tr><th class=\"l\">parameter</th><th>value</th><th>standard error</th></tr>",
             escape(name),
-            escape(&b.form)
+            escape(b.form.name())
         );
         for (p, v) in &b.params {
             let se = match b.stderr.get(p) {

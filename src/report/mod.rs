@@ -1,6 +1,283 @@
-//! Reports: figures as data (`figures`), rendered to SVG and PNG (`plot`),
-//! and the self-contained HTML page (`html`).
+//! Reports: figures as data ([`figures`]), rendered to SVG and PNG
+//! ([`plot`]), and the self-contained HTML page ([`html`]); a whole
+//! comparison report built in memory ([`Report::build`]) and written at the
+//! end ([`Report::write`]).
 
 pub mod figures;
 pub mod html;
 pub mod plot;
+
+use std::path::{Path, PathBuf};
+
+use crate::compare::{Comparison, DEFINITIONS};
+use crate::identify::chain::{characteristic, States};
+use crate::identify::model_file::{FrictionModel, ModelFileError};
+use crate::model::Phase;
+use crate::table::{Column, Table};
+use figures::SignedCharacteristic;
+use html::{Page, PageFigure};
+use plot::{Figure, PlotError};
+
+/// Why a report could not be built.
+#[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
+pub enum ReportError {
+    /// A figure that cannot be drawn.
+    #[error("figure {figure}: {source}")]
+    Plot { figure: String, source: PlotError },
+    /// A fitted branch that cannot be evaluated for its figure.
+    #[error("the model's branches: {0}")]
+    Model(#[from] ModelFileError),
+}
+
+/// Sizes of the drawn figures, pixels.
+const WIDE: (u32, u32) = (960, 420);
+const SQUARE: (u32, u32) = (640, 520);
+
+/// A figure drawn both ways.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Rendered {
+    pub id: String,
+    pub svg: String,
+    pub png: Vec<u8>,
+}
+
+impl Rendered {
+    /// Draws `fig` at `size` pixels as SVG and PNG.
+    ///
+    /// # Errors
+    /// [`ReportError::Plot`] naming the figure.
+    pub fn of(fig: &Figure, size: (u32, u32)) -> Result<Rendered, ReportError> {
+        let err = |source| ReportError::Plot {
+            figure: fig.id.clone(),
+            source,
+        };
+        Ok(Rendered {
+            id: fig.id.clone(),
+            svg: plot::svg(fig, size).map_err(err)?,
+            png: plot::png(fig, size).map_err(err)?,
+        })
+    }
+
+    /// Writes `ID.svg` and `ID.png` into `dir`, atomically each.
+    ///
+    /// # Errors
+    /// [`crate::Error::Table`] (the atomic writer's error) naming the file.
+    pub fn write(&self, dir: &Path) -> crate::Result<[PathBuf; 2]> {
+        let svg = dir.join(format!("{}.svg", self.id));
+        crate::app::write_bytes(&svg, self.svg.as_bytes())?;
+        let png = dir.join(format!("{}.png", self.id));
+        crate::app::write_bytes(&png, &self.png)?;
+        Ok([svg, png])
+    }
+}
+
+/// Names a report shows for its inputs.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct ReportContext {
+    /// The recording (a path, for a file).
+    pub recording: String,
+    /// The model (its file, or how it was made).
+    pub model: String,
+    /// The rig file.
+    pub rig: String,
+    /// The comparison's settings, recorded in the page and `metrics.json`.
+    pub settings: serde_json::Value,
+}
+
+/// One recording's comparison report, in memory: every figure drawn, the
+/// overlay table, `metrics.json` and the page.
+#[derive(Debug, Clone)]
+pub struct Report {
+    pub figures: Vec<Rendered>,
+    /// `overlay.csv`: measured, simulated and resynchronised motion.
+    pub overlay: Table,
+    /// `metrics.json`.
+    pub metrics: serde_json::Value,
+    /// `report.html`.
+    pub html: String,
+    /// The comparison's caveats, shown first on the page.
+    pub warnings: Vec<String>,
+}
+
+/// The caption after a figure's title.
+fn caption(id: &str) -> &'static str {
+    match id {
+        "fig14_displacement" | "fig14_velocity" | "fig14_acceleration" => {
+            "As the seed's Fig. 14: the conditioned measurement (zero-phase elliptic filter, central differences), the first five stick-slip periods."
+        }
+        "fig14_angle_displacement" => "As Fig. 14, the angle body's leg displacement y = r·φ.",
+        "fig15_phase_block" | "fig15_phase_angle" => {
+            "As the seed's Fig. 15: measured states (points) and the simulated orbit (line) over the whole window."
+        }
+        "fig16_characteristic" => {
+            "As the seed's Fig. 16: the friction force of every slip sample (away from stick/slip boundaries) against the relative velocity, with both fitted branches."
+        }
+        "fig17_branch_positive" => {
+            "As the seed's Fig. 17: the T+ branch, its measured points and the 95 % confidence band of the fitted curve (delta method)."
+        }
+        "fig18_branch_negative" => {
+            "As the seed's Fig. 18: the T− branch, its measured points and the 95 % confidence band of the fitted curve (delta method)."
+        }
+        "fig19_resync_displacement" => {
+            "The last five stick-slip periods of the window: the free run from the window's start, and the simulation restarted from the measured state at every measured stick onset (one cycle per leg)."
+        }
+        _ => "As the seed's Fig. 19: the fitted law simulated on the rig, over the measured motion; the first five stick-slip periods.",
+    }
+}
+
+/// `overlay.csv`: time, measured and simulated motion, the resynchronised
+/// run, and the stick flags of both.
+pub fn overlay_table(c: &Comparison) -> Table {
+    let (m, s) = (&c.measured, &c.simulated);
+    let flag = |v: &[bool]| Column::F64(v.iter().map(|&b| f64::from(u8::from(b))).collect());
+    let mut t = Table::new()
+        .with("t", Column::F64(c.t.clone()))
+        .with("x_measured", Column::F64(m.x.clone()))
+        .with("x_simulated", Column::F64(s.x.clone()))
+        .with("v_measured", Column::F64(m.v.clone()))
+        .with("v_simulated", Column::F64(s.v.clone()))
+        .with("a_measured", Column::F64(m.a.clone()))
+        .with("a_simulated", Column::F64(s.a.clone()))
+        .with("x_resync", Column::F64(c.resync.x.clone()))
+        .with("v_resync", Column::F64(c.resync.v.clone()));
+    if let (Some(my), Some(sy), Some(mvy), Some(svy)) = (&m.y, &s.y, &m.vy, &s.vy) {
+        t = t
+            .with("y_measured", Column::F64(my.clone()))
+            .with("y_simulated", Column::F64(sy.clone()))
+            .with("vy_measured", Column::F64(mvy.clone()))
+            .with("vy_simulated", Column::F64(svy.clone()));
+    }
+    t.with("stick_measured", flag(&m.stick))
+        .with("stick_simulated", flag(&s.stick))
+}
+
+impl Report {
+    /// Builds the report of `comparison` (of `model` on the recording whose
+    /// conditioned `states` it used; `guard` the samples skipped next to
+    /// stick/slip boundaries for the characteristic figures). Nothing is
+    /// written.
+    ///
+    /// # Errors
+    /// [`ReportError`] for a figure that cannot be drawn or a branch that
+    /// cannot be evaluated.
+    pub fn build(
+        model: &FrictionModel,
+        states: &States,
+        comparison: &Comparison,
+        guard: usize,
+        context: &ReportContext,
+    ) -> Result<Report, ReportError> {
+        let signed = |(speed, force): (Vec<f64>, Vec<f64>), sign: f64| {
+            (speed.into_iter().map(|v| sign * v).collect(), force)
+        };
+        let points = SignedCharacteristic {
+            positive: signed(
+                characteristic(states, Phase::SlipPositive, guard, model.quantity),
+                1.0,
+            ),
+            negative: signed(
+                characteristic(states, Phase::SlipNegative, guard, model.quantity),
+                -1.0,
+            ),
+        };
+        let groups: Vec<(&str, Vec<Figure>, (u32, u32))> = vec![
+            (
+                "Simulated over measured (Fig. 19)",
+                figures::overlays(comparison),
+                WIDE,
+            ),
+            (
+                "Measured time histories (Fig. 14)",
+                figures::time_histories(comparison),
+                WIDE,
+            ),
+            (
+                "Phase planes (Fig. 15)",
+                figures::phase_planes(comparison),
+                SQUARE,
+            ),
+            (
+                "Friction characteristic (Figs. 16–18)",
+                figures::characteristics(model, &points)?,
+                SQUARE,
+            ),
+        ];
+        let mut rendered = Vec::new();
+        let mut sections = Vec::new();
+        for (heading, figs, size) in &groups {
+            let mut page_figs = Vec::new();
+            for f in figs {
+                let r = Rendered::of(f, *size)?;
+                page_figs.push(PageFigure {
+                    id: r.id.clone(),
+                    caption: format!("{} {}", f.title, caption(&f.id)),
+                    svg: r.svg.clone(),
+                });
+                rendered.push(r);
+            }
+            sections.push((heading.to_string(), page_figs));
+        }
+        let warnings = comparison.warnings.clone();
+        let recording_name = Path::new(&context.recording).file_name().map_or_else(
+            || context.recording.clone(),
+            |n| n.to_string_lossy().into_owned(),
+        );
+        let page = Page {
+            title: format!("frictionlab: {recording_name} against {}", context.model),
+            recording: context.recording.clone(),
+            model_path: context.model.clone(),
+            rig_path: context.rig.clone(),
+            model,
+            comparison,
+            sections,
+            settings: context.settings.clone(),
+            warnings: warnings.clone(),
+        };
+        let metrics = serde_json::json!({
+            "schema": "frictionlab.compare-metrics.v1",
+            "recording": context.recording,
+            "model": context.model,
+            "rig": context.rig,
+            "settings": context.settings,
+            "initial_state": comparison.initial_state,
+            "metrics": comparison.metrics,
+            "warnings": warnings,
+            "definitions": DEFINITIONS
+                .iter()
+                .map(|(k, v)| (k.to_string(), serde_json::Value::from(*v)))
+                .collect::<serde_json::Map<_, _>>(),
+        });
+        Ok(Report {
+            figures: rendered,
+            overlay: overlay_table(comparison),
+            metrics,
+            html: html::render(&page),
+            warnings,
+        })
+    }
+
+    /// Writes the report into `dir` (created if needed): every figure as
+    /// SVG and PNG, `overlay.csv`, `metrics.json`, and `report.html` last;
+    /// each file atomically. Returns the files written, the page last.
+    ///
+    /// # Errors
+    /// [`crate::Error`] naming the directory or file that could not be
+    /// written.
+    pub fn write(&self, dir: &Path) -> crate::Result<Vec<PathBuf>> {
+        std::fs::create_dir_all(dir).map_err(|e| crate::Error::io(dir, "create", e))?;
+        let mut files = Vec::new();
+        for r in &self.figures {
+            files.extend(r.write(dir)?);
+        }
+        let overlay = dir.join("overlay.csv");
+        self.overlay.write(&overlay)?;
+        let metrics = dir.join("metrics.json");
+        let text = serde_json::to_string_pretty(&self.metrics).expect("metrics serialise");
+        crate::app::write_bytes(&metrics, text.as_bytes())?;
+        let page = dir.join("report.html");
+        crate::app::write_bytes(&page, self.html.as_bytes())?;
+        files.extend([overlay, metrics, page]);
+        Ok(files)
+    }
+}

@@ -36,10 +36,9 @@ mod dop853_tableau;
 pub mod rk;
 pub mod sink;
 
-use std::fmt;
-
 use serde::Serialize;
 
+pub use crate::model::Phase;
 use crate::model::{FrictionLaw, Law, Model, Slip};
 use rk::{DenseStep, Dop853, Tolerances};
 pub use sink::{EventLog, Segment, Sink, Summary, TrajectoryRecorder};
@@ -50,36 +49,6 @@ pub type State = [f64; 4];
 type Timed = [f64; 5];
 /// Where a Hénon step landed, (τ, state), and the guard's residual there.
 type Landing = ((f64, State), f64);
-
-/// A phase of motion.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize)]
-pub enum Phase {
-    #[serde(rename = "slip+")]
-    SlipPositive,
-    #[serde(rename = "slip-")]
-    SlipNegative,
-    #[serde(rename = "stick")]
-    Stick,
-    #[serde(rename = "open")]
-    Open,
-}
-
-impl Phase {
-    pub fn as_str(self) -> &'static str {
-        match self {
-            Phase::SlipPositive => "slip+",
-            Phase::SlipNegative => "slip-",
-            Phase::Stick => "stick",
-            Phase::Open => "open",
-        }
-    }
-}
-
-impl fmt::Display for Phase {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        f.write_str(self.as_str())
-    }
-}
 
 /// A transition between phases.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize)]

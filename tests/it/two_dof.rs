@@ -10,21 +10,7 @@ use frictionlab::simulate::{
 /// The seed's Fig. 6 caption: α1 2.4, α2 0.927, β2 2.304, β3 2.8, η 0,
 /// γ1 0.289, vb 0.55, μ0 1.28; x0 = (0, −0.1, 0, −0.1).
 fn fig6() -> Params {
-    Params {
-        alpha1: 2.4,
-        alpha2: 0.927,
-        beta1: None,
-        beta2: 2.304,
-        beta3: 2.8,
-        eta1: 0.0,
-        eta2: 0.0,
-        eta12: 0.0,
-        gamma1: 0.289,
-        gamma2: 0.999,
-        vb: 0.55,
-        mu0: 1.28,
-        mud: 0.3,
-    }
+    frictionlab::model::paper::fig6()
 }
 
 const X0: [f64; 4] = [0.0, -0.1, 0.0, -0.1];
@@ -304,16 +290,7 @@ fn printed_convention_with_mu0_below_one_sticks_until_the_kinetic_limit() {
     // N·μ1(0) = N, so breaking away at 0.7·N would stop at once. The
     // simulator must neither chatter nor stop: it holds the block until the
     // needed force reaches N, and every breakaway happens exactly there.
-    let p = Params {
-        alpha1: 3.0,
-        alpha2: 1.159,
-        beta2: 0.577,
-        beta3: 1.825,
-        gamma1: 0.203,
-        vb: 0.6,
-        mu0: 0.7,
-        ..fig6()
-    };
+    let p = frictionlab::model::paper::fig2();
     let m = Model::new(
         p,
         LawKind::Mu1,

@@ -1,48 +1,19 @@
 //! `poincare` and `bifurcation` end to end.
 
+use crate::common::{bin, scratch, stdout_of};
 use std::path::PathBuf;
-use std::process::Command;
-
-fn bin() -> Command {
-    Command::new(env!("CARGO_BIN_EXE_frictionlab"))
-}
-
-fn scratch(name: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("frictionlab-dyn-{}-{name}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).unwrap();
-    dir
-}
-
-fn run_ok(cmd: &mut Command) -> String {
-    let out = cmd.output().unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    String::from_utf8(out.stdout).unwrap()
-}
 
 /// The seed's Fig. 4 set (μ1, periodic stick-slip) as flags.
-const FIG4: [&str; 16] = [
-    "--param",
-    "alpha1=2.4",
-    "--param",
-    "alpha2=0.927",
-    "--param",
-    "beta2=2.304",
-    "--param",
-    "beta3=2.8",
-    "--param",
-    "gamma1=0.289",
-    "--param",
-    "vb=0.55",
-    "--param",
-    "mu0=1.28",
-    "--law",
-    "mu1",
-];
+/// The seed's Fig. 4 set (μ1) as command-line flags.
+fn fig4() -> Vec<String> {
+    let mut flags = Vec::new();
+    for (name, value) in frictionlab::model::paper::FIG4 {
+        flags.push("--param".to_string());
+        flags.push(format!("{name}={value}"));
+    }
+    flags.extend(["--law".to_string(), "mu1".to_string()]);
+    flags
+}
 
 /// The seed's Fig. 2 set without α1 (Fig. 10 sweeps it).
 const FIG2: [&str; 14] = [
@@ -77,10 +48,10 @@ fn poincare_writes_the_maxima_of_x1_on_the_section() {
     let dir = scratch("poincare");
     let out = dir.join("p.csv");
     let plot = dir.join("p.svg");
-    let json = run_ok(
+    let json = stdout_of(
         bin()
             .arg("poincare")
-            .args(FIG4)
+            .args(fig4())
             .args([
                 "--x0=0,-0.1,-0.1,-0.1",
                 "--t-start",
@@ -125,7 +96,7 @@ fn bifurcation_restart_and_continue_write_their_rows() {
         "100",
         "--x0=0,0.6,0,0",
     ];
-    run_ok(
+    stdout_of(
         bin()
             .arg("bifurcation")
             .args(FIG2)
@@ -147,7 +118,7 @@ fn bifurcation_restart_and_continue_write_their_rows() {
     assert!(rows.iter().all(|r| r[6] == "ok"));
     // Backward continuation: the values come in descending order.
     let back = dir.join("back.csv");
-    run_ok(
+    stdout_of(
         bin()
             .arg("bifurcation")
             .args(FIG2)
@@ -172,7 +143,7 @@ fn failed_values_are_nan_rows_with_their_reason() {
     // α1 ≤ 0 is not a rig: those values fail, the sweep goes on.
     let dir = scratch("failed");
     let out = dir.join("f.csv");
-    let json = run_ok(
+    let json = stdout_of(
         bin()
             .arg("bifurcation")
             .args(FIG2)
@@ -237,10 +208,10 @@ fn bad_sweep_flags_are_refused_and_nothing_is_written() {
 fn lyapunov_reports_minus_infinity_for_stick_slip_and_both_methods_run() {
     let dir = scratch("lyapunov");
     let history = dir.join("h.csv");
-    let json = run_ok(
+    let json = stdout_of(
         bin()
             .arg("lyapunov")
-            .args(FIG4)
+            .args(fig4())
             .args([
                 "--x0=0,-0.1,-0.1,-0.1",
                 "--transient",
@@ -263,14 +234,14 @@ fn lyapunov_reports_minus_infinity_for_stick_slip_and_both_methods_run() {
     assert!(rows.len() > 100);
     let o = bin()
         .arg("lyapunov")
-        .args(FIG4)
+        .args(fig4())
         .args(["--method", "wolf", "--transient", "0", "--t-end", "10"])
         .output()
         .unwrap();
     assert_eq!(o.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&o.stderr).contains("--method"));
     // The seed's method runs from the same flags and reports four numbers.
-    let json = run_ok(bin().arg("lyapunov").args(FIG4).args([
+    let json = stdout_of(bin().arg("lyapunov").args(fig4()).args([
         "--method",
         "series",
         "--x0=0,-0.1,-0.1,-0.1",
@@ -290,7 +261,7 @@ fn lyapunov_reports_minus_infinity_for_stick_slip_and_both_methods_run() {
 #[test]
 fn reproduce_writes_the_figures_and_table1_with_the_paper_beside_ours() {
     let dir = scratch("reproduce");
-    let json = run_ok(
+    let json = stdout_of(
         bin()
             .args(["reproduce", "fig2", "fig6", "table1", "--json", "--out-dir"])
             .arg(&dir),
@@ -359,9 +330,10 @@ fn map_cells_equal_the_single_runs_at_their_parameters() {
         "--y-steps",
         "1",
     ];
-    let base: Vec<&str> = FIG4
+    let all = fig4();
+    let base: Vec<&str> = all
         .iter()
-        .copied()
+        .map(String::as_str)
         .filter(|a| !a.starts_with("alpha1=") && !a.starts_with("beta2="))
         .collect();
     // Drop the dangling `--param` flags of the removed entries.
@@ -372,7 +344,7 @@ fn map_cells_equal_the_single_runs_at_their_parameters() {
         }
         flags.push(a);
     }
-    run_ok(
+    stdout_of(
         bin()
             .arg("map")
             .args(&flags)
@@ -395,7 +367,7 @@ fn map_cells_equal_the_single_runs_at_their_parameters() {
         .collect();
     assert_eq!(rows.len(), 4);
     for r in &rows {
-        let json = run_ok(
+        let json = stdout_of(
             bin()
                 .arg("lyapunov")
                 .args(&flags)
@@ -420,7 +392,7 @@ fn map_cells_equal_the_single_runs_at_their_parameters() {
         assert_eq!(cell, single, "cell {r:?}");
     }
     let period = dir.join("p.csv");
-    run_ok(
+    stdout_of(
         bin()
             .arg("map")
             .args(&flags)

@@ -1,28 +1,10 @@
 //! The `frictionlab` binary end to end: outputs, summaries and errors.
 
+use crate::common::{bin, run_ok, scratch};
 use std::path::PathBuf;
 use std::process::Command;
 
-fn bin() -> Command {
-    Command::new(env!("CARGO_BIN_EXE_frictionlab"))
-}
-
 /// Runs the command and insists that it succeeds, showing its stderr if not.
-fn run_ok(cmd: &mut Command) -> std::process::Output {
-    let run = cmd.output().unwrap();
-    assert!(
-        run.status.success(),
-        "{}",
-        String::from_utf8_lossy(&run.stderr)
-    );
-    run
-}
-
-fn scratch(name: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("frictionlab-cli-{}-{name}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
-    dir
-}
 
 #[test]
 fn simulate_writes_trajectory_events_and_a_json_summary() {

@@ -1,29 +1,9 @@
 //! Sharded sweeps: parts merge into exactly the single-process table, bad
 //! part sets are refused, and the Slurm scripts say what they should.
 
+use crate::common::{bin, scratch, stdout_of};
 use std::path::{Path, PathBuf};
 use std::process::Command;
-
-fn bin() -> Command {
-    Command::new(env!("CARGO_BIN_EXE_frictionlab"))
-}
-
-fn scratch(name: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("frictionlab-sweep-{}-{name}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).unwrap();
-    dir
-}
-
-fn run_ok(cmd: &mut Command) -> String {
-    let out = cmd.output().unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    String::from_utf8(out.stdout).unwrap()
-}
 
 /// A small Fig. 10-like sweep (restart mode, 9 values).
 fn sweep_args() -> Vec<&'static str> {
@@ -63,7 +43,7 @@ fn sweep_args() -> Vec<&'static str> {
 
 fn shard(dir: &Path, extra: &[&str], i: usize, n: usize, ext: &str) -> PathBuf {
     let out = dir.join(format!("part-{i}.{ext}"));
-    run_ok(
+    stdout_of(
         bin()
             .args(sweep_args())
             .args(extra)
@@ -78,11 +58,11 @@ fn shard(dir: &Path, extra: &[&str], i: usize, n: usize, ext: &str) -> PathBuf {
 fn merged_shards_equal_the_single_run_byte_for_byte() {
     let dir = scratch("merge");
     let single = dir.join("single.csv");
-    run_ok(bin().args(sweep_args()).arg("--out").arg(&single));
+    stdout_of(bin().args(sweep_args()).arg("--out").arg(&single));
     // Four shards of 9 values, given to merge out of order.
     let parts: Vec<PathBuf> = (1..=4).map(|i| shard(&dir, &[], i, 4, "csv")).collect();
     let merged = dir.join("merged.csv");
-    run_ok(
+    stdout_of(
         bin()
             .args(["sweep", "merge"])
             .args([&parts[2], &parts[0], &parts[3], &parts[1]])
@@ -146,10 +126,10 @@ fn merge_refuses_mixed_missing_and_duplicate_parts() {
 fn parquet_parts_merge_to_the_single_table() {
     let dir = scratch("parquet");
     let single = dir.join("single.csv");
-    run_ok(bin().args(sweep_args()).arg("--out").arg(&single));
+    stdout_of(bin().args(sweep_args()).arg("--out").arg(&single));
     let parts: Vec<PathBuf> = (1..=3).map(|i| shard(&dir, &[], i, 3, "parquet")).collect();
     let merged = dir.join("merged.parquet");
-    run_ok(
+    stdout_of(
         bin()
             .args(["sweep", "merge"])
             .args(&parts)
@@ -189,7 +169,7 @@ fn slurm_scripts_run_the_shards_as_an_array_and_merge_after() {
     args.push("--");
     let sweep = sweep_args();
     args.extend(sweep.iter().copied());
-    run_ok(bin().args(&args));
+    stdout_of(bin().args(&args));
     let s = std::fs::read_to_string(dir.join("sweep.sbatch")).unwrap();
     assert!(s.contains("#SBATCH --array=1-4"));
     assert!(s.contains("#SBATCH --cpus-per-task=2"));
@@ -231,7 +211,7 @@ fn continue_mode_shards_warm_up_and_cover_their_blocks() {
     let mut values = Vec::new();
     for i in 1..=3 {
         let out = dir.join(format!("c-{i}.csv"));
-        run_ok(
+        stdout_of(
             bin()
                 .args(&args)
                 .args(["--shard", &format!("{i}/3")])

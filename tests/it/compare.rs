@@ -2,30 +2,20 @@
 //! with known laws are compared with the simulation of the true law and of
 //! the identified one; the report's figures are checked by content.
 
+use crate::common::{rig_path, scratch};
 use std::path::{Path, PathBuf};
 
 use frictionlab::acquire::emulate::{EmulateSpec, EmulatedLaw, SensorModel};
 use frictionlab::app::acquire::write_recording;
 use frictionlab::app::compare::{compare, CompareRequest};
-use frictionlab::app::identify::{identify, ingest_states, IdentifySettings};
-use frictionlab::compare::{compare as compare_motion, CompareSettings};
+use frictionlab::app::identify::{identify, ingest_file, IdentifyRequest};
+use frictionlab::compare::{compare_law as compare_motion, CompareSettings};
 use frictionlab::identify::chain::{ChainSettings, States};
 use frictionlab::identify::fit::{fit_branch, BranchData, FitOptions, Form};
-use frictionlab::identify::model_file::BranchRecord;
+use frictionlab::identify::FittedBranch;
 use frictionlab::model::laws::{Asymmetric, Branch};
 use frictionlab::model::rig::{PhysicalRig, RigFile};
 use frictionlab::report::figures;
-
-fn rig_path() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("recordings/rig.toml")
-}
-
-fn scratch(name: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("frictionlab-cmp-{}-{name}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).unwrap();
-    dir
-}
 
 /// The paper's measured law in physical units (N, m/s), as the virtual rig
 /// has it.
@@ -77,7 +67,9 @@ fn clean_states(dir: &Path, fs: f64) -> (RigFile, PhysicalRig, States) {
     let file = RigFile::read(&rig_file).unwrap();
     let mut physical = file.physical(&rig_file).unwrap();
     physical.belt_speed_m_per_s = 0.0333;
-    let states = ingest_states(&rec, &file, &physical, &settings(), None).unwrap();
+    let request = settings();
+    let setup = request.setup("rec", &file, &physical, 0, 1).unwrap();
+    let states = ingest_file(&rec, &file, &setup, &request.read, None).unwrap();
     (file, physical, states)
 }
 
@@ -85,11 +77,11 @@ fn chain(rig: &RigFile) -> ChainSettings {
     ChainSettings::from_rig(rig.conditioning.as_ref())
 }
 
-fn settings() -> IdentifySettings {
-    IdentifySettings {
+fn settings() -> IdentifyRequest {
+    IdentifyRequest {
         tare_s: Some(0.5),
         belt_speeds_m_per_s: vec![0.0333],
-        ..IdentifySettings::default()
+        ..IdentifyRequest::default()
     }
 }
 
@@ -220,7 +212,7 @@ fn the_identified_model_closes_the_loop_on_a_noisy_recording() {
         &rig_file,
         &settings(),
         &model_path,
-        |_| None,
+        &mut frictionlab::app::Quiet,
     )
     .unwrap();
     let out = dir.join("report");
@@ -370,7 +362,7 @@ fn the_confidence_band_matches_the_fit_s_own_delta_method() {
         weight: None,
     };
     let fit = fit_branch(Form::DoubleExponential, &data, &FitOptions::default()).unwrap();
-    let record = BranchRecord::of(&fit);
+    let record = FittedBranch::of(&fit);
     let probe: Vec<f64> = (0..20).map(|k| 0.01 + 0.28 * k as f64 / 19.0).collect();
     let (values, band) = figures::branch_curve(&record, &probe).unwrap();
     let (lo, hi) = band.expect("all parameters identifiable");
@@ -394,7 +386,7 @@ fn a_window_outside_the_recording_is_refused_and_nothing_is_written() {
         &rig_file,
         &settings(),
         &model_path,
-        |_| None,
+        &mut frictionlab::app::Quiet,
     )
     .unwrap();
     let out = dir.join("report");
@@ -447,7 +439,7 @@ fn on_a_periodic_rig_the_free_run_keeps_the_period() {
         &rig_file,
         &settings(),
         &model_path,
-        |_| None,
+        &mut frictionlab::app::Quiet,
     )
     .unwrap();
     let r = compare(

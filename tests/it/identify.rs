@@ -2,23 +2,14 @@
 //! go through the whole chain (calibrate, condition, back-solve, segment,
 //! fit) and the fitted model is compared with the truth.
 
-use std::path::{Path, PathBuf};
+use crate::common::{rig_path, scratch};
+use std::path::Path;
 
 use frictionlab::acquire::emulate::{BranchSpec, EmulateSpec, EmulatedLaw, SensorModel};
 use frictionlab::app::acquire::write_recording;
-use frictionlab::app::identify::{identify, IdentifySettings};
-use frictionlab::identify::model_file::ModelFile;
+use frictionlab::app::identify::{identify, IdentifyRequest};
+use frictionlab::identify::FrictionModel;
 use frictionlab::model::rig::RigFile;
-
-fn rig_path() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("recordings/rig.toml")
-}
-
-fn scratch(name: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("frictionlab-id-{}-{name}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
-    dir
-}
 
 /// Emulates, writes the recording, and identifies it.
 fn twin(
@@ -28,7 +19,7 @@ fn twin(
     sensor: SensorModel,
     belt: f64,
     fs: f64,
-) -> ModelFile {
+) -> FrictionModel {
     let spec = EmulateSpec {
         rig,
         rig_path: rig_path(),
@@ -46,17 +37,17 @@ fn twin(
     write_recording(&rec, &e.recording).unwrap();
     let rig_file = dir.join("rig.toml");
     std::fs::write(&rig_file, toml::to_string(&spec.rig).unwrap()).unwrap();
-    let settings = IdentifySettings {
+    let settings = IdentifyRequest {
         tare_s: Some(0.5),
         belt_speeds_m_per_s: vec![belt],
-        ..IdentifySettings::default()
+        ..IdentifyRequest::default()
     };
     identify(
         &[rec],
         &rig_file,
         &settings,
         &dir.join("model.json"),
-        |_| None,
+        &mut frictionlab::app::Quiet,
     )
     .unwrap()
 }
@@ -80,7 +71,7 @@ fn noise_free_emulation_recovers_the_linear_branch_to_1e4() {
         0.0333,
         5000.0,
     );
-    let b = &model.branches["positive"];
+    let b = model.positive.as_ref().unwrap();
     let (ts, tmin, vmax) = paper_positive();
     let truth = |v: f64| ts - v * (ts - tmin) / vmax;
     assert!(
@@ -127,7 +118,7 @@ fn noisy_emulation_meets_the_issue_tolerances() {
         0.0333,
         1000.0,
     );
-    let b = &model.branches["positive"];
+    let b = model.positive.as_ref().unwrap();
     let (ts, tmin, vmax) = paper_positive();
     assert!(
         (b.params["ts"] - ts).abs() < 0.02 * ts,
@@ -143,7 +134,7 @@ fn noisy_emulation_meets_the_issue_tolerances() {
         assert!((f - truth).abs() < 0.03 * ts, "v {v}: {f} vs {truth}");
     }
     assert!(
-        !model.branches.contains_key("negative"),
+        model.negative.is_none(),
         "no negative slip on a positive belt"
     );
 }
@@ -171,7 +162,7 @@ fn a_velocity_weakening_negative_branch_is_recovered() {
     let mut rig = RigFile::read(&rig_path()).unwrap();
     rig.conditioning = None;
     let model = twin(&dir, rig, law, SensorModel::ideal(), -0.0333, 5000.0);
-    let b = &model.branches["negative"];
+    let b = model.negative.as_ref().unwrap();
     let fitted = b.branch().unwrap();
     let truth = |v: f64| -2.0 - 1.5 * (-v / 0.02).exp() - 1.0 * (-v / 0.2).exp();
     let (lo, hi) = (b.speed_range[0], b.speed_range[1]);
@@ -217,18 +208,28 @@ fn the_coefficient_mode_recovers_mu_on_a_block_only_rig() {
     write_recording(&rec, &e.recording).unwrap();
     let rig_file = dir.join("rig.toml");
     std::fs::write(&rig_file, toml::to_string(&rig).unwrap()).unwrap();
-    let settings = IdentifySettings {
-        normalise: true,
+    let settings = IdentifyRequest {
         belt_speeds_m_per_s: vec![0.0333],
-        ..IdentifySettings::default()
+        options: frictionlab::identify::IdentifyOptions {
+            quantity: frictionlab::identify::Quantity::Coefficient,
+            ..Default::default()
+        },
+        ..IdentifyRequest::default()
     };
-    let model = identify(&[rec], &rig_file, &settings, &dir.join("m.json"), |_| None).unwrap();
-    assert_eq!(model.quantity, "coefficient");
+    let model = identify(
+        &[rec],
+        &rig_file,
+        &settings,
+        &dir.join("m.json"),
+        &mut frictionlab::app::Quiet,
+    )
+    .unwrap();
+    assert_eq!(model.quantity, frictionlab::identify::Quantity::Coefficient);
     assert!(
         model.law().is_err(),
         "a coefficient model is not simulated as forces"
     );
-    let b = &model.branches["positive"];
+    let b = model.positive.as_ref().unwrap();
     let (ts, tmin, vmax) = paper_positive();
     let fitted = b.branch().unwrap();
     for k in 0..=10 {

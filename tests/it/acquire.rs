@@ -1,16 +1,13 @@
 //! Recordings: the virtual rig, calibration, tare, range checks and the
 //! table reader, end to end through the library.
 
+use crate::common::{rig_path, scratch};
 use std::path::{Path, PathBuf};
 
 use frictionlab::acquire::calibrate::calibrate;
 use frictionlab::acquire::emulate::{emulate, EmulateSpec, EmulatedLaw, SensorModel};
 use frictionlab::acquire::{read, ReadOptions};
 use frictionlab::model::rig::RigFile;
-
-fn rig_path() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("recordings/rig.toml")
-}
 
 fn spec(belt: f64, sensor: SensorModel) -> EmulateSpec {
     EmulateSpec {
@@ -25,12 +22,6 @@ fn spec(belt: f64, sensor: SensorModel) -> EmulateSpec {
         sensor,
         belt_speed_m_per_s: Some(belt),
     }
-}
-
-fn scratch(name: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("frictionlab-acq-{}-{name}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
-    dir
 }
 
 #[test]

@@ -10,8 +10,8 @@ use std::path::{Path, PathBuf};
 use frictionlab::acquire::calibrate::calibrate;
 use frictionlab::acquire::{read, ReadOptions};
 use frictionlab::identify::chain::{characteristic, states, ChainSettings};
-use frictionlab::identify::segment::Motion;
 use frictionlab::model::rig::RigFile;
+use frictionlab::model::Phase;
 
 fn fixture(name: &str) -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR"))
@@ -50,7 +50,12 @@ fn the_spring_slider_recording_agrees_with_its_raw_signal() {
     // The chain: slip events, period, static coefficient (breakaway force
     // over m·g), kinetic coefficient (mean |F|/N over the slip samples).
     let fs = 1.0 / s.dt_s;
-    let (_, mu) = characteristic(&s, Motion::SlipNegative, chain.guard_samples(fs), true);
+    let (_, mu) = characteristic(
+        &s,
+        Phase::SlipNegative,
+        chain.guard_samples(fs),
+        frictionlab::identify::Quantity::Coefficient,
+    );
     let mu_k = mu.iter().map(|m| m.abs()).sum::<f64>() / mu.len() as f64;
     let b = &seg.breakaway_negative;
     let mu_s = b.iter().map(|f| f.abs()).sum::<f64>() / b.len() as f64 / weight;

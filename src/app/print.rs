@@ -1,0 +1,397 @@
+//! How each report prints on a terminal: `Display` on every report type
+//! of the layer at the edges, and small wrappers for the reports whose
+//! lines need something the report does not hold (the file a model went
+//! to, the wall time).
+
+use std::fmt;
+use std::path::Path;
+
+use super::acquire::{CalibrateReport, EmulateReport, InspectReport};
+use super::compare::{CompareReport, RunReport};
+use super::dynamics::{BifurcationReport, MapReport, PoincareReport};
+use super::filter::{ApplyReport, DesignReport};
+use super::identify::IngestReport;
+use super::reproduce::Reproduced;
+use super::simulate::{ParamsReport, SimulateReport};
+use super::sweep::MergeReport;
+use crate::analysis::lyapunov::Spectrum;
+use crate::analysis::series::SeriesSpectrum;
+use crate::condition::MinimumOrder;
+use crate::identify::FrictionModel;
+
+fn period(p: Option<f64>) -> String {
+    p.map_or("-".to_string(), |p| format!("{p:.4} s"))
+}
+
+impl fmt::Display for SimulateReport {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        writeln!(
+            f,
+            "simulated τ ∈ [{}, {}] ({} law, {} conventions, {} contact, {})",
+            self.t_start, self.t_end, self.law, self.conventions, self.contact, self.rig_kind
+        )?;
+        for (kind, n) in &self.events {
+            writeln!(f, "  {kind:<14} {n}")?;
+        }
+        write!(
+            f,
+            "  stick fraction {:.4}, {} steps ({} rejected), {:.3} ms",
+            self.stick_fraction,
+            self.steps,
+            self.rejected_steps,
+            self.wall_time_s * 1e3
+        )?;
+        if let Some(p) = &self.trajectory {
+            write!(
+                f,
+                "\n  trajectory: {} ({} rows)",
+                p.display(),
+                self.rows_written
+            )?;
+        }
+        if let Some(p) = &self.events_file {
+            write!(f, "\n  events: {}", p.display())?;
+        }
+        Ok(())
+    }
+}
+
+impl fmt::Display for ParamsReport {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        writeln!(f, "{} ({})", self.rig.display(), self.kind)?;
+        for (name, v) in &self.params {
+            writeln!(f, "  {name:<8} {v:.6}")?;
+        }
+        let s = &self.scales;
+        writeln!(f, "scales")?;
+        writeln!(
+            f,
+            "  omega    {:.6} rad/s (time unit {:.6e} s)",
+            s.omega_rad_per_s, s.time_s
+        )?;
+        writeln!(f, "  length   {:.6e} m", s.length_m)?;
+        writeln!(f, "  velocity {:.6e} m/s", s.velocity_m_per_s)?;
+        write!(f, "  force    {:.6} N", s.force_n)
+    }
+}
+
+impl fmt::Display for InspectReport {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(self.text().trim_end_matches('\n'))
+    }
+}
+
+impl fmt::Display for EmulateReport {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        writeln!(
+            f,
+            "wrote {} ({} samples of {}) and {}",
+            self.recording.display(),
+            self.samples,
+            self.channels.join(", "),
+            self.truth.display()
+        )?;
+        let events: Vec<String> = self
+            .events
+            .iter()
+            .map(|(k, n)| format!("{k} {n}"))
+            .collect();
+        write!(
+            f,
+            "  events: {}; stick fraction {:.3}",
+            events.join(", "),
+            self.stick_fraction
+        )
+    }
+}
+
+impl fmt::Display for CalibrateReport {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(
+            f,
+            "{}: {} samples at {} Hz -> {}",
+            self.recording.display(),
+            self.samples,
+            self.sample_rate_hz,
+            self.output.display()
+        )
+    }
+}
+
+impl CalibrateReport {
+    /// One line per channel with readings outside its range.
+    pub fn warnings(&self) -> Vec<String> {
+        self.out_of_range
+            .iter()
+            .map(|r| {
+                format!(
+                    "{} channel `{}`: {} readings below and {} above its range [{}, {}] V, first at {} s",
+                    r.channel, r.column, r.below, r.above, r.range_volts[0], r.range_volts[1], r.first_time_s
+                )
+            })
+            .collect()
+    }
+}
+
+impl fmt::Display for IngestReport {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        let s = &self.segments;
+        write!(
+            f,
+            "{}: {} samples -> {}; {} slip events, stick fraction {:.3}, period {}",
+            self.recording.display(),
+            s.samples,
+            self.output.display(),
+            s.slip_events,
+            s.stick_fraction,
+            period(s.period_s)
+        )
+    }
+}
+
+/// A fitted model and the file it was written to.
+pub struct ModelSummary<'a> {
+    pub model: &'a FrictionModel,
+    pub out: &'a Path,
+}
+
+impl fmt::Display for ModelSummary<'_> {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        let model = self.model;
+        write!(
+            f,
+            "wrote {} ({} points, rmse {:.4})",
+            self.out.display(),
+            model.fit.n,
+            model.fit.rmse
+        )?;
+        for (name, b) in model.branches() {
+            let params: Vec<String> = b
+                .params
+                .iter()
+                .map(|(k, v)| match b.stderr.get(k) {
+                    Some(Some(e)) => format!("{k} {v:.5} ± {e:.2e}"),
+                    Some(None) => format!("{k} {v:.5} (not identifiable)"),
+                    None => format!("{k} {v:.5} (fixed)"),
+                })
+                .collect();
+            write!(f, "\n  {name} ({}): {}", b.form, params.join(", "))?;
+            for w in &b.warnings {
+                write!(f, "\n    warning: {w}")?;
+            }
+        }
+        for (input, s) in &model.segments {
+            write!(
+                f,
+                "\n  {input}: {} slip events, period {}, stick fraction {:.3}",
+                s.slip_events,
+                period(s.period_s),
+                s.stick_fraction
+            )?;
+        }
+        Ok(())
+    }
+}
+
+impl fmt::Display for CompareReport {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        let m = &self.metrics;
+        let num = |v: Option<f64>| v.map_or("—".to_string(), |v| format!("{v:.4}"));
+        write!(
+            f,
+            "{}: period {} s measured, {} s simulated; displacement NRMSE {:.2} % resynchronised, {:.2} % free run (within 5 % for {}); stick fraction {} / {}; report {}",
+            self.recording.display(),
+            num(m.period_s.measured),
+            num(m.period_s.simulated),
+            100.0 * m.displacement_resync.nrmse,
+            100.0 * m.displacement.nrmse,
+            m.free_run_horizon_s
+                .map_or("the whole window".to_string(), |h| format!("{h:.3} s")),
+            num(m.stick_fraction.measured),
+            num(m.stick_fraction.simulated),
+            self.report.display()
+        )
+    }
+}
+
+/// A run's report and how long it took.
+pub struct RunSummary<'a> {
+    pub run: &'a RunReport,
+    pub wall_time_s: f64,
+}
+
+impl fmt::Display for RunSummary<'_> {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        writeln!(f, "model: {}", self.run.model.display())?;
+        for r in &self.run.reports {
+            writeln!(f, "{r}")?;
+        }
+        write!(
+            f,
+            "report: {} ({:.1} s)",
+            self.run.index.display(),
+            self.wall_time_s
+        )
+    }
+}
+
+impl fmt::Display for PoincareReport {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(
+            f,
+            "{} section points from t = {} to {} (largest residual {:.1e}, {} failed landings)",
+            self.points, self.t_start, self.t_end, self.max_residual, self.failed_landings
+        )
+    }
+}
+
+impl fmt::Display for BifurcationReport {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(
+            f,
+            "{} values of {}, {} section points, {} failed values, {:.1} s: {}",
+            self.values,
+            self.parameter,
+            self.points,
+            self.failed_values,
+            self.wall_time_s,
+            self.output.display()
+        )?;
+        if let Some((v, why)) = &self.first_failure {
+            write!(f, "\nfirst failure at {} = {v}: {why}", self.parameter)?;
+        }
+        Ok(())
+    }
+}
+
+impl fmt::Display for MapReport {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(
+            f,
+            "{} cells ({} failed) in {:.1} s: {}",
+            self.cells,
+            self.failed_cells,
+            self.wall_time_s,
+            self.output.display()
+        )
+    }
+}
+
+/// A Lyapunov spectrum (either method) and how long it took.
+pub struct LyapunovSummary<'a, S> {
+    pub spectrum: &'a S,
+    pub wall_time_s: f64,
+    /// The series method's points per step.
+    pub ratio: usize,
+}
+
+fn exponents(l: &[f64]) -> String {
+    l.iter()
+        .map(|x| format!("{x:.6}"))
+        .collect::<Vec<_>>()
+        .join(", ")
+}
+
+impl fmt::Display for LyapunovSummary<'_, Spectrum> {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        let sp = self.spectrum;
+        write!(
+            f,
+            "Lyapunov exponents: {} (sum of the finite ones {:.6}; mean contraction {:.6}; {} events, {} singular) in {:.2} s",
+            exponents(&sp.exponents),
+            sp.sum_of_finite,
+            sp.mean_contraction,
+            sp.events,
+            sp.singular_events,
+            self.wall_time_s
+        )
+    }
+}
+
+impl fmt::Display for LyapunovSummary<'_, SeriesSpectrum> {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        let sp = self.spectrum;
+        write!(
+            f,
+            "Lyapunov exponents (series, R = {}): {} ({} fits, {} skipped, {} samples) in {:.2} s",
+            self.ratio,
+            exponents(&sp.exponents),
+            sp.fits,
+            sp.skipped,
+            sp.samples,
+            self.wall_time_s
+        )
+    }
+}
+
+/// One reproduced target and the directory it went to.
+pub struct ReproducedSummary<'a> {
+    pub reproduced: &'a Reproduced,
+    pub dir: &'a Path,
+}
+
+impl fmt::Display for ReproducedSummary<'_> {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        let r = self.reproduced;
+        write!(
+            f,
+            "{}: {} files in {}",
+            r.target,
+            r.files.len(),
+            self.dir.display()
+        )?;
+        for remark in &r.remarks {
+            write!(f, "\n  differs from the paper: {remark}")?;
+        }
+        Ok(())
+    }
+}
+
+impl fmt::Display for MergeReport {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(
+            f,
+            "merged {} parts, {} rows of sweep {}: {}",
+            self.parts,
+            self.rows,
+            &self.definition_sha256[..12.min(self.definition_sha256.len())],
+            self.output.display()
+        )
+    }
+}
+
+impl fmt::Display for DesignReport {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(self.text().trim_end_matches('\n'))
+    }
+}
+
+impl fmt::Display for MinimumOrder {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        let natural: Vec<String> = self.natural_hz.iter().map(|f| format!("{f}")).collect();
+        write!(
+            f,
+            "order {} ({}, natural frequency {} Hz)",
+            self.order,
+            self.band,
+            natural.join(",")
+        )
+    }
+}
+
+impl fmt::Display for ApplyReport {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(
+            f,
+            "{}: {} samples, wrote {} ({})",
+            self.input.display(),
+            self.samples,
+            self.output.display(),
+            self.columns_added.join(", ")
+        )?;
+        if let Some(n) = self.despiked {
+            write!(f, "\n  despiking replaced {n} samples")?;
+        }
+        Ok(())
+    }
+}

@@ -1,0 +1,395 @@
+//! `frictionlab simulate` and `params`: a simulation spec layered from a
+//! config file and flags, the run, its tables; a rig's nondimensional
+//! parameters.
+
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+use serde::Serialize;
+
+use super::load_rig;
+use crate::error::{read_text, Error, Result};
+use crate::model::rig::Scales;
+use crate::model::FrictionLaw;
+use crate::model::{
+    Contact, Conventions, LawKind, Model, ModelError, Params, RigKind, PARAM_NAMES,
+};
+use crate::simulate::{EventLog, Phase, Settings, Simulator, Stats, Summary, TrajectoryRecorder};
+use crate::table::{Column, Table};
+
+/// Everything that defines a simulation; every field optional so that a
+/// config file and command-line flags can be layered (flags win).
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct SimulateSpec {
+    pub params: BTreeMap<String, f64>,
+    pub law: Option<LawKind>,
+    pub conventions: Option<Conventions>,
+    pub contact: Option<Contact>,
+    pub rig_kind: Option<RigKind>,
+    pub x0: Option<Vec<f64>>,
+    pub t_start: Option<f64>,
+    pub t_end: Option<f64>,
+    pub dt_out: Option<f64>,
+    pub rtol: Option<f64>,
+    pub atol: Option<f64>,
+}
+
+/// The keys a config file may hold besides the parameter names.
+const SPEC_KEYS: [&str; 10] = [
+    "law",
+    "conventions",
+    "contact",
+    "rig_kind",
+    "x0",
+    "t_start",
+    "t_end",
+    "dt_out",
+    "rtol",
+    "atol",
+];
+
+impl SimulateSpec {
+    /// Reads a `model.toml`: parameter names and the option keys of
+    /// [`SimulateSpec`] at the top level. Unknown keys are errors.
+    ///
+    /// # Errors
+    /// [`Error::Io`], or [`Error::Syntax`] naming the file and key.
+    pub fn read(path: &Path) -> Result<SimulateSpec> {
+        Self::parse(&read_text(path)?, path)
+    }
+
+    /// Parses config text; `origin` names it in messages.
+    ///
+    /// # Errors
+    /// [`Error::Syntax`] naming the key at fault.
+    pub fn parse(text: &str, origin: &Path) -> Result<SimulateSpec> {
+        let spec_error = |message: String| Error::Syntax {
+            path: origin.to_path_buf(),
+            message,
+        };
+        let table: toml::Table =
+            toml::from_str(text).map_err(|e| spec_error(e.to_string().trim_end().to_string()))?;
+        let mut spec = SimulateSpec::default();
+        for (key, value) in table {
+            let number = || match &value {
+                toml::Value::Float(f) => Ok(*f),
+                toml::Value::Integer(i) => Ok(*i as f64),
+                _ => Err(spec_error(format!("`{key}`: expected a number"))),
+            };
+            let text = || match &value {
+                toml::Value::String(s) => Ok(s.clone()),
+                _ => Err(spec_error(format!("`{key}`: expected a string"))),
+            };
+            let option = |e: ModelError| spec_error(e.to_string());
+            match key.as_str() {
+                k if PARAM_NAMES.contains(&k) => {
+                    spec.params.insert(key.clone(), number()?);
+                }
+                "law" => spec.law = Some(text()?.parse().map_err(option)?),
+                "conventions" => spec.conventions = Some(text()?.parse().map_err(option)?),
+                "contact" => spec.contact = Some(text()?.parse().map_err(option)?),
+                "rig_kind" => spec.rig_kind = Some(text()?.parse().map_err(option)?),
+                "x0" => {
+                    let arr = value
+                        .as_array()
+                        .ok_or_else(|| spec_error("`x0`: expected an array of numbers".into()))?;
+                    let mut x0 = Vec::new();
+                    for v in arr {
+                        x0.push(match v {
+                            toml::Value::Float(f) => *f,
+                            toml::Value::Integer(i) => *i as f64,
+                            _ => return Err(spec_error("`x0`: expected numbers".into())),
+                        });
+                    }
+                    spec.x0 = Some(x0);
+                }
+                "t_start" => spec.t_start = Some(number()?),
+                "t_end" => spec.t_end = Some(number()?),
+                "dt_out" => spec.dt_out = Some(number()?),
+                "rtol" => spec.rtol = Some(number()?),
+                "atol" => spec.atol = Some(number()?),
+                _ => {
+                    return Err(spec_error(format!(
+                        "unknown key `{key}`; expected a parameter ({}) or one of {}",
+                        PARAM_NAMES.join(", "),
+                        SPEC_KEYS.join(", ")
+                    )))
+                }
+            }
+        }
+        Ok(spec)
+    }
+
+    /// Sets the parameter `name` (one of [`PARAM_NAMES`]) to `value`.
+    ///
+    /// # Errors
+    /// [`crate::model::ModelError::UnknownParameter`] for a name that is
+    /// not a parameter.
+    pub fn set_param(&mut self, name: &str, value: f64) -> Result<()> {
+        if !PARAM_NAMES.contains(&name) {
+            return Err(ModelError::UnknownParameter {
+                name: name.to_string(),
+                known: PARAM_NAMES.join(", "),
+            }
+            .into());
+        }
+        self.params.insert(name.to_string(), value);
+        Ok(())
+    }
+
+    /// `self` with every field `over` sets replaced by it.
+    pub fn overlay(mut self, over: SimulateSpec) -> SimulateSpec {
+        self.params.extend(over.params);
+        macro_rules! take {
+            ($($f:ident),+) => { $( if over.$f.is_some() { self.$f = over.$f; } )+ };
+        }
+        take!(
+            law,
+            conventions,
+            contact,
+            rig_kind,
+            x0,
+            t_start,
+            t_end,
+            dt_out,
+            rtol,
+            atol
+        );
+        self
+    }
+
+    /// The model this spec describes (defaults: Fig. 6 parameters, μ1,
+    /// derived, unilateral, two-dof).
+    ///
+    /// # Errors
+    /// [`ModelError`] naming the bad parameter.
+    pub fn model(&self) -> Result<Model, ModelError> {
+        let mut p = Params::default();
+        for (name, value) in &self.params {
+            p.set(name, *value)?;
+        }
+        Model::new(
+            p,
+            self.law.unwrap_or_default(),
+            self.rig_kind.unwrap_or_default(),
+            self.conventions.unwrap_or_default(),
+            self.contact.unwrap_or_default(),
+        )
+    }
+}
+
+/// How to record a simulation.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct Outputs {
+    pub trajectory: Option<PathBuf>,
+    pub events: Option<PathBuf>,
+    /// Record every step instead of the uniform grid.
+    pub every_step: bool,
+}
+
+/// The `--json` summary of `simulate`.
+#[derive(Debug, Clone, Serialize)]
+pub struct SimulateReport {
+    pub law: &'static str,
+    pub conventions: Conventions,
+    pub contact: Contact,
+    pub rig_kind: RigKind,
+    pub t_start: f64,
+    pub t_end: f64,
+    pub rtol: f64,
+    pub atol: f64,
+    /// Events per kind within [t_start, t_end].
+    pub events: BTreeMap<&'static str, u64>,
+    /// Fraction of [t_start, t_end] spent sticking.
+    pub stick_fraction: f64,
+    pub steps: u64,
+    pub rejected_steps: u64,
+    pub rhs_evaluations: u64,
+    /// Wall time of the integration alone (not of writing files).
+    pub wall_time_s: f64,
+    pub rows_written: usize,
+    /// Where the trajectory and the events went (not in the JSON summary).
+    #[serde(skip)]
+    pub trajectory: Option<PathBuf>,
+    #[serde(skip)]
+    pub events_file: Option<PathBuf>,
+    pub final_time: f64,
+    pub final_state: Vec<f64>,
+    pub final_phase: Phase,
+}
+
+/// Runs `simulate`: builds the model, integrates, writes the outputs.
+///
+/// # Errors
+/// Any [`Error`]; no output file is left half written.
+pub fn simulate(spec: &SimulateSpec, outputs: &Outputs) -> Result<SimulateReport> {
+    let model = spec.model()?;
+    let dim = model.dim();
+    let x0 = spec.x0.clone().unwrap_or_else(|| vec![0.0; dim]);
+    let t_start = spec.t_start.unwrap_or(0.0);
+    let defaults = Settings::default();
+    let settings = Settings {
+        rtol: spec.rtol.unwrap_or(defaults.rtol),
+        atol: spec.atol.unwrap_or(defaults.atol),
+        t_end: spec.t_end.unwrap_or(defaults.t_end),
+        ..defaults
+    };
+    if !(t_start.is_finite() && t_start >= 0.0 && t_start <= settings.t_end) {
+        return Err(Error::setting(
+            "t_start",
+            t_start,
+            format!("0 ≤ t_start ≤ t_end = {}", settings.t_end),
+        ));
+    }
+    let dt_out = spec.dt_out.unwrap_or(0.01);
+    if !(dt_out.is_finite() && dt_out > 0.0) {
+        return Err(Error::setting("dt_out", dt_out, "a positive step"));
+    }
+    for path in [&outputs.trajectory, &outputs.events].into_iter().flatten() {
+        crate::table::Format::of(path)?;
+    }
+    let mut sim = Simulator::new(model.clone(), &x0, 0.0, settings)?;
+    let mut traj = if outputs.every_step {
+        TrajectoryRecorder::every_step(t_start)
+    } else {
+        TrajectoryRecorder::uniform(t_start, dt_out)
+    };
+    let mut log = EventLog::from(t_start);
+    let mut summary = Summary::from(t_start);
+    let started = Instant::now();
+    let stats: Stats = if outputs.trajectory.is_some() {
+        sim.run(&mut (&mut traj, &mut log, &mut summary))?
+    } else {
+        sim.run(&mut (&mut log, &mut summary))?
+    };
+    let wall = started.elapsed().as_secs_f64();
+    traj.finish(sim.time(), sim.state(), sim.phase());
+
+    if let Some(path) = &outputs.trajectory {
+        trajectory_table(&traj, dim).write(path)?;
+    }
+    if let Some(path) = &outputs.events {
+        events_table(&log, dim).write(path)?;
+    }
+    Ok(SimulateReport {
+        law: model.law.name(),
+        conventions: model.conventions,
+        contact: model.contact,
+        rig_kind: model.rig,
+        t_start,
+        t_end: settings.t_end,
+        rtol: settings.rtol,
+        atol: settings.atol,
+        events: summary.counts(),
+        stick_fraction: summary.stick_fraction(),
+        steps: stats.steps,
+        rejected_steps: stats.rejected,
+        rhs_evaluations: stats.evaluations,
+        wall_time_s: wall,
+        rows_written: if outputs.trajectory.is_some() {
+            traj.len()
+        } else {
+            0
+        },
+        trajectory: outputs.trajectory.clone(),
+        events_file: outputs.events.clone(),
+        final_time: sim.time(),
+        final_state: sim.state()[..dim].to_vec(),
+        final_phase: sim.phase(),
+    })
+}
+
+const STATE_NAMES: [&str; 4] = ["x1", "x2", "y1", "y2"];
+
+/// Columns `t, x1, x2[, y1, y2], phase`.
+pub fn trajectory_table(traj: &TrajectoryRecorder, dim: usize) -> Table {
+    let mut t = Table::new().with("t", Column::F64(traj.t.clone()));
+    for (i, name) in STATE_NAMES.iter().enumerate().take(dim) {
+        t = t.with(name, Column::F64(traj.x.iter().map(|x| x[i]).collect()));
+    }
+    t.with(
+        "phase",
+        Column::Str(traj.phase.iter().map(|p| p.as_str()).collect()),
+    )
+}
+
+/// Columns `t, kind, x1, x2[, y1, y2]`.
+pub fn events_table(log: &EventLog, dim: usize) -> Table {
+    let ev = &log.events;
+    let mut t = Table::new()
+        .with("t", Column::F64(ev.iter().map(|e| e.t).collect()))
+        .with(
+            "kind",
+            Column::Str(ev.iter().map(|e| e.kind.as_str()).collect()),
+        );
+    for (i, name) in STATE_NAMES.iter().enumerate().take(dim) {
+        t = t.with(name, Column::F64(ev.iter().map(|e| e.state[i]).collect()));
+    }
+    t
+}
+
+/// What `params --rig` reports.
+#[derive(Debug, Clone, Serialize)]
+pub struct ParamsReport {
+    pub rig: PathBuf,
+    pub kind: RigKind,
+    /// Nondimensional parameters of the rig (law parameters are not the
+    /// rig's and are omitted).
+    pub params: BTreeMap<&'static str, f64>,
+    pub scales: Scales,
+}
+
+/// Runs `params --rig FILE`.
+///
+/// # Errors
+/// [`Error::Rig`] naming the file and key.
+pub fn params(rig_path: &Path) -> Result<ParamsReport> {
+    let (_, rig) = load_rig(rig_path)?;
+    let p = rig.params();
+    let names: &[&str] = match rig.kind {
+        RigKind::TwoDof => &[
+            "alpha1", "alpha2", "beta1", "beta2", "beta3", "eta1", "eta2", "eta12", "vb", "mu0",
+        ],
+        RigKind::BlockOnly => &["vb", "mu0"],
+    };
+    let params = names
+        .iter()
+        .map(|&n| (n, p.get(n).expect("known parameter")))
+        .collect();
+    Ok(ParamsReport {
+        rig: rig_path.to_path_buf(),
+        kind: rig.kind,
+        params,
+        scales: rig.scales(),
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn config_keys_are_checked_and_flags_win() {
+        let spec = SimulateSpec::parse(
+            "alpha1 = 3\nlaw = \"mu2\"\nx0 = [0, 0.6, 0, 0]\nt_end = 150\n",
+            Path::new("model.toml"),
+        )
+        .unwrap();
+        assert_eq!(spec.params["alpha1"], 3.0);
+        assert_eq!(spec.law, Some(LawKind::Mu2));
+        let mut flags = SimulateSpec::default();
+        flags.set_param("alpha1", 2.5).unwrap();
+        let merged = spec.overlay(flags);
+        assert_eq!(merged.params["alpha1"], 2.5);
+        assert_eq!(merged.t_end, Some(150.0));
+
+        let e = SimulateSpec::parse("alpha_1 = 3\n", Path::new("model.toml")).unwrap_err();
+        assert!(e.to_string().contains("model.toml") && e.to_string().contains("alpha_1"));
+        let e = SimulateSpec::parse("law = \"mu7\"\n", Path::new("model.toml")).unwrap_err();
+        assert!(e.to_string().contains("mu7"), "{e}");
+        let mut s = SimulateSpec::default();
+        assert!(s.set_param("gamma9", 1.0).is_err());
+        assert!(s.set_param("gamma1", 1.0).is_ok());
+    }
+}

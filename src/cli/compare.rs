@@ -1,0 +1,137 @@
+//! `compare` and `run`: the fitted law simulated against the recordings.
+
+use std::path::PathBuf;
+
+use frictionlab::app::compare::{self as cmp, CompareRequest, RunPlan};
+use frictionlab::app::identify::IdentifyRequest;
+use frictionlab::app::print::RunSummary;
+use frictionlab::compare::CompareSettings;
+use frictionlab::Result;
+
+use super::args::ReadArgs;
+use super::{emit, json_text, out, with_progress, Terminal};
+
+#[derive(clap::Args)]
+pub struct CompareArgs {
+    /// The fitted model (models/NAME.json).
+    #[arg(long)]
+    model: PathBuf,
+    /// The recording to compare with.
+    #[arg(long)]
+    recording: PathBuf,
+    /// The rig description (rig.toml).
+    #[arg(long)]
+    rig: PathBuf,
+    /// Where to write the report.
+    #[arg(long)]
+    out_dir: PathBuf,
+    /// Take sensor offsets from the first SECONDS (default: as the model's
+    /// identification did for this recording).
+    #[arg(long, value_name = "SECONDS")]
+    tare: Option<f64>,
+    /// The recording's belt speed, m/s (signed; default: as the model's
+    /// identification had it, else the rig file's).
+    #[arg(long = "belt-speed-m-per-s", allow_negative_numbers = true)]
+    belt_speed: Option<f64>,
+    /// Start of the compared window, s on the recording's clock (default:
+    /// its first sample after the tare).
+    #[arg(long)]
+    start_s: Option<f64>,
+    /// Length of the compared window, s (default: to the end).
+    #[arg(long)]
+    duration_s: Option<f64>,
+    #[arg(long, default_value_t = 1e-9)]
+    rtol: f64,
+    #[arg(long, default_value_t = 1e-12)]
+    atol: f64,
+    #[command(flatten)]
+    read: ReadArgs,
+    /// Print the metrics as JSON.
+    #[arg(long)]
+    json: bool,
+}
+
+pub fn compare(a: &CompareArgs) -> Result<()> {
+    let request = CompareRequest {
+        tare_s: a.tare,
+        belt_speed_m_per_s: a.belt_speed,
+        read: a.read.options(),
+        compare: CompareSettings {
+            start_s: a.start_s,
+            duration_s: a.duration_s,
+            rtol: a.rtol,
+            atol: a.atol,
+        },
+    };
+    let report = with_progress(&a.recording, |p| {
+        cmp::compare(&a.model, &a.recording, &a.rig, &a.out_dir, &request, p)
+    })?;
+    emit(&report, a.json)
+}
+
+#[derive(clap::Args)]
+pub struct RunArgs {
+    /// Recordings of one rig; none: those of --manifest.
+    recordings: Vec<PathBuf>,
+    /// The rig description (default: rig.toml beside the first recording).
+    #[arg(long)]
+    rig: Option<PathBuf>,
+    /// What to run with no recordings given.
+    #[arg(long, default_value = "recordings/run.toml")]
+    manifest: PathBuf,
+    /// Where the reports go.
+    #[arg(long, default_value = "report")]
+    out_dir: PathBuf,
+    /// Where the model goes (NAME.json; with recordings given, model.json).
+    #[arg(long, default_value = "models")]
+    models_dir: PathBuf,
+    /// Take sensor offsets from the first SECONDS (rig at rest).
+    #[arg(long, value_name = "SECONDS")]
+    tare: Option<f64>,
+    /// Belt speed of the recordings, m/s (signed): one for all, or one per
+    /// recording in order (repeat the flag); default the rig file's.
+    #[arg(long = "belt-speed-m-per-s", allow_negative_numbers = true)]
+    belt_speeds: Vec<f64>,
+    /// Print what was written as JSON.
+    #[arg(long)]
+    json: bool,
+}
+
+pub fn run(a: &RunArgs) -> Result<()> {
+    let plan = if a.recordings.is_empty() {
+        RunPlan::from_manifest(&a.manifest, &a.models_dir, &a.out_dir)?
+    } else {
+        let rig = match &a.rig {
+            Some(r) => r.clone(),
+            None => a.recordings[0]
+                .parent()
+                .unwrap_or(std::path::Path::new("."))
+                .join("rig.toml"),
+        };
+        RunPlan {
+            recordings: a.recordings.clone(),
+            rig,
+            model_out: a.models_dir.join("model.json"),
+            out_dir: a.out_dir.clone(),
+            request: IdentifyRequest {
+                tare_s: a.tare,
+                belt_speeds_m_per_s: a.belt_speeds.clone(),
+                ..IdentifyRequest::default()
+            },
+        }
+    };
+    let started = std::time::Instant::now();
+    let mut terminal = Terminal {
+        command: "run",
+        stages: true,
+    };
+    let report = cmp::run(&plan, &mut terminal)?;
+    if a.json {
+        out(json_text(&report))
+    } else {
+        out(RunSummary {
+            run: &report,
+            wall_time_s: started.elapsed().as_secs_f64(),
+        })
+    }
+}

@@ -1,0 +1,639 @@
+//! Fitting: validation, the exact linear solve, starting values, the trust region, the summary with standard errors and warnings.
+
+use super::*;
+
+/// What validation learns about the data.
+pub(super) struct DataSummary {
+    pub(super) vmin: f64,
+    pub(super) vmax: f64,
+    pub(super) distinct: usize,
+    pub(super) wmax: f64,
+}
+
+pub(super) fn validate(form: Form, data: &BranchData<'_>) -> Result<DataSummary, FitError> {
+    let n = data.speed.len();
+    if n == 0 {
+        return Err(FitError::Empty);
+    }
+    let mismatch = |what, found| FitError::LengthMismatch {
+        what,
+        expected: n,
+        found,
+    };
+    if data.force.len() != n {
+        return Err(mismatch("force", data.force.len()));
+    }
+    if let Some(w) = data.weight {
+        if w.len() != n {
+            return Err(mismatch("weight", w.len()));
+        }
+    }
+    for (what, column) in [("speed", data.speed), ("force", data.force)] {
+        if let Some((index, &value)) = column.iter().enumerate().find(|(_, v)| !v.is_finite()) {
+            return Err(FitError::NonFinite { what, index, value });
+        }
+    }
+    if let Some((index, &value)) = data.speed.iter().enumerate().find(|(_, &v)| v < 0.0) {
+        return Err(FitError::NegativeSpeed { index, value });
+    }
+    let mut wmax = 1.0;
+    if let Some(w) = data.weight {
+        if let Some((index, &value)) = w
+            .iter()
+            .enumerate()
+            .find(|(_, &v)| !(v.is_finite() && v > 0.0))
+        {
+            return Err(FitError::InvalidWeight { index, value });
+        }
+        wmax = w.iter().fold(0.0f64, |a, &b| a.max(b));
+    }
+    let p = form.fitted().len();
+    if n < p + 1 {
+        return Err(FitError::TooFewPoints {
+            form,
+            n,
+            fitted: p,
+            needed: p + 1,
+        });
+    }
+    let mut sorted = data.speed.to_vec();
+    sorted.sort_by(f64::total_cmp);
+    let mut distinct = 1;
+    for w in sorted.windows(2) {
+        if w[1] != w[0] {
+            distinct += 1;
+        }
+    }
+    let (vmin, vmax) = (sorted[0], sorted[n - 1]);
+    if distinct == 1 {
+        return Err(FitError::NoSpeedRange { form, speed: vmin });
+    }
+    Ok(DataSummary {
+        vmin,
+        vmax,
+        distinct,
+        wmax,
+    })
+}
+
+/// Internal coordinates of each form, scaled by the data: forces by
+/// `f`, speeds by `v` (largest speed) or `r` (speed range).
+pub(super) fn coords(form: Form, f: f64, v: f64, r: f64) -> Vec<Coord> {
+    match form {
+        Form::Linear => vec![Coord::linear(f), Coord::linear(f)],
+        Form::CoulombViscous => vec![Coord::linear(f), Coord::linear(f / v)],
+        Form::NegativeSlope => vec![
+            Coord::linear(f),
+            Coord {
+                lo: MIN_GAMMA_VMAX,
+                ..Coord::linear(1.0 / v)
+            },
+        ],
+        Form::Stribeck => vec![Coord::linear(f), Coord::linear(f), Coord::time_constant(v)],
+        Form::DoubleExponential => vec![
+            Coord::linear(f),
+            Coord::linear(f),
+            Coord::time_constant(r),
+            Coord::linear(f),
+            Coord::time_constant(r),
+        ],
+    }
+}
+
+/// Fits `form` to `data` by weighted least squares.
+///
+/// # Errors
+///
+/// Bad data ([`FitError::Empty`], [`FitError::LengthMismatch`],
+/// [`FitError::NonFinite`], [`FitError::NegativeSpeed`],
+/// [`FitError::InvalidWeight`], [`FitError::TooFewPoints`] when there are
+/// not more points than fitted parameters, [`FitError::NoSpeedRange`]), a
+/// bad option ([`FitError::InvalidOption`]), or [`FitError::Solver`].
+/// Parameters the data do not determine are not errors: they come back with
+/// infinite or large standard errors and a warning.
+pub fn fit_branch(
+    form: Form,
+    data: &BranchData<'_>,
+    options: &FitOptions,
+) -> Result<BranchFit, FitError> {
+    options.validate()?;
+    let summary = validate(form, data)?;
+    let n = data.speed.len();
+    let p = form.fitted().len();
+    let force_scale = {
+        let m = data.force.iter().fold(0.0f64, |a, &b| a.max(b.abs()));
+        if m > 0.0 {
+            m
+        } else {
+            1.0
+        }
+    };
+    let sqrt_w = match data.weight {
+        Some(w) => w.iter().map(|&wi| (wi / summary.wmax).sqrt()).collect(),
+        None => vec![1.0; n],
+    };
+    let fixed = match form {
+        Form::Linear => summary.vmax,
+        Form::DoubleExponential => summary.vmin,
+        _ => 0.0,
+    };
+    let lsq = Lsq {
+        form,
+        speed: data.speed.to_vec(),
+        force: data.force.to_vec(),
+        sqrt_w,
+        fixed,
+        coords: coords(form, force_scale, summary.vmax, summary.vmax - summary.vmin),
+        force_scale,
+    };
+    let unrepresentable = |name| FitError::Unrepresentable {
+        form,
+        name,
+        force_scale,
+        speed_scale: summary.vmax,
+    };
+    for (c, name) in lsq.coords.iter().zip(form.fitted()) {
+        if !(c.scale.is_finite() && c.scale > 0.0) {
+            return Err(unrepresentable(name));
+        }
+    }
+    let mut warnings = Vec::new();
+    let (mut x, iterations) = if form.is_linear() {
+        (solve_linear(&lsq)?, 0)
+    } else {
+        let start = starting_point(&lsq, options);
+        let (x, iters, reason) = trust_region(&lsq, start, options)?;
+        if matches!(reason, Some(TerminationReason::MaxItersReached)) {
+            warnings.push(format!(
+                "{form}: the solver stopped at max_iters = {} before converging; the parameters may not be at the optimum",
+                options.max_iters
+            ));
+        }
+        (x, iters)
+    };
+    if form == Form::DoubleExponential && lsq.coords[2].theta(x[2]) > lsq.coords[4].theta(x[4]) {
+        // Report the faster decay as term 1.
+        x.swap(1, 3);
+        x.swap(2, 4);
+    }
+    let dof = n - p;
+    if dof < 10 {
+        warnings.push(format!(
+            "{form}: only {n} points for {p} fitted parameters ({dof} degrees of freedom): the noise level, and with it every stderr, is uncertain by about {:.0} %",
+            100.0 / (2.0 * dof as f64).sqrt()
+        ));
+    }
+    if summary.distinct < p + 1 {
+        warnings.push(format!(
+            "{form}: only {} distinct speeds for {p} fitted parameters",
+            summary.distinct
+        ));
+    }
+    let fit = summarise(&lsq, &x, iterations, warnings, [summary.vmin, summary.vmax]);
+    if let Some(name) = form.fitted().iter().find(|n| !fit.params[**n].is_finite()) {
+        return Err(unrepresentable(name));
+    }
+    Ok(fit)
+}
+
+/// Exact weighted least squares for the forms linear in their parameters.
+pub(super) fn solve_linear(lsq: &Lsq) -> Result<Vec<f64>, FitError> {
+    let p = lsq.p();
+    let zero = vec![0.0; p];
+    // Linear model: J̃ does not depend on x and r̃(0) = −√ŵ·F/F_scale.
+    let (jac, r0) = lsq.jacobian(&zero);
+    let norms: Vec<f64> = jac.column_iter().map(|c| c.norm()).collect();
+    let scaled = DMatrix::from_fn(jac.nrows(), p, |i, j| {
+        if norms[j] > 0.0 {
+            jac[(i, j)] / norms[j]
+        } else {
+            0.0
+        }
+    });
+    let svd =
+        SVD::try_new(scaled, true, true, f64::EPSILON, 10_000).ok_or_else(|| FitError::Solver {
+            form: lsq.form,
+            message: "SVD of the design matrix did not converge".to_string(),
+        })?;
+    let smax = svd.singular_values.max();
+    let eps = (smax * SINGULAR_CUTOFF * SINGULAR_CUTOFF).max(f64::MIN_POSITIVE);
+    let y = svd.solve(&(-r0), eps).map_err(|e| FitError::Solver {
+        form: lsq.form,
+        message: e.to_string(),
+    })?;
+    Ok((0..p)
+        .map(|j| if norms[j] > 0.0 { y[j] / norms[j] } else { 0.0 })
+        .collect())
+}
+
+/// Which internal coordinates enter nonlinearly, and which linearly.
+pub(super) fn split(form: Form) -> (&'static [usize], &'static [usize]) {
+    match form {
+        Form::NegativeSlope => (&[1], &[0]),
+        Form::Stribeck => (&[2], &[0, 1]),
+        Form::DoubleExponential => (&[2, 4], &[0, 1, 3]),
+        Form::Linear | Form::CoulombViscous => (&[], &[0, 1]),
+    }
+}
+
+/// Features of the data for starting values: mean force at the lowest and
+/// highest speeds and the speed where it has fallen 63 % of the way.
+pub(super) struct Features {
+    pub(super) low: f64,
+    pub(super) high: f64,
+    pub(super) v_low: f64,
+    pub(super) v_high: f64,
+    pub(super) v63: Option<f64>,
+}
+
+pub(super) fn features(lsq: &Lsq) -> Features {
+    let m = lsq.speed.len();
+    let mut idx: Vec<usize> = (0..m).collect();
+    idx.sort_by(|&a, &b| lsq.speed[a].total_cmp(&lsq.speed[b]));
+    let mean = |ids: &[usize]| {
+        let (mut sw, mut sf, mut sv) = (0.0, 0.0, 0.0);
+        for &i in ids {
+            let w = lsq.sqrt_w[i] * lsq.sqrt_w[i];
+            sw += w;
+            sf += w * lsq.force[i];
+            sv += w * lsq.speed[i];
+        }
+        (sf / sw, sv / sw)
+    };
+    let k = (m / 20).clamp(3.min(m), m);
+    let (low, v_low) = mean(&idx[..k]);
+    let (high, v_high) = mean(&idx[m - k..]);
+    // Equal-count bins, then the first crossing of the 1/e level.
+    let bins = (m / 10).clamp(2, 20).min(m);
+    let target = high + (low - high) / std::f64::consts::E;
+    let mut v63 = None;
+    let mut prev: Option<(f64, f64)> = None;
+    for b in 0..bins {
+        let ids = &idx[b * m / bins..(b + 1) * m / bins];
+        if ids.is_empty() {
+            continue;
+        }
+        let (f, v) = mean(ids);
+        if let Some((pf, pv)) = prev {
+            if (pf - target) * (f - target) <= 0.0 && pf != f {
+                v63 = Some(pv + (v - pv) * (pf - target) / (pf - f));
+                break;
+            }
+        }
+        prev = Some((f, v));
+    }
+    Features {
+        low,
+        high,
+        v_low,
+        v_high,
+        v63,
+    }
+}
+
+/// Seeds for the nonlinear internal coordinates: data features plus a grid.
+pub(super) fn seeds(lsq: &Lsq) -> Vec<Vec<f64>> {
+    let feat = features(lsq);
+    let vmax = lsq.speed.iter().fold(0.0f64, |a, &b| a.max(b));
+    let mut out = Vec::new();
+    match lsq.form {
+        Form::NegativeSlope => {
+            // ts/(1 + γ·v) through the low- and high-speed means.
+            let den = feat.high * feat.v_high - feat.low * feat.v_low;
+            let gamma = (feat.low - feat.high) / den;
+            let c = lsq.coords[1];
+            if gamma.is_finite() {
+                out.push(vec![c.internal(gamma)]);
+            }
+            for u in [-0.9, -0.5, 0.0, 0.3, 1.0, 3.0, 10.0, 30.0, 100.0, 1000.0] {
+                out.push(vec![u]);
+            }
+        }
+        Form::Stribeck => {
+            let c = lsq.coords[2];
+            if let Some(v63) = feat.v63.filter(|v| *v > 0.0) {
+                out.push(vec![c.internal(v63)]);
+            }
+            for r in [1e-3, 3e-3, 0.01, 0.03, 0.1, 0.3, 1.0, 3.0, 10.0] {
+                out.push(vec![c.internal(r * vmax)]);
+            }
+        }
+        Form::DoubleExponential => {
+            let c = lsq.coords[2];
+            let ratios = [0.01, 0.03, 0.1, 0.3, 1.0, 3.0];
+            for (i, &r1) in ratios.iter().enumerate() {
+                for &r2 in &ratios[i + 1..] {
+                    out.push(vec![c.internal(r1 * c.scale), c.internal(r2 * c.scale)]);
+                }
+            }
+            if let Some(v63) = feat.v63 {
+                let t = (v63 - lsq.fixed).max(1e-3 * c.scale);
+                out.push(vec![c.internal(t / 3.0), c.internal(3.0 * t)]);
+            }
+        }
+        Form::Linear | Form::CoulombViscous => {}
+    }
+    out
+}
+
+/// Starting point for the trust region: grid and feature seeds on the
+/// profiled cost, the best three refined by Nelder–Mead, the best kept.
+pub(super) fn starting_point(lsq: &Lsq, options: &FitOptions) -> Vec<f64> {
+    let sample = lsq.subsample(START_POINTS);
+    let (nonlinear, linear) = split(lsq.form);
+    let profile = ProfileProblem {
+        lsq: &sample,
+        base: vec![0.0; lsq.p()],
+        nonlinear,
+        linear,
+    };
+    let mut scored: Vec<(f64, Vec<f64>)> = seeds(&sample)
+        .into_iter()
+        .map(|z| (profile.full(&z).0, z))
+        .collect();
+    scored.sort_by(|a, b| a.0.total_cmp(&b.0));
+    scored.dedup_by(|a, b| a.1 == b.1);
+    let floor = sample.cost_floor();
+    let mut best: Option<(f64, Vec<f64>)> = None;
+    for (c0, z0) in scored.into_iter().take(3) {
+        let z = nelder_mead(&profile, &z0, c0, floor, options.start_iters).unwrap_or(z0);
+        let (c, x) = profile.full(&z);
+        if best.as_ref().is_none_or(|(bc, _)| c < *bc) {
+            best = Some((c, x));
+        }
+    }
+    // The profile's linear coordinates came from the subsample: project
+    // again on the full data.
+    let mut x = best.map(|b| b.1).unwrap_or_else(|| vec![0.0; lsq.p()]);
+    lsq.project(&mut x, linear);
+    x
+}
+
+pub(super) fn nelder_mead(
+    profile: &ProfileProblem<'_>,
+    z0: &[f64],
+    c0: f64,
+    floor: f64,
+    iters: u64,
+) -> Option<Vec<f64>> {
+    let k = z0.len();
+    let mut simplex = vec![DVector::from_column_slice(z0)];
+    for j in 0..k {
+        let mut z = DVector::from_column_slice(z0);
+        // Log coordinates: a factor 1.65; gamma·vmax: half its size.
+        z[j] += 0.5 * z0[j].abs().max(1.0);
+        simplex.push(z);
+    }
+    let tol = if c0.is_finite() {
+        (1e-10 * c0).max(floor)
+    } else {
+        floor
+    };
+    let solver = NelderMead::new(simplex).with_sd_tolerance(tol).ok()?;
+    let result = Executor::new(profile.clone(), solver)
+        .configure(|s| s.max_iters(iters))
+        .run()
+        .ok()?;
+    result.state.get_best_param().map(|p| p.as_slice().to_vec())
+}
+
+pub(super) type TrResult = (Vec<f64>, u64, Option<TerminationReason>);
+
+pub(super) fn trust_region(
+    lsq: &Lsq,
+    x0: Vec<f64>,
+    options: &FitOptions,
+) -> Result<TrResult, FitError> {
+    let fail = |message: String| FitError::Solver {
+        form: lsq.form,
+        message,
+    };
+    let floor = lsq.cost_floor();
+    let dof = (lsq.speed.len() - lsq.p()).max(1) as f64;
+    let mut x = x0;
+    let mut used = 0;
+    let mut radius = 1.0;
+    // Each restart starts from ‖gradient‖ = 1 and ends below 1e-8: a few
+    // are more than double precision can use.
+    let mut restarts = 0;
+    loop {
+        let (g, _) = lsq
+            .gradient_hessian(&x)
+            .ok_or_else(|| fail("non-finite gradient at the starting point".to_string()))?;
+        let norm = g.norm();
+        let scale = if norm.is_normal() { 1.0 / norm } else { 1.0 };
+        let steihaug = Steihaug::new().with_max_iters(4 * lsq.p() as u64 + 10);
+        let inner = TrustRegion::new(steihaug)
+            .with_radius(radius)
+            .map_err(|e| fail(e.to_string()))?;
+        let solver = LsqTrustRegion {
+            inner,
+            tolerance: options.tolerance,
+            dof,
+            cost_floor: floor * scale,
+            rejected: 0,
+            radius,
+        };
+        let problem = TrProblem {
+            lsq,
+            scale,
+            cache: RefCell::new(None),
+            cached_at: RefCell::new(None),
+        };
+        let result = Executor::new(problem, solver)
+            .configure(|s| {
+                s.param(DVector::from_vec(x.clone()))
+                    .max_iters(options.max_iters - used)
+            })
+            .run()
+            .map_err(|e| fail(e.to_string()))?;
+        let state = result.state;
+        x = state
+            .get_best_param()
+            .or(state.get_param())
+            .ok_or_else(|| fail("no parameters after the solve".to_string()))?
+            .as_slice()
+            .to_vec();
+        used += state.get_iter();
+        let reason = state.get_termination_reason().cloned();
+        match &reason {
+            Some(TerminationReason::SolverExit(why))
+                if why == RESCALE && used < options.max_iters && restarts < MAX_RESTARTS =>
+            {
+                restarts += 1;
+                let r = result.solver.radius;
+                radius = if r.is_finite() && r > 0.0 { r } else { 1.0 };
+            }
+            _ => return Ok((x, used, reason)),
+        }
+    }
+}
+
+/// Parameters, covariance, correlations and warnings at the optimum x.
+pub(super) fn summarise(
+    lsq: &Lsq,
+    x: &[f64],
+    iterations: u64,
+    mut warnings: Vec<String>,
+    speed_range: [f64; 2],
+) -> BranchFit {
+    let form = lsq.form;
+    let names = form.fitted();
+    let n = lsq.speed.len();
+    let p = lsq.p();
+    let dof = n - p;
+    let theta = lsq.theta(x);
+    let (jac, res) = lsq.jacobian(x);
+    let rss = res.norm_squared();
+    let sum_w: f64 = lsq.sqrt_w.iter().map(|s| s * s).sum();
+    let rmse = lsq.force_scale * (rss / sum_w).sqrt();
+    let s2 = rss / dof as f64;
+
+    // Equilibrate the columns, then SVD: the condition number is then that
+    // of the problem, not of the units.
+    // A column 1e-10 below the largest (the internal coordinates share one
+    // scale) is round-off, e.g. ∂T/∂vs when ts − td is a few ulps: zero it,
+    // or equilibration would blow it up into a spurious direction.
+    let norms: Vec<f64> = jac.column_iter().map(|c| c.norm()).collect();
+    let cmax = norms.iter().fold(0.0f64, |a, &b| a.max(b));
+    let live: Vec<bool> = norms.iter().map(|&c| c > ZERO_COLUMN * cmax).collect();
+    let d: Vec<f64> = (0..p)
+        .map(|j| if live[j] { norms[j] } else { 1.0 })
+        .collect();
+    let scaled = DMatrix::from_fn(n, p, |i, j| if live[j] { jac[(i, j)] / d[j] } else { 0.0 });
+    let dtheta: Vec<f64> = (0..p).map(|j| lsq.coords[j].dtheta(x[j])).collect();
+
+    let mut pinv = DMatrix::<f64>::zeros(p, p);
+    let mut null = Vec::new();
+    let mut cond = f64::INFINITY;
+    match SVD::try_new(scaled, false, true, f64::EPSILON, 10_000)
+        .and_then(|svd| svd.v_t.clone().map(|vt| (svd.singular_values, vt)))
+    {
+        Some((sv, vt)) => {
+            let smax = sv.max();
+            let smin = sv.min();
+            if smin > 0.0 {
+                cond = (smax / smin).powi(2);
+            }
+            for (k, &s) in sv.iter().enumerate() {
+                let v = vt.row(k).transpose();
+                if smax > 0.0 && s > SINGULAR_CUTOFF * smax {
+                    pinv += &v * v.transpose() / (s * s);
+                } else {
+                    null.push(v);
+                }
+            }
+        }
+        None => {
+            warnings.push(format!(
+                "{form}: the SVD of the Jacobian did not converge; no standard errors"
+            ));
+            null.extend((0..p).map(|j| DVector::from_fn(p, |i, _| f64::from(u8::from(i == j)))));
+        }
+    }
+
+    // Covariance of θ = θ(x): Dθ·D⁻¹·s²(J'ᵀJ')⁺·D⁻¹·Dθ.
+    let to_theta: Vec<f64> = (0..p).map(|j| dtheta[j] / d[j]).collect();
+    let covariance: Vec<Vec<f64>> = (0..p)
+        .map(|i| {
+            (0..p)
+                .map(|j| s2 * to_theta[i] * pinv[(i, j)] * to_theta[j])
+                .collect()
+        })
+        .collect();
+    let undetermined: Vec<bool> = (0..p)
+        .map(|j| null.iter().any(|v| v[j].abs() > NULL_COMPONENT))
+        .collect();
+    let null_space: Vec<Vec<f64>> = null
+        .iter()
+        .map(|v| (0..p).map(|j| to_theta[j] * v[j]).collect())
+        .collect();
+
+    let mut params = BTreeMap::new();
+    let mut stderr = BTreeMap::new();
+    for j in 0..p {
+        params.insert(names[j].to_string(), theta[j]);
+        // √ of each factor separately: θ² alone may overflow.
+        let se = if undetermined[j] {
+            f64::INFINITY
+        } else {
+            to_theta[j].abs() * (s2 * pinv[(j, j)]).max(0.0).sqrt()
+        };
+        stderr.insert(names[j].to_string(), se);
+    }
+    if let Some(name) = form.fixed().first() {
+        params.insert(name.to_string(), lsq.fixed);
+    }
+
+    if !null.is_empty() {
+        let which: Vec<String> = (0..p)
+            .filter(|&j| undetermined[j])
+            .map(|j| format!("`{}`", names[j]))
+            .collect();
+        warnings.push(format!(
+            "{form}: JᵀWJ is singular or ill-conditioned (condition number {cond:.3e} > 1e12): {} not determined by the data; stderr reported as infinite",
+            match which.len() {
+                0 => "some parameter combinations are".to_string(),
+                1 => format!("{} is", which[0]),
+                _ => format!("{} are", which.join(", ")),
+            }
+        ));
+    }
+    for j in 0..p {
+        if let Some(side) = lsq.coords[j].at_bound(x[j]) {
+            warnings.push(format!(
+                "{form}: parameter `{}` = {:.6e} is at its {side} bound: the data do not determine it",
+                names[j], theta[j]
+            ));
+        }
+    }
+    for j in 0..p {
+        let se = stderr[names[j]];
+        if se.is_finite() && se > MAX_RELATIVE_STDERR * theta[j].abs() {
+            warnings.push(format!(
+                "{form}: parameter `{}` = {:.6e} ± {:.3e} ({:.0} %) is not identifiable from the data",
+                names[j],
+                theta[j],
+                se,
+                100.0 * se / theta[j].abs()
+            ));
+        }
+    }
+    let mut correlation = Vec::new();
+    for i in 0..p {
+        for j in i + 1..p {
+            if undetermined[i] || undetermined[j] {
+                continue;
+            }
+            // From the scale-free (J'ᵀJ')⁺: dθ/dx > 0, so the signs agree.
+            let den = (pinv[(i, i)] * pinv[(j, j)]).sqrt();
+            if !(den > 0.0 && den.is_finite()) {
+                continue;
+            }
+            let r = (pinv[(i, j)] / den).clamp(-1.0, 1.0);
+            if r.abs() > MAX_CORRELATION {
+                warnings.push(format!(
+                    "{form}: parameters `{}` and `{}` are correlated (r = {r:.5}): the data determine only a combination of them",
+                    names[i], names[j]
+                ));
+            }
+            correlation.push((names[i].to_string(), names[j].to_string(), r));
+        }
+    }
+
+    BranchFit {
+        form,
+        params,
+        stderr,
+        covariance,
+        null_space,
+        equilibration: to_theta,
+        correlation,
+        rmse,
+        n,
+        dof,
+        iterations,
+        speed_range,
+        warnings,
+    }
+}

@@ -1,0 +1,53 @@
+//! What the integration tests share: the binary, scratch directories and
+//! the shipped files.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+/// The `frictionlab` binary cargo built for these tests.
+pub fn bin() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_frictionlab"))
+}
+
+/// Runs `cmd`, asserting that it succeeds (its stderr in the failure).
+pub fn run_ok(cmd: &mut Command) -> Output {
+    let run = cmd.output().unwrap();
+    assert!(
+        run.status.success(),
+        "{}",
+        String::from_utf8_lossy(&run.stderr)
+    );
+    run
+}
+
+/// Runs `cmd`, asserting that it succeeds, and returns its stdout.
+pub fn stdout_of(cmd: &mut Command) -> String {
+    String::from_utf8(run_ok(cmd).stdout).unwrap()
+}
+
+/// A fresh, empty directory for one test: named after the calling test
+/// file and `name`, so tests in one process never share one.
+#[track_caller]
+pub fn scratch(name: &str) -> PathBuf {
+    let file = std::panic::Location::caller().file();
+    let module = Path::new(file)
+        .file_stem()
+        .map_or_else(|| "it".into(), |s| s.to_string_lossy().into_owned());
+    let dir = std::env::temp_dir().join(format!(
+        "frictionlab-{module}-{}-{name}",
+        std::process::id()
+    ));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    dir
+}
+
+/// A file of the repository (`recordings/…`, `fixtures/…`).
+pub fn repo(path: &str) -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join(path)
+}
+
+/// The shipped rig file of the seed's rig.
+pub fn rig_path() -> PathBuf {
+    repo("recordings/rig.toml")
+}

@@ -1,0 +1,16 @@
+//! The integration tests, one crate: the library's stages on twins with
+//! known truth and on real recordings, and the binary end to end.
+
+#[path = "../common/mod.rs"]
+mod common;
+
+mod acquire;
+mod cli;
+mod closed_form;
+mod compare;
+mod condition;
+mod dynamics;
+mod identify;
+mod real_data;
+mod sweep;
+mod two_dof;
