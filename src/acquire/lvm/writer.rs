@@ -9,9 +9,9 @@ use crate::acquire::recording::Recording;
 /// `X_Dimension`, `X0` and `Delta_X`, then the column-name row and one row
 /// per sample. Values are written in the shortest form that reads back to
 /// the same `f64` (`NaN`, `Inf` and `-Inf` as LabVIEW spells them), so
-/// [`read_lvm`](super::read_lvm) returns them bit for bit. The metadata keys `Operator`,
+/// [`read_lvm`] returns them bit for bit. The metadata keys `Operator`,
 /// `Description`, `Project`, `Date` and `Time` are copied into the file
-/// header where present. Text is written as UTF-8. What [`read_lvm`](super::read_lvm) does
+/// header where present. Text is written as UTF-8. What [`read_lvm`] does
 /// to names applies on reading back: surrounding spaces are dropped, an
 /// empty name becomes `Untitled N` and a repeated one gets ` 2`, ` 3`, ….
 /// Output is buffered here; `w` need not be.
@@ -22,6 +22,8 @@ use crate::acquire::recording::Recording;
 /// channels differ in length or in `dt_s`, `dt_s` is not finite and > 0, a
 /// `t0_s` is not finite, or a name, unit or copied metadata value holds a
 /// tab or a line break; otherwise the errors of `w`.
+///
+/// [`read_lvm`]: super::read_lvm
 pub fn write_lvm<W: Write>(w: W, rec: &Recording) -> io::Result<()> {
     check_writable(rec)?;
     let mut w = BufWriter::with_capacity(1 << 16, w);

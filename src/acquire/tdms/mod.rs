@@ -32,7 +32,7 @@
 //! # Choices
 //!
 //! - **Channels.** Channels of the types i8, i16, i32, i64, u8, u16, u32,
-//!   u64, f32 and f64 (also "with unit") become [`Channel`](super::Channel)s, their values
+//!   u64, f32 and f64 (also "with unit") become [`Channel`]s, their values
 //!   converted to f64; i64 and u64 values beyond ±2⁵³ are rounded to the
 //!   nearest f64. String, timestamp, boolean and complex channels, and
 //!   channels that never carry data, are skipped and listed under
@@ -75,6 +75,8 @@
 //!
 //! The file is streamed through one 64 KiB buffer with seeks, never read
 //! whole; memory is the values read (8 bytes each) plus the metadata.
+//!
+//! [`Channel`]: super::Channel
 
 use std::fs::File;
 use std::io;

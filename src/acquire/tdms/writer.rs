@@ -14,7 +14,7 @@ use crate::acquire::recording::Recording;
 /// [`SKIPPED_CHANNELS_KEY`] and [`INCOMPLETE_KEY`], which describe the
 /// source file), a group `recording`, and per channel an f64 channel with
 /// `wf_increment`, `wf_start_offset` and, if the channel has a unit,
-/// `unit_string`, its values stored contiguously. [`read_tdms`](super::read_tdms) reads the
+/// `unit_string`, its values stored contiguously. [`read_tdms`] reads the
 /// result back bit for bit.
 ///
 /// The data is written in blocks of 64 KiB; `w` need not be buffered.
@@ -23,6 +23,8 @@ use crate::acquire::recording::Recording;
 ///
 /// Any error of `w`, and [`io::ErrorKind::InvalidInput`] if two channels
 /// share a name or a name, unit or text is longer than 4 GiB.
+///
+/// [`read_tdms`]: super::read_tdms
 pub fn write_tdms<W: Write>(mut w: W, rec: &Recording) -> io::Result<()> {
     let mut names = std::collections::HashSet::new();
     for c in &rec.channels {
