@@ -1,71 +1,49 @@
-//! A minimal complex number for filter design: zeros, poles and frequency
-//! responses. Only what the design needs; principal branches as in NumPy.
-
-use std::ops::{Add, Div, Mul, Neg, Sub};
+//! Complex numbers for filter design: zeros, poles and frequency responses
+//! are `num_complex::Complex64`. This module adds what the design needs
+//! beyond it, principal branches as in NumPy:
+//!
+//! - [`ComplexExt::principal_sqrt`]: the square root by the real-arithmetic
+//!   formula of C's `csqrt`. num-complex 0.4 goes through the polar form
+//!   (atan2, cos, sin), which returns exact squares inexactly and gives
+//!   `sqrt(−1 + 1e−20·i)` a real part of 6e−17 instead of 5e−21; the
+//!   design's band transformations take exactly such roots.
+//! - [`ComplexExt::is_real`] (NumPy's `isreal`), [`ComplexExt::real`] and
+//!   [`product`].
 
 /// A complex number `re + i·im`.
-#[derive(Debug, Clone, Copy, PartialEq, Default)]
-pub struct Complex {
-    pub re: f64,
-    pub im: f64,
+pub type Complex = num_complex::Complex64;
+
+/// What filter design needs of a complex number beyond num-complex.
+pub trait ComplexExt {
+    /// `re + 0·i`.
+    fn real(re: f64) -> Complex;
+    /// Exactly real (imaginary part zero), NumPy's `isreal`.
+    fn is_real(&self) -> bool;
+    /// The modulus |z|.
+    fn abs(self) -> f64;
+    /// Principal square root (branch cut on the negative real axis, the
+    /// sign of a zero imaginary part choosing the side, as C's `csqrt`).
+    fn principal_sqrt(self) -> Complex;
 }
 
-impl Complex {
-    pub const ZERO: Complex = Complex { re: 0.0, im: 0.0 };
-    pub const ONE: Complex = Complex { re: 1.0, im: 0.0 };
-
-    pub const fn new(re: f64, im: f64) -> Complex {
-        Complex { re, im }
+impl ComplexExt for Complex {
+    fn real(re: f64) -> Complex {
+        Complex::new(re, 0.0)
     }
 
-    pub const fn real(re: f64) -> Complex {
-        Complex { re, im: 0.0 }
-    }
-
-    /// `e^{iθ}`.
-    pub fn cis(theta: f64) -> Complex {
-        let (s, c) = theta.sin_cos();
-        Complex { re: c, im: s }
-    }
-
-    pub fn conj(self) -> Complex {
-        Complex {
-            re: self.re,
-            im: -self.im,
-        }
-    }
-
-    pub fn abs(self) -> f64 {
-        self.re.hypot(self.im)
-    }
-
-    pub fn norm_sqr(self) -> f64 {
-        self.re * self.re + self.im * self.im
-    }
-
-    /// Exactly real (imaginary part zero), NumPy's `isreal`.
-    pub fn is_real(self) -> bool {
+    fn is_real(&self) -> bool {
         self.im == 0.0
     }
 
-    pub fn is_finite(self) -> bool {
-        self.re.is_finite() && self.im.is_finite()
+    fn abs(self) -> f64 {
+        self.norm()
     }
 
-    pub fn scale(self, s: f64) -> Complex {
-        Complex {
-            re: self.re * s,
-            im: self.im * s,
-        }
-    }
-
-    /// Principal square root (branch cut on the negative real axis, the
-    /// sign of a zero imaginary part choosing the side, as C's `csqrt`).
-    pub fn sqrt(self) -> Complex {
+    fn principal_sqrt(self) -> Complex {
         if self.re == 0.0 && self.im == 0.0 {
             return Complex::new(0.0, self.im);
         }
-        let r = self.abs();
+        let r = self.norm();
         if self.re >= 0.0 {
             let t = (0.5 * (r + self.re)).sqrt();
             Complex::new(t, self.im / (2.0 * t))
@@ -73,78 +51,6 @@ impl Complex {
             let t = (0.5 * (r - self.re)).sqrt();
             Complex::new(self.im.abs() / (2.0 * t), t.copysign(self.im))
         }
-    }
-
-    pub fn recip(self) -> Complex {
-        Complex::ONE / self
-    }
-}
-
-impl Add for Complex {
-    type Output = Complex;
-    fn add(self, o: Complex) -> Complex {
-        Complex::new(self.re + o.re, self.im + o.im)
-    }
-}
-
-impl Sub for Complex {
-    type Output = Complex;
-    fn sub(self, o: Complex) -> Complex {
-        Complex::new(self.re - o.re, self.im - o.im)
-    }
-}
-
-impl Mul for Complex {
-    type Output = Complex;
-    fn mul(self, o: Complex) -> Complex {
-        Complex::new(
-            self.re * o.re - self.im * o.im,
-            self.re * o.im + self.im * o.re,
-        )
-    }
-}
-
-impl Div for Complex {
-    type Output = Complex;
-    /// Smith's algorithm, which avoids needless overflow.
-    fn div(self, o: Complex) -> Complex {
-        if o.re.abs() >= o.im.abs() {
-            let r = o.im / o.re;
-            let d = o.re + o.im * r;
-            Complex::new((self.re + self.im * r) / d, (self.im - self.re * r) / d)
-        } else {
-            let r = o.re / o.im;
-            let d = o.re * r + o.im;
-            Complex::new((self.re * r + self.im) / d, (self.im * r - self.re) / d)
-        }
-    }
-}
-
-impl Neg for Complex {
-    type Output = Complex;
-    fn neg(self) -> Complex {
-        Complex::new(-self.re, -self.im)
-    }
-}
-
-impl Add<f64> for Complex {
-    type Output = Complex;
-    fn add(self, o: f64) -> Complex {
-        Complex::new(self.re + o, self.im)
-    }
-}
-
-impl Sub<Complex> for f64 {
-    type Output = Complex;
-    fn sub(self, o: Complex) -> Complex {
-        Complex::new(self - o.re, -o.im)
-    }
-}
-
-impl Mul<Complex> for f64 {
-    type Output = Complex;
-    fn mul(self, o: Complex) -> Complex {
-        o.scale(self)
     }
 }
 
@@ -169,13 +75,23 @@ mod tests {
             (1e-300, -2.0),
         ] {
             let z = Complex::new(re, im);
-            let r = z.sqrt();
+            let r = z.principal_sqrt();
             assert!(r.re >= 0.0, "{z:?} -> {r:?}");
             let back = r * r;
             assert!((back - z).abs() <= 1e-15 * z.abs().max(1.0), "{z:?}");
         }
-        assert_eq!(Complex::new(-4.0, 0.0).sqrt(), Complex::new(0.0, 2.0));
-        assert_eq!(Complex::new(-4.0, -0.0).sqrt(), Complex::new(0.0, -2.0));
+        assert_eq!(
+            Complex::new(-4.0, 0.0).principal_sqrt(),
+            Complex::new(0.0, 2.0)
+        );
+        assert_eq!(
+            Complex::new(-4.0, -0.0).principal_sqrt(),
+            Complex::new(0.0, -2.0)
+        );
+        // Near the negative real axis the root is exact where the polar
+        // form is not: √(−1 + 1e−20·i) = 5e−21 + i.
+        let r = Complex::new(-1.0, 1e-20).principal_sqrt();
+        assert!((r.re - 5e-21).abs() < 1e-36 && r.im == 1.0, "{r:?}");
     }
 
     #[test]

@@ -10,7 +10,7 @@ use std::str::FromStr;
 
 use serde::Serialize;
 
-use super::complex::{product, Complex};
+use super::complex::{product, Complex, ComplexExt};
 use super::elliptic::{ellipk, ellipkm1, minimise_bounded, pow10m1, prototype, Zpk};
 use super::sos::Sos;
 
@@ -276,7 +276,7 @@ pub fn lowpass_to_highpass(zpk: &Zpk, wo: f64) -> Zpk {
 fn split_roots(roots: &[Complex], wo: f64) -> Vec<Complex> {
     let disc: Vec<Complex> = roots
         .iter()
-        .map(|&r| (r * r - Complex::real(wo * wo)).sqrt())
+        .map(|&r| (r * r - Complex::real(wo * wo)).principal_sqrt())
         .collect();
     let mut out: Vec<Complex> = roots.iter().zip(&disc).map(|(&r, &d)| r + d).collect();
     out.extend(roots.iter().zip(&disc).map(|(&r, &d)| r - d));

@@ -11,7 +11,7 @@
 
 use std::f64::consts::{FRAC_PI_2, LN_10, PI};
 
-use super::complex::{product, Complex};
+use super::complex::{product, Complex, ComplexExt};
 
 /// The arithmetic–geometric mean of two non-negative numbers.
 fn agm(mut a: f64, mut b: f64) -> f64 {

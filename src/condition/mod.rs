@@ -16,7 +16,7 @@ pub mod elliptic;
 pub mod hampel;
 pub mod sos;
 
-pub use complex::Complex;
+pub use complex::{Complex, ComplexExt};
 pub use design::{Band, Design, DesignError, EllipticSpec, MinimumOrder, OrderSpec};
 pub use elliptic::Zpk;
 pub use sos::{FilterError, PadLen, Sos};

@@ -9,7 +9,7 @@
 
 use std::path::Path;
 
-use frictionlab::condition::{Band, Complex, EllipticSpec, OrderSpec, PadLen, Sos};
+use frictionlab::condition::{Band, Complex, ComplexExt, EllipticSpec, OrderSpec, PadLen, Sos};
 use serde_json::Value;
 
 fn fixture(name: &str) -> Value {
