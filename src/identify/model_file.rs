@@ -59,35 +59,21 @@ impl BranchRecord {
             .ok_or_else(|| format!("branch `{}` has no parameter `{name}`", self.form))
     }
 
-    /// The branch as the simulator's [`Branch`] (physical units).
+    /// The branch as the simulator's [`Branch`] (physical units), built by
+    /// [`Branch::from_params`] like every other fitted branch.
     ///
     /// # Errors
-    /// A message for a form the simulator's measured law does not have or a
-    /// missing parameter.
+    /// A message for an unknown form or a missing parameter.
     pub fn branch(&self) -> Result<Branch, String> {
         let form: Form = self
             .form
             .parse()
             .map_err(|e: super::fit::FitError| e.to_string())?;
-        match form {
-            Form::Linear => Ok(Branch::Linear {
-                ts: self.param("ts")?,
-                tmin: self.param("tmin")?,
-                vmax: self.param("vmax")?,
-            }),
-            Form::DoubleExponential => Ok(Branch::DoubleExponential {
-                ts: self.param("ts")?,
-                a1: self.param("a1")?,
-                t1: self.param("t1")?,
-                a2: self.param("a2")?,
-                t2: self.param("t2")?,
-                v0: self.param("v0")?,
-            }),
-            other => Err(format!(
-                "form `{}` cannot be simulated yet; use linear or double-exponential",
-                other.name()
-            )),
+        // The same message as before for a missing parameter.
+        for name in form.params() {
+            self.param(name)?;
         }
+        Branch::from_params(form, &self.params).map_err(|e| e.to_string())
     }
 }
 

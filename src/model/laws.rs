@@ -11,9 +11,14 @@
 //!   (the γ2 → ∞ limit of μ2); the textbook case with a closed-form cycle.
 //! - [`Asymmetric`]: the measured law of Eq. 6–8, one [`Branch`] per slip
 //!   direction, each with its own static value, forces independent of N.
+//!   A branch has any of the fit module's forms ([`Form`]), with the same
+//!   formulas, so that every fitted branch can be simulated.
 
+use std::collections::BTreeMap;
 use std::fmt::Debug;
 use std::sync::Arc;
+
+use crate::identify::fit::Form;
 
 /// Direction of slip: the sign of `v_rel = vb − x2`.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
@@ -171,13 +176,146 @@ pub enum Branch {
         t2: f64,
         v0: f64,
     },
+    /// T(v) = ts/(1 + gamma·v) (Eq. 3 in forces). A negative `gamma` puts
+    /// a pole at v = −1/gamma: the fit keeps gamma·vmax > −0.999 over its
+    /// data, and a simulation whose slip speed reaches the pole blows up.
+    NegativeSlope { ts: f64, gamma: f64 },
+    /// T(v) = td + (ts − td)·exp(−v/vs), vs > 0 (Eq. 4 in forces).
+    Stribeck { ts: f64, td: f64, vs: f64 },
+    /// T(v) = tc + cv·v; its static value is `tc`.
+    CoulombViscous { tc: f64, cv: f64 },
 }
 
 impl Branch {
-    /// The branch's static value `ts` (the stick limit in its direction).
+    /// The branch of `form` with its fitted parameters `fitted` (order of
+    /// [`Form::fitted`]) and fixed ones `fixed` (order of [`Form::fixed`]),
+    /// in whatever units they are given. The parameters are not checked
+    /// beyond their number: see [`Branch::validate`].
+    ///
+    /// # Errors
+    /// [`ModelError::InvalidParameter`](super::ModelError::InvalidParameter)
+    /// naming the form when a slice has the wrong length.
+    pub fn from_slices(
+        form: Form,
+        fitted: &[f64],
+        fixed: &[f64],
+    ) -> Result<Branch, super::ModelError> {
+        for (what, names, given) in [
+            ("fitted", form.fitted(), fitted),
+            ("fixed", form.fixed(), fixed),
+        ] {
+            if given.len() != names.len() {
+                return Err(super::ModelError::InvalidParameter {
+                    name: format!("{form}.{what}"),
+                    expected: format!(
+                        "{} values ({}), got {}",
+                        names.len(),
+                        names.join(", "),
+                        given.len()
+                    ),
+                });
+            }
+        }
+        let p = |j: usize| fitted[j];
+        Ok(match form {
+            Form::Linear => Branch::Linear {
+                ts: p(0),
+                tmin: p(1),
+                vmax: fixed[0],
+            },
+            Form::DoubleExponential => Branch::DoubleExponential {
+                ts: p(0),
+                a1: p(1),
+                t1: p(2),
+                a2: p(3),
+                t2: p(4),
+                v0: fixed[0],
+            },
+            Form::NegativeSlope => Branch::NegativeSlope {
+                ts: p(0),
+                gamma: p(1),
+            },
+            Form::Stribeck => Branch::Stribeck {
+                ts: p(0),
+                td: p(1),
+                vs: p(2),
+            },
+            Form::CoulombViscous => Branch::CoulombViscous { tc: p(0), cv: p(1) },
+        })
+    }
+
+    /// The branch of `form` from its parameters by name (every name of
+    /// [`Form::params`]; others are ignored), as a model file or a
+    /// [`BranchFit`](crate::identify::fit::BranchFit) holds them.
+    ///
+    /// # Errors
+    /// [`ModelError::InvalidParameter`](super::ModelError::InvalidParameter)
+    /// naming the first missing parameter.
+    pub fn from_params(
+        form: Form,
+        params: &BTreeMap<String, f64>,
+    ) -> Result<Branch, super::ModelError> {
+        let get = |name: &&str| {
+            params
+                .get(*name)
+                .copied()
+                .ok_or_else(|| super::ModelError::InvalidParameter {
+                    name: format!("{form}.{name}"),
+                    expected: format!("a value (the form has {})", form.params().join(", ")),
+                })
+        };
+        let fitted = form
+            .fitted()
+            .iter()
+            .map(get)
+            .collect::<Result<Vec<_>, _>>()?;
+        let fixed = form
+            .fixed()
+            .iter()
+            .map(get)
+            .collect::<Result<Vec<_>, _>>()?;
+        Branch::from_slices(form, &fitted, &fixed)
+    }
+
+    /// The branch's form.
+    pub fn form(&self) -> Form {
+        match self {
+            Branch::Linear { .. } => Form::Linear,
+            Branch::DoubleExponential { .. } => Form::DoubleExponential,
+            Branch::NegativeSlope { .. } => Form::NegativeSlope,
+            Branch::Stribeck { .. } => Form::Stribeck,
+            Branch::CoulombViscous { .. } => Form::CoulombViscous,
+        }
+    }
+
+    /// The fitted and the fixed parameters in the order of [`Form::fitted`]
+    /// and [`Form::fixed`]: the inverse of [`Branch::from_slices`].
+    pub fn slices(&self) -> (Vec<f64>, Vec<f64>) {
+        match *self {
+            Branch::Linear { ts, tmin, vmax } => (vec![ts, tmin], vec![vmax]),
+            Branch::DoubleExponential {
+                ts,
+                a1,
+                t1,
+                a2,
+                t2,
+                v0,
+            } => (vec![ts, a1, t1, a2, t2], vec![v0]),
+            Branch::NegativeSlope { ts, gamma } => (vec![ts, gamma], vec![]),
+            Branch::Stribeck { ts, td, vs } => (vec![ts, td, vs], vec![]),
+            Branch::CoulombViscous { tc, cv } => (vec![tc, cv], vec![]),
+        }
+    }
+
+    /// The branch's static value (the stick limit in its direction): `ts`,
+    /// or `tc` for the Coulomb–viscous form.
     pub fn static_value(&self) -> f64 {
         match *self {
-            Branch::Linear { ts, .. } | Branch::DoubleExponential { ts, .. } => ts,
+            Branch::Linear { ts, .. }
+            | Branch::DoubleExponential { ts, .. }
+            | Branch::NegativeSlope { ts, .. }
+            | Branch::Stribeck { ts, .. } => ts,
+            Branch::CoulombViscous { tc, .. } => tc,
         }
     }
 
@@ -200,6 +338,17 @@ impl Branch {
                 let e2 = a2 * (-(v - v0) / t2).exp();
                 (ts + e1 + e2, -e1 / t1 - e2 / t2)
             }
+            // The values by the fit module's expressions (`fit::model_value`),
+            // so that a fitted branch simulates the curve that was fitted.
+            Branch::NegativeSlope { ts, gamma } => {
+                let d = 1.0 / (1.0 + gamma * v);
+                (ts * d, -ts * gamma * d * d)
+            }
+            Branch::Stribeck { ts, td, vs } => {
+                let e = (-(v / vs)).exp();
+                (td + (ts - td) * e, -(ts - td) * e / vs)
+            }
+            Branch::CoulombViscous { tc, cv } => (tc + cv * v, cv),
         }
     }
 
@@ -227,6 +376,14 @@ impl Branch {
                 t2,
                 v0,
             },
+            Branch::NegativeSlope { ts, gamma } => Branch::NegativeSlope { ts: -ts, gamma },
+            Branch::Stribeck { ts, td, vs } => Branch::Stribeck {
+                ts: -ts,
+                td: -td,
+                vs,
+            },
+            // cv is a force per speed: it changes sign with the force.
+            Branch::CoulombViscous { tc, cv } => Branch::CoulombViscous { tc: -tc, cv: -cv },
         }
     }
 
@@ -253,6 +410,20 @@ impl Branch {
                 a2: a2 / force,
                 t2: t2 / velocity,
                 v0: v0 / velocity,
+            },
+            // gamma is an inverse speed, cv a force per speed.
+            Branch::NegativeSlope { ts, gamma } => Branch::NegativeSlope {
+                ts: ts / force,
+                gamma: gamma * velocity,
+            },
+            Branch::Stribeck { ts, td, vs } => Branch::Stribeck {
+                ts: ts / force,
+                td: td / force,
+                vs: vs / velocity,
+            },
+            Branch::CoulombViscous { tc, cv } => Branch::CoulombViscous {
+                tc: tc / force,
+                cv: cv * velocity / force,
             },
         }
     }
@@ -282,6 +453,9 @@ impl Branch {
                 ("t2", *t2),
                 ("v0", *v0),
             ],
+            Branch::NegativeSlope { ts, gamma } => &[("ts", *ts), ("gamma", *gamma)],
+            Branch::Stribeck { ts, td, vs } => &[("ts", *ts), ("td", *td), ("vs", *vs)],
+            Branch::CoulombViscous { tc, cv } => &[("tc", *tc), ("cv", *cv)],
         };
         for (name, v) in finite {
             if !v.is_finite() {
@@ -293,6 +467,7 @@ impl Branch {
             Branch::DoubleExponential { t1, .. } if t1 <= 0.0 => bad("t1", "a positive velocity"),
             Branch::DoubleExponential { t2, .. } if t2 <= 0.0 => bad("t2", "a positive velocity"),
             Branch::DoubleExponential { v0, .. } if v0 < 0.0 => bad("v0", "a speed ≥ 0"),
+            Branch::Stribeck { vs, .. } if vs <= 0.0 => bad("vs", "a positive velocity"),
             _ => Ok(()),
         }
     }
@@ -499,5 +674,270 @@ mod tests {
         // Scaling then evaluating at a scaled speed is the scaled force.
         let s = de.scaled(2.0, 0.5);
         assert!((s.eval(0.1 / 0.5).0 - de.eval(0.1).0 / 2.0).abs() < 1e-14);
+    }
+
+    /// One branch of every form with typical values (signed forces, speeds
+    /// in the same units), velocity weakening except the last.
+    fn every_form() -> Vec<Branch> {
+        vec![
+            Branch::Linear {
+                ts: 1.0,
+                tmin: 0.7,
+                vmax: 0.4,
+            },
+            Branch::DoubleExponential {
+                ts: 0.6,
+                a1: 0.25,
+                t1: 0.03,
+                a2: 0.15,
+                t2: 0.3,
+                v0: 0.0,
+            },
+            Branch::NegativeSlope {
+                ts: 1.0,
+                gamma: 2.5,
+            },
+            Branch::Stribeck {
+                ts: 1.0,
+                td: 0.7,
+                vs: 0.05,
+            },
+            Branch::CoulombViscous { tc: 1.0, cv: 0.3 },
+        ]
+    }
+
+    #[test]
+    fn every_form_evaluates_as_the_fit_module_does() {
+        use crate::identify::fit::{model_gradient, model_value};
+        // Values: the new forms use the fit module's expressions, so they
+        // agree bit for bit; Linear and DoubleExponential predate that and
+        // are written differently (ts + slope·v against ts·(1 − u) +
+        // tmin·u), so 4 ulps of the force scale.
+        // Slopes: each form is a function of v/vs (Stribeck; the
+        // exponentials of (v − v0)/t) or of gamma·v, or linear in v, so
+        // v·∂T/∂v = −vs·∂T/∂vs, = gamma·∂T/∂gamma, = cv·∂T/∂cv: identities
+        // that hold exactly and leave round-off of a few ulps.
+        let ulps = |a: f64, b: f64| (a - b).abs() / f64::EPSILON;
+        for b in every_form() {
+            let form = b.form();
+            let (fitted, fixed) = b.slices();
+            assert_eq!(Branch::from_slices(form, &fitted, &fixed).unwrap(), b);
+            for &v in &[0.0, 1e-4, 0.013, 0.05, 0.2, 0.4, 1.3] {
+                let (t, slope) = b.eval(v);
+                let mut g = vec![0.0; fitted.len()];
+                let t_fit = model_gradient(form, &fitted, &fixed, v, &mut g).unwrap();
+                assert_eq!(t_fit, model_value(form, &fitted, &fixed, v).unwrap());
+                let exact = !matches!(b, Branch::Linear { .. } | Branch::DoubleExponential { .. });
+                if exact {
+                    assert_eq!(t, t_fit, "{form} at {v}");
+                } else {
+                    assert!(ulps(t, t_fit) <= 4.0, "{form} at {v}: {t} vs {t_fit}");
+                }
+                // v·dT/dv from the parameter gradient.
+                let v_slope = match b {
+                    Branch::Linear { ts, tmin, vmax } => -(ts - tmin) / vmax * v,
+                    Branch::DoubleExponential { t1, t2, v0, .. } => {
+                        if v == v0 {
+                            continue;
+                        }
+                        (-t1 * g[2] - t2 * g[4]) * v / (v - v0)
+                    }
+                    Branch::NegativeSlope { gamma, .. } => gamma * g[1],
+                    Branch::Stribeck { vs, .. } => -vs * g[2],
+                    Branch::CoulombViscous { cv, .. } => cv * g[1],
+                };
+                assert!(
+                    ulps(v * slope, v_slope) <= 8.0,
+                    "{form} slope at {v}: {} vs {v_slope}",
+                    v * slope
+                );
+                // And against a central difference (one-sided at v = 0):
+                // h = 1e-6 leaves truncation ~1e-12·|T'''| and round-off
+                // ~1e-10, one-sided truncation ~1e-6·|T''|.
+                let h = 1e-6;
+                let lo = (v - h).max(0.0);
+                let fd = (b.eval(v + h).0 - b.eval(lo).0) / (v + h - lo);
+                let tol = if v < h { 1e-4 } else { 1e-7 };
+                assert!(
+                    (slope - fd).abs() <= tol * (1.0 + fd.abs()),
+                    "{form} slope at {v}: {slope} vs FD {fd}"
+                );
+            }
+        }
+    }
+
+    #[test]
+    fn scaling_mirroring_and_parameters_round_trip() {
+        let (force, speed) = (0.047, 3.1e-3);
+        for b in every_form() {
+            let form = b.form();
+            // Nondimensional: T'(v/V) = T(v)/F and dT'/dv' = dT/dv·V/F.
+            let s = b.scaled(force, speed);
+            assert_eq!(s.form(), form);
+            for &v in &[0.0, 0.3e-3, 1.7e-3] {
+                let (t, d) = b.eval(v);
+                let (t_s, d_s) = s.eval(v / speed);
+                let (t_want, d_want) = (t / force, d * speed / force);
+                assert!(
+                    (t_s - t_want).abs() <= 1e-14 * t_want.abs().max(1.0),
+                    "{form}"
+                );
+                assert!(
+                    (d_s - d_want).abs() <= 1e-13 * d_want.abs().max(1.0),
+                    "{form}"
+                );
+            }
+            // Back to physical units: the same parameters to round-off.
+            let back = s.scaled(1.0 / force, 1.0 / speed);
+            let ((p0, f0), (p1, f1)) = (b.slices(), back.slices());
+            for (a, c) in p0.iter().chain(&f0).zip(p1.iter().chain(&f1)) {
+                assert!(
+                    (a - c).abs() <= 4.0 * f64::EPSILON * a.abs(),
+                    "{form}: {a} vs {c}"
+                );
+            }
+            // The mirror image: every force negated, speeds unchanged, and
+            // mirroring twice is the identity.
+            let m = b.mirrored();
+            assert_eq!(m.mirrored(), b);
+            assert_eq!(m.static_value(), -b.static_value());
+            for &v in &[0.0, 0.05, 0.3, 1.7] {
+                let (t, d) = b.eval(v);
+                assert_eq!(m.eval(v), (-t, -d), "{form} mirrored at {v}");
+            }
+            // By name, as a model file holds them.
+            let (fitted, fixed) = b.slices();
+            let named: BTreeMap<String, f64> = form
+                .fitted()
+                .iter()
+                .chain(form.fixed())
+                .zip(fitted.iter().chain(&fixed))
+                .map(|(n, v)| (n.to_string(), *v))
+                .collect();
+            assert_eq!(Branch::from_params(form, &named).unwrap(), b);
+            let mut missing = named.clone();
+            let last = form.params()[form.params().len() - 1];
+            missing.remove(last);
+            let e = Branch::from_params(form, &missing).unwrap_err();
+            assert!(e.to_string().contains(last), "{e}");
+            let e = Branch::from_slices(form, &fitted[1..], &fixed).unwrap_err();
+            assert!(e.to_string().contains("fitted"), "{e}");
+            assert!(b.validate("positive").is_ok());
+            assert!(s.validate("positive").is_ok());
+        }
+        let e = Branch::Stribeck {
+            ts: 1.0,
+            td: 0.7,
+            vs: 0.0,
+        }
+        .validate("negative")
+        .unwrap_err();
+        assert!(e.to_string().contains("negative.vs"), "{e}");
+        let e = Branch::CoulombViscous {
+            tc: 1.0,
+            cv: f64::NAN,
+        }
+        .validate("positive")
+        .unwrap_err();
+        assert!(e.to_string().contains("positive.cv"), "{e}");
+        assert_eq!(
+            Branch::CoulombViscous { tc: 0.4, cv: 2.0 }.static_value(),
+            0.4
+        );
+    }
+
+    #[test]
+    fn every_form_simulates_on_a_block_only_rig() {
+        use crate::model::{Contact, Conventions, Model, Params, RigKind};
+        use crate::simulate::{EventKind, EventLog, Settings, Simulator};
+        // ẋ2 = −x1 + T on the block-only rig: the block sticks while
+        // |x1| ≤ the static value, breaks away exactly there (the force
+        // needed is x1), slips, and sticks again when x2 = vb.
+        let vb = 0.05;
+        for b in every_form() {
+            let form = b.form();
+            let law = Asymmetric {
+                positive: b,
+                negative: b.mirrored(),
+            };
+            let params = Params {
+                vb,
+                ..Params::default()
+            };
+            let model = Model::with_law(
+                params,
+                law,
+                RigKind::BlockOnly,
+                Conventions::Derived,
+                Contact::Unilateral,
+            )
+            .unwrap();
+            let settings = Settings {
+                t_end: 300.0,
+                rtol: 1e-10,
+                atol: 1e-13,
+                ..Settings::default()
+            };
+            let mut sim = Simulator::new(model, &[0.0, vb], 0.0, settings).unwrap();
+            let mut log = EventLog::from(0.0);
+            sim.run(&mut log).unwrap();
+            // The breakaway level: the static value, or the kinetic force at
+            // zero speed where that is larger (the simulator's Filippov
+            // reading; the double exponential here has T(0) = 1 > ts).
+            let ts = b.static_value().max(b.eval(0.0).0);
+            let of = |kind| {
+                log.events
+                    .iter()
+                    .filter(|e| e.kind == kind)
+                    .copied()
+                    .collect::<Vec<_>>()
+            };
+            let breakaways = of(EventKind::StickToSlip);
+            let sticks = of(EventKind::SlipToStick);
+            assert!(!breakaways.is_empty(), "{form}: never slipped");
+            for e in &breakaways {
+                // Hénon's step lands on the affine guard x1 = ts to round-off.
+                assert!(
+                    (e.state[0] - ts).abs() < 1e-9,
+                    "{form}: breakaway at {}",
+                    e.state[0]
+                );
+            }
+            for e in &sticks {
+                assert!((e.state[1] - vb).abs() < 1e-12);
+                // Sticks again inside the band, below the breakaway point.
+                assert!(
+                    e.state[0] < ts && e.state[0] > -ts,
+                    "{form}: sticks at {}",
+                    e.state[0]
+                );
+            }
+            if let Branch::CoulombViscous { tc, cv } = b {
+                // Velocity strengthening: one breakaway, then slip damped by
+                // cv into steady sliding at x1 = tc + cv·vb, x2 = 0 (decay
+                // e^(−cv·τ/2) ≈ 3e-20 by τ = 300).
+                assert_eq!((breakaways.len(), sticks.len()), (1, 0), "{form}");
+                let s = sim.state();
+                assert!(
+                    (s[0] - (tc + cv * vb)).abs() < 1e-8 && s[1].abs() < 1e-8,
+                    "{form}: {s:?}"
+                );
+            } else {
+                // Velocity weakening: sustained, periodic stick-slip; the
+                // late breakaway intervals agree to the tolerance.
+                assert!(
+                    breakaways.len() >= 5,
+                    "{form}: {} breakaways",
+                    breakaways.len()
+                );
+                let k = breakaways.len();
+                let i1 = breakaways[k - 1].t - breakaways[k - 2].t;
+                let i2 = breakaways[k - 2].t - breakaways[k - 3].t;
+                assert!(
+                    (i1 - i2).abs() < 1e-6 * i1,
+                    "{form}: intervals {i1} and {i2}"
+                );
+            }
+        }
     }
 }
