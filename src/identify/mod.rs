@@ -5,11 +5,14 @@
 //! - [`chain`]: conditioning and back-solving.
 //! - [`segment`]: stick/slip classification, period, breakaway forces.
 //! - [`fit`]: least-squares fits of the branch forms, standard errors.
+//! - [`output_error`]: fits by simulation: the exact simulator, restarted
+//!   at every measured stick, against the measured displacement.
 //! - [`model_file`]: the fitted model file and its provenance.
 //! - [`sha256`]: input hashes for provenance.
 
 pub mod chain;
 pub mod fit;
 pub mod model_file;
+pub mod output_error;
 pub mod segment;
 pub mod sha256;
