@@ -5,6 +5,8 @@
 //! - [`chain`]: conditioning and back-solving.
 //! - [`segment`]: stick/slip classification, period, breakaway forces.
 //! - [`fit`]: least-squares fits of the branch forms, standard errors.
+//! - [`output_error`]: fits by simulation: the exact simulator, restarted
+//!   at every measured stick, against the measured displacement.
 //! - [`model_file`]: the fitted model ([`FrictionModel`]) and its file.
 //!
 //! In memory, from a calibrated recording to a model:
@@ -35,6 +37,7 @@
 pub mod chain;
 pub mod fit;
 pub mod model_file;
+pub mod output_error;
 pub mod segment;
 
 use std::collections::BTreeMap;

@@ -48,9 +48,12 @@ pub enum ModelFileError {
     /// A model of the normalised coefficient asked for as forces.
     #[error("a `coefficient` model cannot be simulated as forces")]
     NotForces,
-    /// A form the simulator's measured law does not have yet.
-    #[error("form `{form}` cannot be simulated yet; use linear or double-exponential")]
-    NotSimulable { form: Form },
+    /// Parameters a form's simulated branch cannot take.
+    #[error("{form}: {source}")]
+    Invalid {
+        form: Form,
+        source: crate::model::ModelError,
+    },
     /// A parameter value a form cannot take.
     #[error("branch `{branch}`: {source}")]
     Evaluate { branch: String, source: FitError },
@@ -218,28 +221,19 @@ impl FittedBranch {
         Ok((values, stderr.map(|_| (lower, upper))))
     }
 
-    /// The branch as the simulator's [`Branch`] (physical units).
+    /// The branch as the simulator's [`Branch`] (physical units), built by
+    /// [`Branch::from_params`] like every other fitted branch.
     ///
     /// # Errors
-    /// A form the simulator's measured law does not have, or a missing
-    /// parameter.
+    /// A missing parameter, or one outside the form's domain.
     pub fn branch(&self) -> Result<Branch, ModelFileError> {
-        match self.form {
-            Form::Linear => Ok(Branch::Linear {
-                ts: self.param("ts")?,
-                tmin: self.param("tmin")?,
-                vmax: self.param("vmax")?,
-            }),
-            Form::DoubleExponential => Ok(Branch::DoubleExponential {
-                ts: self.param("ts")?,
-                a1: self.param("a1")?,
-                t1: self.param("t1")?,
-                a2: self.param("a2")?,
-                t2: self.param("t2")?,
-                v0: self.param("v0")?,
-            }),
-            form => Err(ModelFileError::NotSimulable { form }),
+        for name in self.form.params() {
+            self.param(name)?;
         }
+        Branch::from_params(self.form, &self.params).map_err(|source| ModelFileError::Invalid {
+            form: self.form,
+            source,
+        })
     }
 }
 

@@ -17,6 +17,7 @@
 //! `−α1·x1 + y1` and the static limit by μ0·N. The block-only rig is
 //! `ẋ2 = −x1 + T` with N = 1.
 
+pub mod form;
 pub mod laws;
 pub mod paper;
 pub mod rig;
@@ -26,6 +27,7 @@ use std::str::FromStr;
 
 use serde::Serialize;
 
+pub use form::Form;
 pub use laws::{Asymmetric, Branch, Coulomb, FrictionLaw, Kinetic, Law, Mu1, Mu2, Slip, StickBand};
 
 /// The phase of motion: of the simulated rig, and of each sample of a

@@ -57,8 +57,6 @@
 
 use std::cell::RefCell;
 use std::collections::BTreeMap;
-use std::fmt;
-use std::str::FromStr;
 
 use argmin::core::{
     CostFunction, Error as ArgminError, Executor, Gradient, Hessian, IterState, Problem, Solver,
@@ -110,16 +108,15 @@ pub(super) const START_POINTS: usize = 4096;
 pub(super) const MAX_REJECTED: u32 = 30;
 
 mod curve;
-mod form;
 mod problem;
 mod result;
 mod solve;
 #[cfg(test)]
 mod tests;
 
+pub use crate::model::Form;
 use curve::*;
 pub use curve::{model_gradient, model_value};
-pub use form::Form;
 use problem::*;
 pub use result::{BranchData, BranchFit, FitError, FitOptions};
 pub use solve::fit_branch;

@@ -101,14 +101,6 @@ pub enum FitError {
         /// What it should be.
         expected: &'static str,
     },
-    /// A form name that is not one of [`Form::ALL`].
-    #[error("unknown friction-branch form `{name}`; expected one of {accepted}")]
-    UnknownForm {
-        /// The name given.
-        name: String,
-        /// The accepted names.
-        accepted: String,
-    },
     /// The data's force and speed scales put a parameter beyond the range
     /// of `f64` (e.g. a slope of 1e200 N per 1e-200 m/s).
     #[error("{form}: parameter `{name}` does not fit in f64 for forces of order {force_scale:e} and speeds of order {speed_scale:e}")]

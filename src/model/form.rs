@@ -1,6 +1,14 @@
-//! The functional forms of a branch: names, parameters, fitted and fixed.
+//! The functional forms of a friction branch (the seed's Eq. 3, 4, 6, 7 in
+//! forces, and Coulomb–viscous): names, parameters, which are fitted and
+//! which fixed by the data. The simulator's [`super::laws::Branch`] has one
+//! variant per form; identification fits them.
 
-use super::*;
+use std::fmt;
+use std::str::FromStr;
+
+use serde::{Deserialize, Serialize};
+
+use super::ModelError;
 
 /// The functional form of a friction branch.
 #[derive(
@@ -82,16 +90,8 @@ impl Form {
     }
 
     /// Forms linear in their fitted parameters, solved in closed form.
-    pub(super) fn is_linear(self) -> bool {
+    pub(crate) fn is_linear(self) -> bool {
         matches!(self, Form::Linear | Form::CoulombViscous)
-    }
-
-    pub(super) fn accepted_names() -> String {
-        Form::ALL
-            .iter()
-            .map(|f| format!("`{}`", f.name()))
-            .collect::<Vec<_>>()
-            .join(", ")
     }
 }
 
@@ -102,15 +102,16 @@ impl fmt::Display for Form {
 }
 
 impl FromStr for Form {
-    type Err = FitError;
+    type Err = ModelError;
 
     fn from_str(s: &str) -> Result<Self, Self::Err> {
         Form::ALL
             .into_iter()
             .find(|f| f.name() == s)
-            .ok_or_else(|| FitError::UnknownForm {
-                name: s.to_string(),
-                accepted: Form::accepted_names(),
+            .ok_or_else(|| ModelError::UnknownOption {
+                option: "friction-branch form",
+                value: s.to_string(),
+                expected: "linear, double-exponential, negative-slope, stribeck, coulomb-viscous",
             })
     }
 }
