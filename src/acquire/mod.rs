@@ -5,7 +5,7 @@
 //! - [`recording`]: the [`Recording`] type and [`AcquireError`].
 //! - [`lvm`]: LabVIEW measurement files (text), read streaming and written.
 //! - [`tdms`]: NI TDMS files (binary), read streaming and written.
-//! - [`table`]: CSV and Parquet recordings (a time column or a given rate).
+//! - [`tabular`]: CSV and Parquet recordings (a time column or a given rate).
 //! - [`calibrate`]: volts → physical units with the rig's channels, range
 //!   checks, tare.
 //! - [`emulate`]: the virtual rig.
@@ -14,7 +14,7 @@ pub mod calibrate;
 pub mod emulate;
 pub mod lvm;
 pub mod recording;
-pub mod table;
+pub mod tabular;
 pub mod tdms;
 
 use std::path::Path;
@@ -35,6 +35,16 @@ pub struct ReadOptions {
 /// Reads a recording, choosing the reader by the file's extension
 /// (`.lvm`, `.tdms`, `.csv`, `.parquet`).
 ///
+/// ```
+/// use frictionlab::acquire::{read, ReadOptions};
+/// let path = std::path::Path::new("recordings/belt_positive.lvm");
+/// let rec = read(path, &ReadOptions::default(), None)?;
+/// let laser = rec.channel("Laser")?;
+/// assert_eq!(laser.len(), rec.channels[0].len());
+/// println!("{} samples at {} Hz", laser.len(), 1.0 / laser.dt_s);
+/// # Ok::<(), frictionlab::acquire::AcquireError>(())
+/// ```
+///
 /// # Errors
 /// [`AcquireError`] naming the file (and line and column where the format
 /// has them).
@@ -52,7 +62,7 @@ pub fn read(
         }
     }
     match SourceFormat::of(path) {
-        Some(SourceFormat::Csv | SourceFormat::Parquet) => table::read_table(path, options),
+        Some(SourceFormat::Csv | SourceFormat::Parquet) => tabular::read_table(path, options),
         Some(SourceFormat::Lvm) => lvm::read_lvm(path, progress),
         Some(SourceFormat::Tdms) => {
             tdms::read_tdms(path, options.sample_rate_hz.map(|fs| 1.0 / fs), progress)

@@ -144,7 +144,7 @@ use rayon::prelude::*;
 use serde::Serialize;
 
 use super::fit::{BranchFit, Form};
-use crate::model::laws::{Asymmetric, Branch, Slip};
+use crate::model::laws::{Asymmetric, Branch, Direction};
 use crate::model::rig::PhysicalRig;
 use crate::model::{Contact, Conventions, Model, ModelError, Params, RigKind};
 use crate::simulate::{Phase, Settings, SimError, Simulator, TrajectoryRecorder};
@@ -576,7 +576,7 @@ fn coords(form: Form, ts: f64, v: f64) -> Vec<Coord> {
 /// and where its parameters sit in the global vector.
 #[derive(Debug, Clone)]
 struct Free {
-    slip: Slip,
+    slip: Direction,
     form: Form,
     fixed: Vec<f64>,
     coords: Vec<Coord>,
@@ -596,10 +596,10 @@ impl Free {
     }
 }
 
-fn direction(slip: Slip) -> &'static str {
+fn direction(slip: Direction) -> &'static str {
     match slip {
-        Slip::Positive => "positive",
-        Slip::Negative => "negative",
+        Direction::Positive => "positive",
+        Direction::Negative => "negative",
     }
 }
 
@@ -693,9 +693,9 @@ impl Problem<'_> {
                 BranchRole::Fixed(b) => Some(*b),
                 BranchRole::Free(_) => {
                     let slip = if i == 0 {
-                        Slip::Positive
+                        Direction::Positive
                     } else {
-                        Slip::Negative
+                        Direction::Negative
                     };
                     self.free
                         .iter()
@@ -1238,14 +1238,14 @@ fn prepare<'a>(
     }
 
     // The starting branches, and the static-value scan.
-    let mut start: Vec<(Slip, Branch)> = Vec::new();
+    let mut start: Vec<(Direction, Branch)> = Vec::new();
     for (i, role) in pb.roles.iter().enumerate() {
         if let BranchRole::Free(b) = role {
             start.push((
                 if i == 0 {
-                    Slip::Positive
+                    Direction::Positive
                 } else {
-                    Slip::Negative
+                    Direction::Negative
                 },
                 *b,
             ));
@@ -1315,7 +1315,7 @@ fn prepare<'a>(
     let mut offset = 0;
     let mut u = Vec::new();
     for (slip, b) in &start {
-        let d = if *slip == Slip::Positive { 0 } else { 1 };
+        let d = if *slip == Direction::Positive { 0 } else { 1 };
         if vmax[d] <= 0.0 {
             return Err(OutputErrorError::NeverSlips {
                 direction: direction(*slip),
@@ -1522,14 +1522,14 @@ pub fn fit_output_error(
 }
 
 /// The law with the starting branches `start` in place of the free roles.
-fn law_with(pb: &Problem<'_>, start: &[(Slip, Branch)]) -> Asymmetric {
+fn law_with(pb: &Problem<'_>, start: &[(Direction, Branch)]) -> Asymmetric {
     let get = |i: usize| match pb.roles[i] {
         BranchRole::Fixed(b) => Some(b),
         BranchRole::Free(_) => {
             let slip = if i == 0 {
-                Slip::Positive
+                Direction::Positive
             } else {
-                Slip::Negative
+                Direction::Negative
             };
             start.iter().find(|(s, _)| *s == slip).map(|(_, b)| *b)
         }
@@ -1592,7 +1592,7 @@ fn rescaled(b: &Branch, scan: Scan, z: f64) -> Branch {
 /// candidate that is not a valid model costs +∞.
 fn scan_costs(
     solver: &mut Solver<'_, '_>,
-    start: &[(Slip, Branch)],
+    start: &[(Direction, Branch)],
     k: usize,
     candidates: &[Branch],
     pick: &[usize],
@@ -1656,7 +1656,7 @@ fn scan_costs(
 /// of the scans whose best grid point lies at an end of its range.
 fn scan_start(
     solver: &mut Solver<'_, '_>,
-    start: &[(Slip, Branch)],
+    start: &[(Direction, Branch)],
     k: usize,
     options: &OutputErrorOptions,
 ) -> (Branch, Vec<&'static str>) {
@@ -2187,7 +2187,7 @@ fn summarise(
     let law = pb.law(&solver.u);
     let mut fits: [Option<BranchFit>; 2] = [None, None];
     for f in &pb.free {
-        let dir = if f.slip == Slip::Positive { 0 } else { 1 };
+        let dir = if f.slip == Direction::Positive { 0 } else { 1 };
         let names = f.form.fitted();
         let k = names.len();
         let idx: Vec<usize> = (f.offset..f.offset + k).collect();

@@ -20,21 +20,22 @@ use std::sync::Arc;
 
 use super::Form;
 
-/// Direction of slip: the sign of `v_rel = vb − x2`.
+/// The direction of a slip: the sign of `v_rel = vb − x2`. Not a phase of
+/// its own: a slipping [`super::Phase`] has one ([`super::Phase::direction`]).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
-pub enum Slip {
+pub enum Direction {
     /// `v_rel > 0`: the belt runs ahead of the block (branch T+).
     Positive,
     /// `v_rel < 0` (branch T−).
     Negative,
 }
 
-impl Slip {
+impl Direction {
     /// +1 or −1.
     pub fn sign(self) -> f64 {
         match self {
-            Slip::Positive => 1.0,
-            Slip::Negative => -1.0,
+            Direction::Positive => 1.0,
+            Direction::Negative => -1.0,
         }
     }
 }
@@ -67,7 +68,7 @@ pub trait FrictionLaw: Debug + Send + Sync {
     /// Kinetic force for slip in direction `slip` at `speed = |v_rel| ≥ 0`
     /// under normal force `normal`; at `speed = 0` it is the breakaway limit
     /// of that direction.
-    fn kinetic(&self, slip: Slip, speed: f64, normal: f64) -> Kinetic;
+    fn kinetic(&self, slip: Direction, speed: f64, normal: f64) -> Kinetic;
     /// Forces `lower ≤ T ≤ upper` keep the block stuck.
     fn stick_band(&self, normal: f64) -> StickBand;
 }
@@ -76,7 +77,7 @@ pub trait FrictionLaw: Debug + Send + Sync {
 /// band `±static_factor·N`, where `static_factor` is 1 in the derived
 /// convention and μ0 in the printed one.
 #[inline]
-fn coefficient_kinetic(slip: Slip, normal: f64, mu: f64, dmu: f64) -> Kinetic {
+fn coefficient_kinetic(slip: Direction, normal: f64, mu: f64, dmu: f64) -> Kinetic {
     let s = slip.sign();
     Kinetic {
         value: s * normal * mu,
@@ -107,7 +108,7 @@ impl FrictionLaw for Mu1 {
         "mu1"
     }
     #[inline]
-    fn kinetic(&self, slip: Slip, speed: f64, normal: f64) -> Kinetic {
+    fn kinetic(&self, slip: Direction, speed: f64, normal: f64) -> Kinetic {
         let d = 1.0 / (1.0 + self.gamma1 * speed);
         coefficient_kinetic(slip, normal, d, -self.gamma1 * d * d)
     }
@@ -129,7 +130,7 @@ impl FrictionLaw for Mu2 {
     fn name(&self) -> &'static str {
         "mu2"
     }
-    fn kinetic(&self, slip: Slip, speed: f64, normal: f64) -> Kinetic {
+    fn kinetic(&self, slip: Direction, speed: f64, normal: f64) -> Kinetic {
         let r = self.mud / self.mu0;
         let rate = self.gamma2 / (self.mu0 - self.mud);
         let e = (-rate * speed).exp();
@@ -152,7 +153,7 @@ impl FrictionLaw for Coulomb {
     fn name(&self) -> &'static str {
         "coulomb"
     }
-    fn kinetic(&self, slip: Slip, _speed: f64, normal: f64) -> Kinetic {
+    fn kinetic(&self, slip: Direction, _speed: f64, normal: f64) -> Kinetic {
         coefficient_kinetic(slip, normal, self.mud / self.mu0, 0.0)
     }
     fn stick_band(&self, normal: f64) -> StickBand {
@@ -486,10 +487,10 @@ impl FrictionLaw for Asymmetric {
     fn name(&self) -> &'static str {
         "measured"
     }
-    fn kinetic(&self, slip: Slip, speed: f64, _normal: f64) -> Kinetic {
+    fn kinetic(&self, slip: Direction, speed: f64, _normal: f64) -> Kinetic {
         let (value, d_speed) = match slip {
-            Slip::Positive => self.positive.eval(speed),
-            Slip::Negative => self.negative.eval(speed),
+            Direction::Positive => self.positive.eval(speed),
+            Direction::Negative => self.negative.eval(speed),
         };
         Kinetic {
             value,
@@ -536,7 +537,7 @@ impl FrictionLaw for Law {
         dispatch!(self, l => l.name())
     }
     #[inline]
-    fn kinetic(&self, slip: Slip, speed: f64, normal: f64) -> Kinetic {
+    fn kinetic(&self, slip: Direction, speed: f64, normal: f64) -> Kinetic {
         dispatch!(self, l => l.kinetic(slip, speed, normal))
     }
     #[inline]
@@ -606,7 +607,7 @@ mod tests {
         // Central differences with h ≈ 1e-6 are accurate to ~1e-10 for these
         // smooth functions; 1e-7 relative leaves room for the exponentials.
         for law in laws() {
-            for slip in [Slip::Positive, Slip::Negative] {
+            for slip in [Direction::Positive, Direction::Negative] {
                 for &v in &[0.0, 0.05, 0.3, 1.7] {
                     let n = 0.8;
                     let k = law.kinetic(slip, v, n);
@@ -637,19 +638,19 @@ mod tests {
             gamma1: 0.5,
             static_factor: 1.0,
         };
-        assert_eq!(mu1.kinetic(Slip::Positive, 0.0, 0.7).value, 0.7);
-        assert_eq!(mu1.kinetic(Slip::Negative, 0.0, 0.7).value, -0.7);
+        assert_eq!(mu1.kinetic(Direction::Positive, 0.0, 0.7).value, 0.7);
+        assert_eq!(mu1.kinetic(Direction::Negative, 0.0, 0.7).value, -0.7);
         // μ1(2) = 1/(1 + 0.5·2) = 0.5.
-        assert_eq!(mu1.kinetic(Slip::Positive, 2.0, 1.0).value, 0.5);
+        assert_eq!(mu1.kinetic(Direction::Positive, 2.0, 1.0).value, 0.5);
         let mu2 = Mu2 {
             gamma2: 0.813,
             mu0: 0.7,
             mud: 0.18,
             static_factor: 1.0,
         };
-        assert!((mu2.kinetic(Slip::Positive, 0.0, 1.0).value - 1.0).abs() < 1e-15);
+        assert!((mu2.kinetic(Direction::Positive, 0.0, 1.0).value - 1.0).abs() < 1e-15);
         // Far from zero μ2 tends to μd/μ0.
-        assert!((mu2.kinetic(Slip::Positive, 100.0, 1.0).value - 0.18 / 0.7).abs() < 1e-12);
+        assert!((mu2.kinetic(Direction::Positive, 100.0, 1.0).value - 0.18 / 0.7).abs() < 1e-12);
     }
 
     #[test]

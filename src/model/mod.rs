@@ -28,7 +28,9 @@ use std::str::FromStr;
 use serde::Serialize;
 
 pub use form::Form;
-pub use laws::{Asymmetric, Branch, Coulomb, FrictionLaw, Kinetic, Law, Mu1, Mu2, Slip, StickBand};
+pub use laws::{
+    Asymmetric, Branch, Coulomb, Direction, FrictionLaw, Kinetic, Law, Mu1, Mu2, StickBand,
+};
 
 /// The phase of motion: of the simulated rig, and of each sample of a
 /// recording as segmentation reads it (a recording is never `Open`).
@@ -66,6 +68,16 @@ impl Phase {
             "stick" => Some(Phase::Stick),
             "open" => Some(Phase::Open),
             _ => None,
+        }
+    }
+
+    /// The direction of a slipping phase; `None` for stick and open
+    /// contact.
+    pub fn direction(self) -> Option<Direction> {
+        match self {
+            Phase::SlipPositive => Some(Direction::Positive),
+            Phase::SlipNegative => Some(Direction::Negative),
+            Phase::Stick | Phase::Open => None,
         }
     }
 

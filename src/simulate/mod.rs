@@ -39,7 +39,7 @@ pub mod sink;
 use serde::Serialize;
 
 pub use crate::model::Phase;
-use crate::model::{FrictionLaw, Law, Model, Slip};
+use crate::model::{Direction, FrictionLaw, Law, Model};
 use rk::{DenseStep, Dop853, Tolerances};
 pub use sink::{EventLog, Segment, Sink, Summary, TrajectoryRecorder};
 
@@ -204,6 +204,28 @@ impl Guard {
 const ZENO_WINDOW: usize = 64;
 
 /// The simulator of one model from one initial state.
+///
+/// The seed's Fig. 6 set from its caption's initial state: the block
+/// sticks and breaks away once per cycle.
+///
+/// ```
+/// use frictionlab::model::{paper, Contact, Conventions, LawKind, Model, RigKind};
+/// use frictionlab::simulate::{EventKind, EventLog, Settings, Simulator};
+/// let model = Model::new(
+///     paper::fig6(),
+///     LawKind::Mu1,
+///     RigKind::TwoDof,
+///     Conventions::Derived,
+///     Contact::Unilateral,
+/// )?;
+/// let settings = Settings { t_end: 300.0, ..Settings::default() };
+/// let mut sim = Simulator::new(model, &[0.0, -0.1, 0.0, -0.1], 0.0, settings)?;
+/// let mut log = EventLog::from(0.0);
+/// sim.run(&mut log)?;
+/// let breakaways = log.events.iter().filter(|e| e.kind == EventKind::StickToSlip).count();
+/// assert!(breakaways > 10, "{breakaways}");
+/// # Ok::<(), frictionlab::Error>(())
+/// ```
 #[derive(Debug, Clone)]
 pub struct Simulator {
     model: Model,
@@ -993,9 +1015,9 @@ pub fn phase_jacobian(m: &Model, phase: Phase, s: &State) -> [[f64; 4]; 4] {
             let (ds, dn, sign) = match phase {
                 Phase::SlipPositive | Phase::SlipNegative => {
                     let slip = if phase == Phase::SlipPositive {
-                        Slip::Positive
+                        Direction::Positive
                     } else {
-                        Slip::Negative
+                        Direction::Negative
                     };
                     let speed = slip.sign() * m.relative_velocity(s);
                     let k = m.law.kinetic(slip, speed, m.normal(s));
@@ -1046,8 +1068,8 @@ pub fn surface_gradient(m: &Model, kind: EventKind, to: Phase, s: &State) -> [f6
 #[inline]
 fn rhs(m: &Model, phase: Phase, s: &State) -> State {
     match phase {
-        Phase::SlipPositive => slip_rhs(m, &m.law, Slip::Positive, s),
-        Phase::SlipNegative => slip_rhs(m, &m.law, Slip::Negative, s),
+        Phase::SlipPositive => slip_rhs(m, &m.law, Direction::Positive, s),
+        Phase::SlipNegative => slip_rhs(m, &m.law, Direction::Negative, s),
         Phase::Stick => stick_rhs(m, s),
         Phase::Open => open_rhs(m, s),
     }
@@ -1061,8 +1083,8 @@ macro_rules! with_rhs {
     ($model:expr, $phase:expr, |$f:ident| $body:expr) => {{
         let model: &Model = $model;
         match $phase {
-            Phase::SlipPositive => with_rhs!(@slip model, Slip::Positive, |$f| $body),
-            Phase::SlipNegative => with_rhs!(@slip model, Slip::Negative, |$f| $body),
+            Phase::SlipPositive => with_rhs!(@slip model, Direction::Positive, |$f| $body),
+            Phase::SlipNegative => with_rhs!(@slip model, Direction::Negative, |$f| $body),
             Phase::Stick => {
                 let $f = &mut |s: &State| stick_rhs(model, s);
                 $body
@@ -1094,7 +1116,7 @@ use with_rhs;
 /// smooth extension: speed = ±v_rel even where a stage overshoots the
 /// surface, so that the guard is a smooth function.
 #[inline(always)]
-fn slip_rhs<L: FrictionLaw + ?Sized>(m: &Model, law: &L, slip: Slip, s: &State) -> State {
+fn slip_rhs<L: FrictionLaw + ?Sized>(m: &Model, law: &L, slip: Direction, s: &State) -> State {
     let speed = slip.sign() * m.relative_velocity(s);
     let t = law.kinetic(slip, speed, m.normal(s)).value;
     [
@@ -1127,8 +1149,8 @@ fn open_rhs(m: &Model, s: &State) -> State {
 /// module docs), with the slopes of its ends in N.
 fn effective_band(m: &Model, n: f64) -> (f64, f64, f64, f64) {
     let band = m.law.stick_band(n);
-    let kp = m.law.kinetic(Slip::Positive, 0.0, n);
-    let kn = m.law.kinetic(Slip::Negative, 0.0, n);
+    let kp = m.law.kinetic(Direction::Positive, 0.0, n);
+    let kn = m.law.kinetic(Direction::Negative, 0.0, n);
     let (hi, dhi) = if kp.value > band.upper {
         (kp.value, kp.d_normal)
     } else {

@@ -102,6 +102,21 @@ pub(super) fn coords(form: Form, f: f64, v: f64, r: f64) -> Vec<Coord> {
 
 /// Fits `form` to `data` by weighted least squares.
 ///
+/// A linear branch (Eq. 6) through exact points comes back exactly, with
+/// `vmax` fixed at the largest speed:
+///
+/// ```
+/// use frictionlab::identify::fit::{fit_branch, BranchData, FitOptions, Form};
+/// let speed: Vec<f64> = (0..50).map(|k| 0.01 + 0.005 * k as f64).collect();
+/// let force: Vec<f64> = speed.iter().map(|v| 3.63 - v * (3.63 - 0.86) / 0.255).collect();
+/// let data = BranchData { speed: &speed, force: &force, weight: None };
+/// let fit = fit_branch(Form::Linear, &data, &FitOptions::default())?;
+/// assert!((fit.params["ts"] - 3.63).abs() < 1e-9);
+/// assert!((fit.params["tmin"] - 0.86).abs() < 1e-9);
+/// assert_eq!(fit.params["vmax"], 0.255);
+/// # Ok::<(), frictionlab::identify::fit::FitError>(())
+/// ```
+///
 /// # Errors
 ///
 /// Bad data ([`FitError::Empty`], [`FitError::LengthMismatch`],
