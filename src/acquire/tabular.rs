@@ -30,10 +30,42 @@ fn from_table_error(path: &Path, e: TableError, columns: &[String]) -> AcquireEr
     }
 }
 
+/// The factor to seconds of a time column named `name`, if the name says
+/// it is one: `t` or `time` alone (seconds), or with a unit after `_`, or
+/// in parentheses or brackets (`t_s`, `time_ms`, `Time (s)`, `t [µs]`),
+/// case-insensitive. Units: s, sec, seconds; ms; us, µs; min.
+pub fn time_column_scale(name: &str) -> Option<f64> {
+    let lower = name.trim().to_lowercase();
+    let (base, unit) = if let Some(open) = lower.find(['(', '[']) {
+        let close = lower[open + 1..].find([')', ']'])? + open + 1;
+        if !lower[close + 1..].trim().is_empty() {
+            return None;
+        }
+        (lower[..open].trim(), Some(lower[open + 1..close].trim()))
+    } else if let Some((b, u)) = lower.split_once('_') {
+        (b, Some(u))
+    } else {
+        (lower.as_str(), None)
+    };
+    if !matches!(base, "t" | "time") {
+        return None;
+    }
+    match unit {
+        None => Some(1.0),
+        Some("s" | "sec" | "secs" | "second" | "seconds") => Some(1.0),
+        Some("ms" | "msec" | "millisecond" | "milliseconds") => Some(1e-3),
+        Some("us" | "µs" | "μs" | "microsecond" | "microseconds") => Some(1e-6),
+        Some("min" | "minute" | "minutes") => Some(60.0),
+        Some(_) => None,
+    }
+}
+
 /// Reads a CSV (header row) or Parquet recording.
 ///
-/// Time: the column `options.time_column`, else one named `t`, `time` or
-/// `time_s`, else samples at `options.sample_rate_hz`. A time column must be
+/// Time: the column `options.time_column`, else the first whose name says
+/// it is one ([`time_column_scale`]: `t`, `time`, `time_s`, `t_ms`,
+/// `Time (s)`, …; a unit other than seconds is converted), else samples at
+/// `options.sample_rate_hz`. A time column must be
 /// finite, strictly increasing and uniform (every step within 2 % of the
 /// first; the spacing used is the mean);
 /// every other numeric column becomes a channel. Columns with no numeric
@@ -72,12 +104,17 @@ pub fn read_table(path: &Path, options: &ReadOptions) -> Result<Recording, Acqui
         None if options.sample_rate_hz.is_some() => None,
         None => names
             .iter()
-            .find(|n| matches!(n.as_str(), "t" | "time" | "time_s"))
+            .find(|n| time_column_scale(n).is_some())
             .cloned(),
     };
     let (t0_s, dt_s) = match &time_name {
         Some(name) => {
-            let t = f64_column(&df, name, path).map_err(|e| from_table_error(path, e, &names))?;
+            let scale = time_column_scale(name).unwrap_or(1.0);
+            let mut t =
+                f64_column(&df, name, path).map_err(|e| from_table_error(path, e, &names))?;
+            if scale != 1.0 {
+                t.iter_mut().for_each(|v| *v *= scale);
+            }
             time_spacing(
                 path,
                 &t,
@@ -89,7 +126,7 @@ pub fn read_table(path: &Path, options: &ReadOptions) -> Result<Recording, Acqui
                 Some(fs) => (0.0, 1.0 / fs),
                 None => return Err(AcquireError::file(
                     path,
-                    "no time column (`t`, `time` or `time_s`); name one or give the sample rate",
+                    "no time column (`t`, `time`, `t_s`, `Time (s)`, …); name one or give the sample rate",
                 )),
             }
         }
@@ -180,4 +217,59 @@ fn time_spacing(path: &Path, t: &[f64], column: usize) -> Result<(f64, f64), Acq
         }
     }
     Ok((t[0], (t[t.len() - 1] - t[0]) / (t.len() - 1) as f64))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn time_columns_are_recognised_with_their_units() {
+        for (name, scale) in [
+            ("t", 1.0),
+            ("time", 1.0),
+            ("Time", 1.0),
+            ("t_s", 1.0),
+            ("time_s", 1.0),
+            ("Time (s)", 1.0),
+            ("time(s)", 1.0),
+            ("t [s]", 1.0),
+            ("Time (sec)", 1.0),
+            ("t_ms", 1e-3),
+            ("Time (ms)", 1e-3),
+            ("t [µs]", 1e-6),
+            ("time_min", 60.0),
+        ] {
+            assert_eq!(time_column_scale(name), Some(scale), "{name}");
+        }
+        for name in [
+            "force_over_weight",
+            "timestamp",
+            "t_x",
+            "Time (V)",
+            "tension",
+            "time (s) 2",
+        ] {
+            assert_eq!(time_column_scale(name), None, "{name}");
+        }
+    }
+
+    #[test]
+    fn a_time_column_in_milliseconds_gives_the_rate_in_hertz() {
+        let dir = std::env::temp_dir().join(format!("frictionlab-tab-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let path = dir.join("ms.csv");
+        let mut text = String::from("Time (ms),force\n");
+        for k in 0..100 {
+            text.push_str(&format!("{},{}\n", 10.0 + 0.5 * k as f64, (k as f64).sin()));
+        }
+        std::fs::write(&path, text).unwrap();
+        let rec = read_table(&path, &ReadOptions::default()).unwrap();
+        let c = rec.channel("force").unwrap();
+        // 0.5 ms spacing is 2 kHz; the clock starts at 10 ms.
+        assert!((c.dt_s - 5e-4).abs() < 1e-12, "{}", c.dt_s);
+        assert!((c.t0_s - 0.01).abs() < 1e-12, "{}", c.t0_s);
+        assert_eq!(rec.metadata["time_column"], "Time (ms)");
+        std::fs::remove_dir_all(&dir).ok();
+    }
 }
