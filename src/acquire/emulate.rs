@@ -10,10 +10,12 @@ use std::path::PathBuf;
 use serde::Serialize;
 
 use super::{Channel, Recording, SourceFormat};
-use crate::model::laws::{Asymmetric, Branch};
+use crate::model::laws::{Asymmetric, Branch, Direction, FrictionLaw, Kinetic, StickBand};
 use crate::model::rig::{PhysicalRig, RigFile, Scales};
 use crate::model::{Contact, Conventions, Law, LawKind, Model, ModelError, Params, RigKind};
-use crate::simulate::{Settings, SimError, Simulator, Summary, TrajectoryRecorder};
+use crate::simulate::{
+    EventKind, Phase, Settings, SimError, Simulator, StepOutcome, Summary, TrajectoryRecorder,
+};
 
 /// Errors of the virtual rig.
 #[derive(Debug, thiserror::Error)]
@@ -163,6 +165,11 @@ pub struct SensorModel {
     pub adc_bits: Option<u32>,
     /// ADC input range; readings beyond it clip.
     pub adc_range_volts: [f64; 2],
+    /// Impulsive noise: the fraction of samples hit by a spike (0: none) …
+    pub spike_fraction: f64,
+    /// … and its largest amplitude, V: each spike has a random sign and an
+    /// amplitude uniform between half and all of this.
+    pub spike_volts: f64,
 }
 
 impl SensorModel {
@@ -176,6 +183,8 @@ impl SensorModel {
             drift_volts_per_s: 0.0,
             adc_bits: None,
             adc_range_volts: [-10.0, 10.0],
+            spike_fraction: 0.0,
+            spike_volts: 0.0,
         }
     }
 }
@@ -191,6 +200,8 @@ impl Default for SensorModel {
             drift_volts_per_s: 2e-5,
             adc_bits: Some(16),
             adc_range_volts: [-10.0, 10.0],
+            spike_fraction: 0.0,
+            spike_volts: 0.0,
         }
     }
 }
@@ -215,6 +226,23 @@ pub struct EmulateSpec {
     pub sensor: SensorModel,
     /// Overrides the rig's belt speed, m/s (signed).
     pub belt_speed_m_per_s: Option<f64>,
+    /// Relative spread of the static limit from one stick to the next (the
+    /// standard deviation of a factor of mean 1, drawn at every stick onset
+    /// and held to the next): events of many sizes, as a track of uneven
+    /// grip gives them. 0: every stick has the law's static value.
+    pub static_spread: f64,
+}
+
+/// One breakaway of the emulated motion: when, which way, and the static
+/// limit the block broke away from (N).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct TrueBreakaway {
+    /// On the recording's clock, s.
+    pub t_s: f64,
+    /// `positive` (into slip+) or `negative`.
+    pub direction: &'static str,
+    /// The static limit in that direction, N (signed).
+    pub static_force_n: f64,
 }
 
 /// The ground truth written beside an emulated recording.
@@ -238,6 +266,12 @@ pub struct Truth {
     pub initial_state: [f64; 4],
     /// Events during the recorded span, by kind.
     pub events: BTreeMap<&'static str, u64>,
+    /// Relative spread of the static limit between sticks.
+    pub static_spread: f64,
+    /// Every breakaway in the recorded span, with its static limit.
+    pub breakaways: Vec<TrueBreakaway>,
+    /// Samples hit by impulsive noise (any channel).
+    pub spikes: usize,
     pub stick_fraction: f64,
     /// The clean physical signals at the first sample.
     pub first_sample: [f64; 4],
@@ -335,11 +369,26 @@ fn check(spec: &EmulateSpec) -> Result<(), EmulateError> {
             "fewer than 2e9 samples in all",
         ));
     }
+    if !(spec.static_spread.is_finite() && (0.0..=0.5).contains(&spec.static_spread)) {
+        return Err(invalid(
+            "static_spread",
+            spec.static_spread,
+            "a relative spread from 0 to 0.5",
+        ));
+    }
     let s = &spec.sensor;
+    if !(s.spike_fraction.is_finite() && (0.0..=0.1).contains(&s.spike_fraction)) {
+        return Err(invalid(
+            "spike_fraction",
+            s.spike_fraction,
+            "a fraction of samples from 0 to 0.1",
+        ));
+    }
     for (field, v) in [
         ("noise_volts", s.noise_volts),
         ("hum_volts", s.hum_volts),
         ("hum_hz", s.hum_hz),
+        ("spike_volts", s.spike_volts),
     ] {
         if !(v.is_finite() && v >= 0.0) {
             return Err(invalid(field, v, "a finite number ≥ 0"));
@@ -373,22 +422,72 @@ fn check(spec: &EmulateSpec) -> Result<(), EmulateError> {
 }
 
 impl SensorModel {
-    /// What the DAQ records for the clean voltage `v` at time `t`.
-    fn acquire(&self, v: f64, t: f64, hum_phase: f64, noise: &mut Noise) -> f64 {
+    /// What the DAQ records for the clean voltage `v` at time `t`, and
+    /// whether a spike hit it.
+    fn acquire(&self, v: f64, t: f64, hum_phase: f64, noise: &mut Noise) -> (f64, bool) {
+        let spike = if self.spike_fraction > 0.0 && noise.uniform() <= self.spike_fraction {
+            let sign = if noise.uniform() < 0.5 { -1.0 } else { 1.0 };
+            sign * self.spike_volts * (0.5 + 0.5 * noise.uniform())
+        } else {
+            0.0
+        };
         let raw = v
             + self.noise_volts * noise.gaussian()
             + self.hum_volts * (2.0 * PI * self.hum_hz * t + hum_phase).sin()
-            + self.drift_volts_per_s * t;
+            + self.drift_volts_per_s * t
+            + spike;
         let [lo, hi] = self.adc_range_volts;
         let clipped = raw.clamp(lo, hi);
-        match self.adc_bits {
+        let read = match self.adc_bits {
             None => clipped,
             Some(bits) => {
                 let levels = ((1u64 << bits) - 1) as f64;
                 let lsb = (hi - lo) / levels;
                 lo + ((clipped - lo) / lsb).round() * lsb
             }
+        };
+        (read, spike != 0.0)
+    }
+}
+
+/// A law whose static band is `factor` times another's, its kinetic part
+/// unchanged.
+#[derive(Debug)]
+struct ScaledStatic {
+    law: Law,
+    factor: f64,
+}
+
+impl FrictionLaw for ScaledStatic {
+    fn name(&self) -> &'static str {
+        self.law.name()
+    }
+    fn kinetic(&self, slip: Direction, speed: f64, normal: f64) -> Kinetic {
+        self.law.kinetic(slip, speed, normal)
+    }
+    fn stick_band(&self, normal: f64) -> StickBand {
+        let b = self.law.stick_band(normal);
+        StickBand {
+            lower: self.factor * b.lower,
+            upper: self.factor * b.upper,
+            d_lower_d_normal: self.factor * b.d_lower_d_normal,
+            d_upper_d_normal: self.factor * b.d_upper_d_normal,
         }
+    }
+}
+
+/// `model` with its static band scaled by `factor` (the model itself when
+/// the factor is 1).
+fn with_static(model: &Model, factor: f64) -> Model {
+    if factor == 1.0 {
+        return model.clone();
+    }
+    Model {
+        law: Law::Custom(std::sync::Arc::new(ScaledStatic {
+            law: model.law.clone(),
+            factor,
+        })),
+        ..model.clone()
     }
 }
 
@@ -472,10 +571,55 @@ pub fn emulate(spec: &EmulateSpec) -> Result<Emulated, EmulateError> {
         max_step: dt_tau.clamp(1e-3, 1.0),
         ..Settings::default()
     };
-    let mut sim = Simulator::new(model, &x0, 0.0, settings)?;
     let mut recorder = TrajectoryRecorder::uniform(tau_start, dt_tau);
     let mut summary = Summary::from(tau_start);
-    sim.run(&mut (&mut recorder, &mut summary))?;
+    // The static limit of each stick: the law's, scaled by a factor drawn
+    // at every stick onset (from its own generator, so that the sensor
+    // noise of a seed does not depend on the spread).
+    let mut grip = Noise::new(spec.seed ^ 0x5717_C0DE);
+    let mut draw = || {
+        if spec.static_spread > 0.0 {
+            (1.0 + spec.static_spread * grip.gaussian()).max(0.05)
+        } else {
+            1.0
+        }
+    };
+    let base = model;
+    let mut sim = Simulator::new(with_static(&base, draw()), &x0, 0.0, settings)?;
+    let force = scales.force_n;
+    let mut breakaways = Vec::new();
+    loop {
+        match sim.step(&mut (&mut recorder, &mut summary))? {
+            StepOutcome::End => break,
+            StepOutcome::Continue => {}
+            StepOutcome::Event(e) => match e.kind {
+                EventKind::StickToSlip if e.t >= tau_start => {
+                    let model = sim.model();
+                    let band = model.law.stick_band(model.normal(&e.state));
+                    let (direction, limit) = if e.to == Phase::SlipPositive {
+                        ("positive", band.upper)
+                    } else {
+                        ("negative", band.lower)
+                    };
+                    breakaways.push(TrueBreakaway {
+                        t_s: spec.rest_s + (e.t - tau_start) / w,
+                        direction,
+                        static_force_n: limit * force,
+                    });
+                }
+                EventKind::SlipToStick if spec.static_spread > 0.0 => {
+                    let state = sim.state();
+                    sim = Simulator::new(
+                        with_static(&base, draw()),
+                        &state[..base.dim()],
+                        sim.time(),
+                        settings,
+                    )?;
+                }
+                _ => {}
+            },
+        }
+    }
     let (t_end, x_end, phase_end) = (sim.time(), sim.state(), sim.phase());
     recorder.finish(t_end, x_end, phase_end);
     let motion = recorder.x.len().min(n_motion);
@@ -492,23 +636,28 @@ pub fn emulate(spec: &EmulateSpec) -> Result<Emulated, EmulateError> {
     let hum_phases = [2.0 * PI * noise.uniform(), 2.0 * PI * noise.uniform()];
     let mut laser = Vec::with_capacity(rows);
     let mut hall = Vec::with_capacity(if angle.is_some() { rows } else { 0 });
+    let mut spikes = 0;
     for (i, state) in states.iter().enumerate() {
         let t = i as f64 / spec.sample_rate_hz;
         let x_m = state[0] * length;
-        laser.push(spec.sensor.acquire(
+        let (v, hit) = spec.sensor.acquire(
             displacement.volts_per_unit * x_m + displacement.offset_volts,
             t,
             hum_phases[0],
             &mut noise,
-        ));
+        );
+        laser.push(v);
+        spikes += usize::from(hit);
         if let Some(a) = &angle {
             let phi = state[2] * length / r;
-            hall.push(spec.sensor.acquire(
+            let (v, hit) = spec.sensor.acquire(
                 a.volts_per_unit * phi + a.offset_volts,
                 t,
                 hum_phases[1],
                 &mut noise,
-            ));
+            );
+            hall.push(v);
+            spikes += usize::from(hit);
         }
     }
     let dt_s = 1.0 / spec.sample_rate_hz;
@@ -555,6 +704,9 @@ pub fn emulate(spec: &EmulateSpec) -> Result<Emulated, EmulateError> {
         sensor: spec.sensor,
         initial_state: [0.0; 4],
         events: summary.counts(),
+        static_spread: spec.static_spread,
+        breakaways,
+        spikes,
         stick_fraction: summary.stick_fraction(),
         first_sample: [
             first[0] * length,
@@ -594,13 +746,14 @@ mod tests {
             drift_volts_per_s: 0.0,
             adc_bits: Some(12),
             adc_range_volts: [0.0, 10.0],
+            ..SensorModel::ideal()
         };
         let mut noise = Noise::new(1);
         let lsb = 10.0 / 4095.0;
-        let v = sensor.acquire(3.3, 0.0, 0.0, &mut noise);
+        let (v, _) = sensor.acquire(3.3, 0.0, 0.0, &mut noise);
         assert!((v - 3.3).abs() <= 0.5 * lsb + 1e-12);
         assert!(((v / lsb) - (v / lsb).round()).abs() < 1e-9, "on a code");
-        assert_eq!(sensor.acquire(12.0, 0.0, 0.0, &mut noise), 10.0);
-        assert_eq!(sensor.acquire(-1.0, 0.0, 0.0, &mut noise), 0.0);
+        assert_eq!(sensor.acquire(12.0, 0.0, 0.0, &mut noise).0, 10.0);
+        assert_eq!(sensor.acquire(-1.0, 0.0, 0.0, &mut noise).0, 0.0);
     }
 }

@@ -11,10 +11,10 @@ use crate::acquire::calibrate::calibrate;
 use crate::acquire::ReadOptions;
 use crate::error::{Error, Result};
 use crate::identify::chain::States;
-use crate::identify::segment::{slip_samples, Interval};
+use crate::identify::segment::{slip_samples_by_event, Interval};
 use crate::identify::{
-    self, fit_characteristics, Characteristic, FrictionModel, IdentifyOptions, Provenance,
-    Quantity, RecordingSetup, SegmentSummary,
+    self, fit_characteristics, BranchPoints, Characteristic, FrictionModel, IdentifyOptions,
+    Provenance, Quantity, RecordingSetup, SegmentSummary,
 };
 use crate::model::rig::{PhysicalRig, RigFile};
 use crate::model::Phase;
@@ -346,19 +346,21 @@ pub fn fit(
     let g = request.options.guard(&setup.chain, 1.0 / dt);
     let normalise = request.options.quantity == Quantity::Coefficient;
     let pick = |which| {
-        let idx = slip_samples(&motion, which, g);
-        let speed: Vec<f64> = idx.iter().map(|&i| v_rel[i].abs()).collect();
-        let force: Vec<f64> = idx
-            .iter()
-            .map(|&i| {
-                if normalise {
-                    friction[i] / normal[i]
-                } else {
-                    friction[i]
-                }
-            })
-            .collect();
-        (speed, force)
+        let idx = slip_samples_by_event(&motion, which, g);
+        BranchPoints {
+            speed: idx.iter().map(|&(i, _)| v_rel[i].abs()).collect(),
+            force: idx
+                .iter()
+                .map(|&(i, _)| {
+                    if normalise {
+                        friction[i] / normal[i]
+                    } else {
+                        friction[i]
+                    }
+                })
+                .collect(),
+            event: idx.iter().map(|&(_, e)| e).collect(),
+        }
     };
     let points = [Characteristic {
         input: states_path.display().to_string(),

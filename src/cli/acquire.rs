@@ -99,6 +99,17 @@ pub struct EmulateArgs {
     /// ADC resolution in bits (0: no quantisation).
     #[arg(long, default_value_t = 16)]
     adc_bits: u32,
+    /// Impulsive noise: the fraction of samples hit by a spike (0 to 0.1).
+    #[arg(long, default_value_t = 0.0)]
+    spike_fraction: f64,
+    /// Largest spike amplitude, V (each of random sign, half to all of it).
+    #[arg(long, default_value_t = 0.0)]
+    spike_volts: f64,
+    /// Relative spread of the static limit between sticks (0 to 0.5; the
+    /// standard deviation of a factor of mean 1 drawn at each stick onset):
+    /// events of many sizes.
+    #[arg(long, default_value_t = 0.0)]
+    static_spread: f64,
     /// ADC input range, V: LO,HI.
     #[arg(
         long,
@@ -174,8 +185,11 @@ impl EmulateArgs {
                 drift_volts_per_s: self.drift_volts_per_s,
                 adc_bits: (self.adc_bits > 0).then_some(self.adc_bits),
                 adc_range_volts: [lo, hi],
+                spike_fraction: self.spike_fraction,
+                spike_volts: self.spike_volts,
             },
             belt_speed_m_per_s: self.belt_speed_m_per_s,
+            static_spread: self.static_spread,
         })
     }
 }

@@ -4,7 +4,7 @@ use std::path::PathBuf;
 
 use frictionlab::app::identify::{self as id, IdentifyRequest};
 use frictionlab::app::print::ModelSummary;
-use frictionlab::identify::{Form, IdentifyOptions, Quantity};
+use frictionlab::identify::{FormChoice, IdentifyOptions, Quantity};
 use frictionlab::Result;
 
 use super::args::ReadArgs;
@@ -19,12 +19,13 @@ pub struct IdentifyArgs {
     /// Take sensor offsets from the first SECONDS (rig at rest).
     #[arg(long, value_name = "SECONDS")]
     tare: Option<f64>,
-    /// Form of the positive branch.
+    /// Form of the positive branch, or auto (chosen by cross-validation by
+    /// stick-slip cycle).
     #[arg(long, value_enum, default_value = "linear")]
-    positive: Form,
-    /// Form of the negative branch.
+    positive: FormChoice,
+    /// Form of the negative branch, or auto.
     #[arg(long, value_enum, default_value = "double-exponential")]
-    negative: Form,
+    negative: FormChoice,
     /// Fit the normalised coefficient F/N instead of the force.
     #[arg(long)]
     coefficient: bool,

@@ -12,7 +12,7 @@ use crate::acquire::calibrate::Calibrated;
 use crate::condition::differentiate::{central_difference, real_derivative, Discretisation};
 use crate::condition::hampel::Hampel;
 use crate::condition::{ConditionError, EllipticSpec, PadLen};
-use crate::model::rig::{Conditioning, Despike, Differentiator, FilterSpec, PhysicalRig};
+use crate::model::rig::{Auto, Conditioning, Despike, Differentiator, FilterSpec, PhysicalRig};
 use crate::model::Phase;
 use crate::model::RigKind;
 
@@ -65,8 +65,11 @@ impl ChainSettings {
     /// period of the cutoff, at least two samples.
     pub fn guard_samples(&self, sample_rate_hz: f64) -> usize {
         let smear = match &self.filter {
-            Some(FilterSpec::Elliptic { cutoff_hz, .. }) => 0.5 * sample_rate_hz / cutoff_hz,
-            None => 1.0,
+            Some(FilterSpec::Elliptic {
+                cutoff_hz: Auto::Value(cutoff_hz),
+                ..
+            }) => 0.5 * sample_rate_hz / cutoff_hz,
+            _ => 1.0,
         };
         (smear.ceil() as usize).max(2)
     }
@@ -136,7 +139,15 @@ fn condition(
         cutoff_hz,
     }) = &settings.filter
     {
-        let sos = EllipticSpec::lowpass(*order, *ripple_db, *attenuation_db, *cutoff_hz, 1.0 / dt)
+        let (Some(order), Some(cutoff_hz)) = (order.value(), cutoff_hz.value()) else {
+            return Err(crate::condition::DesignError::Invalid {
+                field: "cutoff_hz",
+                value: "auto".into(),
+                expected: "a cutoff in Hz".into(),
+            }
+            .into());
+        };
+        let sos = EllipticSpec::lowpass(order, *ripple_db, *attenuation_db, cutoff_hz, 1.0 / dt)
             .design()?
             .sos
             .with_unit_dc_gain();
@@ -273,18 +284,50 @@ pub fn characteristic(
     guard: usize,
     quantity: Quantity,
 ) -> (Vec<f64>, Vec<f64>) {
+    let p = branch_points(states, which, guard, quantity);
+    (p.speed, p.force)
+}
+
+/// The points of one slip direction: slip speed, force (or F/N) and the
+/// slip event (stick-slip cycle) each belongs to.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct BranchPoints {
+    pub speed: Vec<f64>,
+    pub force: Vec<f64>,
+    pub event: Vec<usize>,
+}
+
+impl BranchPoints {
+    pub fn len(&self) -> usize {
+        self.speed.len()
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.speed.is_empty()
+    }
+}
+
+/// As [`characteristic`], with each point's slip event.
+pub fn branch_points(
+    states: &States,
+    which: Phase,
+    guard: usize,
+    quantity: Quantity,
+) -> BranchPoints {
     let normalise = quantity == Quantity::Coefficient;
-    let idx = super::segment::slip_samples(&states.segmentation.motion, which, guard);
-    let speed = idx.iter().map(|&i| states.v_rel[i].abs()).collect();
-    let force = idx
-        .iter()
-        .map(|&i| {
-            if normalise {
-                states.friction[i] / states.normal[i]
-            } else {
-                states.friction[i]
-            }
-        })
-        .collect();
-    (speed, force)
+    let idx = super::segment::slip_samples_by_event(&states.segmentation.motion, which, guard);
+    BranchPoints {
+        speed: idx.iter().map(|&(i, _)| states.v_rel[i].abs()).collect(),
+        force: idx
+            .iter()
+            .map(|&(i, _)| {
+                if normalise {
+                    states.friction[i] / states.normal[i]
+                } else {
+                    states.friction[i]
+                }
+            })
+            .collect(),
+        event: idx.iter().map(|&(_, e)| e).collect(),
+    }
 }

@@ -7,6 +7,10 @@
 //! - [`fit`]: least-squares fits of the branch forms, standard errors.
 //! - [`output_error`]: fits by simulation: the exact simulator, restarted
 //!   at every measured stick, against the measured displacement.
+//! - [`select`]: the form of each branch chosen by cross-validation by
+//!   cycle, and fits that never report undetermined parameters.
+//! - [`statics`]: breakaway forces as data, and their ageing with stick
+//!   duration.
 //! - [`model_file`]: the fitted model ([`FrictionModel`]) and its file.
 //!
 //! In memory, from a calibrated recording to a model:
@@ -39,22 +43,25 @@ pub mod fit;
 pub mod model_file;
 pub mod output_error;
 pub mod segment;
+pub mod select;
+pub mod statics;
 
 use std::collections::BTreeMap;
 
 use serde::Serialize;
 
-pub use chain::{ChainError, ChainSettings, States};
+pub use chain::{BranchPoints, ChainError, ChainSettings, States};
 pub use fit::{FitError, FitOptions, Form};
 pub use model_file::{
     FitSummary, FittedBranch, FrictionModel, ModelFile, Provenance, Quantity, RecordingFit,
     SegmentSummary,
 };
+pub use select::{FormChoice, Selection};
 
 use crate::acquire::calibrate::Calibrated;
 use crate::model::rig::{PhysicalRig, RigFile};
 use crate::model::Phase;
-use fit::{fit_branch, BranchData};
+use fit::BranchData;
 
 /// Why identification failed.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -123,10 +130,10 @@ pub fn ingest(cal: &Calibrated, setup: &RecordingSetup) -> Result<States, ChainE
 /// What to fit.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
 pub struct IdentifyOptions {
-    /// Form of the positive branch (v_rel > 0).
-    pub positive: Form,
-    /// Form of the negative branch.
-    pub negative: Form,
+    /// Form of the positive branch (v_rel > 0), or `auto`.
+    pub positive: FormChoice,
+    /// Form of the negative branch, or `auto`.
+    pub negative: FormChoice,
     /// Fit the force, or the coefficient F/N.
     pub quantity: Quantity,
     /// Slip samples skipped next to each stick/slip boundary (default:
@@ -139,8 +146,8 @@ impl Default for IdentifyOptions {
     /// The seed's forms: linear T+, double-exponential T−, in forces.
     fn default() -> IdentifyOptions {
         IdentifyOptions {
-            positive: Form::Linear,
-            negative: Form::DoubleExponential,
+            positive: FormChoice::Form(Form::Linear),
+            negative: FormChoice::Form(Form::DoubleExponential),
             quantity: Quantity::Force,
             guard_samples: None,
             fit: FitOptions::default(),
@@ -162,8 +169,8 @@ impl IdentifyOptions {
 pub struct Characteristic {
     /// The recording's name.
     pub input: String,
-    pub positive: (Vec<f64>, Vec<f64>),
-    pub negative: (Vec<f64>, Vec<f64>),
+    pub positive: BranchPoints,
+    pub negative: BranchPoints,
 }
 
 /// A branch needs at least this many points from a recording, and 2 % of
@@ -177,15 +184,15 @@ impl Characteristic {
     /// samples; a direction with too few points (ringing at transitions,
     /// not a branch) is left empty.
     pub fn of(states: &States, input: &str, guard: usize, quantity: Quantity) -> Characteristic {
-        let mut positive = chain::characteristic(states, Phase::SlipPositive, guard, quantity);
-        let mut negative = chain::characteristic(states, Phase::SlipNegative, guard, quantity);
-        let total = positive.0.len() + negative.0.len();
+        let mut positive = chain::branch_points(states, Phase::SlipPositive, guard, quantity);
+        let mut negative = chain::branch_points(states, Phase::SlipNegative, guard, quantity);
+        let total = positive.len() + negative.len();
         let enough = |n: usize| n >= MIN_BRANCH_POINTS && 50 * n >= total;
-        if !enough(positive.0.len()) {
-            positive = (Vec::new(), Vec::new());
+        if !enough(positive.len()) {
+            positive = BranchPoints::default();
         }
-        if !enough(negative.0.len()) {
-            negative = (Vec::new(), Vec::new());
+        if !enough(negative.len()) {
+            negative = BranchPoints::default();
         }
         Characteristic {
             input: input.to_string(),
@@ -225,14 +232,19 @@ pub fn fit_characteristics(
         let mut residual_sq = vec![0.0; points.len()];
         let mut residual_n = vec![0usize; points.len()];
         for (slot, (name, form, positive)) in forms.into_iter().enumerate() {
-            let (mut speed, mut force, mut weight, mut owner) =
-                (Vec::new(), Vec::new(), Vec::new(), Vec::new());
+            let (mut speed, mut force, mut weight, mut owner, mut event) =
+                (Vec::new(), Vec::new(), Vec::new(), Vec::new(), Vec::new());
+            // Events numbered across recordings, so that cross-validation
+            // holds out whole cycles of every recording.
+            let mut first_event = 0;
             for (k, p) in points.iter().enumerate() {
-                let (s, f) = if positive { &p.positive } else { &p.negative };
-                speed.extend_from_slice(s);
-                force.extend_from_slice(f);
-                weight.extend(std::iter::repeat_n(weights[k], s.len()));
-                owner.extend(std::iter::repeat_n(k, s.len()));
+                let b = if positive { &p.positive } else { &p.negative };
+                speed.extend_from_slice(&b.speed);
+                force.extend_from_slice(&b.force);
+                weight.extend(std::iter::repeat_n(weights[k], b.len()));
+                owner.extend(std::iter::repeat_n(k, b.len()));
+                event.extend(b.event.iter().map(|e| first_event + e));
+                first_event += b.event.iter().max().map_or(0, |m| m + 1);
             }
             if speed.is_empty() {
                 continue;
@@ -242,11 +254,28 @@ pub fn fit_characteristics(
                 force: &force,
                 weight: (points.len() > 1).then_some(weight.as_slice()),
             };
-            let fit =
-                fit_branch(form, &data, &options.fit).map_err(|source| IdentifyError::Branch {
-                    branch: name,
-                    source,
-                })?;
+            let fail = |source| IdentifyError::Branch {
+                branch: name,
+                source,
+            };
+            let (fit, selection) = match form {
+                FormChoice::Auto => {
+                    let (fit, sel) =
+                        select::choose_form(&data, &event, &options.fit).map_err(fail)?;
+                    (fit, Some(sel))
+                }
+                FormChoice::Form(form) => {
+                    let (fit, notes) =
+                        select::fit_meaningful(form, &data, &options.fit).map_err(fail)?;
+                    let selection = (!notes.is_empty()).then(|| select::Selection {
+                        requested: form.name().to_string(),
+                        folds: 0,
+                        scores: Vec::new(),
+                        reason: notes.join("; "),
+                    });
+                    (fit, selection)
+                }
+            };
             for i in 0..speed.len() {
                 let r = force[i] - fit.eval(speed[i]);
                 residual_sq[owner[i]] += r * r;
@@ -254,7 +283,14 @@ pub fn fit_characteristics(
                 total_sq += r * r;
                 total_n += 1;
             }
-            fitted[slot] = Some(FittedBranch::of(&fit));
+            let mut record = FittedBranch::of(&fit);
+            if let Some(sel) = &selection {
+                if sel.requested != "auto" {
+                    record.warnings.push(sel.reason.clone());
+                }
+            }
+            record.selection = selection;
+            fitted[slot] = Some(record);
         }
         if pass == 0 && points.len() > 1 {
             let var: Vec<f64> = residual_sq
@@ -288,8 +324,8 @@ pub fn fit_characteristics(
         .map(|(p, &w)| RecordingFit {
             input: p.input.clone(),
             weight: w,
-            positive_points: p.positive.0.len(),
-            negative_points: p.negative.0.len(),
+            positive_points: p.positive.len(),
+            negative_points: p.negative.len(),
             tare_s: None,
             belt_speed_m_per_s: None,
         })

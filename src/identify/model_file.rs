@@ -104,6 +104,10 @@ pub struct FittedBranch {
     pub rmse: f64,
     pub n: usize,
     pub warnings: Vec<String>,
+    /// How the form was chosen (`auto`), or why it is not the one asked
+    /// for (a fallback); absent when the form asked for was fitted as is.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub selection: Option<super::select::Selection>,
 }
 
 impl FittedBranch {
@@ -126,6 +130,7 @@ impl FittedBranch {
             rmse: fit.rmse,
             n: fit.n,
             warnings: fit.warnings.clone(),
+            selection: None,
         }
     }
 

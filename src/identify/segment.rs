@@ -226,14 +226,27 @@ pub fn segment(
 /// smears transitions (and its start-up and run-out) over about that many
 /// samples, and the force there is neither static nor kinetic.
 pub fn slip_samples(motion: &[Phase], which: Phase, guard: usize) -> Vec<usize> {
+    slip_samples_by_event(motion, which, guard)
+        .into_iter()
+        .map(|(i, _)| i)
+        .collect()
+}
+
+/// As [`slip_samples`], each sample with the number of its slip run (its
+/// stick-slip cycle), counted from 0 over the recording.
+pub fn slip_samples_by_event(motion: &[Phase], which: Phase, guard: usize) -> Vec<(usize, usize)> {
     let mut out = Vec::new();
-    for (m, start, end) in runs(motion) {
+    for (k, (m, start, end)) in runs(motion)
+        .into_iter()
+        .filter(|r| r.0 != Phase::Stick)
+        .enumerate()
+    {
         if m != which {
             continue;
         }
         let lo = start + guard;
         let hi = end.saturating_sub(guard);
-        out.extend(lo..hi.max(lo));
+        out.extend((lo..hi.max(lo)).map(|i| (i, k)));
     }
     out
 }

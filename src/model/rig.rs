@@ -142,11 +142,71 @@ pub enum Despike {
 #[serde(deny_unknown_fields, tag = "kind", rename_all = "lowercase")]
 pub enum FilterSpec {
     Elliptic {
-        order: usize,
+        /// The order, or `"auto"` (chosen with the cutoff).
+        #[serde(default)]
+        order: Auto<usize>,
+        #[serde(default = "default_ripple_db")]
         ripple_db: f64,
+        #[serde(default = "default_attenuation_db")]
         attenuation_db: f64,
-        cutoff_hz: f64,
+        /// Hz, or `"auto"`: chosen from the recording (its noise floor and
+        /// spectrum, and the slips' time scale).
+        cutoff_hz: Auto<f64>,
     },
+}
+
+fn default_ripple_db() -> f64 {
+    0.1
+}
+
+fn default_attenuation_db() -> f64 {
+    60.0
+}
+
+/// A setting a rig file may leave to the data: a value, or `"auto"`.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub enum Auto<T> {
+    /// Chosen from the recording.
+    #[default]
+    Auto,
+    Value(T),
+}
+
+impl<T: Copy> Auto<T> {
+    /// The value, if one was given.
+    pub fn value(self) -> Option<T> {
+        match self {
+            Auto::Auto => None,
+            Auto::Value(v) => Some(v),
+        }
+    }
+}
+
+impl<T: Serialize> Serialize for Auto<T> {
+    fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        match self {
+            Auto::Auto => s.serialize_str("auto"),
+            Auto::Value(v) => v.serialize(s),
+        }
+    }
+}
+
+impl<'de, T: Deserialize<'de>> Deserialize<'de> for Auto<T> {
+    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        #[derive(Deserialize)]
+        #[serde(untagged)]
+        enum Raw<T> {
+            Text(String),
+            Value(T),
+        }
+        match Raw::<T>::deserialize(d)? {
+            Raw::Value(v) => Ok(Auto::Value(v)),
+            Raw::Text(t) if t == "auto" => Ok(Auto::Auto),
+            Raw::Text(t) => Err(serde::de::Error::custom(format!(
+                "`{t}`: expected a number or \"auto\""
+            ))),
+        }
+    }
 }
 
 /// How velocities and accelerations are formed.

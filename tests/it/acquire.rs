@@ -21,6 +21,7 @@ fn spec(belt: f64, sensor: SensorModel) -> EmulateSpec {
         seed: 3,
         sensor,
         belt_speed_m_per_s: Some(belt),
+        static_spread: 0.0,
     }
 }
 

@@ -49,6 +49,7 @@ fn emulate(
         seed: 21,
         sensor,
         belt_speed_m_per_s: Some(0.0333),
+        static_spread: 0.0,
     };
     let e = frictionlab::acquire::emulate::emulate(&spec).unwrap();
     let rec = dir.join("rec.csv");

@@ -31,6 +31,7 @@ fn twin(
         seed: 11,
         sensor,
         belt_speed_m_per_s: Some(belt),
+        static_spread: 0.0,
     };
     let e = frictionlab::acquire::emulate::emulate(&spec).unwrap();
     let rec = dir.join("rec.csv");
@@ -198,6 +199,7 @@ fn the_coefficient_mode_recovers_mu_on_a_block_only_rig() {
         seed: 1,
         sensor: SensorModel::ideal(),
         belt_speed_m_per_s: Some(0.0333),
+        static_spread: 0.0,
     };
     let e = frictionlab::acquire::emulate::emulate(&spec).unwrap();
     assert!(

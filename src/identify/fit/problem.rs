@@ -22,14 +22,14 @@ impl Coord {
         }
     }
 
-    /// A positive time constant of typical size `scale`.
-    pub(super) fn time_constant(scale: f64) -> Coord {
-        let r = TIME_CONSTANT_RANGE.ln();
+    /// A positive time constant of typical size `scale`, confined to
+    /// `range` (factors of the scale).
+    pub(super) fn time_constant(scale: f64, range: [f64; 2]) -> Coord {
         Coord {
             log: true,
             scale,
-            lo: -r,
-            hi: r,
+            lo: range[0].ln(),
+            hi: range[1].ln(),
         }
     }
 

@@ -151,6 +151,24 @@ pub struct FitOptions {
     /// `tolerance · s²/2`, i.e. move the parameters by less than
     /// √tolerance standard errors.
     pub tolerance: f64,
+    /// The decay speeds (`vs`, `t1`, `t2`) are confined to this range of
+    /// factors of the data's speed scale (default 1e-3 to 1e3: beyond, the
+    /// exponential is a step at the first point or a straight line over the
+    /// data). [`FitOptions::within_speed_range`] narrows it to the speeds
+    /// the data span, where a decay cannot turn into a straight line that
+    /// the static value cancels.
+    pub decay_range: [f64; 2],
+}
+
+impl FitOptions {
+    /// These options with the decay speeds confined to the observed speed
+    /// range (1 % of it to all of it).
+    pub fn within_speed_range(self) -> FitOptions {
+        FitOptions {
+            decay_range: [1e-2, 1.0],
+            ..self
+        }
+    }
 }
 
 impl Default for FitOptions {
@@ -159,6 +177,7 @@ impl Default for FitOptions {
             max_iters: 200,
             start_iters: 200,
             tolerance: 1e-10,
+            decay_range: [1.0 / TIME_CONSTANT_RANGE, TIME_CONSTANT_RANGE],
         }
     }
 }
@@ -170,6 +189,14 @@ impl FitOptions {
                 name: "tolerance",
                 value: self.tolerance.to_string(),
                 expected: "a finite number ≥ 0",
+            });
+        }
+        let [lo, hi] = self.decay_range;
+        if !(lo.is_finite() && hi.is_finite() && 0.0 < lo && lo < hi) {
+            return Err(FitError::InvalidOption {
+                name: "decay_range",
+                value: format!("[{lo}, {hi}]"),
+                expected: "an increasing pair of positive factors",
             });
         }
         Ok(())

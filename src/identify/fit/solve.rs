@@ -78,7 +78,7 @@ pub(super) fn validate(form: Form, data: &BranchData<'_>) -> Result<DataSummary,
 
 /// Internal coordinates of each form, scaled by the data: forces by
 /// `f`, speeds by `v` (largest speed) or `r` (speed range).
-pub(super) fn coords(form: Form, f: f64, v: f64, r: f64) -> Vec<Coord> {
+pub(super) fn coords(form: Form, f: f64, v: f64, r: f64, decay: [f64; 2]) -> Vec<Coord> {
     match form {
         Form::Linear => vec![Coord::linear(f), Coord::linear(f)],
         Form::CoulombViscous => vec![Coord::linear(f), Coord::linear(f / v)],
@@ -89,13 +89,17 @@ pub(super) fn coords(form: Form, f: f64, v: f64, r: f64) -> Vec<Coord> {
                 ..Coord::linear(1.0 / v)
             },
         ],
-        Form::Stribeck => vec![Coord::linear(f), Coord::linear(f), Coord::time_constant(v)],
+        Form::Stribeck => vec![
+            Coord::linear(f),
+            Coord::linear(f),
+            Coord::time_constant(v, decay),
+        ],
         Form::DoubleExponential => vec![
             Coord::linear(f),
             Coord::linear(f),
-            Coord::time_constant(r),
+            Coord::time_constant(r, decay),
             Coord::linear(f),
-            Coord::time_constant(r),
+            Coord::time_constant(r, decay),
         ],
     }
 }
@@ -158,7 +162,13 @@ pub fn fit_branch(
         force: data.force.to_vec(),
         sqrt_w,
         fixed,
-        coords: coords(form, force_scale, summary.vmax, summary.vmax - summary.vmin),
+        coords: coords(
+            form,
+            force_scale,
+            summary.vmax,
+            summary.vmax - summary.vmin,
+            options.decay_range,
+        ),
         force_scale,
     };
     let unrepresentable = |name| FitError::Unrepresentable {

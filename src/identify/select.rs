@@ -1,0 +1,624 @@
+//! Which form a branch gets, and never a parameter the data do not
+//! determine.
+//!
+//! **Meaningful fits.** A fit is reported as it is only if every fitted
+//! parameter is determined by the data: no undetermined direction (the
+//! condition number of JᵀWJ below 1e12, [`BranchFit::null_space`] empty),
+//! no force parameter larger than 10 times the largest measured friction
+//! force |F|max, no force parameter with a standard error above |F|max, and
+//! no decay speed with a standard error above its value. Otherwise the form
+//! is refitted with its decay speeds confined to the observed speed range
+//! (where an exponential cannot flatten into a straight line that the
+//! static value cancels), and if that is not meaningful either, the branch
+//! falls back to the next simpler form (double-exponential → Stribeck →
+//! linear; negative-slope → linear), saying so.
+//!
+//! **Choosing a form** (`auto`): every candidate is scored by
+//! cross-validation by stick-slip cycle: the slip events are dealt into
+//! `K` = min(5, events) folds (event k to fold k mod K, so that every fold
+//! spans the recording), each fold's points are predicted by a fit to the
+//! other folds, and the score is the RMS of those held-out residuals,
+//! with its standard error from the spread of the fold means. Points of one
+//! slip are correlated (the same event's noise, the same filter smear), so
+//! holding out samples one by one would reward forms that follow that
+//! noise; holding out whole cycles does not. Among the candidates whose fit
+//! to all the data is meaningful, the one with the least score is the best;
+//! the chosen form is the simplest (fewest fitted parameters) whose mean
+//! squared held-out residual is within one standard error of the best's
+//! (the one-standard-error rule of Breiman et al., Classification and
+//! Regression Trees, 1984).
+
+use serde::{Deserialize, Serialize};
+
+use super::fit::{fit_branch, BranchData, BranchFit, FitError, FitOptions, Form};
+
+/// What a branch is to be fitted with.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum FormChoice {
+    /// Choose among the forms by cross-validation by cycle.
+    Auto,
+    /// This form (with the fallback if its parameters are not determined).
+    #[serde(untagged)]
+    Form(Form),
+}
+
+impl std::fmt::Display for FormChoice {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            FormChoice::Auto => f.write_str("auto"),
+            FormChoice::Form(form) => f.write_str(form.name()),
+        }
+    }
+}
+
+impl clap::ValueEnum for FormChoice {
+    fn value_variants<'a>() -> &'a [Self] {
+        &[
+            FormChoice::Auto,
+            FormChoice::Form(Form::Linear),
+            FormChoice::Form(Form::DoubleExponential),
+            FormChoice::Form(Form::NegativeSlope),
+            FormChoice::Form(Form::Stribeck),
+            FormChoice::Form(Form::CoulombViscous),
+        ]
+    }
+
+    fn to_possible_value(&self) -> Option<clap::builder::PossibleValue> {
+        Some(match self {
+            FormChoice::Auto => clap::builder::PossibleValue::new("auto")
+                .help("chosen by cross-validation by stick-slip cycle"),
+            FormChoice::Form(f) => clap::builder::PossibleValue::new(f.name()),
+        })
+    }
+}
+
+/// The forms `auto` chooses among, simplest first.
+pub const CANDIDATES: [Form; 5] = [
+    Form::Linear,
+    Form::CoulombViscous,
+    Form::NegativeSlope,
+    Form::Stribeck,
+    Form::DoubleExponential,
+];
+
+/// A force parameter may not exceed this many times the largest measured
+/// friction force.
+pub const MAX_FORCE_RATIO: f64 = 10.0;
+
+/// The most folds of the cross-validation.
+const MAX_FOLDS: usize = 5;
+
+/// One candidate's score.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct FormScore {
+    pub form: Form,
+    /// RMS of the held-out residuals (force units); `None` when a fold
+    /// could not be fitted.
+    pub cv_rmse: Option<f64>,
+    /// Standard error of the mean held-out squared residual, as an RMS
+    /// difference: √(MSE + se) − √MSE.
+    pub cv_rmse_se: Option<f64>,
+    /// Whether the form's fit to all the data is meaningful.
+    pub meaningful: bool,
+    /// Why not, or why a fold failed.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub note: Option<String>,
+}
+
+/// How a branch's form was chosen.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Selection {
+    /// `auto` or the form asked for.
+    pub requested: String,
+    /// Cross-validation folds (by slip event).
+    pub folds: usize,
+    pub scores: Vec<FormScore>,
+    /// Why the chosen form, in a sentence.
+    pub reason: String,
+}
+
+/// The force parameters of a form (those the 10·|F|max rule bounds).
+fn force_params(form: Form) -> &'static [&'static str] {
+    match form {
+        Form::Linear => &["ts", "tmin"],
+        Form::DoubleExponential => &["ts", "a1", "a2"],
+        Form::NegativeSlope => &["ts"],
+        Form::Stribeck => &["ts", "td"],
+        Form::CoulombViscous => &["tc"],
+    }
+}
+
+/// The decay speeds of a form.
+fn decay_params(form: Form) -> &'static [&'static str] {
+    match form {
+        Form::DoubleExponential => &["t1", "t2"],
+        Form::Stribeck => &["vs"],
+        _ => &[],
+    }
+}
+
+/// Why `fit` may not be reported as it is, given the largest measured
+/// |force| `max_force`; `None` when it is meaningful.
+pub fn meaningless(fit: &BranchFit, max_force: f64) -> Option<String> {
+    if !fit.null_space.is_empty() {
+        let names: Vec<&str> = fit
+            .form
+            .fitted()
+            .iter()
+            .zip(fit.form.fitted().iter().map(|n| fit.stderr.get(*n)))
+            .filter(|(_, se)| se.is_some_and(|s| !s.is_finite()))
+            .map(|(n, _)| *n)
+            .collect();
+        return Some(format!(
+            "{}: the data do not determine {} (condition number above 1e12)",
+            fit.form,
+            if names.is_empty() {
+                "a combination of its parameters".to_string()
+            } else {
+                names.join(", ")
+            }
+        ));
+    }
+    for name in force_params(fit.form) {
+        let v = fit.params.get(*name).copied().unwrap_or(f64::NAN);
+        if !(v.abs() <= MAX_FORCE_RATIO * max_force) {
+            return Some(format!(
+                "{}: `{name}` = {v:.4e} is more than {MAX_FORCE_RATIO} times the largest measured force {max_force:.4e}",
+                fit.form
+            ));
+        }
+        if let Some(se) = fit.stderr.get(*name) {
+            if !(*se <= max_force) {
+                return Some(format!(
+                    "{}: `{name}` = {v:.4e} ± {se:.2e}: its standard error exceeds the largest measured force {max_force:.4e}",
+                    fit.form
+                ));
+            }
+        }
+    }
+    for name in decay_params(fit.form) {
+        let v = fit.params.get(*name).copied().unwrap_or(f64::NAN);
+        if let Some(se) = fit.stderr.get(*name) {
+            if !(*se <= v.abs()) {
+                return Some(format!(
+                    "{}: decay speed `{name}` = {v:.4e} ± {se:.2e} m/s is not determined (standard error above its value)",
+                    fit.form
+                ));
+            }
+        }
+    }
+    None
+}
+
+/// The next simpler form to fall back to.
+fn simpler(form: Form) -> Option<Form> {
+    match form {
+        Form::DoubleExponential => Some(Form::Stribeck),
+        Form::Stribeck | Form::NegativeSlope => Some(Form::Linear),
+        Form::Linear | Form::CoulombViscous => None,
+    }
+}
+
+/// The largest |force| of the data.
+pub fn max_force(data: &BranchData<'_>) -> f64 {
+    data.force.iter().fold(0.0, |m, f| m.max(f.abs()))
+}
+
+/// Fits `form`, or what it falls back to when its parameters are not
+/// determined (see the module doc): the fit reported, and the notes that
+/// say what was done instead of the plain fit.
+///
+/// # Errors
+/// The error of the plain fit of `form` when no form gives a result.
+pub fn fit_meaningful(
+    form: Form,
+    data: &BranchData<'_>,
+    options: &FitOptions,
+) -> Result<(BranchFit, Vec<String>), FitError> {
+    let fmax = max_force(data);
+    let mut notes = Vec::new();
+    let mut current = form;
+    let mut first_error = None;
+    let mut last_fit = None;
+    loop {
+        match fit_branch(current, data, options) {
+            Ok(fit) => match meaningless(&fit, fmax) {
+                None => return Ok((fit, notes)),
+                Some(why) => {
+                    let mut why = why;
+                    if !decay_params(current).is_empty() {
+                        let confined = options.within_speed_range();
+                        if let Ok(fit2) = fit_branch(current, data, &confined) {
+                            match meaningless(&fit2, fmax) {
+                                None => {
+                                    notes.push(format!(
+                                        "{why}; refitted with its decay speeds within the observed speed range"
+                                    ));
+                                    return Ok((fit2, notes));
+                                }
+                                Some(w2) => {
+                                    why = format!("{why}; within the speed range too ({w2})")
+                                }
+                            }
+                        }
+                    }
+                    match simpler(current) {
+                        Some(next) => {
+                            notes.push(format!("{why}; fell back to {next}"));
+                            last_fit = Some(fit);
+                            current = next;
+                        }
+                        None => {
+                            notes.push(format!(
+                                "{why}; no simpler form to fall back to: reported with this warning"
+                            ));
+                            let mut fit = fit;
+                            fit.warnings.extend(notes.iter().cloned());
+                            return Ok((fit, notes));
+                        }
+                    }
+                }
+            },
+            Err(e) => {
+                if first_error.is_none() {
+                    first_error = Some(e.clone());
+                }
+                match simpler(current) {
+                    Some(next) => {
+                        notes.push(format!("{current}: {e}; fell back to {next}"));
+                        current = next;
+                    }
+                    None => {
+                        return match last_fit {
+                            Some(mut fit) => {
+                                fit.warnings.extend(notes.iter().cloned());
+                                Ok((fit, notes))
+                            }
+                            None => Err(first_error.unwrap_or(e)),
+                        }
+                    }
+                }
+            }
+        }
+    }
+}
+
+/// The subset of `data` at `idx`.
+fn subset(data: &BranchData<'_>, idx: &[usize]) -> (Vec<f64>, Vec<f64>, Option<Vec<f64>>) {
+    (
+        idx.iter().map(|&i| data.speed[i]).collect(),
+        idx.iter().map(|&i| data.force[i]).collect(),
+        data.weight.map(|w| idx.iter().map(|&i| w[i]).collect()),
+    )
+}
+
+/// Scores `form` by cross-validation by cycle: the RMS held-out residual
+/// and the standard error of the mean squared one.
+fn cross_validate(
+    form: Form,
+    data: &BranchData<'_>,
+    groups: &[usize],
+    folds: usize,
+    options: &FitOptions,
+) -> Result<(f64, f64), String> {
+    let mut fold_mse = Vec::with_capacity(folds);
+    let (mut total, mut total_w) = (0.0, 0.0);
+    for k in 0..folds {
+        let (train, test): (Vec<usize>, Vec<usize>) =
+            (0..data.speed.len()).partition(|&i| groups[i] % folds != k);
+        if test.is_empty() {
+            continue;
+        }
+        let (s, f, w) = subset(data, &train);
+        let fit = fit_branch(
+            form,
+            &BranchData {
+                speed: &s,
+                force: &f,
+                weight: w.as_deref(),
+            },
+            options,
+        )
+        .map_err(|e| format!("fold {}: {e}", k + 1))?;
+        let (mut sq, mut sw) = (0.0, 0.0);
+        for &i in &test {
+            let w = data.weight.map_or(1.0, |w| w[i]);
+            let r = data.force[i] - fit.eval(data.speed[i]);
+            sq += w * r * r;
+            sw += w;
+        }
+        if !sq.is_finite() {
+            return Err(format!("fold {}: held-out prediction is not finite", k + 1));
+        }
+        fold_mse.push(sq / sw);
+        total += sq;
+        total_w += sw;
+    }
+    let mse = total / total_w;
+    let m = fold_mse.len() as f64;
+    let mean = fold_mse.iter().sum::<f64>() / m;
+    let var = fold_mse.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / (m - 1.0).max(1.0);
+    Ok((mse, (var / m).sqrt()))
+}
+
+/// Chooses the form of one branch by cross-validation by cycle (see the
+/// module doc) and fits it to all the data. `groups[i]` is the slip event
+/// (cycle) of point `i`.
+///
+/// # Errors
+/// [`FitError`] when no candidate can be fitted to all the data.
+pub fn choose_form(
+    data: &BranchData<'_>,
+    groups: &[usize],
+    options: &FitOptions,
+) -> Result<(BranchFit, Selection), FitError> {
+    let fmax = max_force(data);
+    let mut events: Vec<usize> = groups.to_vec();
+    events.sort_unstable();
+    events.dedup();
+    let folds = events.len().clamp(1, MAX_FOLDS);
+    // Renumber the events 0, 1, … in order so that folds interleave.
+    let rank: std::collections::HashMap<usize, usize> =
+        events.iter().enumerate().map(|(k, &e)| (e, k)).collect();
+    let cycle: Vec<usize> = groups.iter().map(|g| rank[g]).collect();
+    let mut scores = Vec::new();
+    let mut fits = Vec::new();
+    for form in CANDIDATES {
+        let full = fit_branch(form, data, options);
+        let (meaningful, mut note) = match &full {
+            Ok(fit) => match meaningless(fit, fmax) {
+                None => (true, None),
+                Some(why) => (false, Some(why)),
+            },
+            Err(e) => (false, Some(e.to_string())),
+        };
+        let cv = if folds >= 2 {
+            match cross_validate(form, data, &cycle, folds, options) {
+                Ok(v) => Some(v),
+                Err(e) => {
+                    note.get_or_insert(e);
+                    None
+                }
+            }
+        } else {
+            None
+        };
+        scores.push(FormScore {
+            form,
+            cv_rmse: cv.map(|(mse, _)| mse.sqrt()),
+            cv_rmse_se: cv.map(|(mse, se)| (mse + se).sqrt() - mse.sqrt()),
+            meaningful,
+            note,
+        });
+        fits.push((full.ok(), cv));
+    }
+    // The best meaningful candidate, then the simplest within one
+    // standard error of it.
+    let usable: Vec<usize> = (0..CANDIDATES.len())
+        .filter(|&k| scores[k].meaningful && fits[k].1.is_some())
+        .collect();
+    let (chosen, reason) = match usable
+        .iter()
+        .copied()
+        .min_by(|&a, &b| fits[a].1.unwrap().0.total_cmp(&fits[b].1.unwrap().0))
+    {
+        Some(best) => {
+            let (best_mse, best_se) = fits[best].1.unwrap();
+            let pick = usable
+                .iter()
+                .copied()
+                .filter(|&k| fits[k].1.unwrap().0 <= best_mse + best_se)
+                .min_by(|&a, &b| {
+                    CANDIDATES[a]
+                        .fitted()
+                        .len()
+                        .cmp(&CANDIDATES[b].fitted().len())
+                        .then(fits[a].1.unwrap().0.total_cmp(&fits[b].1.unwrap().0))
+                })
+                .unwrap_or(best);
+            let reason = if pick == best {
+                format!(
+                    "{} has the least held-out residual ({:.4e}) over {folds} folds by cycle",
+                    CANDIDATES[best],
+                    best_mse.sqrt()
+                )
+            } else {
+                format!(
+                    "{} is the simplest form within one standard error of the best, {} ({:.4e} against {:.4e} over {folds} folds by cycle)",
+                    CANDIDATES[pick],
+                    CANDIDATES[best],
+                    fits[pick].1.unwrap().0.sqrt(),
+                    best_mse.sqrt()
+                )
+            };
+            (pick, reason)
+        }
+        None => {
+            // No cross-validation possible (one event) or no meaningful
+            // candidate: the simplest meaningful fit, else linear with its
+            // fallbacks.
+            match (0..CANDIDATES.len()).find(|&k| scores[k].meaningful) {
+                Some(k) => (
+                    k,
+                    format!(
+                        "{}: the simplest meaningful form (too few slip events to cross-validate)",
+                        CANDIDATES[k]
+                    ),
+                ),
+                None => {
+                    let (fit, notes) = fit_meaningful(Form::Linear, data, options)?;
+                    let selection = Selection {
+                        requested: "auto".into(),
+                        folds,
+                        scores,
+                        reason: format!(
+                            "no candidate's fit is meaningful; linear with its warnings ({})",
+                            notes.join("; ")
+                        ),
+                    };
+                    return Ok((fit, selection));
+                }
+            }
+        }
+    };
+    let fit = fits[chosen]
+        .0
+        .clone()
+        .expect("a usable candidate has a full fit");
+    Ok((
+        fit,
+        Selection {
+            requested: "auto".into(),
+            folds,
+            scores,
+            reason,
+        },
+    ))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Deterministic Gaussian noise (SplitMix64 and Box–Muller).
+    struct Rng(u64);
+
+    impl Rng {
+        fn uniform(&mut self) -> f64 {
+            self.0 = self.0.wrapping_add(0x9e37_79b9_7f4a_7c15);
+            let mut z = self.0;
+            z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
+            z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
+            ((z ^ (z >> 31)) >> 11) as f64 / (1u64 << 53) as f64 + 1e-18
+        }
+        fn gaussian(&mut self) -> f64 {
+            (-2.0 * self.uniform().ln()).sqrt()
+                * (2.0 * std::f64::consts::PI * self.uniform()).cos()
+        }
+    }
+
+    /// `events` slips of `per` points each over speeds 0.2–3 mm/s, forces
+    /// from `law` with noise σ and a per-event offset σ_e (events differ).
+    fn branch(
+        law: impl Fn(f64) -> f64,
+        events: usize,
+        per: usize,
+        sigma: f64,
+        sigma_event: f64,
+        seed: u64,
+    ) -> (Vec<f64>, Vec<f64>, Vec<usize>) {
+        let mut rng = Rng(seed);
+        let (mut s, mut f, mut g) = (Vec::new(), Vec::new(), Vec::new());
+        for e in 0..events {
+            let offset = sigma_event * rng.gaussian();
+            for _ in 0..per {
+                let v = 2e-4 + 2.8e-3 * rng.uniform();
+                s.push(v);
+                f.push(law(v) + offset + sigma * rng.gaussian());
+                g.push(e);
+            }
+        }
+        (s, f, g)
+    }
+
+    #[test]
+    fn a_straight_branch_chooses_a_two_parameter_form() {
+        // F = −0.10 + 8·v (N, m/s): a straight line; every curved form fits
+        // it no better out of sample, so the one-standard-error rule must
+        // keep a two-parameter form.
+        let (s, f, g) = branch(|v| -0.10 + 8.0 * v, 40, 10, 2e-3, 1e-3, 1);
+        let data = BranchData {
+            speed: &s,
+            force: &f,
+            weight: None,
+        };
+        let (fit, sel) = choose_form(&data, &g, &FitOptions::default()).unwrap();
+        assert_eq!(fit.form.fitted().len(), 2, "{sel:?}");
+        assert_eq!(sel.folds, 5);
+        assert!(sel.scores.iter().all(|s| s.cv_rmse.is_some()), "{sel:?}");
+        // The held-out RMS is the noise level (σ² + σ_e²)^½ ≈ 2.2e-3 to
+        // 20 %: cross-validation does not flatter the fit.
+        let lin = sel.scores.iter().find(|s| s.form == Form::Linear).unwrap();
+        let r = lin.cv_rmse.unwrap();
+        assert!((r / 2.24e-3 - 1.0).abs() < 0.2, "{r}");
+    }
+
+    #[test]
+    fn a_velocity_weakening_drop_chooses_a_curved_form() {
+        // Stribeck: td = −0.08, ts = −0.12, vs = 0.6 mm/s; the drop is ten
+        // times the noise, so a straight line is clearly worse held out.
+        let law = |v: f64| -0.08 - 0.04 * (-v / 6e-4).exp();
+        let (s, f, g) = branch(law, 40, 12, 2e-3, 5e-4, 2);
+        let data = BranchData {
+            speed: &s,
+            force: &f,
+            weight: None,
+        };
+        let (fit, sel) = choose_form(&data, &g, &FitOptions::default()).unwrap();
+        assert!(
+            matches!(
+                fit.form,
+                Form::Stribeck | Form::NegativeSlope | Form::DoubleExponential
+            ),
+            "{sel:?}"
+        );
+        let score = |form| {
+            sel.scores
+                .iter()
+                .find(|s| s.form == form)
+                .unwrap()
+                .cv_rmse
+                .unwrap()
+        };
+        assert!(score(Form::Linear) > 1.2 * score(Form::Stribeck), "{sel:?}");
+        // The chosen curve is within 5 % of |Ts| of the truth over the
+        // speeds of the data.
+        for k in 0..=20 {
+            let v = 2e-4 + 2.8e-3 * k as f64 / 20.0;
+            assert!((fit.eval(v) - law(v)).abs() < 0.05 * 0.12, "v {v}");
+        }
+    }
+
+    #[test]
+    fn an_undetermined_double_exponential_falls_back_and_says_so() {
+        // Straight data: two exponentials cannot be told apart, and with
+        // decays of any length the static value cancels an amplitude (the
+        // failure seen on a real 376 s recording: ts = 1058 N against
+        // forces near 0.1 N). The result must be meaningful and say why.
+        let (s, f, _) = branch(|v| -0.10 + 8.0 * v, 30, 10, 2e-3, 0.0, 3);
+        let data = BranchData {
+            speed: &s,
+            force: &f,
+            weight: None,
+        };
+        let (fit, notes) =
+            fit_meaningful(Form::DoubleExponential, &data, &FitOptions::default()).unwrap();
+        assert!(meaningless(&fit, max_force(&data)).is_none(), "{fit:?}");
+        assert!(!notes.is_empty(), "the fallback is said");
+        for p in ["ts", "tmin", "td", "a1", "a2", "tc"] {
+            if let Some(v) = fit.params.get(p) {
+                assert!(v.abs() <= MAX_FORCE_RATIO * max_force(&data), "{p} = {v}");
+            }
+        }
+        // Over the data the reported curve is the line.
+        for &v in &[3e-4, 1.5e-3, 2.9e-3] {
+            assert!((fit.eval(v) - (-0.10 + 8.0 * v)).abs() < 2e-3, "v {v}");
+        }
+    }
+
+    #[test]
+    fn meaningless_names_the_rule_broken() {
+        let (s, f, _) = branch(|v| -0.10 + 8.0 * v, 20, 10, 2e-3, 0.0, 4);
+        let data = BranchData {
+            speed: &s,
+            force: &f,
+            weight: None,
+        };
+        let mut fit = fit_branch(Form::Linear, &data, &FitOptions::default()).unwrap();
+        assert!(meaningless(&fit, max_force(&data)).is_none());
+        fit.params.insert("ts".into(), 1058.0);
+        let why = meaningless(&fit, max_force(&data)).unwrap();
+        assert!(why.contains("`ts`") && why.contains("10 times"), "{why}");
+    }
+}

@@ -1,0 +1,458 @@
+//! Static friction as data: the breakaway force of every stick, with the
+//! stick's duration, their statistics, and the fit of breakaway force
+//! against stick duration (ageing).
+//!
+//! Paper-on-paper and many other interfaces grow stronger while they stick:
+//! the static coefficient rises with the logarithm of the contact's age,
+//!
+//! ```text
+//! Fs(t) = s0 + B·ln(1 + t/t0)
+//! ```
+//!
+//! (Heslot, Baumberger, Perrin, Caroli and Caroli, Phys. Rev. E 49, 4973,
+//! 1994; the `1 +` keeps it finite for sticks shorter than the cut-off
+//! t0). For a fixed t0 the form is linear in (s0, B); the fit profiles t0
+//! over a logarithmic grid spanning the observed stick durations, refines
+//! it by golden-section search on ln t0, and takes standard errors from the
+//! Jacobian in (s0, B, ln t0) at the optimum, s²·(JᵀJ)⁻¹ with s² the
+//! residual variance. When every stick is much longer than t0 the data only
+//! see B·ln t: t0 and s0 are then confounded, and t0 is reported as not
+//! determined (no standard error; the rule: JᵀJ conditioned worse than
+//! 1e12, or ln t0 uncertain by more than 1, a factor e) with a warning that
+//! says so, s0 and B with their errors at the fitted t0.
+
+use serde::{Deserialize, Serialize};
+
+/// Why ageing cannot be fitted.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[non_exhaustive]
+pub enum StaticsError {
+    #[error("{n} breakaways are too few to fit ageing; at least {needed} are needed")]
+    TooFew { n: usize, needed: usize },
+    #[error("breakaway {index}: stick duration {value} s and force {force}: expected a finite duration > 0 and a finite force")]
+    Invalid {
+        index: usize,
+        value: f64,
+        force: f64,
+    },
+    #[error("every stick lasts {value} s: ageing needs a range of stick durations")]
+    NoRange { value: f64 },
+}
+
+/// The least breakaways an ageing fit takes.
+const MIN_AGEING: usize = 8;
+
+/// Stick durations must span at least this factor for ageing to be
+/// fitted at all (a decade would be better; below a factor 2 the slope is
+/// a difference of nearly equal forces).
+const MIN_DURATION_RATIO: f64 = 2.0;
+
+/// The condition number of JᵀJ (equilibrated) above which a direction is
+/// not determined, as in the branch fits.
+const MAX_CONDITION: f64 = 1e12;
+
+/// A fitted ageing law Fs(t) = s0 + B·ln(1 + t/t0).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Ageing {
+    pub s0: f64,
+    pub b: f64,
+    pub t0_s: f64,
+    /// Standard errors of s0, B and t0 (`None`: not determined by the data).
+    pub s0_stderr: Option<f64>,
+    pub b_stderr: Option<f64>,
+    pub t0_stderr_s: Option<f64>,
+    /// Correlation of s0 and B.
+    pub s0_b_correlation: Option<f64>,
+    /// RMS residual about the fit (the event-to-event scatter ageing does
+    /// not explain).
+    pub rmse: f64,
+    pub n: usize,
+    /// The shortest and longest stick, s.
+    pub duration_range_s: [f64; 2],
+    pub warnings: Vec<String>,
+}
+
+impl Ageing {
+    /// Fs(t).
+    pub fn eval(&self, t_s: f64) -> f64 {
+        self.s0 + self.b * (t_s / self.t0_s).ln_1p()
+    }
+}
+
+/// The breakaway forces of one slip direction: how many, their mean,
+/// spread and range, and the ageing fit when the data allow one.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct StaticSummary {
+    pub count: usize,
+    pub mean: f64,
+    /// Sample standard deviation (event-to-event spread).
+    pub std: f64,
+    /// Standard error of the mean, std/√count.
+    pub mean_stderr: f64,
+    pub median: f64,
+    pub min: f64,
+    pub max: f64,
+    /// The fit against stick duration; `None` with the reason in
+    /// `ageing_note` when it cannot be made.
+    pub ageing: Option<Ageing>,
+    pub ageing_note: Option<String>,
+}
+
+fn median(v: &[f64]) -> f64 {
+    let mut s = v.to_vec();
+    s.sort_by(f64::total_cmp);
+    let n = s.len();
+    if n == 0 {
+        f64::NAN
+    } else if n % 2 == 1 {
+        s[n / 2]
+    } else {
+        0.5 * (s[n / 2 - 1] + s[n / 2])
+    }
+}
+
+/// The summary of breakaway forces `force` (signed) after sticks lasting
+/// `stick_s`; `None` when there are none.
+pub fn summarise(stick_s: &[f64], force: &[f64]) -> Option<StaticSummary> {
+    let n = force.len();
+    if n == 0 {
+        return None;
+    }
+    let mean = force.iter().sum::<f64>() / n as f64;
+    let std = if n > 1 {
+        (force.iter().map(|f| (f - mean).powi(2)).sum::<f64>() / (n - 1) as f64).sqrt()
+    } else {
+        0.0
+    };
+    let (ageing, ageing_note) = match fit_ageing(stick_s, force) {
+        Ok(a) => (Some(a), None),
+        Err(e) => (None, Some(e.to_string())),
+    };
+    Some(StaticSummary {
+        count: n,
+        mean,
+        std,
+        mean_stderr: std / (n as f64).sqrt(),
+        median: median(force),
+        min: force.iter().copied().fold(f64::INFINITY, f64::min),
+        max: force.iter().copied().fold(f64::NEG_INFINITY, f64::max),
+        ageing,
+        ageing_note,
+    })
+}
+
+/// Least squares of (s0, B) at a fixed t0: the residual sum of squares and
+/// the pair.
+fn linear_at(t: &[f64], f: &[f64], t0: f64) -> (f64, f64, f64) {
+    let n = t.len() as f64;
+    let g: Vec<f64> = t.iter().map(|&ti| (ti / t0).ln_1p()).collect();
+    let (sg, sf) = (g.iter().sum::<f64>(), f.iter().sum::<f64>());
+    let (mg, mf) = (sg / n, sf / n);
+    let sgg: f64 = g.iter().map(|gi| (gi - mg).powi(2)).sum();
+    let sgf: f64 = g.iter().zip(f).map(|(gi, fi)| (gi - mg) * (fi - mf)).sum();
+    let b = if sgg > 0.0 { sgf / sgg } else { 0.0 };
+    let s0 = mf - b * mg;
+    let rss = g
+        .iter()
+        .zip(f)
+        .map(|(gi, fi)| (fi - s0 - b * gi).powi(2))
+        .sum();
+    (rss, s0, b)
+}
+
+/// Fits Fs(t) = s0 + B·ln(1 + t/t0) to breakaway forces `force` after
+/// sticks of `stick_s` seconds.
+///
+/// # Errors
+/// [`StaticsError`]: fewer than 8 breakaways, a non-finite or non-positive
+/// duration, or durations spanning less than a factor 2.
+pub fn fit_ageing(stick_s: &[f64], force: &[f64]) -> Result<Ageing, StaticsError> {
+    let n = stick_s.len().min(force.len());
+    if n < MIN_AGEING {
+        return Err(StaticsError::TooFew {
+            n,
+            needed: MIN_AGEING,
+        });
+    }
+    for (i, (&t, &f)) in stick_s.iter().zip(force).enumerate() {
+        if !(t.is_finite() && t > 0.0 && f.is_finite()) {
+            return Err(StaticsError::Invalid {
+                index: i,
+                value: t,
+                force: f,
+            });
+        }
+    }
+    let (t, f) = (&stick_s[..n], &force[..n]);
+    let lo = t.iter().copied().fold(f64::INFINITY, f64::min);
+    let hi = t.iter().copied().fold(0.0, f64::max);
+    if hi < MIN_DURATION_RATIO * lo {
+        return Err(StaticsError::NoRange { value: lo });
+    }
+    // Profile ln t0 from 1e-3 of the shortest stick to 10 times the
+    // longest: below, ln(1 + t/t0) is ln t − ln t0 for every stick; above,
+    // it is t/t0, a straight line.
+    let (a, z) = ((1e-3 * lo).ln(), (10.0 * hi).ln());
+    let grid = 60;
+    let cost = |u: f64| linear_at(t, f, u.exp()).0;
+    let mut best = (f64::INFINITY, a);
+    for k in 0..=grid {
+        let u = a + (z - a) * k as f64 / grid as f64;
+        let c = cost(u);
+        if c < best.0 {
+            best = (c, u);
+        }
+    }
+    // Golden section about the best grid point.
+    let h = (z - a) / grid as f64;
+    let (mut l, mut r) = ((best.1 - h).max(a), (best.1 + h).min(z));
+    let phi = 0.5 * (5f64.sqrt() - 1.0);
+    for _ in 0..80 {
+        let (m1, m2) = (r - phi * (r - l), l + phi * (r - l));
+        if cost(m1) < cost(m2) {
+            r = m2;
+        } else {
+            l = m1;
+        }
+    }
+    let u = 0.5 * (l + r);
+    let t0 = u.exp();
+    let (rss, s0, b) = linear_at(t, f, t0);
+    let dof = (n - 3).max(1) as f64;
+    let s2 = rss / dof;
+    // Jacobian in (s0, B, ln t0): 1, ln(1 + t/t0), −B·t/(t0 + t).
+    let mut jtj = [[0.0; 3]; 3];
+    for &ti in t {
+        let row = [1.0, (ti / t0).ln_1p(), -b * ti / (t0 + ti)];
+        for i in 0..3 {
+            for j in 0..3 {
+                jtj[i][j] += row[i] * row[j];
+            }
+        }
+    }
+    let mut warnings = Vec::new();
+    let m = nalgebra::Matrix3::from_fn(|i, j| jtj[i][j]);
+    // Equilibrate before judging the conditioning.
+    let d = nalgebra::Vector3::from_fn(|i, _| 1.0 / m[(i, i)].max(f64::MIN_POSITIVE).sqrt());
+    let me = m.component_mul(&(d * d.transpose()));
+    let eig = me.symmetric_eigen();
+    let (emin, emax) = eig
+        .eigenvalues
+        .iter()
+        .fold((f64::INFINITY, 0.0f64), |(a, b), &e| (a.min(e), b.max(e)));
+    // The full covariance when the problem is well conditioned and ln t0
+    // is known to better than a factor e.
+    let full = (emin > emax / MAX_CONDITION && emin > 0.0)
+        .then(|| {
+            me.try_inverse()
+                .map(|x| x.component_mul(&(d * d.transpose())))
+        })
+        .flatten()
+        .filter(|c| s2 * c[(2, 2)] <= 1.0);
+    let (s0_se, b_se, t0_se, corr) = if let Some(c) = full {
+        let se = |i: usize| (s2 * c[(i, i)]).max(0.0).sqrt();
+        (
+            Some(se(0)),
+            Some(se(1)),
+            Some(t0 * se(2)),
+            Some(c[(0, 1)] / (c[(0, 0)] * c[(1, 1)]).sqrt()),
+        )
+    } else {
+        // t0 is not determined: standard errors of (s0, B) at the fitted
+        // t0 from the two-parameter problem.
+        let (a00, a01, a11) = (jtj[0][0], jtj[0][1], jtj[1][1]);
+        let det = a00 * a11 - a01 * a01;
+        warnings.push(format!(
+            "t0 is not determined: every stick is much longer than the fitted t0 = {t0:.3e} s, so the data show only B·ln(t); s0 is given at that t0"
+        ));
+        if det > 0.0 {
+            (
+                Some((s2 * a11 / det).sqrt()),
+                Some((s2 * a00 / det).sqrt()),
+                None,
+                Some(-a01 / (a00 * a11).sqrt()),
+            )
+        } else {
+            (None, None, None, None)
+        }
+    };
+    if u <= a + 1e-9 || u >= z - 1e-9 {
+        warnings.push(format!(
+            "t0 = {t0:.3e} s lies at the end of the range searched ([{:.3e}, {:.3e}] s)",
+            a.exp(),
+            z.exp()
+        ));
+    }
+    if let Some(se) = b_se {
+        if b.abs() < 2.0 * se {
+            warnings.push(format!(
+                "no significant ageing: B = {b:.3e} ± {se:.1e} is within two standard errors of zero"
+            ));
+        }
+    }
+    if hi < 10.0 * lo {
+        warnings.push(format!(
+            "stick durations span only a factor {:.1} (less than a decade): the logarithmic slope is weakly determined",
+            hi / lo
+        ));
+    }
+    Ok(Ageing {
+        s0,
+        b,
+        t0_s: t0,
+        s0_stderr: s0_se,
+        b_stderr: b_se,
+        t0_stderr_s: t0_se,
+        s0_b_correlation: corr,
+        rmse: (rss / n as f64).sqrt(),
+        n,
+        duration_range_s: [lo, hi],
+        warnings,
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Deterministic Gaussian noise (SplitMix64 and Box–Muller).
+    struct Rng(u64);
+
+    impl Rng {
+        fn uniform(&mut self) -> f64 {
+            self.0 = self.0.wrapping_add(0x9e37_79b9_7f4a_7c15);
+            let mut z = self.0;
+            z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
+            z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
+            ((z ^ (z >> 31)) >> 11) as f64 / (1u64 << 53) as f64 + 1e-18
+        }
+        fn gaussian(&mut self) -> f64 {
+            (-2.0 * self.uniform().ln()).sqrt()
+                * (2.0 * std::f64::consts::PI * self.uniform()).cos()
+        }
+    }
+
+    /// Stick durations log-uniform over three decades about t0.
+    fn durations(n: usize, rng: &mut Rng) -> Vec<f64> {
+        (0..n)
+            .map(|_| 10f64.powf(-2.0 + 3.0 * rng.uniform()))
+            .collect()
+    }
+
+    #[test]
+    fn exact_ageing_is_recovered_with_its_cutoff() {
+        // s0 = 0.30, B = 0.012, t0 = 0.05 s; durations from 10 ms to 10 s
+        // straddle t0, so all three parameters are determined: the fit is
+        // exact to the golden search's resolution (ln t0 to ~1e-12).
+        let mut rng = Rng(3);
+        let t = durations(200, &mut rng);
+        let f: Vec<f64> = t
+            .iter()
+            .map(|&ti| 0.30 + 0.012 * (ti / 0.05).ln_1p())
+            .collect();
+        let a = fit_ageing(&t, &f).unwrap();
+        assert!((a.s0 - 0.30).abs() < 1e-9, "{a:?}");
+        assert!((a.b - 0.012).abs() < 1e-9, "{a:?}");
+        assert!((a.t0_s / 0.05 - 1.0).abs() < 1e-6, "{a:?}");
+        assert!(a.rmse < 1e-10 && a.t0_stderr_s.is_some(), "{a:?}");
+        assert!(a.warnings.is_empty(), "{:?}", a.warnings);
+    }
+
+    #[test]
+    fn standard_errors_cover_the_truth_over_many_seeds() {
+        // Scatter σ = 0.004 (a third of B); 40 seeds of 150 breakaways.
+        // The 95 % interval of B (±1.96 standard errors) must cover the
+        // truth in at least 85 % of them (binomial: the expected 38/40
+        // falls below 34 with probability < 1 %), and the spread of the
+        // estimates must match the mean standard error within 30 %.
+        let (s0, b, t0) = (0.30, 0.012, 0.05);
+        let mut covered = 0;
+        let (mut est, mut ses) = (Vec::new(), Vec::new());
+        for seed in 0..40 {
+            let mut rng = Rng(100 + seed);
+            let t = durations(150, &mut rng);
+            let f: Vec<f64> = t
+                .iter()
+                .map(|&ti| s0 + b * (ti / t0).ln_1p() + 0.004 * rng.gaussian())
+                .collect();
+            let a = fit_ageing(&t, &f).unwrap();
+            let se = a.b_stderr.unwrap();
+            covered += usize::from((a.b - b).abs() <= 1.96 * se);
+            est.push(a.b);
+            ses.push(se);
+        }
+        assert!(covered >= 34, "coverage {covered}/40");
+        let m = est.iter().sum::<f64>() / est.len() as f64;
+        let spread = (est.iter().map(|e| (e - m).powi(2)).sum::<f64>() / 39.0).sqrt();
+        let mean_se = ses.iter().sum::<f64>() / ses.len() as f64;
+        assert!(
+            (spread / mean_se - 1.0).abs() < 0.3,
+            "spread {spread} vs stderr {mean_se}"
+        );
+    }
+
+    #[test]
+    fn a_cutoff_below_every_stick_is_reported_as_undetermined() {
+        // t0 = 1e-4 s but the sticks last 0.1–10 s: ln(1 + t/t0) ≈ ln t −
+        // ln t0, so only B is seen; s0 and t0 trade off along a line.
+        let mut rng = Rng(9);
+        let t: Vec<f64> = (0..100)
+            .map(|_| 10f64.powf(-1.0 + 2.0 * rng.uniform()))
+            .collect();
+        let f: Vec<f64> = t
+            .iter()
+            .map(|&ti| 0.3 + 0.01 * (ti / 1e-4).ln_1p() + 1e-3 * rng.gaussian())
+            .collect();
+        let a = fit_ageing(&t, &f).unwrap();
+        assert!(a.t0_stderr_s.is_none(), "{a:?}");
+        assert!(
+            a.warnings
+                .iter()
+                .any(|w| w.contains("t0 is not determined")),
+            "{:?}",
+            a.warnings
+        );
+        // The slope is still measured: B within 5 standard errors.
+        assert!((a.b - 0.01).abs() < 5.0 * a.b_stderr.unwrap(), "{a:?}");
+        // And the curve over the data is right whatever t0.
+        for &ti in &[0.2f64, 1.0, 5.0] {
+            let truth = 0.3 + 0.01 * (ti / 1e-4).ln_1p();
+            assert!((a.eval(ti) - truth).abs() < 2e-3, "{ti}");
+        }
+    }
+
+    #[test]
+    fn no_ageing_and_bad_inputs_are_said_plainly() {
+        let mut rng = Rng(21);
+        let t = durations(60, &mut rng);
+        let f: Vec<f64> = t.iter().map(|_| 0.33 + 0.005 * rng.gaussian()).collect();
+        let a = fit_ageing(&t, &f).unwrap();
+        assert!(
+            a.warnings
+                .iter()
+                .any(|w| w.contains("no significant ageing")),
+            "{:?}",
+            a.warnings
+        );
+        assert!(matches!(
+            fit_ageing(&t[..5], &f[..5]),
+            Err(StaticsError::TooFew { n: 5, .. })
+        ));
+        let flat = vec![0.5; 20];
+        assert!(matches!(
+            fit_ageing(&flat, &f[..20]),
+            Err(StaticsError::NoRange { .. })
+        ));
+        let mut bad = t.clone();
+        bad[3] = -1.0;
+        assert!(matches!(
+            fit_ageing(&bad, &f),
+            Err(StaticsError::Invalid { index: 3, .. })
+        ));
+        let s = summarise(&t, &f).unwrap();
+        assert_eq!(s.count, 60);
+        assert!((s.mean - 0.33).abs() < 3.0 * s.mean_stderr + 1e-12);
+        assert!(s.min <= s.median && s.median <= s.max);
+        assert!(summarise(&[], &[]).is_none());
+    }
+}
