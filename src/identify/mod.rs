@@ -4,6 +4,7 @@
 //!
 //! - [`chain`]: conditioning and back-solving.
 //! - [`segment`]: stick/slip classification, period, breakaway forces.
+//! - [`slips`]: stick-slip events as the steps of a noisy staircase.
 //! - [`fit`]: least-squares fits of the branch forms, standard errors.
 //! - [`model_file`]: the fitted model file and its provenance.
 //! - [`sha256`]: input hashes for provenance.
@@ -13,3 +14,4 @@ pub mod fit;
 pub mod model_file;
 pub mod segment;
 pub mod sha256;
+pub mod slips;
