@@ -3,6 +3,7 @@
 //! stick/slip segmentation, and fits of the friction–velocity branches.
 //!
 //! - [`chain`]: conditioning and back-solving.
+//! - [`conditioning`]: the low-pass chosen from the recording's noise and slips.
 //! - [`segment`]: stick/slip classification, period, breakaway forces.
 //! - [`slips`]: stick-slip events as the steps of a noisy staircase.
 //! - [`fit`]: least-squares fits of the branch forms, standard errors.
@@ -10,6 +11,7 @@
 //! - [`sha256`]: input hashes for provenance.
 
 pub mod chain;
+pub mod conditioning;
 pub mod fit;
 pub mod model_file;
 pub mod segment;

@@ -646,7 +646,7 @@ fn find_spikes(s: &[f64], limit: f64) -> Vec<bool> {
 
 /// `x` with every run of marked samples replaced by the straight line
 /// between the samples around it.
-fn interpolate_over(x: &[f64], marked: &[bool]) -> Vec<f64> {
+pub(crate) fn interpolate_over(x: &[f64], marked: &[bool]) -> Vec<f64> {
     let n = x.len();
     let mut out = x.to_vec();
     let mut i = 0;
