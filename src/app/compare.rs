@@ -6,7 +6,7 @@ use std::path::{Path, PathBuf};
 
 use serde::{Deserialize, Serialize};
 
-use super::identify::{identify_files, ingest_file, write_model, IdentifyRequest};
+use super::identify::{identify_files, ingest_file, write_identified, IdentifyRequest};
 use super::{load_rig, write_bytes, Observer};
 use crate::compare::{compare as compare_motion, CompareSettings, Metrics};
 use crate::error::{read_text, Error, Result};
@@ -343,7 +343,7 @@ pub fn run(plan: &RunPlan, observer: &mut dyn Observer) -> Result<RunReport> {
     }
     let index = plan.out_dir.join("index.html");
     write_bytes(&index, index_html(plan, &reports).as_bytes())?;
-    write_model(&plan.model_out, &identified.model)?;
+    write_identified(&plan.model_out, &identified, &plan.request.options)?;
     Ok(RunReport {
         model: plan.model_out.clone(),
         index,

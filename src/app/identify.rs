@@ -16,6 +16,7 @@ use crate::identify::{
     self, fit_characteristics, BranchPoints, Characteristic, FrictionModel, IdentifyOptions,
     Provenance, Quantity, RecordingSetup, SegmentSummary,
 };
+use crate::model::rig::Auto;
 use crate::model::rig::{PhysicalRig, RigFile};
 use crate::model::Phase;
 use crate::table::{f64_column, read_frame, Column, Table};
@@ -33,6 +34,8 @@ pub struct IdentifyRequest {
     /// |v_rel| below which a sample sticks, m/s (default: from the noise
     /// floor).
     pub stick_threshold_m_per_s: Option<f64>,
+    /// The filter cutoff, Hz or auto, instead of the rig file's.
+    pub cutoff_hz: Option<Auto<f64>>,
     pub options: IdentifyOptions,
     pub read: ReadOptions,
 }
@@ -50,6 +53,7 @@ impl IdentifyRequest {
             "guard_samples": self.options.guard_samples,
             "stick_threshold_m_per_s": self.stick_threshold_m_per_s,
             "belt_speeds_m_per_s": self.belt_speeds_m_per_s,
+            "cutoff_hz": self.cutoff_hz,
         })
     }
 
@@ -99,6 +103,9 @@ impl IdentifyRequest {
     ) -> Result<RecordingSetup> {
         let mut setup = RecordingSetup::new(name, self.rig_for(rig, k, count)?, rig_file);
         setup.chain.segment.threshold_m_per_s = self.stick_threshold_m_per_s;
+        if let Some(cutoff) = self.cutoff_hz {
+            setup.chain = setup.chain.with_cutoff(cutoff);
+        }
         setup.tare_s = self.tare_s;
         Ok(setup)
     }
@@ -179,7 +186,7 @@ pub fn ingest(
     Ok(IngestReport {
         recording: recording.to_path_buf(),
         output: out.to_path_buf(),
-        segments: identify::segment_summary(&s),
+        segments: identify::segment_summary(&s, request.options.guard_for(&s)),
         intervals: s.segmentation.intervals.clone(),
     })
 }
@@ -195,6 +202,66 @@ pub fn write_model(out: &Path, model: &FrictionModel) -> Result<()> {
     super::write_bytes(out, model.to_json().as_bytes())
 }
 
+/// The slip events beside a model file `models/NAME.json`:
+/// `models/NAME.events.csv`.
+pub fn events_path(model_out: &Path) -> PathBuf {
+    let stem = model_out
+        .file_stem()
+        .map(|s| s.to_string_lossy().into_owned())
+        .unwrap_or_else(|| "model".into());
+    model_out.with_file_name(format!("{stem}.events.csv"))
+}
+
+/// The slip events of every recording as CSV, one row per slip run:
+/// where it is, how many samples it gave the fit (guarded by the model's
+/// guard), the stick before it and its breakaway force.
+pub fn events_csv(recordings: &[(States, RecordingSetup)], options: &IdentifyOptions) -> String {
+    use std::fmt::Write;
+    let mut out = String::from(
+        "recording,event,direction,start_s,end_s,slip_samples,fit_samples,stick_before_s,breakaway_n\n",
+    );
+    let opt = |v: Option<f64>| v.map_or(String::new(), |v| format!("{v}"));
+    for (states, setup) in recordings {
+        let guard = options.guard_for(states);
+        let name = setup.name.replace(['"', ','], "_");
+        for (k, e) in states.segmentation.events.iter().enumerate() {
+            let time = |i: usize| states.t.get(i).copied().unwrap_or(f64::NAN);
+            let _ = writeln!(
+                out,
+                "{name},{k},{},{},{},{},{},{},{}",
+                e.phase.as_str(),
+                time(e.start),
+                time(e.end - 1),
+                e.end - e.start,
+                e.fit_samples(guard),
+                opt(e.stick_before_s),
+                opt(e.breakaway),
+            );
+        }
+    }
+    out
+}
+
+/// Writes the events beside the model, then the model (the model last: a
+/// model file on disk always has its events).
+///
+/// # Errors
+/// [`Error::Io`] naming the directory or file.
+pub fn write_identified(
+    out: &Path,
+    identified: &Identified,
+    options: &IdentifyOptions,
+) -> Result<()> {
+    if let Some(dir) = out.parent().filter(|d| !d.as_os_str().is_empty()) {
+        std::fs::create_dir_all(dir).map_err(|e| Error::io(dir, "create", e))?;
+    }
+    super::write_bytes(
+        &events_path(out),
+        events_csv(&identified.recordings, options).as_bytes(),
+    )?;
+    write_model(out, &identified.model)
+}
+
 fn provenance(inputs: &[PathBuf], rig: &Path, request: &IdentifyRequest) -> Result<Provenance> {
     let hash = |p: &Path| file_sha256(p).map_err(|e| Error::io(p, "read", e));
     Ok(Provenance {
@@ -204,6 +271,7 @@ fn provenance(inputs: &[PathBuf], rig: &Path, request: &IdentifyRequest) -> Resu
         rig_sha256: hash(rig)?,
         settings: request.settings_json(),
         version: format!("frictionlab {}", env!("CARGO_PKG_VERSION")),
+        conditioning: Default::default(),
     })
 }
 
@@ -258,7 +326,9 @@ pub fn identify_files(
         ingested.push((states, setup));
     }
     let mut model = identify::fit_recordings(&ingested, &request.options)?;
+    let conditioning = std::mem::take(&mut model.provenance.conditioning);
     model.provenance = hashing.join().expect("the hashing thread does not panic")?;
+    model.provenance.conditioning = conditioning;
     Ok(Identified {
         model,
         rig_file,
@@ -279,7 +349,7 @@ pub fn identify(
     observer: &mut dyn Observer,
 ) -> Result<FrictionModel> {
     let identified = identify_files(recordings, rig_path, request, observer)?;
-    write_model(out, &identified.model)?;
+    write_identified(out, &identified, &request.options)?;
     Ok(identified.model)
 }
 

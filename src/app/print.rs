@@ -18,6 +18,7 @@ use crate::analysis::lyapunov::Spectrum;
 use crate::analysis::series::SeriesSpectrum;
 use crate::condition::MinimumOrder;
 use crate::identify::FrictionModel;
+use crate::identify::SegmentSummary;
 
 fn period(p: Option<f64>) -> String {
     p.map_or("-".to_string(), |p| format!("{p:.4} s"))
@@ -145,8 +146,59 @@ impl fmt::Display for IngestReport {
             s.slip_events,
             s.stick_fraction,
             period(s.period_s)
-        )
+        )?;
+        segment_details(f, s)
     }
+}
+
+/// The verdict, the staircase's slips, the samples per event, the statics
+/// and the conditioning's warnings of one recording, one line each.
+fn segment_details(f: &mut fmt::Formatter<'_>, s: &SegmentSummary) -> fmt::Result {
+    if let Some(v) = s.verdict.as_deref().filter(|v| *v != "stick-slip") {
+        write!(f, "\n    {v}")?;
+    }
+    if let Some(c) = &s.staircase {
+        write!(
+            f,
+            "\n    staircase: {} slips of {}–{} samples (median {}), {} spikes removed, stick velocity {:.4e} m/s",
+            c.events,
+            c.duration_samples[0],
+            c.duration_samples[2],
+            c.duration_samples[1],
+            c.spikes,
+            c.stick_velocity_m_per_s
+        )?;
+    }
+    if let Some(e) = &s.fit_samples {
+        write!(
+            f,
+            "\n    fit samples per slip: {}–{} (median {}), {} in all",
+            e.min, e.max, e.median, e.total
+        )?;
+    }
+    for (name, st) in [
+        ("slip+", &s.statics_positive),
+        ("slip-", &s.statics_negative),
+    ] {
+        if let Some(st) = st {
+            write!(
+                f,
+                "\n    breakaway into {name}: {:.4} ± {:.4} N (sd {:.4}, {} events)",
+                st.mean, st.mean_stderr, st.std, st.count
+            )?;
+            if let Some(a) = &st.ageing {
+                write!(
+                    f,
+                    "; ageing Fs = {:.4} + {:.4}·ln(1 + t/{:.3} s)",
+                    a.s0, a.b, a.t0_s
+                )?;
+            }
+        }
+    }
+    for w in &s.warnings {
+        write!(f, "\n    warning: {w}")?;
+    }
+    Ok(())
 }
 
 /// A fitted model and the file it was written to.
@@ -188,6 +240,7 @@ impl fmt::Display for ModelSummary<'_> {
                 period(s.period_s),
                 s.stick_fraction
             )?;
+            segment_details(f, s)?;
         }
         Ok(())
     }

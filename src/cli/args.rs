@@ -158,9 +158,32 @@ impl ModelArgs {
     }
 }
 
+/// A cutoff in Hz or `auto` (`--cutoff-hz`).
+pub fn cutoff(text: &str) -> Result<frictionlab::model::rig::Auto<f64>, String> {
+    use frictionlab::model::rig::Auto;
+    if text == "auto" {
+        return Ok(Auto::Auto);
+    }
+    match text.parse::<f64>() {
+        Ok(hz) if hz.is_finite() && hz > 0.0 => Ok(Auto::Value(hz)),
+        _ => Err(format!("`{text}`: expected a cutoff in Hz (> 0) or `auto`")),
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_cutoff_is_hz_or_auto() {
+        use frictionlab::model::rig::Auto;
+        assert_eq!(cutoff("auto").unwrap(), Auto::Auto);
+        assert_eq!(cutoff("50").unwrap(), Auto::Value(50.0));
+        for bad in ["0", "-3", "inf", "fast"] {
+            let e = cutoff(bad).unwrap_err();
+            assert!(e.contains(bad) && e.contains("auto"), "{e}");
+        }
+    }
 
     #[test]
     fn parameters_are_checked_before_any_work() {

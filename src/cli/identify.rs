@@ -33,6 +33,12 @@ pub struct IdentifyArgs {
     /// a period of the filter cutoff).
     #[arg(long)]
     guard_samples: Option<usize>,
+    /// Low-pass cutoff in Hz, or `auto` (chosen from each recording: its
+    /// noise floor, its spectrum and its slips); overrides the rig file's
+    /// `[conditioning] filter` cutoff (an elliptic filter with 0.1 dB
+    /// ripple and 60 dB attenuation when it has none).
+    #[arg(long, value_name = "HZ|auto", value_parser = super::args::cutoff)]
+    cutoff_hz: Option<frictionlab::model::rig::Auto<f64>>,
     /// |v_rel| below which a sample sticks, m/s (default: 5 robust standard
     /// deviations of the noise floor).
     #[arg(long)]
@@ -54,6 +60,7 @@ impl IdentifyArgs {
             tare_s: self.tare,
             belt_speeds_m_per_s: self.belt_speeds.clone(),
             stick_threshold_m_per_s: self.stick_threshold_m_per_s,
+            cutoff_hz: self.cutoff_hz,
             options: IdentifyOptions {
                 positive: self.positive,
                 negative: self.negative,

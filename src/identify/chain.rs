@@ -6,12 +6,18 @@
 
 use serde::Serialize;
 
+use super::conditioning::{
+    self, choose_filter, smear_warning, ConditioningError, FilterChoice, FilterSettings,
+};
 use super::model_file::Quantity;
-use super::segment::{segment, SegmentSettings, Segmentation};
+use super::segment::{classify, summarise, SegmentSettings, Segmentation, SlipRun};
+use super::slips::{
+    self, detect_slips, SlipDirection, SlipError, SlipEvent, SlipSettings, Slips, Verdict,
+};
 use crate::acquire::calibrate::Calibrated;
 use crate::condition::differentiate::{central_difference, real_derivative, Discretisation};
 use crate::condition::hampel::Hampel;
-use crate::condition::{ConditionError, EllipticSpec, PadLen};
+use crate::condition::{ConditionError, EllipticSpec, PadLen, Sos};
 use crate::model::rig::{Auto, Conditioning, Despike, Differentiator, FilterSpec, PhysicalRig};
 use crate::model::Phase;
 use crate::model::RigKind;
@@ -33,6 +39,12 @@ pub enum ChainError {
         signal: &'static str,
         source: ConditionError,
     },
+    /// Searching the displacement for slips failed.
+    #[error(transparent)]
+    Slips(#[from] SlipError),
+    /// Choosing the filter from the recording failed.
+    #[error("choosing the filter: {0}")]
+    Conditioning(#[from] ConditioningError),
 }
 
 /// The fewest samples the chain conditions.
@@ -45,6 +57,8 @@ pub struct ChainSettings {
     pub filter: Option<FilterSpec>,
     pub differentiator: Differentiator,
     pub segment: SegmentSettings,
+    /// Slip detection on the displacement (the staircase detector).
+    pub slips: SlipSettings,
 }
 
 impl ChainSettings {
@@ -58,11 +72,15 @@ impl ChainSettings {
                 .and_then(|c| c.differentiator.clone())
                 .unwrap_or(Differentiator::Central),
             segment: SegmentSettings::default(),
+            slips: SlipSettings::default(),
         }
     }
 
-    /// Samples near a stick/slip boundary that the filter smears: half a
-    /// period of the cutoff, at least two samples.
+    /// Samples near a stick/slip boundary that an explicit filter smears:
+    /// half a period of the cutoff, at least two samples. A cutoff chosen
+    /// from the data brings its own, measured smear
+    /// ([`FilterChoice::smear_samples`]), which [`States::smear_samples`]
+    /// holds.
     pub fn guard_samples(&self, sample_rate_hz: f64) -> usize {
         let smear = match &self.filter {
             Some(FilterSpec::Elliptic {
@@ -72,6 +90,32 @@ impl ChainSettings {
             _ => 1.0,
         };
         (smear.ceil() as usize).max(2)
+    }
+
+    /// The settings with the filter's cutoff replaced by `cutoff` (an
+    /// elliptic low-pass with the default ripple and attenuation when the
+    /// rig file has no filter).
+    pub fn with_cutoff(mut self, cutoff: Auto<f64>) -> ChainSettings {
+        self.filter = Some(match self.filter {
+            Some(FilterSpec::Elliptic {
+                order,
+                ripple_db,
+                attenuation_db,
+                ..
+            }) => FilterSpec::Elliptic {
+                order,
+                ripple_db,
+                attenuation_db,
+                cutoff_hz: cutoff,
+            },
+            None => FilterSpec::Elliptic {
+                order: Auto::Auto,
+                ripple_db: FilterSettings::default().ripple_db,
+                attenuation_db: FilterSettings::default().attenuation_db,
+                cutoff_hz: cutoff,
+            },
+        });
+        self
     }
 }
 
@@ -98,6 +142,17 @@ pub struct States {
     /// Samples the despiker replaced, per channel (x, then y).
     pub despiked: Vec<usize>,
     pub dt_s: f64,
+    /// The slips found as steps of the displacement (before filtering),
+    /// with the recording's verdict; `None` for a recording too short to
+    /// search.
+    pub slips: Option<Slips>,
+    /// The filter chosen from the recording, when the cutoff was `auto`.
+    pub filter: Option<FilterChoice>,
+    /// Samples on each side of a transition that the filter smears.
+    pub smear_samples: usize,
+    /// What the conditioning found doubtful (a cutoff that smears the
+    /// slips, …), for the user and the model file.
+    pub warnings: Vec<String>,
 }
 
 impl States {
@@ -115,55 +170,130 @@ struct Conditioned {
     x: Vec<f64>,
     v: Vec<f64>,
     a: Vec<f64>,
-    /// Samples the despiker replaced.
-    replaced: usize,
 }
 
-/// Despikes, filters and differentiates one signal.
-fn condition(
-    signal: &[f64],
-    dt: f64,
-    settings: &ChainSettings,
-) -> Result<Conditioned, ConditionError> {
-    let mut x = signal.to_vec();
-    let mut replaced = 0;
-    if let Some(Despike::Hampel { window, threshold }) = &settings.despike {
-        let d = Hampel::new(*window, *threshold)?.apply(&x)?;
-        replaced = d.replaced_count();
-        x = d.values;
+/// Despikes one signal: the values and the number of samples replaced.
+fn despike(signal: &[f64], settings: &ChainSettings) -> Result<(Vec<f64>, usize), ConditionError> {
+    match &settings.despike {
+        Some(Despike::Hampel { window, threshold }) => {
+            let d = Hampel::new(*window, *threshold)?.apply(signal)?;
+            let replaced = d.replaced_count();
+            Ok((d.values, replaced))
+        }
+        None => Ok((signal.to_vec(), 0)),
     }
-    if let Some(FilterSpec::Elliptic {
-        order,
-        ripple_db,
-        attenuation_db,
-        cutoff_hz,
-    }) = &settings.filter
-    {
-        let (Some(order), Some(cutoff_hz)) = (order.value(), cutoff_hz.value()) else {
-            return Err(crate::condition::DesignError::Invalid {
-                field: "cutoff_hz",
-                value: "auto".into(),
-                expected: "a cutoff in Hz".into(),
-            }
-            .into());
-        };
-        let sos = EllipticSpec::lowpass(order, *ripple_db, *attenuation_db, cutoff_hz, 1.0 / dt)
-            .design()?
-            .sos
-            .with_unit_dc_gain();
+}
+
+/// Filters (zero-phase, when a filter is designed) and differentiates.
+fn filter_and_differentiate(
+    mut x: Vec<f64>,
+    dt: f64,
+    sos: Option<&Sos>,
+    differentiator: &Differentiator,
+) -> Result<Conditioned, ConditionError> {
+    if let Some(sos) = sos {
         x = sos.filtfilt(&x, PadLen::Decay)?;
     }
     let diff = |s: &[f64]| -> Result<Vec<f64>, ConditionError> {
-        Ok(match settings.differentiator {
+        Ok(match differentiator {
             Differentiator::Central => central_difference(s, dt),
             Differentiator::Real { time_constant_s } => {
-                real_derivative(s, dt, time_constant_s, Discretisation::Bilinear)
+                real_derivative(s, dt, *time_constant_s, Discretisation::Bilinear)
             }
         }?)
     };
     let v = diff(&x)?;
     let a = diff(&v)?;
-    Ok(Conditioned { x, v, a, replaced })
+    Ok(Conditioned { x, v, a })
+}
+
+/// The designed filter, its smear and how it was chosen.
+struct Design {
+    sos: Option<Sos>,
+    choice: Option<FilterChoice>,
+    smear_samples: usize,
+    warning: Option<String>,
+}
+
+/// Designs the filter the settings ask for; an `auto` cutoff (or order)
+/// is chosen from the despiked displacement `x` and its slips.
+fn design(
+    x: &[f64],
+    dt: f64,
+    slips: Option<&Slips>,
+    settings: &ChainSettings,
+) -> Result<Design, ChainError> {
+    let fs = 1.0 / dt;
+    let Some(FilterSpec::Elliptic {
+        order,
+        ripple_db,
+        attenuation_db,
+        cutoff_hz,
+    }) = &settings.filter
+    else {
+        return Ok(Design {
+            sos: None,
+            choice: None,
+            smear_samples: settings.guard_samples(fs),
+            warning: None,
+        });
+    };
+    let filter_settings = FilterSettings {
+        ripple_db: *ripple_db,
+        attenuation_db: *attenuation_db,
+        order: order.value(),
+        ..FilterSettings::default()
+    };
+    let displacement = |source: ConditionError| ChainError::Condition {
+        signal: "displacement",
+        source,
+    };
+    match cutoff_hz {
+        Auto::Auto => {
+            let Some(slips) = slips else {
+                return Err(ChainError::TooShort {
+                    samples: x.len(),
+                    needed: slips::MIN_SAMPLES,
+                });
+            };
+            let choice = choose_filter(x, dt, slips, &filter_settings)?;
+            let sos = choice
+                .elliptic(fs)
+                .design()
+                .map_err(|e| displacement(e.into()))?
+                .sos
+                .with_unit_dc_gain();
+            Ok(Design {
+                sos: Some(sos),
+                smear_samples: choice.smear_samples.max(1),
+                choice: Some(choice),
+                warning: None,
+            })
+        }
+        Auto::Value(cutoff) => {
+            let order = match order {
+                Auto::Value(order) => *order,
+                Auto::Auto => conditioning::order_for(
+                    *cutoff,
+                    fs,
+                    slips.and_then(conditioning::slip_quartile),
+                    &filter_settings,
+                )
+                .map_err(|e| displacement(e.into()))?,
+            };
+            let sos = EllipticSpec::lowpass(order, *ripple_db, *attenuation_db, *cutoff, fs)
+                .design()
+                .map_err(|e| displacement(e.into()))?
+                .sos
+                .with_unit_dc_gain();
+            Ok(Design {
+                sos: Some(sos),
+                choice: None,
+                smear_samples: settings.guard_samples(fs),
+                warning: slips.and_then(|s| smear_warning(*cutoff, fs, s)),
+            })
+        }
+    }
 }
 
 fn rms(v: impl Iterator<Item = f64>) -> f64 {
@@ -176,6 +306,15 @@ fn rms(v: impl Iterator<Item = f64>) -> f64 {
 }
 
 /// Runs the chain on a calibrated recording of `rig`.
+///
+/// The displacement is despiked, then searched for slips as the steps of a
+/// staircase ([`slips::detect_slips`]: slips of a handful of samples that
+/// a differentiated velocity cannot show), then filtered (the cutoff
+/// chosen from the recording when it is `auto`) and differentiated. The
+/// stick/slip classification is the velocity threshold's, with every slip
+/// the staircase found and the velocity missed added; on a block-only rig
+/// the breakaway force of such a slip is the stick's spring force
+/// extrapolated to the slip's onset (the filtered force there is smeared).
 ///
 /// # Errors
 /// [`ChainError`] naming the stage that failed (a filter the sample rate
@@ -192,31 +331,43 @@ pub fn states(
             needed: MIN_SAMPLES,
         });
     }
-    let Conditioned {
-        x,
-        v,
-        a,
-        replaced: dx,
-    } = condition(&cal.x_m, dt, settings).map_err(|source| ChainError::Condition {
+    let displacement = |source: ConditionError| ChainError::Condition {
         signal: "displacement",
         source,
-    })?;
+    };
+    let (x_despiked, dx) = despike(&cal.x_m, settings).map_err(displacement)?;
+    let belt = rig.belt_speed_m_per_s;
+    let found = if x_despiked.len() >= slips::MIN_SAMPLES {
+        Some(detect_slips(&x_despiked, dt, belt, &settings.slips)?)
+    } else {
+        None
+    };
+    let design = design(&x_despiked, dt, found.as_ref(), settings)?;
+    let Conditioned { x, v, a } = filter_and_differentiate(
+        x_despiked,
+        dt,
+        design.sos.as_ref(),
+        &settings.differentiator,
+    )
+    .map_err(displacement)?;
     let mut despiked = vec![dx];
     let n = x.len();
     let (m, k1, c1) = (rig.block_mass_kg, rig.k1_n_per_m, rig.c1_n_s_per_m);
-    let belt = rig.belt_speed_m_per_s;
     let v_rel: Vec<f64> = v.iter().map(|&vi| belt - vi).collect();
     let (friction, normal, y, vy, ay, residual) = match (rig.kind, &cal.y_m) {
         (RigKind::TwoDof, Some(y_raw)) => {
-            let Conditioned {
-                x: y,
-                v: vy,
-                a: ay,
-                replaced: dy,
-            } = condition(y_raw, dt, settings).map_err(|source| ChainError::Condition {
+            let angle = |source: ConditionError| ChainError::Condition {
                 signal: "angle",
                 source,
-            })?;
+            };
+            let (y_despiked, dy) = despike(y_raw, settings).map_err(angle)?;
+            let Conditioned { x: y, v: vy, a: ay } = filter_and_differentiate(
+                y_despiked,
+                dt,
+                design.sos.as_ref(),
+                &settings.differentiator,
+            )
+            .map_err(angle)?;
             despiked.push(dy);
             let (k2, k3, c2) = (rig.k2_n_per_m, rig.k3_n_per_m, rig.c2_n_s_per_m);
             let jr2 = rig.angle_inertia_kg_m2 / (rig.lever_arm_m * rig.lever_arm_m);
@@ -254,9 +405,65 @@ pub fn states(
     };
     let mut segment_settings = settings.segment;
     if segment_settings.peak_window == 0 {
-        segment_settings.peak_window = settings.guard_samples(1.0 / dt);
+        segment_settings.peak_window = design.smear_samples.max(2);
     }
-    let segmentation = segment(&v_rel, &friction, cal.t0_s, dt, belt, &segment_settings);
+    let (mut motion, threshold, floor) = classify(&v_rel, dt, belt, &segment_settings);
+    // The staircase's slips that the velocity threshold missed (a slip of
+    // a handful of samples, smeared by the filter below the threshold),
+    // when it missed most of them: where the filtered velocity shows the
+    // slips (long, smooth slips, which the staircase may also cut into
+    // several steps), its classification stands as it is.
+    let mut onsets = Vec::new();
+    if let Some(found) = found.as_ref().filter(|f| f.verdict == Verdict::StickSlip) {
+        let reach = design.smear_samples;
+        let missed: Vec<&SlipEvent> = found
+            .events
+            .iter()
+            .filter(|e| {
+                let lo = e.start.saturating_sub(reach);
+                let hi = (e.end + reach).min(n);
+                motion[lo..hi].iter().all(|&p| p == Phase::Stick)
+            })
+            .collect();
+        if 2 * missed.len() > found.events.len() {
+            for e in missed
+                .into_iter()
+                .filter(|e| e.direction == natural_slip(belt))
+            {
+                for p in &mut motion[e.start..e.end.min(n)] {
+                    *p = e.direction.phase();
+                }
+            }
+        }
+        // Stick force at each onset, extrapolated along the stick's plateau
+        // (block-only rigs: in stick a = 0 and v is the stick velocity).
+        if rig.kind == RigKind::BlockOnly {
+            let vs = found.stick_velocity_m_per_s;
+            onsets = found
+                .events
+                .iter()
+                .map(|e| {
+                    let x_onset = e.level_before_m + vs * dt * e.start as f64;
+                    (e.start, e.end, k1 * x_onset + c1 * vs)
+                })
+                .collect();
+        }
+    }
+    let mut segmentation = summarise(
+        motion,
+        &friction,
+        cal.t0_s,
+        dt,
+        threshold,
+        floor,
+        &segment_settings,
+        &onsets,
+    );
+    if let Some(found) = found.as_ref().filter(|f| f.verdict == Verdict::StickSlip) {
+        confirm(&mut segmentation.events, &found.events, natural_slip(belt));
+    }
+    let mut warnings = Vec::new();
+    warnings.extend(design.warning);
     Ok(States {
         t: cal.times(),
         x,
@@ -272,7 +479,40 @@ pub fn states(
         angle_residual: residual,
         despiked,
         dt_s: dt,
+        slips: found,
+        filter: design.choice,
+        smear_samples: design.smear_samples,
+        warnings,
     })
+}
+
+/// The direction of a stick-slip rig's slips: the block, carried along by
+/// the belt while it sticks, slips back against the belt's motion. A
+/// staircase step the other way is noise (or, on a two-dof rig, a rare
+/// reverse slip that the velocity threshold sees for itself).
+fn natural_slip(belt: f64) -> SlipDirection {
+    if belt >= 0.0 {
+        SlipDirection::Positive
+    } else {
+        SlipDirection::Negative
+    }
+}
+
+/// Marks the slip runs in the `natural` direction that overlap a staircase
+/// slip of that direction (both in time order).
+fn confirm(runs: &mut [SlipRun], events: &[SlipEvent], natural: SlipDirection) {
+    let mut k = 0;
+    for run in runs.iter_mut() {
+        while k < events.len() && events[k].end <= run.start {
+            k += 1;
+        }
+        // Overlapping and in the same direction (a run of the other
+        // direction beside a slip is the filter's ringing).
+        run.confirmed = events[k..]
+            .iter()
+            .take_while(|e| e.start < run.end)
+            .any(|e| e.direction == natural && e.direction.phase() == run.phase);
+    }
 }
 
 /// The friction–velocity characteristic of one slip direction: slip speeds
@@ -315,7 +555,7 @@ pub fn branch_points(
     quantity: Quantity,
 ) -> BranchPoints {
     let normalise = quantity == Quantity::Coefficient;
-    let idx = super::segment::slip_samples_by_event(&states.segmentation.motion, which, guard);
+    let idx = super::segment::fit_samples_by_event(&states.segmentation.events, which, guard);
     BranchPoints {
         speed: idx.iter().map(|&(i, _)| states.v_rel[i].abs()).collect(),
         force: idx

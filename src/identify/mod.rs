@@ -3,7 +3,13 @@
 //! stick/slip segmentation, and fits of the friction–velocity branches.
 //!
 //! - [`chain`]: conditioning and back-solving.
+//! - [`conditioning`]: the low-pass chosen from the recording's noise and slips.
+//! - [`slips`]: slips found as the steps of the displacement's staircase
+//!   (slips of a handful of samples in noise), and the recording's verdict.
+//! - [`conditioning`]: the low-pass chosen from the recording
+//!   (`cutoff_hz = "auto"`), and its smear.
 //! - [`segment`]: stick/slip classification, period, breakaway forces.
+//! - [`slips`]: stick-slip events as the steps of a noisy staircase.
 //! - [`fit`]: least-squares fits of the branch forms, standard errors.
 //! - [`output_error`]: fits by simulation: the exact simulator, restarted
 //!   at every measured stick, against the measured displacement.
@@ -39,11 +45,13 @@
 //! ```
 
 pub mod chain;
+pub mod conditioning;
 pub mod fit;
 pub mod model_file;
 pub mod output_error;
 pub mod segment;
 pub mod select;
+pub mod slips;
 pub mod statics;
 
 use std::collections::BTreeMap;
@@ -73,6 +81,12 @@ pub enum IdentifyError {
     /// No recording had enough slip samples in either direction.
     #[error("no slip samples in either direction: nothing to fit")]
     NothingToFit,
+    /// No recording shows stick-slip, and none has slip samples to fit.
+    #[error("no stick-slip to fit: {verdicts}")]
+    NoStickSlip {
+        /// Each recording's verdict, `name: verdict`, joined by `; `.
+        verdicts: String,
+    },
     /// Fitting a branch failed.
     #[error("fitting the {branch} branch: {source}")]
     Branch {
@@ -160,6 +174,12 @@ impl IdentifyOptions {
     pub fn guard(&self, chain: &ChainSettings, sample_rate_hz: f64) -> usize {
         self.guard_samples
             .unwrap_or_else(|| chain.guard_samples(sample_rate_hz))
+    }
+
+    /// The guard for conditioned `states`: the option's, or the smear of
+    /// the filter they were conditioned with.
+    pub fn guard_for(&self, states: &States) -> usize {
+        self.guard_samples.unwrap_or(states.smear_samples)
     }
 }
 
@@ -342,10 +362,49 @@ pub fn fit_characteristics(
     ))
 }
 
-/// What segmentation found in `states`, as the model file keeps it.
-pub fn segment_summary(states: &States) -> SegmentSummary {
+/// What segmentation found in `states`, as the model file keeps it, with
+/// the samples each slip gives a fit guarded by `guard` samples.
+pub fn segment_summary(states: &States, guard: usize) -> SegmentSummary {
     let s = &states.segmentation;
     let mean = |v: &[f64]| (!v.is_empty()).then(|| v.iter().sum::<f64>() / v.len() as f64);
+    // The slips the staircase confirms (all runs when it confirms none:
+    // a recording of long, smooth slips, or too short to search).
+    let any_confirmed = s.events.iter().any(|e| e.confirmed);
+    let mut per_event: Vec<usize> = s
+        .events
+        .iter()
+        .filter(|e| e.confirmed || !any_confirmed)
+        .map(|e| e.fit_samples(guard))
+        .collect();
+    per_event.sort_unstable();
+    let fit_samples = (!per_event.is_empty()).then(|| model_file::EventSamples {
+        events: per_event.len(),
+        min: per_event[0],
+        median: per_event[per_event.len() / 2],
+        max: per_event[per_event.len() - 1],
+        total: per_event.iter().sum(),
+        unconfirmed: if any_confirmed {
+            s.events.iter().filter(|e| !e.confirmed).count()
+        } else {
+            0
+        },
+    });
+    let staircase = states.slips.as_ref().map(|f| {
+        let mut d: Vec<usize> = f.events.iter().map(|e| e.duration()).collect();
+        d.sort_unstable();
+        model_file::StaircaseSummary {
+            events: f.events.len(),
+            spikes: f.spikes_rejected(),
+            stick_velocity_m_per_s: f.stick_velocity_m_per_s,
+            stick_velocity_sd_m_per_s: f.stick_velocity_sd_m_per_s,
+            sigma_m: f.sigma_m,
+            duration_samples: if d.is_empty() {
+                [0; 3]
+            } else {
+                [d[0], d[d.len() / 2], d[d.len() - 1]]
+            },
+        }
+    });
     SegmentSummary {
         samples: states.len(),
         sample_rate_hz: 1.0 / states.dt_s,
@@ -364,6 +423,22 @@ pub fn segment_summary(states: &States) -> SegmentSummary {
         breakaway_negative_count: s.breakaway_negative.len(),
         angle_residual: states.angle_residual,
         despiked_samples: states.despiked.clone(),
+        verdict: states.slips.as_ref().map(|f| verdict_text(&f.verdict)),
+        staircase,
+        fit_samples,
+        statics_positive: statics::summarise(&s.stick_before_positive_s, &s.breakaway_positive),
+        statics_negative: statics::summarise(&s.stick_before_negative_s, &s.breakaway_negative),
+        warnings: states.warnings.clone(),
+    }
+}
+
+/// A verdict as the model file and the terminal say it.
+pub fn verdict_text(verdict: &slips::Verdict) -> String {
+    match verdict {
+        slips::Verdict::StickSlip => "stick-slip".to_string(),
+        slips::Verdict::Stuck { reason } => format!("stuck: {reason}"),
+        slips::Verdict::SteadySliding { reason } => format!("steady sliding: {reason}"),
+        slips::Verdict::NoMotion { reason } => format!("no motion: {reason}"),
     }
 }
 
@@ -387,8 +462,9 @@ pub fn fit_recordings(
     let mut points = Vec::with_capacity(recordings.len());
     let mut segments = BTreeMap::new();
     let mut guard_used = 0;
+    let mut conditioning = BTreeMap::new();
     for (states, setup) in recordings {
-        let guard = options.guard(&setup.chain, 1.0 / states.dt_s);
+        let guard = options.guard_for(states);
         guard_used = guard;
         points.push(Characteristic::of(
             states,
@@ -396,9 +472,31 @@ pub fn fit_recordings(
             guard,
             options.quantity,
         ));
-        segments.insert(setup.name.clone(), segment_summary(states));
+        segments.insert(setup.name.clone(), segment_summary(states, guard));
+        if let Some(choice) = &states.filter {
+            conditioning.insert(setup.name.clone(), choice.clone());
+        }
     }
-    let (positive, negative, mut fit) = fit_characteristics(&points, options, guard_used)?;
+    let (positive, negative, mut fit) = match fit_characteristics(&points, options, guard_used) {
+        Err(IdentifyError::NothingToFit) => {
+            let verdicts: Vec<String> = recordings
+                .iter()
+                .filter_map(|(states, setup)| {
+                    let v = &states.slips.as_ref()?.verdict;
+                    v.reason()
+                        .map(|_| format!("{}: {}", setup.name, verdict_text(v)))
+                })
+                .collect();
+            return Err(if verdicts.is_empty() {
+                IdentifyError::NothingToFit
+            } else {
+                IdentifyError::NoStickSlip {
+                    verdicts: verdicts.join("; "),
+                }
+            });
+        }
+        other => other?,
+    };
     for (r, (_, setup)) in fit.recordings.iter_mut().zip(recordings) {
         r.tare_s = setup.tare_s;
         r.belt_speed_m_per_s = Some(setup.rig.belt_speed_m_per_s);
@@ -416,6 +514,7 @@ pub fn fit_recordings(
             rig_sha256: String::new(),
             settings: serde_json::to_value(options).unwrap_or_default(),
             version: format!("frictionlab {}", env!("CARGO_PKG_VERSION")),
+            conditioning,
         },
     })
 }

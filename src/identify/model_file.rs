@@ -14,7 +14,9 @@ use std::path::Path;
 
 use serde::{Deserialize, Serialize};
 
+use super::conditioning::FilterChoice;
 use super::fit::{model_gradient, model_value, BranchFit, FitError, Form};
+use super::statics::StaticSummary;
 use crate::model::laws::{Asymmetric, Branch};
 
 pub const SCHEMA: &str = "frictionlab.friction-model.v1";
@@ -291,6 +293,59 @@ pub struct SegmentSummary {
     /// Relative RMS residual of the angle body's equation (two-dof rigs).
     pub angle_residual: Option<f64>,
     pub despiked_samples: Vec<usize>,
+    /// What the recording shows: `stick-slip`, or why not (`steady
+    /// sliding: …`, `no motion: …`, `stuck: …`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub verdict: Option<String>,
+    /// The slips found as steps of the displacement before filtering.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub staircase: Option<StaircaseSummary>,
+    /// Slip samples each event gave the fit (after the guards).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub fit_samples: Option<EventSamples>,
+    /// Breakaway forces (N) against the stick durations before them, by
+    /// the direction of the slip, with their ageing fit.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub statics_positive: Option<StaticSummary>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub statics_negative: Option<StaticSummary>,
+    /// What conditioning found doubtful.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub warnings: Vec<String>,
+}
+
+/// The staircase detector's findings ([`super::slips`]).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct StaircaseSummary {
+    pub events: usize,
+    /// Spikes replaced before the search.
+    pub spikes: usize,
+    /// The displacement's velocity while sticking (the belt's, when the
+    /// sensors and the belt speed agree), m/s, and its standard error.
+    pub stick_velocity_m_per_s: f64,
+    pub stick_velocity_sd_m_per_s: f64,
+    /// White displacement noise, m.
+    pub sigma_m: f64,
+    /// Slip durations, samples: shortest, median, longest.
+    pub duration_samples: [usize; 3],
+}
+
+/// How many samples the slip events gave the fit: over the slips the
+/// displacement's staircase confirms when it confirms any (every such slip
+/// gives at least one), else over every slip run.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct EventSamples {
+    pub events: usize,
+    pub min: usize,
+    pub median: usize,
+    pub max: usize,
+    pub total: usize,
+    /// Slip runs of the velocity threshold that the staircase does not
+    /// confirm (transients, ringing); they keep the full guard.
+    #[serde(default)]
+    pub unconfirmed: usize,
 }
 
 /// Where the model came from.
@@ -304,6 +359,10 @@ pub struct Provenance {
     pub rig_sha256: String,
     pub settings: serde_json::Value,
     pub version: String,
+    /// The filter chosen from each recording (`cutoff_hz = "auto"`), with
+    /// the numbers it was chosen from and why.
+    #[serde(default, skip_serializing_if = "BTreeMap::is_empty")]
+    pub conditioning: BTreeMap<String, FilterChoice>,
 }
 
 /// The stored form of [`FrictionModel`]: the model file as it is on disk.

@@ -65,6 +65,61 @@ pub struct Segmentation {
     /// slip, by the direction of that slip.
     pub breakaway_positive: Vec<f64>,
     pub breakaway_negative: Vec<f64>,
+    /// The duration of the stick before each of those breakaways, s.
+    pub stick_before_positive_s: Vec<f64>,
+    pub stick_before_negative_s: Vec<f64>,
+    /// Every slip run, in time order.
+    #[serde(skip)]
+    pub events: Vec<SlipRun>,
+}
+
+/// One slip run of a classification.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct SlipRun {
+    pub start: usize,
+    pub end: usize,
+    pub phase: Phase,
+    /// The whole stick before it, s (`None` when the recording starts in
+    /// it or it follows another slip).
+    pub stick_before_s: Option<f64>,
+    /// The breakaway force into it, N (with the stick before it).
+    pub breakaway: Option<f64>,
+    /// A slip the displacement's staircase also shows (a step of its
+    /// plateaus): a real slip, however short, never a filter's ringing.
+    pub confirmed: bool,
+}
+
+impl SlipRun {
+    /// The samples it gives a fit with a smear of `guard` samples: `guard`
+    /// dropped at each end, but for a confirmed slip never more than a
+    /// third of it ([`event_guard`]), so that every real slip gives the fit
+    /// its middle; an unconfirmed run shorter than both guards gives
+    /// nothing (the filter's ringing at a transition).
+    pub fn fit_range(&self, guard: usize) -> std::ops::Range<usize> {
+        let d = self.end - self.start;
+        let g = if self.confirmed {
+            event_guard(d, guard)
+        } else {
+            guard
+        };
+        let lo = self.start + g;
+        lo..self.end.saturating_sub(g).max(lo)
+    }
+
+    /// How many samples [`SlipRun::fit_range`] holds.
+    pub fn fit_samples(&self, guard: usize) -> usize {
+        self.fit_range(guard).len()
+    }
+}
+
+/// The fit samples of the slip runs in direction `which`, each with the
+/// number of its run (its stick-slip cycle), as [`SlipRun::fit_range`].
+pub fn fit_samples_by_event(runs: &[SlipRun], which: Phase, guard: usize) -> Vec<(usize, usize)> {
+    runs.iter()
+        .enumerate()
+        .filter(|(_, r)| r.phase == which)
+        .flat_map(|(k, r)| r.fit_range(guard).map(move |i| (i, k)))
+        .collect()
 }
 
 fn median(mut v: Vec<f64>) -> f64 {
@@ -124,6 +179,27 @@ pub fn segment(
     belt: f64,
     settings: &SegmentSettings,
 ) -> Segmentation {
+    let (motion, threshold, floor) = classify(v_rel, dt_s, belt, settings);
+    summarise(
+        motion,
+        friction,
+        t0_s,
+        dt_s,
+        threshold,
+        floor,
+        settings,
+        &[],
+    )
+}
+
+/// The per-sample phase by the velocity threshold (with the minimum
+/// durations applied), the threshold and the noise floor it came from.
+pub fn classify(
+    v_rel: &[f64],
+    dt_s: f64,
+    belt: f64,
+    settings: &SegmentSettings,
+) -> (Vec<Phase>, f64, f64) {
     let floor = noise_floor(v_rel, belt);
     // Five robust standard deviations, never below 0.2 % of the belt speed.
     let threshold = settings.threshold_m_per_s.unwrap_or_else(|| {
@@ -157,6 +233,24 @@ pub fn segment(
             }
         }
     }
+    (motion, threshold, floor)
+}
+
+/// Intervals, period and breakaway forces of a classification. A slip run
+/// that holds one of `onsets` (start, end, force) takes that breakaway
+/// force (the stick's force extrapolated to the slip's onset) instead of
+/// the extreme of the filtered force about the transition.
+#[allow(clippy::too_many_arguments)]
+pub fn summarise(
+    motion: Vec<Phase>,
+    friction: &[f64],
+    t0_s: f64,
+    dt_s: f64,
+    threshold: f64,
+    floor: f64,
+    settings: &SegmentSettings,
+    onsets: &[(usize, usize, f64)],
+) -> Segmentation {
     let runs = runs(&motion);
     let intervals: Vec<Interval> = runs
         .iter()
@@ -170,26 +264,61 @@ pub fn segment(
         .collect();
     let mut breakaway_times = Vec::new();
     let (mut positive, mut negative) = (Vec::new(), Vec::new());
-    for pair in runs.windows(2) {
-        let ((m0, s0, e0), (m1, _, _)) = (pair[0], pair[1]);
+    let (mut stick_positive, mut stick_negative) = (Vec::new(), Vec::new());
+    let mut next_onset = 0;
+    let mut events: Vec<SlipRun> = runs
+        .iter()
+        .filter(|r| r.0 != Phase::Stick)
+        .map(|&(phase, start, end)| SlipRun {
+            start,
+            end,
+            phase,
+            stick_before_s: None,
+            breakaway: None,
+            confirmed: false,
+        })
+        .collect();
+    // The slip runs in order: runs[r] is slip run number `slip` below.
+    let mut slip = 0;
+    for (r, pair) in runs.windows(2).enumerate() {
+        let ((m0, s0, e0), (m1, _, e1)) = (pair[0], pair[1]);
+        if r == 0 && m0 != Phase::Stick {
+            slip += 1;
+        }
+        if m1 == Phase::Stick {
+            continue;
+        }
+        let this = slip;
+        slip += 1;
         // A stick interval that starts after the recording does (so that
         // it is a whole interval) and ends in slip.
-        if m0 == Phase::Stick && m1 != Phase::Stick && s0 > 0 {
+        if m0 == Phase::Stick && s0 > 0 {
             breakaway_times.push(t0_s + e0 as f64 * dt_s);
-            let (lo, hi) = (
-                e0.saturating_sub(settings.peak_window.max(1)),
-                (e0 + settings.peak_window).min(friction.len()),
-            );
-            let window = &friction[lo..hi];
-            let f = if m1 == Phase::SlipPositive {
-                window.iter().copied().fold(f64::NEG_INFINITY, f64::max)
-            } else {
-                window.iter().copied().fold(f64::INFINITY, f64::min)
-            };
+            while next_onset < onsets.len() && onsets[next_onset].1 <= e0 {
+                next_onset += 1;
+            }
+            let extrapolated = onsets.get(next_onset).filter(|o| o.0 < e1).map(|o| o.2);
+            let f = extrapolated.unwrap_or_else(|| {
+                let (lo, hi) = (
+                    e0.saturating_sub(settings.peak_window.max(1)),
+                    (e0 + settings.peak_window).min(friction.len()),
+                );
+                let window = &friction[lo..hi];
+                if m1 == Phase::SlipPositive {
+                    window.iter().copied().fold(f64::NEG_INFINITY, f64::max)
+                } else {
+                    window.iter().copied().fold(f64::INFINITY, f64::min)
+                }
+            });
+            let stick_s = (e0 - s0) as f64 * dt_s;
+            events[this].stick_before_s = Some(stick_s);
+            events[this].breakaway = Some(f);
             if m1 == Phase::SlipPositive {
                 positive.push(f);
+                stick_positive.push(stick_s);
             } else {
                 negative.push(f);
+                stick_negative.push(stick_s);
             }
         }
     }
@@ -218,6 +347,9 @@ pub fn segment(
         period_std_s,
         breakaway_positive: positive,
         breakaway_negative: negative,
+        stick_before_positive_s: stick_positive,
+        stick_before_negative_s: stick_negative,
+        events,
     }
 }
 
@@ -230,6 +362,14 @@ pub fn slip_samples(motion: &[Phase], which: Phase, guard: usize) -> Vec<usize> 
         .into_iter()
         .map(|(i, _)| i)
         .collect()
+}
+
+/// The samples dropped at each end of a slip of `duration` samples for a
+/// filter smear of `guard`: the smear, but never more than a third of the
+/// slip, so that every slip keeps at least its middle third (a one- or
+/// two-sample slip is kept whole).
+pub fn event_guard(duration: usize, guard: usize) -> usize {
+    guard.min(duration / 3)
 }
 
 /// As [`slip_samples`], each sample with the number of its slip run (its

@@ -141,7 +141,39 @@ fn decay_params(form: Form) -> &'static [&'static str] {
 /// Why `fit` may not be reported as it is, given the largest measured
 /// |force| `max_force`; `None` when it is meaningful.
 pub fn meaningless(fit: &BranchFit, max_force: f64) -> Option<String> {
-    if !fit.null_space.is_empty() {
+    meaningless_held(fit, max_force, false)
+}
+
+/// The decay speeds a fit holds at a bound of their range (their
+/// equilibration is 0 there, so the data cannot move them).
+fn held_at_bound(fit: &BranchFit) -> Vec<&'static str> {
+    fit.form
+        .fitted()
+        .iter()
+        .zip(&fit.equilibration)
+        .filter(|(name, &e)| e == 0.0 && decay_params(fit.form).contains(name))
+        .map(|(name, _)| *name)
+        .collect()
+}
+
+/// As [`meaningless`]; with `allow_held`, decay speeds held at a bound of
+/// a range confined to the observed speeds count as constrained, not as
+/// undetermined (the other parameters are then determined given them).
+fn meaningless_held(fit: &BranchFit, max_force: f64, allow_held: bool) -> Option<String> {
+    let held = if allow_held {
+        held_at_bound(fit)
+    } else {
+        Vec::new()
+    };
+    let undetermined: Vec<&str> = fit
+        .form
+        .fitted()
+        .iter()
+        .filter(|n| fit.stderr.get(**n).is_some_and(|s| !s.is_finite()))
+        .copied()
+        .collect();
+    let only_held = !undetermined.is_empty() && undetermined.iter().all(|n| held.contains(n));
+    if !fit.null_space.is_empty() && !only_held {
         let names: Vec<&str> = fit
             .form
             .fitted()
@@ -162,14 +194,20 @@ pub fn meaningless(fit: &BranchFit, max_force: f64) -> Option<String> {
     }
     for name in force_params(fit.form) {
         let v = fit.params.get(*name).copied().unwrap_or(f64::NAN);
-        if !(v.abs() <= MAX_FORCE_RATIO * max_force) {
+        if !matches!(
+            v.abs().partial_cmp(&(MAX_FORCE_RATIO * max_force)),
+            Some(std::cmp::Ordering::Less | std::cmp::Ordering::Equal)
+        ) {
             return Some(format!(
                 "{}: `{name}` = {v:.4e} is more than {MAX_FORCE_RATIO} times the largest measured force {max_force:.4e}",
                 fit.form
             ));
         }
         if let Some(se) = fit.stderr.get(*name) {
-            if !(*se <= max_force) {
+            if !matches!(
+                se.partial_cmp(&max_force),
+                Some(std::cmp::Ordering::Less | std::cmp::Ordering::Equal)
+            ) {
                 return Some(format!(
                     "{}: `{name}` = {v:.4e} ± {se:.2e}: its standard error exceeds the largest measured force {max_force:.4e}",
                     fit.form
@@ -179,8 +217,14 @@ pub fn meaningless(fit: &BranchFit, max_force: f64) -> Option<String> {
     }
     for name in decay_params(fit.form) {
         let v = fit.params.get(*name).copied().unwrap_or(f64::NAN);
+        if held.contains(name) {
+            continue;
+        }
         if let Some(se) = fit.stderr.get(*name) {
-            if !(*se <= v.abs()) {
+            if !matches!(
+                se.partial_cmp(&v.abs()),
+                Some(std::cmp::Ordering::Less | std::cmp::Ordering::Equal)
+            ) {
                 return Some(format!(
                     "{}: decay speed `{name}` = {v:.4e} ± {se:.2e} m/s is not determined (standard error above its value)",
                     fit.form
@@ -230,10 +274,19 @@ pub fn fit_meaningful(
                     if !decay_params(current).is_empty() {
                         let confined = options.within_speed_range();
                         if let Ok(fit2) = fit_branch(current, data, &confined) {
-                            match meaningless(&fit2, fmax) {
+                            match meaningless_held(&fit2, fmax, true) {
                                 None => {
+                                    let held = held_at_bound(&fit2);
                                     notes.push(format!(
-                                        "{why}; refitted with its decay speeds within the observed speed range"
+                                        "{why}; refitted with its decay speeds within the observed speed range{}",
+                                        if held.is_empty() {
+                                            String::new()
+                                        } else {
+                                            format!(
+                                                " ({} held at the range's edge: the data reach no further)",
+                                                held.join(", ")
+                                            )
+                                        }
                                     ));
                                     return Ok((fit2, notes));
                                 }

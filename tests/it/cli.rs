@@ -459,7 +459,20 @@ fn identify_on_the_shipped_recordings_writes_a_model_file() {
         serde_json::from_str(&std::fs::read_to_string(&out).unwrap()).unwrap();
     assert_eq!(model["schema"], "frictionlab.friction-model.v1");
     assert_eq!(model["branches"]["positive"]["form"], "linear");
-    assert_eq!(model["branches"]["negative"]["form"], "double-exponential");
+    // The negative belt settles into steady sliding over a narrow band of
+    // speeds, which does not determine the double exponential's decay
+    // speeds: the requested form stays the default, and a fit that cannot
+    // be reported as it is falls back to a simpler form, saying so.
+    let negative = &model["branches"]["negative"];
+    let form = negative["form"].as_str().unwrap();
+    if form != "double-exponential" {
+        let warnings = negative["warnings"].to_string();
+        assert!(
+            warnings.contains("double-exponential")
+                && warnings.contains(&format!("fell back to {form}")),
+            "{form}: {warnings}"
+        );
+    }
     // The truth of the shipped recordings: Ts+ = 3.63 N (recordings/README.md).
     let ts = model["branches"]["positive"]["params"]["ts"]
         .as_f64()

@@ -12,5 +12,6 @@ mod condition;
 mod dynamics;
 mod identify;
 mod real_data;
+mod short_slips;
 mod sweep;
 mod two_dof;

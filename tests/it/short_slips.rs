@@ -1,0 +1,160 @@
+//! Twin experiments built to look like real spring–slider recordings: a
+//! light slider on a stiff spring (slips of a dozen samples at 2 kHz),
+//! displacement noise whose differentiated velocity is comparable to the
+//! slip speed, impulsive noise, drift, and a static limit that changes
+//! from one stick to the next (events of many sizes). The truth is known:
+//! the emulator's law and every breakaway's static limit.
+
+use frictionlab::acquire::calibrate::calibrate;
+use frictionlab::acquire::emulate::{emulate, BranchSpec, EmulateSpec, EmulatedLaw, SensorModel};
+use frictionlab::identify::{self, FormChoice, IdentifyOptions, RecordingSetup};
+use frictionlab::model::rig::{Auto, RigFile};
+
+use crate::common::rig_path;
+
+/// Ts, A1, t1, A2, t2 of the twin's positive branch (N, N, m/s, N,
+/// m/s), T+(v) = Ts + A1·exp(−v/t1) + A2·exp(−v/t2): the kinetic force at
+/// zero slip 20 % below the static limit, falling by another 20 % with
+/// the slip speed. The gap is wider than the static spread's range, so
+/// every stick ends in a real slip.
+const LAW: (f64, f64, f64, f64, f64) = (0.06, -0.022, 1.0, 0.010, 0.002);
+
+fn truth_curve(v: f64) -> f64 {
+    let (ts, a1, t1, a2, t2) = LAW;
+    ts + a1 * (-v / t1).exp() + a2 * (-v / t2).exp()
+}
+
+const BELT: f64 = 1e-4;
+const FS: f64 = 2000.0;
+/// Displacement sensor gain, V/m.
+const GAIN: f64 = 1e4;
+
+fn twin_rig() -> RigFile {
+    let mut rig = RigFile::read(&rig_path()).unwrap().block_only();
+    rig.rig.block_mass_kg = 0.0125;
+    rig.rig.k1_n_per_m = 3000.0;
+    rig.rig.normal_force_n = 0.0125 * 9.81;
+    rig.rig.mu0 = 0.5;
+    rig.rig.belt_speed_m_per_s = BELT;
+    let d = rig.channels.displacement.as_mut().unwrap();
+    d.volts_per_unit = GAIN;
+    d.offset_volts = 0.0;
+    d.range_volts = None;
+    rig.conditioning = None;
+    rig
+}
+
+/// The twin at `seed`: 20 s at 2 kHz, noise σx = 0.4 µm (velocity noise
+/// of central differences σx/(√2·dt) ≈ 0.57 mm/s against slip speeds of
+/// about 2 mm/s), 0.2 % of samples hit by spikes of up to 5 µm, a drift
+/// of 0.02 µm/s (0.4 µm over the recording, 2 % of the static
+/// deflection Ts/k at its end), a static spread of 5 %.
+fn twin(seed: u64) -> frictionlab::acquire::emulate::Emulated {
+    let (ts, a1, t1, a2, t2) = LAW;
+    let branch = |sign: f64| BranchSpec::DoubleExponential {
+        ts: sign * ts,
+        a1: sign * a1,
+        t1,
+        a2: sign * a2,
+        t2,
+        v0: 0.0,
+    };
+    let spec = EmulateSpec {
+        rig: twin_rig(),
+        rig_path: rig_path(),
+        law: EmulatedLaw::Measured {
+            positive: branch(1.0),
+            negative: branch(-1.0),
+        },
+        duration_s: 20.0,
+        sample_rate_hz: FS,
+        settle_s: 1.0,
+        rest_s: 0.0,
+        seed,
+        sensor: SensorModel {
+            noise_volts: 0.4e-6 * GAIN,
+            hum_volts: 0.0,
+            hum_hz: 50.0,
+            drift_volts_per_s: 2e-8 * GAIN,
+            adc_bits: None,
+            adc_range_volts: [-10.0, 10.0],
+            spike_fraction: 0.002,
+            spike_volts: 5e-6 * GAIN,
+        },
+        belt_speed_m_per_s: Some(BELT),
+        static_spread: 0.05,
+    };
+    emulate(&spec).unwrap()
+}
+
+#[test]
+fn slips_of_a_dozen_samples_in_noise_are_found_and_fitted() {
+    let ts = LAW.0;
+    for seed in [1, 2, 3] {
+        let e = twin(seed);
+        let rig = twin_rig();
+        let physical = rig.physical(&rig_path()).unwrap();
+        let cal = calibrate(&e.recording, &rig, None).unwrap();
+        let mut setup = RecordingSetup::new("twin", physical, &rig);
+        setup.chain = setup.chain.with_cutoff(Auto::Auto);
+        let s = identify::ingest(&cal, &setup).unwrap();
+        let truth: Vec<f64> = e
+            .truth
+            .breakaways
+            .iter()
+            .map(|b| b.static_force_n)
+            .collect();
+        let true_mean = truth.iter().sum::<f64>() / truth.len() as f64;
+        let found = s.slips.as_ref().unwrap();
+        let b = &s.segmentation.breakaway_positive;
+        let mean = b.iter().sum::<f64>() / b.len() as f64;
+        let model = identify::fit_recordings(
+            &[(s.clone(), setup)],
+            &IdentifyOptions {
+                positive: FormChoice::Auto,
+                ..IdentifyOptions::default()
+            },
+        )
+        .unwrap();
+        let positive = model.positive.as_ref().unwrap();
+        let curve = positive.branch().unwrap();
+        let [lo, hi] = positive.speed_range;
+        let worst = (0..=10)
+            .map(|k| {
+                let v = lo + (hi - lo) * k as f64 / 10.0;
+                (curve.eval(v).0 - truth_curve(v)).abs() / ts
+            })
+            .fold(0.0_f64, f64::max);
+        let summary = &model.segments["twin"];
+        eprintln!(
+            "seed {seed}: {} true breakaways, {} staircase slips (durations {:?}), {} slip events; breakaway mean {mean:.5} vs {true_mean:.5} N; curve within {:.1} % of Ts over {:?}; fit samples {:?}; cutoff {:?}",
+            truth.len(),
+            found.events.len(),
+            summary.staircase.as_ref().unwrap().duration_samples,
+            s.segmentation.slip_events,
+            100.0 * worst,
+            positive.speed_range,
+            summary.fit_samples,
+            s.filter.as_ref().map(|f| (f.cutoff_hz, f.order)),
+        );
+        // Every true slip is found, and no more (±5 %: a slip at either
+        // end of the recording may be cut).
+        let ratio = found.events.len() as f64 / truth.len() as f64;
+        assert!((ratio - 1.0).abs() < 0.05, "seed {seed}: {ratio}");
+        // The static value from the stick extrapolated to each onset:
+        // within 3 % of the true mean static limit.
+        assert!(
+            (mean / true_mean - 1.0).abs() < 0.03,
+            "seed {seed}: breakaway {mean} vs {true_mean}"
+        );
+        // Every confirmed slip gives the fit samples, however short.
+        let samples = summary.fit_samples.as_ref().unwrap();
+        assert!(samples.min >= 1, "{samples:?}");
+        assert!(samples.events + 2 >= truth.len(), "{samples:?}");
+        // What the back-solve reaches on the curve (its form chosen by
+        // cross-validation): 2.3 %, 2.2 % and 10.2 % of Ts for seeds 1–3
+        // (measured; the third chose a form that bends near zero slip,
+        // where the guarded slips give few points). The bound is 15 %.
+        assert!(worst < 0.15, "seed {seed}: curve off by {worst}");
+    }
+}
