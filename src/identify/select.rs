@@ -139,6 +139,11 @@ fn decay_params(form: Form) -> &'static [&'static str] {
 }
 
 /// Why `fit` may not be reported as it is, given the largest measured
+/// `a ≤ b`, false when either is NaN (so that `!at_most` also catches NaN).
+fn at_most(a: f64, b: f64) -> bool {
+    a <= b
+}
+
 /// |force| `max_force`; `None` when it is meaningful.
 pub fn meaningless(fit: &BranchFit, max_force: f64) -> Option<String> {
     if !fit.null_space.is_empty() {
@@ -162,14 +167,14 @@ pub fn meaningless(fit: &BranchFit, max_force: f64) -> Option<String> {
     }
     for name in force_params(fit.form) {
         let v = fit.params.get(*name).copied().unwrap_or(f64::NAN);
-        if !(v.abs() <= MAX_FORCE_RATIO * max_force) {
+        if !at_most(v.abs(), MAX_FORCE_RATIO * max_force) {
             return Some(format!(
                 "{}: `{name}` = {v:.4e} is more than {MAX_FORCE_RATIO} times the largest measured force {max_force:.4e}",
                 fit.form
             ));
         }
         if let Some(se) = fit.stderr.get(*name) {
-            if !(*se <= max_force) {
+            if !at_most(*se, max_force) {
                 return Some(format!(
                     "{}: `{name}` = {v:.4e} ± {se:.2e}: its standard error exceeds the largest measured force {max_force:.4e}",
                     fit.form
@@ -180,7 +185,7 @@ pub fn meaningless(fit: &BranchFit, max_force: f64) -> Option<String> {
     for name in decay_params(fit.form) {
         let v = fit.params.get(*name).copied().unwrap_or(f64::NAN);
         if let Some(se) = fit.stderr.get(*name) {
-            if !(*se <= v.abs()) {
+            if !at_most(*se, v.abs()) {
                 return Some(format!(
                     "{}: decay speed `{name}` = {v:.4e} ± {se:.2e} m/s is not determined (standard error above its value)",
                     fit.form
