@@ -1,0 +1,860 @@
+//! Validation of the inputs, the restart positions, the scans of the
+//! starting branches and the internal coordinates: everything before the
+//! first Levenberg–Marquardt step.
+
+use super::problem::*;
+use super::solve::*;
+use super::*;
+
+/// What [`prepare_many`] hands the solver: the cycles taking part, the
+/// start in internal coordinates, counters and warnings so far.
+pub(super) struct Prepared {
+    pub(super) active: Vec<usize>,
+    pub(super) u: Vec<f64>,
+    pub(super) w: Vec<[f64; 3]>,
+    pub(super) evaluations: u64,
+    pub(super) step: f64,
+    pub(super) nuisance_sensitivity: Vec<[f64; 3]>,
+    pub(super) warnings: Vec<String>,
+    pub(super) dof: f64,
+}
+
+/// [`prepare_many`] for one recording.
+#[cfg(test)]
+pub(super) fn prepare<'a>(
+    rig: &PhysicalRig,
+    data: &Measurement<'a>,
+    cycles: &'a [Cycle],
+    roles: [BranchRole; 2],
+    options: &OutputErrorOptions,
+) -> Result<(Problem<'a>, Prepared), OutputErrorError> {
+    let recording = OeRecording {
+        rig: *rig,
+        data: *data,
+        cycles,
+    };
+    prepare_many(std::slice::from_ref(&recording), roles, options).map_err(single)
+}
+
+/// The error of a one-recording fit: without the recording's index.
+pub(super) fn single(e: OutputErrorError) -> OutputErrorError {
+    match e {
+        OutputErrorError::InRecording { source, .. } => *source,
+        e => e,
+    }
+}
+
+/// The cycles the scans of the branch slipping `slip` use: at most
+/// [`SCAN_CYCLES`] (at least one per recording), spread evenly over each
+/// recording whose belt runs that way (its stick loads the spring that
+/// way, so its slips are of that direction), shared out between those
+/// recordings; over every recording when none does.
+pub(super) fn scan_pick(pb: &Problem<'_>, slip: Direction) -> Vec<usize> {
+    let mut recs: Vec<usize> = (0..pb.recs.len())
+        .filter(|&r| pb.recs[r].vb * slip.sign() > 0.0)
+        .collect();
+    if recs.is_empty() {
+        recs = (0..pb.recs.len()).collect();
+    }
+    let m = recs.len();
+    let mut pick = Vec::new();
+    for (j, &r) in recs.iter().enumerate() {
+        let range = pb.recs[r].cycles.clone();
+        let n = range.len();
+        let want = (SCAN_CYCLES / m + usize::from(j < SCAN_CYCLES % m)).max(1);
+        if n <= want {
+            pick.extend(range);
+        } else {
+            pick.extend((0..want).map(|i| range.start + i * n / want));
+        }
+    }
+    pick
+}
+
+/// Validates the inputs, estimates the restart positions, scans the
+/// starting branches, drops the cycles that fail at the start and sets up
+/// the internal coordinates.
+pub(super) fn prepare_many<'a>(
+    recordings: &[OeRecording<'a>],
+    roles: [BranchRole; 2],
+    options: &OutputErrorOptions,
+) -> Result<(Problem<'a>, Prepared), OutputErrorError> {
+    let (pb, mut warnings) = setup(recordings, roles, options)?;
+    let n_cycles = pb.cycles.len();
+
+    // Restart positions from the first quarter of each cycle (stick:
+    // x = x0 + vb·t), the median of the offsets from that line: the
+    // noise of one sample averages away, and a spike the caller did not
+    // leave out cannot move it.
+    let mut w = vec![[0.0; 3]; n_cycles];
+    if pb.q > 0 {
+        for (c, cy) in pb.cycles.iter().enumerate() {
+            let rec = &pb.recs[cy.rec];
+            let quarter = ((cy.end - cy.start) / 4).max(1);
+            let mut offsets: Vec<f64> = (cy.start..cy.start + quarter)
+                .filter(|&k| pb.is_counted(cy.rec, k))
+                .map(|k| {
+                    let line = cy.state[0] + rec.vb * (k - cy.start) as f64 * rec.dt_tau;
+                    rec.x[k] / pb.length - line
+                })
+                .collect();
+            if !offsets.is_empty() {
+                offsets.sort_by(f64::total_cmp);
+                let m = offsets.len();
+                w[c][0] = 0.5 * (offsets[(m - 1) / 2] + offsets[m / 2]);
+            }
+        }
+    }
+
+    // The starting branches, and the static-value scan.
+    let mut start: Vec<(Direction, Branch)> = Vec::new();
+    for (i, role) in pb.roles.iter().enumerate() {
+        if let BranchRole::Free(b) = role {
+            start.push((
+                if i == 0 {
+                    Direction::Positive
+                } else {
+                    Direction::Negative
+                },
+                *b,
+            ));
+        }
+    }
+    let mut solver = Solver {
+        pb: &pb,
+        active: (0..n_cycles).collect(),
+        u: Vec::new(),
+        w,
+        evaluations: 0,
+        step: options.fd_step.unwrap_or(options.rtol.cbrt()),
+        sensitivity: Vec::new(),
+        nuisance_sensitivity: vec![[1.0; 3]; n_cycles],
+    };
+    for k in 0..start.len() {
+        let pick = scan_pick(&pb, start[k].0);
+        let (branch, edges) = scan_start(&mut solver, &start, k, &pick, options);
+        start[k].1 = branch;
+        for what in edges {
+            warnings.push(format!(
+                "the {} branch's {what} scan ended at the edge of its range: the start may be far off",
+                direction(start[k].0)
+            ));
+        }
+    }
+
+    // The start's simulation: drop failing cycles; observed slip speeds.
+    let start_law = law_with(&pb, &start);
+    let model = pb.model(&start_law)?;
+    let tasks: Vec<_> = (0..n_cycles).map(|c| (c, 0, solver.w[c])).collect();
+    solver.evaluations += tasks.len() as u64;
+    let first = pb.run(std::slice::from_ref(&model), &tasks);
+    let mut failures: BTreeMap<usize, String> = BTreeMap::new();
+    for (c, r) in first.iter().enumerate() {
+        if let Err(e) = r {
+            failures.insert(c, e.to_string());
+        }
+    }
+    if failures.len() == n_cycles {
+        let (&c, message) = failures.iter().next().expect("at least one cycle");
+        let cy = pb.cycles[c];
+        return Err(OutputErrorError::in_recording(
+            cy.rec,
+            OutputErrorError::AllCyclesFailed {
+                cycle: cy.index,
+                sample: cy.start,
+                message: message.clone(),
+            },
+        ));
+    }
+    for (&c, message) in &failures {
+        warnings.push(format!(
+            "{} (samples {}..{}) left out: its simulation failed at the start: {message}",
+            pb.cycle_name(c),
+            pb.cycles[c].start,
+            pb.cycles[c].end
+        ));
+    }
+    if pb.recs.len() > 1 {
+        for (r, rec) in pb.recs.iter().enumerate() {
+            if rec.cycles.clone().all(|c| failures.contains_key(&c)) {
+                warnings.push(format!(
+                    "recording {r}: every cycle failed to simulate at the start: the recording takes no part in the fit"
+                ));
+            }
+        }
+    }
+    solver.active = (0..n_cycles)
+        .filter(|c| !failures.contains_key(c))
+        .collect();
+    let mut vmax = [0.0f64; 2];
+    for r in first.iter().flatten() {
+        for (d, s) in r.speeds.iter().enumerate() {
+            if let Some([_, hi]) = s {
+                vmax[d] = vmax[d].max(*hi);
+            }
+        }
+    }
+    // Coordinates from the observed speeds; the starting point.
+    let mut free = Vec::new();
+    let mut offset = 0;
+    let mut u = Vec::new();
+    for (slip, b) in &start {
+        let d = if *slip == Direction::Positive { 0 } else { 1 };
+        if vmax[d] <= 0.0 {
+            return Err(OutputErrorError::NeverSlips {
+                direction: direction(*slip),
+            });
+        }
+        let (fitted, fixed) = b.slices();
+        let cs = coords(b.form(), fitted[0], vmax[d]);
+        u.extend(cs.iter().zip(&fitted).map(|(c, &t)| c.internal(t)));
+        let len = cs.len();
+        free.push(Free {
+            slip: *slip,
+            form: b.form(),
+            fixed,
+            coords: cs,
+            offset,
+        });
+        offset += len;
+    }
+    let Solver {
+        active,
+        w,
+        evaluations,
+        step,
+        nuisance_sensitivity,
+        ..
+    } = solver;
+    let pb = Problem { free, ..pb };
+    let residuals: usize = active
+        .iter()
+        .map(|&c| first[c].as_ref().map_or(0, |r| r.residuals.len()))
+        .sum();
+    let parameters = pb.p + pb.q * active.len();
+    if residuals <= parameters {
+        return Err(OutputErrorError::TooFewSamples {
+            residuals,
+            parameters,
+        });
+    }
+    let dof = (residuals - parameters) as f64;
+    Ok((
+        pb,
+        Prepared {
+            active,
+            u,
+            w,
+            evaluations,
+            step,
+            nuisance_sensitivity,
+            warnings,
+            dof,
+        },
+    ))
+}
+/// The law with the starting branches `start` in place of the free roles.
+pub(super) fn law_with(pb: &Problem<'_>, start: &[(Direction, Branch)]) -> Asymmetric {
+    let get = |i: usize| match pb.roles[i] {
+        BranchRole::Fixed(b) => Some(b),
+        BranchRole::Free(_) => {
+            let slip = if i == 0 {
+                Direction::Positive
+            } else {
+                Direction::Negative
+            };
+            start.iter().find(|(s, _)| *s == slip).map(|(_, b)| *b)
+        }
+        BranchRole::Mirror => None,
+    };
+    let (p, n) = (get(0), get(1));
+    let positive = p.unwrap_or_else(|| n.expect("one branch is given").mirrored());
+    let negative = n.unwrap_or_else(|| positive.mirrored());
+    Asymmetric { positive, negative }
+}
+
+/// What a scan varies in a starting branch.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub(super) enum Scan {
+    /// The static value (`ts`, `tc`): z is the log of its factor.
+    Static,
+    /// The kinetic curve: z is the ratio `tmin/ts` or `td/ts` for the
+    /// linear and Stribeck forms (so that a start on the wrong side of the
+    /// static value, velocity strengthening, can cross it), the log of the
+    /// factor on `gamma`, on `a1` and `a2`, or on `cv` for the others.
+    Shape,
+}
+
+/// Whether the shape coordinate is the ratio of kinetic level to static
+/// value (else the log of a factor).
+pub(super) fn ratio_shape(form: Form) -> bool {
+    matches!(form, Form::Linear | Form::Stribeck)
+}
+
+/// The scan's grid of z: `s` is the option's factor.
+pub(super) fn scan_grid(scan: Scan, form: Form, s: f64) -> Vec<f64> {
+    let (lo, hi, points) = match scan {
+        Scan::Static => (-s.ln(), s.ln(), SCAN_POINTS),
+        Scan::Shape if ratio_shape(form) => (RATIO_RANGE[0], RATIO_RANGE[1], SHAPE_POINTS),
+        Scan::Shape => (-s.ln(), s.ln(), SHAPE_POINTS),
+    };
+    (0..points)
+        .map(|i| lo + (hi - lo) * i as f64 / (points - 1) as f64)
+        .collect()
+}
+
+/// `b` moved to the scan's coordinate z (see [`Scan`]).
+pub(super) fn rescaled(b: &Branch, scan: Scan, z: f64) -> Branch {
+    let (mut p, fixed) = b.slices();
+    match (scan, b.form()) {
+        (Scan::Static, _) => p[0] *= z.exp(),
+        (Scan::Shape, Form::Linear | Form::Stribeck) => p[1] = z * p[0],
+        (Scan::Shape, Form::NegativeSlope | Form::CoulombViscous) => p[1] *= z.exp(),
+        (Scan::Shape, Form::DoubleExponential) => {
+            p[1] *= z.exp();
+            p[3] *= z.exp();
+        }
+    }
+    Branch::from_slices(b.form(), &p, &fixed).expect("same form and lengths")
+}
+
+/// The scan's cost of each candidate for free branch `k` of `start`, on
+/// the cycles `pick`, all simulations in parallel. A failing cycle counts
+/// as the worst of the others rather than making the point unusable; a
+/// candidate that is not a valid model costs +∞.
+pub(super) fn scan_costs(
+    solver: &mut Solver<'_, '_>,
+    start: &[(Direction, Branch)],
+    k: usize,
+    candidates: &[Branch],
+    pick: &[usize],
+) -> Vec<f64> {
+    let pb = solver.pb;
+    let models: Vec<Option<Models>> = candidates
+        .iter()
+        .map(|b| {
+            let mut trial = start.to_vec();
+            trial[k].1 = *b;
+            pb.model(&law_with(pb, &trial)).ok()
+        })
+        .collect();
+    let fallback = models.iter().flatten().next().cloned();
+    let Some(fallback) = fallback else {
+        return vec![f64::INFINITY; candidates.len()];
+    };
+    let usable: Vec<Models> = models
+        .iter()
+        .map(|m| m.clone().unwrap_or_else(|| fallback.clone()))
+        .collect();
+    let tasks: Vec<_> = (0..candidates.len())
+        .flat_map(|m| pick.iter().map(move |&c| (c, m)))
+        .map(|(c, m)| (c, m, solver.w[c]))
+        .collect();
+    solver.evaluations += tasks.len() as u64;
+    let results = pb.run(&usable, &tasks);
+    results
+        .chunks(pick.len())
+        .zip(&models)
+        .map(|(chunk, model)| {
+            if model.is_none() {
+                return f64::INFINITY;
+            }
+            let costs: Vec<f64> = chunk
+                .iter()
+                .map(|r| match r {
+                    Ok(sim) => 0.5 * sim.residuals.iter().map(|v| v * v).sum::<f64>(),
+                    Err(_) => f64::NAN,
+                })
+                .collect();
+            if costs.iter().all(|c| !c.is_finite()) {
+                return f64::INFINITY;
+            }
+            let worst = costs
+                .iter()
+                .copied()
+                .filter(|c| c.is_finite())
+                .fold(0.0, f64::max);
+            costs
+                .iter()
+                .map(|&c| if c.is_finite() { c } else { worst })
+                .sum()
+        })
+        .collect()
+}
+
+/// The scans of free branch `k` of `start` on the cycles `pick` (see the
+/// module docs): the grid of static value × kinetic curve, then
+/// golden-section refinement of each in turn on the best bracket. Returns
+/// the branch and the names of the scans whose best grid point lies at an
+/// end of its range.
+pub(super) fn scan_start(
+    solver: &mut Solver<'_, '_>,
+    start: &[(Direction, Branch)],
+    k: usize,
+    pick: &[usize],
+    options: &OutputErrorOptions,
+) -> (Branch, Vec<&'static str>) {
+    let base = start[k].1;
+    let form = base.form();
+    let zs = options
+        .static_scan
+        .map_or_else(|| vec![0.0], |s| scan_grid(Scan::Static, form, s));
+    let zr: Vec<Option<f64>> = match options.shape_scan {
+        Some(s) => scan_grid(Scan::Shape, form, s)
+            .into_iter()
+            .map(Some)
+            .collect(),
+        None => vec![None],
+    };
+    if zs.len() == 1 && zr.len() == 1 {
+        return (base, Vec::new());
+    }
+    let at = |a: f64, r: Option<f64>| {
+        let b = rescaled(&base, Scan::Static, a);
+        match r {
+            Some(r) => rescaled(&b, Scan::Shape, r),
+            None => b,
+        }
+    };
+    let mut candidates = Vec::with_capacity(zs.len() * zr.len());
+    for &a in &zs {
+        for &r in &zr {
+            candidates.push(at(a, r));
+        }
+    }
+    let costs = scan_costs(solver, start, k, &candidates, pick);
+    let best =
+        costs.iter().enumerate().fold(
+            (0, f64::INFINITY),
+            |(bi, bc), (i, &c)| {
+                if c < bc {
+                    (i, c)
+                } else {
+                    (bi, bc)
+                }
+            },
+        );
+    if !best.1.is_finite() {
+        return (base, Vec::new());
+    }
+    let (ia, ir) = (best.0 / zr.len(), best.0 % zr.len());
+    let mut edges = Vec::new();
+    if zs.len() > 1 && (ia == 0 || ia == zs.len() - 1) {
+        edges.push("static value");
+    }
+    if zr.len() > 1 && (ir == 0 || ir == zr.len() - 1) {
+        edges.push("kinetic curve");
+    }
+    // Golden section of one coordinate around the best grid point.
+    let mut a = zs[ia];
+    let mut r = zr[ir];
+    let mut cost = best.1;
+    let step = |z: &[f64]| if z.len() > 1 { z[1] - z[0] } else { 0.0 };
+    let (da, dr) = (step(&zs), {
+        let v: Vec<f64> = zr.iter().flatten().copied().collect();
+        step(&v)
+    });
+    let refine = |solver: &mut Solver<'_, '_>,
+                  which: Scan,
+                  a: &mut f64,
+                  r: &mut Option<f64>,
+                  cost: &mut f64| {
+        let (centre, width) = match which {
+            Scan::Static => (*a, da),
+            Scan::Shape => (r.unwrap_or(0.0), dr),
+        };
+        if width == 0.0 {
+            return;
+        }
+        let point = |z: f64| match which {
+            Scan::Static => at(z, *r),
+            Scan::Shape => at(*a, Some(z)),
+        };
+        let phi = 0.5 * (5f64.sqrt() - 1.0);
+        let (mut lo, mut hi) = (centre - width, centre + width);
+        let mut x1 = hi - phi * (hi - lo);
+        let mut x2 = lo + phi * (hi - lo);
+        let mut f = scan_costs(solver, start, k, &[point(x1), point(x2)], pick);
+        let (mut f1, mut f2) = (f[0], f[1]);
+        for _ in 0..SCAN_REFINE {
+            if f1 <= f2 {
+                hi = x2;
+                x2 = x1;
+                f2 = f1;
+                x1 = hi - phi * (hi - lo);
+                f = scan_costs(solver, start, k, &[point(x1)], pick);
+                f1 = f[0];
+            } else {
+                lo = x1;
+                x1 = x2;
+                f1 = f2;
+                x2 = lo + phi * (hi - lo);
+                f = scan_costs(solver, start, k, &[point(x2)], pick);
+                f2 = f[0];
+            }
+        }
+        let (z, fz) = if f1 <= f2 { (x1, f1) } else { (x2, f2) };
+        if fz < *cost {
+            *cost = fz;
+            match which {
+                Scan::Static => *a = z,
+                Scan::Shape => *r = Some(z),
+            }
+        }
+    };
+    refine(solver, Scan::Static, &mut a, &mut r, &mut cost);
+    if r.is_some() {
+        refine(solver, Scan::Shape, &mut a, &mut r, &mut cost);
+        refine(solver, Scan::Static, &mut a, &mut r, &mut cost);
+    }
+    (at(a, r), edges)
+}
+
+/// Relative difference above which two recordings' rig parameters differ.
+pub(super) const RIG_TOLERANCE: f64 = 1e-9;
+
+/// The first of `rig`'s parameters, the belt speed aside, that differs
+/// from `first`'s: its name and both values.
+pub(super) fn rig_difference(
+    first: &PhysicalRig,
+    rig: &PhysicalRig,
+) -> Option<(&'static str, String, String)> {
+    if rig.kind != first.kind {
+        return Some((
+            "kind",
+            format!("{:?}", first.kind),
+            format!("{:?}", rig.kind),
+        ));
+    }
+    [
+        ("block_mass_kg", first.block_mass_kg, rig.block_mass_kg),
+        (
+            "angle_inertia_kg_m2",
+            first.angle_inertia_kg_m2,
+            rig.angle_inertia_kg_m2,
+        ),
+        ("lever_arm_m", first.lever_arm_m, rig.lever_arm_m),
+        ("k1_n_per_m", first.k1_n_per_m, rig.k1_n_per_m),
+        ("k2_n_per_m", first.k2_n_per_m, rig.k2_n_per_m),
+        ("k3_n_per_m", first.k3_n_per_m, rig.k3_n_per_m),
+        ("c1_n_s_per_m", first.c1_n_s_per_m, rig.c1_n_s_per_m),
+        ("c2_n_s_per_m", first.c2_n_s_per_m, rig.c2_n_s_per_m),
+        ("normal_force_n", first.normal_force_n, rig.normal_force_n),
+        ("mu0", first.mu0, rig.mu0),
+    ]
+    .into_iter()
+    .find(|&(_, a, b)| {
+        // NaN differs from everything (the comparison is false).
+        let same = (a - b).abs() <= RIG_TOLERANCE * a.abs().max(b.abs());
+        !same
+    })
+    .map(|(name, a, b)| (name, a.to_string(), b.to_string()))
+}
+
+/// Validates the options.
+pub(super) fn check_options(options: &OutputErrorOptions) -> Result<(), OutputErrorError> {
+    let option = |name, value: f64, ok: bool, expected| {
+        if ok {
+            Ok(())
+        } else {
+            Err(OutputErrorError::InvalidOption {
+                name,
+                value,
+                expected,
+            })
+        }
+    };
+    option(
+        "rtol",
+        options.rtol,
+        options.rtol.is_finite() && (1e-13..=1e-4).contains(&options.rtol),
+        "a tolerance from 1e-13 to 1e-4",
+    )?;
+    option(
+        "tolerance",
+        options.tolerance,
+        options.tolerance.is_finite() && options.tolerance >= 0.0,
+        "a finite number ≥ 0",
+    )?;
+    if let Some(s) = options.static_scan {
+        option(
+            "static_scan",
+            s,
+            s.is_finite() && s > 1.0 && s <= STATIC_RANGE,
+            "a factor above 1 and at most 10",
+        )?;
+    }
+    if let Some(s) = options.shape_scan {
+        option(
+            "shape_scan",
+            s,
+            s.is_finite() && s > 1.0 && s <= 100.0,
+            "a factor above 1 and at most 100",
+        )?;
+    }
+    if let Some(h) = options.fd_step {
+        option(
+            "fd_step",
+            h,
+            h.is_finite() && h > 0.0 && h < 0.1,
+            "a step in (0, 0.1)",
+        )?;
+    }
+    if let Some(r) = options.y_sigma_ratio {
+        option(
+            "y_sigma_ratio",
+            r,
+            r.is_finite() && r > 0.0,
+            "a positive finite number",
+        )?;
+    }
+    Ok(())
+}
+
+/// Validates one recording's data and cycles (errors in its own indices).
+pub(super) fn check_recording(recording: &OeRecording<'_>) -> Result<(), OutputErrorError> {
+    let data = &recording.data;
+    let cycles = recording.cycles;
+    let n = data.x_m.len();
+    if !(data.dt_s.is_finite() && data.dt_s > 0.0) {
+        return Err(OutputErrorError::InvalidSpacing { dt_s: data.dt_s });
+    }
+    let two_dof = recording.rig.kind == RigKind::TwoDof;
+    let y = if two_dof {
+        Some(data.y_m.ok_or(OutputErrorError::MissingAngle)?)
+    } else {
+        None
+    };
+    if let Some(y) = y {
+        if y.len() != n {
+            return Err(OutputErrorError::LengthMismatch {
+                what: "y",
+                expected: n,
+                found: y.len(),
+            });
+        }
+    }
+    if let Some(m) = data.counted {
+        if m.len() != n {
+            return Err(OutputErrorError::LengthMismatch {
+                what: "counted",
+                expected: n,
+                found: m.len(),
+            });
+        }
+    }
+    if cycles.is_empty() {
+        return Err(OutputErrorError::NoCycles);
+    }
+    let counted = |k: usize| data.counted.is_none_or(|m| m[k]);
+    for (i, c) in cycles.iter().enumerate() {
+        if !(c.start < c.end && c.end <= n && c.end - c.start >= 3) {
+            return Err(OutputErrorError::InvalidCycle {
+                cycle: i,
+                start: c.start,
+                end: c.end,
+                samples: n,
+            });
+        }
+        if i > 0 && c.start < cycles[i - 1].end {
+            return Err(OutputErrorError::OverlappingCycles {
+                cycle: i,
+                start: c.start,
+                previous: i - 1,
+                previous_end: cycles[i - 1].end,
+            });
+        }
+        let used = if two_dof { 4 } else { 1 };
+        for (j, name) in ["x", "v", "y", "vy"].iter().enumerate().take(used) {
+            if j != 1 && !c.state[j].is_finite() {
+                return Err(OutputErrorError::InvalidRestart {
+                    cycle: i,
+                    sample: c.start,
+                    component: name,
+                    value: c.state[j],
+                });
+            }
+        }
+        for k in c.start..c.end {
+            if !counted(k) {
+                continue;
+            }
+            if !data.x_m[k].is_finite() {
+                return Err(OutputErrorError::NonFinite {
+                    what: "x",
+                    index: k,
+                    value: data.x_m[k],
+                });
+            }
+            if let Some(y) = y {
+                if !y[k].is_finite() {
+                    return Err(OutputErrorError::NonFinite {
+                        what: "y",
+                        index: k,
+                        value: y[k],
+                    });
+                }
+            }
+        }
+    }
+    Ok(())
+}
+
+/// Validates the branch roles; the number of global parameters.
+pub(super) fn check_roles(roles: &[BranchRole; 2]) -> Result<usize, OutputErrorError> {
+    let mut p = 0;
+    for (i, role) in roles.iter().enumerate() {
+        let name = if i == 0 { "positive" } else { "negative" };
+        match role {
+            BranchRole::Free(b) | BranchRole::Fixed(b) => {
+                b.validate(name)
+                    .map_err(|source| OutputErrorError::InvalidBranch {
+                        direction: name,
+                        source,
+                    })?;
+                if let BranchRole::Free(b) = role {
+                    let ts = b.static_value();
+                    let ok = if i == 0 { ts > 0.0 } else { ts < 0.0 };
+                    if !ok {
+                        return Err(OutputErrorError::StaticSign {
+                            direction: name,
+                            value: ts,
+                            expected: if i == 0 { "positive" } else { "negative" },
+                        });
+                    }
+                    p += b.form().fitted().len();
+                }
+            }
+            BranchRole::Mirror => {}
+        }
+    }
+    if roles.iter().all(|r| *r == BranchRole::Mirror) {
+        return Err(OutputErrorError::MirrorOfMirror);
+    }
+    if p == 0 {
+        return Err(OutputErrorError::NothingToFit);
+    }
+    Ok(p)
+}
+
+/// Validates the inputs and builds the problem (without the free
+/// branches' coordinates, which need the observed speeds), with the
+/// recordings' noise levels and weights; warnings about the weights.
+pub(super) fn setup<'a>(
+    recordings: &[OeRecording<'a>],
+    roles: [BranchRole; 2],
+    options: &OutputErrorOptions,
+) -> Result<(Problem<'a>, Vec<String>), OutputErrorError> {
+    let first = recordings.first().ok_or(OutputErrorError::NoRecordings)?;
+    for (r, recording) in recordings.iter().enumerate().skip(1) {
+        if let Some((field, expected, found)) = rig_difference(&first.rig, &recording.rig) {
+            return Err(OutputErrorError::RigMismatch {
+                recording: r,
+                field,
+                expected,
+                found,
+            });
+        }
+    }
+    for (r, recording) in recordings.iter().enumerate() {
+        check_recording(recording).map_err(|e| OutputErrorError::in_recording(r, e))?;
+    }
+    check_options(options)?;
+    let p = check_roles(&roles)?;
+
+    let kind = first.rig.kind;
+    let two_dof = kind == RigKind::TwoDof;
+    // The scales are the first rig's, and so are the nondimensional
+    // parameters but for the belt speed (the rigs agree to 1e-9).
+    let sc = first.rig.scales();
+    let base = first.rig.params();
+    let (length, speed) = (sc.length_m, sc.velocity_m_per_s);
+    let mut cycles = Vec::new();
+    let mut recs = Vec::with_capacity(recordings.len());
+    for (r, recording) in recordings.iter().enumerate() {
+        let vb = recording.rig.belt_speed_m_per_s / speed;
+        let from = cycles.len();
+        cycles.extend(recording.cycles.iter().enumerate().map(|(i, c)| CycleNd {
+            rec: r,
+            index: i,
+            start: c.start,
+            end: c.end,
+            state: [
+                c.state[0] / length,
+                vb,
+                if two_dof { c.state[2] / length } else { 0.0 },
+                if two_dof { c.state[3] / speed } else { 0.0 },
+            ],
+        }));
+        let data = &recording.data;
+        let y = if two_dof { data.y_m } else { None };
+        let own = &cycles[from..];
+        recs.push(Rec {
+            params: Params { vb, ..base },
+            belt_speed: recording.rig.belt_speed_m_per_s,
+            vb,
+            dt_tau: sc.omega_rad_per_s * data.dt_s,
+            x: data.x_m,
+            y,
+            counted: data.counted,
+            x_noise: noise_level(data.x_m, data.counted, own),
+            y_noise: y.and_then(|y| noise_level(y, data.counted, own)),
+            x_weight: 1.0,
+            y_weight: 1.0,
+            cycles: from..cycles.len(),
+        });
+    }
+
+    // Weights: each recording's residuals over its own noise levels, in
+    // units of the first recording's σx (so one recording keeps weight 1
+    // on x, and σx/σy on y as the ratio of its own channels).
+    let mut warnings = Vec::new();
+    let reference = recs[0].x_noise;
+    let missing: Vec<usize> = (0..recs.len())
+        .filter(|&r| recs[r].x_noise.is_none())
+        .collect();
+    if recs.len() > 1 && !missing.is_empty() {
+        warnings.push(format!(
+            "no displacement noise level could be estimated for recording(s) {:?} (too few usable samples, or noise-free): the recordings are weighted equally",
+            missing
+        ));
+    }
+    let equal = recs.len() == 1 || !missing.is_empty();
+    for rec in &mut recs {
+        if !equal {
+            if let (Some(s0), Some(sx)) = (reference, rec.x_noise) {
+                rec.x_weight = s0 / sx;
+            }
+        }
+        rec.y_weight = match (rec.y, options.y_sigma_ratio) {
+            (None, _) => 1.0,
+            (Some(_), Some(ratio)) => rec.x_weight / ratio,
+            (Some(_), None) => match (rec.x_noise, rec.y_noise) {
+                (Some(sx), Some(sy)) => rec.x_weight * sx / sy,
+                _ => rec.x_weight,
+            },
+        };
+    }
+
+    let q = match (options.fit_restarts, two_dof) {
+        (false, _) => 0,
+        (true, false) => 1,
+        (true, true) => 3,
+    };
+    Ok((
+        Problem {
+            kind,
+            length,
+            speed,
+            force: sc.force_n,
+            recs,
+            cycles,
+            roles,
+            free: Vec::new(),
+            p,
+            q,
+            rtol: options.rtol,
+        },
+        warnings,
+    ))
+}

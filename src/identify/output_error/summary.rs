@@ -1,0 +1,437 @@
+//! Uncertainties, per-branch, per-recording and per-cycle reports at the
+//! optimum.
+
+use super::problem::*;
+use super::solve::*;
+use super::*;
+
+/// Uncertainties, per-branch results and reports at the optimum.
+#[allow(clippy::too_many_arguments)]
+pub(super) fn summarise(
+    solver: &mut Solver<'_, '_>,
+    base: &[SimResult],
+    normal: &Normal,
+    cost: f64,
+    dof: f64,
+    iterations: u64,
+    mut warnings: Vec<String>,
+    given: &[OeRecording<'_>],
+) -> Result<OutputErrorFit, OutputErrorError> {
+    let pb = solver.pb;
+    let p = pb.p;
+    let s2 = 2.0 * cost / dof;
+
+    // Equilibrated profiled information matrix and its eigen-decomposition.
+    let s = normal.schur();
+    let d: Vec<f64> = (0..p)
+        .map(|j| {
+            let v = s[(j, j)];
+            if v > 0.0 && v.is_finite() {
+                v.sqrt()
+            } else {
+                0.0
+            }
+        })
+        .collect();
+    let dmax = d.iter().fold(0.0f64, |a, &b| a.max(b));
+    let live: Vec<bool> = d.iter().map(|&x| x > 1e-10 * dmax).collect();
+    let se = DMatrix::from_fn(p, p, |i, j| {
+        if live[i] && live[j] {
+            s[(i, j)] / (d[i] * d[j])
+        } else {
+            0.0
+        }
+    });
+    let mut pinv = DMatrix::<f64>::zeros(p, p);
+    let mut null: Vec<DVector<f64>> = Vec::new();
+    let mut cond = f64::INFINITY;
+    match SymmetricEigen::try_new(se, f64::EPSILON, 1000) {
+        Some(eig) => {
+            let lmax = eig.eigenvalues.iter().fold(0.0f64, |a, &l| a.max(l));
+            let lmin = eig.eigenvalues.iter().fold(f64::INFINITY, |a, &l| a.min(l));
+            if lmin > 0.0 {
+                cond = lmax / lmin;
+            }
+            for (l, v) in eig.eigenvalues.iter().zip(eig.eigenvectors.column_iter()) {
+                if lmax > 0.0 && *l > SINGULAR_CUTOFF * SINGULAR_CUTOFF * lmax {
+                    pinv += v * v.transpose() / *l;
+                } else {
+                    null.push(v.into_owned());
+                }
+            }
+        }
+        None => {
+            warnings.push(
+                "the eigen-decomposition of JᵀJ did not converge; no standard errors".to_string(),
+            );
+            null.extend((0..p).map(|j| DVector::from_fn(p, |i, _| f64::from(u8::from(i == j)))));
+        }
+    }
+    let coord_of = |j: usize| {
+        pb.free
+            .iter()
+            .find(|f| j >= f.offset && j < f.offset + f.coords.len())
+            .map(|f| f.coords[j - f.offset])
+            .expect("every global parameter belongs to a free branch")
+    };
+    let to_theta: Vec<f64> = (0..p)
+        .map(|j| {
+            let dt = coord_of(j).dtheta(solver.u[j]);
+            if live[j] {
+                dt / d[j]
+            } else {
+                0.0
+            }
+        })
+        .collect();
+    let undetermined: Vec<bool> = (0..p)
+        .map(|j| !live[j] || null.iter().any(|v| v[j].abs() > NULL_COMPONENT))
+        .collect();
+
+    // Per-cycle, per-recording and per-direction statistics.
+    let two_dof = pb.kind == RigKind::TwoDof;
+    let mut cycle_reports: Vec<CycleReport> = pb
+        .cycles
+        .iter()
+        .map(|c| CycleReport {
+            recording: c.rec,
+            cycle: c.index,
+            start: c.start,
+            end: c.end,
+            used: false,
+            failure: Some("its simulation failed at the start".to_string()),
+            slips_positive: false,
+            slips_negative: false,
+            rmse_m: f64::NAN,
+        })
+        .collect();
+    let mut per_rec: Vec<RecordingFit> = pb
+        .recs
+        .iter()
+        .zip(given)
+        .map(|(rec, g)| RecordingFit {
+            belt_speed_m_per_s: rec.belt_speed,
+            x_noise_m: rec.x_noise,
+            y_noise_m: rec.y_noise,
+            weight: rec.x_weight * rec.x_weight,
+            displacement_rmse_m: f64::NAN,
+            angle_rmse_m: None,
+            cycles: 0,
+            samples: 0,
+            restart_states: g.cycles.iter().map(|c| c.state).collect(),
+            simulated_x_m: vec![f64::NAN; rec.x.len()],
+            simulated_y_m: two_dof.then(|| vec![f64::NAN; rec.x.len()]),
+        })
+        .collect();
+    // Per recording: squared x and y residual sums (m²).
+    let mut rec_sums = vec![(0.0, 0.0); pb.recs.len()];
+    let (mut sum_x, mut sum_y, mut samples) = (0.0, 0.0, 0usize);
+    // Per direction: squared x residual sum, samples, residual rows,
+    // cycles, speed range.
+    let mut by_dir = [(0.0, 0usize, 0usize, 0usize, [f64::INFINITY, 0.0f64]); 2];
+    let mut never = Vec::new();
+    let stride = if two_dof { 2 } else { 1 };
+    for (ci, &c) in solver.active.iter().enumerate() {
+        let sim = base[ci].as_ref().expect("active cycles simulate");
+        let cy = pb.cycles[c];
+        let rec = &pb.recs[cy.rec];
+        let out = &mut per_rec[cy.rec];
+        out.simulated_x_m[cy.start..cy.end].copy_from_slice(&sim.x_m);
+        if let Some(sy) = out.simulated_y_m.as_mut() {
+            sy[cy.start..cy.end].copy_from_slice(&sim.y_m);
+        }
+        let (mut cx, mut cy_sum) = (0.0, 0.0);
+        for r in sim.residuals.chunks(stride) {
+            cx += (r[0] * pb.length / rec.x_weight).powi(2);
+            if two_dof {
+                cy_sum += (r[1] * pb.length / rec.y_weight).powi(2);
+            }
+        }
+        let m = sim.residuals.len() / stride;
+        sum_x += cx;
+        sum_y += cy_sum;
+        samples += m;
+        rec_sums[cy.rec].0 += cx;
+        rec_sums[cy.rec].1 += cy_sum;
+        out.cycles += 1;
+        out.samples += m;
+        let s = pb.restart(c, &solver.w[c]);
+        out.restart_states[cy.index] = [
+            s[0] * pb.length,
+            s[1] * pb.speed,
+            if two_dof { s[2] * pb.length } else { 0.0 },
+            if two_dof { s[3] * pb.speed } else { 0.0 },
+        ];
+        let report = &mut cycle_reports[c];
+        report.used = true;
+        report.failure = None;
+        report.slips_positive = sim.speeds[0].is_some();
+        report.slips_negative = sim.speeds[1].is_some();
+        report.rmse_m = if m > 0 {
+            (cx / m as f64).sqrt()
+        } else {
+            f64::NAN
+        };
+        if sim.speeds.iter().all(|s| s.is_none()) {
+            never.push(pb.cycle_name(c));
+        }
+        for (dir, sp) in sim.speeds.iter().enumerate() {
+            if let Some([lo, hi]) = sp {
+                let e = &mut by_dir[dir];
+                e.0 += cx;
+                e.1 += m;
+                e.2 += sim.residuals.len();
+                e.3 += 1;
+                e.4[0] = e.4[0].min(*lo);
+                e.4[1] = e.4[1].max(*hi);
+            }
+        }
+    }
+    for (out, (sx, sy)) in per_rec.iter_mut().zip(&rec_sums) {
+        if out.samples > 0 {
+            out.displacement_rmse_m = (sx / out.samples as f64).sqrt();
+            out.angle_rmse_m = two_dof.then(|| (sy / out.samples as f64).sqrt());
+        }
+    }
+    misfit_warnings(pb, solver, base, &per_rec, &mut warnings);
+    if !never.is_empty() {
+        warnings.push(format!(
+            "{} cycle(s) never slip in the simulation at the optimum: {}",
+            never.len(),
+            never.join(", ")
+        ));
+    }
+
+    let law = pb.law(&solver.u);
+    let mut fits: [Option<BranchFit>; 2] = [None, None];
+    for f in &pb.free {
+        let dir = if f.slip == Direction::Positive { 0 } else { 1 };
+        let names = f.form.fitted();
+        let k = names.len();
+        let idx: Vec<usize> = (f.offset..f.offset + k).collect();
+        // Report the faster decay as term 1 (0 < t1 < t2).
+        let mut order: Vec<usize> = (0..k).collect();
+        let theta: Vec<f64> = idx
+            .iter()
+            .map(|&j| coord_of(j).theta(solver.u[j]))
+            .collect();
+        if f.form == Form::DoubleExponential && theta[2] > theta[4] {
+            order.swap(1, 3);
+            order.swap(2, 4);
+        }
+        let g = |a: usize| idx[order[a]];
+        let mut bw = Vec::new();
+        let mut params = BTreeMap::new();
+        let mut stderr = BTreeMap::new();
+        for a in 0..k {
+            let j = g(a);
+            let th = theta[order[a]];
+            params.insert(names[a].to_string(), th);
+            let e = if undetermined[j] {
+                f64::INFINITY
+            } else {
+                to_theta[j].abs() * (s2 * pinv[(j, j)]).max(0.0).sqrt()
+            };
+            stderr.insert(names[a].to_string(), e);
+        }
+        for (name, v) in f.form.fixed().iter().zip(&f.fixed) {
+            params.insert(name.to_string(), *v);
+        }
+        let covariance: Vec<Vec<f64>> = (0..k)
+            .map(|a| {
+                (0..k)
+                    .map(|b| s2 * to_theta[g(a)] * pinv[(g(a), g(b))] * to_theta[g(b)])
+                    .collect()
+            })
+            .collect();
+        let null_space: Vec<Vec<f64>> = null
+            .iter()
+            .filter(|v| (0..k).any(|a| v[g(a)].abs() > NULL_COMPONENT))
+            .map(|v| (0..k).map(|a| to_theta[g(a)] * v[g(a)]).collect())
+            .collect();
+        let equilibration: Vec<f64> = (0..k).map(|a| to_theta[g(a)]).collect();
+        let form = f.form;
+        let which: Vec<String> = (0..k)
+            .filter(|&a| undetermined[g(a)])
+            .map(|a| format!("`{}`", names[a]))
+            .collect();
+        if !which.is_empty() {
+            bw.push(format!(
+                "{form}: JᵀJ is singular or ill-conditioned (condition number {cond:.3e} > 1e12): {} not determined by the motion; stderr reported as infinite",
+                if which.len() == 1 {
+                    format!("{} is", which[0])
+                } else {
+                    format!("{} are", which.join(", "))
+                }
+            ));
+        }
+        for a in 0..k {
+            let j = g(a);
+            if let Some(side) = coord_of(j).at_bound(solver.u[j]) {
+                bw.push(format!(
+                    "{form}: parameter `{}` = {:.6e} is at its {side} bound: the motion does not determine it",
+                    names[a], params[names[a]]
+                ));
+            }
+            let e = stderr[names[a]];
+            let v = params[names[a]];
+            if e.is_finite() && e > MAX_RELATIVE_STDERR * v.abs() {
+                bw.push(format!(
+                    "{form}: parameter `{}` = {v:.6e} ± {e:.3e} ({:.0} %) is not identifiable from the motion",
+                    names[a],
+                    100.0 * e / v.abs()
+                ));
+            }
+        }
+        let mut correlation = Vec::new();
+        for a in 0..k {
+            for b in a + 1..k {
+                let (i, j) = (g(a), g(b));
+                if undetermined[i] || undetermined[j] {
+                    continue;
+                }
+                let den = (pinv[(i, i)] * pinv[(j, j)]).sqrt();
+                if !(den > 0.0 && den.is_finite()) {
+                    continue;
+                }
+                // dθ/du has the sign of the scale: correct the sign of r.
+                let sign = (to_theta[i] * to_theta[j]).signum();
+                let r = (sign * pinv[(i, j)] / den).clamp(-1.0, 1.0);
+                if r.abs() > MAX_CORRELATION {
+                    bw.push(format!(
+                        "{form}: parameters `{}` and `{}` are correlated (r = {r:.5}): the motion determines only a combination of them",
+                        names[a], names[b]
+                    ));
+                }
+                correlation.push((names[a].to_string(), names[b].to_string(), r));
+            }
+        }
+        let (sx, m, rows, cyc, range) = by_dir[dir];
+        let p_b = k as f64 + (pb.q * cyc) as f64;
+        warnings.extend(
+            bw.iter()
+                .map(|w| format!("{} branch: {w}", direction(f.slip))),
+        );
+        fits[dir] = Some(BranchFit {
+            form,
+            params,
+            stderr,
+            covariance,
+            null_space,
+            equilibration,
+            correlation,
+            rmse: if m > 0 {
+                (sx / m as f64).sqrt()
+            } else {
+                f64::NAN
+            },
+            n: m,
+            dof: (rows as f64 - p_b).max(0.0) as usize,
+            iterations,
+            speed_range: if range[0].is_finite() {
+                range
+            } else {
+                [0.0, 0.0]
+            },
+            warnings: bw,
+        });
+    }
+    let [positive, negative] = fits;
+    Ok(OutputErrorFit {
+        positive,
+        negative,
+        law,
+        displacement_rmse_m: (sum_x / samples.max(1) as f64).sqrt(),
+        angle_rmse_m: two_dof.then(|| (sum_y / samples.max(1) as f64).sqrt()),
+        x_noise_m: pb.recs[0].x_noise,
+        y_noise_m: pb.recs[0].y_noise,
+        cycles: solver.active.len(),
+        samples,
+        evaluations: solver.evaluations,
+        iterations,
+        recordings: per_rec,
+        cycle_reports,
+        warnings,
+    })
+}
+
+/// A recording is misfitted when its displacement RMSE exceeds its noise
+/// level by this factor (the RMSE of a fit that explains the motion is
+/// the noise, to a few per cent on a few hundred samples).
+const MISFIT_RATIO: f64 = 1.5;
+
+/// A residual beyond this many noise levels is an outlier (for Gaussian
+/// noise one in 5e8 samples).
+const OUTLIER_SIGMAS: f64 = 6.0;
+
+/// Warnings when the optimum does not explain the motion: a recording
+/// whose residuals are well above its noise (the model, the rig's
+/// parameters or the restarts are wrong, or the static limit changes from
+/// stick to stick: the parameters then describe no motion that was
+/// measured), the cycles worst fitted, and residuals that are outliers
+/// (impulsive noise the caller did not leave out of `counted`).
+fn misfit_warnings(
+    pb: &Problem<'_>,
+    solver: &Solver<'_, '_>,
+    base: &[SimResult],
+    per_rec: &[RecordingFit],
+    warnings: &mut Vec<String>,
+) {
+    let stride = if pb.kind == RigKind::TwoDof { 2 } else { 1 };
+    let named = |r: usize| {
+        if pb.recs.len() > 1 {
+            format!("recording {r}: ")
+        } else {
+            String::new()
+        }
+    };
+    for (r, out) in per_rec.iter().enumerate() {
+        let Some(sigma) = out.x_noise_m else { continue };
+        let mut outliers = 0usize;
+        let mut bad: Vec<(f64, String)> = Vec::new();
+        for (ci, &c) in solver.active.iter().enumerate() {
+            let cy = pb.cycles[c];
+            if cy.rec != r {
+                continue;
+            }
+            let sim = base[ci].as_ref().expect("active cycles simulate");
+            let w = pb.recs[r].x_weight;
+            let (mut sq, mut m) = (0.0, 0usize);
+            for e in sim.residuals.chunks(stride) {
+                let e = e[0] * pb.length / w;
+                sq += e * e;
+                m += 1;
+                if e.abs() > OUTLIER_SIGMAS * sigma {
+                    outliers += 1;
+                }
+            }
+            let rmse = (sq / m.max(1) as f64).sqrt();
+            if rmse > 2.0 * MISFIT_RATIO * sigma {
+                bad.push((rmse, pb.cycle_name(c)));
+            }
+        }
+        if out.displacement_rmse_m > MISFIT_RATIO * sigma {
+            bad.sort_by(|a, b| b.0.total_cmp(&a.0));
+            let worst: Vec<String> = bad
+                .iter()
+                .take(5)
+                .map(|(e, name)| format!("{name} {:.3} µm", 1e6 * e))
+                .collect();
+            warnings.push(format!(
+                "{}the simulated displacement misses the measured one by {:.3} µm rms, {:.1} times its noise ({:.3} µm): the law, the rig's parameters or the restarts do not explain the motion (or the static limit changes from stick to stick), so the parameters are not sound; worst cycles: {}",
+                named(r),
+                1e6 * out.displacement_rmse_m,
+                out.displacement_rmse_m / sigma,
+                1e6 * sigma,
+                if worst.is_empty() { "none stands out".to_string() } else { worst.join(", ") }
+            ));
+        }
+        if outliers > 0 {
+            warnings.push(format!(
+                "{}{outliers} sample(s) miss the simulation by more than {OUTLIER_SIGMAS} noise levels ({:.3} µm): impulsive noise? leave such samples out through `counted` (a despiker's replaced samples)",
+                named(r),
+                1e6 * OUTLIER_SIGMAS * sigma
+            ));
+        }
+    }
+}
