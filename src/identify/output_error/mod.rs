@@ -140,7 +140,25 @@
 //! every misfit is put on the friction law. Noise is white and independent
 //! between samples and recordings (estimated per recording and channel
 //! from third differences, which the motion barely affects). Each restart
-//! sample sticks.
+//! sample sticks. The zero of x is right: an offset d of the displacement
+//! is a spring force k·d that no fit of x can tell from friction (the
+//! restart positions absorb it, the static value takes k·d), so a sensor
+//! that drifts must be tared often enough (k·d small against Ts).
+//! Impulsive noise is left out by the caller through
+//! [`Measurement::counted`] (a despiker's replaced samples); residuals
+//! beyond 6 noise levels at the optimum are reported. The static limit is
+//! the law's at every stick, unless
+//! [`OutputErrorOptions::static_per_cycle`] fits one per cycle.
+//!
+//! # Warnings
+//!
+//! A fit the data cannot support says so in [`OutputErrorFit::warnings`]
+//! (each branch's also in its [`BranchFit::warnings`]): parameters not
+//! determined (singular directions, stderr above half the value, at a
+//! bound, correlations above 0.995), a recording whose residuals exceed
+//! 1.2 times its noise (the law, the rig or the restarts do not explain
+//! the motion; its worst cycles named), outliers, cycles that never slip,
+//! cycles dropped, the iteration limit.
 //!
 //! # How it differs from the back-solve
 //!
@@ -161,7 +179,14 @@
 //! standard errors; the back-solve (elliptic filter at 100–400 Hz,
 //! F = m·a + k·x) is 5–18 % off in Ts (its breakaway force; extrapolating
 //! its Stribeck fit to v = 0 is useless) and 4–11 % on the curve over
-//! the speeds it sees, at its best cutoff.
+//! the speeds it sees, at its best cutoff. On the virtual rig's twins
+//! (12 g, 3500 N/m, spikes, drift, hum, 16 bits, 30–40 cycles, started
+//! from the back-solve; `tests/twins.rs`): 0.04–0.16 % on Ts and
+//! 0.10–0.19 % on the curve with one static limit, 0.2–0.6 % and
+//! 1.8–2.5 % when it varies by 2 % from stick to stick, and with a
+//! static limit fitted per cycle 0.1–0.35 % and 0.9–3.9 % when it varies
+//! by 5 % (the back-solve's best over three cutoffs and two estimates of
+//! Ts: 0.3–3.7 % and 1.6–7.6 %).
 
 use std::collections::BTreeMap;
 
@@ -236,6 +261,10 @@ const RATIO_RANGE: [f64; 2] = [0.2, 1.2];
 /// Golden-section iterations after the grid (bracket shrinks 0.618¹⁴ ≈
 /// 1e-3 of two grid steps).
 const SCAN_REFINE: usize = 14;
+
+/// Nuisance parameters per cycle at most: the restart's x0, y0, vy0 and
+/// the log of the static factor.
+const NUISANCES: usize = 4;
 
 /// Consecutive rejected steps after which no step lowers the cost.
 const MAX_REJECTED: u32 = 25;
@@ -472,6 +501,13 @@ pub struct OutputErrorOptions {
     /// Central-difference step η in internal coordinates (default
     /// rtol^(1/3)).
     pub fd_step: Option<f64>,
+    /// Fit each cycle's static limit (its stick band scaled by a factor of
+    /// its own, a nuisance parameter; the kinetic curve stays the law's)
+    /// for recordings whose grip changes from stick to stick (default
+    /// false). The law's static value is then what the slips' kinetic
+    /// curve extrapolates to at zero slip, and each cycle's breakaway
+    /// force is in [`CycleReport::static_limit_n`].
+    pub static_per_cycle: bool,
     /// σy/σx, the noise of the angle channel over the displacement's;
     /// `None` estimates both from the data (third differences).
     pub y_sigma_ratio: Option<f64>,
@@ -487,6 +523,7 @@ impl Default for OutputErrorOptions {
             static_scan: Some(1.5),
             shape_scan: Some(8.0),
             fd_step: None,
+            static_per_cycle: false,
             y_sigma_ratio: None,
         }
     }
@@ -511,6 +548,11 @@ pub struct CycleReport {
     pub slips_negative: bool,
     /// Displacement RMSE over the cycle's counted samples, m.
     pub rmse_m: f64,
+    /// With [`OutputErrorOptions::static_per_cycle`], the static limit the
+    /// cycle's stick ended at (signed, N, in the direction its simulation
+    /// slipped first; `None` when it never slips or the limit is not
+    /// fitted).
+    pub static_limit_n: Option<f64>,
 }
 
 /// The result of [`fit_output_error_many`] (and [`fit_output_error`]).
@@ -541,6 +583,11 @@ pub struct OutputErrorFit {
     pub evaluations: u64,
     /// Levenberg–Marquardt iterations (Jacobians).
     pub iterations: u64,
+    /// With [`OutputErrorOptions::static_per_cycle`], the mean and the
+    /// standard deviation of the cycles' static factors (each cycle's
+    /// static limit over the law's static value), over the cycles that
+    /// slip.
+    pub static_factors: Option<[f64; 2]>,
     /// Per recording, in the order given.
     pub recordings: Vec<RecordingFit>,
     /// Every given cycle, recording by recording.
@@ -641,6 +688,53 @@ pub fn fit_output_error_many(
     recordings: &[OeRecording<'_>],
     positive: BranchRole,
     negative: BranchRole,
+    options: &OutputErrorOptions,
+) -> Result<OutputErrorFit, OutputErrorError> {
+    if !options.static_per_cycle {
+        return fit_once(recordings, [positive, negative], options);
+    }
+    // With a static limit per cycle, first the fit with one static limit
+    // (its scans find the law's scale), then the per-cycle fit from its
+    // optimum, without the law's scans: from the back-solve's start the
+    // cycles' factors and the law's static value trade off (a static
+    // value too high leaves every factor below the kinetic curve's start,
+    // where the cost is flat), and the solve stalls with cycles that
+    // never slip (seen on the virtual rig's twins).
+    let first = fit_once(
+        recordings,
+        [positive, negative],
+        &OutputErrorOptions {
+            static_per_cycle: false,
+            ..*options
+        },
+    )?;
+    let refit = |role: BranchRole, fit: &Option<BranchFit>| match (role, fit) {
+        (BranchRole::Free(b), Some(f)) => {
+            BranchRole::Free(Branch::from_params(f.form, &f.params).unwrap_or(b))
+        }
+        (role, _) => role,
+    };
+    let mut fit = fit_once(
+        recordings,
+        [
+            refit(positive, &first.positive),
+            refit(negative, &first.negative),
+        ],
+        &OutputErrorOptions {
+            static_scan: None,
+            shape_scan: None,
+            ..*options
+        },
+    )?;
+    fit.evaluations += first.evaluations;
+    Ok(fit)
+}
+
+/// [`fit_output_error_many`] for given roles and options: the scans, the
+/// Levenberg–Marquardt solve, the summary.
+fn fit_once(
+    recordings: &[OeRecording<'_>],
+    [positive, negative]: [BranchRole; 2],
     options: &OutputErrorOptions,
 ) -> Result<OutputErrorFit, OutputErrorError> {
     let (pb, prep) = prepare_many(recordings, [positive, negative], options)?;

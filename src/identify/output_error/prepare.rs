@@ -11,10 +11,10 @@ use super::*;
 pub(super) struct Prepared {
     pub(super) active: Vec<usize>,
     pub(super) u: Vec<f64>,
-    pub(super) w: Vec<[f64; 3]>,
+    pub(super) w: Vec<[f64; NUISANCES]>,
     pub(super) evaluations: u64,
     pub(super) step: f64,
-    pub(super) nuisance_sensitivity: Vec<[f64; 3]>,
+    pub(super) nuisance_sensitivity: Vec<[f64; NUISANCES]>,
     pub(super) warnings: Vec<String>,
     pub(super) dof: f64,
 }
@@ -86,8 +86,8 @@ pub(super) fn prepare_many<'a>(
     // x = x0 + vb·t), the median of the offsets from that line: the
     // noise of one sample averages away, and a spike the caller did not
     // leave out cannot move it.
-    let mut w = vec![[0.0; 3]; n_cycles];
-    if pb.q > 0 {
+    let mut w = vec![[0.0; NUISANCES]; n_cycles];
+    if pb.qr > 0 {
         for (c, cy) in pb.cycles.iter().enumerate() {
             let rec = &pb.recs[cy.rec];
             let quarter = ((cy.end - cy.start) / 4).max(1);
@@ -128,7 +128,7 @@ pub(super) fn prepare_many<'a>(
         evaluations: 0,
         step: options.fd_step.unwrap_or(options.rtol.cbrt()),
         sensitivity: Vec::new(),
-        nuisance_sensitivity: vec![[1.0; 3]; n_cycles],
+        nuisance_sensitivity: vec![[1.0; NUISANCES]; n_cycles],
     };
     for k in 0..start.len() {
         let pick = scan_pick(&pb, start[k].0);
@@ -145,6 +145,9 @@ pub(super) fn prepare_many<'a>(
     // The start's simulation: drop failing cycles; observed slip speeds.
     let start_law = law_with(&pb, &start);
     let model = pb.model(&start_law)?;
+    if pb.static_per_cycle {
+        scan_static_factors(&mut solver, &model);
+    }
     let tasks: Vec<_> = (0..n_cycles).map(|c| (c, 0, solver.w[c])).collect();
     solver.evaluations += tasks.len() as u64;
     let first = pb.run(std::slice::from_ref(&model), &tasks);
@@ -836,11 +839,12 @@ pub(super) fn setup<'a>(
         };
     }
 
-    let q = match (options.fit_restarts, two_dof) {
+    let qr = match (options.fit_restarts, two_dof) {
         (false, _) => 0,
         (true, false) => 1,
         (true, true) => 3,
     };
+    let q = qr + usize::from(options.static_per_cycle);
     Ok((
         Problem {
             kind,
@@ -853,8 +857,93 @@ pub(super) fn setup<'a>(
             free: Vec::new(),
             p,
             q,
+            qr,
+            static_per_cycle: options.static_per_cycle,
             rtol: options.rtol,
         },
         warnings,
     ))
+}
+
+/// The static factors of the cycles' scan: 1/1.3 … 1.3 in steps of 1 %.
+const FACTOR_SCAN: (f64, usize) = (1.3, 53);
+
+/// Each cycle's static factor scanned on its own under the starting law
+/// `models` (the cycles are independent given the law): the grid of
+/// [`FACTOR_SCAN`], then golden-section search on the best bracket, as
+/// the scans of the law's static value (a factor 5 % off moves the
+/// breakaway by a sixth of a stick, where a local method stalls).
+fn scan_static_factors(solver: &mut Solver<'_, '_>, models: &Models) {
+    let pb = solver.pb;
+    let n_cycles = pb.cycles.len();
+    let at = pb.qr;
+    let cost = |r: &SimResult| match r {
+        Ok(sim) => 0.5 * sim.residuals.iter().map(|v| v * v).sum::<f64>(),
+        Err(_) => f64::INFINITY,
+    };
+    let (range, points) = FACTOR_SCAN;
+    let grid: Vec<f64> = (0..points)
+        .map(|i| range.ln() * (2.0 * i as f64 / (points - 1) as f64 - 1.0))
+        .collect();
+    let mut tasks = Vec::with_capacity(n_cycles * points);
+    for c in 0..n_cycles {
+        for &z in &grid {
+            let mut w = solver.w[c];
+            w[at] = z;
+            tasks.push((c, 0, w));
+        }
+    }
+    solver.evaluations += tasks.len() as u64;
+    let models = std::slice::from_ref(models);
+    let results = pb.run(models, &tasks);
+    let step = grid[1] - grid[0];
+    let mut brackets: Vec<(f64, f64, f64)> = Vec::with_capacity(n_cycles);
+    for (c, chunk) in results.chunks(points).enumerate() {
+        // Ties go to the factor nearest 1: below the kinetic curve's
+        // start a static limit makes no difference to the motion (the
+        // block breaks away when the force reaches the kinetic level), and
+        // the cost is flat there.
+        let costs: Vec<f64> = chunk.iter().map(cost).collect();
+        let lowest = costs.iter().copied().fold(f64::INFINITY, f64::min);
+        let best = (0..points)
+            .filter(|&i| costs[i] <= lowest * (1.0 + 1e-9))
+            .min_by(|&a, &b| grid[a].abs().total_cmp(&grid[b].abs()))
+            .unwrap_or(points / 2);
+        let best_cost = costs[best];
+        if best_cost.is_finite() {
+            solver.w[c][at] = grid[best];
+        }
+        brackets.push((grid[best] - step, grid[best] + step, best_cost));
+    }
+    // Golden section, every cycle's step in one parallel batch.
+    let phi = 0.5 * (5f64.sqrt() - 1.0);
+    let mut lo: Vec<f64> = brackets.iter().map(|b| b.0).collect();
+    let mut hi: Vec<f64> = brackets.iter().map(|b| b.1).collect();
+    let mut best: Vec<f64> = brackets.iter().map(|b| b.2).collect();
+    for _ in 0..SCAN_REFINE {
+        let mut tasks = Vec::with_capacity(2 * n_cycles);
+        for c in 0..n_cycles {
+            for z in [hi[c] - phi * (hi[c] - lo[c]), lo[c] + phi * (hi[c] - lo[c])] {
+                let mut w = solver.w[c];
+                w[at] = z;
+                tasks.push((c, 0, w));
+            }
+        }
+        solver.evaluations += tasks.len() as u64;
+        let results = pb.run(models, &tasks);
+        for c in 0..n_cycles {
+            let (z1, z2) = (tasks[2 * c].2[at], tasks[2 * c + 1].2[at]);
+            let (f1, f2) = (cost(&results[2 * c]), cost(&results[2 * c + 1]));
+            if f1 <= f2 {
+                hi[c] = z2;
+            } else {
+                lo[c] = z1;
+            }
+            let (z, f) = if f1 <= f2 { (z1, f1) } else { (z2, f2) };
+            if f < best[c] {
+                best[c] = f;
+                solver.w[c][at] = z;
+            }
+        }
+    }
 }

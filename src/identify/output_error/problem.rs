@@ -3,6 +3,7 @@
 //! simulation and residuals.
 
 use super::*;
+use crate::model::laws::{FrictionLaw, Kinetic, Law, StickBand};
 
 // ---------------------------------------------------------------------------
 // Internal coordinates
@@ -228,8 +229,11 @@ pub(super) struct Problem<'a> {
     pub(super) free: Vec<Free>,
     /// Global parameters (all free branches).
     pub(super) p: usize,
-    /// Nuisances per cycle (0, 1 or 3).
+    /// Nuisances per cycle: the restart's (`qr`: 0, 1 or 3), then the
+    /// log of the cycle's static factor when `static_per_cycle`.
     pub(super) q: usize,
+    pub(super) qr: usize,
+    pub(super) static_per_cycle: bool,
     pub(super) rtol: f64,
 }
 
@@ -296,7 +300,7 @@ impl Problem<'_> {
     pub(super) fn restart(&self, c: usize, w: &[f64]) -> [f64; 4] {
         let mut s = self.cycles[c].state;
         s[1] = self.recs[self.cycles[c].rec].vb;
-        match self.q {
+        match self.qr {
             1 => s[0] += w[0],
             3 => {
                 s[0] += w[0];
@@ -326,6 +330,16 @@ impl Problem<'_> {
         }
     }
 
+    /// The static factor of a cycle with nuisances w (1 unless the static
+    /// limit is fitted per cycle).
+    pub(super) fn static_factor(&self, w: &[f64]) -> f64 {
+        if self.static_per_cycle {
+            w[self.qr].exp()
+        } else {
+            1.0
+        }
+    }
+
     /// Simulates cycle c under its recording's model of `models` with
     /// nuisances w.
     pub(super) fn simulate(&self, models: &Models, c: usize, w: &[f64]) -> SimResult {
@@ -345,7 +359,8 @@ impl Problem<'_> {
             ..Settings::default()
         };
         let s0 = self.restart(c, w);
-        let mut sim = Simulator::new(models[cy.rec].clone(), &s0[..self.dim()], 0.0, settings)
+        let model = with_static(&models[cy.rec], self.static_factor(w));
+        let mut sim = Simulator::new(model, &s0[..self.dim()], 0.0, settings)
             .map_err(CycleFailure::Simulation)?;
         let mut recorder = TrajectoryRecorder::uniform(0.0, rec.dt_tau);
         sim.run(&mut recorder).map_err(CycleFailure::Simulation)?;
@@ -398,7 +413,7 @@ impl Problem<'_> {
     pub(super) fn run(
         &self,
         models: &[Models],
-        tasks: &[(usize, usize, [f64; 3])],
+        tasks: &[(usize, usize, [f64; NUISANCES])],
     ) -> Vec<SimResult> {
         tasks
             .par_iter()
@@ -454,4 +469,46 @@ pub(super) fn noise_level(v: &[f64], counted: Option<&[bool]>, cycles: &[CycleNd
     let mad = median(&mut dev);
     let sigma = 1.4826 * mad / 20f64.sqrt();
     (sigma.is_finite() && sigma > 0.0).then_some(sigma)
+}
+
+/// A law whose stick band is `factor` times another's, its kinetic part
+/// unchanged: the static limit of one stick when it varies from stick to
+/// stick (as the virtual rig's `static_spread` makes it).
+#[derive(Debug)]
+pub(super) struct ScaledStatic {
+    pub(super) law: Law,
+    pub(super) factor: f64,
+}
+
+impl FrictionLaw for ScaledStatic {
+    fn name(&self) -> &'static str {
+        self.law.name()
+    }
+    fn kinetic(&self, slip: Direction, speed: f64, normal: f64) -> Kinetic {
+        self.law.kinetic(slip, speed, normal)
+    }
+    fn stick_band(&self, normal: f64) -> StickBand {
+        let b = self.law.stick_band(normal);
+        StickBand {
+            lower: self.factor * b.lower,
+            upper: self.factor * b.upper,
+            d_lower_d_normal: self.factor * b.d_lower_d_normal,
+            d_upper_d_normal: self.factor * b.d_upper_d_normal,
+        }
+    }
+}
+
+/// `model` with its stick band scaled by `factor` (a copy of it when the
+/// factor is 1).
+pub(super) fn with_static(model: &Model, factor: f64) -> Model {
+    if factor == 1.0 {
+        return model.clone();
+    }
+    Model {
+        law: Law::Custom(std::sync::Arc::new(ScaledStatic {
+            law: model.law.clone(),
+            factor,
+        })),
+        ..model.clone()
+    }
 }

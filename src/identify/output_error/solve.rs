@@ -123,7 +123,7 @@ pub(super) struct Solver<'p, 'a> {
     pub(super) active: Vec<usize>,
     pub(super) u: Vec<f64>,
     /// Nuisances per cycle (all cycles, q used).
-    pub(super) w: Vec<[f64; 3]>,
+    pub(super) w: Vec<[f64; NUISANCES]>,
     pub(super) evaluations: u64,
     /// η of the step rule (see [`Solver::jacobians`]).
     pub(super) step: f64,
@@ -131,7 +131,7 @@ pub(super) struct Solver<'p, 'a> {
     /// (1 before the first).
     pub(super) sensitivity: Vec<f64>,
     /// The same per cycle and nuisance.
-    pub(super) nuisance_sensitivity: Vec<[f64; 3]>,
+    pub(super) nuisance_sensitivity: Vec<[f64; NUISANCES]>,
 }
 
 impl Solver<'_, '_> {
@@ -140,7 +140,7 @@ impl Solver<'_, '_> {
     }
 
     /// Simulates the active cycles at (u, w).
-    pub(super) fn evaluate(&mut self, u: &[f64], w: &[[f64; 3]]) -> Vec<SimResult> {
+    pub(super) fn evaluate(&mut self, u: &[f64], w: &[[f64; NUISANCES]]) -> Vec<SimResult> {
         let model = match self.pb.model(&self.pb.law(u)) {
             Ok(m) => m,
             Err(e) => return vec![Err(CycleFailure::Model(e))],
@@ -306,7 +306,7 @@ impl Solver<'_, '_> {
         (jacobians, warnings)
     }
 
-    pub(super) fn apply(&self, step: &Step) -> (Vec<f64>, Vec<[f64; 3]>) {
+    pub(super) fn apply(&self, step: &Step) -> (Vec<f64>, Vec<[f64; NUISANCES]>) {
         let pb = self.pb;
         let mut u = self.u.clone();
         for f in &pb.free {

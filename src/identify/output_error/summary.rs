@@ -103,6 +103,7 @@ pub(super) fn summarise(
             slips_positive: false,
             slips_negative: false,
             rmse_m: f64::NAN,
+            static_limit_n: None,
         })
         .collect();
     let mut per_rec: Vec<RecordingFit> = pb
@@ -130,6 +131,10 @@ pub(super) fn summarise(
     // cycles, speed range.
     let mut by_dir = [(0.0, 0usize, 0usize, 0usize, [f64::INFINITY, 0.0f64]); 2];
     let mut never = Vec::new();
+    // The fitted static factors of the cycles that slip, and the cycles
+    // whose factor the motion does not determine.
+    let mut factors: Vec<f64> = Vec::new();
+    let mut unseen: Vec<String> = Vec::new();
     let stride = if two_dof { 2 } else { 1 };
     for (ci, &c) in solver.active.iter().enumerate() {
         let sim = base[ci].as_ref().expect("active cycles simulate");
@@ -175,6 +180,33 @@ pub(super) fn summarise(
         if sim.speeds.iter().all(|s| s.is_none()) {
             never.push(pb.cycle_name(c));
         }
+        if pb.static_per_cycle {
+            // The direction it broke away: the only one it slipped, or the
+            // one its belt loads the spring (both: a reversal after).
+            let negative = match (report.slips_positive, report.slips_negative) {
+                (false, false) => None,
+                (true, false) => Some(false),
+                (false, true) => Some(true),
+                (true, true) => Some(rec.vb < 0.0),
+            };
+            let law = pb.law(&solver.u);
+            // A limit the motion does not see (below the kinetic curve's
+            // start: the block breaks away at the kinetic level) is not
+            // determined: its column of the Jacobian is zero, or round-off against the restart position's.
+            let sens = &solver.nuisance_sensitivity[c];
+            let reference = if pb.qr > 0 { sens[0] } else { 1.0 };
+            let seen = sens[pb.qr] > 1e-6 * reference;
+            if let Some(neg) = negative {
+                if seen {
+                    let b = if neg { law.negative } else { law.positive };
+                    let f = pb.static_factor(&solver.w[c]);
+                    report.static_limit_n = Some(f * b.static_value());
+                    factors.push(f);
+                } else {
+                    unseen.push(pb.cycle_name(c));
+                }
+            }
+        }
         for (dir, sp) in sim.speeds.iter().enumerate() {
             if let Some([lo, hi]) = sp {
                 let e = &mut by_dir[dir];
@@ -202,6 +234,19 @@ pub(super) fn summarise(
         ));
     }
 
+    if !unseen.is_empty() {
+        warnings.push(format!(
+            "{} cycle(s) break away at the kinetic curve's start, below any static limit: their static limits are not determined by the motion (none reported): {}",
+            unseen.len(),
+            unseen.join(", ")
+        ));
+    }
+    let static_spread = (factors.len() >= 2).then(|| {
+        let n = factors.len() as f64;
+        let mean = factors.iter().sum::<f64>() / n;
+        let var = factors.iter().map(|f| (f - mean).powi(2)).sum::<f64>() / (n - 1.0);
+        [mean, var.sqrt()]
+    });
     let law = pb.law(&solver.u);
     let mut fits: [Option<BranchFit>; 2] = [None, None];
     for f in &pb.free {
@@ -349,6 +394,7 @@ pub(super) fn summarise(
         samples,
         evaluations: solver.evaluations,
         iterations,
+        static_factors: static_spread,
         recordings: per_rec,
         cycle_reports,
         warnings,
@@ -357,8 +403,9 @@ pub(super) fn summarise(
 
 /// A recording is misfitted when its displacement RMSE exceeds its noise
 /// level by this factor (the RMSE of a fit that explains the motion is
-/// the noise, to a few per cent on a few hundred samples).
-const MISFIT_RATIO: f64 = 1.5;
+/// the noise, to 1/√(2n) on n samples, and the third-difference estimate
+/// of the noise is good to about 5 % on a few thousand samples).
+const MISFIT_RATIO: f64 = 1.2;
 
 /// A residual beyond this many noise levels is an outlier (for Gaussian
 /// noise one in 5e8 samples).

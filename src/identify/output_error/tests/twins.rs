@@ -247,7 +247,7 @@ fn the_emulated_twins_look_like_the_real_recordings() {
 /// restarts the clean motion's stick onsets moved by ±1 sample (a
 /// segmentation right to a sample). Returns (static, curve) errors of
 /// output error, and of the back-solve at its best cutoff.
-fn identify_twin(seed: u64, spread: f64) -> ((f64, f64), (f64, f64)) {
+fn identify_twin(seed: u64, spread: f64, per_cycle: bool) -> ((f64, f64), (f64, f64)) {
     let t = make_twin(seed, spread, 1.5);
     let ts = twin_truth().static_value().abs();
     let mut rng = Rng(100 + seed);
@@ -309,13 +309,33 @@ fn identify_twin(seed: u64, spread: f64) -> ((f64, f64), (f64, f64)) {
         &cycles,
         BranchRole::Mirror,
         BranchRole::Free(start),
-        &OutputErrorOptions::default(),
+        &OutputErrorOptions {
+            static_per_cycle: per_cycle,
+            ..OutputErrorOptions::default()
+        },
     )
     .unwrap();
     let b = fitted_branch(fit.negative.as_ref().unwrap());
+    if per_cycle {
+        // The fitted static limits against the emulator's.
+        let limits: Vec<f64> = fit
+            .cycle_reports
+            .iter()
+            .filter_map(|r| r.static_limit_n)
+            .collect();
+        let mean = limits.iter().sum::<f64>() / limits.len() as f64;
+        let truth_mean = t.statics.iter().sum::<f64>() / t.statics.len() as f64;
+        eprintln!(
+            "seed {seed}: {} static limits fitted, mean {:.5} N against the emulator's {:.5} N, factors {:?}",
+            limits.len(),
+            mean,
+            truth_mean,
+            fit.static_factors
+        );
+    }
     let oe = twin_errors(&b, t.peak_speed);
     eprintln!(
-        "seed {seed}, spread {spread}: output error Ts {:.2} % (± {:.2} %), curve {:.2} %, rmse {:.3} µm (noise {:.3} µm), {} cycles, {} iterations, warnings {:?}",
+        "seed {seed}, spread {spread}, per cycle {per_cycle}: output error Ts {:.2} % (± {:.2} %), curve {:.2} %, rmse {:.3} µm (noise {:.3} µm), {} cycles, {} iterations, warnings {:?}",
         100.0 * oe.0,
         100.0 * fit.negative.as_ref().unwrap().stderr["ts"] / ts,
         100.0 * oe.1,
@@ -330,17 +350,43 @@ fn identify_twin(seed: u64, spread: f64) -> ((f64, f64), (f64, f64)) {
 
 #[test]
 fn emulated_twins_are_identified_within_3_and_5_percent() {
-    // Measured (release): output error / back-solve at its best cutoff,
-    // static and curve errors in % of |Ts|: see the report of the commit.
-    for (seed, spread) in [
-        (1, 0.0),
-        (2, 0.0),
-        (3, 0.0),
-        (1, 0.02),
-        (2, 0.02),
-        (3, 0.02),
+    // Static and curve errors in % of |Ts| (curve: the largest error over
+    // 0 … the peak slip speed for output error; over the back-solve's own
+    // speeds, threshold … peak, for it), output error started from the
+    // back-solve at 200 Hz; the back-solve's best of its fitted static
+    // value and breakaway force, and of 100, 200 and 400 Hz (a choice made
+    // with the truth, which a user cannot make). Measured:
+    //
+    //   spread  seed  per cycle  output error     back-solve (best)
+    //   0       1     no         0.16 / 0.16      3.4 / 2.1
+    //   0       2     no         0.15 / 0.19      3.7 / 2.1
+    //   0       3     no         0.04 / 0.10      3.6 / 1.7
+    //   2 %     1     no         0.29 / 1.80      0.8 / 7.6
+    //   2 %     2     no         0.23 / 1.78      0.8 / 6.9
+    //   2 %     3     no         0.59 / 2.45      0.6 / 3.3
+    //   5 %     1     yes        0.28 / 3.78      0.5 / 1.6
+    //   5 %     2     yes        0.34 / 3.87      0.3 / 3.5
+    //   5 %     3     yes        0.10 / 0.94      3.1 / 4.4
+    //   5 %     1     no         1.67 / 18.4      (flagged: residuals 1.2 σ)
+    //
+    // The back-solve at one fixed cutoff is far worse than its best: at
+    // 200 Hz its fitted Ts is 6–10 % off and its breakaway 10–13 %, at
+    // 400 Hz the breakaway 32–40 %. With a 5 % spread one static limit
+    // cannot fit every cycle: the fit says so (its residuals are 1.2 times
+    // the noise) and `static_per_cycle` fits one per cycle.
+    for (seed, spread, per_cycle) in [
+        (1, 0.05, true),
+        (2, 0.05, true),
+        (3, 0.05, true),
+        (1, 0.05, false),
+        (1, 0.0, false),
+        (2, 0.0, false),
+        (3, 0.0, false),
+        (1, 0.02, false),
+        (2, 0.02, false),
+        (3, 0.02, false),
     ] {
-        let ((ts, curve), (bts, bcurve)) = identify_twin(seed, spread);
+        let ((ts, curve), (bts, bcurve)) = identify_twin(seed, spread, per_cycle);
         eprintln!(
             "seed {seed}: output error {:.2} % / {:.2} %, back-solve {:.1} % / {:.1} %",
             100.0 * ts,
@@ -348,9 +394,11 @@ fn emulated_twins_are_identified_within_3_and_5_percent() {
             100.0 * bts,
             100.0 * bcurve
         );
-        assert!(
-            ts < 0.03 && curve < 0.05,
-            "seed {seed}: Ts {ts}, curve {curve}"
-        );
+        if per_cycle || spread < 0.05 {
+            assert!(
+                ts < 0.03 && curve < 0.05,
+                "seed {seed}: Ts {ts}, curve {curve}"
+            );
+        }
     }
 }
