@@ -118,7 +118,10 @@ fn two_belt_speeds_fitted_jointly_recover_the_law_over_both() {
     // The slowest and the fastest belt (a factor 26), 10 cycles each, a
     // start 20 % off: the law within 3 % (static) and 5 % (curve) of |Ts|
     // over the union of the slip speeds, the peak of the fast recording's,
-    // which the slow one alone never reaches. Measured: see the message.
+    // which the slow one alone never reaches. Measured: Ts 0.006 % and
+    // 0.021 %, curve 0.50 % and 0.43 % over 0…3.52 mm/s; the slow
+    // recording alone (slips up to 1.33 mm/s) 0.010 % and 0.21 %, curve
+    // 0.55 % and 3.5 % over the same speeds.
     let truth = stribeck_truth();
     let twins = speed_twins(truth, 10);
     let picks = [0, 2];
@@ -149,6 +152,26 @@ fn two_belt_speeds_fitted_jointly_recover_the_law_over_both() {
             fit.warnings
         );
         assert!(e_ts < 0.03 && e_curve < 0.05, "Ts {e_ts}, curve {e_curve}");
+        // For the record: the slow recording alone, over the same union.
+        let alone = fit_output_error_many(
+            &recs[..1],
+            BranchRole::Mirror,
+            BranchRole::Free(start),
+            &OutputErrorOptions::default(),
+        )
+        .unwrap();
+        let (a_ts, a_curve) = errors(
+            &fitted_branch(alone.negative.as_ref().unwrap()),
+            &truth,
+            peak,
+        );
+        eprintln!(
+            "slow recording alone, seed {seed}: Ts error {:.3} %, curve error over 0…{:.2} mm/s {:.3} % (its own slips reach {:.2} mm/s)",
+            100.0 * a_ts,
+            1e3 * peak,
+            100.0 * a_curve,
+            1e3 * twins[picks[0]].peak_speed
+        );
         // One report per recording, each cycle named by its recording.
         assert_eq!(fit.recordings.len(), 2);
         assert_eq!(fit.cycle_reports.len(), cycles[0].len() + cycles[1].len());
