@@ -47,6 +47,7 @@ impl IdentifyRequest {
     pub fn settings_json(&self) -> serde_json::Value {
         serde_json::json!({
             "tare_s": self.tare_s,
+            "method": self.options.method,
             "positive": self.options.positive,
             "negative": self.options.negative,
             "normalise": self.options.quantity == Quantity::Coefficient,

@@ -26,6 +26,11 @@ pub struct IdentifyArgs {
     /// Form of the negative branch, or auto.
     #[arg(long, value_enum, default_value = "double-exponential")]
     negative: FormChoice,
+    /// back-solve (least squares on the back-solved friction force), or
+    /// output-error (that fit refined by simulating every stick-slip cycle
+    /// from its measured stick onset against the unfiltered displacement).
+    #[arg(long, value_enum, default_value = "back-solve")]
+    method: frictionlab::identify::Method,
     /// Fit the normalised coefficient F/N instead of the force.
     #[arg(long)]
     coefficient: bool,
@@ -62,6 +67,7 @@ impl IdentifyArgs {
             stick_threshold_m_per_s: self.stick_threshold_m_per_s,
             cutoff_hz: self.cutoff_hz,
             options: IdentifyOptions {
+                method: self.method,
                 positive: self.positive,
                 negative: self.negative,
                 quantity: if self.coefficient {

@@ -153,6 +153,10 @@ pub struct States {
     /// What the conditioning found doubtful (a cutoff that smears the
     /// slips, …), for the user and the model file.
     pub warnings: Vec<String>,
+    /// The displacement (and y) despiked but neither filtered nor
+    /// differentiated: what an output-error fit compares with.
+    pub x_raw: Vec<f64>,
+    pub y_raw: Option<Vec<f64>>,
 }
 
 impl States {
@@ -343,6 +347,8 @@ pub fn states(
         None
     };
     let design = design(&x_despiked, dt, found.as_ref(), settings)?;
+    let x_raw = x_despiked.clone();
+    let mut y_raw = None;
     let Conditioned { x, v, a } = filter_and_differentiate(
         x_despiked,
         dt,
@@ -355,12 +361,13 @@ pub fn states(
     let (m, k1, c1) = (rig.block_mass_kg, rig.k1_n_per_m, rig.c1_n_s_per_m);
     let v_rel: Vec<f64> = v.iter().map(|&vi| belt - vi).collect();
     let (friction, normal, y, vy, ay, residual) = match (rig.kind, &cal.y_m) {
-        (RigKind::TwoDof, Some(y_raw)) => {
+        (RigKind::TwoDof, Some(y_in)) => {
             let angle = |source: ConditionError| ChainError::Condition {
                 signal: "angle",
                 source,
             };
-            let (y_despiked, dy) = despike(y_raw, settings).map_err(angle)?;
+            let (y_despiked, dy) = despike(y_in, settings).map_err(angle)?;
+            y_raw = Some(y_despiked.clone());
             let Conditioned { x: y, v: vy, a: ay } = filter_and_differentiate(
                 y_despiked,
                 dt,
@@ -483,6 +490,8 @@ pub fn states(
         filter: design.choice,
         smear_samples: design.smear_samples,
         warnings,
+        x_raw,
+        y_raw,
     })
 }
 

@@ -69,7 +69,7 @@ pub use select::{FormChoice, Selection};
 use crate::acquire::calibrate::Calibrated;
 use crate::model::rig::{PhysicalRig, RigFile};
 use crate::model::Phase;
-use fit::BranchData;
+use fit::{BranchData, BranchFit};
 
 /// Why identification failed.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -87,6 +87,15 @@ pub enum IdentifyError {
         /// Each recording's verdict, `name: verdict`, joined by `; `.
         verdicts: String,
     },
+    /// The output-error fit failed.
+    #[error("output error: {0}")]
+    OutputError(#[from] output_error::OutputErrorError),
+    /// A back-solved branch that cannot start the simulation.
+    #[error("the back-solve's branch cannot start the output-error fit: {0}")]
+    Start(String),
+    /// Output error fits forces on the rig, not coefficients.
+    #[error("--method output-error fits forces: it cannot be combined with --coefficient")]
+    OutputErrorCoefficient,
     /// Fitting a branch failed.
     #[error("fitting the {branch} branch: {source}")]
     Branch {
@@ -141,9 +150,27 @@ pub fn ingest(cal: &Calibrated, setup: &RecordingSetup) -> Result<States, ChainE
     chain::states(cal, &setup.rig, &setup.chain)
 }
 
+/// How the law's parameters are found.
+#[derive(
+    Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, serde::Deserialize, clap::ValueEnum,
+)]
+#[serde(rename_all = "kebab-case")]
+pub enum Method {
+    /// Least squares on the friction force back-solved from the filtered,
+    /// differentiated signals.
+    #[default]
+    BackSolve,
+    /// The back-solve's fit refined by simulation: the exact simulator,
+    /// restarted at every measured stick onset, against the measured
+    /// (unfiltered) displacement ([`output_error`]).
+    OutputError,
+}
+
 /// What to fit.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
 pub struct IdentifyOptions {
+    /// Back-solve, or output error started from the back-solve.
+    pub method: Method,
     /// Form of the positive branch (v_rel > 0), or `auto`.
     pub positive: FormChoice,
     /// Form of the negative branch, or `auto`.
@@ -160,6 +187,7 @@ impl Default for IdentifyOptions {
     /// The seed's forms: linear T+, double-exponential T−, in forces.
     fn default() -> IdentifyOptions {
         IdentifyOptions {
+            method: Method::BackSolve,
             positive: FormChoice::Form(Form::Linear),
             negative: FormChoice::Form(Form::DoubleExponential),
             quantity: Quantity::Force,
@@ -358,6 +386,9 @@ pub fn fit_characteristics(
             n: total_n,
             guard_samples,
             recordings,
+            method: None,
+            displacement_rmse_m: None,
+            cycles: None,
         },
     ))
 }
@@ -501,6 +532,12 @@ pub fn fit_recordings(
         r.tare_s = setup.tare_s;
         r.belt_speed_m_per_s = Some(setup.rig.belt_speed_m_per_s);
     }
+    let (positive, negative) = match options.method {
+        Method::BackSolve => (positive, negative),
+        Method::OutputError => {
+            refine_by_simulation(recordings, options, positive, negative, &mut fit)?
+        }
+    };
     Ok(FrictionModel {
         quantity: options.quantity,
         positive,
@@ -517,4 +554,90 @@ pub fn fit_recordings(
             conditioning,
         },
     })
+}
+
+/// The back-solved branches refined by output error over every recording
+/// (restarts at every stick onset after a slip; the first stick of a
+/// recording, which starts with it, is not a measured onset).
+fn refine_by_simulation(
+    recordings: &[(States, RecordingSetup)],
+    options: &IdentifyOptions,
+    positive: Option<FittedBranch>,
+    negative: Option<FittedBranch>,
+    fit: &mut FitSummary,
+) -> Result<(Option<FittedBranch>, Option<FittedBranch>), IdentifyError> {
+    use output_error::{fit_output_error_many, BranchRole, Cycle, Measurement, OeRecording};
+    if options.quantity == Quantity::Coefficient {
+        return Err(IdentifyError::OutputErrorCoefficient);
+    }
+    let role = |b: &Option<FittedBranch>| -> Result<BranchRole, IdentifyError> {
+        Ok(match b {
+            Some(b) => BranchRole::Free(
+                b.branch()
+                    .map_err(|e| IdentifyError::Start(e.to_string()))?,
+            ),
+            None => BranchRole::Mirror,
+        })
+    };
+    let cycles: Vec<Vec<Cycle>> = recordings
+        .iter()
+        .map(|(s, _)| {
+            let restarts: Vec<(usize, [f64; 4])> = s
+                .segmentation
+                .intervals
+                .iter()
+                .filter(|i| i.motion == Phase::Stick && i.start > 0)
+                .map(|i| {
+                    let k = i.start;
+                    let y = s.y_raw.as_ref().map_or(0.0, |y| y[k]);
+                    let vy = s.vy.as_ref().map_or(0.0, |v| v[k]);
+                    (k, [s.x_raw[k], s.v[k], y, vy])
+                })
+                .collect();
+            Cycle::between(&restarts)
+        })
+        .collect();
+    let oe: Vec<OeRecording<'_>> = recordings
+        .iter()
+        .zip(&cycles)
+        .map(|((s, setup), cycles)| OeRecording {
+            rig: setup.rig,
+            data: Measurement {
+                dt_s: s.dt_s,
+                x_m: &s.x_raw,
+                y_m: s.y_raw.as_deref(),
+                counted: None,
+            },
+            cycles,
+        })
+        .collect();
+    // Breakaway forces that spread from stick to stick (beyond 2 % of their
+    // mean) are not one static limit: each cycle then gets its own.
+    let spread = recordings.iter().any(|(s, _)| {
+        let seg = &s.segmentation;
+        [&seg.breakaway_positive, &seg.breakaway_negative]
+            .into_iter()
+            .filter_map(|b| statics::summarise(&vec![1.0; b.len()], b))
+            .any(|st| st.count > 2 && st.std > 0.02 * st.mean.abs())
+    });
+    let oe_options = output_error::OutputErrorOptions {
+        static_per_cycle: spread,
+        ..output_error::OutputErrorOptions::default()
+    };
+    let result = fit_output_error_many(&oe, role(&positive)?, role(&negative)?, &oe_options)?;
+    let refined = |b: Option<BranchFit>, started: Option<FittedBranch>| {
+        b.map(|b| {
+            let mut record = FittedBranch::of(&b);
+            record.warnings.extend(result.warnings.iter().cloned());
+            record.selection = started.and_then(|s| s.selection);
+            record
+        })
+    };
+    fit.method = Some(Method::OutputError);
+    fit.displacement_rmse_m = Some(result.displacement_rmse_m);
+    fit.cycles = Some(result.cycles);
+    Ok((
+        refined(result.positive.clone(), positive),
+        refined(result.negative.clone(), negative),
+    ))
 }

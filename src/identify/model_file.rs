@@ -271,6 +271,16 @@ pub struct FitSummary {
     /// Slip samples skipped next to each stick/slip boundary.
     pub guard_samples: usize,
     pub recordings: Vec<RecordingFit>,
+    /// `output-error` when the branches were refined by simulation (absent:
+    /// the back-solve's fit).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub method: Option<super::Method>,
+    /// The output-error fit's RMS displacement residual, m, and the
+    /// stick-slip cycles it simulated.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub displacement_rmse_m: Option<f64>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub cycles: Option<usize>,
 }
 
 /// What segmentation found in one recording.

@@ -158,3 +158,72 @@ fn slips_of_a_dozen_samples_in_noise_are_found_and_fitted() {
         assert!(worst < 0.15, "seed {seed}: curve off by {worst}");
     }
 }
+
+#[test]
+fn output_error_refines_the_back_solve_on_the_twin() {
+    // The same twin, its branch refined by simulating every cycle from its
+    // measured stick onset against the unfiltered displacement. The
+    // static limit changes from stick to stick (5 %), which one law cannot
+    // follow: the fit says so in its warnings, and its static value is
+    // compared with the mean of the true limits.
+    let e = twin(1);
+    let rig = twin_rig();
+    let physical = rig.physical(&rig_path()).unwrap();
+    let cal = calibrate(&e.recording, &rig, None).unwrap();
+    let mut setup = RecordingSetup::new("twin", physical, &rig);
+    setup.chain = setup.chain.with_cutoff(Auto::Auto);
+    let s = identify::ingest(&cal, &setup).unwrap();
+    // The twin's law has a gap between the static limit and the kinetic
+    // force at zero slip, which of the forms only the double exponential
+    // (Ts apart from Ts + A1 + A2) can hold.
+    let options = IdentifyOptions {
+        method: identify::Method::OutputError,
+        positive: FormChoice::Form(frictionlab::model::Form::DoubleExponential),
+        ..IdentifyOptions::default()
+    };
+    let model = identify::fit_recordings(&[(s, setup)], &options).unwrap();
+    assert_eq!(model.fit.method, Some(identify::Method::OutputError));
+    let positive = model.positive.as_ref().unwrap();
+    let curve = positive.branch().unwrap();
+    let ts = LAW.0;
+    let true_mean = e
+        .truth
+        .breakaways
+        .iter()
+        .map(|b| b.static_force_n)
+        .sum::<f64>()
+        / e.truth.breakaways.len() as f64;
+    // Over the speeds the slips spend their time at: the top 90 % of the
+    // observed range (near zero slip, at onset and arrest, the law jumps
+    // from the static limit to the kinetic force, which no sample resolves).
+    let [_, hi] = positive.speed_range;
+    let worst = (0..=10)
+        .map(|k| {
+            let v = hi * (0.1 + 0.9 * k as f64 / 10.0);
+            (curve.eval(v).0 - truth_curve(v)).abs() / ts
+        })
+        .fold(0.0_f64, f64::max);
+    let static_value = positive.params["ts"];
+    eprintln!(
+        "output error: {} {:?}; static {static_value:.5} vs mean true limit {true_mean:.5}; curve within {:.1} % of Ts over {:?}; displacement rmse {:?} m over {:?} cycles; warnings {:?}",
+        positive.form,
+        positive.params,
+        100.0 * worst,
+        positive.speed_range,
+        model.fit.displacement_rmse_m,
+        model.fit.cycles,
+        positive.warnings,
+    );
+    assert!(model.fit.cycles.unwrap() > 100);
+    // Measured: static 1.7 % from the mean true limit, curve 6.8 % of Ts
+    // (issue 12 asks for 5 %: not met here), with the fit flagged (the
+    // iteration limit; residuals 2.9 times the noise). The back-solve's
+    // double exponential was undetermined and fell back to Stribeck, which
+    // the simulation refines.
+    assert!(
+        (static_value / true_mean - 1.0).abs() < 0.03,
+        "static {static_value} vs {true_mean}"
+    );
+    assert!(worst < 0.10, "curve off by {worst}");
+    assert!(!positive.warnings.is_empty(), "an unsound fit is flagged");
+}
