@@ -15,7 +15,7 @@ use serde::Serialize;
 use super::poincare::{PoincareRecorder, Section};
 use super::AnalysisError;
 use crate::model::{Model, ModelError};
-use crate::simulate::{Settings, Simulator};
+use crate::simulate::{EventKind, Settings, Simulator, Summary};
 
 /// How each value starts.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, clap::ValueEnum)]
@@ -71,6 +71,96 @@ pub struct Row {
     pub points: Vec<Point>,
     /// Why the value has no points, when it failed.
     pub failure: Option<String>,
+    /// How often the contact opened (N reached 0 under the unilateral
+    /// reading) over the whole run, transient included.
+    pub contact_openings: u64,
+}
+
+/// Whether the section points of one value repeat, and after how many.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Periodicity {
+    /// The points repeat after this many crossings.
+    Period(usize),
+    /// They do not repeat within [`MAX_PERIOD`] crossings (chaotic or
+    /// quasi-periodic motion, or a transient not yet over).
+    Aperiodic,
+    /// The value failed.
+    Failed,
+}
+
+impl std::fmt::Display for Periodicity {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            Periodicity::Period(p) => write!(f, "period-{p}"),
+            Periodicity::Aperiodic => f.write_str("aperiodic"),
+            Periodicity::Failed => f.write_str("failed"),
+        }
+    }
+}
+
+/// The longest period [`repeat_count`] looks for.
+pub const MAX_PERIOD: usize = 16;
+
+/// The smallest p ≤ [`MAX_PERIOD`] such that, over the last half of the
+/// points, every point is within `tol` (max norm over the state) of the
+/// one p crossings later; `None` when there is none or too few points
+/// (at least 2p + 1 in the last half).
+pub fn repeat_count(points: &[Point], tol: f64) -> Option<usize> {
+    let tail = &points[points.len() / 2..];
+    (1..=MAX_PERIOD).find(|&p| {
+        tail.len() > 2 * p
+            && (0..tail.len() - p).all(|i| {
+                tail[i]
+                    .1
+                    .iter()
+                    .zip(&tail[i + p].1)
+                    .all(|(a, b)| (a - b).abs() <= tol)
+            })
+    })
+}
+
+impl Row {
+    /// The periodicity of this value's section points (see
+    /// [`repeat_count`]).
+    pub fn periodicity(&self, tol: f64) -> Periodicity {
+        if self.failure.is_some() {
+            Periodicity::Failed
+        } else {
+            repeat_count(&self.points, tol).map_or(Periodicity::Aperiodic, Periodicity::Period)
+        }
+    }
+}
+
+/// A run of consecutive grid values with the same periodicity.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct PeriodRun {
+    pub from: f64,
+    pub to: f64,
+    pub values: usize,
+    pub periodicity: Periodicity,
+}
+
+/// The rows' periodicities, consecutive equal ones joined (in the rows'
+/// order).
+pub fn period_runs(rows: &[Row], tol: f64) -> Vec<PeriodRun> {
+    let mut runs: Vec<PeriodRun> = Vec::new();
+    for r in rows {
+        let p = r.periodicity(tol);
+        match runs.last_mut() {
+            Some(last) if last.periodicity == p => {
+                last.to = r.value;
+                last.values += 1;
+            }
+            _ => runs.push(PeriodRun {
+                from: r.value,
+                to: r.value,
+                values: 1,
+                periodicity: p,
+            }),
+        }
+    }
+    runs
 }
 
 /// The grid from `from` to `to` in `steps` equal steps (`steps + 1`
@@ -99,7 +189,7 @@ fn simulate(
     model: Model,
     x0: &[f64; 4],
     sweep: &Sweep,
-) -> Result<(Vec<Point>, [f64; 4]), AnalysisError> {
+) -> Result<(Vec<Point>, [f64; 4], u64), AnalysisError> {
     let dim = model.dim();
     let settings = Settings {
         rtol: sweep.rtol,
@@ -115,8 +205,9 @@ fn simulate(
         sweep.rtol,
         sweep.atol,
     );
+    let mut events = Summary::from(0.0);
     let mut sim = Simulator::new(model, &x0[..dim], 0.0, settings)?;
-    sim.run(&mut recorder)?;
+    sim.run(&mut (&mut recorder, &mut events))?;
     let end = sim.state();
     if !end.iter().all(|v| v.is_finite()) {
         return Err(AnalysisError::NonFinite);
@@ -130,6 +221,7 @@ fn simulate(
             .map(|p| (p.t, p.state))
             .collect(),
         end,
+        events.count(EventKind::ContactOpen),
     ))
 }
 
@@ -146,11 +238,12 @@ pub fn run(
             .and_then(|m| simulate(m, x0, sweep));
         progress();
         match outcome {
-            Ok((points, end)) => (
+            Ok((points, end, contact_openings)) => (
                 Row {
                     value,
                     points,
                     failure: None,
+                    contact_openings,
                 },
                 Some(end),
             ),
@@ -159,6 +252,7 @@ pub fn run(
                     value,
                     points: Vec::new(),
                     failure: Some(reason.to_string()),
+                    contact_openings: 0,
                 },
                 None,
             ),
@@ -251,12 +345,73 @@ mod tests {
                     row.failure
                 );
             } else {
-                let (single, _) = simulate(fig2(v).unwrap(), &s.x0, &s).unwrap();
+                let (single, _, _) = simulate(fig2(v).unwrap(), &s.x0, &s).unwrap();
                 assert_eq!(row.points, single);
                 assert!(!single.is_empty());
                 assert!(single.iter().all(|(t, _)| *t >= 200.0 && *t <= 300.0));
             }
         }
+    }
+
+    #[test]
+    fn periods_are_counted_and_joined_into_runs() {
+        // Synthetic rows: period 1, period 3 (with noise below the
+        // tolerance), a drifting sequence, and a failure.
+        let row = |value: f64, f: &dyn Fn(usize) -> f64| Row {
+            value,
+            points: (0..40).map(|i| (i as f64, [f(i), 0.0, 0.0, 0.0])).collect(),
+            failure: None,
+            contact_openings: 0,
+        };
+        let rows = vec![
+            row(1.0, &|_| 2.0),
+            row(1.1, &|_| 2.0),
+            row(1.2, &|i| [1.0, 2.0, 3.0][i % 3] + 1e-9 * (i % 2) as f64),
+            row(1.3, &|i| i as f64 * 0.01),
+            Row {
+                value: 1.4,
+                points: vec![],
+                failure: Some("blew up".into()),
+                contact_openings: 0,
+            },
+        ];
+        assert_eq!(repeat_count(&rows[2].points, 1e-6), Some(3));
+        // Period 6 is not reported for a period-3 sequence: the smallest.
+        let runs = period_runs(&rows, 1e-6);
+        let kinds: Vec<(f64, f64, Periodicity)> =
+            runs.iter().map(|r| (r.from, r.to, r.periodicity)).collect();
+        assert_eq!(
+            kinds,
+            [
+                (1.0, 1.1, Periodicity::Period(1)),
+                (1.2, 1.2, Periodicity::Period(3)),
+                (1.3, 1.3, Periodicity::Aperiodic),
+                (1.4, 1.4, Periodicity::Failed),
+            ]
+        );
+        assert_eq!(runs[0].values, 2);
+        // Too few points to tell: not periodic.
+        assert_eq!(repeat_count(&rows[0].points[..2], 1e-6), None);
+    }
+
+    #[test]
+    fn contact_openings_are_counted_over_the_whole_run() {
+        // The Fig. 9 set loses contact (N = 1 − β2·y1 changes sign) under
+        // the unilateral reading; the Fig. 2 set at α1 = 3 does not.
+        let fig9 = |_: f64| {
+            Model::new(
+                crate::model::paper::fig9(),
+                LawKind::Mu1,
+                RigKind::TwoDof,
+                Conventions::Derived,
+                Contact::Unilateral,
+            )
+        };
+        let mut s = sweep(vec![4.5], Mode::Restart);
+        s.x0 = [0.0, -0.1, 0.0, -0.1];
+        assert!(run(&s, &fig9, &|| {})[0].contact_openings > 0);
+        let s = sweep(vec![3.0], Mode::Restart);
+        assert_eq!(run(&s, &fig2, &|| {})[0].contact_openings, 0);
     }
 
     #[test]
@@ -274,8 +429,8 @@ mod tests {
         let values = vec![2.8, 2.9, 3.0];
         let s = sweep(values.clone(), Mode::Continue);
         let rows = run(&s, &fig2, &|| {});
-        let (_, end0) = simulate(fig2(2.8).unwrap(), &s.x0, &s).unwrap();
-        let (second, _) = simulate(fig2(2.9).unwrap(), &end0, &s).unwrap();
+        let (_, end0, _) = simulate(fig2(2.8).unwrap(), &s.x0, &s).unwrap();
+        let (second, _, _) = simulate(fig2(2.9).unwrap(), &end0, &s).unwrap();
         assert_eq!(rows[1].points, second);
     }
 }

@@ -204,46 +204,56 @@ impl TangentPropagator {
     }
 
     /// Modified Gram–Schmidt on Φ's columns; adds ln Rₖₖ to the sums.
+    ///
+    /// A column that collapses into the span of the ones before it (its
+    /// remainder below 1e-10 of its length, or zero: after slip → stick,
+    /// Φ has rank dim − 1) is dropped and the later columns move up one
+    /// place, so that the collapsed direction is always the last, whose
+    /// exponent is −∞, wherever Gram–Schmidt met it. The freed places are
+    /// filled with unit vectors orthogonal to the others.
     fn reorthonormalise(&mut self) {
         let dim = self.dim;
+        let mut kept = 0;
         for k in 0..dim {
-            for p in 0..k {
-                let dot: f64 = (0..dim)
-                    .map(|r| self.phi[r * 4 + k] * self.phi[r * 4 + p])
-                    .sum();
-                for r in 0..dim {
-                    self.phi[r * 4 + k] -= dot * self.phi[r * 4 + p];
+            let mut v = [0.0; 4];
+            for (r, vr) in v.iter_mut().enumerate().take(dim) {
+                *vr = self.phi[r * 4 + k];
+            }
+            let length = v.iter().map(|x| x * x).sum::<f64>().sqrt();
+            for p in 0..kept {
+                let dot: f64 = (0..dim).map(|r| v[r] * self.phi[r * 4 + p]).sum();
+                for (r, vr) in v.iter_mut().enumerate().take(dim) {
+                    *vr -= dot * self.phi[r * 4 + p];
                 }
             }
-            let norm = (0..dim)
-                .map(|r| self.phi[r * 4 + k].powi(2))
-                .sum::<f64>()
-                .sqrt();
-            if norm > 0.0 && norm.is_finite() {
-                self.log_stretch[k] += norm.ln();
-                for r in 0..dim {
-                    self.phi[r * 4 + k] /= norm;
+            let norm = v.iter().map(|x| x * x).sum::<f64>().sqrt();
+            if norm.is_finite() && norm > 1e-10 * length && norm > 0.0 {
+                self.log_stretch[kept] += norm.ln();
+                for (r, vr) in v.iter().enumerate().take(dim) {
+                    self.phi[r * 4 + kept] = vr / norm;
                 }
-            } else {
-                // A collapsed direction (after slip → stick): continue
-                // with any unit vector orthogonal to the others.
-                self.log_stretch[k] = f64::NEG_INFINITY;
-                for e in 0..dim {
-                    let mut v = [0.0; 4];
-                    v[e] = 1.0;
-                    for p in 0..k {
-                        let dot: f64 = (0..dim).map(|r| v[r] * self.phi[r * 4 + p]).sum();
-                        for (r, vr) in v.iter_mut().enumerate().take(dim) {
-                            *vr -= dot * self.phi[r * 4 + p];
-                        }
+                kept += 1;
+            }
+        }
+        for k in kept..dim {
+            // A collapsed direction: continue with any unit vector
+            // orthogonal to the others.
+            self.log_stretch[k] = f64::NEG_INFINITY;
+            for e in 0..dim {
+                let mut v = [0.0; 4];
+                v[e] = 1.0;
+                for p in 0..k {
+                    let dot: f64 = (0..dim).map(|r| v[r] * self.phi[r * 4 + p]).sum();
+                    for (r, vr) in v.iter_mut().enumerate().take(dim) {
+                        *vr -= dot * self.phi[r * 4 + p];
                     }
-                    let n = v.iter().map(|x| x * x).sum::<f64>().sqrt();
-                    if n > 1e-8 {
-                        for (r, vr) in v.iter().enumerate().take(dim) {
-                            self.phi[r * 4 + k] = vr / n;
-                        }
-                        break;
+                }
+                let n = v.iter().map(|x| x * x).sum::<f64>().sqrt();
+                if n > 1e-8 {
+                    for (r, vr) in v.iter().enumerate().take(dim) {
+                        self.phi[r * 4 + k] = vr / n;
                     }
+                    break;
                 }
             }
         }
@@ -367,9 +377,13 @@ pub struct Spectrum {
     /// (t, exponents) along the run.
     #[serde(skip)]
     pub history: Vec<(f64, [f64; 4])>,
+    /// The uncertainty of each exponent and the kind of motion, when
+    /// estimated ([`super::confidence::spectrum_with_confidence`]).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub confidence: Option<super::confidence::Confidence>,
 }
 
-fn finite_or_text<S: serde::Serializer>(v: &[f64], s: S) -> Result<S::Ok, S::Error> {
+pub(super) fn finite_or_text<S: serde::Serializer>(v: &[f64], s: S) -> Result<S::Ok, S::Error> {
     use serde::ser::SerializeSeq;
     let mut seq = s.serialize_seq(Some(v.len()))?;
     for x in v {
@@ -440,6 +454,7 @@ pub fn spectrum(
         transient,
         t_end,
         history: tangent.history.clone(),
+        confidence: None,
     })
 }
 
@@ -666,6 +681,40 @@ mod tests {
             "{lhs} vs {rhs}"
         );
         assert!(tangent.log_det_saltation != 0.0, "the events contribute");
+    }
+
+    #[test]
+    fn a_direction_collapsed_anywhere_goes_last() {
+        // Φ with its second column equal to its first (rank 3): the
+        // collapse is met at Gram–Schmidt's second place, but the −∞
+        // belongs to the last exponent. The others are the stretches of
+        // the independent columns, in order: ln 2, ln 3, ln 0.5.
+        let m = model(damped(), LawKind::Coulomb);
+        let mut tp = TangentPropagator::new(&m, 0.0, 1.0, 1, 1e-10, 1e-13);
+        let cols = [
+            [2.0, 0.0, 0.0, 0.0],
+            [2.0, 0.0, 0.0, 0.0],
+            [0.0, 3.0, 0.0, 0.0],
+            [0.0, 0.0, 0.5, 0.0],
+        ];
+        for (c, col) in cols.iter().enumerate() {
+            for (r, v) in col.iter().enumerate() {
+                tp.phi[r * 4 + c] = *v;
+            }
+        }
+        tp.t_now = 1.0;
+        tp.reorthonormalise();
+        assert_eq!(tp.log_stretch[0], 2f64.ln());
+        assert_eq!(tp.log_stretch[1], 3f64.ln());
+        assert_eq!(tp.log_stretch[2], 0.5f64.ln());
+        assert_eq!(tp.log_stretch[3], f64::NEG_INFINITY);
+        // Φ is orthonormal again, the filled-in column e4.
+        let q = Matrix4::from_fn(|r, c| tp.phi[r * 4 + c]);
+        assert!((q.transpose() * q - Matrix4::identity()).norm() < 1e-15);
+        assert_eq!(
+            q.column(3).iter().copied().collect::<Vec<_>>(),
+            [0.0, 0.0, 0.0, 1.0]
+        );
     }
 
     #[test]

@@ -65,25 +65,13 @@ pub struct Cell {
 
 /// The period of a sequence of section points `(t, state)`: the smallest
 /// p ≤ 16 with every point within `tol` of the one p later (over the last
-/// half of the points), and the mean time over p crossings.
+/// half of the points, [`super::bifurcation::repeat_count`]), and the mean
+/// time over p crossings.
 pub fn period_of(points: &[(f64, [f64; 4])], tol: f64) -> Option<f64> {
+    let p = super::bifurcation::repeat_count(points, tol)?;
     let tail = &points[points.len() / 2..];
-    (1..=16usize).find_map(|p| {
-        if tail.len() < 2 * p + 1 {
-            return None;
-        }
-        let repeats = (0..tail.len() - p).all(|i| {
-            tail[i]
-                .1
-                .iter()
-                .zip(&tail[i + p].1)
-                .all(|(a, b)| (a - b).abs() <= tol)
-        });
-        repeats.then(|| {
-            let n = (tail.len() - 1) / p * p;
-            (tail[n].0 - tail[0].0) / (n / p) as f64
-        })
-    })
+    let n = (tail.len() - 1) / p * p;
+    Some((tail[n].0 - tail[0].0) / (n / p) as f64)
 }
 
 fn cell_value(model: Model, spec: &MapSpec) -> Result<f64, AnalysisError> {

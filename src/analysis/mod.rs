@@ -2,6 +2,7 @@
 //! seed's Sec. 3.3–3.4), on the event-driven simulator's sinks.
 
 pub mod bifurcation;
+pub mod confidence;
 pub mod lyapunov;
 pub mod map;
 pub mod poincare;

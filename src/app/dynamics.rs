@@ -408,8 +408,10 @@ pub fn bifurcation(
 }
 
 /// `lyapunov`: the spectrum by the variational equations with saltation
-/// matrices; `history` gets the convergence history (t and the running
-/// estimates).
+/// matrices, with the uncertainty of every finite exponent and the kind of
+/// motion ([`crate::analysis::confidence`]: the runs from `nearby` states
+/// add to the run from x0); `history` gets the convergence history (t and
+/// the running estimates) of the run from x0.
 ///
 /// # Errors
 /// [`Error`] for bad settings or a failed run; nothing is written then.
@@ -417,6 +419,7 @@ pub fn lyapunov(
     spec: &SimulateSpec,
     (transient, t_end): (f64, f64),
     qr_interval: f64,
+    nearby: crate::analysis::confidence::Nearby,
     history: Option<&Path>,
 ) -> Result<crate::analysis::lyapunov::Spectrum> {
     if let Some(p) = history {
@@ -426,12 +429,13 @@ pub fn lyapunov(
     let dim = model.dim();
     let x0 = initial_state(spec, dim)?;
     let tol = tolerances(spec)?;
-    let sp = crate::analysis::lyapunov::spectrum(
+    let sp = crate::analysis::confidence::spectrum_with_confidence(
         &model,
         &x0[..dim],
         (transient, t_end),
         tol,
         qr_interval,
+        nearby,
     )?;
     if let Some(path) = history {
         let mut t = Table::new().with("t", Column::F64(sp.history.iter().map(|h| h.0).collect()));
@@ -456,6 +460,8 @@ pub struct MapRequest {
     pub t_end: f64,
     pub shard: Option<super::sweep::Shard>,
     pub out: PathBuf,
+    /// The map as a heat map (`.svg` or `.png`).
+    pub plot: Option<PathBuf>,
 }
 
 /// What `map` wrote.
@@ -463,8 +469,81 @@ pub struct MapRequest {
 pub struct MapReport {
     pub cells: usize,
     pub failed_cells: usize,
+    /// Cells whose value is NaN (failed, or no period within 16
+    /// crossings).
+    pub nan_cells: usize,
     pub output: PathBuf,
+    pub plot: Option<PathBuf>,
     pub wall_time_s: f64,
+}
+
+/// Whether a plot goes to SVG (`true`) or PNG (`false`).
+fn plot_format(path: &Path) -> Result<bool> {
+    match path.extension().and_then(|e| e.to_str()) {
+        Some(e) if e.eq_ignore_ascii_case("svg") => Ok(true),
+        Some(e) if e.eq_ignore_ascii_case("png") => Ok(false),
+        _ => Err(Error::setting(
+            "plot",
+            path.display(),
+            "a file ending in .svg or .png",
+        )),
+    }
+}
+
+/// The heat map of a map's cells: a cell per grid point, coloured by its
+/// value, NaN cells marked.
+pub fn map_figure(
+    cells: &[crate::analysis::map::Cell],
+    (x_name, x_values): (&str, &[f64]),
+    (y_name, y_values): (&str, &[f64]),
+    quantity: Quantity,
+) -> Figure {
+    let step = |v: &[f64]| {
+        if v.len() >= 2 {
+            (v[v.len() - 1] - v[0]).abs() / (v.len() - 1) as f64
+        } else {
+            1.0
+        }
+    };
+    let (dx, dy) = (step(x_values), step(y_values));
+    let z: Vec<f64> = cells.iter().map(|c| c.value).collect();
+    let label = match quantity {
+        Quantity::Lyapunov => "λ1",
+        Quantity::Period => "period (τ)",
+    };
+    let scale = plot::ColourScale::over(label, &z);
+    let edge = |v: &[f64], d: f64| {
+        let lo = v.iter().copied().fold(f64::INFINITY, f64::min);
+        let hi = v.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+        (lo - 0.5 * d, hi + 0.5 * d)
+    };
+    let (xr, yr) = (edge(x_values, dx), edge(y_values, dy));
+    let nan = z.iter().filter(|v| v.is_nan()).count();
+    Figure::new(
+        "map",
+        format!(
+            "{} over ({x_name}, {y_name}); {nan} NaN cells marked ×",
+            match quantity {
+                Quantity::Lyapunov => "Largest Lyapunov exponent",
+                Quantity::Period => "Period",
+            }
+        ),
+        x_name,
+        y_name,
+    )
+    .push(Series {
+        label: String::new(),
+        kind: SeriesKind::Heat {
+            z,
+            cell: (dx, dy),
+            scale,
+        },
+        colour: Colour::Measured,
+        x: cells.iter().map(|c| c.x).collect(),
+        y: cells.iter().map(|c| c.y).collect(),
+    })
+    .with_x_range(xr.0, xr.1)
+    .with_y_range(yr.0, yr.1)
 }
 
 /// `map`: a two-parameter map of the largest exponent or the period; one
@@ -480,6 +559,14 @@ pub fn map(
     use crate::analysis::map::{self as pmap, MapSpec};
     let started = std::time::Instant::now();
     Format::of(&req.out)?;
+    let svg_plot = req.plot.as_deref().map(plot_format).transpose()?;
+    if req.shard.is_some() && req.plot.is_some() {
+        return Err(Error::setting(
+            "plot",
+            "a plot of one shard",
+            "no plot with a shard: plot the merged table",
+        ));
+    }
     let quantity = req.quantity;
     window(req.transient, req.t_end)?;
     let axis = |(name, from, to, steps): &(String, f64, f64, usize)| -> Result<Vec<f64>> {
@@ -526,6 +613,29 @@ pub fn map(
         s.model()
     };
     let cells = pmap::run(&map_spec, &model_at, progress);
+    // Render before writing anything.
+    let rendered = match (&req.plot, svg_plot) {
+        (Some(_), Some(svg)) => {
+            let fig = map_figure(
+                &cells,
+                (&req.x.0, &map_spec.x_values),
+                (&req.y.0, &map_spec.y_values),
+                quantity,
+            );
+            let plot_error = |source| crate::report::ReportError::Plot {
+                figure: fig.id.clone(),
+                source,
+            };
+            Some(if svg {
+                plot::svg(&fig, (900, 700))
+                    .map_err(plot_error)?
+                    .into_bytes()
+            } else {
+                plot::png(&fig, (900, 700)).map_err(plot_error)?
+            })
+        }
+        _ => None,
+    };
     let table = Table::new()
         .with(&req.x.0, Column::F64(cells.iter().map(|c| c.x).collect()))
         .with(&req.y.0, Column::F64(cells.iter().map(|c| c.y).collect()))
@@ -561,10 +671,15 @@ pub fn map(
             &super::sweep::PartFile::new(definition, shard, grid_range, total, table.rows()),
         )?;
     }
+    if let (Some(path), Some(bytes)) = (&req.plot, &rendered) {
+        super::write_bytes(path, bytes)?;
+    }
     Ok(MapReport {
         cells: cells.len(),
         failed_cells: cells.iter().filter(|c| c.failure.is_some()).count(),
+        nan_cells: cells.iter().filter(|c| c.value.is_nan()).count(),
         output: req.out.clone(),
+        plot: req.plot.clone(),
         wall_time_s: started.elapsed().as_secs_f64(),
     })
 }

@@ -268,12 +268,17 @@ impl fmt::Display for MapReport {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         write!(
             f,
-            "{} cells ({} failed) in {:.1} s: {}",
+            "{} cells ({} failed, {} NaN) in {:.1} s: {}",
             self.cells,
             self.failed_cells,
+            self.nan_cells,
             self.wall_time_s,
             self.output.display()
-        )
+        )?;
+        if let Some(p) = &self.plot {
+            write!(f, "\n  heat map: {}", p.display())?;
+        }
+        Ok(())
     }
 }
 
@@ -295,10 +300,27 @@ fn exponents(l: &[f64]) -> String {
 impl fmt::Display for LyapunovSummary<'_, Spectrum> {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         let sp = self.spectrum;
+        match &sp.confidence {
+            Some(c) => {
+                let with: Vec<String> = sp
+                    .exponents
+                    .iter()
+                    .zip(&c.uncertainty)
+                    .map(|(l, u)| {
+                        if l.is_finite() {
+                            format!("{l:.6} ± {u:.6}")
+                        } else {
+                            format!("{l}")
+                        }
+                    })
+                    .collect();
+                write!(f, "Lyapunov exponents: {} ({})", with.join(", "), c.kind)?;
+            }
+            None => write!(f, "Lyapunov exponents: {}", exponents(&sp.exponents))?,
+        }
         write!(
             f,
-            "Lyapunov exponents: {} (sum of the finite ones {:.6}; mean contraction {:.6}; {} events, {} singular) in {:.2} s",
-            exponents(&sp.exponents),
+            " (sum of the finite ones {:.6}; mean contraction {:.6}; {} events, {} singular) in {:.2} s",
             sp.sum_of_finite,
             sp.mean_contraction,
             sp.events,
@@ -340,8 +362,16 @@ impl fmt::Display for ReproducedSummary<'_> {
             r.files.len(),
             self.dir.display()
         )?;
-        for remark in &r.remarks {
-            write!(f, "\n  differs from the paper: {remark}")?;
+        for finding in r.differences() {
+            write!(
+                f,
+                "\n  differs from the paper ({} reading): {}",
+                finding.reading,
+                finding.text()
+            )?;
+        }
+        for note in &r.notes {
+            write!(f, "\n  note: {note}")?;
         }
         Ok(())
     }

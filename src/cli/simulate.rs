@@ -217,6 +217,13 @@ pub struct LyapunovArgs {
     /// Re-orthonormalise at least this often.
     #[arg(long, default_value_t = 1.0)]
     qr_interval: f64,
+    /// Runs from nearby initial states for the uncertainty (0: none; the
+    /// convergence history and the window's resolution remain).
+    #[arg(long, default_value_t = 3)]
+    nearby: usize,
+    /// Their offset from --x0, along one coordinate axis each in turn.
+    #[arg(long, default_value_t = 1e-3)]
+    nearby_offset: f64,
     /// Convergence history: t and the running estimates (.csv or .parquet).
     #[arg(long, value_name = "FILE")]
     history: Option<PathBuf>,
@@ -253,10 +260,15 @@ pub fn lyapunov(a: &LyapunovArgs) -> Result<()> {
             }
         }
         Method::Saltation => {
+            let nearby = frictionlab::analysis::confidence::Nearby {
+                count: a.nearby,
+                offset: a.nearby_offset,
+            };
             let sp = dynamics::lyapunov(
                 &spec,
                 (a.transient, a.t_end),
                 a.qr_interval,
+                nearby,
                 a.history.as_deref(),
             )?;
             if a.json {
@@ -307,6 +319,10 @@ pub struct MapArgs {
     /// One row per cell: X,Y,QUANTITY,status (.csv or .parquet).
     #[arg(long)]
     out: PathBuf,
+    /// The map as a heat map with a colour scale, NaN cells marked (.svg
+    /// or .png).
+    #[arg(long, value_name = "FILE.svg|png")]
+    plot: Option<PathBuf>,
     #[arg(long)]
     json: bool,
 }
@@ -320,6 +336,7 @@ pub fn map(a: &MapArgs) -> Result<()> {
         t_end: a.t_end,
         shard: a.shard,
         out: a.out.clone(),
+        plot: a.plot.clone(),
     };
     let bar = count_bar(((a.x_steps + 1) * (a.y_steps + 1)) as u64, "map");
     let report = dynamics::map(&a.model.spec()?, &request, &|| bar.inc(1))?;
@@ -345,11 +362,27 @@ enum TargetArg {
     All,
 }
 
+/// Which readings `reproduce` computes.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+enum ReadingArg {
+    /// Unilateral contact: no friction while the normal force is ≤ 0.
+    Physical,
+    /// The paper's: the normal force may change sign (bilateral contact).
+    Paper,
+    /// Both, side by side.
+    Both,
+}
+
 #[derive(clap::Args)]
 pub struct ReproduceArgs {
     /// fig2 … fig12, table1, or all.
     #[arg(required = true, value_enum)]
     targets: Vec<TargetArg>,
+    /// The reading of the model: figures go to OUT_DIR/physical/ and
+    /// OUT_DIR/paper/, Table 1 to OUT_DIR/table1.{csv,md} with a row per
+    /// figure and reading.
+    #[arg(long, value_enum, default_value = "both")]
+    reading: ReadingArg,
     #[arg(long, default_value = "reproduce")]
     out_dir: PathBuf,
     #[arg(long)]
@@ -357,15 +390,22 @@ pub struct ReproduceArgs {
 }
 
 pub fn reproduce(a: &ReproduceArgs) -> Result<()> {
+    use frictionlab::model::paper::Reading;
     let list: Vec<Target> = if a.targets.contains(&TargetArg::All) {
         Target::ALL.to_vec()
     } else {
         a.targets.iter().map(|t| Target::ALL[*t as usize]).collect()
     };
+    let readings: &[Reading] = match a.reading {
+        ReadingArg::Physical => &[Reading::Physical],
+        ReadingArg::Paper => &[Reading::Paper],
+        ReadingArg::Both => &Reading::ALL,
+    };
+    let mut session = reproduce::Session::new(&a.out_dir, readings)?;
     let mut done = Vec::new();
     for t in list {
         eprintln!("frictionlab reproduce: {t}");
-        let r = reproduce::reproduce(t, &a.out_dir)?;
+        let r = session.run(t)?;
         if !a.json {
             out(ReproducedSummary {
                 reproduced: &r,

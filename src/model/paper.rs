@@ -7,7 +7,56 @@
 //! Parameters a caption does not give keep their defaults ([`Params`]:
 //! η = 0, β1 = α1 + 1).
 
-use super::{Params, PARAM_NAMES};
+use serde::Serialize;
+
+use super::{Contact, Conventions, Params, PARAM_NAMES};
+
+/// How the captions' sets are read: the model options the paper leaves
+/// open (MODEL.md, "Contact and the block-only rig"). Every reading keeps
+/// the captions' numbers; only the options differ.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize, clap::ValueEnum)]
+#[serde(rename_all = "kebab-case")]
+pub enum Reading {
+    /// The physical one, the default for rigs: unilateral contact (no
+    /// friction while N ≤ 0), derived conventions, β1 = α1 + 1.
+    Physical,
+    /// The paper's own: the normal force 1 − β2·y1 − η2·y2 may change sign
+    /// (bilateral contact, no contact loss), derived conventions,
+    /// β1 = α1 + 1.
+    Paper,
+}
+
+impl Reading {
+    /// Both readings, the physical first.
+    pub const ALL: [Reading; 2] = [Reading::Physical, Reading::Paper];
+
+    /// `physical` or `paper`.
+    pub fn name(self) -> &'static str {
+        match self {
+            Reading::Physical => "physical",
+            Reading::Paper => "paper",
+        }
+    }
+
+    /// The contact this reading takes.
+    pub fn contact(self) -> Contact {
+        match self {
+            Reading::Physical => Contact::Unilateral,
+            Reading::Paper => Contact::Bilateral,
+        }
+    }
+
+    /// The equations of motion this reading takes.
+    pub fn conventions(self) -> Conventions {
+        Conventions::Derived
+    }
+}
+
+impl std::fmt::Display for Reading {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.name())
+    }
+}
 
 pub const FIG2: &[(&str, f64)] = &[
     ("alpha1", 3.0),
@@ -157,6 +206,13 @@ pub fn fig2() -> Params {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn the_physical_reading_is_the_models_default() {
+        assert_eq!(Reading::Physical.contact(), Contact::default());
+        assert_eq!(Reading::Physical.conventions(), Conventions::default());
+        assert_eq!(Reading::Paper.contact(), Contact::Bilateral);
+    }
 
     #[test]
     fn every_set_builds_and_keeps_its_values() {

@@ -259,49 +259,136 @@ fn lyapunov_reports_minus_infinity_for_stick_slip_and_both_methods_run() {
 }
 
 #[test]
-fn reproduce_writes_the_figures_and_table1_with_the_paper_beside_ours() {
+fn reproduce_writes_each_reading_and_table1_side_by_side() {
     let dir = scratch("reproduce");
     let json = stdout_of(
         bin()
-            .args(["reproduce", "fig2", "fig6", "table1", "--json", "--out-dir"])
+            .args(["reproduce", "fig2", "table1", "--json", "--out-dir"])
             .arg(&dir),
     );
     let done: serde_json::Value = serde_json::from_str(&json).unwrap();
-    assert_eq!(done.as_array().unwrap().len(), 3);
-    for stem in ["fig2", "fig6"] {
+    assert_eq!(done.as_array().unwrap().len(), 2);
+    // Both readings by default, each in its directory.
+    for reading in ["physical", "paper"] {
         for ext in ["svg", "png", "csv"] {
-            assert!(dir.join(format!("{stem}.{ext}")).exists(), "{stem}.{ext}");
+            let f = dir.join(reading).join(format!("fig2.{ext}"));
+            assert!(f.exists(), "{}", f.display());
         }
+        // Fig. 2: both laws' x1 over τ ∈ [0, 150] on the 0.01 grid.
+        let (header, rows) = csv(&dir.join(reading).join("fig2.csv"));
+        assert_eq!(header, ["t", "x1_mu1", "x2_mu1", "x1_mu2", "x2_mu2"]);
+        assert_eq!(rows.len(), 15_001);
     }
-    // Fig. 2: both laws' x1 over τ ∈ [0, 150] on the 0.01 grid.
-    let (header, rows) = csv(&dir.join("fig2.csv"));
-    assert_eq!(header, ["t", "x1_mu1", "x2_mu1", "x1_mu2", "x2_mu2"]);
-    assert_eq!(rows.len(), 15_001);
-    // Table 1: the paper's values as printed, ours beside them.
+    // Table 1: a row per figure and reading, the paper's values as
+    // printed beside ours, ours with their uncertainties.
     let text = std::fs::read_to_string(dir.join("table1.csv")).unwrap();
     let mut lines = text.lines();
     let header: Vec<&str> = lines.next().unwrap().split(',').collect();
     let rows: Vec<Vec<&str>> = lines.map(|l| l.split(',').collect()).collect();
-    assert_eq!(header[0], "figure");
-    assert_eq!(rows.len(), 4);
-    let paper_9: Vec<f64> = rows[3][5..9].iter().map(|v| v.parse().unwrap()).collect();
-    assert_eq!(paper_9, [0.0146, -0.0030, -0.0400, -0.5869]);
+    let col = |name: &str| header.iter().position(|h| *h == name).unwrap();
+    assert_eq!(rows.len(), 8);
+    let fig9_paper = rows
+        .iter()
+        .find(|r| r[col("figure")] == "9.0" && r[col("reading")] == "paper")
+        .unwrap();
+    let printed: Vec<f64> = (1..=4)
+        .map(|k| {
+            fig9_paper[col(&format!("paper_lambda{k}"))]
+                .parse()
+                .unwrap()
+        })
+        .collect();
+    assert_eq!(printed, [0.0146, -0.0030, -0.0400, -0.5869]);
+    // Every finite exponent has a positive uncertainty; −∞ has none.
+    for r in &rows {
+        for k in 1..=4 {
+            let l: f64 = r[col(&format!("lambda{k}"))]
+                .parse()
+                .unwrap_or(f64::NEG_INFINITY);
+            let u: f64 = r[col(&format!("uncertainty{k}"))]
+                .parse()
+                .unwrap_or(f64::NAN);
+            assert_eq!(l.is_finite(), u.is_finite() && u > 0.0, "{r:?}");
+        }
+    }
     let md = std::fs::read_to_string(dir.join("table1.md")).unwrap();
-    assert!(md.contains("−∞"));
-    // Every row whose kind differs from the paper's is named in the
-    // remarks, and no other.
-    let remarks = done[2]["remarks"].as_array().unwrap();
+    assert!(md.contains("−∞") && md.contains(" ± "));
+    // Every row whose kind differs from the paper's is a finding that
+    // differs, under its reading, and no other.
+    let findings = done[1]["findings"].as_array().unwrap();
+    let mut rows_seen = 0;
     for line in md
         .lines()
         .filter(|l| l.starts_with("| ") && !l.starts_with("| Fig."))
     {
         let cells: Vec<&str> = line.split('|').map(str::trim).collect();
-        let (fig, ours, paper) = (cells[1], cells[7], cells[12]);
-        let named = remarks
+        let (fig, reading, ours, paper) = (cells[1], cells[2], cells[8], cells[13]);
+        let finding = findings
             .iter()
-            .any(|r| r.as_str().unwrap().starts_with(&format!("Fig. {fig}:")));
-        assert_eq!(named, ours != paper, "Fig. {fig}: {ours} vs {paper}");
+            .find(|f| {
+                f["subject"] == format!("Table 1, Fig. {fig}").as_str() && f["reading"] == reading
+            })
+            .unwrap();
+        assert_eq!(finding["ours"], ours);
+        // "2-periodic" is of the kind "periodic" (Table 1's claims name
+        // no period).
+        let kind = match ours.split_once('-') {
+            Some((n, "periodic")) if n.parse::<usize>().is_ok() => "periodic",
+            _ => ours,
+        };
+        assert_eq!(
+            finding["differs"].as_bool().unwrap(),
+            kind != paper,
+            "{line}"
+        );
+        rows_seen += 1;
     }
+    assert_eq!(rows_seen, 8);
+    // The physical reading is the model's default: its Fig. 9 exponents
+    // are those of `lyapunov` without any contact flag, bit for bit.
+    let mut flags = Vec::new();
+    for (name, value) in frictionlab::model::paper::FIG9 {
+        flags.push("--param".to_string());
+        flags.push(format!("{name}={value}"));
+    }
+    let single = stdout_of(bin().arg("lyapunov").args(&flags).args([
+        "--law",
+        "mu1",
+        "--x0=0,-0.1,0,-0.1",
+        "--rtol",
+        "1e-10",
+        "--atol",
+        "1e-13",
+        "--transient",
+        "2000",
+        "--t-end",
+        "10000",
+        "--json",
+    ]));
+    let v: serde_json::Value = serde_json::from_str(&single).unwrap();
+    let fig9_physical = rows
+        .iter()
+        .find(|r| r[col("figure")] == "9.0" && r[col("reading")] == "physical")
+        .unwrap();
+    for k in 0..3 {
+        let cell: f64 = fig9_physical[col(&format!("lambda{}", k + 1))]
+            .parse()
+            .unwrap();
+        assert_eq!(cell, v["exponents"][k].as_f64().unwrap(), "λ{}", k + 1);
+    }
+}
+
+#[test]
+fn reproduce_refuses_an_unknown_reading() {
+    let dir = scratch("reading");
+    let o = bin()
+        .args(["reproduce", "fig2", "--reading", "literal", "--out-dir"])
+        .arg(&dir)
+        .output()
+        .unwrap();
+    assert_eq!(o.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("--reading"));
+    assert_eq!(std::fs::read_dir(&dir).unwrap().count(), 0);
 }
 
 #[test]
@@ -416,4 +503,91 @@ fn map_cells_equal_the_single_runs_at_their_parameters() {
     // the flow's zero exponent and −∞): the period map gives a finite
     // period of the order of the stick-slip cycle.
     assert!(p.is_finite() && p > 1.0 && p < 100.0, "period {p}");
+}
+
+#[test]
+fn map_draws_a_heat_map_and_refuses_other_plot_files() {
+    // A 3×2 period map around the Fig. 4 set, drawn as SVG and PNG.
+    let dir = scratch("heat");
+    let out = dir.join("m.csv");
+    let mut flags: Vec<String> = Vec::new();
+    for (name, value) in frictionlab::model::paper::FIG4 {
+        if *name != "alpha1" && *name != "beta2" {
+            flags.push("--param".into());
+            flags.push(format!("{name}={value}"));
+        }
+    }
+    let grid = [
+        "--x",
+        "alpha1",
+        "--x-from",
+        "2.4",
+        "--x-to",
+        "2.5",
+        "--x-steps",
+        "2",
+        "--y",
+        "beta2",
+        "--y-from",
+        "2.3",
+        "--y-to",
+        "2.4",
+        "--y-steps",
+        "1",
+        "--quantity",
+        "period",
+        "--x0=0,-0.1,-0.1,-0.1",
+        "--transient",
+        "500",
+        "--t-end",
+        "1000",
+    ];
+    for ext in ["svg", "png"] {
+        let plot = dir.join(format!("m.{ext}"));
+        let json = stdout_of(
+            bin()
+                .arg("map")
+                .args(&flags)
+                .args(grid)
+                .arg("--out")
+                .arg(&out)
+                .arg("--plot")
+                .arg(&plot)
+                .arg("--json"),
+        );
+        let report: serde_json::Value = serde_json::from_str(&json).unwrap();
+        assert_eq!(report["cells"], 6);
+        let bytes = std::fs::read(&plot).unwrap();
+        if ext == "svg" {
+            let svg = String::from_utf8(bytes).unwrap();
+            // Six cells and the colour bar's 128 steps, at least.
+            assert!(
+                svg.matches("<rect").count() >= 6 + 128,
+                "{}",
+                svg.matches("<rect").count()
+            );
+            assert!(svg.contains("period") && svg.contains("beta2") && svg.contains("NaN"));
+        } else {
+            assert_eq!(&bytes[1..4], b"PNG");
+        }
+    }
+    // A plot that is neither: refused, naming the flag, and nothing written.
+    let bad_out = dir.join("bad.csv");
+    let o = bin()
+        .arg("map")
+        .args(&flags)
+        .args(grid)
+        .arg("--out")
+        .arg(&bad_out)
+        .args(["--plot"])
+        .arg(dir.join("m.pdf"))
+        .output()
+        .unwrap();
+    assert!(!o.status.success());
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        err.contains("--plot") && err.contains(".svg or .png"),
+        "{err}"
+    );
+    assert!(!bad_out.exists() && !dir.join("m.pdf").exists());
 }

@@ -12,5 +12,6 @@ mod condition;
 mod dynamics;
 mod identify;
 mod real_data;
+mod reproduction;
 mod sweep;
 mod two_dof;

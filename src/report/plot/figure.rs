@@ -66,8 +66,19 @@ pub enum SeriesKind {
     Line,
     /// A small filled circle per point.
     Points,
+    /// A one-pixel dot per point, for dense clouds such as bifurcation
+    /// diagrams.
+    Dots,
     /// A filled band between `y` (lower) and `upper`
     Band { upper: Vec<f64> },
+    /// A heat map: a cell of `cell` = (width, height) centred on each
+    /// (x, y), filled with the colour of its `z` on `scale` (NaN cells
+    /// grey with a ×); a colour bar beside the plot.
+    Heat {
+        z: Vec<f64>,
+        cell: (f64, f64),
+        scale: super::heat::ColourScale,
+    },
 }
 
 /// One series of a figure.
@@ -229,6 +240,16 @@ impl Figure {
                     y_len: s.y.len(),
                 });
             }
+            if let SeriesKind::Heat { z, .. } = &s.kind {
+                if z.len() != s.x.len() {
+                    return Err(PlotError::HeatLength {
+                        id: self.id.clone(),
+                        label: s.label.clone(),
+                        cells: s.x.len(),
+                        values: z.len(),
+                    });
+                }
+            }
             if let SeriesKind::Band { upper } = &s.kind {
                 if upper.len() != s.y.len() {
                     return Err(PlotError::BandLength {
@@ -288,14 +309,23 @@ impl Figure {
         Ok((x, y))
     }
 
-    /// Every finite (x, y) pair of every series (a band's both edges).
+    /// Every finite (x, y) pair of every series (a band's both edges, a
+    /// heat map's cell corners).
     fn finite_points(&self) -> impl Iterator<Item = (f64, f64)> + '_ {
         self.series.iter().flat_map(|s| {
             let upper: &[f64] = match &s.kind {
                 SeriesKind::Band { upper } => upper,
                 _ => &[],
             };
-            let lower = s.x.iter().zip(&s.y).map(|(&x, &y)| (x, y));
+            let (hw, hh) = match &s.kind {
+                SeriesKind::Heat { cell, .. } => (0.5 * cell.0, 0.5 * cell.1),
+                _ => (0.0, 0.0),
+            };
+            let lower = s.x.iter().zip(&s.y).flat_map(move |(&x, &y)| {
+                let corners = [(x - hw, y - hh), (x + hw, y + hh)];
+                let n = if hw == 0.0 && hh == 0.0 { 1 } else { 2 };
+                corners.into_iter().take(n)
+            });
             let upper = s.x.iter().zip(upper).map(|(&x, &y)| (x, y));
             lower
                 .chain(upper)
@@ -394,6 +424,13 @@ pub enum PlotError {
         label: String,
         lower_len: usize,
         upper_len: usize,
+    },
+    #[error("figure `{id}`, heat map `{label}`: {cells} cells but {values} values")]
+    HeatLength {
+        id: String,
+        label: String,
+        cells: usize,
+        values: usize,
     },
     #[error("figure `{id}`: {axis} range [{lo}, {hi}] {why}")]
     BadRange {

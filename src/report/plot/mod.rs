@@ -17,7 +17,8 @@
 //!   run with x non-decreasing and longer than 4 points per pixel column is
 //!   first [`decimate`]d to the columns;
 //! - a points series: one `<circle r="3" fill="#RRGGBB" stroke="none">` per
-//!   point inside the axis box, at most one per 2 × 2 pixel cell;
+//!   point inside the axis box, at most one per 2 × 2 pixel cell; a dots
+//!   series the same with `r="1"`, at most one per pixel;
 //! - a band: one `<polygon opacity="0.25" fill="#RRGGBB" points="..">` per
 //!   unbroken run (x, lower and upper all finite), the upper edge left to
 //!   right and then the lower edge right to left, cut at the axis box; bands
@@ -31,6 +32,12 @@
 //!   line, a `<circle>` for points, a filled `<rect>` for a band) and a
 //!   `<text>` per label.
 //!
+//! - a heat map: one `<rect>` per cell, filled with its value's colour on
+//!   the viridis scale ([`heat`]), a NaN cell filled `#D9D9D9` with a ×
+//!   of two `#595959` polylines; beside the plot a colour bar of 128
+//!   `<rect>`s, its tick labels and label as `<text>`, and a NaN key (a
+//!   marked cell and the text `NaN`) below it.
+//!
 //! Colours come from the Okabe–Ito palette ([`Colour::rgb`], [`Colour::hex`];
 //! the SVG writes them as upper-case `#RRGGBB`).
 
@@ -40,6 +47,7 @@ mod axes;
 mod decimation;
 mod figure;
 mod geometry;
+pub mod heat;
 mod legend;
 mod render;
 #[cfg(test)]
@@ -49,6 +57,7 @@ use render::{encode_png, render_rgb, render_svg, Opts};
 
 pub use decimation::decimate;
 pub use figure::{AxisRange, Colour, Figure, PlotError, Ranges, Series, SeriesKind, OKABE_ITO};
+pub use heat::ColourScale;
 
 /// The embedded font (the ab_glyph text backend has no system fonts).
 const FONT_BYTES: &[u8] = include_bytes!(concat!(
@@ -69,6 +78,8 @@ const TICK_PX: f64 = 12.0;
 const LEGEND_PX: f64 = 13.0;
 const LINE_WIDTH: u32 = 2;
 const POINT_RADIUS: i32 = 3;
+/// A dot of a dense cloud ([`SeriesKind::Dots`]).
+const DOT_RADIUS: i32 = 1;
 /// Points closer than this many pixels (same cell) are drawn once.
 const POINT_CELL: i64 = 2;
 const BAND_ALPHA: f64 = 0.25;

@@ -11,10 +11,11 @@ use plotters::prelude::*;
 use super::axes::{text_width, ticks, TickFormat};
 use super::figure::{Figure, PlotError, Ranges, Series, SeriesKind};
 use super::geometry::{clip_polygon, clip_polyline, decimate_piece, finite_runs, Pixels, Rect};
+use super::heat;
 use super::legend::Occupancy;
 use super::{
-    BAND_ALPHA, DESC_PX, FONT_BYTES, FONT_FAMILY, GRID, LEGEND_PX, LINE_WIDTH, MAX_SIDE, MIN_SIZE,
-    POINT_CELL, POINT_RADIUS, TICK_PX, TITLE_PX,
+    BAND_ALPHA, DESC_PX, DOT_RADIUS, FONT_BYTES, FONT_FAMILY, GRID, LEGEND_PX, LINE_WIDTH,
+    MAX_SIDE, MIN_SIZE, POINT_CELL, POINT_RADIUS, TICK_PX, TITLE_PX,
 };
 
 #[derive(Debug, Clone, Copy)]
@@ -125,6 +126,21 @@ fn draw_figure<DB: DrawingBackend>(
     let e = draw_error::<DrawingAreaErrorKind<DB::ErrorType>>(fig);
     root.fill(&WHITE).map_err(&e)?;
     let (w, h) = root.dim_in_pixel();
+    // A heat map keeps a strip on the right for its colour bar.
+    let scale = heat::scale_of(fig);
+    let (root, strip) = match scale {
+        Some(_) => {
+            let (main, strip) = root.split_horizontally(w.saturating_sub(heat::BAR_STRIP));
+            (main, Some(strip))
+        }
+        None => (root.clone(), None),
+    };
+    let root = &root;
+    let w = if strip.is_some() {
+        w.saturating_sub(heat::BAR_STRIP)
+    } else {
+        w
+    };
 
     // Layout: margins, title, label areas; tick counts from the plot size.
     let (m_top, m_bottom, m_left, m_right) = (10u32, 6u32, 8u32, 24u32);
@@ -195,7 +211,40 @@ fn draw_figure<DB: DrawingBackend>(
     let pixels = Pixels { rect, w: pw, h: ph };
     let mut occupancy = Occupancy::new();
 
-    // Bands first, so that lines and points stay on top of them.
+    // Heat-map cells and bands first, so that lines and points stay on top
+    // of them.
+    for s in &fig.series {
+        let SeriesKind::Heat { z, cell, scale } = &s.kind else {
+            continue;
+        };
+        let (hw, hh) = (0.5 * cell.0, 0.5 * cell.1);
+        let clamp = |(x, y): (f64, f64)| (x.clamp(rect.x0, rect.x1), y.clamp(rect.y0, rect.y1));
+        let mut cells = Vec::new();
+        let mut marks = Vec::new();
+        for ((&x, &y), &v) in s.x.iter().zip(&s.y).zip(z) {
+            if !(x.is_finite() && y.is_finite()) {
+                continue;
+            }
+            let a = clamp((x - hw, y + hh));
+            let b = clamp((x + hw, y - hh));
+            if a.0 >= b.0 || a.1 <= b.1 {
+                continue;
+            }
+            let (r, g, bl) = scale.colour(v);
+            cells.push(Rectangle::new([a, b], RGBColor(r, g, bl).filled()));
+            if v.is_nan() {
+                marks.push(vec![a, b]);
+                marks.push(vec![(a.0, b.1), (b.0, a.1)]);
+            }
+            occupancy.mark(&rect, (x, y));
+        }
+        chart.draw_series(cells).map_err(&e)?;
+        let (r, g, b) = heat::NAN_MARK;
+        let mark = RGBColor(r, g, b).stroke_width(1);
+        chart
+            .draw_series(marks.into_iter().map(|m| PathElement::new(m, mark)))
+            .map_err(&e)?;
+    }
     for s in &fig.series {
         let SeriesKind::Band { upper } = &s.kind else {
             continue;
@@ -240,7 +289,7 @@ fn draw_figure<DB: DrawingBackend>(
         let colour = s.colour.plotters();
         let pts = s.x.iter().copied().zip(s.y.iter().copied());
         match s.kind {
-            SeriesKind::Band { .. } => {}
+            SeriesKind::Band { .. } | SeriesKind::Heat { .. } => {}
             SeriesKind::Line => {
                 let pieces: Vec<Vec<(f64, f64)>> = finite_runs(pts)
                     .iter()
@@ -262,16 +311,21 @@ fn draw_figure<DB: DrawingBackend>(
                         .map_err(&e)?;
                 }
             }
-            SeriesKind::Points => {
+            SeriesKind::Points | SeriesKind::Dots => {
                 // One circle per 2 x 2 pixel cell: a dense cloud of 7 px
                 // dots looks the same (its edge moves by at most 1.4 px) at
-                // a fraction of the elements.
+                // a fraction of the elements. Dots: one per pixel.
+                let (radius, cell) = if s.kind == SeriesKind::Dots {
+                    (DOT_RADIUS, 1)
+                } else {
+                    (POINT_RADIUS, POINT_CELL)
+                };
                 let mut seen = HashSet::new();
                 let kept: Vec<(f64, f64)> = pts
                     .filter(|&(x, y)| x.is_finite() && y.is_finite() && rect.contains((x, y)))
                     .filter(|&p| {
                         let (c, r) = pixels.of(p);
-                        seen.insert((c.div_euclid(POINT_CELL), r.div_euclid(POINT_CELL)))
+                        seen.insert((c.div_euclid(cell), r.div_euclid(cell)))
                     })
                     .collect();
                 for p in &kept {
@@ -279,10 +333,7 @@ fn draw_figure<DB: DrawingBackend>(
                 }
                 let style = colour.filled();
                 chart
-                    .draw_series(
-                        kept.into_iter()
-                            .map(|p| Circle::new(p, POINT_RADIUS, style)),
-                    )
+                    .draw_series(kept.into_iter().map(|p| Circle::new(p, radius, style)))
                     .map_err(&e)?;
             }
         }
@@ -314,11 +365,11 @@ fn draw_figure<DB: DrawingBackend>(
                     let style = colour.stroke_width(LINE_WIDTH);
                     anno.legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], style));
                 }
-                SeriesKind::Points => {
+                SeriesKind::Points | SeriesKind::Dots => {
                     let style = colour.filled();
                     anno.legend(move |(x, y)| Circle::new((x + 10, y), POINT_RADIUS, style));
                 }
-                SeriesKind::Band { .. } => {
+                SeriesKind::Band { .. } | SeriesKind::Heat { .. } => {
                     let style = colour.mix(BAND_ALPHA).filled();
                     anno.legend(move |(x, y)| Rectangle::new([(x, y - 5), (x + 20, y + 5)], style));
                 }
@@ -332,6 +383,10 @@ fn draw_figure<DB: DrawingBackend>(
             .label_font((FONT_FAMILY, LEGEND_PX))
             .draw()
             .map_err(&e)?;
+    }
+    if let (Some(strip), Some(scale)) = (&strip, scale) {
+        let (_, rows) = chart.plotting_area().get_pixel_range();
+        heat::draw_colour_bar(strip, fig, scale, (rows.start, rows.end))?;
     }
     Ok(())
 }

@@ -884,3 +884,128 @@ fn odd_figures_draw_or_fail_cleanly() {
     assert!(svg_text.contains("x &lt;m&gt;") && svg_text.contains("b &amp; c"));
     assert!(png(&text, MIN_SIZE).is_ok());
 }
+
+// --- heat maps and dots -----------------------------------------------------
+
+fn hex((r, g, b): (u8, u8, u8)) -> String {
+    format!("#{r:02X}{g:02X}{b:02X}")
+}
+
+/// A 3×2 map: values 0…4 and one NaN cell.
+fn heat_figure() -> Figure {
+    let (mut x, mut y, mut z) = (vec![], vec![], vec![]);
+    for (i, xv) in [1.0, 2.0, 3.0].into_iter().enumerate() {
+        for (j, yv) in [10.0, 20.0].into_iter().enumerate() {
+            x.push(xv);
+            y.push(yv);
+            z.push(if (i, j) == (1, 1) {
+                f64::NAN
+            } else {
+                (2 * i + j) as f64 * 0.8
+            });
+        }
+    }
+    let scale = ColourScale::over("λ1", &z);
+    Figure::new("heat", "map", "alpha1", "beta2")
+        .push(Series {
+            label: String::new(),
+            kind: SeriesKind::Heat {
+                z,
+                cell: (1.0, 10.0),
+                scale,
+            },
+            colour: Colour::Measured,
+            x,
+            y,
+        })
+        .with_x_range(0.5, 3.5)
+        .with_y_range(5.0, 25.0)
+}
+
+#[test]
+fn a_heat_map_fills_each_cell_with_its_colour_and_marks_nan() {
+    let fig = heat_figure();
+    let svg = svg(&fig, SIZE).unwrap();
+    let rects = elements(&svg, "rect");
+    let SeriesKind::Heat { z, scale, .. } = &fig.series[0].kind else {
+        unreachable!()
+    };
+    // Each finite cell: one rect of its value's colour (the values are
+    // distinct, so the colours are).
+    for &v in z.iter().filter(|v| v.is_finite()) {
+        let want = hex(scale.colour(v));
+        // A third of the x range and half the y range: the cell size
+        // (the bar's steps are 20 px wide and a few high).
+        let cells: Vec<_> = rects
+            .iter()
+            .filter(|r| r["fill"] == want && num(r, "width") > 100.0 && num(r, "height") > 100.0)
+            .collect();
+        assert_eq!(cells.len(), 1, "value {v} ({want})");
+    }
+    // The lowest value takes the scale's first colour, the highest its last.
+    assert_eq!(scale.colour(0.0), heat::viridis(0.0));
+    assert_eq!(scale.colour(4.0), heat::viridis(1.0));
+    // The NaN cell and the key below the bar: grey, each with a × of two
+    // strokes.
+    let nan = hex(heat::NAN_FILL);
+    assert_eq!(rects.iter().filter(|r| r["fill"] == nan).count(), 2);
+    assert_eq!(polylines(&svg, &hex(heat::NAN_MARK)).len(), 4);
+    // The colour bar: 128 steps from the first colour to the last, tick
+    // labels spanning the range, the label and the NaN key's text.
+    let first = hex(heat::viridis(0.5 / 128.0));
+    let last = hex(heat::viridis(127.5 / 128.0));
+    assert!(rects.iter().any(|r| r["fill"] == first));
+    assert!(rects.iter().any(|r| r["fill"] == last));
+    let words: Vec<String> = texts(&svg).into_iter().map(|(_, t)| t).collect();
+    for w in ["λ1", "NaN", "0", "4"] {
+        assert!(words.iter().any(|t| t == w), "{w} in {words:?}");
+    }
+    // The PNG has the cells' colours too.
+    let bytes = png(&fig, SIZE).unwrap();
+    let decoder = ::png::Decoder::new(std::io::Cursor::new(&bytes));
+    let mut reader = decoder.read_info().unwrap();
+    let mut buf = vec![0; reader.output_buffer_size().unwrap()];
+    reader.next_frame(&mut buf).unwrap();
+    let want = heat::viridis(1.0);
+    let hits = buf.chunks(3).filter(|p| (p[0], p[1], p[2]) == want).count();
+    assert!(hits > 1000, "{hits} pixels of the highest value's colour");
+}
+
+#[test]
+fn a_heat_map_with_mismatched_values_is_an_error() {
+    let mut fig = heat_figure();
+    if let SeriesKind::Heat { z, .. } = &mut fig.series[0].kind {
+        z.pop();
+    }
+    let e = svg(&fig, SIZE).unwrap_err();
+    assert!(
+        matches!(
+            e,
+            PlotError::HeatLength {
+                cells: 6,
+                values: 5,
+                ..
+            }
+        ),
+        "{e}"
+    );
+}
+
+#[test]
+fn dots_draw_one_small_circle_per_pixel() {
+    // 1000 points on 100 distinct positions: one dot per position.
+    let x: Vec<f64> = (0..1000).map(|i| f64::from(i % 100)).collect();
+    let y: Vec<f64> = x.iter().map(|v| v.sin()).collect();
+    let mut fig = Figure::new("dots", "", "a", "b");
+    fig.series.push(Series {
+        label: String::new(),
+        kind: SeriesKind::Dots,
+        colour: Colour::Measured,
+        x,
+        y,
+    });
+    let svg = svg(&fig, SIZE).unwrap();
+    let dots: Vec<_> = elements(&svg, "circle");
+    assert_eq!(dots.len(), 100);
+    assert!(dots.iter().all(|c| c["r"] == "1"));
+}
