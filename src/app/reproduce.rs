@@ -22,7 +22,7 @@ use crate::analysis::lyapunov::Spectrum;
 use crate::analysis::poincare::{PoincareRecorder, Section};
 use crate::error::{Error, Result};
 use crate::model::paper::{
-    Reading, FIG11, FIG2, FIG3, FIG4, FIG5, FIG6, FIG7, FIG8, FIG9, X_FIG6, X_NEG,
+    Preset, Reading, FIG11, FIG2, FIG3, FIG4, FIG5, FIG6, FIG7, FIG8, FIG9, X_FIG6, X_NEG,
 };
 use crate::model::LawKind;
 use crate::report::plot::{Colour, Figure, Series, SeriesKind};
@@ -108,15 +108,30 @@ impl Claim {
     }
 }
 
-/// A figure's law: (label, law, parameter overrides).
-type Variant = (&'static str, LawKind, &'static [(&'static str, f64)]);
+/// A figure's law: (label, law, parameter overrides, a preset whose
+/// conventions replace the reading's).
+type Variant = (
+    &'static str,
+    LawKind,
+    &'static [(&'static str, f64)],
+    Option<Preset>,
+);
 
-const MU1: &[Variant] = &[("mu1", LawKind::Mu1, &[])];
-const MU1_MU2: &[Variant] = &[("mu1", LawKind::Mu1, &[]), ("mu2", LawKind::Mu2, &[])];
+const MU1: &[Variant] = &[("mu1", LawKind::Mu1, &[], None)];
+const MU1_MU2: &[Variant] = &[
+    ("mu1", LawKind::Mu1, &[], None),
+    ("mu2", LawKind::Mu2, &[], None),
+];
+/// Fig. 8 as the caption and as the closest variant to the paper's
+/// quasi-periodic orbit (docs/reproduction.md).
+const FIG8_VARIANTS: &[Variant] = &[
+    ("mu1", LawKind::Mu1, &[], None),
+    ("fig8-printed", LawKind::Mu1, &[], Some(Preset::Fig8Printed)),
+];
 const FIG4_LAWS: &[Variant] = &[
-    ("mu1", LawKind::Mu1, &[]),
-    ("mu2_mud1.25", LawKind::Mu2, &[("mud", 1.25)]),
-    ("mu2_mud0.3", LawKind::Mu2, &[("mud", 0.3)]),
+    ("mu1", LawKind::Mu1, &[], None),
+    ("mu2_mud1.25", LawKind::Mu2, &[("mud", 1.25)], None),
+    ("mu2_mud0.3", LawKind::Mu2, &[("mud", 0.3)], None),
 ];
 
 /// A phase-plane or time-history figure of the seed, from its caption.
@@ -222,7 +237,7 @@ fn phase_case(target: Target) -> Option<PhaseCase> {
             FIG8,
             [0.0; 4],
             (4000.0, 7000.0),
-            MU1,
+            FIG8_VARIANTS,
             false,
             Claim::QuasiPeriodic,
             (4000.0, 11000.0),
@@ -250,11 +265,12 @@ const TABLE1: [(Target, [f64; 4]); 4] = [
     (Target::Fig9, [0.0146, -0.0030, -0.0400, -0.5869]),
 ];
 
-/// A caption's set under a reading, with a law and overrides.
+/// A caption's set under a reading, with a law and overrides (a preset's
+/// conventions replace the reading's).
 fn spec_of(
     set: &[(&str, f64)],
     x0: [f64; 4],
-    (law, overrides): (LawKind, &[(&str, f64)]),
+    (law, overrides, preset): (LawKind, &[(&str, f64)], Option<Preset>),
     reading: Reading,
 ) -> Result<SimulateSpec> {
     let mut s = SimulateSpec {
@@ -263,7 +279,7 @@ fn spec_of(
         rtol: Some(1e-10),
         atol: Some(1e-13),
         contact: Some(reading.contact()),
-        conventions: Some(reading.conventions()),
+        conventions: Some(preset.map_or(reading.conventions(), Preset::conventions)),
         ..SimulateSpec::default()
     };
     for (k, v) in set.iter().chain(overrides) {
@@ -407,6 +423,8 @@ const REPEAT_TOLERANCE: f64 = 1e-6;
 /// The same for the sweeps (rtol 1e-9, a transient of 1000 that may not
 /// have settled a slowly contracting orbit fully).
 const SWEEP_REPEAT_TOLERANCE: f64 = 1e-4;
+/// How long each value of a sweep is recorded after its transient.
+const SWEEP_RECORD: f64 = 10_000.0;
 
 /// A reproduction under some readings into a directory: it keeps the
 /// motions it has judged, so that Table 1 and Fig. 12 reuse those of
@@ -458,8 +476,8 @@ impl Session {
             return Ok(o.clone());
         }
         let case = phase_case(target).expect("a phase figure");
-        let (_, law, over) = case.variants[variant];
-        let spec = spec_of(case.set, case.x0, (law, over), reading)?;
+        let (_, law, over, preset) = case.variants[variant];
+        let spec = spec_of(case.set, case.x0, (law, over, preset), reading)?;
         let model = spec.model()?;
         let tol = (1e-10, 1e-13);
         let spectrum = spectrum_with_confidence(
@@ -534,8 +552,8 @@ impl Session {
         let case = phase_case(target).expect("a phase figure");
         let mut all = Vec::new();
         let mut table = Table::new();
-        for (i, (label, law, over)) in case.variants.iter().enumerate() {
-            let spec = spec_of(case.set, case.x0, (*law, over), reading)?;
+        for (i, (label, law, over, preset)) in case.variants.iter().enumerate() {
+            let spec = spec_of(case.set, case.x0, (*law, over, *preset), reading)?;
             let (traj, points) = trajectory(&spec, case.window, 0.01)?;
             let x1: Vec<f64> = traj.x.iter().map(|s| s[0]).collect();
             let x2: Vec<f64> = traj.x.iter().map(|s| s[1]).collect();
@@ -777,7 +795,7 @@ impl Session {
                     rows.clone()
                 }
                 _ => {
-                    let base = spec_of(set, x0, (law, &[]), reading)?;
+                    let base = spec_of(set, x0, (law, &[], None), reading)?;
                     sweep_rows(&base, range, x0)?
                 }
             };
@@ -878,7 +896,12 @@ fn describe_runs(runs: &[bifurcation::PeriodRun], step: f64) -> String {
 }
 
 /// The rows of a Fig. 10/11 sweep: α1 over the grid, restart mode, τ
-/// 1000–51 000 as the captions, the last 500 points of each value.
+/// 1000–11 000, the last 500 points of each value. The captions record
+/// to τ = 51 000 and draw the last 500 points too; these span fewer than
+/// 5000 time units (one crossing per oscillation, period ≈ 7), so 10 000
+/// recorded time units give the same 500 points of the same attractor at
+/// a fifth of the cost (`frictionlab bifurcation --record 50000` runs the
+/// caption's window).
 fn sweep_rows(
     base: &SimulateSpec,
     (from, to, steps): (f64, f64, usize),
@@ -889,7 +912,7 @@ fn sweep_rows(
         values: bifurcation::grid(from, to, steps)?,
         mode: Mode::Restart,
         transient: 1000.0,
-        record: 50_000.0,
+        record: SWEEP_RECORD,
         section: Section::MaxX1,
         x0,
         rtol: 1e-9,
@@ -918,7 +941,10 @@ fn write_sweep(out: &mut Out, id: &str, rows: &[Row], reading: Reading) -> Resul
     }
     let fig = Figure::new(
         id,
-        format!("{id}: maxima of x1 against α1, τ 1000–51000, {reading} reading"),
+        format!(
+            "{id}: maxima of x1 against α1 (the last 500 per value, τ 1000–{}), {reading} reading",
+            1000.0 + SWEEP_RECORD
+        ),
         "α1",
         "x1",
     )

@@ -121,6 +121,23 @@ impl SimulateSpec {
         Ok(spec)
     }
 
+    /// The spec of a named variant of a caption's set: its parameters,
+    /// law, conventions, contact and initial state.
+    pub fn preset(preset: crate::model::paper::Preset) -> SimulateSpec {
+        SimulateSpec {
+            params: preset
+                .set()
+                .iter()
+                .map(|(k, v)| ((*k).to_string(), *v))
+                .collect(),
+            law: Some(preset.law()),
+            conventions: Some(preset.conventions()),
+            contact: Some(preset.contact()),
+            x0: Some(preset.x0().to_vec()),
+            ..SimulateSpec::default()
+        }
+    }
+
     /// Sets the parameter `name` (one of [`PARAM_NAMES`]) to `value`.
     ///
     /// # Errors

@@ -109,6 +109,11 @@ pub struct ModelArgs {
     /// the seed's Fig. 6 values (beta1 = alpha1 + 1).
     #[arg(long = "param", value_name = "NAME=VALUE", value_parser = parameter)]
     pub params: Vec<(String, f64)>,
+    /// A named variant of a caption's set (its parameters, law,
+    /// conventions, contact and x0; docs/reproduction.md); --config and
+    /// the other flags override it.
+    #[arg(long, value_enum)]
+    pub preset: Option<frictionlab::model::paper::Preset>,
     /// A TOML file with the same names (and law, conventions, contact,
     /// rig_kind, x0, t_start, t_end, dt_out, rtol, atol); flags override it.
     #[arg(long, value_name = "FILE.toml")]
@@ -139,9 +144,10 @@ pub struct ModelArgs {
 impl ModelArgs {
     /// The config file (if any) overlaid with the flags.
     pub fn spec(&self) -> frictionlab::Result<SimulateSpec> {
+        let preset = self.preset.map(SimulateSpec::preset).unwrap_or_default();
         let base = match &self.config {
-            Some(path) => SimulateSpec::read(path)?,
-            None => SimulateSpec::default(),
+            Some(path) => preset.overlay(SimulateSpec::read(path)?),
+            None => preset,
         };
         let mut flags = SimulateSpec::default();
         for (name, value) in &self.params {

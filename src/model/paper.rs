@@ -9,7 +9,7 @@
 
 use serde::Serialize;
 
-use super::{Contact, Conventions, Params, PARAM_NAMES};
+use super::{Contact, Conventions, LawKind, Params, PARAM_NAMES};
 
 /// How the captions' sets are read: the model options the paper leaves
 /// open (MODEL.md, "Contact and the block-only rig"). Every reading keeps
@@ -53,6 +53,70 @@ impl Reading {
 }
 
 impl std::fmt::Display for Reading {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+/// A named variant of a caption's set: the model options, besides the
+/// physical reading, that come closest to what the paper shows where that
+/// reading differs from it in kind (docs/reproduction.md, "Figs. 8 and 10,
+/// looked into"). A preset only names a variant; the model's defaults (the
+/// physical reading) stay as they are.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, clap::ValueEnum)]
+#[serde(rename_all = "kebab-case")]
+pub enum Preset {
+    /// The Fig. 8 set with Eq. (1)–(2) as printed (x0 = 0, μ1): a
+    /// quasi-periodic orbit, as the paper's Fig. 8 and Table 1 report,
+    /// under either contact. The derived model gives a 1-periodic one.
+    Fig8Printed,
+}
+
+impl Preset {
+    /// Every preset.
+    pub const ALL: [Preset; 1] = [Preset::Fig8Printed];
+
+    /// `fig8-printed`.
+    pub fn name(self) -> &'static str {
+        match self {
+            Preset::Fig8Printed => "fig8-printed",
+        }
+    }
+
+    /// The caption's parameters the preset takes.
+    pub fn set(self) -> &'static [(&'static str, f64)] {
+        match self {
+            Preset::Fig8Printed => FIG8,
+        }
+    }
+
+    /// Its friction law.
+    pub fn law(self) -> LawKind {
+        LawKind::Mu1
+    }
+
+    /// Its equations of motion.
+    pub fn conventions(self) -> Conventions {
+        match self {
+            Preset::Fig8Printed => Conventions::Printed,
+        }
+    }
+
+    /// Its contact: the physical one, unless the variant needs the
+    /// other.
+    pub fn contact(self) -> Contact {
+        Contact::Unilateral
+    }
+
+    /// Its initial state (the caption's).
+    pub fn x0(self) -> [f64; 4] {
+        match self {
+            Preset::Fig8Printed => [0.0; 4],
+        }
+    }
+}
+
+impl std::fmt::Display for Preset {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         f.write_str(self.name())
     }
@@ -206,6 +270,16 @@ pub fn fig2() -> Params {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn presets_name_variants_of_a_caption_set_and_keep_its_numbers() {
+        let p = Preset::Fig8Printed;
+        assert_eq!(p.set(), FIG8);
+        assert_eq!(p.conventions(), Conventions::Printed);
+        assert_ne!(p.conventions(), Conventions::default());
+        assert_eq!(p.to_string(), "fig8-printed");
+        assert!(Preset::ALL.contains(&p));
+    }
 
     #[test]
     fn the_physical_reading_is_the_models_default() {

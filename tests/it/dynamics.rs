@@ -591,3 +591,31 @@ fn map_draws_a_heat_map_and_refuses_other_plot_files() {
     );
     assert!(!bad_out.exists() && !dir.join("m.pdf").exists());
 }
+
+#[test]
+fn the_fig8_preset_is_quasi_periodic_where_the_derived_model_is_not() {
+    // The paper's Fig. 8 and Table 1: quasi-periodic. With Eq. (1)–(2) as
+    // printed (the preset) two exponents are zero within their
+    // uncertainties; the same set in the derived model (the preset with
+    // its conventions overridden) is periodic, one exponent zero and the
+    // others clearly negative.
+    let kind = |extra: &[&str]| -> (String, Vec<serde_json::Value>) {
+        let json = stdout_of(
+            bin()
+                .args(["lyapunov", "--preset", "fig8-printed"])
+                .args(extra)
+                .args(["--rtol", "1e-10", "--atol", "1e-13"])
+                .args(["--transient", "4000", "--t-end", "11000", "--json"]),
+        );
+        let v: serde_json::Value = serde_json::from_str(&json).unwrap();
+        (
+            v["confidence"]["kind"].as_str().unwrap().to_string(),
+            v["exponents"].as_array().unwrap().clone(),
+        )
+    };
+    let (printed, l) = kind(&[]);
+    assert_eq!(printed, "quasi-periodic", "{l:?}");
+    let (derived, l) = kind(&["--conventions", "derived"]);
+    assert_eq!(derived, "periodic", "{l:?}");
+    assert!(l[1].as_f64().unwrap() < -0.04, "{l:?}");
+}

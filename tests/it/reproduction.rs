@@ -187,7 +187,6 @@ fn two_trajectory_largest(
 }
 
 #[test]
-#[ignore = "slow reference check (CI runs it in release)"]
 fn fig9_under_the_papers_reading_is_chaotic_beyond_its_uncertainty() {
     // The seed's Fig. 9 set under the bilateral (paper's) reading, over
     // Table 1's window.
@@ -222,6 +221,10 @@ fn fig9_under_the_papers_reading_is_chaotic_beyond_its_uncertainty() {
         u[0]
     );
     assert!(tt > 0.0);
+    eprintln!(
+        "Fig. 9, paper's reading: λ1 {:.4} ± {:.4}; two-trajectory {tt:.4} (spread {spread:.4})",
+        l[0], u[0]
+    );
 }
 
 #[test]
