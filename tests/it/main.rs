@@ -12,6 +12,7 @@ mod condition;
 mod dynamics;
 mod identify;
 mod real_data;
+mod reproduction;
 mod short_slips;
 mod sweep;
 mod two_dof;
