@@ -160,7 +160,8 @@ fn segment_details(f: &mut fmt::Formatter<'_>, s: &SegmentSummary) -> fmt::Resul
     if let Some(c) = &s.staircase {
         write!(
             f,
-            "\n    staircase: {} slips of {}–{} samples (median {}), {} spikes removed, stick velocity {:.4e} m/s",
+            "\n    staircase ({} samples searched): {} slips of {}–{} samples (median {}), {} spikes removed, stick velocity {:.4e} m/s",
+            c.searched_samples,
             c.events,
             c.duration_samples[0],
             c.duration_samples[2],

@@ -50,6 +50,9 @@ pub enum ChainError {
 /// The fewest samples the chain conditions.
 const MIN_SAMPLES: usize = 8;
 
+/// Samples of the staircase probe (about 33 s at 1 kHz).
+const PROBE_SAMPLES: usize = 1 << 15;
+
 /// How signals are conditioned before differentiation.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct ChainSettings {
@@ -146,6 +149,10 @@ pub struct States {
     /// with the recording's verdict; `None` for a recording too short to
     /// search.
     pub slips: Option<Slips>,
+    /// Samples the staircase searched: the whole recording, or its first
+    /// samples (a probe) when the velocity threshold sees the slips and the
+    /// rig needs no per-event breakaway.
+    pub slips_searched: usize,
     /// The filter chosen from the recording, when the cutoff was `auto`.
     pub filter: Option<FilterChoice>,
     /// Samples on each side of a transition that the filter smears.
@@ -341,8 +348,20 @@ pub fn states(
     };
     let (x_despiked, dx) = despike(&cal.x_m, settings).map_err(displacement)?;
     let belt = rig.belt_speed_m_per_s;
-    let found = if x_despiked.len() >= slips::MIN_SAMPLES {
-        Some(detect_slips(&x_despiked, dt, belt, &settings.slips)?)
+    // The staircase is searched over a probe first (its first
+    // PROBE_SAMPLES): enough slips for the verdict, the slips' time scale
+    // and whether the velocity threshold sees them. The whole recording is
+    // searched only when its events are needed: on a block-only rig (the
+    // breakaway forces) or where the velocity threshold misses most slips.
+    let probe_len = x_despiked.len().min(PROBE_SAMPLES);
+    let mut searched = probe_len;
+    let mut found = if x_despiked.len() >= slips::MIN_SAMPLES {
+        Some(detect_slips(
+            &x_despiked[..probe_len],
+            dt,
+            belt,
+            &settings.slips,
+        )?)
     } else {
         None
     };
@@ -415,13 +434,33 @@ pub fn states(
         segment_settings.peak_window = design.smear_samples.max(2);
     }
     let (mut motion, threshold, floor) = classify(&v_rel, dt, belt, &segment_settings);
+    if let Some(probe) = found.as_ref() {
+        let reach = design.smear_samples;
+        let missed = probe
+            .events
+            .iter()
+            .filter(|e| {
+                let lo = e.start.saturating_sub(reach);
+                let hi = (e.end + reach).min(n);
+                motion[lo..hi].iter().all(|&p| p == Phase::Stick)
+            })
+            .count();
+        let needed = rig.kind == RigKind::BlockOnly || 2 * missed > probe.events.len();
+        if needed && probe_len < x_raw.len() {
+            found = Some(detect_slips(&x_raw, dt, belt, &settings.slips)?);
+            searched = x_raw.len();
+        }
+    }
+    // Events that stand for the whole recording, when it was all searched.
+    let whole = found.as_ref().filter(|_| searched == x_raw.len());
+
     // The staircase's slips that the velocity threshold missed (a slip of
     // a handful of samples, smeared by the filter below the threshold),
     // when it missed most of them: where the filtered velocity shows the
     // slips (long, smooth slips, which the staircase may also cut into
     // several steps), its classification stands as it is.
     let mut onsets = Vec::new();
-    if let Some(found) = found.as_ref().filter(|f| f.verdict == Verdict::StickSlip) {
+    if let Some(found) = whole.filter(|f| f.verdict == Verdict::StickSlip) {
         let reach = design.smear_samples;
         let missed: Vec<&SlipEvent> = found
             .events
@@ -466,7 +505,7 @@ pub fn states(
         &segment_settings,
         &onsets,
     );
-    if let Some(found) = found.as_ref().filter(|f| f.verdict == Verdict::StickSlip) {
+    if let Some(found) = whole.filter(|f| f.verdict == Verdict::StickSlip) {
         confirm(&mut segmentation.events, &found.events, natural_slip(belt));
     }
     let mut warnings = Vec::new();
@@ -487,6 +526,7 @@ pub fn states(
         despiked,
         dt_s: dt,
         slips: found,
+        slips_searched: searched,
         filter: design.choice,
         smear_samples: design.smear_samples,
         warnings,

@@ -425,6 +425,7 @@ pub fn segment_summary(states: &States, guard: usize) -> SegmentSummary {
         d.sort_unstable();
         model_file::StaircaseSummary {
             events: f.events.len(),
+            searched_samples: states.slips_searched,
             spikes: f.spikes_rejected(),
             stick_velocity_m_per_s: f.stick_velocity_m_per_s,
             stick_velocity_sd_m_per_s: f.stick_velocity_sd_m_per_s,

@@ -329,6 +329,9 @@ pub struct SegmentSummary {
 #[serde(deny_unknown_fields)]
 pub struct StaircaseSummary {
     pub events: usize,
+    /// Samples searched: the whole recording, or a probe of its start.
+    #[serde(default)]
+    pub searched_samples: usize,
     /// Spikes replaced before the search.
     pub spikes: usize,
     /// The displacement's velocity while sticking (the belt's, when the
