@@ -183,6 +183,14 @@ struct Conditioned {
     a: Vec<f64>,
 }
 
+/// A conditioning failure of the displacement.
+fn displacement(source: ConditionError) -> ChainError {
+    ChainError::Condition {
+        signal: "displacement",
+        source,
+    }
+}
+
 /// Despikes one signal: the values and the number of samples replaced.
 fn despike(signal: &[f64], settings: &ChainSettings) -> Result<(Vec<f64>, usize), ConditionError> {
     match &settings.despike {
@@ -254,10 +262,6 @@ fn design(
         attenuation_db: *attenuation_db,
         order: order.value(),
         ..FilterSettings::default()
-    };
-    let displacement = |source: ConditionError| ChainError::Condition {
-        signal: "displacement",
-        source,
     };
     match cutoff_hz {
         Auto::Auto => {
@@ -342,10 +346,6 @@ pub fn states(
             needed: MIN_SAMPLES,
         });
     }
-    let displacement = |source: ConditionError| ChainError::Condition {
-        signal: "displacement",
-        source,
-    };
     let (x_despiked, dx) = despike(&cal.x_m, settings).map_err(displacement)?;
     let belt = rig.belt_speed_m_per_s;
     // The staircase is searched over a probe first (its first
@@ -435,16 +435,7 @@ pub fn states(
     }
     let (mut motion, threshold, floor) = classify(&v_rel, dt, belt, &segment_settings);
     if let Some(probe) = found.as_ref() {
-        let reach = design.smear_samples;
-        let missed = probe
-            .events
-            .iter()
-            .filter(|e| {
-                let lo = e.start.saturating_sub(reach);
-                let hi = (e.end + reach).min(n);
-                motion[lo..hi].iter().all(|&p| p == Phase::Stick)
-            })
-            .count();
+        let missed = missed_by(&probe.events, &motion, design.smear_samples).len();
         let needed = rig.kind == RigKind::BlockOnly || 2 * missed > probe.events.len();
         if needed && probe_len < x_raw.len() {
             found = Some(detect_slips(&x_raw, dt, belt, &settings.slips)?);
@@ -461,16 +452,7 @@ pub fn states(
     // several steps), its classification stands as it is.
     let mut onsets = Vec::new();
     if let Some(found) = whole.filter(|f| f.verdict == Verdict::StickSlip) {
-        let reach = design.smear_samples;
-        let missed: Vec<&SlipEvent> = found
-            .events
-            .iter()
-            .filter(|e| {
-                let lo = e.start.saturating_sub(reach);
-                let hi = (e.end + reach).min(n);
-                motion[lo..hi].iter().all(|&p| p == Phase::Stick)
-            })
-            .collect();
+        let missed = missed_by(&found.events, &motion, design.smear_samples);
         if 2 * missed.len() > found.events.len() {
             for e in missed
                 .into_iter()
@@ -545,6 +527,19 @@ fn natural_slip(belt: f64) -> SlipDirection {
     } else {
         SlipDirection::Negative
     }
+}
+
+/// The staircase's slips in which, and within `reach` samples of which,
+/// the velocity threshold sees no slip.
+fn missed_by<'a>(events: &'a [SlipEvent], motion: &[Phase], reach: usize) -> Vec<&'a SlipEvent> {
+    events
+        .iter()
+        .filter(|e| {
+            let lo = e.start.saturating_sub(reach);
+            let hi = (e.end + reach).min(motion.len());
+            motion[lo..hi].iter().all(|&p| p == Phase::Stick)
+        })
+        .collect()
 }
 
 /// Marks the slip runs in the `natural` direction that overlap a staircase
