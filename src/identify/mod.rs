@@ -536,7 +536,7 @@ pub fn fit_recordings(
     let (positive, negative) = match options.method {
         Method::BackSolve => (positive, negative),
         Method::OutputError => {
-            refine_by_simulation(recordings, options, positive, negative, &mut fit)?
+            refine_by_simulation(recordings, &segments, options, positive, negative, &mut fit)?
         }
     };
     Ok(FrictionModel {
@@ -562,6 +562,7 @@ pub fn fit_recordings(
 /// recording, which starts with it, is not a measured onset).
 fn refine_by_simulation(
     recordings: &[(States, RecordingSetup)],
+    segments: &BTreeMap<String, SegmentSummary>,
     options: &IdentifyOptions,
     positive: Option<FittedBranch>,
     negative: Option<FittedBranch>,
@@ -614,11 +615,10 @@ fn refine_by_simulation(
         .collect();
     // Breakaway forces that spread from stick to stick (beyond 2 % of their
     // mean) are not one static limit: each cycle then gets its own.
-    let spread = recordings.iter().any(|(s, _)| {
-        let seg = &s.segmentation;
-        [&seg.breakaway_positive, &seg.breakaway_negative]
+    let spread = segments.values().any(|seg| {
+        [&seg.statics_positive, &seg.statics_negative]
             .into_iter()
-            .filter_map(|b| statics::summarise(&vec![1.0; b.len()], b))
+            .flatten()
             .any(|st| st.count > 2 && st.std > 0.02 * st.mean.abs())
     });
     let oe_options = output_error::OutputErrorOptions {
