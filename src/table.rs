@@ -302,16 +302,10 @@ pub fn write_atomically<E: std::fmt::Display>(
         path: path.to_path_buf(),
         message,
     };
-    let dir = match path.parent() {
-        Some(d) if !d.as_os_str().is_empty() => d.to_path_buf(),
-        _ => PathBuf::from("."),
-    };
-    let name = path
-        .file_name()
-        .ok_or_else(|| err("not a file name".into()))?
-        .to_string_lossy()
-        .into_owned();
-    let tmp = dir.join(format!(".{name}.{}.tmp", std::process::id()));
+    use crate::util::staged;
+    let (dir, name) = staged::split(path).map_err(|e| err(e.to_string()))?;
+    staged::clean(&dir, &name);
+    let tmp = staged::temporary(&dir, &name, "tmp");
     let file = File::create(&tmp).map_err(|e| err(format!("cannot create: {e}")))?;
     let result = write(file).map_err(|e| e.to_string()).and_then(|()| {
         File::open(&tmp)

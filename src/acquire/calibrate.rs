@@ -9,8 +9,22 @@ use serde::Serialize;
 use super::{AcquireError, Recording};
 use crate::model::rig::{Channel as RigChannel, RigFile, RigKindName};
 
-/// Readings outside a channel's `range_volts` (clipped or saturated
-/// sensor): reported, not removed.
+/// What to do with readings outside a channel's `range_volts` (a clipped
+/// or saturated sensor, a corrupt sample).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, clap::ValueEnum)]
+#[serde(rename_all = "kebab-case")]
+pub enum Repair {
+    /// Refuse the recording, naming the first such reading.
+    #[default]
+    Refuse,
+    /// Set each to the range's nearer limit, and count them.
+    Clip,
+    /// Replace each by the straight line between its nearest readings
+    /// inside the range, and count them.
+    DropOutliers,
+}
+
+/// Readings outside a channel's `range_volts`, repaired as asked.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct RangeReport {
     /// `displacement` or `angle`.
@@ -21,6 +35,31 @@ pub struct RangeReport {
     pub above: usize,
     /// Time of the first reading outside the range, seconds.
     pub first_time_s: f64,
+    /// How they were repaired.
+    pub repair: Repair,
+}
+
+impl std::fmt::Display for RangeReport {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        let how = match self.repair {
+            Repair::Refuse => "kept",
+            Repair::Clip => "clipped to the range",
+            Repair::DropOutliers => "replaced by interpolation between their neighbours",
+        };
+        write!(
+            f,
+            "{} readings of `{}` ({}) outside its range_volts [{}, {}] ({} below, {} above, \
+             the first at t = {} s) were {how}",
+            self.below + self.above,
+            self.column,
+            self.channel,
+            self.range_volts[0],
+            self.range_volts[1],
+            self.below,
+            self.above,
+            self.first_time_s
+        )
+    }
 }
 
 /// A calibrated recording in SI units on one uniform time base.
@@ -93,12 +132,42 @@ fn check_gain(rec: &Recording, role: &str, ch: &RigChannel) -> Result<(), Acquir
     Ok(())
 }
 
+/// A reading as text: plain for everyday magnitudes, in exponent form for
+/// the absurd ones (a corrupt 1e308 is not printed as 309 digits).
+fn show_volts(v: f64) -> String {
+    if v != 0.0 && !(1e-4..1e6).contains(&v.abs()) {
+        format!("{v:e}")
+    } else {
+        v.to_string()
+    }
+}
+
+/// `values` with every reading `bad` says is bad replaced by the straight
+/// line between the nearest good readings on either side (the nearest one
+/// at the ends); `None` if every reading is bad.
+fn interpolate_over(values: &[f64], bad: impl Fn(f64) -> bool) -> Option<Vec<f64>> {
+    let good: Vec<usize> = (0..values.len()).filter(|&i| !bad(values[i])).collect();
+    let (&first, &last) = (good.first()?, good.last()?);
+    let mut out = values.to_vec();
+    out[..first].fill(values[first]);
+    out[last + 1..].fill(values[last]);
+    for pair in good.windows(2) {
+        let (a, b) = (pair[0], pair[1]);
+        for (i, v) in out.iter_mut().enumerate().take(b).skip(a + 1) {
+            let w = (i - a) as f64 / (b - a) as f64;
+            *v = values[a] + w * (values[b] - values[a]);
+        }
+    }
+    Some(out)
+}
+
 /// One channel's volts with its range report, offset and quantity.
 fn convert(
     rec: &Recording,
     role: &'static str,
     ch: &RigChannel,
     tare_samples: Option<usize>,
+    repair: Repair,
     reports: &mut Vec<RangeReport>,
 ) -> Result<(Vec<f64>, f64, f64, f64), AcquireError> {
     check_gain(rec, role, ch)?;
@@ -109,15 +178,58 @@ fn convert(
             format!("channel `{}` ({role}) has no samples", ch.column),
         ));
     }
+    let mut volts = std::borrow::Cow::Borrowed(&data.values[..]);
     if let Some([lo, hi]) = ch.range_volts {
-        let below = data.values.iter().filter(|&&v| v < lo).count();
-        let above = data.values.iter().filter(|&&v| v > hi).count();
-        if below + above > 0 {
-            let first = data
-                .values
-                .iter()
-                .position(|&v| v < lo || v > hi)
-                .unwrap_or(0);
+        if !(lo.is_finite() && hi.is_finite() && lo < hi) {
+            return Err(AcquireError::file(
+                &rec.source,
+                format!(
+                    "rig channel `{role}`: range_volts = [{lo}, {hi}]: expected two finite \
+                     limits, the lower first"
+                ),
+            ));
+        }
+        let outside = |v: f64| v < lo || v > hi;
+        if let Some(first) = data.values.iter().position(|&v| outside(v)) {
+            let below = data.values.iter().filter(|&&v| v < lo).count();
+            let above = data.values.iter().filter(|&&v| v > hi).count();
+            match repair {
+                Repair::Refuse => {
+                    let k = rec
+                        .channels
+                        .iter()
+                        .position(|c| c.name == ch.column)
+                        .unwrap_or(0);
+                    return Err(rec.sample_error(
+                        k,
+                        first,
+                        format!(
+                            "{} V is outside the rig's range_volts [{lo}, {hi}] for the \
+                             {role} channel ({} readings outside: {below} below, {above} \
+                             above); expected readings within the sensor's range, or a repair \
+                             (clip, or drop outliers) asked for",
+                            show_volts(data.values[first]),
+                            below + above
+                        ),
+                    ));
+                }
+                Repair::Clip => {
+                    volts = data.values.iter().map(|v| v.clamp(lo, hi)).collect();
+                }
+                Repair::DropOutliers => {
+                    let Some(v) = interpolate_over(&data.values, outside) else {
+                        return Err(AcquireError::file(
+                            &rec.source,
+                            format!(
+                                "channel `{}` ({role}): every reading is outside range_volts \
+                                 [{lo}, {hi}]; nothing is left to interpolate from",
+                                ch.column
+                            ),
+                        ));
+                    };
+                    volts = std::borrow::Cow::Owned(v);
+                }
+            }
             reports.push(RangeReport {
                 channel: role,
                 column: ch.column.clone(),
@@ -125,6 +237,7 @@ fn convert(
                 below,
                 above,
                 first_time_s: data.time(first),
+                repair,
             });
         }
     }
@@ -141,11 +254,10 @@ fn convert(
                     ),
                 ));
             }
-            data.values[..n].iter().sum::<f64>() / n as f64
+            volts[..n].iter().sum::<f64>() / n as f64
         }
     };
-    let q = data
-        .values
+    let q = volts
         .iter()
         .map(|&v| (v - offset) / ch.volts_per_unit)
         .collect();
@@ -158,12 +270,29 @@ fn convert(
 ///
 /// # Errors
 /// [`AcquireError`] for a missing rig channel or recording column, a zero
-/// gain, channels with different sampling, or a tare period that is not
-/// positive or longer than the recording.
+/// gain, channels with different sampling, a tare period that is not
+/// positive or longer than the recording, or a reading outside a channel's
+/// `range_volts`.
 pub fn calibrate(
     rec: &Recording,
     rig: &RigFile,
     tare_s: Option<f64>,
+) -> Result<Calibrated, AcquireError> {
+    calibrate_with(rec, rig, tare_s, Repair::Refuse)
+}
+
+/// [`calibrate`], with readings outside a channel's `range_volts`
+/// refused, clipped or interpolated over as `repair` says (and counted in
+/// [`Calibrated::out_of_range`]).
+///
+/// # Errors
+/// As [`calibrate`]; with [`Repair::Refuse`] also the first reading
+/// outside a range, named by line and column (or sample index).
+pub fn calibrate_with(
+    rec: &Recording,
+    rig: &RigFile,
+    tare_s: Option<f64>,
+    repair: Repair,
 ) -> Result<Calibrated, AcquireError> {
     let displacement = rig.channels.displacement.as_ref().ok_or_else(|| {
         AcquireError::file(&rec.source, "the rig file has no [channels.displacement]")
@@ -198,12 +327,14 @@ pub fn calibrate(
         "displacement",
         displacement,
         tare_samples,
+        repair,
         &mut reports,
     )?;
     let (phi_rad, y_m, angle_offset) = match angle {
         None => (None, None, None),
         Some(a) => {
-            let (phi, offset, t0, dt) = convert(rec, "angle", a, tare_samples, &mut reports)?;
+            let (phi, offset, t0, dt) =
+                convert(rec, "angle", a, tare_samples, repair, &mut reports)?;
             if phi.len() != x_m.len()
                 || (dt - dt_s).abs() > 1e-9 * dt_s
                 || (t0 - t0_s).abs() > 0.5 * dt_s

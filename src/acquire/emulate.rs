@@ -684,6 +684,7 @@ pub fn emulate(spec: &EmulateSpec) -> Result<Emulated, EmulateError> {
         segments: 1,
         metadata,
         channels,
+        origin: crate::acquire::Origin::Samples,
     };
 
     let first = states.first().copied().unwrap_or([0.0; 4]);

@@ -19,7 +19,10 @@ pub mod tdms;
 
 use std::path::Path;
 
-pub use recording::{AcquireError, Channel, Progress, Recording, SourceFormat};
+pub use recording::{
+    check_rate, AcquireError, Channel, Origin, Progress, Recording, SourceFormat,
+    SAMPLE_RATE_RANGE_HZ,
+};
 
 /// How to read a recording whose file does not say everything itself.
 #[derive(Debug, Clone, Default, PartialEq)]
@@ -30,6 +33,9 @@ pub struct ReadOptions {
     /// The time column of a table (default: `t`, `time` or `time_s` if
     /// present).
     pub time_column: Option<String>,
+    /// What calibration does with readings outside a channel's
+    /// `range_volts`.
+    pub repair: calibrate::Repair,
 }
 
 /// Reads a recording, choosing the reader by the file's extension
@@ -45,6 +51,9 @@ pub struct ReadOptions {
 /// # Ok::<(), frictionlab::acquire::AcquireError>(())
 /// ```
 ///
+/// Every recording it returns has passed [`Recording::check`]: finite
+/// time axes with a plausible rate and finite samples.
+///
 /// # Errors
 /// [`AcquireError`] naming the file (and line and column where the format
 /// has them).
@@ -54,22 +63,34 @@ pub fn read(
     progress: Option<Progress>,
 ) -> Result<Recording, AcquireError> {
     if let Some(fs) = options.sample_rate_hz {
-        if !(fs.is_finite() && fs > 0.0) {
+        if let Err(e) = check_rate(fs) {
             return Err(AcquireError::file(
                 path,
-                format!("sample rate {fs} Hz: expected a finite rate > 0"),
+                format!("the sample rate asked for ({fs:e} Hz) {e}"),
             ));
         }
     }
-    match SourceFormat::of(path) {
-        Some(SourceFormat::Csv | SourceFormat::Parquet) => tabular::read_table(path, options),
-        Some(SourceFormat::Lvm) => lvm::read_lvm(path, progress),
-        Some(SourceFormat::Tdms) => {
-            tdms::read_tdms(path, options.sample_rate_hz.map(|fs| 1.0 / fs), progress)
+    let (recording, spacing) = match SourceFormat::of(path) {
+        Some(SourceFormat::Csv | SourceFormat::Parquet) => (
+            tabular::read_table(path, options)?,
+            if options.sample_rate_hz.is_some() {
+                "the spacing of the sample rate given"
+            } else {
+                "the time column's spacing"
+            },
+        ),
+        Some(SourceFormat::Lvm) => (lvm::read_lvm(path, progress)?, "`Delta_X`"),
+        Some(SourceFormat::Tdms) => (
+            tdms::read_tdms(path, options.sample_rate_hz.map(|fs| 1.0 / fs), progress)?,
+            "`wf_increment`",
+        ),
+        None => {
+            return Err(AcquireError::file(
+                path,
+                "unsupported extension; expected .lvm, .tdms, .csv or .parquet",
+            ))
         }
-        None => Err(AcquireError::file(
-            path,
-            "unsupported extension; expected .lvm, .tdms, .csv or .parquet",
-        )),
-    }
+    };
+    recording.check(spacing)?;
+    Ok(recording)
 }

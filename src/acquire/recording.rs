@@ -143,6 +143,43 @@ pub struct Recording {
     /// File-level properties (LVM header keys, TDMS file properties).
     pub metadata: BTreeMap<String, String>,
     pub channels: Vec<Channel>,
+    /// Where the samples stand in the file, so that a bad sample found
+    /// later (out of range, say) is named by its line and column.
+    pub origin: Origin,
+}
+
+/// Where a recording's samples stand in its file.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub enum Origin {
+    /// Text rows: row r of every channel is on one line. `runs` holds, for
+    /// each run of consecutive data lines, its first row and that row's
+    /// line (1-based); `columns` each channel's 1-based column.
+    Rows {
+        runs: Vec<(usize, usize)>,
+        columns: Vec<usize>,
+    },
+    /// Binary or columnar files: samples are named by their index.
+    #[default]
+    Samples,
+}
+
+/// The lowest and highest sample rates accepted, Hz: below one sample in
+/// 1000 s or above 1 GHz a rate is a units mistake or a corrupt header,
+/// not a friction recording.
+pub const SAMPLE_RATE_RANGE_HZ: (f64, f64) = (1e-3, 1e9);
+
+/// Checks a sample rate (or the rate a spacing gives) against
+/// [`SAMPLE_RATE_RANGE_HZ`]; the message says what is wrong, for the caller
+/// to put after the name of the setting or header field.
+pub fn check_rate(rate_hz: f64) -> Result<(), String> {
+    let (lo, hi) = SAMPLE_RATE_RANGE_HZ;
+    if rate_hz.is_finite() && (lo..=hi).contains(&rate_hz) {
+        Ok(())
+    } else {
+        Err(format!(
+            "gives a sample rate of {rate_hz:e} Hz; expected a finite rate from {lo:e} to {hi:e} Hz"
+        ))
+    }
 }
 
 impl Recording {
@@ -159,6 +196,83 @@ impl Recording {
                 name: name.to_string(),
                 available: self.channel_list(),
             })
+    }
+
+    /// The line and column of sample `i` of channel `channel` (its index
+    /// in `channels`), for text files.
+    pub fn line_of(&self, channel: usize, i: usize) -> Option<(usize, usize)> {
+        let Origin::Rows { runs, columns } = &self.origin else {
+            return None;
+        };
+        let run = runs
+            .partition_point(|&(first, _)| first <= i)
+            .checked_sub(1)?;
+        let (first, line) = runs[run];
+        Some((line + (i - first), *columns.get(channel)?))
+    }
+
+    /// Checks what every stage relies on: each channel's time axis is
+    /// finite with a rate in [`SAMPLE_RATE_RANGE_HZ`] (`spacing` names the
+    /// header field or setting it came from), and every sample is finite.
+    ///
+    /// # Errors
+    /// [`AcquireError`] naming the file, the field, and for a sample its
+    /// line and column (or index) and value.
+    pub fn check(&self, spacing: &str) -> Result<(), AcquireError> {
+        for (k, c) in self.channels.iter().enumerate() {
+            if !c.t0_s.is_finite() {
+                return Err(AcquireError::file(
+                    &self.source,
+                    format!(
+                        "channel `{}`: the time of the first sample is {}; expected a finite time",
+                        c.name, c.t0_s
+                    ),
+                ));
+            }
+            if let Err(e) = check_rate(1.0 / c.dt_s) {
+                return Err(AcquireError::file(
+                    &self.source,
+                    format!("channel `{}`: {spacing} = {:e} s {e}", c.name, c.dt_s),
+                ));
+            }
+            let end = c.t0_s + c.len() as f64 * c.dt_s;
+            if !end.is_finite() {
+                return Err(AcquireError::file(
+                    &self.source,
+                    format!(
+                        "channel `{}`: {} samples from t = {} s at {} s spacing end at {end} s; \
+                         expected a finite time",
+                        c.name,
+                        c.len(),
+                        c.t0_s,
+                        c.dt_s
+                    ),
+                ));
+            }
+            if let Some(i) = c.values.iter().position(|v| !v.is_finite()) {
+                return Err(self.sample_error(
+                    k,
+                    i,
+                    format!("the sample is {}; expected a finite number", c.values[i]),
+                ));
+            }
+        }
+        Ok(())
+    }
+
+    /// An error about sample `i` of channel `channel`, located in the file
+    /// by line and column, or by index where the file has no lines.
+    pub fn sample_error(&self, channel: usize, i: usize, message: String) -> AcquireError {
+        let name = self.channels.get(channel).map_or("?", |c| c.name.as_str());
+        match self.line_of(channel, i) {
+            Some((line, column)) => {
+                AcquireError::field(&self.source, line, column, format!("`{name}`: {message}"))
+            }
+            None => AcquireError::file(
+                &self.source,
+                format!("sample {i} of channel `{name}`: {message}"),
+            ),
+        }
     }
 
     /// The channel names, quoted, comma separated.

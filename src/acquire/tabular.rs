@@ -4,7 +4,7 @@
 use std::collections::BTreeMap;
 use std::path::Path;
 
-use super::{AcquireError, Channel, ReadOptions, Recording, SourceFormat};
+use super::{AcquireError, Channel, Origin, ReadOptions, Recording, SourceFormat};
 use crate::table::{f64_column, read_frame, TableError};
 
 /// Relative tolerance on the sample spacing of a time column: timestamps
@@ -160,12 +160,25 @@ pub fn read_table(path: &Path, options: &ReadOptions) -> Result<Recording, Acqui
     if !skipped.is_empty() {
         metadata.insert("skipped_columns".to_string(), skipped.join(","));
     }
+    // Row r (0-based) of a CSV is on line r + 2, under its header; a
+    // Parquet file has no lines, so its samples are named by index.
+    let origin = match format {
+        SourceFormat::Csv => Origin::Rows {
+            runs: vec![(0, 2)],
+            columns: channels
+                .iter()
+                .map(|c| names.iter().position(|n| *n == c.name).map_or(0, |i| i + 1))
+                .collect(),
+        },
+        _ => Origin::Samples,
+    };
     Ok(Recording {
         source: path.to_path_buf(),
         format,
         segments: 1,
         metadata,
         channels,
+        origin,
     })
 }
 

@@ -5,7 +5,7 @@ use std::path::{Path, PathBuf};
 
 use serde::Serialize;
 
-use crate::acquire::calibrate::{calibrate as calibrate_recording, RangeReport};
+use crate::acquire::calibrate::{calibrate_with as calibrate_recording, RangeReport};
 use crate::acquire::emulate::{emulate as run_emulation, EmulateSpec, Truth};
 use crate::acquire::{self, AcquireError, ReadOptions, Recording, SourceFormat};
 use crate::error::Result;
@@ -248,7 +248,7 @@ pub fn calibrate(
     let rig = RigFile::read(rig_path)?;
     rig.physical(rig_path)?;
     let rec = read(recording, options, progress)?;
-    let cal = calibrate_recording(&rec, &rig, tare_s)?;
+    let cal = calibrate_recording(&rec, &rig, tare_s, options.repair)?;
     let mut table = Table::new()
         .with("t", Column::F64(cal.times()))
         .with("x", Column::F64(cal.x_m.clone()));

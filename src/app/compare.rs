@@ -8,7 +8,7 @@ use serde::{Deserialize, Serialize};
 
 use super::identify::{identify_files, ingest_file, write_identified, IdentifyRequest};
 use super::{load_rig, write_bytes, Observer};
-use crate::compare::{compare as compare_motion, CompareSettings, Metrics};
+use crate::compare::{compare as compare_motion, CompareError, CompareSettings, Metrics};
 use crate::error::{read_text, Error, Result};
 use crate::identify::chain::States;
 use crate::identify::{FrictionModel, RecordingSetup};
@@ -48,9 +48,17 @@ fn report_of(
     states: &States,
     setup: &RecordingSetup,
     settings: &CompareSettings,
+    caveats: Vec<String>,
 ) -> Result<(Report, Metrics)> {
-    let comparison = compare_motion(model, states, &setup.rig, &setup.chain, settings)
-        .map_err(|e| Error::from(e).at(&setup.name))?;
+    // The law and its simulation are the model's; the window and the
+    // settings the recording's.
+    let comparison =
+        compare_motion(model, states, &setup.rig, &setup.chain, settings).map_err(|e| match e {
+            CompareError::Invalid { .. } => Error::from(e).at(&setup.name),
+            _ => Error::from(e).at(model_name),
+        })?;
+    let mut comparison = comparison;
+    comparison.warnings.splice(0..0, caveats);
     let guard = setup.chain.guard_samples(1.0 / states.dt_s);
     let context = ReportContext {
         recording: setup.name.clone(),
@@ -105,8 +113,15 @@ pub fn compare(
         &states,
         &setup,
         &request.compare,
+        input_changed(&model, recording)?.into_iter().collect(),
     )?;
-    let files = report.write(out_dir)?;
+    let files = write_report_dir(out_dir, "report.html", |tmp| {
+        let files = report.write(tmp)?;
+        Ok(files
+            .iter()
+            .map(|f| out_dir.join(f.strip_prefix(tmp).unwrap_or(f)))
+            .collect())
+    })?;
     Ok(CompareReport {
         recording: recording.to_path_buf(),
         out_dir: out_dir.to_path_buf(),
@@ -115,6 +130,48 @@ pub fn compare(
         metrics,
         warnings: report.warnings,
     })
+}
+
+/// A warning when `recording` is one of the model's inputs (by name or as
+/// the same file) but its contents are not those the model recorded.
+fn input_changed(model: &FrictionModel, recording: &Path) -> Result<Option<String>> {
+    let p = &model.provenance;
+    let Some(i) = p.input.iter().position(|name| {
+        let a = Path::new(name);
+        a == recording
+            || matches!((a.canonicalize(), recording.canonicalize()), (Ok(x), Ok(y)) if x == y)
+    }) else {
+        return Ok(None);
+    };
+    let Some(recorded) = p.sha256.get(i) else {
+        return Ok(None);
+    };
+    let now =
+        crate::util::sha256::file_sha256(recording).map_err(|e| Error::io(recording, "read", e))?;
+    Ok((!now.eq_ignore_ascii_case(recorded)).then(|| {
+        format!(
+            "{} is not the recording the model was identified from: its SHA-256 is {now}, the \
+             model's provenance records {recorded} for it; the comparison is of another (or a \
+             changed) recording, and the tare and belt speed taken from the model may not apply",
+            recording.display()
+        )
+    }))
+}
+
+/// Writes a report folder whole ([`crate::util::staged::write_dir`]): an
+/// existing `out_dir` is replaced only if it is empty or holds `marker`
+/// (an earlier report of the same kind).
+fn write_report_dir<T>(
+    out_dir: &Path,
+    marker: &str,
+    fill: impl FnOnce(&Path) -> Result<T>,
+) -> Result<T> {
+    crate::util::staged::write_dir(
+        out_dir,
+        |d| d.join(marker).is_file(),
+        |p, action, e| Error::io(p, action, e),
+        fill,
+    )
 }
 
 /// `recordings/run.toml`: what `run` does with no arguments.
@@ -319,31 +376,53 @@ pub fn run(plan: &RunPlan, observer: &mut dyn Observer) -> Result<RunReport> {
             states,
             setup,
             &CompareSettings::default(),
+            Vec::new(),
         )?;
         for w in &report.warnings {
             observer.warning(&format!("{}: {w}", recording.display()));
         }
         built.push((recording, dir, report, metrics));
     }
-    let mut reports = Vec::new();
-    for (recording, dir, report, metrics) in built {
-        let out_dir = plan.out_dir.join(&dir);
-        let files = report.write(&out_dir)?;
-        reports.push((
-            dir,
-            CompareReport {
-                recording,
-                report: out_dir.join("report.html"),
-                out_dir,
-                files,
-                metrics,
-                warnings: report.warnings,
-            },
-        ));
-    }
+    // The reports are written whole into a temporary folder beside the
+    // output folder; the model is written once they are complete, and the
+    // folder is put in place last (the model removed again if that fails).
+    let model_written = std::cell::Cell::new(false);
+    let reports = write_report_dir(&plan.out_dir, "index.html", |tmp| {
+        let mut reports = Vec::new();
+        for (recording, dir, report, metrics) in built {
+            let files = report
+                .write(&tmp.join(&dir))?
+                .iter()
+                .map(|f| plan.out_dir.join(f.strip_prefix(tmp).unwrap_or(f)))
+                .collect();
+            let out_dir = plan.out_dir.join(&dir);
+            reports.push((
+                dir,
+                CompareReport {
+                    recording,
+                    report: out_dir.join("report.html"),
+                    out_dir,
+                    files,
+                    metrics,
+                    warnings: report.warnings,
+                },
+            ));
+        }
+        write_bytes(
+            &tmp.join("index.html"),
+            index_html(plan, &reports).as_bytes(),
+        )?;
+        write_identified(&plan.model_out, &identified, &plan.request.options)?;
+        model_written.set(true);
+        Ok(reports)
+    })
+    .inspect_err(|_| {
+        if model_written.get() {
+            let _ = std::fs::remove_file(&plan.model_out);
+            let _ = std::fs::remove_file(crate::app::identify::events_path(&plan.model_out));
+        }
+    })?;
     let index = plan.out_dir.join("index.html");
-    write_bytes(&index, index_html(plan, &reports).as_bytes())?;
-    write_identified(&plan.model_out, &identified, &plan.request.options)?;
     Ok(RunReport {
         model: plan.model_out.clone(),
         index,

@@ -7,7 +7,7 @@ use std::path::{Path, PathBuf};
 use serde::Serialize;
 
 use super::{load_rig, Observer};
-use crate::acquire::calibrate::calibrate;
+use crate::acquire::calibrate::calibrate_with;
 use crate::acquire::ReadOptions;
 use crate::error::{Error, Result};
 use crate::identify::chain::States;
@@ -124,7 +124,7 @@ pub fn ingest_file(
     progress: Option<crate::acquire::Progress>,
 ) -> Result<States> {
     let rec = crate::acquire::read(path, read, progress)?;
-    let cal = calibrate(&rec, rig_file, setup.tare_s)?;
+    let cal = calibrate_with(&rec, rig_file, setup.tare_s, read.repair)?;
     identify::ingest(&cal, setup).map_err(|e| Error::from(e).at(path))
 }
 

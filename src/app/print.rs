@@ -122,15 +122,7 @@ impl fmt::Display for CalibrateReport {
 impl CalibrateReport {
     /// One line per channel with readings outside its range.
     pub fn warnings(&self) -> Vec<String> {
-        self.out_of_range
-            .iter()
-            .map(|r| {
-                format!(
-                    "{} channel `{}`: {} readings below and {} above its range [{}, {}] V, first at {} s",
-                    r.channel, r.column, r.below, r.above, r.range_volts[0], r.range_volts[1], r.first_time_s
-                )
-            })
-            .collect()
+        self.out_of_range.iter().map(|r| r.to_string()).collect()
     }
 }
 

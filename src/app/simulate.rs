@@ -203,6 +203,21 @@ pub struct Outputs {
     pub events: Option<PathBuf>,
     /// Record every step instead of the uniform grid.
     pub every_step: bool,
+    /// Most trajectory rows written ([`MAX_SAMPLES`] if not given).
+    pub max_samples: Option<u64>,
+    /// Most events simulated ([`default_max_events`] if not given).
+    pub max_events: Option<u64>,
+}
+
+/// Most rows of a trajectory table unless raised: 10⁷ rows are about 0.5 GB
+/// in memory and as CSV.
+pub const MAX_SAMPLES: u64 = 10_000_000;
+
+/// The event budget of a run over `span` time units unless one is given:
+/// 100 events per time unit (a stick-slip cycle of the seed's models has
+/// 2–6 events over about 2π), at least 10⁵ and at most 10⁷ (about a minute).
+pub fn default_max_events(span: f64) -> u64 {
+    (100.0 * span).clamp(1e5, 1e7) as u64
 }
 
 /// The `--json` summary of `simulate`.
@@ -263,6 +278,31 @@ pub fn simulate(spec: &SimulateSpec, outputs: &Outputs) -> Result<SimulateReport
     if !(dt_out.is_finite() && dt_out > 0.0) {
         return Err(Error::setting("dt_out", dt_out, "a positive step"));
     }
+    let max_samples = outputs.max_samples.unwrap_or(MAX_SAMPLES);
+    if outputs.trajectory.is_some() && !outputs.every_step {
+        let rows = ((settings.t_end - t_start) / dt_out).floor() + 2.0;
+        if rows > max_samples as f64 {
+            return Err(Error::setting(
+                "max_samples",
+                max_samples,
+                format!(
+                    "at least the {rows:.0} rows the trajectory would have from t_start = \
+                     {t_start} to t_end = {} at dt_out = {dt_out} (raise it to write them)",
+                    settings.t_end
+                ),
+            ));
+        }
+    }
+    let settings = Settings {
+        // Every step is a row: the step budget bounds the table.
+        max_steps: (outputs.trajectory.is_some() && outputs.every_step).then_some(max_samples),
+        max_events: Some(
+            outputs
+                .max_events
+                .unwrap_or_else(|| default_max_events(settings.t_end)),
+        ),
+        ..settings
+    };
     for path in [&outputs.trajectory, &outputs.events].into_iter().flatten() {
         crate::table::Format::of(path)?;
     }
@@ -275,10 +315,13 @@ pub fn simulate(spec: &SimulateSpec, outputs: &Outputs) -> Result<SimulateReport
     let mut log = EventLog::from(t_start);
     let mut summary = Summary::from(t_start);
     let started = Instant::now();
-    let stats: Stats = if outputs.trajectory.is_some() {
-        sim.run(&mut (&mut traj, &mut log, &mut summary))?
-    } else {
-        sim.run(&mut (&mut log, &mut summary))?
+    // Only what is written is kept: without outputs, memory does not grow
+    // with the run's length.
+    let stats: Stats = match (outputs.trajectory.is_some(), outputs.events.is_some()) {
+        (true, true) => sim.run(&mut (&mut traj, &mut log, &mut summary))?,
+        (true, false) => sim.run(&mut (&mut traj, &mut summary))?,
+        (false, true) => sim.run(&mut (&mut log, &mut summary))?,
+        (false, false) => sim.run(&mut summary)?,
     };
     let wall = started.elapsed().as_secs_f64();
     traj.finish(sim.time(), sim.state(), sim.phase());

@@ -89,13 +89,28 @@ pub struct ReadArgs {
     /// The time column of a CSV/Parquet recording (default t, time or time_s).
     #[arg(long)]
     pub time_column: Option<String>,
+    /// Readings outside a channel's range_volts are refused unless asked
+    /// for: clip them to the range (counted and reported).
+    #[arg(long, conflicts_with = "drop_outliers")]
+    pub clip: bool,
+    /// Readings outside a channel's range_volts are refused unless asked
+    /// for: replace them by interpolation between their neighbours (counted
+    /// and reported).
+    #[arg(long)]
+    pub drop_outliers: bool,
 }
 
 impl ReadArgs {
     pub fn options(&self) -> ReadOptions {
+        use frictionlab::acquire::calibrate::Repair;
         ReadOptions {
             sample_rate_hz: self.sample_rate_hz,
             time_column: self.time_column.clone(),
+            repair: match (self.clip, self.drop_outliers) {
+                (true, _) => Repair::Clip,
+                (false, true) => Repair::DropOutliers,
+                (false, false) => Repair::Refuse,
+            },
         }
     }
 }

@@ -43,6 +43,14 @@ pub struct SimulateArgs {
     /// Print a JSON summary on stdout.
     #[arg(long)]
     json: bool,
+    /// Most rows of the trajectory table (default 10 000 000): a grid
+    /// beyond it is refused before anything is allocated.
+    #[arg(long)]
+    max_samples: Option<u64>,
+    /// Give up after this many events (default 100 per time unit, from
+    /// 100 000 to 10 000 000).
+    #[arg(long)]
+    max_events: Option<u64>,
 }
 
 pub fn simulate(a: &SimulateArgs) -> Result<()> {
@@ -56,6 +64,8 @@ pub fn simulate(a: &SimulateArgs) -> Result<()> {
         trajectory: a.out.clone(),
         events: a.events.clone(),
         every_step: a.every_step,
+        max_samples: a.max_samples,
+        max_events: a.max_events,
     };
     emit(&app::simulate(&spec, &outputs)?, a.json)
 }

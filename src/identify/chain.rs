@@ -45,6 +45,97 @@ pub enum ChainError {
     /// Choosing the filter from the recording failed.
     #[error("choosing the filter: {0}")]
     Conditioning(#[from] ConditioningError),
+    /// A reading so far outside the rest of its signal that it cannot be a
+    /// measurement (a corrupt sample, a sensor fault).
+    #[error(
+        "the {signal} at t = {t_s} s is {value:e} m, {ratio:.1e} times the span of the rest of \
+         the recording ({lo:e} … {hi:e} m, 0.1st to 99.9th percentile): a corrupt sample or a \
+         sensor fault, not motion; give the channel a range_volts in the rig file and drop the \
+         readings outside it, or cut the recording"
+    )]
+    Outlier {
+        /// `displacement` or `angle`.
+        signal: &'static str,
+        t_s: f64,
+        value: f64,
+        ratio: f64,
+        lo: f64,
+        hi: f64,
+    },
+    /// A computed quantity is not finite: the chain does not write it.
+    #[error(
+        "the {quantity} is {value} at t = {t_s} s ({count} such samples); the recording's \
+         values or the rig's constants overflow the computation"
+    )]
+    NotFinite {
+        quantity: &'static str,
+        t_s: f64,
+        value: f64,
+        count: usize,
+    },
+}
+
+/// How far beyond the 0.1st–99.9th percentile span of its signal a reading
+/// may stand: real motion, drift and even spikes of a bad sensor stay
+/// within a few spans; a reading 10⁴ spans away is a corrupt sample.
+const OUTLIER_SPANS: f64 = 1e4;
+
+/// Refuses a signal with a reading [`OUTLIER_SPANS`] beyond the span of its
+/// 0.1st–99.9th percentiles.
+fn check_outliers(
+    signal: &'static str,
+    values: &[f64],
+    t0_s: f64,
+    dt: f64,
+) -> Result<(), ChainError> {
+    if values.len() < 1000 {
+        return Ok(());
+    }
+    let mut sorted = values.to_vec();
+    let k = sorted.len() / 1000;
+    let (_, &mut lo, rest) = sorted.select_nth_unstable_by(k, f64::total_cmp);
+    let hi_k = rest.len() - 1 - k;
+    let hi = *rest.select_nth_unstable_by(hi_k, f64::total_cmp).1;
+    let span = hi - lo;
+    if span.is_nan() || span <= 0.0 {
+        return Ok(());
+    }
+    let distance = |v: f64| (v - hi).max(lo - v);
+    let (i, &value) = values
+        .iter()
+        .enumerate()
+        .max_by(|a, b| distance(*a.1).total_cmp(&distance(*b.1)))
+        .expect("at least 1000 values");
+    let ratio = distance(value) / span;
+    if ratio > OUTLIER_SPANS {
+        return Err(ChainError::Outlier {
+            signal,
+            t_s: t0_s + i as f64 * dt,
+            value,
+            ratio,
+            lo,
+            hi,
+        });
+    }
+    Ok(())
+}
+
+/// Refuses a computed quantity with a value that is not finite.
+fn check_finite(
+    quantity: &'static str,
+    values: &[f64],
+    t0_s: f64,
+    dt: f64,
+) -> Result<(), ChainError> {
+    match values.iter().position(|v| !v.is_finite()) {
+        None => Ok(()),
+        Some(i) => Err(ChainError::NotFinite {
+            quantity,
+            t_s: t0_s + i as f64 * dt,
+            value: values[i],
+            count: values.iter().filter(|v| !v.is_finite()).count(),
+        }),
+    }
 }
 
 /// The fewest samples the chain conditions.
@@ -346,6 +437,12 @@ pub fn states(
             needed: MIN_SAMPLES,
         });
     }
+    check_finite("displacement", &cal.x_m, cal.t0_s, dt)?;
+    check_outliers("displacement", &cal.x_m, cal.t0_s, dt)?;
+    if let Some(y) = &cal.y_m {
+        check_finite("angle body's leg displacement", y, cal.t0_s, dt)?;
+        check_outliers("angle", y, cal.t0_s, dt)?;
+    }
     let (x_despiked, dx) = despike(&cal.x_m, settings).map_err(displacement)?;
     let belt = rig.belt_speed_m_per_s;
     // The staircase is searched over a probe first (its first
@@ -490,8 +587,26 @@ pub fn states(
     if let Some(found) = whole.filter(|f| f.verdict == Verdict::StickSlip) {
         confirm(&mut segmentation.events, &found.events, natural_slip(belt));
     }
-    let mut warnings = Vec::new();
+    let mut warnings: Vec<String> = cal.out_of_range.iter().map(|r| r.to_string()).collect();
     warnings.extend(design.warning);
+    for (quantity, values) in [
+        ("filtered displacement", &x),
+        ("velocity", &v),
+        ("acceleration", &a),
+        ("friction force", &friction),
+        ("normal force", &normal),
+    ] {
+        check_finite(quantity, values, cal.t0_s, dt)?;
+    }
+    for (quantity, values) in [
+        ("filtered leg displacement", &y),
+        ("leg velocity", &vy),
+        ("leg acceleration", &ay),
+    ] {
+        if let Some(values) = values {
+            check_finite(quantity, values, cal.t0_s, dt)?;
+        }
+    }
     Ok(States {
         t: cal.times(),
         x,

@@ -103,6 +103,20 @@ pub enum IdentifyError {
         branch: &'static str,
         source: FitError,
     },
+    /// A fitted branch that is not friction (a force that drives the slip
+    /// somewhere, a pole): the data do not support its form.
+    #[error(
+        "the fitted {branch} branch ({form}) is not friction: {name} = {value:e}, expected \
+         {expected}; the data do not support this form here, so no model is written (choose \
+         another form for this branch)"
+    )]
+    Unphysical {
+        branch: &'static str,
+        form: Form,
+        name: &'static str,
+        value: f64,
+        expected: String,
+    },
 }
 
 /// How one recording was made and is to be conditioned.
@@ -539,6 +553,20 @@ pub fn fit_recordings(
             refine_by_simulation(recordings, &segments, options, positive, negative, &mut fit)?
         }
     };
+    for (branch, sign, b) in [("positive", 1.0, &positive), ("negative", -1.0, &negative)] {
+        let Some(b) = b else { continue };
+        let law = b
+            .branch()
+            .map_err(|e| IdentifyError::Start(e.to_string()))?;
+        law.check_domain(sign, b.speed_range[1])
+            .map_err(|e| IdentifyError::Unphysical {
+                branch,
+                form: b.form,
+                name: e.name,
+                value: e.value,
+                expected: e.expected,
+            })?;
+    }
     Ok(FrictionModel {
         quantity: options.quantity,
         positive,

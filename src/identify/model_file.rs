@@ -59,6 +59,21 @@ pub enum ModelFileError {
     /// A parameter value a form cannot take.
     #[error("branch `{branch}`: {source}")]
     Evaluate { branch: String, source: FitError },
+    /// A parameter outside the physical domain of its form.
+    #[error("branches.{branch}.params.{name} = {value}: expected {expected}")]
+    Domain {
+        branch: &'static str,
+        name: &'static str,
+        value: f64,
+        expected: String,
+    },
+    /// A field of the wrong type or outside its range.
+    #[error("`{field}` is {found}: expected {expected}")]
+    Field {
+        field: String,
+        found: String,
+        expected: &'static str,
+    },
 }
 
 /// What a model's branches are fitted to.
@@ -476,6 +491,12 @@ impl TryFrom<ModelFile> for FrictionModel {
         };
         let positive = take("positive")?;
         let negative = take("negative")?;
+        for (branch, sign, b) in [("positive", 1.0, &positive), ("negative", -1.0, &negative)] {
+            if let Some(b) = b {
+                check_branch(branch, sign, b)?;
+            }
+        }
+        check_fields(&f.fit, &f.provenance)?;
         Ok(FrictionModel {
             quantity: f.quantity,
             positive,
@@ -485,6 +506,108 @@ impl TryFrom<ModelFile> for FrictionModel {
             provenance: f.provenance,
         })
     }
+}
+
+/// A stored branch inside the physical domain of its form
+/// ([`Branch::check_domain`]), every parameter finite.
+fn check_branch(branch: &'static str, sign: f64, b: &FittedBranch) -> Result<(), ModelFileError> {
+    let law = b.branch()?;
+    law.validate(branch)
+        .map_err(|source| ModelFileError::Invalid {
+            form: b.form,
+            source,
+        })?;
+    law.check_domain(sign, b.speed_range[1])
+        .map_err(|e| ModelFileError::Domain {
+            branch,
+            name: e.name,
+            value: e.value,
+            expected: e.expected,
+        })
+}
+
+/// The fit's per-recording setup and the provenance's fields that later
+/// commands read: of the right type and range.
+fn check_fields(fit: &FitSummary, p: &Provenance) -> Result<(), ModelFileError> {
+    let field = |field: String, found: String, expected: &'static str| ModelFileError::Field {
+        field,
+        found,
+        expected,
+    };
+    for (i, r) in fit.recordings.iter().enumerate() {
+        if let Some(t) = r.tare_s.filter(|t| !(t.is_finite() && *t >= 0.0)) {
+            return Err(field(
+                format!("fit.recordings[{i}].tare_s"),
+                t.to_string(),
+                "a rest period ≥ 0 s",
+            ));
+        }
+        if let Some(v) = r
+            .belt_speed_m_per_s
+            .filter(|v| !(v.is_finite() && *v != 0.0))
+        {
+            return Err(field(
+                format!("fit.recordings[{i}].belt_speed_m_per_s"),
+                v.to_string(),
+                "a finite, non-zero belt speed in m/s",
+            ));
+        }
+    }
+    if p.sha256.len() != p.input.len() {
+        return Err(field(
+            "provenance.sha256".into(),
+            format!("{} hashes for {} inputs", p.sha256.len(), p.input.len()),
+            "one SHA-256 per input",
+        ));
+    }
+    let is_hash = |h: &str| h.len() == 64 && h.bytes().all(|b| b.is_ascii_hexdigit());
+    for (i, h) in p.sha256.iter().enumerate() {
+        if !is_hash(h) {
+            return Err(field(
+                format!("provenance.sha256[{i}]"),
+                format!("`{h}`"),
+                "64 hexadecimal digits",
+            ));
+        }
+    }
+    if !is_hash(&p.rig_sha256) {
+        return Err(field(
+            "provenance.rig_sha256".into(),
+            format!("`{}`", p.rig_sha256),
+            "64 hexadecimal digits",
+        ));
+    }
+    let settings = &p.settings;
+    if !(settings.is_object() || settings.is_null()) {
+        return Err(field(
+            "provenance.settings".into(),
+            settings.to_string(),
+            "an object",
+        ));
+    }
+    if let Some(t) = settings.get("tare_s").filter(|t| !t.is_null()) {
+        if !t.as_f64().is_some_and(|t| t.is_finite() && t >= 0.0) {
+            return Err(field(
+                "provenance.settings.tare_s".into(),
+                t.to_string(),
+                "a rest period ≥ 0 s, or null",
+            ));
+        }
+    }
+    if let Some(speeds) = settings.get("belt_speeds_m_per_s").filter(|v| !v.is_null()) {
+        let ok = speeds.as_array().is_some_and(|a| {
+            a.iter()
+                .all(|v| v.as_f64().is_some_and(|v| v.is_finite() && v != 0.0))
+        });
+        if !ok {
+            return Err(field(
+                "provenance.settings.belt_speeds_m_per_s".into(),
+                speeds.to_string(),
+                "a list of finite, non-zero belt speeds in m/s",
+            ));
+        }
+    }
+    Ok(())
 }
 
 impl FrictionModel {

@@ -437,28 +437,8 @@ impl Branch {
                 expected: why.to_string(),
             })
         };
-        let finite: &[(&str, f64)] = match self {
-            Branch::Linear { ts, tmin, vmax } => &[("ts", *ts), ("tmin", *tmin), ("vmax", *vmax)],
-            Branch::DoubleExponential {
-                ts,
-                a1,
-                t1,
-                a2,
-                t2,
-                v0,
-            } => &[
-                ("ts", *ts),
-                ("a1", *a1),
-                ("t1", *t1),
-                ("a2", *a2),
-                ("t2", *t2),
-                ("v0", *v0),
-            ],
-            Branch::NegativeSlope { ts, gamma } => &[("ts", *ts), ("gamma", *gamma)],
-            Branch::Stribeck { ts, td, vs } => &[("ts", *ts), ("td", *td), ("vs", *vs)],
-            Branch::CoulombViscous { tc, cv } => &[("tc", *tc), ("cv", *cv)],
-        };
-        for (name, v) in finite {
+        let finite = self.named_params();
+        for (name, v) in &finite {
             if !v.is_finite() {
                 return bad(name, "a finite number");
             }
@@ -472,6 +452,131 @@ impl Branch {
             _ => Ok(()),
         }
     }
+}
+
+impl Branch {
+    /// Checks that the branch is friction in the slip direction `sign`
+    /// gives (+1 for T+, −1 for T−) at every speed from 0 to `v_max`
+    /// (the speeds it was fitted to): its force on the side of `sign`
+    /// (friction opposes the slip, it never drives it), force and slope
+    /// finite, decay speeds positive, and no pole at a speed ≥ 0. A force
+    /// that falls with speed (velocity weakening) is friction as long as
+    /// it keeps its sign. Returns the first parameter (or speed) outside
+    /// that domain.
+    pub fn check_domain(&self, sign: f64, v_max: f64) -> Result<(), DomainError> {
+        let bad = |name: &'static str, value: f64, expected: String| {
+            Err(DomainError {
+                name,
+                value,
+                expected,
+            })
+        };
+        match *self {
+            Branch::Linear { vmax, .. } if vmax.is_nan() || vmax <= 0.0 => {
+                return bad("vmax", vmax, "a speed > 0".into())
+            }
+            Branch::DoubleExponential { t1, .. } if t1.is_nan() || t1 <= 0.0 => {
+                return bad("t1", t1, "a decay speed > 0".into())
+            }
+            Branch::DoubleExponential { t2, .. } if t2.is_nan() || t2 <= 0.0 => {
+                return bad("t2", t2, "a decay speed > 0".into())
+            }
+            Branch::DoubleExponential { v0, .. } if v0.is_nan() || v0 < 0.0 => {
+                return bad("v0", v0, "a speed ≥ 0".into())
+            }
+            Branch::NegativeSlope { gamma, .. } if gamma.is_nan() || gamma < 0.0 => {
+                return bad(
+                    "gamma",
+                    gamma,
+                    "γ ≥ 0 (a negative γ puts a pole at v = −1/γ)".into(),
+                )
+            }
+            Branch::Stribeck { vs, .. } if vs.is_nan() || vs <= 0.0 => {
+                return bad("vs", vs, "a decay speed > 0".into())
+            }
+            _ => {}
+        }
+        let side = if sign > 0.0 { "≥ 0" } else { "≤ 0" };
+        let top = if v_max.is_finite() && v_max > 0.0 {
+            v_max
+        } else {
+            0.0
+        };
+        const POINTS: usize = 64;
+        for k in 0..=POINTS {
+            let v = top * k as f64 / POINTS as f64;
+            let (force, slope) = self.eval(v);
+            if !(force.is_finite() && slope.is_finite()) {
+                // The parameter of largest magnitude (or smallest speed)
+                // is the one that overflows.
+                let size = |v: f64| {
+                    if v == 0.0 {
+                        0.0
+                    } else {
+                        v.abs().max(1.0 / v.abs())
+                    }
+                };
+                let (name, value) = self
+                    .named_params()
+                    .into_iter()
+                    .max_by(|a, b| size(a.1).total_cmp(&size(b.1)))
+                    .unwrap_or(("ts", f64::NAN));
+                return bad(
+                    name,
+                    value,
+                    format!("parameters whose force and slope are finite (at v = {v:e} the force is {force:e}, the slope {slope:e})"),
+                );
+            }
+            if sign * force < 0.0 {
+                let (name, value) = self.named_params()[0];
+                return bad(
+                    name,
+                    value,
+                    format!(
+                        "a force {side} at every speed from 0 to {top:.4e} (the speeds fitted): \
+                         friction opposes the slip, but T({v:.4e}) = {force:.4e}"
+                    ),
+                );
+            }
+        }
+        Ok(())
+    }
+
+    /// The branch's parameters by name.
+    pub fn named_params(&self) -> Vec<(&'static str, f64)> {
+        match *self {
+            Branch::Linear { ts, tmin, vmax } => vec![("ts", ts), ("tmin", tmin), ("vmax", vmax)],
+            Branch::DoubleExponential {
+                ts,
+                a1,
+                t1,
+                a2,
+                t2,
+                v0,
+            } => vec![
+                ("ts", ts),
+                ("a1", a1),
+                ("t1", t1),
+                ("a2", a2),
+                ("t2", t2),
+                ("v0", v0),
+            ],
+            Branch::NegativeSlope { ts, gamma } => vec![("ts", ts), ("gamma", gamma)],
+            Branch::Stribeck { ts, td, vs } => vec![("ts", ts), ("td", td), ("vs", vs)],
+            Branch::CoulombViscous { tc, cv } => vec![("tc", tc), ("cv", cv)],
+        }
+    }
+}
+
+/// A branch outside the physical domain of friction
+/// ([`Branch::check_domain`]).
+#[derive(Debug, Clone, PartialEq)]
+pub struct DomainError {
+    /// The parameter at fault.
+    pub name: &'static str,
+    pub value: f64,
+    /// What friction needs.
+    pub expected: String,
 }
 
 /// The measured asymmetric law of Eq. 6–8 (nondimensional): T+ for

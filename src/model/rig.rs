@@ -31,6 +31,18 @@ pub enum RigError {
         field: String,
         expected: String,
     },
+    /// Valid values whose derived scale or nondimensional parameter is not
+    /// a finite number above zero (an overflow or underflow).
+    #[error(
+        "{path}: the rig's {quantity} is {value:e}, from `{keys}`; expected rig values whose \
+         scales and nondimensional parameters are finite (and the scales above zero)"
+    )]
+    Derived {
+        path: PathBuf,
+        quantity: &'static str,
+        value: f64,
+        keys: &'static str,
+    },
 }
 
 /// The whole `rig.toml`: the rig, its channels and conditioning settings.
@@ -388,11 +400,73 @@ impl RigFile {
                 expected: "no angle channel on a block-only rig".into(),
             });
         }
+        rig.check_derived()
+            .map_err(|(quantity, value, keys)| RigError::Derived {
+                path: path.to_path_buf(),
+                quantity,
+                value,
+                keys,
+            })?;
         Ok(rig)
     }
 }
 
 impl PhysicalRig {
+    /// Every scale finite and above zero, every nondimensional parameter
+    /// finite: else the first that is not, its value and the rig keys it
+    /// comes from.
+    pub fn check_derived(&self) -> Result<(), (&'static str, f64, &'static str)> {
+        let sc = self.scales();
+        let length_keys = match self.kind {
+            RigKind::TwoDof => "mu0, normal_force_n, k2_n_per_m",
+            RigKind::BlockOnly => "mu0, normal_force_n, k1_n_per_m",
+        };
+        for (quantity, value, keys) in [
+            (
+                "angular frequency ω = √(k1/m)",
+                sc.omega_rad_per_s,
+                "k1_n_per_m, block_mass_kg",
+            ),
+            ("force scale μ0·N0", sc.force_n, "mu0, normal_force_n"),
+            ("length scale", sc.length_m, length_keys),
+            ("velocity scale", sc.velocity_m_per_s, length_keys),
+        ] {
+            if !(value.is_finite() && value > 0.0) {
+                return Err((quantity, value, keys));
+            }
+        }
+        let p = self.params();
+        let two_dof = "k1_n_per_m, k2_n_per_m, k3_n_per_m, mu0";
+        for (quantity, value, keys) in [
+            (
+                "belt speed vb (nondimensional)",
+                p.vb,
+                "belt_speed_m_per_s and the velocity scale",
+            ),
+            ("α1 = k1/k2", p.alpha1, two_dof),
+            (
+                "α2 = ω²J/(k2 r²)",
+                p.alpha2,
+                "angle_inertia_kg_m2, lever_arm_m, k2_n_per_m, k1_n_per_m, block_mass_kg",
+            ),
+            ("β1 = (k1 + k2)/k2", p.beta1(), two_dof),
+            ("β2 = μ0 k3/k2", p.beta2, two_dof),
+            ("β3 = (k2 + k3)/k2", p.beta3, two_dof),
+            ("η1 = c1 ω/k2", p.eta1, "c1_n_s_per_m, k2_n_per_m"),
+            ("η2 = c2 ω μ0/k2", p.eta2, "c2_n_s_per_m, k2_n_per_m, mu0"),
+            (
+                "η12 = ω (c1 + c2)/k2",
+                p.eta12,
+                "c1_n_s_per_m, c2_n_s_per_m, k2_n_per_m",
+            ),
+        ] {
+            if !value.is_finite() {
+                return Err((quantity, value, keys));
+            }
+        }
+        Ok(())
+    }
+
     /// The nondimensionalising scales.
     pub fn scales(&self) -> Scales {
         let omega = (self.k1_n_per_m / self.block_mass_kg).sqrt();

@@ -137,6 +137,10 @@ impl Default for Settings {
     }
 }
 
+/// The relative tolerances accepted, exclusive: below 1e-14 round-off
+/// dominates, above 1e-2 the events depend on the tolerance.
+pub const RTOL_RANGE: (f64, f64) = (1e-14, 1e-2);
+
 /// Why a simulation stopped early.
 #[derive(Debug, thiserror::Error, Clone, PartialEq)]
 pub enum SimError {
@@ -156,7 +160,7 @@ pub enum SimError {
          (a Zeno point; the model has no well-defined continuation there)"
     )]
     EventAccumulation { t: f64, count: usize, span: f64 },
-    #[error("event budget of {max} exceeded at τ = {t}")]
+    #[error("event budget of {max} events (max_events) exceeded at τ = {t}")]
     EventBudget { t: f64, max: u64 },
     #[error("step budget of {max} exceeded at τ = {t}")]
     StepBudget { t: f64, max: u64 },
@@ -299,10 +303,24 @@ impl Simulator {
                 expected: format!("a number ≥ 0, got {}", settings.atol),
             });
         }
-        if settings.rtol < 1e-14 {
+        if settings.rtol <= RTOL_RANGE.0 || settings.rtol >= RTOL_RANGE.1 {
             return Err(SimError::InvalidSetting {
                 name: "rtol",
-                expected: "at least 1e-14 (below that round-off dominates)".into(),
+                expected: format!(
+                    "a relative tolerance between {:e} and {:e}, got {:e} (below, round-off \
+                     dominates; above, the error control no longer locates events and \
+                     the events change with the tolerance)",
+                    RTOL_RANGE.0, RTOL_RANGE.1, settings.rtol
+                ),
+            });
+        }
+        if settings.atol >= RTOL_RANGE.1 {
+            return Err(SimError::InvalidSetting {
+                name: "atol",
+                expected: format!(
+                    "an absolute tolerance below {:e} (or 0), got {:e}",
+                    RTOL_RANGE.1, settings.atol
+                ),
             });
         }
         if !(t0.is_finite() && settings.t_end.is_finite() && settings.t_end >= t0) {

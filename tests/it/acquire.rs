@@ -4,7 +4,7 @@
 use crate::common::{rig_path, scratch};
 use std::path::{Path, PathBuf};
 
-use frictionlab::acquire::calibrate::calibrate;
+use frictionlab::acquire::calibrate::{calibrate, calibrate_with, Repair};
 use frictionlab::acquire::emulate::{emulate, EmulateSpec, EmulatedLaw, SensorModel};
 use frictionlab::acquire::{read, ReadOptions};
 use frictionlab::model::rig::RigFile;
@@ -143,26 +143,68 @@ fn tare_takes_offsets_from_the_rest_period() {
 }
 
 #[test]
-fn readings_outside_the_sensor_range_are_reported() {
+fn readings_outside_the_sensor_range_are_refused_or_repaired_and_counted() {
     let e = emulate(&spec(0.0333, SensorModel::ideal())).unwrap();
     let mut rig = RigFile::read(&rig_path()).unwrap();
     rig.channels.displacement.as_mut().unwrap().range_volts = Some([4.0, 6.0]);
-    let cal = calibrate(&e.recording, &rig, None).unwrap();
-    let above = e.recording.channels[0]
-        .values
-        .iter()
-        .filter(|&&v| v > 6.0)
-        .count();
+    let laser = &e.recording.channels[0].values;
+    let above = laser.iter().filter(|&&v| v > 6.0).count();
+    let first = laser.iter().position(|&v| v > 6.0).unwrap();
     assert!(above > 0, "the laser must exceed 6 V in this recording");
-    assert_eq!(cal.out_of_range.len(), 1);
-    let r = &cal.out_of_range[0];
+
+    // By default: refused, naming the first reading, its value and the count.
+    let refused = calibrate(&e.recording, &rig, None).unwrap_err().to_string();
+    assert!(
+        refused.contains(&format!("sample {first} of channel `Laser`")),
+        "{refused}"
+    );
+    assert!(
+        refused.contains(&format!("{} V", laser[first])),
+        "{refused}"
+    );
+    assert!(
+        refused.contains(&format!("{above} readings outside")),
+        "{refused}"
+    );
+
+    // Clipped: every reading above the range becomes its upper limit.
+    let clipped = calibrate_with(&e.recording, &rig, None, Repair::Clip).unwrap();
+    assert_eq!(clipped.out_of_range.len(), 1);
+    let r = &clipped.out_of_range[0];
     assert_eq!((r.channel, r.below, r.above), ("displacement", 0, above));
-    let first = e.recording.channels[0]
-        .values
-        .iter()
-        .position(|&v| v > 6.0)
-        .unwrap();
     assert_eq!(r.first_time_s, first as f64 * 1e-3);
+    let gain = rig.channels.displacement.as_ref().unwrap().volts_per_unit;
+    let offset = rig.channels.displacement.as_ref().unwrap().offset_volts;
+    assert_eq!(clipped.x_m[first], (6.0 - offset) / gain);
+    assert!(r.to_string().contains("clipped"), "{r}");
+
+    // Interpolated: a reading outside lies on the line between the nearest
+    // readings inside, on either side.
+    let dropped = calibrate_with(&e.recording, &rig, None, Repair::DropOutliers).unwrap();
+    let before = first - 1;
+    let after = first + laser[first..].iter().position(|&v| v <= 6.0).unwrap();
+    let w = 1.0 / (after - before) as f64;
+    let expected = laser[before] + w * (laser[after] - laser[before]);
+    assert!(((dropped.x_m[first] * gain + offset) - expected).abs() < 1e-12);
+    assert_eq!(dropped.out_of_range[0].above, above);
+}
+
+#[test]
+fn a_corrupt_sample_in_a_text_recording_is_named_by_line_and_column() {
+    // One reading of 1e308 V in the shipped recording's laser column.
+    let dir = scratch("corrupt");
+    let text = std::fs::read_to_string("recordings/belt_positive.lvm").unwrap();
+    let mut lines: Vec<String> = text.lines().map(String::from).collect();
+    let line = 1000; // 1-based
+    lines[line - 1] = "\t1e308\t2.5".into();
+    let path = dir.join("corrupt.lvm");
+    std::fs::write(&path, lines.join("\n") + "\n").unwrap();
+    let rec = read(&path, &ReadOptions::default(), None).unwrap();
+    let rig = RigFile::read(&rig_path()).unwrap();
+    let e = calibrate(&rec, &rig, None).unwrap_err().to_string();
+    assert!(e.contains(&format!("line {line}, column 2")), "{e}");
+    assert!(e.contains("1e308 V"), "{e}");
+    assert!(e.contains("range_volts [0, 10]"), "{e}");
 }
 
 #[test]

@@ -9,7 +9,7 @@ use super::{
     decode_text, first_field_with, show, x_columns_name, COMMENT, END_OF_HEADER, END_SPECIAL,
     MAX_RESERVE, SEGMENT_TAGS, START_SPECIAL, X_VALUE,
 };
-use crate::acquire::recording::{AcquireError, Channel, Recording, SourceFormat};
+use crate::acquire::recording::{AcquireError, Channel, Origin, Recording, SourceFormat};
 
 /// One tag line of a segment header: its number and its fields (the tag is
 /// field 0, so field i is column i + 1).
@@ -102,6 +102,11 @@ pub(super) struct Parser<'p> {
     channels: Vec<ChannelInfo>,
     values: Vec<Vec<f64>>,
     rows: SegmentRows,
+    /// Data rows read so far, the line of the last one, and each run of
+    /// consecutive data lines as (first row, its line): `Origin::Rows`.
+    row_count: usize,
+    last_row_line: usize,
+    row_runs: Vec<(usize, usize)>,
 }
 
 impl<'p> Parser<'p> {
@@ -122,6 +127,9 @@ impl<'p> Parser<'p> {
             channels: Vec::new(),
             values: Vec::new(),
             rows: SegmentRows::default(),
+            row_count: 0,
+            last_row_line: 0,
+            row_runs: Vec::new(),
         }
     }
 
@@ -446,7 +454,18 @@ impl<'p> Parser<'p> {
             used.insert(name.clone());
             let t0_s = match &header.x0 {
                 Some(tag) if !tag.get(column).is_empty() => {
-                    self.header_number(tag, column, &name)?
+                    let x0 = self.header_number(tag, column, &name)?;
+                    if !x0.is_finite() {
+                        return Err(self.field_error(
+                            tag.number,
+                            column + 1,
+                            format!(
+                                "`X0` of channel `{name}` is {x0}; expected the finite time of \
+                                 its first sample"
+                            ),
+                        ));
+                    }
+                    x0
                 }
                 _ => 0.0,
             };
@@ -607,11 +626,11 @@ impl<'p> Parser<'p> {
             ));
         }
         let dt = self.header_number(tag, column, channel)?;
-        if !(dt.is_finite() && dt > 0.0) {
+        if let Err(e) = crate::acquire::recording::check_rate(1.0 / dt) {
             return Err(self.field_error(
                 tag.number,
                 column + 1,
-                format!("`Delta_X` of channel `{channel}` is {dt}; expected a finite spacing > 0"),
+                format!("`Delta_X` of channel `{channel}` is {dt:e} s, which {e}"),
             ));
         }
         Ok(dt)
@@ -642,6 +661,11 @@ impl<'p> Parser<'p> {
                 ),
             ));
         }
+        if number != self.last_row_line + 1 || self.row_runs.is_empty() {
+            self.row_runs.push((self.row_count, number));
+        }
+        self.last_row_line = number;
+        self.row_count += 1;
         let separator = self.separator;
         let decimal_comma = self.decimal_comma;
         let mut fields = line.split(|&b| b == separator);
@@ -703,6 +727,27 @@ impl<'p> Parser<'p> {
                     };
                     self.values[j].push(v);
                 }
+            }
+        }
+        // What follows the last channel is the Comment column's free text;
+        // a number there is a value the column-name row has no channel for.
+        let decimal_comma = self.decimal_comma;
+        for (k, field) in fields.enumerate() {
+            let field = field.trim_ascii();
+            if !field.is_empty() && parse_number(field, decimal_comma).is_some() {
+                return Err(self.field_error(
+                    number,
+                    self.roles.len() + k + 1,
+                    format!(
+                        "the number `{}` stands after the last channel's column, where only the \
+                         Comment column's text may; the column-name row (line {}) names {} \
+                         fields per row (rows run together, or a channel missing from the \
+                         column-name row?)",
+                        show(field),
+                        self.columns_line,
+                        self.roles.len()
+                    ),
+                ));
             }
         }
         Ok(())
@@ -790,6 +835,14 @@ impl<'p> Parser<'p> {
                 }
             }
         }
+        let columns = (0..self.channels.len())
+            .map(|j| {
+                self.roles
+                    .iter()
+                    .position(|r| matches!(r, Role::Channel(c) if *c == j))
+                    .map_or(0, |i| i + 1)
+            })
+            .collect();
         let channels = self
             .channels
             .into_iter()
@@ -811,6 +864,10 @@ impl<'p> Parser<'p> {
             segments: self.segments,
             metadata: self.metadata,
             channels,
+            origin: Origin::Rows {
+                runs: self.row_runs,
+                columns,
+            },
         })
     }
 }

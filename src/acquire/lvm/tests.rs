@@ -554,6 +554,7 @@ fn round_trip_is_bit_exact() {
         format: SourceFormat::Lvm,
         segments: 1,
         metadata: BTreeMap::from([("Operator".to_string(), "emulator".to_string())]),
+        origin: crate::acquire::Origin::Samples,
         channels: vec![
             channel("belt speed", Some("m/s"), awkward.clone()),
             channel(

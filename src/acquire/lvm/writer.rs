@@ -178,6 +178,7 @@ mod tests {
             segments: 1,
             metadata: BTreeMap::new(),
             channels,
+            origin: crate::acquire::Origin::Samples,
         };
         let cases = [
             (rec(vec![]), "without channels"),

@@ -389,6 +389,7 @@ impl<R: Read + Seek> Reader<'_, '_, R> {
             segments,
             metadata,
             channels: out,
+            origin: crate::acquire::Origin::Samples,
         })
     }
 }

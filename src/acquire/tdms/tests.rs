@@ -379,6 +379,7 @@ fn sample_recording() -> Recording {
         format: SourceFormat::Tdms,
         segments: 1,
         metadata: BTreeMap::from([("rig".to_string(), "bench 2".to_string())]),
+        origin: crate::acquire::Origin::Samples,
         channels: vec![
             Channel {
                 name: "force".into(),
