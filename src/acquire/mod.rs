@@ -66,7 +66,7 @@ pub fn read(
         if let Err(e) = check_rate(fs) {
             return Err(AcquireError::file(
                 path,
-                format!("the sample rate asked for ({fs:e} Hz) {e}"),
+                format!("sample rate {fs:e} Hz asked for: {e}"),
             ));
         }
     }

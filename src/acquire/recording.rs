@@ -169,15 +169,15 @@ pub enum Origin {
 pub const SAMPLE_RATE_RANGE_HZ: (f64, f64) = (1e-3, 1e9);
 
 /// Checks a sample rate (or the rate a spacing gives) against
-/// [`SAMPLE_RATE_RANGE_HZ`]; the message says what is wrong, for the caller
-/// to put after the name of the setting or header field.
+/// [`SAMPLE_RATE_RANGE_HZ`]; the message (`expected …`) is for the caller
+/// to put after the setting or header field and its value.
 pub fn check_rate(rate_hz: f64) -> Result<(), String> {
     let (lo, hi) = SAMPLE_RATE_RANGE_HZ;
     if rate_hz.is_finite() && (lo..=hi).contains(&rate_hz) {
         Ok(())
     } else {
         Err(format!(
-            "gives a sample rate of {rate_hz:e} Hz; expected a finite rate from {lo:e} to {hi:e} Hz"
+            "expected a finite sample rate from {lo:e} to {hi:e} Hz"
         ))
     }
 }
@@ -232,7 +232,12 @@ impl Recording {
             if let Err(e) = check_rate(1.0 / c.dt_s) {
                 return Err(AcquireError::file(
                     &self.source,
-                    format!("channel `{}`: {spacing} = {:e} s {e}", c.name, c.dt_s),
+                    format!(
+                        "channel `{}`: {spacing} = {:e} s is a sample rate of {:e} Hz: {e}",
+                        c.name,
+                        c.dt_s,
+                        1.0 / c.dt_s
+                    ),
                 ));
             }
             let end = c.t0_s + c.len() as f64 * c.dt_s;

@@ -66,6 +66,9 @@ pub fn compare(a: &CompareArgs) -> Result<()> {
     let report = with_progress(&a.recording, |p| {
         cmp::compare(&a.model, &a.recording, &a.rig, &a.out_dir, &request, p)
     })?;
+    for w in &report.warnings {
+        eprintln!("frictionlab compare: warning: {w}");
+    }
     emit(&report, a.json)
 }
 

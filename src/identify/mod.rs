@@ -106,16 +106,13 @@ pub enum IdentifyError {
     /// A fitted branch that is not friction (a force that drives the slip
     /// somewhere, a pole): the data do not support its form.
     #[error(
-        "the fitted {branch} branch ({form}) is not friction: {name} = {value:e}, expected \
-         {expected}; the data do not support this form here, so no model is written (choose \
-         another form for this branch)"
+        "the fitted {branch} branch ({form}) is not friction: {source}; the data do not support \
+         this form here, so no model is written (choose another form for this branch)"
     )]
     Unphysical {
         branch: &'static str,
         form: Form,
-        name: &'static str,
-        value: f64,
-        expected: String,
+        source: crate::model::laws::DomainError,
     },
 }
 
@@ -559,12 +556,10 @@ pub fn fit_recordings(
             .branch()
             .map_err(|e| IdentifyError::Start(e.to_string()))?;
         law.check_domain(sign, b.speed_range[1])
-            .map_err(|e| IdentifyError::Unphysical {
+            .map_err(|source| IdentifyError::Unphysical {
                 branch,
                 form: b.form,
-                name: e.name,
-                value: e.value,
-                expected: e.expected,
+                source,
             })?;
     }
     Ok(FrictionModel {

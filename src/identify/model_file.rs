@@ -59,13 +59,11 @@ pub enum ModelFileError {
     /// A parameter value a form cannot take.
     #[error("branch `{branch}`: {source}")]
     Evaluate { branch: String, source: FitError },
-    /// A parameter outside the physical domain of its form.
-    #[error("branches.{branch}.params.{name} = {value}: expected {expected}")]
+    /// A branch outside the physical domain of friction.
+    #[error("branches.{branch}: {source}")]
     Domain {
         branch: &'static str,
-        name: &'static str,
-        value: f64,
-        expected: String,
+        source: crate::model::laws::DomainError,
     },
     /// A field of the wrong type or outside its range.
     #[error("`{field}` is {found}: expected {expected}")]
@@ -518,12 +516,7 @@ fn check_branch(branch: &'static str, sign: f64, b: &FittedBranch) -> Result<(),
             source,
         })?;
     law.check_domain(sign, b.speed_range[1])
-        .map_err(|e| ModelFileError::Domain {
-            branch,
-            name: e.name,
-            value: e.value,
-            expected: e.expected,
-        })
+        .map_err(|source| ModelFileError::Domain { branch, source })
 }
 
 /// The fit's per-recording setup and the provenance's fields that later

@@ -528,15 +528,20 @@ impl Branch {
                 );
             }
             if sign * force < 0.0 {
-                let (name, value) = self.named_params()[0];
-                return bad(
-                    name,
-                    value,
-                    format!(
-                        "a force {side} at every speed from 0 to {top:.4e} (the speeds fitted): \
-                         friction opposes the slip, but T({v:.4e}) = {force:.4e}"
+                let params = self
+                    .named_params()
+                    .iter()
+                    .map(|(n, v)| format!("{n} = {v}"))
+                    .collect::<Vec<_>>()
+                    .join(", ");
+                return Err(DomainError {
+                    name: "",
+                    value: force,
+                    expected: format!(
+                        "a force {side} at every speed from 0 to {top:.4e} (the speeds fitted), \
+                         since friction opposes the slip; but T({v:.4e}) = {force:.4e} with {params}"
                     ),
-                );
+                });
             }
         }
         Ok(())
@@ -572,11 +577,29 @@ impl Branch {
 /// ([`Branch::check_domain`]).
 #[derive(Debug, Clone, PartialEq)]
 pub struct DomainError {
-    /// The parameter at fault.
+    /// The parameter at fault; empty when the curve as a whole is (a force
+    /// of the wrong sign at some speed).
     pub name: &'static str,
+    /// The parameter's value, or the force at fault.
     pub value: f64,
     /// What friction needs.
     pub expected: String,
+}
+
+impl std::error::Error for DomainError {}
+
+impl std::fmt::Display for DomainError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        if self.name.is_empty() {
+            write!(f, "expected {}", self.expected)
+        } else {
+            write!(
+                f,
+                "params.{} = {}: expected {}",
+                self.name, self.value, self.expected
+            )
+        }
+    }
 }
 
 /// The measured asymmetric law of Eq. 6–8 (nondimensional): T+ for

@@ -10,6 +10,8 @@ mod closed_form;
 mod compare;
 mod condition;
 mod dynamics;
+mod fuzz;
+mod guards;
 mod identify;
 mod real_data;
 mod reproduction;

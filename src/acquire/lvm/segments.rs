@@ -630,7 +630,10 @@ impl<'p> Parser<'p> {
             return Err(self.field_error(
                 tag.number,
                 column + 1,
-                format!("`Delta_X` of channel `{channel}` is {dt:e} s, which {e}"),
+                format!(
+                    "`Delta_X` of channel `{channel}` is {dt:e} s, a sample rate of {:e} Hz: {e}",
+                    1.0 / dt
+                ),
             ));
         }
         Ok(dt)
