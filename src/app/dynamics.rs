@@ -167,6 +167,23 @@ pub struct BifurcationRequest {
     pub shard: Option<super::sweep::Shard>,
     pub out: PathBuf,
     pub plot: Option<PathBuf>,
+    /// Most rows of the table ([`super::simulate::MAX_SAMPLES`] if not
+    /// given): values × points kept per value.
+    pub max_samples: Option<u64>,
+}
+
+/// Refuses a table of more than `max_samples` rows (default
+/// [`super::simulate::MAX_SAMPLES`]) before anything is computed.
+fn check_rows(rows: f64, max_samples: Option<u64>, what: &str) -> Result<()> {
+    let max = max_samples.unwrap_or(super::simulate::MAX_SAMPLES);
+    if rows > max as f64 {
+        return Err(Error::setting(
+            "max_samples",
+            max,
+            format!("at least the {rows:.0} rows {what} (raise it to write them)"),
+        ));
+    }
+    Ok(())
 }
 
 /// What `bifurcation` wrote.
@@ -230,6 +247,11 @@ pub fn bifurcation(
 ) -> Result<BifurcationReport> {
     let started = std::time::Instant::now();
     Format::of(&req.out)?;
+    check_rows(
+        (req.steps as f64 + 1.0) * req.max_points.max(1) as f64,
+        req.max_samples,
+        "the sweep's values would give at max_points per value",
+    )?;
     let all_values = bifurcation::grid(req.from, req.to, req.steps)?;
     if req.shard.is_some() && req.plot.is_some() {
         return Err(Error::setting(
@@ -462,6 +484,8 @@ pub struct MapRequest {
     pub out: PathBuf,
     /// The map as a heat map (`.svg` or `.png`).
     pub plot: Option<PathBuf>,
+    /// Most cells ([`super::simulate::MAX_SAMPLES`] if not given).
+    pub max_samples: Option<u64>,
 }
 
 /// What `map` wrote.
@@ -569,6 +593,11 @@ pub fn map(
     }
     let quantity = req.quantity;
     window(req.transient, req.t_end)?;
+    check_rows(
+        (req.x.3 as f64 + 1.0) * (req.y.3 as f64 + 1.0),
+        req.max_samples,
+        "of the map's grid",
+    )?;
     let axis = |(name, from, to, steps): &(String, f64, f64, usize)| -> Result<Vec<f64>> {
         let mut probe = spec.clone();
         probe.set_param(name, *from)?;

@@ -169,6 +169,10 @@ pub struct BifurcationArgs {
     /// The diagram as SVG.
     #[arg(long, value_name = "FILE.svg")]
     plot: Option<PathBuf>,
+    /// Most rows of the output table (default 10 000 000): a larger grid
+    /// is refused before anything is computed.
+    #[arg(long)]
+    max_samples: Option<u64>,
     #[arg(long)]
     json: bool,
 }
@@ -189,6 +193,7 @@ pub fn bifurcation(a: &BifurcationArgs) -> Result<()> {
         shard: a.shard,
         out: a.out.clone(),
         plot: a.plot.clone(),
+        max_samples: a.max_samples,
     };
     let bar = count_bar(a.steps as u64 + 1, "bifurcation");
     let report = dynamics::bifurcation(&a.model.spec()?, &request, &|| bar.inc(1))?;
@@ -333,6 +338,10 @@ pub struct MapArgs {
     /// or .png).
     #[arg(long, value_name = "FILE.svg|png")]
     plot: Option<PathBuf>,
+    /// Most rows of the output table (default 10 000 000): a larger grid
+    /// is refused before anything is computed.
+    #[arg(long)]
+    max_samples: Option<u64>,
     #[arg(long)]
     json: bool,
 }
@@ -347,8 +356,10 @@ pub fn map(a: &MapArgs) -> Result<()> {
         shard: a.shard,
         out: a.out.clone(),
         plot: a.plot.clone(),
+        max_samples: a.max_samples,
     };
-    let bar = count_bar(((a.x_steps + 1) * (a.y_steps + 1)) as u64, "map");
+    let cells = (a.x_steps as u64 + 1).saturating_mul(a.y_steps as u64 + 1);
+    let bar = count_bar(cells, "map");
     let report = dynamics::map(&a.model.spec()?, &request, &|| bar.inc(1))?;
     bar.finish_and_clear();
     emit(&report, a.json)

@@ -100,6 +100,31 @@ pub struct Report {
     pub warnings: Vec<String>,
 }
 
+/// The dotted paths of the `null` leaves of `value` (a number that was
+/// NaN or infinite serialises as `null`).
+fn null_fields(value: &serde_json::Value, at: &str) -> Vec<String> {
+    let join = |k: &str| {
+        if at.is_empty() {
+            k.to_string()
+        } else {
+            format!("{at}.{k}")
+        }
+    };
+    match value {
+        serde_json::Value::Null => vec![at.to_string()],
+        serde_json::Value::Object(m) => m
+            .iter()
+            .flat_map(|(k, v)| null_fields(v, &join(k)))
+            .collect(),
+        serde_json::Value::Array(a) => a
+            .iter()
+            .enumerate()
+            .flat_map(|(i, v)| null_fields(v, &format!("{at}[{i}]")))
+            .collect(),
+        _ => Vec::new(),
+    }
+}
+
 /// The caption after a figure's title.
 fn caption(id: &str) -> &'static str {
     match id {
@@ -218,7 +243,19 @@ impl Report {
             }
             sections.push((heading.to_string(), page_figs));
         }
-        let warnings = comparison.warnings.clone();
+        let mut warnings = comparison.warnings.clone();
+        let empty = null_fields(
+            &serde_json::to_value(&comparison.metrics).unwrap_or_default(),
+            "",
+        );
+        if !empty.is_empty() {
+            warnings.push(format!(
+                "{} metrics have no value (not finite, or not defined for this recording), \
+                 written as null in metrics.json: {}",
+                empty.len(),
+                empty.join(", ")
+            ));
+        }
         let recording_name = Path::new(&context.recording).file_name().map_or_else(
             || context.recording.clone(),
             |n| n.to_string_lossy().into_owned(),

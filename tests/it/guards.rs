@@ -350,7 +350,7 @@ fn a_killed_compare_never_leaves_an_incomplete_report() {
     let complete = listing(&dir.join("report"));
     assert!(complete.len() > 20, "{complete:?}");
     std::fs::remove_dir_all(dir.join("report")).unwrap();
-    let kills = 16;
+    let kills = 24;
     let (mut landed, mut interrupted) = (0, 0);
     for k in 0..kills {
         // Every fourth run starts without a report; the others replace the
@@ -436,6 +436,67 @@ fn simulate_refuses_budgets_it_cannot_keep_before_allocating() {
     refuse(&["--rtol", "10"], "relative tolerance");
     refuse(&["--rtol", "1e-15"], "relative tolerance");
     refuse(&["--atol", "0.5"], "absolute tolerance");
+    // Grids of maps and bifurcation sweeps too, before any cell is run.
+    let map = dir.join("map.csv");
+    let run = bin()
+        .args([
+            "map",
+            "--x",
+            "alpha1",
+            "--x-from",
+            "3",
+            "--x-to",
+            "4",
+            "--x-steps",
+            "100000",
+        ])
+        .args([
+            "--y",
+            "vb",
+            "--y-from",
+            "0.1",
+            "--y-to",
+            "0.5",
+            "--y-steps",
+            "100000",
+        ])
+        .args(["--transient", "10", "--t-end", "20", "--out"])
+        .arg(&map)
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&run.stderr);
+    assert_eq!(run.status.code(), Some(2), "{err}");
+    assert!(
+        err.contains("--max-samples") && err.contains("10000200001"),
+        "{err}"
+    );
+    assert!(!map.exists());
+    let run = bin()
+        .args([
+            "bifurcation",
+            "--sweep",
+            "alpha1",
+            "--from",
+            "3",
+            "--to",
+            "4",
+        ])
+        .args([
+            "--steps",
+            "1000000",
+            "--transient",
+            "10",
+            "--record",
+            "10",
+            "--out",
+        ])
+        .arg(&map)
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&run.stderr);
+    assert_eq!(run.status.code(), Some(2), "{err}");
+    assert!(err.contains("--max-samples"), "{err}");
+    assert!(!map.exists());
     // Raised, the same grid is written.
     run_ok(bin().args([
         "simulate",
@@ -449,4 +510,76 @@ fn simulate_refuses_budgets_it_cannot_keep_before_allocating() {
         out_arg,
     ]));
     assert!(out.exists());
+}
+
+#[test]
+fn a_run_that_cannot_write_its_reports_keeps_no_model_and_no_foreign_folder_is_replaced() {
+    // The output folder exists and holds someone's files: `run` refuses to
+    // replace it, touches nothing in it, and writes no model.
+    let dir = scratch("foreign");
+    let out = dir.join("thesis");
+    std::fs::create_dir_all(&out).unwrap();
+    std::fs::write(out.join("chapter1.tex"), "precious").unwrap();
+    let run = bin()
+        .current_dir(repo(""))
+        .arg("run")
+        .arg("--out-dir")
+        .arg(&out)
+        .arg("--models-dir")
+        .arg(dir.join("models"))
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&run.stderr);
+    assert_eq!(run.status.code(), Some(2), "{err}");
+    assert!(
+        err.contains("thesis") && err.contains("not an earlier output"),
+        "{err}"
+    );
+    assert_eq!(
+        std::fs::read_to_string(out.join("chapter1.tex")).unwrap(),
+        "precious"
+    );
+    assert_eq!(listing(&out), ["chapter1.tex"]);
+    assert!(!dir.join("models/paper.json").exists(), "a model was kept");
+    assert!(!dir.join("models/paper.events.csv").exists());
+    assert_no_temporaries(&dir);
+}
+
+#[test]
+fn a_tdms_increment_that_gives_an_absurd_rate_or_a_nan_sample_is_refused() {
+    use frictionlab::acquire::tdms::write_tdms;
+    use frictionlab::acquire::{read, Channel, Origin, ReadOptions, Recording, SourceFormat};
+    let dir = scratch("tdms");
+    let recording = |dt_s: f64, values: Vec<f64>| Recording {
+        source: "x.tdms".into(),
+        format: SourceFormat::Tdms,
+        segments: 1,
+        metadata: Default::default(),
+        channels: vec![Channel {
+            name: "Laser".into(),
+            unit: Some("V".into()),
+            t0_s: 0.0,
+            dt_s,
+            values,
+        }],
+        origin: Origin::Samples,
+    };
+    let cases = [
+        (recording(1e-320, vec![5.0; 8]), "`wf_increment`"),
+        (
+            recording(1e-3, vec![5.0, 5.0, f64::NAN, 5.0]),
+            "sample 2 of channel `Laser`",
+        ),
+    ];
+    for (k, (rec, named)) in cases.into_iter().enumerate() {
+        let path = dir.join(format!("case{k}.tdms"));
+        write_tdms(std::fs::File::create(&path).unwrap(), &rec).unwrap();
+        let e = read(&path, &ReadOptions::default(), None)
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains(&format!("case{k}.tdms")) && e.contains(named),
+            "{e}"
+        );
+    }
 }
