@@ -257,10 +257,28 @@ fn convert(
             volts[..n].iter().sum::<f64>() / n as f64
         }
     };
-    let q = volts
+    let q: Vec<f64> = volts
         .iter()
         .map(|&v| (v - offset) / ch.volts_per_unit)
         .collect();
+    if let Some(i) = q.iter().position(|v| !v.is_finite()) {
+        let k = rec
+            .channels
+            .iter()
+            .position(|c| c.name == ch.column)
+            .unwrap_or(0);
+        return Err(rec.sample_error(
+            k,
+            i,
+            format!(
+                "{} V calibrates to {} with volts_per_unit = {:e} and offset {offset} V; \
+                 expected a finite quantity (is the rig's gain in V per metre, or radian?)",
+                show_volts(volts[i]),
+                q[i],
+                ch.volts_per_unit
+            ),
+        ));
+    }
     Ok((q, offset, data.t0_s, data.dt_s))
 }
 

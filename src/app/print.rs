@@ -180,11 +180,22 @@ fn segment_details(f: &mut fmt::Formatter<'_>, s: &SegmentSummary) -> fmt::Resul
                 st.mean, st.mean_stderr, st.std, st.count
             )?;
             if let Some(a) = &st.ageing {
+                let se = |v: Option<f64>| {
+                    v.map_or_else(|| " (undetermined)".into(), |e| format!(" ± {e:.1e}"))
+                };
                 write!(
                     f,
-                    "; ageing Fs = {:.4} + {:.4}·ln(1 + t/{:.3} s)",
-                    a.s0, a.b, a.t0_s
+                    "; ageing Fs = s0 + B·ln(1 + t/t0), s0 {:.4}{}, B {:.4}{}, t0 {:.3e} s{}",
+                    a.s0,
+                    se(a.s0_stderr),
+                    a.b,
+                    se(a.b_stderr),
+                    a.t0_s,
+                    se(a.t0_stderr_s),
                 )?;
+                for w in &a.warnings {
+                    write!(f, "\n    warning: ageing: {w}")?;
+                }
             }
         }
     }

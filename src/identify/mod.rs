@@ -94,7 +94,7 @@ pub enum IdentifyError {
     #[error("the back-solve's branch cannot start the output-error fit: {0}")]
     Start(String),
     /// Output error fits forces on the rig, not coefficients.
-    #[error("--method output-error fits forces: it cannot be combined with --coefficient")]
+    #[error("the output-error method fits forces: it cannot fit the coefficient F/N (quantity = coefficient)")]
     OutputErrorCoefficient,
     /// Fitting a branch failed.
     #[error("fitting the {branch} branch: {source}")]

@@ -583,3 +583,20 @@ fn a_tdms_increment_that_gives_an_absurd_rate_or_a_nan_sample_is_refused() {
         );
     }
 }
+
+#[test]
+fn a_gain_that_overflows_the_calibration_is_refused_at_the_first_sample() {
+    let dir = scratch("gain");
+    let text = std::fs::read_to_string(rig_path()).unwrap();
+    let from = "volts_per_unit = 200.0";
+    assert!(text.contains(from));
+    let rig = dir.join("rig.toml");
+    std::fs::write(&rig, text.replace(from, "volts_per_unit = 1e-320")).unwrap();
+    let err = ingest_fails(&repo("recordings/belt_positive.lvm"), &rig, &dir);
+    // The first data row of the shipped recording is line 19.
+    assert!(
+        err.contains("belt_positive.lvm: line 19, column 2"),
+        "{err}"
+    );
+    assert!(err.contains("calibrates to -inf"), "{err}");
+}
