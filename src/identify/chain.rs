@@ -275,6 +275,13 @@ struct Conditioned {
 }
 
 /// A conditioning failure of the displacement.
+fn angle(source: ConditionError) -> ChainError {
+    ChainError::Condition {
+        signal: "angle",
+        source,
+    }
+}
+
 fn displacement(source: ConditionError) -> ChainError {
     ChainError::Condition {
         signal: "displacement",
@@ -452,45 +459,95 @@ pub fn states(
     // breakaway forces) or where the velocity threshold misses most slips.
     let probe_len = x_despiked.len().min(PROBE_SAMPLES);
     let mut searched = probe_len;
-    let mut found = if x_despiked.len() >= slips::MIN_SAMPLES {
-        Some(detect_slips(
+    let probe = || -> Result<Option<Slips>, ChainError> {
+        if x_despiked.len() < slips::MIN_SAMPLES {
+            return Ok(None);
+        }
+        Ok(Some(detect_slips(
             &x_despiked[..probe_len],
             dt,
             belt,
             &settings.slips,
-        )?)
-    } else {
-        None
+        )?))
     };
-    let design = design(&x_despiked, dt, found.as_ref(), settings)?;
-    let x_raw = x_despiked.clone();
-    let mut y_raw = None;
-    let Conditioned { x, v, a } = filter_and_differentiate(
-        x_despiked,
-        dt,
-        design.sos.as_ref(),
-        &settings.differentiator,
-    )
-    .map_err(displacement)?;
+    // The angle body's leg, despiked (two-dof rigs).
+    let despike_y = || -> Result<Option<(Vec<f64>, usize)>, ChainError> {
+        match (rig.kind, &cal.y_m) {
+            (RigKind::TwoDof, Some(y_in)) => Ok(Some(despike(y_in, settings).map_err(angle)?)),
+            (RigKind::TwoDof, None) => Err(ChainError::NoAngleChannel),
+            (RigKind::BlockOnly, _) => Ok(None),
+        }
+    };
+    let condition = |design: &Design, y: Option<(Vec<f64>, usize)>| {
+        let sos = design.sos.as_ref();
+        rayon::join(
+            || {
+                filter_and_differentiate(x_despiked.clone(), dt, sos, &settings.differentiator)
+                    .map_err(displacement)
+            },
+            || -> Result<_, ChainError> {
+                y.map(|(y_despiked, dy)| {
+                    let y = filter_and_differentiate(
+                        y_despiked.clone(),
+                        dt,
+                        sos,
+                        &settings.differentiator,
+                    )
+                    .map_err(angle)?;
+                    Ok((y, dy, y_despiked))
+                })
+                .transpose()
+            },
+        )
+    };
+    // A filter of fixed cutoff and order does not depend on the slips (only
+    // its warning does): the probe is searched on one core while the
+    // signals are filtered on the other. The results are the same either
+    // way.
+    let fixed = match &settings.filter {
+        Some(FilterSpec::Elliptic {
+            order, cutoff_hz, ..
+        }) => matches!((order, cutoff_hz), (Auto::Value(_), Auto::Value(_))),
+        _ => true,
+    };
+    let (mut found, design, conditioned_x, conditioned_y) = if fixed {
+        let (found, rest) = rayon::join(probe, || -> Result<_, ChainError> {
+            let design = design(&x_despiked, dt, None, settings)?;
+            let y = despike_y()?;
+            let (cx, cy) = condition(&design, y);
+            Ok((design, cx, cy))
+        });
+        let found = found?;
+        let (mut design, cx, cy) = rest?;
+        if let (
+            Some(FilterSpec::Elliptic {
+                cutoff_hz: Auto::Value(cutoff),
+                ..
+            }),
+            Some(f),
+        ) = (&settings.filter, found.as_ref())
+        {
+            design.warning = smear_warning(*cutoff, 1.0 / dt, f);
+        }
+        (found, design, cx, cy)
+    } else {
+        let found = probe()?;
+        let design = design(&x_despiked, dt, found.as_ref(), settings)?;
+        let y = despike_y()?;
+        let (cx, cy) = condition(&design, y);
+        (found, design, cx, cy)
+    };
+    let x_raw = x_despiked;
+    let Conditioned { x, v, a } = conditioned_x?;
+    let conditioned_y = conditioned_y?;
     let mut despiked = vec![dx];
     let n = x.len();
     let (m, k1, c1) = (rig.block_mass_kg, rig.k1_n_per_m, rig.c1_n_s_per_m);
     let v_rel: Vec<f64> = v.iter().map(|&vi| belt - vi).collect();
-    let (friction, normal, y, vy, ay, residual) = match (rig.kind, &cal.y_m) {
-        (RigKind::TwoDof, Some(y_in)) => {
-            let angle = |source: ConditionError| ChainError::Condition {
-                signal: "angle",
-                source,
-            };
-            let (y_despiked, dy) = despike(y_in, settings).map_err(angle)?;
-            y_raw = Some(y_despiked.clone());
-            let Conditioned { x: y, v: vy, a: ay } = filter_and_differentiate(
-                y_despiked,
-                dt,
-                design.sos.as_ref(),
-                &settings.differentiator,
-            )
-            .map_err(angle)?;
+    let mut y_raw = None;
+    let (friction, normal, y, vy, ay, residual) = match conditioned_y {
+        Some((Conditioned { x: y, v: vy, a: ay }, dy, y_despiked)) => {
+            y_raw = Some(y_despiked);
             despiked.push(dy);
             let (k2, k3, c2) = (rig.k2_n_per_m, rig.k3_n_per_m, rig.c2_n_s_per_m);
             let jr2 = rig.angle_inertia_kg_m2 / (rig.lever_arm_m * rig.lever_arm_m);
@@ -513,8 +570,7 @@ pub fn states(
                 (scale > 0.0).then(|| residual / scale),
             )
         }
-        (RigKind::TwoDof, None) => return Err(ChainError::NoAngleChannel),
-        (RigKind::BlockOnly, _) => {
+        None => {
             let friction = (0..n).map(|i| m * a[i] + k1 * x[i] + c1 * v[i]).collect();
             (
                 friction,

@@ -195,10 +195,17 @@ pub fn fit_ageing(stick_s: &[f64], force: &[f64]) -> Result<Ageing, StaticsError
     let (a, z) = ((1e-3 * lo).ln(), (10.0 * hi).ln());
     let grid = 60;
     let cost = |u: f64| linear_at(t, f, u.exp()).0;
+    // The grid's costs in parallel; the first least one, as in order.
+    use rayon::prelude::*;
+    let costs: Vec<(f64, f64)> = (0..=grid)
+        .into_par_iter()
+        .map(|k| {
+            let u = a + (z - a) * k as f64 / grid as f64;
+            (cost(u), u)
+        })
+        .collect();
     let mut best = (f64::INFINITY, a);
-    for k in 0..=grid {
-        let u = a + (z - a) * k as f64 / grid as f64;
-        let c = cost(u);
+    for &(c, u) in &costs {
         if c < best.0 {
             best = (c, u);
         }
@@ -206,13 +213,20 @@ pub fn fit_ageing(stick_s: &[f64], force: &[f64]) -> Result<Ageing, StaticsError
     // Golden section about the best grid point.
     let h = (z - a) / grid as f64;
     let (mut l, mut r) = ((best.1 - h).max(a), (best.1 + h).min(z));
+    // Each step keeps one interior point and its cost, so one new cost is
+    // computed per step; 60 steps shrink the bracket by 0.618^60 ≈ 3e-13.
     let phi = 0.5 * (5f64.sqrt() - 1.0);
-    for _ in 0..80 {
-        let (m1, m2) = (r - phi * (r - l), l + phi * (r - l));
-        if cost(m1) < cost(m2) {
-            r = m2;
+    let (mut m1, mut m2) = (r - phi * (r - l), l + phi * (r - l));
+    let (mut c1, mut c2) = (cost(m1), cost(m2));
+    for _ in 0..60 {
+        if c1 < c2 {
+            (r, m2, c2) = (m2, m1, c1);
+            m1 = r - phi * (r - l);
+            c1 = cost(m1);
         } else {
-            l = m1;
+            (l, m1, c1) = (m1, m2, c2);
+            m2 = l + phi * (r - l);
+            c2 = cost(m2);
         }
     }
     let u = 0.5 * (l + r);

@@ -58,11 +58,20 @@ fn parse_plain_decimal(field: &[u8], mark: u8) -> Option<f64> {
     Some(if negative { -v } else { v })
 }
 
+/// A decimal number from bytes: Eisel–Lemire (`fast-float2`, no UTF-8
+/// pass), else `str::parse` for any form it does not take. Both round
+/// correctly, so a number either reads gives the same value.
+fn parse_bytes(field: &[u8]) -> Option<f64> {
+    fast_float2::parse(field)
+        .ok()
+        .or_else(|| std::str::from_utf8(field).ok()?.parse().ok())
+}
+
 /// `str::parse`, after swapping a decimal comma for a point (in a stack
 /// buffer unless the field is unusually long).
 fn parse_general(field: &[u8], decimal_comma: bool) -> Option<f64> {
     if !decimal_comma {
-        return std::str::from_utf8(field).ok()?.parse().ok();
+        return parse_bytes(field);
     }
     let swap = |b: &u8| if *b == b',' { b'.' } else { *b };
     if field.len() <= NUMBER_BUF {
@@ -70,7 +79,7 @@ fn parse_general(field: &[u8], decimal_comma: bool) -> Option<f64> {
         for (d, s) in buf.iter_mut().zip(field) {
             *d = swap(s);
         }
-        std::str::from_utf8(&buf[..field.len()]).ok()?.parse().ok()
+        parse_bytes(&buf[..field.len()])
     } else {
         String::from_utf8(field.iter().map(swap).collect())
             .ok()?
@@ -82,6 +91,57 @@ fn parse_general(field: &[u8], decimal_comma: bool) -> Option<f64> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn every_form_reads_as_str_parse_reads_it() {
+        // Forms beyond plain decimals: each must give `str::parse`'s value
+        // (or its refusal), bit for bit, whichever parser takes it.
+        for text in [
+            "1e5",
+            "+1",
+            ".5",
+            "1.",
+            "-0",
+            "inf",
+            "-inf",
+            "Inf",
+            "NaN",
+            "nan",
+            "infinity",
+            "1e400",
+            "1e-400",
+            "5e-324",
+            "2.4974441138323034",
+            "12345678901234567890.5",
+            "0x10",
+            "1e",
+            "e5",
+            "--1",
+            "1,5",
+            "",
+            "+",
+            ".",
+            "1e+5",
+            "1E-5",
+            " 1",
+            "١",
+        ] {
+            let expected: Option<f64> = text.parse().ok();
+            let got = parse_number(text.as_bytes(), false);
+            assert_eq!(
+                got.map(|v| v.to_bits()).filter(|_| !got.unwrap().is_nan()),
+                expected
+                    .map(|v| v.to_bits())
+                    .filter(|_| !expected.unwrap().is_nan()),
+                "`{text}`"
+            );
+            assert_eq!(
+                got.is_some_and(f64::is_nan),
+                expected.is_some_and(f64::is_nan),
+                "`{text}`"
+            );
+        }
+    }
 
     #[test]
     fn fast_decimal_path_agrees_with_str_parse_bit_for_bit() {
