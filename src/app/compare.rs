@@ -105,7 +105,13 @@ pub fn compare(
         ..IdentifyRequest::default()
     };
     let setup = identify.setup(&recording.display().to_string(), &rig_file, &rig, 0, 1)?;
-    let states = ingest_file(recording, &rig_file, &setup, &identify.read, progress)?;
+    let states = ingest_file(
+        recording,
+        (rig_path, &rig_file),
+        &setup,
+        &identify.read,
+        progress,
+    )?;
     let (report, metrics) = report_of(
         &model,
         &model_path.display().to_string(),

@@ -118,14 +118,39 @@ impl IdentifyRequest {
 /// [`Error`] naming the file, channel or stage at fault.
 pub fn ingest_file(
     path: &Path,
-    rig_file: &RigFile,
+    (rig_path, rig_file): (&Path, &RigFile),
     setup: &RecordingSetup,
     read: &ReadOptions,
     progress: Option<crate::acquire::Progress>,
 ) -> Result<States> {
+    use crate::condition::ConditionError;
+    use crate::identify::chain::ChainError;
     let rec = crate::acquire::read(path, read, progress)?;
     let cal = calibrate_with(&rec, rig_file, setup.tare_s, read.repair)?;
-    identify::ingest(&cal, setup).map_err(|e| Error::from(e).at(path))
+    identify::ingest(&cal, setup).map_err(|e| {
+        // A filter the rig file asks for that this recording's rate cannot
+        // take: the rig file's setting is at fault, for this recording.
+        let rig_at_fault = matches!(
+            &e,
+            ChainError::Condition {
+                source: ConditionError::Design(_),
+                ..
+            }
+        );
+        let e = Error::from(e);
+        let e = if rig_at_fault {
+            Error::In {
+                path: rig_path.to_path_buf(),
+                source: Box::new(e),
+            }
+        } else {
+            e
+        };
+        Error::In {
+            path: path.to_path_buf(),
+            source: Box::new(e),
+        }
+    })
 }
 
 /// The states table: `t,x,v,a,y,vy,ay,friction,normal,v_rel,phase`
@@ -182,7 +207,13 @@ pub fn ingest(
     crate::table::Format::of(out)?;
     let (file, rig) = load_rig(rig_path)?;
     let setup = request.setup(&recording.display().to_string(), &file, &rig, 0, 1)?;
-    let s = ingest_file(recording, &file, &setup, &request.read, progress)?;
+    let s = ingest_file(
+        recording,
+        (rig_path, &file),
+        &setup,
+        &request.read,
+        progress,
+    )?;
     states_table(&s).write(out)?;
     Ok(IngestReport {
         recording: recording.to_path_buf(),
@@ -319,7 +350,7 @@ pub fn identify_files(
         let mut bar = observer.reading(path);
         let states = ingest_file(
             path,
-            &rig_file,
+            (rig_path, &rig_file),
             &setup,
             &request.read,
             bar.as_mut().map(|b| b.as_mut() as &mut dyn FnMut(u64)),

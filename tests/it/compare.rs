@@ -70,7 +70,7 @@ fn clean_states(dir: &Path, fs: f64) -> (RigFile, PhysicalRig, States) {
     physical.belt_speed_m_per_s = 0.0333;
     let request = settings();
     let setup = request.setup("rec", &file, &physical, 0, 1).unwrap();
-    let states = ingest_file(&rec, &file, &setup, &request.read, None).unwrap();
+    let states = ingest_file(&rec, (&rig_file, &file), &setup, &request.read, None).unwrap();
     (file, physical, states)
 }
 

@@ -600,3 +600,20 @@ fn a_gain_that_overflows_the_calibration_is_refused_at_the_first_sample() {
     );
     assert!(err.contains("calibrates to -inf"), "{err}");
 }
+
+#[test]
+fn a_filter_the_recording_cannot_take_names_the_rig_file_and_its_key() {
+    let dir = scratch("cutoff");
+    let text = std::fs::read_to_string(rig_path()).unwrap();
+    let rig = dir.join("rig.toml");
+    std::fs::write(&rig, text.replace("cutoff_hz = 40.0", "cutoff_hz = 600.0")).unwrap();
+    let err = ingest_fails(&repo("recordings/belt_positive.lvm"), &rig, &dir);
+    assert!(
+        err.contains("belt_positive.lvm: ") && err.contains("rig.toml: "),
+        "{err}"
+    );
+    assert!(
+        err.contains("`cutoff_hz` = 600") && err.contains("Nyquist"),
+        "{err}"
+    );
+}
