@@ -107,30 +107,36 @@ pub fn read_table(path: &Path, options: &ReadOptions) -> Result<Recording, Acqui
             .find(|n| time_column_scale(n).is_some())
             .cloned(),
     };
-    let (t0_s, dt_s) = match &time_name {
-        Some(name) => {
-            let scale = time_column_scale(name).unwrap_or(1.0);
-            let mut t =
-                f64_column(&df, name, path).map_err(|e| from_table_error(path, e, &names))?;
-            if scale != 1.0 {
-                t.iter_mut().for_each(|v| *v *= scale);
-            }
-            time_spacing(
-                path,
-                &t,
-                names.iter().position(|n| n == name).map_or(0, |i| i + 1),
-            )?
-        }
-        None => {
-            match options.sample_rate_hz {
-                Some(fs) => (0.0, 1.0 / fs),
-                None => return Err(AcquireError::file(
+    let (t0_s, dt_s) =
+        match &time_name {
+            Some(name) => {
+                let scale = time_column_scale(name).unwrap_or(1.0);
+                let mut t =
+                    f64_column(&df, name, path).map_err(|e| from_table_error(path, e, &names))?;
+                if scale != 1.0 {
+                    t.iter_mut().for_each(|v| *v *= scale);
+                }
+                time_spacing(
                     path,
-                    "no time column (`t`, `time`, `t_s`, `Time (s)`, …); name one or give the sample rate",
-                )),
+                    &t,
+                    names.iter().position(|n| n == name).map_or(0, |i| i + 1),
+                )?
             }
-        }
-    };
+            None => match options.sample_rate_hz {
+                Some(fs) => (0.0, 1.0 / fs),
+                None => {
+                    return Err(AcquireError::file(
+                        path,
+                        format!(
+                        "no time column (`t`, `time`, `t_s`, `Time (s)`, …) among its columns {}; \
+                         name the time column (time_column) or give the sample rate \
+                         (sample_rate_hz)",
+                        names.iter().map(|n| format!("`{n}`")).collect::<Vec<_>>().join(", ")
+                    ),
+                    ))
+                }
+            },
+        };
 
     let mut channels = Vec::new();
     let mut skipped = Vec::new();

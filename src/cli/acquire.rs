@@ -71,6 +71,7 @@ pub struct EmulateArgs {
     /// Recorded duration, seconds.
     #[arg(long)]
     duration: f64,
+    /// Sample rate of the emulated recording, Hz.
     #[arg(long)]
     sample_rate_hz: f64,
     /// Seed of the noise generator.
@@ -86,15 +87,16 @@ pub struct EmulateArgs {
     #[arg(long, allow_negative_numbers = true)]
     belt_speed_m_per_s: Option<f64>,
     /// White noise, V rms.
-    #[arg(long, default_value_t = 1e-3)]
+    #[arg(long, default_value = "1e-3")]
     noise_volts: f64,
     /// Mains hum amplitude, V.
-    #[arg(long, default_value_t = 5e-4)]
+    #[arg(long, default_value = "5e-4")]
     hum_volts: f64,
+    /// Mains hum frequency, Hz.
     #[arg(long, default_value_t = 50.0)]
     hum_hz: f64,
     /// Sensor drift, V/s.
-    #[arg(long, default_value_t = 2e-5, allow_negative_numbers = true)]
+    #[arg(long, default_value = "2e-5", allow_negative_numbers = true)]
     drift_volts_per_s: f64,
     /// ADC resolution in bits (0: no quantisation).
     #[arg(long, default_value_t = 16)]
@@ -202,6 +204,7 @@ pub fn emulate(a: &EmulateArgs) -> Result<()> {
 pub struct CalibrateArgs {
     /// A recording: .lvm, .tdms, .csv or .parquet.
     recording: PathBuf,
+    /// The rig description (rig.toml): its channels calibrate the recording.
     #[arg(long)]
     rig: PathBuf,
     /// Take the offsets from the mean of the first SECONDS (the rig at

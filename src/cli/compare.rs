@@ -40,9 +40,11 @@ pub struct CompareArgs {
     /// Length of the compared window, s (default: to the end).
     #[arg(long)]
     duration_s: Option<f64>,
-    #[arg(long, default_value_t = 1e-9)]
+    /// Relative tolerance of the simulation (between 1e-14 and 1e-2).
+    #[arg(long, default_value = "1e-9")]
     rtol: f64,
-    #[arg(long, default_value_t = 1e-12)]
+    /// Absolute tolerance of the simulation (below 1e-2).
+    #[arg(long, default_value = "1e-12")]
     atol: f64,
     #[command(flatten)]
     read: ReadArgs,

@@ -38,6 +38,7 @@ pub enum FilterCommand {
         /// Minimum stopband attenuation, dB.
         #[arg(long)]
         attenuation_db: f64,
+        /// Sample rate of the signal, Hz.
         #[arg(long)]
         sample_rate_hz: f64,
         /// Print JSON: {"order", "band", "natural_hz"}.
@@ -72,6 +73,7 @@ pub struct DesignArgs {
     /// Edge frequency, Hz: F, or F1,F2 for band filters.
     #[arg(long, value_delimiter = ',', required = true)]
     cutoff_hz: Vec<f64>,
+    /// Sample rate of the signal, Hz.
     #[arg(long)]
     sample_rate_hz: f64,
     /// The band.

@@ -135,7 +135,10 @@ pub fn describe(e: &Error) -> String {
             value,
             expected,
         } => format!("{}: {value}: expected {expected}", flag(setting)),
-        other => other.to_string(),
+        other => other
+            .to_string()
+            .replace("(time_column)", "(--time-column)")
+            .replace("(sample_rate_hz)", "(--sample-rate-hz)"),
     }
 }
 

@@ -107,6 +107,7 @@ pub struct PoincareArgs {
     /// The plot's axes, two of x1,x2,y1,y2.
     #[arg(long, default_value = "x1,y1", value_parser = axes)]
     plot_axes: [Coordinate; 2],
+    /// Print the report as JSON on stdout.
     #[arg(long)]
     json: bool,
 }
@@ -129,8 +130,10 @@ pub struct BifurcationArgs {
     /// The swept parameter (a name of --param).
     #[arg(long)]
     sweep: String,
+    /// First value of the swept parameter.
     #[arg(long, allow_negative_numbers = true)]
     from: f64,
+    /// Last value of the swept parameter.
     #[arg(long, allow_negative_numbers = true)]
     to: f64,
     /// Number of steps: steps + 1 values from --from to --to.
@@ -173,6 +176,7 @@ pub struct BifurcationArgs {
     /// is refused before anything is computed.
     #[arg(long)]
     max_samples: Option<u64>,
+    /// Print the report as JSON on stdout.
     #[arg(long)]
     json: bool,
 }
@@ -227,6 +231,7 @@ pub struct LyapunovArgs {
     /// Simulate this long before the tangent space is propagated.
     #[arg(long)]
     transient: f64,
+    /// End time (nondimensional).
     #[arg(long)]
     t_end: f64,
     /// Re-orthonormalise at least this often.
@@ -237,11 +242,12 @@ pub struct LyapunovArgs {
     #[arg(long, default_value_t = 3)]
     nearby: usize,
     /// Their offset from --x0, along one coordinate axis each in turn.
-    #[arg(long, default_value_t = 1e-3)]
+    #[arg(long, default_value = "1e-3")]
     nearby_offset: f64,
     /// Convergence history: t and the running estimates (.csv or .parquet).
     #[arg(long, value_name = "FILE")]
     history: Option<PathBuf>,
+    /// Print the report as JSON on stdout.
     #[arg(long)]
     json: bool,
 }
@@ -306,26 +312,34 @@ pub struct MapArgs {
     /// The first parameter and its grid.
     #[arg(long = "x")]
     x_name: String,
+    /// First value of the first parameter.
     #[arg(long, allow_negative_numbers = true)]
     x_from: f64,
+    /// Last value of the first parameter.
     #[arg(long, allow_negative_numbers = true)]
     x_to: f64,
+    /// Steps of the first parameter: steps + 1 values.
     #[arg(long)]
     x_steps: usize,
     /// The second parameter and its grid.
     #[arg(long = "y")]
     y_name: String,
+    /// First value of the second parameter.
     #[arg(long, allow_negative_numbers = true)]
     y_from: f64,
+    /// Last value of the second parameter.
     #[arg(long, allow_negative_numbers = true)]
     y_to: f64,
+    /// Steps of the second parameter: steps + 1 values.
     #[arg(long)]
     y_steps: usize,
     /// What each cell holds.
     #[arg(long, value_enum, default_value = "lyapunov")]
     quantity: Quantity,
+    /// Time left out before each cell is measured (nondimensional).
     #[arg(long)]
     transient: f64,
+    /// End time (nondimensional).
     #[arg(long)]
     t_end: f64,
     /// Compute only shard I of N of the cells (x-major order).
@@ -342,6 +356,7 @@ pub struct MapArgs {
     /// is refused before anything is computed.
     #[arg(long)]
     max_samples: Option<u64>,
+    /// Print the report as JSON on stdout.
     #[arg(long)]
     json: bool,
 }
@@ -404,8 +419,10 @@ pub struct ReproduceArgs {
     /// figure and reading.
     #[arg(long, value_enum, default_value = "both")]
     reading: ReadingArg,
+    /// Where the figures and tables go (one folder per reading).
     #[arg(long, default_value = "reproduce")]
     out_dir: PathBuf,
+    /// Print the report as JSON on stdout.
     #[arg(long)]
     json: bool,
 }

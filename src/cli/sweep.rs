@@ -15,10 +15,13 @@ pub enum SweepCommand {
     /// would have written; refuses parts of different sweeps and missing
     /// or duplicate shards.
     Merge {
+        /// The part tables the shards wrote.
         #[arg(required = true)]
         parts: Vec<PathBuf>,
+        /// The merged table (.csv or .parquet).
         #[arg(long)]
         out: PathBuf,
+        /// Print the report as JSON on stdout.
         #[arg(long)]
         json: bool,
     },
@@ -26,16 +29,19 @@ pub enum SweepCommand {
     /// submit.sh for a sweep given after `--` (bifurcation … or map …,
     /// without --out and --shard).
     Slurm {
+        /// Number of array tasks (shards of the grid).
         #[arg(long)]
         shards: usize,
         /// CPUs per array task (also rayon's threads).
         #[arg(long, default_value_t = 1)]
         cpus_per_task: usize,
+        /// Where the job script, the parts and the merged table go.
         #[arg(long)]
         out_dir: PathBuf,
         /// The part and merged tables' format.
         #[arg(long, value_enum, default_value = "csv")]
         format: Format,
+        /// The Slurm partition to submit to (default: the cluster's).
         #[arg(long)]
         partition: Option<String>,
         /// Slurm time limit per task, e.g. 01:00:00.

@@ -617,3 +617,25 @@ fn a_filter_the_recording_cannot_take_names_the_rig_file_and_its_key() {
         "{err}"
     );
 }
+
+#[test]
+fn a_table_without_a_recognised_time_column_lists_its_columns_and_the_flags() {
+    let dir = scratch("no-time");
+    let csv = dir.join("odd.csv");
+    std::fs::write(&csv, "when,Laser\n0,1\n1,2\n2,3\n").unwrap();
+    let run = bin().arg("inspect").arg(&csv).output().unwrap();
+    let err = String::from_utf8_lossy(&run.stderr);
+    assert_eq!(run.status.code(), Some(2), "{err}");
+    assert!(err.contains("`when`, `Laser`"), "{err}");
+    assert!(
+        err.contains("--time-column") && err.contains("--sample-rate-hz"),
+        "{err}"
+    );
+    let run = run_ok(
+        bin()
+            .arg("inspect")
+            .arg(&csv)
+            .args(["--time-column", "when", "--json"]),
+    );
+    assert!(String::from_utf8_lossy(&run.stdout).contains("Laser"));
+}
