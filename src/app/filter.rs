@@ -73,7 +73,13 @@ pub fn order(spec: &OrderSpec) -> Result<MinimumOrder> {
 pub struct ApplySpec {
     pub input: PathBuf,
     pub column: String,
+    /// The filter; its `sample_rate_hz` is replaced by the rate resolved
+    /// from [`ApplySpec::sample_rate_hz`] and the table's time column.
     pub filter: EllipticSpec,
+    /// The rate asked for, Hz; by default the rate of the table's time
+    /// column (`t`, `time`, `t_s`, `Time (s)`, …), which a rate given must
+    /// agree with to 1 %.
+    pub sample_rate_hz: Option<f64>,
     pub zero_phase: bool,
     pub padlen: PadLen,
     /// Scale the cascade to unit DC gain (low-pass only).
@@ -104,6 +110,49 @@ pub struct ApplyReport {
     pub padlen: Option<usize>,
 }
 
+/// The sample rate of a table: `given`, checked against the table's time
+/// column when it has one, or the time column's.
+fn table_rate(
+    df: &polars::prelude::DataFrame,
+    input: &std::path::Path,
+    given: Option<f64>,
+) -> Result<f64> {
+    use crate::acquire::tabular::time_column_scale;
+    let time = df
+        .get_column_names()
+        .iter()
+        .map(|n| n.to_string())
+        .find_map(|n| time_column_scale(&n).map(|scale| (n, scale)));
+    let measured = match &time {
+        Some((name, scale)) => {
+            let t = f64_column(df, name, input)?;
+            (t.len() >= 2 && t[t.len() - 1] > t[0])
+                .then(|| (t.len() - 1) as f64 / ((t[t.len() - 1] - t[0]) * scale))
+                .map(|rate| (name.as_str(), rate))
+        }
+        None => None,
+    };
+    match (given, measured) {
+        (Some(g), Some((name, m))) if g > 0.0 && g.is_finite() && (g / m - 1.0).abs() > 0.01 => {
+            Err(Error::setting(
+                "sample_rate_hz",
+                g,
+                format!(
+                "the rate of the table's time column `{name}`, {m:.6} Hz (give no rate to take it \
+                 from there)"
+            ),
+            ))
+        }
+        (Some(g), _) => Ok(g),
+        (None, Some((_, m))) => Ok(m),
+        (None, None) => Err(Error::setting(
+            "sample_rate_hz",
+            "none",
+            "the sample rate: the table has no time column (`t`, `time`, `t_s`, `Time (s)`, …)",
+        )),
+    }
+}
+
 /// `filter apply`: reads the column, despikes, filters (causal or zero
 /// phase) and differentiates it, and writes the input with the new
 /// columns `NAME_despiked`, `NAME_filtered`, `NAME_derivative` beside the
@@ -113,7 +162,11 @@ pub struct ApplyReport {
 /// [`Error`] naming the file, column, row or setting at fault; the output
 /// is not touched on error.
 pub fn apply(spec: &ApplySpec) -> Result<ApplyReport> {
-    let mut design = spec.filter.design()?;
+    let input = spec.input.as_path();
+    let mut df = read_frame(input)?;
+    let mut filter = spec.filter.clone();
+    filter.sample_rate_hz = table_rate(&df, input, spec.sample_rate_hz)?;
+    let mut design = filter.design()?;
     if spec.unit_dc_gain {
         if spec.filter.band != crate::condition::Band::Lowpass {
             return Err(Error::setting(
@@ -124,8 +177,6 @@ pub fn apply(spec: &ApplySpec) -> Result<ApplyReport> {
         }
         design.sos = design.sos.with_unit_dc_gain();
     }
-    let input = spec.input.as_path();
-    let mut df = read_frame(input)?;
     let x = f64_column(&df, &spec.column, input)?;
     let at = |e: ConditionError| Error::Signal {
         path: input.to_path_buf(),

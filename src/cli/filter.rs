@@ -73,15 +73,18 @@ pub struct DesignArgs {
     /// Edge frequency, Hz: F, or F1,F2 for band filters.
     #[arg(long, value_delimiter = ',', required = true)]
     cutoff_hz: Vec<f64>,
-    /// Sample rate of the signal, Hz.
+    /// Sample rate of the signal, Hz (filter apply: by default the rate of
+    /// the table's time column, which a rate given must agree with).
     #[arg(long)]
-    sample_rate_hz: f64,
+    sample_rate_hz: Option<f64>,
     /// The band.
     #[arg(long, value_enum, default_value = "lowpass")]
     band: Band,
 }
 
 impl DesignArgs {
+    /// The design at `sample_rate_hz` (NaN when not given: `filter apply`
+    /// resolves it from the table).
     fn spec(&self) -> EllipticSpec {
         let Kind::Elliptic = self.kind;
         EllipticSpec {
@@ -89,9 +92,21 @@ impl DesignArgs {
             ripple_db: self.ripple_db,
             attenuation_db: self.attenuation_db,
             cutoff_hz: self.cutoff_hz.clone(),
-            sample_rate_hz: self.sample_rate_hz,
+            sample_rate_hz: self.sample_rate_hz.unwrap_or(f64::NAN),
             band: self.band,
         }
+    }
+
+    /// The design, with the sample rate required.
+    fn required(&self) -> Result<EllipticSpec> {
+        if self.sample_rate_hz.is_none() {
+            return Err(Error::setting(
+                "sample_rate_hz",
+                "none",
+                "the sample rate of the signal, Hz",
+            ));
+        }
+        Ok(self.spec())
     }
 }
 
@@ -186,6 +201,7 @@ impl ApplyArgs {
             input: self.input.clone(),
             column: self.column.clone(),
             filter: self.design.spec(),
+            sample_rate_hz: self.design.sample_rate_hz,
             zero_phase: self.zero_phase,
             padlen: self.padlen,
             unit_dc_gain: self.unit_dc_gain,
@@ -198,7 +214,7 @@ impl ApplyArgs {
 
 pub fn filter(command: FilterCommand) -> Result<()> {
     match command {
-        FilterCommand::Design { design, json } => emit(&flt::design(&design.spec())?, json),
+        FilterCommand::Design { design, json } => emit(&flt::design(&design.required()?)?, json),
         FilterCommand::Order {
             passband_hz,
             stopband_hz,

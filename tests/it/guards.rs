@@ -639,3 +639,67 @@ fn a_table_without_a_recognised_time_column_lists_its_columns_and_the_flags() {
     );
     assert!(String::from_utf8_lossy(&run.stdout).contains("Laser"));
 }
+
+#[test]
+fn filter_apply_takes_the_rate_from_the_time_column_and_refuses_a_wrong_one() {
+    let dir = scratch("apply-rate");
+    let input = dir.join("in.csv");
+    // 2 kHz, as the spring–slider recordings.
+    let mut text = String::from("t_s,force\n");
+    for i in 0..4000 {
+        text.push_str(&format!(
+            "{:?},{:?}\n",
+            i as f64 * 5e-4,
+            (i as f64 * 0.01).sin()
+        ));
+    }
+    std::fs::write(&input, text).unwrap();
+    let output = dir.join("out.csv");
+    let apply = |rate: Option<&str>| {
+        let mut cmd = bin();
+        cmd.args([
+            "filter",
+            "apply",
+            "--column",
+            "force",
+            "--order",
+            "4",
+            "--ripple-db",
+            "0.1",
+        ])
+        .args([
+            "--attenuation-db",
+            "60",
+            "--cutoff-hz",
+            "50",
+            "--zero-phase",
+            "--input",
+        ])
+        .arg(&input)
+        .arg("--output")
+        .arg(&output);
+        if let Some(r) = rate {
+            cmd.args(["--sample-rate-hz", r]);
+        }
+        cmd.output().unwrap()
+    };
+    let wrong = apply(Some("1000"));
+    let err = String::from_utf8_lossy(&wrong.stderr);
+    assert_eq!(wrong.status.code(), Some(2), "{err}");
+    assert!(
+        err.contains("--sample-rate-hz: 1000") && err.contains("`t_s`, 2000"),
+        "{err}"
+    );
+    assert!(!output.exists());
+    let taken = apply(None);
+    assert!(
+        taken.status.success(),
+        "{}",
+        String::from_utf8_lossy(&taken.stderr)
+    );
+    let given = std::fs::read_to_string(&output).unwrap();
+    std::fs::remove_file(&output).unwrap();
+    assert!(apply(Some("2000")).status.success());
+    // The rate taken from the time column designs the same filter.
+    assert_eq!(std::fs::read_to_string(&output).unwrap(), given);
+}
