@@ -131,7 +131,7 @@ impl fmt::Display for IngestReport {
         let s = &self.segments;
         write!(
             f,
-            "{}: {} samples -> {}; {} slip events, stick fraction {:.3}, period {}",
+            "{}: {} samples -> {}; {} slip events, stick fraction {:.3}, mean breakaway interval {}",
             self.recording.display(),
             s.samples,
             self.output.display(),
@@ -239,7 +239,7 @@ impl fmt::Display for ModelSummary<'_> {
         for (input, s) in &model.segments {
             write!(
                 f,
-                "\n  {input}: {} slip events, period {}, stick fraction {:.3}",
+                "\n  {input}: {} slip events, mean breakaway interval {}, stick fraction {:.3}",
                 s.slip_events,
                 period(s.period_s),
                 s.stick_fraction
@@ -256,7 +256,7 @@ impl fmt::Display for CompareReport {
         let num = |v: Option<f64>| v.map_or("—".to_string(), |v| format!("{v:.4}"));
         write!(
             f,
-            "{}: period {} s measured, {} s simulated; displacement NRMSE {:.2} % resynchronised, {:.2} % free run (within 5 % for {}); stick fraction {} / {}; report {}",
+            "{}: dominant period {} s measured, {} s simulated; displacement NRMSE {:.2} % resynchronised, {:.2} % free run (within 5 % for {}); stick fraction {} / {}; report {}",
             self.recording.display(),
             num(m.period_s.measured),
             num(m.period_s.simulated),
