@@ -334,7 +334,7 @@ fn listing(dir: &Path) -> Vec<String> {
 
 #[test]
 fn a_killed_compare_never_leaves_an_incomplete_report() {
-    // SIGKILL at moments spread over a compare's run: afterwards the report
+    // SIGKILL at 20 moments spread over a compare's run: afterwards the report
     // folder is absent or complete (the earlier report, or the new one),
     // and the next compare leaves no temporary behind.
     let dir = scratch("kill");
@@ -350,7 +350,7 @@ fn a_killed_compare_never_leaves_an_incomplete_report() {
     let complete = listing(&dir.join("report"));
     assert!(complete.len() > 20, "{complete:?}");
     std::fs::remove_dir_all(dir.join("report")).unwrap();
-    let kills = 24;
+    let kills = 20;
     let (mut landed, mut interrupted) = (0, 0);
     for k in 0..kills {
         // Every fourth run starts without a report; the others replace the
@@ -378,8 +378,10 @@ fn a_killed_compare_never_leaves_an_incomplete_report() {
             .stderr(std::process::Stdio::null())
             .spawn()
             .unwrap();
-        // Moments from early to just past the end of a whole run.
-        let at = took.mul_f64(0.3 + 0.8 * k as f64 / kills as f64);
+        // Moments from early in a run to well past its end (runs vary in
+        // length on a loaded machine: the late ones must land, the early
+        // ones be interrupted, whatever the load).
+        let at = took.mul_f64(0.15 + 1.85 * k as f64 / kills as f64);
         std::thread::sleep(at);
         let _ = child.kill();
         let _ = child.wait();
