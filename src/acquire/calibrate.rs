@@ -142,25 +142,6 @@ fn show_volts(v: f64) -> String {
     }
 }
 
-/// `values` with every reading `bad` says is bad replaced by the straight
-/// line between the nearest good readings on either side (the nearest one
-/// at the ends); `None` if every reading is bad.
-fn interpolate_over(values: &[f64], bad: impl Fn(f64) -> bool) -> Option<Vec<f64>> {
-    let good: Vec<usize> = (0..values.len()).filter(|&i| !bad(values[i])).collect();
-    let (&first, &last) = (good.first()?, good.last()?);
-    let mut out = values.to_vec();
-    out[..first].fill(values[first]);
-    out[last + 1..].fill(values[last]);
-    for pair in good.windows(2) {
-        let (a, b) = (pair[0], pair[1]);
-        for (i, v) in out.iter_mut().enumerate().take(b).skip(a + 1) {
-            let w = (i - a) as f64 / (b - a) as f64;
-            *v = values[a] + w * (values[b] - values[a]);
-        }
-    }
-    Some(out)
-}
-
 /// One channel's volts with its range report, offset and quantity.
 fn convert(
     rec: &Recording,
@@ -217,7 +198,8 @@ fn convert(
                     volts = data.values.iter().map(|v| v.clamp(lo, hi)).collect();
                 }
                 Repair::DropOutliers => {
-                    let Some(v) = interpolate_over(&data.values, outside) else {
+                    let marked: Vec<bool> = data.values.iter().map(|&v| outside(v)).collect();
+                    if marked.iter().all(|&m| m) {
                         return Err(AcquireError::file(
                             &rec.source,
                             format!(
@@ -226,8 +208,11 @@ fn convert(
                                 ch.column
                             ),
                         ));
-                    };
-                    volts = std::borrow::Cow::Owned(v);
+                    }
+                    volts = std::borrow::Cow::Owned(crate::util::interpolate_over(
+                        &data.values,
+                        &marked,
+                    ));
                 }
             }
             reports.push(RangeReport {

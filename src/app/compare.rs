@@ -141,15 +141,10 @@ pub fn compare(
 /// A warning when `recording` is one of the model's inputs (by name or as
 /// the same file) but its contents are not those the model recorded.
 fn input_changed(model: &FrictionModel, recording: &Path) -> Result<Option<String>> {
-    let p = &model.provenance;
-    let Some(i) = p.input.iter().position(|name| {
-        let a = Path::new(name);
-        a == recording
-            || matches!((a.canonicalize(), recording.canonicalize()), (Ok(x), Ok(y)) if x == y)
-    }) else {
+    let Some(i) = model.input_index(recording) else {
         return Ok(None);
     };
-    let Some(recorded) = p.sha256.get(i) else {
+    let Some(recorded) = model.provenance.sha256.get(i) else {
         return Ok(None);
     };
     let now =

@@ -696,21 +696,14 @@ impl FrictionModel {
     /// was one of its inputs. Models written before these were recorded per
     /// recording give them from the provenance's settings.
     pub fn setup_of(&self, input: &Path) -> Option<(Option<f64>, Option<f64>)> {
-        let same = |name: &str| {
-            let a = Path::new(name);
-            a == input
-                || matches!(
-                    (a.canonicalize(), input.canonicalize()),
-                    (Ok(x), Ok(y)) if x == y
-                )
-        };
+        let same = |name: &str| same_input(name, input);
         if let Some(r) = self.fit.recordings.iter().find(|r| same(&r.input)) {
             if r.tare_s.is_some() || r.belt_speed_m_per_s.is_some() {
                 return Some((r.tare_s, r.belt_speed_m_per_s));
             }
         }
         let p = &self.provenance;
-        let index = p.input.iter().position(|i| same(i))?;
+        let index = self.input_index(input)?;
         let settings = &p.settings;
         let tare = settings.get("tare_s").and_then(|v| v.as_f64());
         let speeds: Vec<f64> = settings
@@ -725,6 +718,24 @@ impl FrictionModel {
         };
         Some((tare, belt))
     }
+}
+
+impl FrictionModel {
+    /// The position in the provenance's inputs of the recording `input`
+    /// (named alike, or the same file).
+    pub fn input_index(&self, input: &Path) -> Option<usize> {
+        self.provenance
+            .input
+            .iter()
+            .position(|name| same_input(name, input))
+    }
+}
+
+/// Whether the model's input `name` is the recording at `path`: the same
+/// name, or the same file.
+fn same_input(name: &str, path: &Path) -> bool {
+    let a = Path::new(name);
+    a == path || matches!((a.canonicalize(), path.canonicalize()), (Ok(x), Ok(y)) if x == y)
 }
 
 fn mirror_warning(missing: &str, have: &str) -> String {

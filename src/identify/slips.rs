@@ -145,6 +145,7 @@ use serde::Serialize;
 
 use crate::condition::hampel::MAD_TO_SIGMA;
 use crate::model::{Direction, Phase};
+pub(crate) use crate::util::interpolate_over;
 
 #[cfg(test)]
 pub(crate) mod twin;
@@ -650,34 +651,6 @@ fn find_spikes(s: &[f64], limit: f64) -> Vec<bool> {
         }
     }
     spike
-}
-
-/// `x` with every run of marked samples replaced by the straight line
-/// between the samples around it.
-pub(crate) fn interpolate_over(x: &[f64], marked: &[bool]) -> Vec<f64> {
-    let n = x.len();
-    let mut out = x.to_vec();
-    let mut i = 0;
-    while i < n {
-        if !marked[i] {
-            i += 1;
-            continue;
-        }
-        let lo = i;
-        while i < n && marked[i] {
-            i += 1;
-        }
-        let (before, after) = (lo.checked_sub(1), (i < n).then_some(i));
-        for (j, o) in out.iter_mut().enumerate().take(i).skip(lo) {
-            *o = match (before, after) {
-                (Some(b), Some(a)) => x[b] + (x[a] - x[b]) * (j - b) as f64 / (a - b) as f64,
-                (Some(b), None) => x[b],
-                (None, Some(a)) => x[a],
-                (None, None) => x[j],
-            };
-        }
-    }
-    out
 }
 
 // ---------------------------------------------------------------------------
