@@ -63,16 +63,23 @@ fn assert_single_prefixes(err: &str) {
     }
 }
 
+/// `ingest` of the shipped recording with both channels' segment-header
+/// `tag` set to `value` (written as `name`), which must fail: its stderr
+/// and the header line's number.
+fn header_refused(dir: &Path, tag: &str, value: &str, name: &str) -> (String, usize) {
+    let mut at = 0;
+    let rec = edited_recording(dir, name, |lines| {
+        at = line_of(lines, tag);
+        lines[at - 1] = format!("{tag}\t{value}\t{value}\t");
+    });
+    (ingest_fails(&rec, &rig_path(), dir), at)
+}
+
 #[test]
 fn a_non_finite_x0_is_refused_at_its_line() {
     let dir = scratch("x0");
     for value in ["NaN", "Inf"] {
-        let mut at = 0;
-        let rec = edited_recording(&dir, &format!("x0-{value}.lvm"), |lines| {
-            at = line_of(lines, "X0");
-            lines[at - 1] = format!("X0\t{value}\t{value}\t");
-        });
-        let err = ingest_fails(&rec, &rig_path(), &dir);
+        let (err, at) = header_refused(&dir, "X0", value, &format!("x0-{value}.lvm"));
         assert!(
             err.contains(&format!("x0-{value}.lvm: line {at}, column 2")),
             "{err}"
@@ -85,12 +92,7 @@ fn a_non_finite_x0_is_refused_at_its_line() {
 fn a_spacing_that_gives_an_absurd_rate_is_refused() {
     let dir = scratch("rate");
     for value in ["1e-320", "5000"] {
-        let mut at = 0;
-        let rec = edited_recording(&dir, &format!("dt-{value}.lvm"), |lines| {
-            at = line_of(lines, "Delta_X");
-            lines[at - 1] = format!("Delta_X\t{value}\t{value}\t");
-        });
-        let err = ingest_fails(&rec, &rig_path(), &dir);
+        let (err, at) = header_refused(&dir, "Delta_X", value, &format!("dt-{value}.lvm"));
         assert!(err.contains(&format!("line {at}, column 2")), "{err}");
         assert!(
             err.contains("`Delta_X`") && err.contains("sample rate"),
