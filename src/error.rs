@@ -16,6 +16,7 @@ use crate::analysis::AnalysisError;
 use crate::app::sweep::SweepError;
 use crate::compare::CompareError;
 use crate::condition::{ConditionError, DesignError};
+use crate::driven::DrivenError;
 use crate::identify::chain::ChainError;
 use crate::identify::fit::FitError;
 use crate::identify::model_file::ModelFileError;
@@ -39,6 +40,9 @@ pub enum Error {
     /// A rig file.
     #[error(transparent)]
     Rig(#[from] RigError),
+    /// A driven rig's data or settings.
+    #[error(transparent)]
+    Driven(#[from] DrivenError),
     /// Model parameters and options.
     #[error(transparent)]
     Model(#[from] ModelError),

@@ -8,7 +8,9 @@
 //! [`model`] (parameters, laws, the physical rig) and [`simulate`] (the
 //! event-driven integrator and its sinks), [`compare`] (simulated against
 //! measured) and [`report`] (figures and pages, built in memory),
-//! [`analysis`] (Poincaré sections, bifurcations, Lyapunov spectra).
+//! [`analysis`] (Poincaré sections, bifurcations, Lyapunov spectra);
+//! [`driven`] is the driven rig kind (a measured drive force) through
+//! every stage.
 //! [`app`] is the layer at the edges that reads and writes files for the
 //! front ends; [`Error`] collects every stage's errors.
 
@@ -17,6 +19,7 @@ pub mod analysis;
 pub mod app;
 pub mod compare;
 pub mod condition;
+pub mod driven;
 pub mod error;
 pub mod identify;
 pub mod model;

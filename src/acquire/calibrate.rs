@@ -374,3 +374,77 @@ pub fn calibrate_with(
         out_of_range: reports,
     })
 }
+
+/// A driven rig's recording calibrated: position (m) and drive force (N)
+/// on one time base.
+#[derive(Debug, Clone, PartialEq)]
+pub struct CalibratedDriven {
+    pub t0_s: f64,
+    pub dt_s: f64,
+    pub x_m: Vec<f64>,
+    pub force_n: Vec<f64>,
+    pub out_of_range: Vec<RangeReport>,
+}
+
+/// Calibrates a driven rig's recording. The tare (`tare_s`) zeroes the
+/// position only: a drive force at rest is whatever holds the body, not a
+/// sensor offset.
+///
+/// # Errors
+/// As [`calibrate_with`].
+pub fn calibrate_driven(
+    rec: &Recording,
+    rig: &crate::driven::DrivenRigFile,
+    tare_s: Option<f64>,
+    repair: Repair,
+) -> Result<CalibratedDriven, AcquireError> {
+    let ch = &rig.channels;
+    let tare_samples = match tare_s {
+        None => None,
+        Some(s) if s.is_finite() && s > 0.0 => {
+            let dt = rec.channel(&ch.displacement.column)?.dt_s;
+            Some(((s / dt).round() as usize).max(1))
+        }
+        Some(s) => {
+            return Err(AcquireError::file(
+                &rec.source,
+                format!("tare {s} s: expected a rest period > 0 seconds"),
+            ))
+        }
+    };
+    let mut reports = Vec::new();
+    let (x_m, _, t0_s, dt_s) = convert(
+        rec,
+        "displacement",
+        &ch.displacement,
+        tare_samples,
+        repair,
+        &mut reports,
+    )?;
+    let (force_n, _, t0, dt) = convert(rec, "force", &ch.force, None, repair, &mut reports)?;
+    if force_n.len() != x_m.len()
+        || (dt - dt_s).abs() > 1e-9 * dt_s
+        || (t0 - t0_s).abs() > 0.5 * dt_s
+    {
+        return Err(AcquireError::file(
+            &rec.source,
+            format!(
+                "channels `{}` ({} samples, {} s spacing) and `{}` ({} samples, {} s) are not \
+                 sampled together",
+                ch.displacement.column,
+                x_m.len(),
+                dt_s,
+                ch.force.column,
+                force_n.len(),
+                dt
+            ),
+        ));
+    }
+    Ok(CalibratedDriven {
+        t0_s,
+        dt_s,
+        x_m,
+        force_n,
+        out_of_range: reports,
+    })
+}

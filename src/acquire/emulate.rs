@@ -287,13 +287,13 @@ pub struct Emulated {
 /// A small, fast, seedable generator (xoshiro256++, seeded by SplitMix64),
 /// so that recordings are reproducible from their seed without a
 /// dependency.
-struct Noise {
+pub(crate) struct Noise {
     s: [u64; 4],
     spare: Option<f64>,
 }
 
 impl Noise {
-    fn new(seed: u64) -> Noise {
+    pub(crate) fn new(seed: u64) -> Noise {
         let mut z = seed;
         let mut next = || {
             z = z.wrapping_add(0x9E37_79B9_7F4A_7C15);
@@ -322,12 +322,12 @@ impl Noise {
     }
 
     /// Uniform in (0, 1].
-    fn uniform(&mut self) -> f64 {
+    pub(crate) fn uniform(&mut self) -> f64 {
         ((self.next_u64() >> 11) + 1) as f64 / (1u64 << 53) as f64
     }
 
     /// Standard normal (Box–Muller, both values used).
-    fn gaussian(&mut self) -> f64 {
+    pub(crate) fn gaussian(&mut self) -> f64 {
         if let Some(v) = self.spare.take() {
             return v;
         }
@@ -424,7 +424,7 @@ fn check(spec: &EmulateSpec) -> Result<(), EmulateError> {
 impl SensorModel {
     /// What the DAQ records for the clean voltage `v` at time `t`, and
     /// whether a spike hit it.
-    fn acquire(&self, v: f64, t: f64, hum_phase: f64, noise: &mut Noise) -> (f64, bool) {
+    pub(crate) fn acquire(&self, v: f64, t: f64, hum_phase: f64, noise: &mut Noise) -> (f64, bool) {
         let spike = if self.spike_fraction > 0.0 && noise.uniform() <= self.spike_fraction {
             let sign = if noise.uniform() < 0.5 { -1.0 } else { 1.0 };
             sign * self.spike_volts * (0.5 + 0.5 * noise.uniform())

@@ -162,7 +162,7 @@ fn input_changed(model: &FrictionModel, recording: &Path) -> Result<Option<Strin
 /// Writes a report folder whole ([`crate::util::staged::write_dir`]): an
 /// existing `out_dir` is replaced only if it is empty or holds `marker`
 /// (an earlier report of the same kind).
-fn write_report_dir<T>(
+pub(crate) fn write_report_dir<T>(
     out_dir: &Path,
     marker: &str,
     fill: impl FnOnce(&Path) -> Result<T>,
@@ -278,7 +278,7 @@ impl RunPlan {
 }
 
 /// A directory name for a recording's report: its file stem, made unique.
-fn report_dir_name(recording: &Path, taken: &[String]) -> String {
+pub(crate) fn report_dir_name(recording: &Path, taken: &[String]) -> String {
     let stem: String = recording
         .file_stem()
         .map_or_else(|| "recording".into(), |s| s.to_string_lossy().into_owned())

@@ -477,6 +477,9 @@ pub fn fit(
         fit,
         segments: Default::default(),
         provenance: provenance(&[states_path.to_path_buf()], rig_path, request)?,
+        mass_kg: None,
+        offset_n: None,
+        driven: None,
     };
     write_model(out, &model)?;
     Ok(model)

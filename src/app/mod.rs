@@ -11,6 +11,7 @@ use crate::model::rig::{PhysicalRig, RigFile};
 
 pub mod acquire;
 pub mod compare;
+pub mod driven;
 pub mod dynamics;
 pub mod filter;
 pub mod identify;

@@ -221,6 +221,34 @@ impl fmt::Display for ModelSummary<'_> {
             model.fit.n,
             model.fit.rmse
         )?;
+        let estimate = |e: &crate::driven::Estimate| match e.stderr {
+            Some(s) => format!("{:.5} ± {s:.2e}", e.value),
+            None => format!("{:.5} (not identifiable)", e.value),
+        };
+        if let Some(m) = &model.mass_kg {
+            write!(f, "\n  mass: {} kg", estimate(m))?;
+        } else if let Some(d) = &model.driven {
+            write!(f, "\n  mass: {} kg (from the rig file)", d.mass_kg)?;
+        }
+        if let Some(o) = &model.offset_n {
+            write!(f, "\n  offset: {} N", estimate(o))?;
+        }
+        if let Some(d) = &model.driven {
+            for r in &d.recordings {
+                write!(
+                    f,
+                    "\n  {}: {} of {} samples fitted ({} near reversals, at rest or at the ends \
+                     left out: |v_rel| < {:.3e} m/s and the filter's {}-sample smear), residual {:.4} N rms",
+                    r.input,
+                    r.used,
+                    r.samples,
+                    r.excluded,
+                    r.reversal_band_m_per_s,
+                    r.filter.smear_samples,
+                    r.residual_rms_n
+                )?;
+            }
+        }
         for (name, b) in model.branches() {
             let params: Vec<String> = b
                 .params
@@ -480,5 +508,72 @@ impl fmt::Display for ApplyReport {
             write!(f, "\n  despiking replaced {n} samples")?;
         }
         Ok(())
+    }
+}
+
+impl fmt::Display for crate::app::driven::DrivenEmulateReport {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(
+            f,
+            "wrote {} ({} samples of {}) and {}; {} sticks, {} reversals, stick fraction {:.3}",
+            self.recording.display(),
+            self.samples,
+            self.channels.join(", "),
+            self.truth.display(),
+            self.events.get("stick").copied().unwrap_or(0),
+            self.events.get("reversal").copied().unwrap_or(0),
+            self.stick_fraction
+        )
+    }
+}
+
+impl fmt::Display for crate::app::driven::DrivenIngestReport {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(
+            f,
+            "wrote {} ({} samples, {} fittable; cutoff {} Hz, smear {} samples, position noise \
+             {:.3e} m, reversal band {:.3e} m/s)",
+            self.out.display(),
+            self.samples,
+            self.fitted_samples,
+            self.cutoff_hz,
+            self.smear_samples,
+            self.noise_position_m,
+            self.reversal_band_m_per_s
+        )?;
+        for w in &self.warnings {
+            write!(f, "\n  warning: {w}")?;
+        }
+        Ok(())
+    }
+}
+
+impl fmt::Display for crate::app::driven::DrivenCompareReport {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        let m = &self.metrics;
+        write!(
+            f,
+            "{}: verdict {}; drive force predicted from the motion within {:.2} % (fitted samples, \
+             {:.2} % all); open loop restarted every {} s: position NRMSE {:.2} %, velocity \
+             NRMSE {:.2} %; report {}",
+            self.recording.display(),
+            self.verdict.as_str().unwrap_or("—"),
+            m.force_relative_error_fitted_percent,
+            m.force_relative_error_percent,
+            m.restart_s,
+            100.0 * m.position.nrmse,
+            100.0 * m.velocity.nrmse,
+            self.report.display()
+        )
+    }
+}
+
+impl fmt::Display for crate::app::driven::DrivenRunReport {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        writeln!(f, "model: {}", self.model.display())?;
+        for r in &self.reports {
+            writeln!(f, "{r}")?;
+        }
+        write!(f, "report: {}", self.index.display())
     }
 }

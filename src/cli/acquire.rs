@@ -4,6 +4,8 @@ use std::path::PathBuf;
 
 use frictionlab::acquire::emulate::{EmulateSpec, EmulatedLaw, SensorModel};
 use frictionlab::app;
+use frictionlab::driven::emulate::DrivenEmulateSpec;
+use frictionlab::model::laws::{Asymmetric, Branch};
 use frictionlab::model::rig::RigFile;
 use frictionlab::{Error, Result};
 
@@ -120,6 +122,8 @@ pub struct EmulateArgs {
         allow_negative_numbers = true
     )]
     adc_range_volts: Vec<f64>,
+    #[command(flatten)]
+    driven: DrivenTwinArgs,
     /// Output: .lvm, .tdms, .csv or .parquet.
     #[arg(long)]
     out: PathBuf,
@@ -128,7 +132,108 @@ pub struct EmulateArgs {
     json: bool,
 }
 
+/// The driven twin's truth and sensors (a rig file with kind = "driven";
+/// the volts-level sensor flags above are for belt rigs).
+#[derive(clap::Args)]
+#[command(next_help_heading = "Driven rigs (kind = \"driven\")")]
+pub struct DrivenTwinArgs {
+    /// True moving mass, kg [default: the rig file's, else 95].
+    #[arg(long)]
+    mass_kg: Option<f64>,
+    /// True Coulomb level of the positive branch (v_rel > 0), N [default: 25].
+    #[arg(long)]
+    coulomb_n: Option<f64>,
+    /// True viscous coefficient of the positive branch, N·s/m [default: 150].
+    #[arg(long)]
+    viscous_n_s_per_m: Option<f64>,
+    /// Coulomb level of the negative branch (its magnitude), N [default: as the positive].
+    #[arg(long)]
+    negative_coulomb_n: Option<f64>,
+    /// Viscous coefficient of the negative branch (its magnitude), N·s/m [default: as the positive].
+    #[arg(long)]
+    negative_viscous_n_s_per_m: Option<f64>,
+    /// True constant force on the body (m·a = F + offset + T), N [default: 3].
+    #[arg(long, allow_negative_numbers = true)]
+    offset_n: Option<f64>,
+    /// Position sensor noise, m rms [default: 1e-6].
+    #[arg(long)]
+    position_noise_m: Option<f64>,
+    /// Force sensor noise, N rms [default: 0.5].
+    #[arg(long)]
+    force_noise_n: Option<f64>,
+    /// The reference's slowest and fastest speeds, m/s: LO,HI [default: 0.002,0.2].
+    #[arg(long, value_delimiter = ',')]
+    speeds_m_per_s: Option<Vec<f64>>,
+}
+
+impl DrivenTwinArgs {
+    fn given(&self) -> bool {
+        self.mass_kg.is_some()
+            || self.coulomb_n.is_some()
+            || self.viscous_n_s_per_m.is_some()
+            || self.negative_coulomb_n.is_some()
+            || self.negative_viscous_n_s_per_m.is_some()
+            || self.offset_n.is_some()
+            || self.position_noise_m.is_some()
+            || self.force_noise_n.is_some()
+            || self.speeds_m_per_s.is_some()
+    }
+}
+
 impl EmulateArgs {
+    fn driven_spec(&self) -> Result<DrivenEmulateSpec> {
+        if !self.params.is_empty() || self.static_spread != 0.0 || self.spike_fraction != 0.0 {
+            return Err(Error::setting(
+                "param",
+                "--param, --static-spread or --spike-fraction",
+                "flags of belt rigs only: the rig file is a driven rig (its twin's law is set \
+                 by --coulomb-n, --viscous-n-s-per-m, --offset-n, …)",
+            ));
+        }
+        let file = frictionlab::driven::DrivenRigFile::read(&self.rig)?;
+        let mut spec = DrivenEmulateSpec::new(file, self.rig.clone());
+        let d = &self.driven;
+        if let Some(m) = d.mass_kg {
+            spec.mass_kg = m;
+        }
+        let (tc, cv) = match spec.law.positive {
+            Branch::CoulombViscous { tc, cv } => (tc, cv),
+            _ => (25.0, 150.0),
+        };
+        let tc = d.coulomb_n.unwrap_or(tc);
+        let cv = d.viscous_n_s_per_m.unwrap_or(cv);
+        spec.law = Asymmetric {
+            positive: Branch::CoulombViscous { tc, cv },
+            negative: Branch::CoulombViscous {
+                tc: -d.negative_coulomb_n.unwrap_or(tc),
+                cv: -d.negative_viscous_n_s_per_m.unwrap_or(cv),
+            },
+        };
+        if let Some(o) = d.offset_n {
+            spec.offset_n = o;
+        }
+        if let Some(v) = d.position_noise_m {
+            spec.position_noise_m = v;
+        }
+        if let Some(v) = d.force_noise_n {
+            spec.force_noise_n = v;
+        }
+        if let Some(v) = &d.speeds_m_per_s {
+            let [lo, hi] = v[..] else {
+                return Err(Error::setting("speeds_m_per_s", format!("{v:?}"), "LO,HI"));
+            };
+            spec.speeds_m_per_s = [lo, hi];
+        }
+        if let Some(v) = self.belt_speed_m_per_s {
+            spec.guide_speed_m_per_s = v;
+        }
+        spec.duration_s = self.duration;
+        spec.sample_rate_hz = self.sample_rate_hz;
+        spec.rest_s = self.rest;
+        spec.seed = self.seed;
+        Ok(spec)
+    }
+
     fn spec(&self) -> Result<EmulateSpec> {
         let rig = RigFile::read(&self.rig)?;
         let law = match self.law {
@@ -197,6 +302,16 @@ impl EmulateArgs {
 }
 
 pub fn emulate(a: &EmulateArgs) -> Result<()> {
+    if frictionlab::driven::is_driven(&a.rig)? {
+        return emit(&app::driven::emulate(&a.driven_spec()?, &a.out)?, a.json);
+    }
+    if a.driven.given() {
+        return Err(Error::setting(
+            "mass_kg",
+            "a driven twin's flag (--mass-kg, --coulomb-n, …)",
+            "a rig file with kind = \"driven\" for these flags",
+        ));
+    }
     emit(&app::acquire::emulate(&a.spec()?, &a.out)?, a.json)
 }
 

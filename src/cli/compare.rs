@@ -3,9 +3,11 @@
 use std::path::PathBuf;
 
 use frictionlab::app::compare::{self as cmp, CompareRequest, RunPlan};
+use frictionlab::app::driven::DrivenRequest;
 use frictionlab::app::identify::IdentifyRequest;
 use frictionlab::app::print::RunSummary;
 use frictionlab::compare::CompareSettings;
+use frictionlab::driven::compare::DrivenCompareSettings;
 use frictionlab::Result;
 
 use super::args::ReadArgs;
@@ -46,6 +48,10 @@ pub struct CompareArgs {
     /// Absolute tolerance of the simulation (below 1e-2).
     #[arg(long, default_value = "1e-12")]
     atol: f64,
+    /// Driven rigs: restart the open-loop simulation from the measured
+    /// state every SECONDS.
+    #[arg(long, value_name = "SECONDS", default_value_t = 1.0)]
+    restart_s: f64,
     #[command(flatten)]
     read: ReadArgs,
     /// Print the metrics as JSON.
@@ -54,6 +60,33 @@ pub struct CompareArgs {
 }
 
 pub fn compare(a: &CompareArgs) -> Result<()> {
+    if frictionlab::driven::is_driven(&a.rig)? {
+        let request = DrivenRequest {
+            tare_s: a.tare,
+            guide_speeds_m_per_s: a.belt_speed.into_iter().collect(),
+            read: a.read.options(),
+            ..DrivenRequest::default()
+        };
+        let settings = DrivenCompareSettings {
+            restart_s: a.restart_s,
+            ..DrivenCompareSettings::default()
+        };
+        let report = with_progress(&a.recording, |p| {
+            frictionlab::app::driven::compare(
+                &a.model,
+                &a.recording,
+                &a.rig,
+                &a.out_dir,
+                &request,
+                &settings,
+                p,
+            )
+        })?;
+        for w in &report.warnings {
+            eprintln!("frictionlab compare: warning: {w}");
+        }
+        return emit(&report, a.json);
+    }
     let request = CompareRequest {
         tare_s: a.tare,
         belt_speed_m_per_s: a.belt_speed,
@@ -98,6 +131,13 @@ pub struct RunArgs {
     #[arg(long = "belt-speed-m-per-s", allow_negative_numbers = true)]
     belt_speeds: Vec<f64>,
     /// Print what was written as JSON.
+    /// Driven rigs: estimate the moving mass jointly with the friction.
+    #[arg(long)]
+    identify_mass: bool,
+    /// Driven rigs: one friction curve for both directions plus a constant
+    /// offset force.
+    #[arg(long)]
+    symmetric: bool,
     #[arg(long)]
     json: bool,
 }
@@ -130,6 +170,43 @@ pub fn run(a: &RunArgs) -> Result<()> {
         command: "run",
         stages: true,
     };
+    // A rig file that cannot be read is the belt path's to report (it names
+    // --rig).
+    if frictionlab::driven::is_driven(&plan.rig).unwrap_or(false) {
+        let request = DrivenRequest {
+            settings: frictionlab::driven::DrivenSettings {
+                identify_mass: a.identify_mass,
+                symmetric: a.symmetric,
+                ..Default::default()
+            },
+            tare_s: plan.request.tare_s,
+            guide_speeds_m_per_s: plan.request.belt_speeds_m_per_s.clone(),
+            ..DrivenRequest::default()
+        };
+        let report = frictionlab::app::driven::run(
+            &plan.recordings,
+            &plan.rig,
+            &plan.model_out,
+            &plan.out_dir,
+            &request,
+            &mut terminal,
+        )?;
+        return if a.json {
+            out(json_text(&report))
+        } else {
+            out(format!(
+                "{report} ({:.1} s)",
+                started.elapsed().as_secs_f64()
+            ))
+        };
+    }
+    if a.identify_mass || a.symmetric {
+        return Err(frictionlab::Error::setting(
+            "identify_mass",
+            "--identify-mass or --symmetric",
+            "a rig file with kind = \"driven\" for these flags",
+        ));
+    }
     let report = cmp::run(&plan, &mut terminal)?;
     if a.json {
         out(json_text(&report))

@@ -135,6 +135,11 @@ pub fn describe(e: &Error) -> String {
             value,
             expected,
         } => format!("{}: {value}: expected {expected}", flag(setting)),
+        Error::Driven(frictionlab::driven::DrivenError::Setting {
+            setting,
+            value,
+            expected,
+        }) => format!("{}: {value}: expected {expected}", flag(setting)),
         other => other
             .to_string()
             .replace("(time_column)", "(--time-column)")

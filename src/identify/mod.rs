@@ -577,6 +577,9 @@ pub fn fit_recordings(
             version: format!("frictionlab {}", env!("CARGO_PKG_VERSION")),
             conditioning,
         },
+        mass_kg: None,
+        offset_n: None,
+        driven: None,
     })
 }
 

@@ -402,6 +402,15 @@ pub struct ModelFile {
     pub fit: FitSummary,
     pub segments: BTreeMap<String, SegmentSummary>,
     pub provenance: Provenance,
+    /// A driven rig's identified mass, kg (absent: not identified).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub mass_kg: Option<crate::driven::Estimate>,
+    /// A driven rig's constant force offset, N (`--symmetric`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub offset_n: Option<crate::driven::Estimate>,
+    /// What a driven rig's identification found (absent for belt rigs).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub driven: Option<crate::driven::DrivenSummary>,
 }
 
 impl ModelFile {
@@ -438,6 +447,11 @@ pub struct FrictionModel {
     pub fit: FitSummary,
     pub segments: BTreeMap<String, SegmentSummary>,
     pub provenance: Provenance,
+    /// A driven rig's identified mass and offset, and what its
+    /// identification found (all absent for belt rigs).
+    pub mass_kg: Option<crate::driven::Estimate>,
+    pub offset_n: Option<crate::driven::Estimate>,
+    pub driven: Option<crate::driven::DrivenSummary>,
 }
 
 impl From<&FrictionModel> for ModelFile {
@@ -453,6 +467,9 @@ impl From<&FrictionModel> for ModelFile {
             fit: m.fit.clone(),
             segments: m.segments.clone(),
             provenance: m.provenance.clone(),
+            mass_kg: m.mass_kg,
+            offset_n: m.offset_n,
+            driven: m.driven.clone(),
         }
     }
 }
@@ -502,6 +519,9 @@ impl TryFrom<ModelFile> for FrictionModel {
             fit: f.fit,
             segments: f.segments,
             provenance: f.provenance,
+            mass_kg: f.mass_kg,
+            offset_n: f.offset_n,
+            driven: f.driven,
         })
     }
 }

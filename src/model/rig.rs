@@ -301,6 +301,16 @@ impl RigFile {
             path: path.to_path_buf(),
             source,
         })?;
+        if crate::driven::rig::declared_kind(path, &text)?.as_deref() == Some("driven") {
+            return Err(RigError::Invalid {
+                path: path.to_path_buf(),
+                field: "rig.kind".into(),
+                expected: "\"two-dof\" or \"block-only\": this command does not take a driven \
+                           rig (kind = \"driven\" is read by emulate, ingest, identify, compare \
+                           and run)"
+                    .into(),
+            });
+        }
         let file: RigFile = toml::from_str(&text).map_err(|e| RigError::Parse {
             path: path.to_path_buf(),
             message: e.to_string().trim_end().to_string(),

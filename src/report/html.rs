@@ -47,7 +47,7 @@ pub struct Page<'a> {
     pub warnings: Vec<String>,
 }
 
-const STYLE: &str = "body{font-family:DejaVu Sans,Helvetica,Arial,sans-serif;max-width:1100px;margin:2em auto;padding:0 1em;color:#222;line-height:1.4}\
+pub(crate) const STYLE: &str = "body{font-family:DejaVu Sans,Helvetica,Arial,sans-serif;max-width:1100px;margin:2em auto;padding:0 1em;color:#222;line-height:1.4}\
 h1{font-size:1.6em}h2{border-bottom:1px solid #ccc;padding-bottom:.2em;margin-top:2em}\
 table{border-collapse:collapse;margin:1em 0}td,th{border:1px solid #ccc;padding:.25em .6em;text-align:right}\
 th{background:#f3f3f3}td.l,th.l{text-align:left}\
@@ -55,7 +55,7 @@ figure{margin:1.5em 0}figure svg{width:100%;height:auto;max-width:900px;display:
 figcaption{font-size:.9em;color:#444;margin-top:.3em}pre{background:#f6f6f6;padding:.6em;overflow:auto;font-size:.85em}\
 dl dt{font-weight:bold;margin-top:.4em}dl dd{margin-left:1.5em}";
 
-fn number(v: Option<f64>) -> String {
+pub(crate) fn number(v: Option<f64>) -> String {
     match v {
         Some(v) if v.is_finite() => {
             let a = v.abs();

@@ -3,6 +3,7 @@
 //! comparison report built in memory ([`Report::build`]) and written at the
 //! end ([`Report::write`]).
 
+pub mod driven;
 pub mod figures;
 pub mod html;
 pub mod plot;
@@ -31,8 +32,8 @@ pub enum ReportError {
 }
 
 /// Sizes of the drawn figures, pixels.
-const WIDE: (u32, u32) = (960, 420);
-const SQUARE: (u32, u32) = (640, 520);
+pub(crate) const WIDE: (u32, u32) = (960, 420);
+pub(crate) const SQUARE: (u32, u32) = (640, 520);
 
 /// A figure drawn both ways.
 #[derive(Debug, Clone, PartialEq)]

@@ -1,0 +1,1170 @@
+//! Inverse-dynamics identification of a driven rig (IDIM-LS, after
+//! Gautier and Janot): the position and the drive force filtered by the
+//! same zero-phase elliptic low-pass (so that the filter's distortion is
+//! the same on both sides of the equation), velocity and acceleration by
+//! central differences, and
+//!
+//! ```text
+//! F = m·a − offset − T(v_rel)
+//! ```
+//!
+//! fitted by weighted least squares over the samples where the friction
+//! force is a function of the slip speed (below). It is linear in the mass, the
+//! offset and the parameters of the linear forms (`coulomb-viscous`,
+//! `linear`): those are solved in one normal-equation solve; nonlinear forms
+//! (`stribeck`, …) jointly with the mass and offset by Levenberg–Marquardt
+//! steps started from the Coulomb–viscous solution and a per-branch fit.
+//!
+//! **Reversals and sticks.** Near v_rel = 0 the sign of the velocity is
+//! uncertain under noise, and a stuck body's friction force is whatever
+//! holds it, not a function of speed. Samples with |v_rel| below
+//! `band_sigmas` standard deviations of the velocity's noise (measured: the
+//! position's noise from its third differences, carried through the filter
+//! and differentiator by running them on white noise), or where its sign
+//! changes, are taken as stuck, widened by the filter's smear (the
+//! half-width of its step response, [`impulse_halfwidth`]: the filtered
+//! velocity is smeared across a stick's ends). Their equations are dropped
+//! *before* filtering: the model is the parallel-filtered equation of the
+//! slipping samples, filt((1 − s)·F) = m·filt((1 − s)·a) −
+//! offset·filt(1 − s) − filt((1 − s)·T(v_rel)) with s the stick mask, so
+//! the filter's smear of the friction's jumps is modelled, not a bias, and
+//! every slipping sample can be fitted (but two at the mask's edges and
+//! the filter's end transients).
+//!
+//! **Standard errors.** Filtering makes neighbouring residuals
+//! correlated, so the textbook s²·(JᵀWJ)⁻¹ is too small. The covariance is
+//! the sandwich H⁻¹·M·H⁻¹ with M summed over contiguous blocks of samples
+//! (batch means) several smear widths long, which is consistent under any
+//! correlation shorter than a block.
+
+use std::collections::BTreeMap;
+
+use nalgebra::{DMatrix, DVector};
+use serde::{Deserialize, Serialize};
+
+use super::DrivenError;
+use crate::acquire::emulate::Noise;
+use crate::condition::differentiate::central_difference;
+use crate::condition::{EllipticSpec, PadLen, Sos};
+use crate::identify::conditioning::impulse_halfwidth;
+use crate::identify::fit::{fit_branch, model_gradient, BranchData, FitOptions, Form};
+use crate::identify::model_file::{FittedBranch, Quantity};
+use crate::model::laws::{Asymmetric, Branch};
+use crate::model::rig::{Auto, Conditioning, FilterSpec};
+
+/// How a driven recording is conditioned and fitted.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct DrivenSettings {
+    /// Estimate the mass (else the rig file's is used).
+    pub identify_mass: bool,
+    /// One curve for both directions, T(−v) = −T(v), and a constant
+    /// offset force.
+    pub symmetric: bool,
+    pub positive: Form,
+    pub negative: Form,
+    pub quantity: Quantity,
+    /// The low-pass cutoff, Hz (default: the rig file's, else a 25th of
+    /// the sample rate).
+    pub cutoff_hz: Option<f64>,
+    /// Samples with |v_rel| below this many velocity-noise deviations are
+    /// not fitted.
+    pub band_sigmas: f64,
+    /// Step-response disturbance that counts as the filter's smear.
+    pub smear_tolerance: f64,
+}
+
+impl Default for DrivenSettings {
+    fn default() -> Self {
+        DrivenSettings {
+            identify_mass: false,
+            symmetric: false,
+            positive: Form::CoulombViscous,
+            negative: Form::CoulombViscous,
+            quantity: Quantity::Force,
+            cutoff_hz: None,
+            band_sigmas: 5.0,
+            smear_tolerance: 1e-2,
+        }
+    }
+}
+
+/// The filter a recording was conditioned with.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct FilterUsed {
+    pub order: usize,
+    pub ripple_db: f64,
+    pub attenuation_db: f64,
+    pub cutoff_hz: f64,
+    /// The step response's half-width, samples.
+    pub smear_samples: usize,
+}
+
+/// One conditioned driven recording.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Conditioned {
+    pub name: String,
+    pub t0_s: f64,
+    pub dt_s: f64,
+    /// Calibrated position, m, and drive force, N, as recorded.
+    pub x_raw: Vec<f64>,
+    pub force_raw: Vec<f64>,
+    /// Filtered position, velocity, acceleration and force.
+    pub x: Vec<f64>,
+    pub v: Vec<f64>,
+    pub a: Vec<f64>,
+    pub force: Vec<f64>,
+    pub guide_speed_m_per_s: f64,
+    /// The samples the fit may use.
+    pub used: Vec<bool>,
+    /// Samples taken as stuck to the guide (|v_rel| inside the band, or a
+    /// sign change): their friction force is whatever holds the body.
+    pub stick: Vec<bool>,
+    /// The filtered slip indicator, filt(1 − stick), and the filtered
+    /// force of the slipping samples, filt((1 − stick)·F): the two sides
+    /// of the parallel-filtered model.
+    pub slip_weight: Vec<f64>,
+    pub force_slip: Vec<f64>,
+    /// filt((1 − stick)·a), the raw acceleration of the slipping samples
+    /// filtered: the mass's column.
+    pub accel_slip: Vec<f64>,
+    /// The conditioning filter (unit DC gain).
+    pub sos: Sos,
+    pub filter: FilterUsed,
+    pub sigma_x_m: f64,
+    pub sigma_v_m_per_s: f64,
+    pub band_m_per_s: f64,
+}
+
+impl Conditioned {
+    /// v_rel of sample `i`.
+    pub fn v_rel(&self, i: usize) -> f64 {
+        self.guide_speed_m_per_s - self.v[i]
+    }
+
+    /// The samples the fit may use.
+    pub fn used_count(&self) -> usize {
+        self.used.iter().filter(|&&u| u).count()
+    }
+}
+
+/// The elliptic low-pass of a driven recording: `cutoff` (or the rig
+/// file's) with the rig file's order, ripple and attenuation; defaults
+/// order 6, 0.1 dB, 60 dB and a 25th of the sample rate.
+///
+/// # Errors
+/// [`DrivenError::Setting`] for a cutoff at or above Nyquist.
+pub fn filter_spec(
+    conditioning: Option<&Conditioning>,
+    cutoff: Option<f64>,
+    sample_rate_hz: f64,
+) -> Result<EllipticSpec, DrivenError> {
+    let (mut order, mut rp, mut rs, mut fc) = (6, 0.1, 60.0, sample_rate_hz / 25.0);
+    if let Some(FilterSpec::Elliptic {
+        order: o,
+        ripple_db,
+        attenuation_db,
+        cutoff_hz,
+    }) = conditioning.and_then(|c| c.filter.as_ref())
+    {
+        if let Auto::Value(o) = o {
+            order = *o;
+        }
+        rp = *ripple_db;
+        rs = *attenuation_db;
+        if let Auto::Value(c) = cutoff_hz {
+            fc = *c;
+        }
+    }
+    if let Some(c) = cutoff {
+        fc = c;
+    }
+    if !(fc.is_finite() && fc > 0.0 && fc < 0.5 * sample_rate_hz) {
+        return Err(DrivenError::Setting {
+            setting: "cutoff_hz",
+            value: fc.to_string(),
+            expected: "a low-pass cutoff above 0 and below the Nyquist frequency",
+        });
+    }
+    Ok(EllipticSpec::lowpass(order, rp, rs, fc, sample_rate_hz))
+}
+
+fn data_error(name: &str, message: impl Into<String>) -> DrivenError {
+    DrivenError::Data {
+        input: name.to_string(),
+        message: message.into(),
+    }
+}
+
+/// The robust standard deviation of white noise on `x` from its third
+/// differences (Var Δ³ = 20σ²), which a smooth signal barely touches.
+fn noise_sigma(x: &[f64]) -> f64 {
+    let mut d: Vec<f64> = x
+        .windows(4)
+        .map(|w| (w[3] - 3.0 * w[2] + 3.0 * w[1] - w[0]).abs())
+        .collect();
+    if d.is_empty() {
+        return 0.0;
+    }
+    let mid = d.len() / 2;
+    let (_, median, _) = d.select_nth_unstable_by(mid, f64::total_cmp);
+    1.4826 * *median / 20f64.sqrt()
+}
+
+/// The velocity noise per unit of white position noise after filtering
+/// with `sos` and differentiating: measured on 2¹⁵ samples of unit white
+/// noise (fixed seed), away from the ends.
+fn velocity_noise_gain(sos: &Sos, dt: f64) -> f64 {
+    let n = 1 << 15;
+    let mut noise = Noise::new(0x5eed);
+    let w: Vec<f64> = (0..n).map(|_| noise.gaussian()).collect();
+    let Ok(f) = sos.filtfilt(&w, PadLen::Decay) else {
+        return f64::NAN;
+    };
+    let Ok(v) = central_difference(&f, dt) else {
+        return f64::NAN;
+    };
+    let core = &v[n / 8..n - n / 8];
+    (core.iter().map(|x| x * x).sum::<f64>() / core.len() as f64).sqrt()
+}
+
+/// Samples either side of a stick that the fit leaves out: the band's edge
+/// is where slip and stick are least surely told apart.
+const AMBIGUOUS_SAMPLES: usize = 2;
+
+/// Sets `mask` within `k` samples of every marked sample.
+fn dilate(marked: &[bool], k: usize) -> Vec<bool> {
+    let n = marked.len();
+    let mut out = vec![false; n];
+    let mut last: Option<usize> = None;
+    for i in 0..n {
+        if marked[i] {
+            last = Some(i);
+        }
+        if last.is_some_and(|j| i - j <= k) {
+            out[i] = true;
+        }
+    }
+    let mut next: Option<usize> = None;
+    for i in (0..n).rev() {
+        if marked[i] {
+            next = Some(i);
+        }
+        if next.is_some_and(|j| j - i <= k) {
+            out[i] = true;
+        }
+    }
+    out
+}
+
+/// Conditions one calibrated recording: filter, differentiate, and mark
+/// the samples the fit may use.
+///
+/// # Errors
+/// [`DrivenError`] for a recording too short for the filter, or a filter
+/// that cannot be designed.
+#[allow(clippy::too_many_arguments)]
+pub fn condition(
+    name: &str,
+    t0_s: f64,
+    dt_s: f64,
+    x_m: Vec<f64>,
+    force_n: Vec<f64>,
+    guide_speed_m_per_s: f64,
+    spec: &EllipticSpec,
+    settings: &DrivenSettings,
+) -> Result<Conditioned, DrivenError> {
+    let design = spec
+        .design()
+        .map_err(|e| data_error(name, format!("filter design: {e}")))?;
+    let sos = design.sos.with_unit_dc_gain();
+    let smear = impulse_halfwidth(&sos, settings.smear_tolerance);
+    let n = x_m.len();
+    if smear == usize::MAX || n < 8 * smear.max(8) {
+        return Err(data_error(
+            name,
+            format!(
+                "{n} samples: too short for the {} Hz filter, whose step response is {} \
+                 samples wide (expected at least 8 times that)",
+                spec.cutoff_hz[0], smear
+            ),
+        ));
+    }
+    let filt = |s: &[f64]| {
+        sos.filtfilt(s, PadLen::Decay)
+            .map_err(|e| data_error(name, format!("filter: {e}")))
+    };
+    let (x, force) = rayon::join(|| filt(&x_m), || filt(&force_n));
+    let (x, force) = (x?, force?);
+    let diff = |s: &[f64]| {
+        central_difference(s, dt_s).map_err(|e| data_error(name, format!("differentiate: {e}")))
+    };
+    let v = diff(&x)?;
+    let a = diff(&v)?;
+    let sigma_x = noise_sigma(&x_m);
+    let sigma_v = sigma_x * velocity_noise_gain(&sos, dt_s);
+    // A floor: the velocity a round-off of the position gives.
+    let scale = x_m.iter().fold(0.0f64, |m, &x| m.max(x.abs()));
+    let floor = 1e-12 * scale.max(1e-9) / dt_s;
+    let band = (settings.band_sigmas * sigma_v).max(floor);
+    let v_rel: Vec<f64> = v.iter().map(|v| guide_speed_m_per_s - v).collect();
+    let mut stick: Vec<bool> = v_rel.iter().map(|w| w.abs() < band).collect();
+    for i in 1..n {
+        if v_rel[i].signum() != v_rel[i - 1].signum() {
+            stick[i] = true;
+            stick[i - 1] = true;
+        }
+    }
+    // The filtered velocity is smeared across a stick's ends: a stuck
+    // sample can show |v_rel| above the band within the smear of one. Taking
+    // a slipping sample for stuck only drops its equation; the reverse
+    // would give it the wrong friction. So the stick mask is widened by the
+    // smear.
+    let stick = dilate(&stick, smear);
+    let slip: Vec<f64> = stick.iter().map(|&k| if k { 0.0 } else { 1.0 }).collect();
+    let slip_force: Vec<f64> = force_n.iter().zip(&slip).map(|(f, w)| f * w).collect();
+    // The acceleration of the slipping samples, filtered: from the raw
+    // position's second differences (filtering them whole gives `a`).
+    let a_raw = diff(&diff(&x_m)?)?;
+    let slip_accel: Vec<f64> = a_raw.iter().zip(&slip).map(|(a, w)| a * w).collect();
+    drop(a_raw);
+    let ((slip_weight, force_slip), accel_slip) = rayon::join(
+        || rayon::join(|| filt(&slip), || filt(&slip_force)),
+        || filt(&slip_accel),
+    );
+    let (slip_weight, force_slip, accel_slip) = (slip_weight?, force_slip?, accel_slip?);
+    // Fitted: slipping samples clear of the band's edges (where the
+    // classification is least sure) and of the filter's end transients.
+    let mut bad = dilate(&stick, AMBIGUOUS_SAMPLES);
+    let edge = 3 * smear.max(1);
+    for i in (0..edge.min(n)).chain(n.saturating_sub(edge)..n) {
+        bad[i] = true;
+    }
+    let used: Vec<bool> = bad.iter().map(|b| !b).collect();
+    Ok(Conditioned {
+        name: name.to_string(),
+        t0_s,
+        dt_s,
+        x_raw: x_m,
+        force_raw: force_n,
+        x,
+        v,
+        a,
+        force,
+        guide_speed_m_per_s,
+        used,
+        stick,
+        slip_weight,
+        force_slip,
+        accel_slip,
+        sos,
+        filter: FilterUsed {
+            order: spec.order,
+            ripple_db: spec.ripple_db,
+            attenuation_db: spec.attenuation_db,
+            cutoff_hz: spec.cutoff_hz[0],
+            smear_samples: smear,
+        },
+        sigma_x_m: sigma_x,
+        sigma_v_m_per_s: sigma_v,
+        band_m_per_s: band,
+    })
+}
+
+/// A value with its standard error.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Estimate {
+    pub value: f64,
+    pub stderr: Option<f64>,
+}
+
+/// One recording's part in a driven fit.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct DrivenRecording {
+    pub input: String,
+    pub samples: usize,
+    /// Samples fitted, and those left out near reversals and at rest (and
+    /// the ends).
+    pub used: usize,
+    pub excluded: usize,
+    pub guide_speed_m_per_s: f64,
+    pub filter: FilterUsed,
+    /// The position's white noise, m rms, and the velocity noise after
+    /// conditioning, m/s rms.
+    pub noise_position_m: f64,
+    pub noise_velocity_m_per_s: f64,
+    /// |v_rel| below which samples are not fitted, m/s.
+    pub reversal_band_m_per_s: f64,
+    /// RMS of the filtered drive force, and of the fit's residual over the
+    /// fitted samples, N.
+    pub force_rms_n: f64,
+    pub residual_rms_n: f64,
+    /// Relative weight (1/σ², the largest 1).
+    pub weight: f64,
+}
+
+/// What a driven model holds beside its branches.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct DrivenSummary {
+    /// The mass the model uses, kg (identified, or the rig file's).
+    pub mass_kg: f64,
+    pub mass_identified: bool,
+    pub symmetric: bool,
+    /// The offset force the model uses, N (0 when not identified).
+    pub offset_n: f64,
+    /// Correlations between every pair of fitted parameters, named
+    /// `mass_kg`, `offset_n`, `positive.NAME`, `negative.NAME`.
+    pub correlation: BTreeMap<String, f64>,
+    /// How the standard errors were computed.
+    pub standard_errors: String,
+    pub recordings: Vec<DrivenRecording>,
+}
+
+/// The result of a driven fit.
+#[derive(Debug, Clone, PartialEq)]
+pub struct DrivenFit {
+    pub positive: FittedBranch,
+    pub negative: FittedBranch,
+    pub mass_kg: Option<Estimate>,
+    pub offset_n: Option<Estimate>,
+    pub summary: DrivenSummary,
+    pub rmse: f64,
+    pub n: usize,
+    pub warnings: Vec<String>,
+}
+
+/// Where each unknown sits in the parameter vector.
+struct Layout {
+    mass: Option<usize>,
+    offset: Option<usize>,
+    positive: (usize, Form, Vec<f64>),
+    negative: Option<(usize, Form, Vec<f64>)>,
+    p: usize,
+    known_mass: f64,
+    q: f64,
+}
+
+const MAX_P: usize = 16;
+
+/// The filtered model over one recording at θ: the predicted force at
+/// every sample and its gradient, one column per parameter.
+struct Design {
+    pred: Vec<f64>,
+    cols: Vec<Vec<f64>>,
+}
+
+impl Layout {
+    /// The first parameter of the branches.
+    fn branch_start(&self) -> usize {
+        self.positive
+            .0
+            .min(self.negative.as_ref().map_or(usize::MAX, |n| n.0))
+    }
+
+    /// The raw (unfiltered) friction force q·T(v_rel) of a slipping sample,
+    /// its gradient in the branch parameters written into `grad` (indexed
+    /// from [`Layout::branch_start`]).
+    fn raw_friction(&self, theta: &[f64], v_rel: f64, grad: &mut [f64]) -> Option<f64> {
+        grad.fill(0.0);
+        let ((start, form, fixed), sign) = match (&self.negative, v_rel > 0.0) {
+            (_, true) => (&self.positive, 1.0),
+            (Some(neg), false) => (neg, 1.0),
+            (None, false) => (&self.positive, -1.0),
+        };
+        let np = form.fitted().len();
+        let mut g = [0.0; 8];
+        let t = model_gradient(
+            *form,
+            &theta[*start..start + np],
+            fixed,
+            v_rel.abs(),
+            &mut g[..np],
+        )
+        .ok()?;
+        let k = self.q * sign;
+        let b0 = self.branch_start();
+        for (j, gj) in g[..np].iter().enumerate() {
+            grad[start + j - b0] = k * gj;
+        }
+        let value = k * t;
+        value.is_finite().then_some(value)
+    }
+
+    /// The parallel-filtered model: filt((1 − stick)·F) =
+    /// m·filt((1 − stick)·a) − offset·filt(1 − stick) −
+    /// filt((1 − stick)·T(v_rel)): the equation of motion of the slipping
+    /// samples only (where T is a function of v_rel), each term filtered as
+    /// the force was, so that the filter's smear of the friction's jumps at
+    /// reversals and sticks is part of the model instead of a bias.
+    fn design(&self, rec: &Conditioned, theta: &[f64]) -> Option<Design> {
+        let n = rec.v.len();
+        let b0 = self.branch_start();
+        let nb = self.p - b0;
+        let mut t_raw = vec![0.0; n];
+        let mut g_raw = vec![vec![0.0; n]; nb];
+        let mut g = [0.0; MAX_P];
+        for i in (0..n).filter(|&i| !rec.stick[i]) {
+            t_raw[i] = self.raw_friction(theta, rec.v_rel(i), &mut g[..nb])?;
+            for (col, gj) in g_raw.iter_mut().zip(&g[..nb]) {
+                col[i] = *gj;
+            }
+        }
+        use rayon::prelude::*;
+        let filt = |x: &[f64]| rec.sos.filtfilt(x, PadLen::Decay).ok();
+        // Every column filtered at once, on as many cores as there are.
+        let mut raw = g_raw;
+        raw.push(t_raw);
+        let mut filtered: Vec<Vec<f64>> = raw
+            .par_iter()
+            .map(|c| filt(c))
+            .collect::<Option<Vec<_>>>()?;
+        let t_f = filtered.pop()?;
+        let mut cols = vec![Vec::new(); self.p];
+        let mass = self.mass.map_or(self.known_mass, |j| theta[j]);
+        let offset = self.offset.map_or(0.0, |j| theta[j]);
+        let pred: Vec<f64> = (0..n)
+            .map(|i| mass * rec.accel_slip[i] - offset * rec.slip_weight[i] - t_f[i])
+            .collect();
+        if let Some(j) = self.mass {
+            cols[j] = rec.accel_slip.clone();
+        }
+        if let Some(j) = self.offset {
+            cols[j] = rec.slip_weight.iter().map(|w| -w).collect();
+        }
+        for (k, col) in filtered.into_iter().enumerate() {
+            cols[b0 + k] = col.into_iter().map(|v| -v).collect();
+        }
+        Some(Design { pred, cols })
+    }
+}
+
+/// The normal equations at `theta`: JᵀWJ, JᵀW·r and Σw·r².
+fn normal(
+    layout: &Layout,
+    recs: &[Conditioned],
+    weights: &[f64],
+    theta: &[f64],
+) -> Option<(DMatrix<f64>, DVector<f64>, f64)> {
+    let p = layout.p;
+    let mut h = vec![0.0; p * p];
+    let mut g = vec![0.0; p];
+    let mut cost = 0.0;
+    let mut jac = [0.0; MAX_P];
+    for (rec, &w) in recs.iter().zip(weights) {
+        let d = layout.design(rec, theta)?;
+        for i in (0..rec.v.len()).filter(|&i| rec.used[i]) {
+            let r = rec.force_slip[i] - d.pred[i];
+            cost += w * r * r;
+            for (jj, col) in jac.iter_mut().zip(&d.cols) {
+                *jj = col[i];
+            }
+            for j in 0..p {
+                let wj = w * jac[j];
+                g[j] += wj * r;
+                for k in j..p {
+                    h[j * p + k] += wj * jac[k];
+                }
+            }
+        }
+    }
+    for j in 0..p {
+        for k in 0..j {
+            h[j * p + k] = h[k * p + j];
+        }
+    }
+    Some((
+        DMatrix::from_row_slice(p, p, &h),
+        DVector::from_vec(g),
+        cost,
+    ))
+}
+
+fn cost_at(layout: &Layout, recs: &[Conditioned], weights: &[f64], theta: &[f64]) -> f64 {
+    let mut cost = 0.0;
+    for (rec, &w) in recs.iter().zip(weights) {
+        let Some(d) = layout.design(rec, theta) else {
+            return f64::INFINITY;
+        };
+        for i in (0..rec.v.len()).filter(|&i| rec.used[i]) {
+            cost += w * (rec.force_slip[i] - d.pred[i]).powi(2);
+        }
+    }
+    cost
+}
+
+/// The step (H + λ·diag H)⁻¹·g, with H equilibrated so that the solve sees
+/// a matrix of unit diagonal.
+fn step(h: &DMatrix<f64>, g: &DVector<f64>, lambda: f64) -> Option<DVector<f64>> {
+    let p = h.nrows();
+    let d: Vec<f64> = (0..p)
+        .map(|j| {
+            let v = h[(j, j)];
+            if v > 0.0 {
+                1.0 / v.sqrt()
+            } else {
+                1.0
+            }
+        })
+        .collect();
+    let mut a = DMatrix::zeros(p, p);
+    for j in 0..p {
+        for k in 0..p {
+            a[(j, k)] = h[(j, k)] * d[j] * d[k];
+        }
+        a[(j, j)] += lambda;
+    }
+    let b = DVector::from_iterator(p, (0..p).map(|j| g[j] * d[j]));
+    let y = a.cholesky()?.solve(&b);
+    Some(DVector::from_iterator(p, (0..p).map(|j| y[j] * d[j])))
+}
+
+/// Reciprocal condition number of H equilibrated to a unit diagonal.
+fn rcond(h: &DMatrix<f64>) -> f64 {
+    let p = h.nrows();
+    let mut a = h.clone();
+    for j in 0..p {
+        for k in 0..p {
+            let s = (h[(j, j)] * h[(k, k)]).sqrt();
+            a[(j, k)] = if s > 0.0 { h[(j, k)] / s } else { 0.0 };
+        }
+    }
+    let e = a.symmetric_eigenvalues();
+    let (lo, hi) = e.iter().fold((f64::INFINITY, 0.0f64), |(lo, hi), &v| {
+        (lo.min(v), hi.max(v.abs()))
+    });
+    if hi > 0.0 {
+        lo / hi
+    } else {
+        0.0
+    }
+}
+
+/// Gauss–Newton with Levenberg–Marquardt damping from `theta`; one exact
+/// solve when the model is linear in its parameters.
+fn solve(
+    layout: &Layout,
+    recs: &[Conditioned],
+    weights: &[f64],
+    mut theta: Vec<f64>,
+    linear: bool,
+) -> Result<(Vec<f64>, DMatrix<f64>, usize), String> {
+    let mut lambda = 0.0;
+    let mut iterations = 0;
+    loop {
+        let (h, g, cost) =
+            normal(layout, recs, weights, &theta).ok_or("a parameter left the form's domain")?;
+        if rcond(&h) < 1e-13 {
+            return Err(
+                "the data do not determine the parameters (the normal equations are singular: \
+                 a parameter has no samples that move it, or two move the force the same way)"
+                    .into(),
+            );
+        }
+        iterations += 1;
+        let mut accepted = None;
+        while lambda < 1e12 {
+            let Some(delta) = step(&h, &g, lambda) else {
+                lambda = if lambda == 0.0 { 1e-4 } else { lambda * 10.0 };
+                continue;
+            };
+            let cand: Vec<f64> = theta.iter().zip(delta.iter()).map(|(t, d)| t + d).collect();
+            let c = if linear {
+                0.0
+            } else {
+                cost_at(layout, recs, weights, &cand)
+            };
+            if linear || c <= cost {
+                accepted = Some((cand, c));
+                lambda *= 0.1;
+                if lambda < 1e-10 {
+                    lambda = 0.0;
+                }
+                break;
+            }
+            lambda = if lambda == 0.0 { 1e-4 } else { lambda * 10.0 };
+        }
+        let Some((cand, c)) = accepted else {
+            return Ok((theta, h, iterations));
+        };
+        theta = cand;
+        if linear {
+            // One exact step; the normal matrix does not depend on θ.
+            return Ok((theta, h, iterations));
+        }
+        if !linear && (cost - c <= 1e-12 * cost.max(f64::MIN_POSITIVE) || iterations >= 100) {
+            let (h, _, _) = normal(layout, recs, weights, &theta)
+                .ok_or("a parameter left the form's domain")?;
+            return Ok((theta, h, iterations));
+        }
+    }
+}
+
+/// Per recording its residuals' RMS and count; the meat; the blocks.
+type Residuals = (Vec<(f64, usize)>, DMatrix<f64>, usize);
+
+/// Residuals' RMS per recording, and the batch-means meat Σ_b s_b·s_bᵀ
+/// over blocks of `block` samples, with the number of blocks.
+fn residuals_and_meat(
+    layout: &Layout,
+    recs: &[Conditioned],
+    weights: &[f64],
+    theta: &[f64],
+    block: &[usize],
+) -> Option<Residuals> {
+    let p = layout.p;
+    let mut meat = DMatrix::zeros(p, p);
+    let mut blocks = 0;
+    let mut rms = Vec::new();
+    for ((rec, &w), &len) in recs.iter().zip(weights).zip(block) {
+        let d = layout.design(rec, theta)?;
+        let (mut ss, mut n) = (0.0, 0usize);
+        let mut score = DVector::zeros(p);
+        let mut current = None;
+        for i in (0..rec.v.len()).filter(|&i| rec.used[i]) {
+            let b = i / len;
+            if current != Some(b) {
+                if current.is_some() {
+                    meat += &score * score.transpose();
+                    blocks += 1;
+                }
+                score.fill(0.0);
+                current = Some(b);
+            }
+            let r = rec.force_slip[i] - d.pred[i];
+            ss += r * r;
+            n += 1;
+            for j in 0..p {
+                score[j] += w * d.cols[j][i] * r;
+            }
+        }
+        if current.is_some() {
+            meat += &score * score.transpose();
+            blocks += 1;
+        }
+        rms.push(((ss / n.max(1) as f64).sqrt(), n));
+    }
+    Some((rms, meat, blocks))
+}
+
+/// Force-valued parameters change sign when a branch is mirrored.
+fn mirror_sign(name: &str) -> f64 {
+    match name {
+        "ts" | "tmin" | "a1" | "a2" | "td" | "tc" | "cv" => -1.0,
+        _ => 1.0,
+    }
+}
+
+/// Fits a driven model to conditioned recordings.
+///
+/// # Errors
+/// [`DrivenError`] for settings the rig cannot support (no mass and none to
+/// identify, `--coefficient` without a normal force), a direction without
+/// samples, or parameters the data do not determine.
+pub fn fit(
+    recs: &[Conditioned],
+    settings: &DrivenSettings,
+    rig_mass_kg: Option<f64>,
+    normal_force_n: Option<f64>,
+) -> Result<DrivenFit, DrivenError> {
+    let all = recs
+        .iter()
+        .map(|r| r.name.as_str())
+        .collect::<Vec<_>>()
+        .join(", ");
+    let err = |m: String| data_error(&all, m);
+    let identify_mass = settings.identify_mass || rig_mass_kg.is_none();
+    let q = match settings.quantity {
+        Quantity::Force => 1.0,
+        Quantity::Coefficient => normal_force_n.ok_or_else(|| DrivenError::Setting {
+            setting: "normal_force_n",
+            value: "absent".into(),
+            expected: "`rig.normal_force_n` in the rig file to fit the coefficient F/N",
+        })?,
+    };
+    // Speeds per direction.
+    let (mut pos, mut neg) = (Vec::new(), Vec::new());
+    for rec in recs {
+        for i in (0..rec.v.len()).filter(|&i| rec.used[i]) {
+            let w = rec.v_rel(i);
+            if w > 0.0 {
+                pos.push(w);
+            } else {
+                neg.push(-w);
+            }
+        }
+    }
+    let range = |s: &[f64]| {
+        s.iter().fold([f64::INFINITY, 0.0f64], |[lo, hi], &v| {
+            [lo.min(v), hi.max(v)]
+        })
+    };
+    let both: Vec<f64> = pos.iter().chain(&neg).copied().collect();
+    let fixed_of = |form: Form, speeds: &[f64]| -> Vec<f64> {
+        let [lo, hi] = range(speeds);
+        match form {
+            Form::Linear => vec![hi],
+            Form::DoubleExponential => vec![lo],
+            _ => vec![],
+        }
+    };
+    let need = |what: &str, count: usize, form: Form| -> Result<(), DrivenError> {
+        let p = form.fitted().len() + 2;
+        if count < 10 * p {
+            return Err(err(format!(
+                "{count} fitted samples with v_rel {what} 0 (at least {} needed for the {form} \
+                 branch); the recordings barely move that way{}",
+                10 * p,
+                if settings.symmetric {
+                    ""
+                } else {
+                    ": fit both directions as one curve with --symmetric, or record moves both ways"
+                }
+            )));
+        }
+        Ok(())
+    };
+    let mut p = 0;
+    let mut take = |k: usize| {
+        let start = p;
+        p += k;
+        start
+    };
+    let mass = identify_mass.then(|| take(1));
+    let offset = settings.symmetric.then(|| take(1));
+    let (positive, negative) = if settings.symmetric {
+        need("of either sign: |v_rel| >", both.len(), settings.positive)?;
+        let f = settings.positive;
+        ((take(f.fitted().len()), f, fixed_of(f, &both)), None)
+    } else {
+        need(">", pos.len(), settings.positive)?;
+        need("<", neg.len(), settings.negative)?;
+        let (fp, fnn) = (settings.positive, settings.negative);
+        let positive = (take(fp.fitted().len()), fp, fixed_of(fp, &pos));
+        let negative = (take(fnn.fitted().len()), fnn, fixed_of(fnn, &neg));
+        (positive, Some(negative))
+    };
+    let layout = Layout {
+        mass,
+        offset,
+        positive,
+        negative,
+        p,
+        known_mass: rig_mass_kg.unwrap_or(0.0),
+        q,
+    };
+    let linear =
+        settings.positive.is_linear() && (settings.symmetric || settings.negative.is_linear());
+    let mut weights = vec![1.0; recs.len()];
+    let start = if linear {
+        vec![0.0; p]
+    } else {
+        start_values(&layout, recs, settings, rig_mass_kg, normal_force_n)?
+    };
+    let (mut theta, mut h, _) = solve(&layout, recs, &weights, start, linear).map_err(err)?;
+    let block: Vec<usize> = recs
+        .iter()
+        .map(|r| {
+            let len = (10 * r.filter.smear_samples).max(32);
+            // At least 30 blocks where the recording allows.
+            len.min((r.v.len() / 30).max(1))
+        })
+        .collect();
+    let domain = || err("a parameter left the form's domain".into());
+    let (mut rms, mut meat, mut blocks) =
+        residuals_and_meat(&layout, recs, &weights, &theta, &block).ok_or_else(domain)?;
+    if recs.len() > 1 {
+        // Weighted by each recording's residual variance, then solved again.
+        let worst = rms.iter().fold(f64::INFINITY, |m, (r, _)| m.min(*r));
+        weights = rms
+            .iter()
+            .map(|(r, _)| if *r > 0.0 { (worst / r).powi(2) } else { 1.0 })
+            .collect();
+        (theta, h, _) = solve(&layout, recs, &weights, theta, linear).map_err(err)?;
+        (rms, meat, blocks) =
+            residuals_and_meat(&layout, recs, &weights, &theta, &block).ok_or_else(domain)?;
+    }
+    let hinv = h
+        .clone()
+        .try_inverse()
+        .ok_or_else(|| err("the normal equations are singular".into()))?;
+    let correction = if blocks > 1 {
+        blocks as f64 / (blocks - 1) as f64
+    } else {
+        1.0
+    };
+    let cov = &hinv * meat * &hinv * correction;
+    let se: Vec<f64> = (0..p).map(|j| cov[(j, j)].max(0.0).sqrt()).collect();
+    let mut warnings = Vec::new();
+    if blocks < 20 {
+        warnings.push(format!(
+            "standard errors from {blocks} blocks of samples only (20 or more are needed for \
+             them to be reliable): record longer"
+        ));
+    }
+
+    // Names of every fitted parameter, for the correlations.
+    let mut names = vec![String::new(); p];
+    if let Some(j) = mass {
+        names[j] = "mass_kg".into();
+    }
+    if let Some(j) = offset {
+        names[j] = "offset_n".into();
+    }
+    let (ps, pf, _) = &layout.positive;
+    for (k, n) in pf.fitted().iter().enumerate() {
+        names[ps + k] = format!("positive.{n}");
+    }
+    if let Some((ns, nf, _)) = &layout.negative {
+        for (k, n) in nf.fitted().iter().enumerate() {
+            names[ns + k] = format!("negative.{n}");
+        }
+    }
+    let corr = |i: usize, j: usize| {
+        let d = se[i] * se[j];
+        if d > 0.0 {
+            (cov[(i, j)] / d).clamp(-1.0, 1.0)
+        } else {
+            0.0
+        }
+    };
+    let mut correlation = BTreeMap::new();
+    for i in 0..p {
+        for j in i + 1..p {
+            correlation.insert(format!("{}:{}", names[i], names[j]), corr(i, j));
+        }
+    }
+    let total_n: usize = rms.iter().map(|(_, n)| n).sum();
+    let total_ss: f64 = rms
+        .iter()
+        .zip(&weights)
+        .map(|((r, n), w)| w * r * r * *n as f64)
+        .sum();
+    let total_w: f64 = rms
+        .iter()
+        .zip(&weights)
+        .map(|((_, n), w)| w * *n as f64)
+        .sum();
+    let rmse = (total_ss / total_w.max(f64::MIN_POSITIVE)).sqrt();
+
+    let branch_of = |(start, form, fixed): &(usize, Form, Vec<f64>),
+                     speeds: &[f64],
+                     mirror: bool|
+     -> FittedBranch {
+        let fitted = form.fitted();
+        let sign = |n: &str| if mirror { mirror_sign(n) } else { 1.0 };
+        let mut params = BTreeMap::new();
+        let mut stderr = BTreeMap::new();
+        for (k, n) in fitted.iter().enumerate() {
+            params.insert(n.to_string(), sign(n) * theta[start + k]);
+            stderr.insert(n.to_string(), Some(se[start + k]).filter(|v| v.is_finite()));
+        }
+        for (n, v) in form.fixed().iter().zip(fixed) {
+            params.insert(n.to_string(), *v);
+        }
+        let mut correlation = BTreeMap::new();
+        for (a, na) in fitted.iter().enumerate() {
+            for (b, nb) in fitted.iter().enumerate().skip(a + 1) {
+                correlation.insert(
+                    format!("{na}:{nb}"),
+                    sign(na) * sign(nb) * corr(start + a, start + b),
+                );
+            }
+        }
+        let mut warnings = Vec::new();
+        for (k, n) in fitted.iter().enumerate() {
+            let (v, e) = (theta[start + k], se[start + k]);
+            if e.is_finite() && v != 0.0 && e > 0.5 * v.abs() {
+                warnings.push(format!(
+                    "`{n}` = {v:.4e} has a standard error of {:.0} % of its value: the data \
+                     barely determine it",
+                    100.0 * e / v.abs()
+                ));
+            }
+        }
+        FittedBranch {
+            form: *form,
+            params,
+            stderr,
+            correlation,
+            speed_range: range(speeds),
+            rmse,
+            n: speeds.len(),
+            warnings,
+            selection: None,
+        }
+    };
+    let (positive, negative) = match &layout.negative {
+        None => {
+            let b = branch_of(&layout.positive, &both, false);
+            let m = branch_of(&layout.positive, &both, true);
+            (b, m)
+        }
+        Some(neg_layout) => (
+            branch_of(&layout.positive, &pos, false),
+            branch_of(neg_layout, &neg, false),
+        ),
+    };
+    // Friction at every fitted speed, and no force parameter beyond ten
+    // times the largest drive force measured.
+    let largest = recs
+        .iter()
+        .flat_map(|r| r.force.iter())
+        .fold(0.0f64, |m, f| m.max(f.abs()))
+        / q;
+    for (name, sign, b) in [("positive", 1.0, &positive), ("negative", -1.0, &negative)] {
+        let law = b.branch().map_err(|e| err(format!("{name} branch: {e}")))?;
+        law.check_domain(sign, b.speed_range[1]).map_err(|e| {
+            err(format!(
+                "the fitted {name} branch is not friction: {e}; the data do not support the \
+                 {} form (try coulomb-viscous, or --symmetric)",
+                b.form
+            ))
+        })?;
+        for (n, v) in &b.params {
+            if mirror_sign(n) < 0.0 && n != "cv" && v.abs() > 10.0 * largest {
+                return Err(err(format!(
+                    "the fitted {name} branch's `{n}` = {v:.4e} is more than ten times the \
+                     largest measured force ({largest:.4e}): the data do not determine the {} \
+                     form",
+                    b.form
+                )));
+            }
+        }
+    }
+    let estimate = |j: Option<usize>| {
+        j.map(|j| Estimate {
+            value: theta[j],
+            stderr: Some(se[j]).filter(|v| v.is_finite()),
+        })
+    };
+    let mass_kg = estimate(mass);
+    let offset_n = estimate(offset);
+    let recordings = recs
+        .iter()
+        .zip(&rms)
+        .zip(&weights)
+        .map(|((r, (res, used)), w)| DrivenRecording {
+            input: r.name.clone(),
+            samples: r.v.len(),
+            used: *used,
+            excluded: r.v.len() - used,
+            guide_speed_m_per_s: r.guide_speed_m_per_s,
+            filter: r.filter,
+            noise_position_m: r.sigma_x_m,
+            noise_velocity_m_per_s: r.sigma_v_m_per_s,
+            reversal_band_m_per_s: r.band_m_per_s,
+            force_rms_n: (r.force.iter().map(|f| f * f).sum::<f64>() / r.force.len() as f64).sqrt(),
+            residual_rms_n: *res,
+            weight: *w,
+        })
+        .collect();
+    let summary = DrivenSummary {
+        mass_kg: mass_kg.map_or(layout.known_mass, |m| m.value),
+        mass_identified: mass.is_some(),
+        symmetric: settings.symmetric,
+        offset_n: offset_n.map_or(0.0, |o| o.value),
+        correlation,
+        standard_errors: format!(
+            "sandwich covariance H⁻¹·M·H⁻¹, M summed over {blocks} blocks of {} samples \
+             (batch means: residuals correlated by the filter)",
+            block
+                .iter()
+                .map(|b| b.to_string())
+                .collect::<Vec<_>>()
+                .join("/")
+        ),
+        recordings,
+    };
+    Ok(DrivenFit {
+        positive,
+        negative,
+        mass_kg,
+        offset_n,
+        summary,
+        rmse,
+        n: total_n,
+        warnings,
+    })
+}
+
+/// Starting values for nonlinear forms: the Coulomb–viscous solution's
+/// mass and offset, and each branch fitted alone to the friction force
+/// they imply (T = m·a − offset − F).
+fn start_values(
+    layout: &Layout,
+    recs: &[Conditioned],
+    settings: &DrivenSettings,
+    rig_mass_kg: Option<f64>,
+    normal_force_n: Option<f64>,
+) -> Result<Vec<f64>, DrivenError> {
+    let linear = DrivenSettings {
+        positive: Form::CoulombViscous,
+        negative: Form::CoulombViscous,
+        ..*settings
+    };
+    let first = fit(recs, &linear, rig_mass_kg, normal_force_n)?;
+    let (m, off) = (first.summary.mass_kg, first.summary.offset_n);
+    let mut theta = vec![0.0; layout.p];
+    if let Some(j) = layout.mass {
+        theta[j] = m;
+    }
+    if let Some(j) = layout.offset {
+        theta[j] = off;
+    }
+    let mut branches = vec![(layout.positive.clone(), 1.0)];
+    if let Some(neg) = &layout.negative {
+        branches.push((neg.clone(), -1.0));
+    }
+    let symmetric = layout.negative.is_none();
+    for ((start, form, _), side) in branches {
+        let (mut speed, mut force) = (Vec::new(), Vec::new());
+        for rec in recs {
+            for i in (0..rec.v.len()).filter(|&i| rec.used[i]) {
+                let w = rec.v_rel(i);
+                let t = (m * rec.a[i] - off - rec.force[i]) / layout.q;
+                if symmetric {
+                    speed.push(w.abs());
+                    force.push(t * w.signum());
+                } else if w * side > 0.0 {
+                    speed.push(w.abs());
+                    force.push(t);
+                }
+            }
+        }
+        let data = BranchData {
+            speed: &speed,
+            force: &force,
+            weight: None,
+        };
+        let f =
+            fit_branch(form, &data, &FitOptions::default().within_speed_range()).map_err(|e| {
+                data_error(
+                    &recs[0].name,
+                    format!("starting values for the {form} branch: {e}"),
+                )
+            })?;
+        for (k, n) in form.fitted().iter().enumerate() {
+            theta[start + k] = f.params[*n];
+        }
+    }
+    Ok(theta)
+}
+
+/// The fitted law in newtons against m/s, for simulation.
+///
+/// # Errors
+/// A branch whose parameters do not make a law.
+pub fn law_of(
+    positive: &FittedBranch,
+    negative: &FittedBranch,
+    q: f64,
+) -> Result<Asymmetric, crate::identify::model_file::ModelFileError> {
+    let scale = |b: Branch| if q == 1.0 { b } else { b.scaled(1.0 / q, 1.0) };
+    Ok(Asymmetric {
+        positive: scale(positive.branch()?),
+        negative: scale(negative.branch()?),
+    })
+}
