@@ -128,6 +128,12 @@ pub struct Conditioned {
     /// filt((1 − stick)·a), the raw acceleration of the slipping samples
     /// filtered: the mass's column.
     pub accel_slip: Vec<f64>,
+    /// Σ over the fitted samples of the squared noise the position's white
+    /// noise puts into `accel_slip` (measured on white noise of the same
+    /// σ): the errors-in-variables term the normal equations subtract, or
+    /// the mass comes out low by that fraction of the acceleration's
+    /// energy.
+    pub accel_noise_energy: f64,
     /// The conditioning filter (unit DC gain).
     pub sos: Sos,
     pub filter: FilterUsed,
@@ -228,6 +234,21 @@ fn velocity_noise_gain(sos: &Sos, dt: f64) -> f64 {
     (core.iter().map(|x| x * x).sum::<f64>() / core.len() as f64).sqrt()
 }
 
+/// The three-point second difference (x[i+1] − 2x[i] + x[i−1])/dt², the
+/// ends copied from their neighbours.
+fn second_difference(x: &[f64], dt: f64) -> Vec<f64> {
+    let n = x.len();
+    let mut a = vec![0.0; n];
+    for i in 1..n.saturating_sub(1) {
+        a[i] = (x[i + 1] - 2.0 * x[i] + x[i - 1]) / (dt * dt);
+    }
+    if n >= 3 {
+        a[0] = a[1];
+        a[n - 1] = a[n - 2];
+    }
+    a
+}
+
 /// Samples either side of a stick that the fit leaves out: the band's edge
 /// is where slip and stick are least surely told apart.
 const AMBIGUOUS_SAMPLES: usize = 2;
@@ -324,10 +345,28 @@ pub fn condition(
     let slip: Vec<f64> = stick.iter().map(|&k| if k { 0.0 } else { 1.0 }).collect();
     let slip_force: Vec<f64> = force_n.iter().zip(&slip).map(|(f, w)| f * w).collect();
     // The acceleration of the slipping samples, filtered: from the raw
-    // position's second differences (filtering them whole gives `a`).
-    let a_raw = diff(&diff(&x_m)?)?;
+    // position's three-point second differences (x[i+1] − 2x[i] + x[i−1])/dt²,
+    // whose response, sinc²(ωdt/2), is closest to the force channel's
+    // (the position is read at instants, the force averaged over a sample).
+    let a_raw = second_difference(&x_m, dt_s);
     let slip_accel: Vec<f64> = a_raw.iter().zip(&slip).map(|(a, w)| a * w).collect();
     drop(a_raw);
+    // The energy that white position noise of σ puts into that column
+    // over the fitted samples, for the errors-in-variables correction: the
+    // same operations on white noise of σ (a fixed seed), over the first
+    // 2¹⁷ samples (the mask's statistics do not change along a recording)
+    // and scaled to all.
+    let window = n.min(1 << 17);
+    let noise_energy = {
+        let mut g = Noise::new(0x0a55);
+        let w: Vec<f64> = (0..window).map(|_| sigma_x * g.gaussian()).collect();
+        let a_w: Vec<f64> = second_difference(&w, dt_s)
+            .iter()
+            .zip(&slip)
+            .map(|(a, k)| a * k)
+            .collect();
+        filt(&a_w)?
+    };
     let ((slip_weight, force_slip), accel_slip) = rayon::join(
         || rayon::join(|| filt(&slip), || filt(&slip_force)),
         || filt(&slip_accel),
@@ -341,6 +380,23 @@ pub fn condition(
         bad[i] = true;
     }
     let used: Vec<bool> = bad.iter().map(|b| !b).collect();
+    // Counted clear of the window's own end (its filtering transient).
+    let counted = if window == n {
+        n
+    } else {
+        window.saturating_sub(edge)
+    };
+    let (energy, in_window) = noise_energy[..counted]
+        .iter()
+        .zip(&used)
+        .filter(|(_, &u)| u)
+        .fold((0.0, 0usize), |(e, k), (v, _)| (e + v * v, k + 1));
+    let total_used = used.iter().filter(|&&u| u).count();
+    let accel_noise_energy = if in_window > 0 {
+        energy * total_used as f64 / in_window as f64
+    } else {
+        0.0
+    };
     Ok(Conditioned {
         name: name.to_string(),
         t0_s,
@@ -357,6 +413,7 @@ pub fn condition(
         slip_weight,
         force_slip,
         accel_slip,
+        accel_noise_energy,
         sos,
         filter: FilterUsed {
             order: spec.order,
@@ -545,16 +602,16 @@ impl Layout {
 fn normal(
     layout: &Layout,
     recs: &[Conditioned],
+    designs: &[Design],
     weights: &[f64],
     theta: &[f64],
-) -> Option<(DMatrix<f64>, DVector<f64>, f64)> {
+) -> (DMatrix<f64>, DVector<f64>, f64) {
     let p = layout.p;
     let mut h = vec![0.0; p * p];
     let mut g = vec![0.0; p];
     let mut cost = 0.0;
     let mut jac = [0.0; MAX_P];
-    for (rec, &w) in recs.iter().zip(weights) {
-        let d = layout.design(rec, theta)?;
+    for ((rec, d), &w) in recs.iter().zip(designs).zip(weights) {
         for i in (0..rec.v.len()).filter(|&i| rec.used[i]) {
             let r = rec.force_slip[i] - d.pred[i];
             cost += w * r * r;
@@ -575,14 +632,48 @@ fn normal(
             h[j * p + k] = h[k * p + j];
         }
     }
-    Some((
+    // Errors in variables: the acceleration column's noise energy is not
+    // the mass's information. (JᵀJ − N)·θ = Jᵀy, as a step from θ:
+    // (JᵀJ − N)·δ = Jᵀr + N·θ.
+    if let Some(j) = layout.mass {
+        let energy: f64 = recs
+            .iter()
+            .zip(weights)
+            .map(|(r, w)| w * r.accel_noise_energy)
+            .sum();
+        h[j * p + j] -= energy;
+        g[j] += energy * theta[j];
+    }
+    (
         DMatrix::from_row_slice(p, p, &h),
         DVector::from_vec(g),
         cost,
-    ))
+    )
+}
+
+/// The design of every recording at θ.
+fn designs(layout: &Layout, recs: &[Conditioned], theta: &[f64]) -> Option<Vec<Design>> {
+    recs.iter().map(|r| layout.design(r, theta)).collect()
+}
+
+/// A linear model's prediction at θ from its columns (which do not depend
+/// on θ): no filtering again.
+fn repredict(layout: &Layout, recs: &[Conditioned], designs: &mut [Design], theta: &[f64]) {
+    for (rec, d) in recs.iter().zip(designs) {
+        let known = if layout.mass.is_none() {
+            layout.known_mass
+        } else {
+            0.0
+        };
+        for i in 0..d.pred.len() {
+            d.pred[i] = known * rec.accel_slip[i]
+                + d.cols.iter().zip(theta).map(|(c, t)| c[i] * t).sum::<f64>();
+        }
+    }
 }
 
 fn cost_at(layout: &Layout, recs: &[Conditioned], weights: &[f64], theta: &[f64]) -> f64 {
+    // Nonlinear models only: the design filtered again at θ.
     let mut cost = 0.0;
     for (rec, &w) in recs.iter().zip(weights) {
         let Some(d) = layout.design(rec, theta) else {
@@ -642,6 +733,9 @@ fn rcond(h: &DMatrix<f64>) -> f64 {
     }
 }
 
+/// A solve's parameters, normal matrix and designs at them.
+type Solved = (Vec<f64>, DMatrix<f64>, Vec<Design>);
+
 /// Gauss–Newton with Levenberg–Marquardt damping from `theta`; one exact
 /// solve when the model is linear in its parameters.
 fn solve(
@@ -650,12 +744,20 @@ fn solve(
     weights: &[f64],
     mut theta: Vec<f64>,
     linear: bool,
-) -> Result<(Vec<f64>, DMatrix<f64>, usize), String> {
+    cached: Option<Vec<Design>>,
+) -> Result<Solved, String> {
+    let domain = "a parameter left the form's domain";
     let mut lambda = 0.0;
     let mut iterations = 0;
+    let mut current = match cached {
+        Some(d) => d,
+        None => designs(layout, recs, &theta).ok_or(domain)?,
+    };
     loop {
-        let (h, g, cost) =
-            normal(layout, recs, weights, &theta).ok_or("a parameter left the form's domain")?;
+        if linear {
+            repredict(layout, recs, &mut current, &theta);
+        }
+        let (h, g, cost) = normal(layout, recs, &current, weights, &theta);
         if rcond(&h) < 1e-13 {
             return Err(
                 "the data do not determine the parameters (the normal equations are singular: \
@@ -687,17 +789,18 @@ fn solve(
             lambda = if lambda == 0.0 { 1e-4 } else { lambda * 10.0 };
         }
         let Some((cand, c)) = accepted else {
-            return Ok((theta, h, iterations));
+            return Ok((theta, h, current));
         };
         theta = cand;
         if linear {
             // One exact step; the normal matrix does not depend on θ.
-            return Ok((theta, h, iterations));
+            repredict(layout, recs, &mut current, &theta);
+            return Ok((theta, h, current));
         }
-        if !linear && (cost - c <= 1e-12 * cost.max(f64::MIN_POSITIVE) || iterations >= 100) {
-            let (h, _, _) = normal(layout, recs, weights, &theta)
-                .ok_or("a parameter left the form's domain")?;
-            return Ok((theta, h, iterations));
+        current = designs(layout, recs, &theta).ok_or(domain)?;
+        if cost - c <= 1e-12 * cost.max(f64::MIN_POSITIVE) || iterations >= 100 {
+            let (h, _, _) = normal(layout, recs, &current, weights, &theta);
+            return Ok((theta, h, current));
         }
     }
 }
@@ -710,16 +813,15 @@ type Residuals = (Vec<(f64, usize)>, DMatrix<f64>, usize);
 fn residuals_and_meat(
     layout: &Layout,
     recs: &[Conditioned],
+    designs: &[Design],
     weights: &[f64],
-    theta: &[f64],
     block: &[usize],
-) -> Option<Residuals> {
+) -> Residuals {
     let p = layout.p;
     let mut meat = DMatrix::zeros(p, p);
     let mut blocks = 0;
     let mut rms = Vec::new();
-    for ((rec, &w), &len) in recs.iter().zip(weights).zip(block) {
-        let d = layout.design(rec, theta)?;
+    for (((rec, d), &w), &len) in recs.iter().zip(designs).zip(weights).zip(block) {
         let (mut ss, mut n) = (0.0, 0usize);
         let mut score = DVector::zeros(p);
         let mut current = None;
@@ -746,7 +848,7 @@ fn residuals_and_meat(
         }
         rms.push(((ss / n.max(1) as f64).sqrt(), n));
     }
-    Some((rms, meat, blocks))
+    (rms, meat, blocks)
 }
 
 /// Force-valued parameters change sign when a branch is mirrored.
@@ -863,7 +965,8 @@ pub fn fit(
     } else {
         start_values(&layout, recs, settings, rig_mass_kg, normal_force_n)?
     };
-    let (mut theta, mut h, _) = solve(&layout, recs, &weights, start, linear).map_err(err)?;
+    let (mut theta, mut h, mut design) =
+        solve(&layout, recs, &weights, start, linear, None).map_err(err)?;
     let block: Vec<usize> = recs
         .iter()
         .map(|r| {
@@ -872,9 +975,8 @@ pub fn fit(
             len.min((r.v.len() / 30).max(1))
         })
         .collect();
-    let domain = || err("a parameter left the form's domain".into());
     let (mut rms, mut meat, mut blocks) =
-        residuals_and_meat(&layout, recs, &weights, &theta, &block).ok_or_else(domain)?;
+        residuals_and_meat(&layout, recs, &design, &weights, &block);
     if recs.len() > 1 {
         // Weighted by each recording's residual variance, then solved again.
         let worst = rms.iter().fold(f64::INFINITY, |m, (r, _)| m.min(*r));
@@ -882,9 +984,9 @@ pub fn fit(
             .iter()
             .map(|(r, _)| if *r > 0.0 { (worst / r).powi(2) } else { 1.0 })
             .collect();
-        (theta, h, _) = solve(&layout, recs, &weights, theta, linear).map_err(err)?;
-        (rms, meat, blocks) =
-            residuals_and_meat(&layout, recs, &weights, &theta, &block).ok_or_else(domain)?;
+        let cached = linear.then_some(design);
+        (theta, h, design) = solve(&layout, recs, &weights, theta, linear, cached).map_err(err)?;
+        (rms, meat, blocks) = residuals_and_meat(&layout, recs, &design, &weights, &block);
     }
     let hinv = h
         .clone()

@@ -79,24 +79,19 @@ fn the_twin_gives_back_its_mass_friction_and_offset() {
 }
 
 /// Over 20 seeds the 95 % intervals (1.96 standard errors) cover the truth
-/// of the offset and the friction parameters at least 17 times (85 %): the
-/// standard errors account for the filter's correlation of the residuals
-/// (the textbook s²(JᵀJ)⁻¹ is several times narrower). The mass's
-/// intervals are not yet as honest (about 14 of 20 here: its estimate
-/// carries a bias of about one standard error, 0.03 %, from the noise in
-/// the acceleration): for it the test asserts the mean error over the
-/// seeds within 0.1 % of the truth and at least half the intervals
-/// covering.
+/// of each parameter at least 17 times (85 %). The textbook s²(JᵀJ)⁻¹
+/// ignores the filter's correlation of the residuals and is several times
+/// too narrow, and without the errors-in-variables correction the noise
+/// in the acceleration biases the mass low by about one standard error:
+/// either fails this.
 #[test]
 fn standard_errors_cover_the_truth_over_twenty_seeds() {
     let mut covered = [0usize; 4];
-    let mut mass_error = 0.0;
     for seed in 1..=20 {
         let f = identify(&twin(100 + seed), &symmetric());
         let m = f.mass_kg.unwrap();
         let o = f.offset_n.unwrap();
         let b = &f.positive;
-        mass_error += (m.value - 95.0) / 20.0;
         let checks = [
             (m.value, m.stderr.unwrap(), 95.0),
             (o.value, o.stderr.unwrap(), 3.0),
@@ -109,17 +104,10 @@ fn standard_errors_cover_the_truth_over_twenty_seeds() {
             }
         }
     }
-    eprintln!(
-        "coverage of 20 (mass, offset, tc, cv): {covered:?}; mean mass error {mass_error:.4} kg"
-    );
-    for (name, c) in ["offset", "tc", "cv"].iter().zip(&covered[1..]) {
-        assert!(*c >= 17, "{name}: {c} of 20 intervals cover the truth");
+    eprintln!("coverage of 20 (mass, offset, tc, cv): {covered:?}");
+    for (name, c) in ["mass", "offset", "tc", "cv"].iter().zip(covered) {
+        assert!(c >= 17, "{name}: {c} of 20 intervals cover the truth");
     }
-    assert!(covered[0] >= 10, "mass: {} of 20", covered[0]);
-    assert!(
-        mass_error.abs() < 0.001 * 95.0,
-        "mean mass error {mass_error} kg"
-    );
 }
 
 /// A guide moving at 0.05 m/s: the body's speeds of 2 mm/s to 0.2 m/s
@@ -195,6 +183,49 @@ fn a_stribeck_branch_is_fitted_jointly_with_the_mass() {
     assert!((f.mass_kg.unwrap().value - 95.0).abs() < 0.95);
 }
 
+/// Two recordings fitted together (weighted by their residual variance)
+/// give one model; the coefficient F/N (a rig with a normal force) is the
+/// force's parameters over N.
+#[test]
+fn several_recordings_and_the_coefficient() {
+    let settings = symmetric();
+    let a = conditioned(&twin(61), &settings);
+    let mut noisy = twin(62);
+    noisy.force_noise_n = 2.0;
+    let b = conditioned(&noisy, &settings);
+    let f = fit(&[a.clone(), b], &settings, None, None).unwrap();
+    let w: Vec<f64> = f.summary.recordings.iter().map(|r| r.weight).collect();
+    assert_eq!(w[0], 1.0);
+    // Weights 1/σ² normalised to the largest: σ the residual RMS of each
+    // (the residuals are dominated by the acceleration's noise, so four
+    // times the force noise costs the second about a third of its weight).
+    let r: Vec<f64> = f
+        .summary
+        .recordings
+        .iter()
+        .map(|r| r.residual_rms_n)
+        .collect();
+    assert!(w[1] < 0.9, "the noisier recording weighs less: {w:?}");
+    assert!((w[1] - (r[0] / r[1]).powi(2)).abs() < 0.05, "{w:?} {r:?}");
+    assert!((f.positive.params["tc"] - 25.0).abs() < 0.5);
+    assert!((f.mass_kg.unwrap().value - 95.0).abs() < 0.95);
+
+    let coefficient = DrivenSettings {
+        quantity: frictionlab::identify::Quantity::Coefficient,
+        ..settings
+    };
+    let e = fit(&[a.clone()], &coefficient, None, None)
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("normal_force_n"), "{e}");
+    let c = fit(&[a.clone()], &coefficient, None, Some(10.0)).unwrap();
+    let force = fit(&[a], &settings, None, None).unwrap();
+    for n in ["tc", "cv"] {
+        let (k, f) = (c.positive.params[n], force.positive.params[n]);
+        assert!((k * 10.0 - f).abs() < 1e-9 * f.abs(), "{n}: {k} vs {f}");
+    }
+}
+
 /// A recording that moves one way only cannot give the other branch: an
 /// error that says so and names --symmetric.
 #[test]
@@ -249,6 +280,23 @@ fn the_binary_takes_a_driven_rig_through_every_stage() {
             .arg(&model),
     );
     assert!(text.contains("mass:") && text.contains("offset:"), "{text}");
+    // ingest writes the conditioned table with the samples a fit may use.
+    let table = dir.join("states.csv");
+    run_ok(
+        bin()
+            .arg("ingest")
+            .arg(&rec)
+            .arg("--rig")
+            .arg(&rig)
+            .arg("--out")
+            .arg(&table),
+    );
+    let header = std::fs::read_to_string(&table).unwrap();
+    assert!(
+        header.starts_with("t,x,v,a,force,v_rel,fitted\n"),
+        "{}",
+        &header[..60]
+    );
     let m: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(&model).unwrap()).unwrap();
     let mass = m["mass_kg"]["value"].as_f64().unwrap();
