@@ -214,11 +214,11 @@ fn several_recordings_and_the_coefficient() {
         quantity: frictionlab::identify::Quantity::Coefficient,
         ..settings
     };
-    let e = fit(&[a.clone()], &coefficient, None, None)
+    let e = fit(std::slice::from_ref(&a), &coefficient, None, None)
         .unwrap_err()
         .to_string();
     assert!(e.contains("normal_force_n"), "{e}");
-    let c = fit(&[a.clone()], &coefficient, None, Some(10.0)).unwrap();
+    let c = fit(std::slice::from_ref(&a), &coefficient, None, Some(10.0)).unwrap();
     let force = fit(&[a], &settings, None, None).unwrap();
     for n in ["tc", "cv"] {
         let (k, f) = (c.positive.params[n], force.positive.params[n]);
