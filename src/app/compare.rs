@@ -35,6 +35,8 @@ pub struct CompareReport {
     pub out_dir: PathBuf,
     pub report: PathBuf,
     pub files: Vec<PathBuf>,
+    /// `pass`, `warn` or `fail` (the report's verdict).
+    pub verdict: serde_json::Value,
     pub metrics: Metrics,
     pub warnings: Vec<String>,
 }
@@ -133,6 +135,7 @@ pub fn compare(
         out_dir: out_dir.to_path_buf(),
         report: out_dir.join("report.html"),
         files,
+        verdict: report.metrics["verdict"].clone(),
         metrics,
         warnings: report.warnings,
     })
@@ -306,12 +309,31 @@ fn index_html(plan: &RunPlan, reports: &[(String, CompareReport)]) -> String {
     let mut out = String::new();
     let _ = write!(
         out,
-        "<!DOCTYPE html>\n<html lang=\"en\">\n<head>\n<meta charset=\"utf-8\">\n<title>frictionlab run</title>\n<style>body{{font-family:DejaVu Sans,Helvetica,Arial,sans-serif;max-width:1000px;margin:2em auto;padding:0 1em}}table{{border-collapse:collapse}}td,th{{border:1px solid #ccc;padding:.25em .6em;text-align:right}}td.l,th.l{{text-align:left}}</style>\n</head>\n<body>\n<h1>frictionlab run</h1>\n<p>One friction model, <code>{}</code>, identified from {} recording(s) of the rig <code>{}</code>, then simulated on the rig and compared with each recording.</p>\n<table id=\"runs\"><tr><th class=\"l\">recording</th><th>period measured (s)</th><th>period simulated (s)</th><th>displacement NRMSE, free run</th><th>resynchronised</th><th>free-run horizon (s)</th><th>stick fraction measured</th><th>simulated</th></tr>",
+        "<!DOCTYPE html>\n<html lang=\"en\">\n<head>\n<meta charset=\"utf-8\">\n<title>frictionlab run</title>\n<style>{}{}img{{display:block}}body{{max-width:1400px}}</style>\n</head>\n<body>\n<h1>frictionlab run</h1>\n<p>One friction model, <code>{}</code>, identified from {} recording(s) of the rig <code>{}</code>, then simulated on the rig and compared with each recording. Each report opens with its verdict and the thresholds behind it.</p>\n<table id=\"runs\"><tr><th class=\"l\">recording</th><th>verdict</th><th>displacement error, resynchronised at each stick (NRMSE)</th><th>displacement error, free run (NRMSE)</th><th>dominant period, measured / simulated (s)</th><th>stick fraction, measured / simulated</th><th class=\"l\">warnings</th><th>simulated over measured</th></tr>",
+        html::STYLE,
+        crate::report::verdict::STYLE,
         e(&plan.model_out.display().to_string()),
         reports.len(),
         e(&plan.rig.display().to_string())
     );
-    let num = |v: Option<f64>| v.map_or("—".into(), |v| format!("{v:.5}"));
+    // The model's own warnings once, above the table; each row its own.
+    let is_model = |w: &&String| w.starts_with("model, ");
+    let model_warnings: Vec<&String> = reports
+        .first()
+        .map(|(_, r)| r.warnings.iter().filter(is_model).collect())
+        .unwrap_or_default();
+    let table_at = out.find("<table id=\"runs\">").unwrap_or(out.len());
+    if !model_warnings.is_empty() {
+        let list: String = model_warnings
+            .iter()
+            .map(|w| format!("<li>{}</li>", e(w)))
+            .collect();
+        out.insert_str(
+            table_at,
+            &format!("<h2>Warnings about the model</h2><ul id=\"warnings\">{list}</ul>\n"),
+        );
+    }
+    let num = |v: Option<f64>| v.map_or("—".into(), |v| format!("{v:.4}"));
     let pct = |v: f64| {
         if v.is_finite() {
             format!("{:.2} %", 100.0 * v)
@@ -321,16 +343,27 @@ fn index_html(plan: &RunPlan, reports: &[(String, CompareReport)]) -> String {
     };
     for (dir, r) in reports {
         let m = &r.metrics;
+        let verdict = r.verdict.as_str().unwrap_or("—");
+        let own: Vec<&String> = r.warnings.iter().filter(|w| !is_model(w)).collect();
+        let warnings = if own.is_empty() {
+            "none".to_string()
+        } else {
+            format!(
+                "<ul id=\"warnings\">{}</ul>",
+                own.iter()
+                    .map(|w| format!("<li>{}</li>", e(w)))
+                    .collect::<String>()
+            )
+        };
         let _ = write!(
             out,
-            "<tr><td class=\"l\"><a href=\"{}/report.html\">{}</a></td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td></tr>",
+            "<tr class=\"{verdict}\"><td class=\"l\"><a href=\"{0}/report.html\">{1}</a></td><td>{verdict}</td><td>{2}</td><td>{3}</td><td>{4} / {5}</td><td>{6} / {7}</td><td class=\"l\">{warnings}</td><td><a href=\"{0}/report.html\"><img src=\"{0}/fig19_displacement.png\" width=\"240\" alt=\"{1}: simulated over measured displacement\"></a></td></tr>",
             e(dir),
             e(&r.recording.display().to_string()),
+            pct(m.displacement_resync.nrmse),
+            pct(m.displacement.nrmse),
             num(m.period_s.measured),
             num(m.period_s.simulated),
-            pct(m.displacement.nrmse),
-            pct(m.displacement_resync.nrmse),
-            m.free_run_horizon_s.map_or("whole window".into(), |h| format!("{h:.3}")),
             num(m.stick_fraction.measured),
             num(m.stick_fraction.simulated),
         );
@@ -404,6 +437,7 @@ pub fn run(plan: &RunPlan, observer: &mut dyn Observer) -> Result<RunReport> {
                     report: out_dir.join("report.html"),
                     out_dir,
                     files,
+                    verdict: report.metrics["verdict"].clone(),
                     metrics,
                     warnings: report.warnings,
                 },

@@ -476,7 +476,7 @@ fn index_html(
          <p>One model, <code>{}</code>, identified from {} recording(s) of the rig <code>{}</code> by inverse-dynamics least squares, \
          then validated on each: the drive force predicted from the measured motion, and the model simulated open loop under the recorded force.</p>\n\
          <p>Mass: {}. Offset force: {}.</p>\n\
-         <table id=\"runs\"><tr><th class=\"l\">recording</th><th>verdict</th><th>force error, predicted vs measured</th><th>position NRMSE, open loop</th><th>velocity NRMSE</th><th>warnings</th></tr>",
+         <table id=\"runs\"><tr><th class=\"l\">recording</th><th>verdict</th><th>force error, predicted vs measured</th><th>position NRMSE, open loop</th><th>velocity NRMSE</th><th class=\"l\">warnings</th><th>open-loop position</th></tr>",
         crate::report::html::STYLE,
         e(&model_out.display().to_string()),
         reports.len(),
@@ -489,7 +489,7 @@ fn index_html(
         let verdict = r.verdict.as_str().unwrap_or("—");
         let _ = write!(
             out,
-            "<tr class=\"{verdict}\"><td class=\"l\"><a href=\"{}/report.html\">{}</a></td><td>{verdict}</td><td>{:.3} %</td><td>{:.3} %</td><td>{:.3} %</td><td class=\"l\">{}</td></tr>",
+            "<tr class=\"{verdict}\"><td class=\"l\"><a href=\"{0}/report.html\">{1}</a></td><td>{verdict}</td><td>{2:.3} %</td><td>{3:.3} %</td><td>{4:.3} %</td><td class=\"l\">{5}</td><td><img src=\"{0}/driven_position.png\" width=\"240\" alt=\"open-loop position\"></td></tr>",
             e(dir),
             e(&r.recording.display().to_string()),
             m.force_relative_error_fitted_percent,

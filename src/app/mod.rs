@@ -15,6 +15,7 @@ pub mod driven;
 pub mod dynamics;
 pub mod filter;
 pub mod identify;
+pub mod init;
 pub mod print;
 pub mod reproduce;
 pub mod simulate;

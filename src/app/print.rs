@@ -284,8 +284,9 @@ impl fmt::Display for CompareReport {
         let num = |v: Option<f64>| v.map_or("—".to_string(), |v| format!("{v:.4}"));
         write!(
             f,
-            "{}: dominant period {} s measured, {} s simulated; displacement NRMSE {:.2} % resynchronised, {:.2} % free run (within 5 % for {}); stick fraction {} / {}; report {}",
+            "{}: verdict {}; dominant period {} s measured, {} s simulated; displacement NRMSE {:.2} % resynchronised, {:.2} % free run (within 5 % for {}); stick fraction {} / {}; report {}",
             self.recording.display(),
+            self.verdict.as_str().unwrap_or("—"),
             num(m.period_s.measured),
             num(m.period_s.simulated),
             100.0 * m.displacement_resync.nrmse,
@@ -575,5 +576,23 @@ impl fmt::Display for crate::app::driven::DrivenRunReport {
             writeln!(f, "{r}")?;
         }
         write!(f, "report: {}", self.index.display())
+    }
+}
+
+impl fmt::Display for crate::app::init::InitReport {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        let [rig, run] = &self.files[..] else {
+            return Ok(());
+        };
+        write!(
+            f,
+            "wrote {} and {}: put your values in the rig file and your recording's name in \
+             run.toml, then `frictionlab params --rig {}` (the rig's scales) and `frictionlab \
+             run --manifest {}`",
+            rig.display(),
+            run.display(),
+            rig.display(),
+            run.display()
+        )
     }
 }

@@ -84,6 +84,33 @@ enum Command {
     /// with each and write the reports. With no recordings, processes the
     /// shipped ones as recordings/run.toml describes.
     Run(Box<compare::RunArgs>),
+    /// Write a commented rig.toml and run.toml to start from, for a two-dof,
+    /// block-only or driven rig.
+    Init(InitArgs),
+    /// Print the shell completion script for SHELL (bash, zsh, fish,
+    /// powershell, elvish), e.g. `frictionlab completions bash >
+    /// ~/.local/share/bash-completion/completions/frictionlab`.
+    Completions(CompletionsArgs),
+}
+
+#[derive(clap::Args)]
+struct InitArgs {
+    /// The folder to write rig.toml and run.toml into (created if needed;
+    /// existing files are not overwritten).
+    dir: std::path::PathBuf,
+    /// The rig kind.
+    #[arg(long, value_enum, default_value = "two-dof")]
+    kind: frictionlab::app::init::InitKind,
+    /// Print the result as JSON.
+    #[arg(long)]
+    json: bool,
+}
+
+#[derive(clap::Args)]
+struct CompletionsArgs {
+    /// The shell.
+    #[arg(value_enum)]
+    shell: clap_complete::Shell,
 }
 
 /// Runs one parsed command line.
@@ -109,6 +136,13 @@ pub fn run(cli: Cli) -> Result<()> {
         Command::Map(a) => simulate::map(&a),
         Command::Sweep(c) => sweep::sweep(c),
         Command::Run(a) => compare::run(&a),
+        Command::Init(a) => emit(&frictionlab::app::init::init(&a.dir, a.kind)?, a.json),
+        Command::Completions(a) => {
+            use clap::CommandFactory;
+            let mut text = Vec::new();
+            clap_complete::generate(a.shell, &mut Cli::command(), "frictionlab", &mut text);
+            out(String::from_utf8_lossy(&text))
+        }
     }
 }
 

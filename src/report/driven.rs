@@ -9,51 +9,12 @@ use std::fmt::Write as _;
 
 use super::html::{escape, number, STYLE};
 use super::plot::{decimate, Colour, Figure};
+use super::verdict::{self, criterion, determination, overall, Criterion};
 use super::{Rendered, Report, ReportContext, ReportError, SQUARE, WIDE};
 use crate::driven::compare::DrivenComparison;
 use crate::driven::identify::Conditioned;
 use crate::identify::model_file::{FittedBranch, FrictionModel};
 use crate::table::{Column, Table};
-
-/// A criterion's outcome.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
-#[serde(rename_all = "lowercase")]
-pub enum Grade {
-    Pass,
-    Warn,
-    Fail,
-}
-
-impl Grade {
-    fn of(value: f64, pass: f64, warn: f64) -> Grade {
-        if !value.is_finite() || value > warn {
-            Grade::Fail
-        } else if value > pass {
-            Grade::Warn
-        } else {
-            Grade::Pass
-        }
-    }
-
-    fn as_str(self) -> &'static str {
-        match self {
-            Grade::Pass => "pass",
-            Grade::Warn => "warn",
-            Grade::Fail => "fail",
-        }
-    }
-}
-
-/// One line of the verdict.
-#[derive(Debug, Clone, PartialEq, serde::Serialize)]
-pub struct Criterion {
-    pub name: String,
-    pub value: f64,
-    pub unit: &'static str,
-    pub pass_below: f64,
-    pub warn_below: f64,
-    pub grade: Grade,
-}
 
 /// The verdict of a driven comparison: direct validation, open-loop
 /// position and velocity, and how well the parameters are determined.
@@ -82,51 +43,8 @@ pub fn verdict(model: &FrictionModel, c: &DrivenComparison) -> Vec<Criterion> {
             15.0,
         ),
     ];
-    let mut worst: f64 = 0.0;
-    let mut relative = |v: f64, e: Option<f64>| {
-        let r = match e {
-            Some(e) if v != 0.0 => e / v.abs(),
-            _ => f64::INFINITY,
-        };
-        worst = worst.max(r);
-    };
-    if let Some(m) = model.mass_kg {
-        relative(m.value, m.stderr);
-    }
-    if let Some(o) = model.offset_n {
-        // An offset near zero is determined when its error is small
-        // against the Coulomb level, not against itself.
-        let level = model
-            .positive
-            .as_ref()
-            .and_then(|b| b.branch().ok())
-            .map_or(0.0, |b| b.static_value().abs());
-        relative(o.value.abs().max(level), o.stderr);
-    }
-    for b in [&model.positive, &model.negative].into_iter().flatten() {
-        for n in b.form.fitted() {
-            relative(b.params[*n], b.stderr.get(*n).copied().flatten());
-        }
-    }
-    out.push(criterion(
-        "largest relative standard error of a fitted parameter",
-        100.0 * worst,
-        "%",
-        10.0,
-        50.0,
-    ));
+    out.push(determination(model));
     out
-}
-
-fn criterion(name: &str, value: f64, unit: &'static str, pass: f64, warn: f64) -> Criterion {
-    Criterion {
-        name: name.to_string(),
-        value,
-        unit,
-        pass_below: pass,
-        warn_below: warn,
-        grade: Grade::of(value, pass, warn),
-    }
 }
 
 /// Indices of at most `max` of the samples `keep` marks, evenly spread.
@@ -260,22 +178,6 @@ fn figures(
     ])
 }
 
-fn estimate_row(out: &mut String, name: &str, unit: &str, value: f64, se: Option<f64>) {
-    let rel = match se {
-        Some(e) if value != 0.0 => format!("{:.2} %", 100.0 * e / value.abs()),
-        _ => "—".into(),
-    };
-    let _ = write!(
-        out,
-        "<tr><td class=\"l\">{}</td><td class=\"l\">{}</td><td>{}</td><td>{}</td><td>{}</td></tr>",
-        escape(name),
-        escape(unit),
-        number(Some(value)),
-        number(se),
-        rel
-    );
-}
-
 /// Builds the report of a driven comparison; nothing is written.
 ///
 /// # Errors
@@ -297,86 +199,17 @@ pub fn build(
     for b in [&model.positive, &model.negative].into_iter().flatten() {
         warnings.extend(b.warnings.iter().cloned());
     }
-    let overall = criteria
-        .iter()
-        .map(|c| c.grade)
-        .max_by_key(|g| *g as u8)
-        .unwrap_or(Grade::Pass);
+    let grade = overall(&criteria);
     let mut out = String::with_capacity(1 << 20);
     let title = format!("Driven rig: {}", context.recording);
     let _ = write!(
         out,
-        "<!DOCTYPE html>\n<html lang=\"en\">\n<head>\n<meta charset=\"utf-8\">\n<title>{}</title>\n<style>{STYLE}\
-         .pass{{background:#e3f4e3}}.warn{{background:#fff2cc}}.fail{{background:#f8d7d7}}\
-         #verdict{{border:2px solid #888;padding:.5em 1em;margin:1em 0}}\
-         ul#warnings li{{background:#fff2cc;border-left:4px solid #e0a800;padding:.2em .5em;margin:.2em 0;list-style:none}}</style>\n</head>\n<body>\n<h1>{}</h1>\n",
+        "<!DOCTYPE html>\n<html lang=\"en\">\n<head>\n<meta charset=\"utf-8\">\n<title>{}</title>\n<style>{STYLE}{}</style>\n</head>\n<body>\n<h1>{}</h1>\n",
         escape(&title),
+        verdict::STYLE,
         escape(&title)
     );
-    let _ = write!(
-        out,
-        "<section id=\"verdict\" class=\"{}\"><h2 style=\"margin-top:0\">Verdict: {}</h2>\
-         <table><tr><th class=\"l\">criterion</th><th>value</th><th>pass below</th><th>warn below</th><th>grade</th></tr>",
-        overall.as_str(),
-        overall.as_str()
-    );
-    for k in &criteria {
-        let _ = write!(
-            out,
-            "<tr class=\"{}\"><td class=\"l\">{}</td><td>{} {}</td><td>{} {}</td><td>{} {}</td><td>{}</td></tr>",
-            k.grade.as_str(),
-            escape(&k.name),
-            number(Some(k.value)),
-            k.unit,
-            k.pass_below,
-            k.unit,
-            k.warn_below,
-            k.unit,
-            k.grade.as_str()
-        );
-    }
-    out.push_str("</table>\n<table><tr><th class=\"l\">parameter</th><th class=\"l\">unit</th><th>value</th><th>standard error</th><th>relative</th></tr>");
-    let d = model.driven.as_ref();
-    match model.mass_kg {
-        Some(m) => estimate_row(&mut out, "mass (identified)", "kg", m.value, m.stderr),
-        None => estimate_row(
-            &mut out,
-            "mass (from the rig file)",
-            "kg",
-            d.map_or(f64::NAN, |d| d.mass_kg),
-            None,
-        ),
-    }
-    if let Some(o) = model.offset_n {
-        estimate_row(&mut out, "offset force", "N", o.value, o.stderr);
-    }
-    let unit = |n: &str| match n {
-        "cv" => "N·s/m",
-        "vs" | "t1" | "t2" | "vmax" | "v0" => "m/s",
-        "gamma" => "s/m",
-        _ => "N",
-    };
-    let unit_of = |n: &str| {
-        if q == 1.0 {
-            unit(n).to_string()
-        } else {
-            format!("{} / N", unit(n))
-        }
-    };
-    for (name, b) in [("positive", &model.positive), ("negative", &model.negative)] {
-        if let Some(b) = b {
-            for n in b.form.params() {
-                estimate_row(
-                    &mut out,
-                    &format!("{name} branch ({}): {n}", b.form),
-                    &unit_of(n),
-                    b.params[*n],
-                    b.stderr.get(*n).copied().flatten(),
-                );
-            }
-        }
-    }
-    out.push_str("</table></section>\n");
+    out.push_str(&verdict::html(&criteria, &verdict::param_rows(model)));
     if !warnings.is_empty() {
         out.push_str("<h2>Warnings</h2><ul id=\"warnings\">");
         for w in &warnings {
@@ -434,7 +267,7 @@ pub fn build(
         .with("fitted", Column::F64(used));
     let metrics = serde_json::json!({
         "kind": "driven",
-        "verdict": overall,
+        "verdict": grade,
         "criteria": criteria,
         "metrics": c.metrics,
         "mass_kg": model.mass_kg,

@@ -45,6 +45,8 @@ pub struct Page<'a> {
     pub settings: serde_json::Value,
     /// Caveats of the comparison, shown first.
     pub warnings: Vec<String>,
+    /// The verdict's criteria.
+    pub criteria: Vec<super::verdict::Criterion>,
 }
 
 pub(crate) const STYLE: &str = "body{font-family:DejaVu Sans,Helvetica,Arial,sans-serif;max-width:1100px;margin:2em auto;padding:0 1em;color:#222;line-height:1.4}\
@@ -108,10 +110,22 @@ pub fn render(page: &Page<'_>) -> String {
     let mut out = String::with_capacity(1 << 20);
     let _ = write!(
         out,
-        "<!DOCTYPE html>\n<html lang=\"en\">\n<head>\n<meta charset=\"utf-8\">\n<title>{}</title>\n<style>{STYLE}</style>\n</head>\n<body>\n<h1>{}</h1>\n",
+        "<!DOCTYPE html>\n<html lang=\"en\">\n<head>\n<meta charset=\"utf-8\">\n<title>{}</title>\n<style>{STYLE}{}</style>\n</head>\n<body>\n<h1>{}</h1>\n",
         escape(&page.title),
+        super::verdict::STYLE,
         escape(&page.title)
     );
+    out.push_str(&super::verdict::html(
+        &page.criteria,
+        &super::verdict::param_rows(page.model),
+    ));
+    if !page.warnings.is_empty() {
+        out.push_str("<h2>Warnings</h2><ul id=\"warnings\">");
+        for w in &page.warnings {
+            let _ = write!(out, "<li>{}</li>", escape(w));
+        }
+        out.push_str("</ul>\n");
+    }
     let _ = writeln!(
         out,
         "<p>Recording <code>{}</code>, model <code>{}</code>, rig <code>{}</code>. \
@@ -131,13 +145,6 @@ pub fn render(page: &Page<'_>) -> String {
         m.window_s[1],
     );
 
-    if !page.warnings.is_empty() {
-        out.push_str("<ul id=\"warnings\">");
-        for w in &page.warnings {
-            let _ = write!(out, "<li>{}</li>", escape(w));
-        }
-        out.push_str("</ul>\n");
-    }
     out.push_str("<h2 id=\"metrics\">Agreement</h2>\n<table id=\"metrics-table\"><tr><th class=\"l\">quantity</th><th class=\"l\">unit</th><th>measured</th><th>simulated</th><th>error</th></tr>");
     pair_row(&mut out, "stick-slip period", "s", &m.period_s);
     pair_row(&mut out, "breakaway interval", "s", &m.breakaway_interval_s);

@@ -7,6 +7,7 @@ pub mod driven;
 pub mod figures;
 pub mod html;
 pub mod plot;
+pub mod verdict;
 
 use std::path::{Path, PathBuf};
 
@@ -245,6 +246,14 @@ impl Report {
             sections.push((heading.to_string(), page_figs));
         }
         let mut warnings = comparison.warnings.clone();
+        // The model's own warnings belong on every page that uses it.
+        for (branch, b) in model.branches() {
+            warnings.extend(
+                b.warnings
+                    .iter()
+                    .map(|w| format!("model, {branch} branch: {w}")),
+            );
+        }
         let empty = null_fields(
             &serde_json::to_value(&comparison.metrics).unwrap_or_default(),
             "",
@@ -257,6 +266,7 @@ impl Report {
                 empty.join(", ")
             ));
         }
+        let criteria = verdict::belt(model, comparison);
         let recording_name = Path::new(&context.recording).file_name().map_or_else(
             || context.recording.clone(),
             |n| n.to_string_lossy().into_owned(),
@@ -271,6 +281,7 @@ impl Report {
             sections,
             settings: context.settings.clone(),
             warnings: warnings.clone(),
+            criteria: criteria.clone(),
         };
         let metrics = serde_json::json!({
             "schema": "frictionlab.compare-metrics.v1",
@@ -280,6 +291,8 @@ impl Report {
             "settings": context.settings,
             "initial_state": comparison.initial_state,
             "metrics": comparison.metrics,
+            "verdict": verdict::overall(&criteria),
+            "criteria": criteria,
             "warnings": warnings,
             "definitions": DEFINITIONS
                 .iter()

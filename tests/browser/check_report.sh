@@ -1,7 +1,9 @@
 #!/usr/bin/env bash
 # Loads the reports of `frictionlab run` in a real headless browser
 # (Debian's chromium): every plot present and drawn with a non-zero size,
-# no console errors, and a screenshot of each page.
+# no console errors, the verdict within the first screen (1400x900),
+# warnings styled, the index's thumbnails loaded, and screenshots of each
+# page (whole, and its first screen) in target/browser-shots/.
 #
 #   tests/browser/check_report.sh [FRICTIONLAB_BINARY]
 #
@@ -45,6 +47,10 @@ chrome() {
     --disable-background-networking --user-data-dir="$work/profile" "$@"
 }
 
+# Screenshots stay here after the check (CI keeps them).
+shots=${SHOTS_DIR:-target/browser-shots}
+mkdir -p "$shots"
+
 status=0
 pages=$(cd "$work" && ls report/*/report.html)
 [ -n "$pages" ] || { echo "check_report: run wrote no reports" >&2; exit 1; }
@@ -53,7 +59,7 @@ for page in $pages report/index.html; do
   # The checking page: loads the report in a frame and writes what it found.
   cat >"$work/check_$name" <<HTML
 <!DOCTYPE html><html><body><pre id="result">pending</pre>
-<iframe id="f" src="/$page" style="width:1200px;height:900px"></iframe>
+<iframe id="f" src="/$page" style="width:1400px;height:900px;border:0"></iframe>
 <script>
 const out = document.getElementById('result');
 const frame = document.getElementById('f');
@@ -69,7 +75,16 @@ frame.addEventListener('load', () => {
   });
   const broken = [...d.querySelectorAll('a[href]')].map(a => a.getAttribute('href'))
     .filter(h => !h.includes(':'));
-  out.textContent = 'RESULT ' + JSON.stringify({title: d.title, figures, links: broken, errors});
+  const v = d.getElementById('verdict');
+  const vbox = v ? v.getBoundingClientRect() : null;
+  const verdict = v ? {top: Math.round(vbox.top), grade: v.className,
+    heading: Math.round(v.querySelector('h2').getBoundingClientRect().bottom)} : null;
+  const warnings = [...d.querySelectorAll('ul#warnings li')].map(li =>
+    w.getComputedStyle(li).backgroundColor);
+  const images = [...d.querySelectorAll('img')].map(i => ({src: i.getAttribute('src'),
+    loaded: i.complete && i.naturalWidth > 0}));
+  out.textContent = 'RESULT ' + JSON.stringify({title: d.title, figures, links: broken, errors,
+    verdict, warnings, images});
 });
 </script></body></html>
 HTML
@@ -86,8 +101,12 @@ print(html.unescape(m.group(1)) if m else "")' "$work/dom_$name")
   fi
   # Console errors of either page (chromium logs them as CONSOLE lines).
   console=$(grep -i 'CONSOLE' "$work/log_$name" | grep -iE 'error|uncaught' || true)
-  chrome --screenshot="$work/shot_$name.png" --window-size=1200,3000 \
+  chrome --screenshot="$work/shot_$name.png" --window-size=1400,3000 \
     "http://127.0.0.1:$port/$page" >/dev/null 2>&1 || true
+  # What a reader sees first (1400x900), kept with the whole page.
+  chrome --screenshot="$shots/first_$name.png" --window-size=1400,900 \
+    "http://127.0.0.1:$port/$page" >/dev/null 2>&1 || true
+  cp "$work/shot_$name.png" "$shots/page_$name.png" 2>/dev/null || true
   if ! RESULT="$result" CONSOLE="$console" PAGE="$page" SHOT="$work/shot_$name.png" SERVE="$work" python3 - <<'PY'
 import json, os, sys
 page = os.environ["PAGE"]
@@ -101,10 +120,21 @@ base = os.path.dirname(os.path.join(os.environ["SERVE"], page))
 for href in r["links"]:
     if not os.path.exists(os.path.join(base, href)):
         problems.append(f"broken link {href}")
+for bg in r["warnings"]:
+    if bg in ("", "rgba(0, 0, 0, 0)", "transparent"):
+        problems.append("a warning without its style")
 if page.endswith("index.html"):
     if not r["links"]:
         problems.append("the index links to no report")
+    if not r["images"] or not all(i["loaded"] for i in r["images"]):
+        problems.append(f"thumbnails missing or not loaded: {r['images']}")
 else:
+    v = r["verdict"]
+    if v is None:
+        problems.append("no verdict block")
+    elif v["top"] > 200 or v["heading"] > 900:
+        problems.append(f"the verdict is not within the first screen (1400x900): {v}")
+if not page.endswith("index.html"):
     want = ["fig14_displacement", "fig14_velocity", "fig14_acceleration", "fig15_phase_block",
             "fig16_characteristic", "fig19_displacement", "fig19_velocity"]
     ids = [f["id"] for f in r["figures"]]
@@ -124,7 +154,9 @@ else:
 if problems:
     print(f"check_report: {page}: FAIL\n  " + "\n  ".join(problems), file=sys.stderr)
     sys.exit(1)
-print(f"check_report: {page}: {len(r['figures'])} plots drawn, {len(r['links'])} local links, no console errors, screenshot {os.path.getsize(shot)} bytes")
+print(f"check_report: {page}: {len(r['figures'])} plots drawn, {len(r['links'])} local links, "
+      f"verdict {r['verdict']}, {len(r['warnings'])} styled warnings, {len(r['images'])} thumbnails, "
+      f"no console errors, screenshot {os.path.getsize(shot)} bytes")
 PY
   then
     status=1

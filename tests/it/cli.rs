@@ -564,3 +564,57 @@ fn run_refuses_a_bad_manifest_and_writes_nothing() {
     );
     assert!(!dir.join("report").exists() && !dir.join("models").exists());
 }
+
+/// `init` writes a rig file and a manifest that `params --rig` and `run`
+/// take as they are (once the recording they name is there), refuses to
+/// overwrite them, and `completions` prints a script.
+#[test]
+fn init_templates_are_accepted_by_params_and_run() {
+    let dir = scratch("init");
+    for (kind, emulate) in [
+        ("two-dof", vec!["--rest", "1", "--duration", "12"]),
+        ("driven", vec!["--duration", "12"]),
+    ] {
+        let d = dir.join(kind);
+        let text = String::from_utf8(
+            run_ok(crate::common::bin().args(["init", "--kind", kind]).arg(&d)).stdout,
+        )
+        .unwrap();
+        assert!(text.contains("run.toml"), "{text}");
+        let rig = d.join("rig.toml");
+        if kind != "driven" {
+            run_ok(crate::common::bin().args(["params", "--rig"]).arg(&rig));
+        }
+        run_ok(
+            crate::common::bin()
+                .args(["emulate", "--rig"])
+                .arg(&rig)
+                .args(["--sample-rate-hz", "1000"])
+                .args(&emulate)
+                .arg("--out")
+                .arg(d.join("recording.lvm")),
+        );
+        let run = run_ok(
+            crate::common::bin()
+                .args(["run", "--manifest"])
+                .arg(d.join("run.toml"))
+                .arg("--out-dir")
+                .arg(d.join("report"))
+                .arg("--models-dir")
+                .arg(d.join("models")),
+        );
+        assert!(d.join("report/index.html").is_file(), "{run:?}");
+        assert!(d.join("models/model.json").is_file());
+        let again = crate::common::bin()
+            .args(["init", "--kind", kind])
+            .arg(&d)
+            .output()
+            .unwrap();
+        assert!(!again.status.success());
+        assert!(String::from_utf8_lossy(&again.stderr).contains("does not overwrite"));
+    }
+    let script =
+        String::from_utf8(run_ok(crate::common::bin().args(["completions", "bash"])).stdout)
+            .unwrap();
+    assert!(script.contains("frictionlab") && script.contains("--identify-mass"));
+}

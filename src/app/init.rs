@@ -1,0 +1,198 @@
+//! `frictionlab init DIR --kind two-dof|block-only|driven`: a commented
+//! `rig.toml` and `run.toml` to start from, which `params --rig` and `run`
+//! accept as they are (the recording they name is the user's to put
+//! there).
+
+use std::path::{Path, PathBuf};
+
+use serde::Serialize;
+
+use super::write_bytes;
+use crate::error::{Error, Result};
+
+/// The rig kinds `init` writes a template for.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum, Serialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum InitKind {
+    /// A block on a belt pressed by an angle body (the seed's rig).
+    TwoDof,
+    /// A block on a spring over a moving surface (a spring–slider).
+    BlockOnly,
+    /// A body moved by a measured drive force (a linear axis).
+    Driven,
+}
+
+const TWO_DOF: &str = r#"# A two-dof friction rig: a block (mass m) on a belt moving at the belt
+# speed, held by spring k1, pressed by an angle body (inertia J, lever arm
+# r, springs k2 and k3) whose rotation changes the normal force.
+# Every key is in docs/rig-file.md; `frictionlab params --rig rig.toml`
+# prints the nondimensional parameters these values give. The values
+# here are the seed paper's Fig. 19 rig: replace them with yours.
+[rig]
+kind = "two-dof"
+block_mass_kg = 0.40
+angle_inertia_kg_m2 = 3.85e-4
+lever_arm_m = 0.05             # r, with y = r·φ
+k1_n_per_m = 374.0
+k2_n_per_m = 200.0
+k3_n_per_m = 294.0
+c1_n_s_per_m = 0.0
+c2_n_s_per_m = 0.0
+normal_force_n = 3.3           # N0
+mu0 = 1.1
+belt_speed_m_per_s = 0.0333    # signed; run.toml may give one per recording
+
+# Each sensor: volts = volts_per_unit·quantity + offset_volts, the column
+# named as the recording names it (`frictionlab inspect FILE` lists them).
+[channels.displacement]        # the block's position, V per metre
+column = "Laser"
+volts_per_unit = 200.0
+offset_volts = 5.0
+range_volts = [0.0, 10.0]      # readings outside are refused (or --clip)
+
+[channels.angle]               # the angle body's rotation, V per radian
+column = "Hall"
+volts_per_unit = 20.0
+offset_volts = 2.5
+
+[conditioning]
+filter = { kind = "elliptic", order = "auto", cutoff_hz = "auto" }
+differentiator = { kind = "central" }
+"#;
+
+const BLOCK_ONLY: &str = r#"# A block-only friction rig: a block (mass m) on a spring k1 over a
+# surface moving at the belt speed, pressed by a constant normal force.
+# Every key is in docs/rig-file.md; `frictionlab params --rig rig.toml`
+# prints the scales these values give. Replace the values with yours.
+[rig]
+kind = "block-only"
+block_mass_kg = 0.40
+k1_n_per_m = 374.0
+normal_force_n = 3.3
+mu0 = 1.1                      # sets the force scale only
+belt_speed_m_per_s = 0.0333    # signed; run.toml may give one per recording
+
+# volts = volts_per_unit·metres + offset_volts; a force sensor on the
+# spring reads k1·x instead: volts_per_unit is then its gain times k1
+# (negative when the force is positive for x < 0), see docs/rig-file.md.
+[channels.displacement]
+column = "Laser"
+volts_per_unit = 200.0
+offset_volts = 5.0
+
+[conditioning]
+despike = { kind = "hampel", window = 21, threshold = 4.0 }
+filter = { kind = "elliptic", order = "auto", cutoff_hz = "auto" }
+differentiator = { kind = "central" }
+"#;
+
+const DRIVEN: &str = r#"# A driven rig: a body moved along a guide by a measured drive force
+# (a linear axis, a robot joint, a force-sensor tribometer):
+# m·a = F + offset + T(v_rel). Every key is in docs/rig-file.md
+# ("Driven rigs"). Replace the values with yours.
+[rig]
+kind = "driven"
+# block_mass_kg = 95.0         # leave out to identify the mass
+belt_speed_m_per_s = 0.0       # the guide's speed (0: a fixed guide)
+# normal_force_n = 10.0        # only to fit F/N (--coefficient)
+
+[channels.displacement]        # volts = volts_per_unit·metres + offset_volts
+column = "position_m"
+volts_per_unit = 1.0
+
+[channels.force]               # volts = volts_per_unit·newtons + offset_volts
+column = "force_v"
+volts_per_unit = 0.01
+"#;
+
+fn run_toml(kind: InitKind) -> String {
+    let (tare, speed) = match kind {
+        InitKind::Driven => ("", ""),
+        _ => (
+            "# The recordings start with this many seconds at rest: the sensors'\n# offsets (leave out to use the rig file's offset_volts).\ntare_s = 1.0\n",
+            "belt_speed_m_per_s = 0.0333   # this recording's belt speed (signed)\n",
+        ),
+    };
+    format!(
+        "# What `frictionlab run --manifest run.toml` does: identify one friction\n\
+         # model from these recordings of this rig, then compare it with each.\n\
+         # Paths are relative to this file.\n\
+         rig = \"rig.toml\"\n\
+         # The model is written to MODELS_DIR/NAME.json.\n\
+         model = \"model\"\n\
+         {tare}\n\
+         # One [[recording]] table per recording (.lvm, .tdms, .csv, .parquet).\n\
+         [[recording]]\n\
+         file = \"recording.lvm\"\n\
+         {speed}"
+    )
+}
+
+/// What `init` wrote.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct InitReport {
+    pub kind: InitKind,
+    pub files: Vec<PathBuf>,
+}
+
+/// The rig file template of `kind`.
+pub fn rig_template(kind: InitKind) -> &'static str {
+    match kind {
+        InitKind::TwoDof => TWO_DOF,
+        InitKind::BlockOnly => BLOCK_ONLY,
+        InitKind::Driven => DRIVEN,
+    }
+}
+
+/// Writes `DIR/rig.toml` and `DIR/run.toml` (creating DIR); an existing
+/// file of either name is refused, not overwritten.
+///
+/// # Errors
+/// [`Error::Setting`] for an existing file, [`Error::Io`] otherwise.
+pub fn init(dir: &Path, kind: InitKind) -> Result<InitReport> {
+    let files = [dir.join("rig.toml"), dir.join("run.toml")];
+    for f in &files {
+        if f.exists() {
+            return Err(Error::setting(
+                "dir",
+                f.display(),
+                "a folder without rig.toml and run.toml (init does not overwrite them)",
+            ));
+        }
+    }
+    std::fs::create_dir_all(dir).map_err(|e| Error::io(dir, "create", e))?;
+    write_bytes(&files[0], rig_template(kind).as_bytes())?;
+    write_bytes(&files[1], run_toml(kind).as_bytes())?;
+    Ok(InitReport {
+        kind,
+        files: files.to_vec(),
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn every_template_is_a_valid_rig_file() {
+        let dir = std::env::temp_dir().join(format!("frictionlab-init-{}", std::process::id()));
+        for kind in [InitKind::TwoDof, InitKind::BlockOnly, InitKind::Driven] {
+            let _ = std::fs::remove_dir_all(&dir);
+            init(&dir, kind).unwrap();
+            let rig = dir.join("rig.toml");
+            match kind {
+                InitKind::Driven => {
+                    crate::driven::DrivenRigFile::read(&rig).unwrap();
+                }
+                _ => {
+                    crate::model::rig::RigFile::read(&rig).unwrap();
+                }
+            }
+            crate::app::compare::Manifest::read(&dir.join("run.toml")).unwrap();
+            // A second init refuses to overwrite.
+            let e = init(&dir, kind).unwrap_err().to_string();
+            assert!(e.contains("does not overwrite"), "{e}");
+        }
+        let _ = std::fs::remove_dir_all(&dir);
+    }
+}
