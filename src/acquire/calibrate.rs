@@ -267,6 +267,43 @@ fn convert(
     Ok((q, offset, data.t0_s, data.dt_s))
 }
 
+/// The samples of a tare of `tare_s` seconds, at the spacing of `column`.
+fn tare_samples(
+    rec: &Recording,
+    column: &str,
+    tare_s: Option<f64>,
+) -> Result<Option<usize>, AcquireError> {
+    match tare_s {
+        None => Ok(None),
+        Some(s) if s.is_finite() && s > 0.0 => {
+            let dt = rec.channel(column)?.dt_s;
+            Ok(Some(((s / dt).round() as usize).max(1)))
+        }
+        Some(s) => Err(AcquireError::file(
+            &rec.source,
+            format!("tare {s} s: expected a rest period > 0 seconds"),
+        )),
+    }
+}
+
+/// Two calibrated channels (column, samples, t0, spacing) on one time base.
+fn check_together(
+    rec: &Recording,
+    (a, len_a, t0_a, dt_a): (&str, usize, f64, f64),
+    (b, len_b, t0_b, dt_b): (&str, usize, f64, f64),
+) -> Result<(), AcquireError> {
+    if len_b != len_a || (dt_b - dt_a).abs() > 1e-9 * dt_a || (t0_b - t0_a).abs() > 0.5 * dt_a {
+        return Err(AcquireError::file(
+            &rec.source,
+            format!(
+                "channels `{a}` ({len_a} samples, {dt_a} s spacing) and `{b}` ({len_b} samples, \
+                 {dt_b} s) are not sampled together"
+            ),
+        ));
+    }
+    Ok(())
+}
+
 /// Calibrates `rec` with the rig's channels. With `tare_s`, each channel's
 /// offset is the mean of its first `tare_s` seconds (the rig at rest before
 /// the belt starts) instead of `offset_volts`.
@@ -311,19 +348,7 @@ pub fn calibrate_with(
         (true, Some(a)) => Some(a),
         (false, _) => None,
     };
-    let tare_samples = match tare_s {
-        None => None,
-        Some(s) if s.is_finite() && s > 0.0 => {
-            let dt = rec.channel(&displacement.column)?.dt_s;
-            Some(((s / dt).round() as usize).max(1))
-        }
-        Some(s) => {
-            return Err(AcquireError::file(
-                &rec.source,
-                format!("tare {s} s: expected a rest period > 0 seconds"),
-            ))
-        }
-    };
+    let tare_samples = tare_samples(rec, &displacement.column, tare_s)?;
     let mut reports = Vec::new();
     let (x_m, x_offset, t0_s, dt_s) = convert(
         rec,
@@ -338,23 +363,11 @@ pub fn calibrate_with(
         Some(a) => {
             let (phi, offset, t0, dt) =
                 convert(rec, "angle", a, tare_samples, repair, &mut reports)?;
-            if phi.len() != x_m.len()
-                || (dt - dt_s).abs() > 1e-9 * dt_s
-                || (t0 - t0_s).abs() > 0.5 * dt_s
-            {
-                return Err(AcquireError::file(
-                    &rec.source,
-                    format!(
-                        "channels `{}` ({} samples, {} s spacing) and `{}` ({} samples, {} s) are not sampled together",
-                        displacement.column,
-                        x_m.len(),
-                        dt_s,
-                        a.column,
-                        phi.len(),
-                        dt
-                    ),
-                ));
-            }
+            check_together(
+                rec,
+                (&displacement.column, x_m.len(), t0_s, dt_s),
+                (&a.column, phi.len(), t0, dt),
+            )?;
             let r = rig.rig.lever_arm_m.ok_or_else(|| {
                 AcquireError::file(&rec.source, "a two-dof rig needs `lever_arm_m` for y = r·φ")
             })?;
@@ -399,19 +412,7 @@ pub fn calibrate_driven(
     repair: Repair,
 ) -> Result<CalibratedDriven, AcquireError> {
     let ch = &rig.channels;
-    let tare_samples = match tare_s {
-        None => None,
-        Some(s) if s.is_finite() && s > 0.0 => {
-            let dt = rec.channel(&ch.displacement.column)?.dt_s;
-            Some(((s / dt).round() as usize).max(1))
-        }
-        Some(s) => {
-            return Err(AcquireError::file(
-                &rec.source,
-                format!("tare {s} s: expected a rest period > 0 seconds"),
-            ))
-        }
-    };
+    let tare_samples = tare_samples(rec, &ch.displacement.column, tare_s)?;
     let mut reports = Vec::new();
     let (x_m, _, t0_s, dt_s) = convert(
         rec,
@@ -422,24 +423,11 @@ pub fn calibrate_driven(
         &mut reports,
     )?;
     let (force_n, _, t0, dt) = convert(rec, "force", &ch.force, None, repair, &mut reports)?;
-    if force_n.len() != x_m.len()
-        || (dt - dt_s).abs() > 1e-9 * dt_s
-        || (t0 - t0_s).abs() > 0.5 * dt_s
-    {
-        return Err(AcquireError::file(
-            &rec.source,
-            format!(
-                "channels `{}` ({} samples, {} s spacing) and `{}` ({} samples, {} s) are not \
-                 sampled together",
-                ch.displacement.column,
-                x_m.len(),
-                dt_s,
-                ch.force.column,
-                force_n.len(),
-                dt
-            ),
-        ));
-    }
+    check_together(
+        rec,
+        (&ch.displacement.column, x_m.len(), t0_s, dt_s),
+        (&ch.force.column, force_n.len(), t0, dt),
+    )?;
     Ok(CalibratedDriven {
         t0_s,
         dt_s,

@@ -188,6 +188,27 @@ pub fn truth_path(out: &Path) -> PathBuf {
 /// [`Error`] for bad settings, a failed simulation or I/O; nothing is
 /// written then.
 pub fn emulate(spec: &EmulateSpec, out: &Path) -> Result<EmulateReport> {
+    check_recording_path(out)?;
+    let emulated = run_emulation(spec)?;
+    let Truth {
+        ref events,
+        stick_fraction,
+        ..
+    } = emulated.truth;
+    write_emulated(
+        out,
+        &emulated.recording,
+        &emulated.truth,
+        events.clone(),
+        stick_fraction,
+    )
+}
+
+/// Refuses an output path that is not a recording format.
+///
+/// # Errors
+/// [`Error::Acquire`] naming the file.
+pub(crate) fn check_recording_path(out: &Path) -> Result<()> {
     if SourceFormat::of(out).is_none() {
         return Err(AcquireError::file(
             out,
@@ -195,26 +216,29 @@ pub fn emulate(spec: &EmulateSpec, out: &Path) -> Result<EmulateReport> {
         )
         .into());
     }
-    let emulated = run_emulation(spec)?;
-    let truth = truth_path(out);
-    let json = serde_json::to_string_pretty(&emulated.truth).expect("the truth serialises");
-    write_recording(out, &emulated.recording)?;
-    super::write_bytes(&truth, json.as_bytes())?;
-    let Truth {
-        events,
-        stick_fraction,
-        ..
-    } = emulated.truth;
+    Ok(())
+}
+
+/// Writes an emulated recording and its truth beside it, and says so.
+///
+/// # Errors
+/// [`Error`] for I/O.
+pub(crate) fn write_emulated(
+    out: &Path,
+    recording: &Recording,
+    truth: &impl Serialize,
+    events: BTreeMap<&'static str, u64>,
+    stick_fraction: f64,
+) -> Result<EmulateReport> {
+    let truth_file = truth_path(out);
+    let json = serde_json::to_string_pretty(truth).expect("the truth serialises");
+    write_recording(out, recording)?;
+    super::write_bytes(&truth_file, json.as_bytes())?;
     Ok(EmulateReport {
         recording: out.to_path_buf(),
-        truth,
-        samples: emulated.recording.channels[0].len(),
-        channels: emulated
-            .recording
-            .channels
-            .iter()
-            .map(|c| c.name.clone())
-            .collect(),
+        truth: truth_file,
+        samples: recording.channels[0].len(),
+        channels: recording.channels.iter().map(|c| c.name.clone()).collect(),
         events,
         stick_fraction,
     })

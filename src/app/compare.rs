@@ -124,11 +124,7 @@ pub fn compare(
         input_changed(&model, recording)?.into_iter().collect(),
     )?;
     let files = write_report_dir(out_dir, "report.html", |tmp| {
-        let files = report.write(tmp)?;
-        Ok(files
-            .iter()
-            .map(|f| out_dir.join(f.strip_prefix(tmp).unwrap_or(f)))
-            .collect())
+        write_staged(&report, tmp, Path::new(""), out_dir)
     })?;
     Ok(CompareReport {
         recording: recording.to_path_buf(),
@@ -160,6 +156,25 @@ fn input_changed(model: &FrictionModel, recording: &Path) -> Result<Option<Strin
             recording.display()
         )
     }))
+}
+
+/// Writes `report` into `tmp/dir` (a folder [`write_report_dir`] is
+/// filling) and names its files where they will be once `tmp` is moved to
+/// `out_dir`.
+///
+/// # Errors
+/// As [`Report::write`].
+pub(crate) fn write_staged(
+    report: &Report,
+    tmp: &Path,
+    dir: &Path,
+    out_dir: &Path,
+) -> Result<Vec<PathBuf>> {
+    Ok(report
+        .write(&tmp.join(dir))?
+        .iter()
+        .map(|f| out_dir.join(f.strip_prefix(tmp).unwrap_or(f)))
+        .collect())
 }
 
 /// Writes a report folder whole ([`crate::util::staged::write_dir`]): an
@@ -424,11 +439,7 @@ pub fn run(plan: &RunPlan, observer: &mut dyn Observer) -> Result<RunReport> {
     let reports = write_report_dir(&plan.out_dir, "index.html", |tmp| {
         let mut reports = Vec::new();
         for (recording, dir, report, metrics) in built {
-            let files = report
-                .write(&tmp.join(&dir))?
-                .iter()
-                .map(|f| plan.out_dir.join(f.strip_prefix(tmp).unwrap_or(f)))
-                .collect();
+            let files = write_staged(&report, tmp, Path::new(&dir), &plan.out_dir)?;
             let out_dir = plan.out_dir.join(&dir);
             reports.push((
                 dir,

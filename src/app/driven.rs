@@ -7,6 +7,7 @@ use std::path::{Path, PathBuf};
 
 use serde::Serialize;
 
+use super::acquire::EmulateReport;
 use super::{write_bytes, Observer};
 use crate::acquire::calibrate::calibrate_driven;
 use crate::acquire::ReadOptions;
@@ -36,19 +37,8 @@ pub struct DrivenRequest {
 
 impl DrivenRequest {
     fn guide_for(&self, rig: &DrivenRig, k: usize, count: usize) -> Result<f64> {
-        let speeds = &self.guide_speeds_m_per_s;
-        let v = match speeds.len() {
-            0 => rig.guide_speed_m_per_s,
-            1 => speeds[0],
-            n if n == count => speeds[k],
-            n => {
-                return Err(Error::setting(
-                    "belt_speeds_m_per_s",
-                    format!("{n} speeds for {count} recordings"),
-                    "one guide speed for all recordings or one per recording",
-                ))
-            }
-        };
+        let v = super::identify::speed_for(&self.guide_speeds_m_per_s, k, count, "guide speed")?
+            .unwrap_or(rig.guide_speed_m_per_s);
         if !v.is_finite() {
             return Err(Error::setting(
                 "belt_speeds_m_per_s",
@@ -426,11 +416,7 @@ pub fn compare(
         warnings,
     )?;
     let files = super::compare::write_report_dir(out_dir, "report.html", |tmp| {
-        let files = report.write(tmp)?;
-        Ok(files
-            .iter()
-            .map(|f| out_dir.join(f.strip_prefix(tmp).unwrap_or(f)))
-            .collect())
+        super::compare::write_staged(&report, tmp, Path::new(""), out_dir)
     })?;
     Ok(DrivenCompareReport {
         recording: recording.to_path_buf(),
@@ -553,11 +539,7 @@ pub fn run(
     let reports = super::compare::write_report_dir(out_dir, "index.html", |tmp| {
         let mut reports = Vec::new();
         for (recording, dir, report, metrics) in built {
-            let files = report
-                .write(&tmp.join(&dir))?
-                .iter()
-                .map(|f| out_dir.join(f.strip_prefix(tmp).unwrap_or(f)))
-                .collect();
+            let files = super::compare::write_staged(&report, tmp, Path::new(&dir), out_dir)?;
             let dir_out = out_dir.join(&dir);
             reports.push((
                 dir,
@@ -592,45 +574,18 @@ pub fn run(
     })
 }
 
-/// What `emulate` wrote for a driven rig.
-#[derive(Debug, Clone, PartialEq, Serialize)]
-pub struct DrivenEmulateReport {
-    pub recording: PathBuf,
-    pub truth: PathBuf,
-    pub samples: usize,
-    pub channels: Vec<String>,
-    pub events: BTreeMap<&'static str, u64>,
-    pub stick_fraction: f64,
-}
-
 /// `emulate` on a driven rig: the twin's recording and its truth.
 ///
 /// # Errors
 /// [`Error`] for bad settings or I/O; nothing is written then.
-pub fn emulate(spec: &DrivenEmulateSpec, out: &Path) -> Result<DrivenEmulateReport> {
-    if crate::acquire::SourceFormat::of(out).is_none() {
-        return Err(crate::acquire::AcquireError::file(
-            out,
-            "unsupported extension; expected .lvm, .tdms, .csv or .parquet",
-        )
-        .into());
-    }
+pub fn emulate(spec: &DrivenEmulateSpec, out: &Path) -> Result<EmulateReport> {
+    super::acquire::check_recording_path(out)?;
     let twin = run_twin(spec)?;
-    let truth = super::acquire::truth_path(out);
-    let json = serde_json::to_string_pretty(&twin.truth).expect("the truth serialises");
-    super::acquire::write_recording(out, &twin.recording)?;
-    write_bytes(&truth, json.as_bytes())?;
-    Ok(DrivenEmulateReport {
-        recording: out.to_path_buf(),
-        truth,
-        samples: twin.recording.channels[0].len(),
-        channels: twin
-            .recording
-            .channels
-            .iter()
-            .map(|c| c.name.clone())
-            .collect(),
-        events: twin.truth.events.clone(),
-        stick_fraction: twin.truth.stick_fraction,
-    })
+    super::acquire::write_emulated(
+        out,
+        &twin.recording,
+        &twin.truth,
+        twin.truth.events.clone(),
+        twin.truth.stick_fraction,
+    )
 }

@@ -64,18 +64,8 @@ impl IdentifyRequest {
     /// [`Error::Setting`] for a number of speeds that is neither one nor
     /// one per recording, or a speed that is zero or not finite.
     pub fn rig_for(&self, rig: &PhysicalRig, k: usize, count: usize) -> Result<PhysicalRig> {
-        let speeds = &self.belt_speeds_m_per_s;
-        let belt = match speeds.len() {
-            0 => return Ok(*rig),
-            1 => speeds[0],
-            n if n == count => speeds[k],
-            n => {
-                return Err(Error::setting(
-                    "belt_speeds_m_per_s",
-                    format!("{n} speeds for {count} recordings"),
-                    "one speed for all recordings or one per recording",
-                ))
-            }
+        let Some(belt) = speed_for(&self.belt_speeds_m_per_s, k, count, "speed")? else {
+            return Ok(*rig);
         };
         if !belt.is_finite() || belt == 0.0 {
             return Err(Error::setting(
@@ -109,6 +99,25 @@ impl IdentifyRequest {
         }
         setup.tare_s = self.tare_s;
         Ok(setup)
+    }
+}
+
+/// The speed of recording `k` of `count` from `speeds` (none: the rig
+/// file's; one: for all; else one per recording), `noun` naming it in the
+/// error.
+///
+/// # Errors
+/// [`Error::Setting`] for a number of speeds that is neither.
+pub(crate) fn speed_for(speeds: &[f64], k: usize, count: usize, noun: &str) -> Result<Option<f64>> {
+    match speeds.len() {
+        0 => Ok(None),
+        1 => Ok(Some(speeds[0])),
+        n if n == count => Ok(Some(speeds[k])),
+        n => Err(Error::setting(
+            "belt_speeds_m_per_s",
+            format!("{n} speeds for {count} recordings"),
+            format!("one {noun} for all recordings or one per recording"),
+        )),
     }
 }
 

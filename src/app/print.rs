@@ -512,22 +512,6 @@ impl fmt::Display for ApplyReport {
     }
 }
 
-impl fmt::Display for crate::app::driven::DrivenEmulateReport {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        write!(
-            f,
-            "wrote {} ({} samples of {}) and {}; {} sticks, {} reversals, stick fraction {:.3}",
-            self.recording.display(),
-            self.samples,
-            self.channels.join(", "),
-            self.truth.display(),
-            self.events.get("stick").copied().unwrap_or(0),
-            self.events.get("reversal").copied().unwrap_or(0),
-            self.stick_fraction
-        )
-    }
-}
-
 impl fmt::Display for crate::app::driven::DrivenIngestReport {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         write!(

@@ -116,19 +116,8 @@ pub fn compare(
         guide_speed_m_per_s: rec.guide_speed_m_per_s,
         law,
     };
-    let friction = |v_rel: f64| {
-        use crate::model::laws::FrictionLaw;
-        if v_rel > 0.0 {
-            law.positive.eval(v_rel).0
-        } else if v_rel < 0.0 {
-            law.negative.eval(-v_rel).0
-        } else {
-            let _ = law.stick_band(0.0);
-            0.0
-        }
-    };
     let force_predicted: Vec<f64> = (0..n)
-        .map(|i| mass_kg * rec.a[i] - offset_n - friction(rec.v_rel(i)))
+        .map(|i| mass_kg * rec.a[i] - offset_n - body.kinetic_friction(rec.v_rel(i)))
         .collect();
     let edge = 3 * rec.filter.smear_samples.max(1);
     let inner: Vec<bool> = (0..n).map(|i| i >= edge && i + edge < n).collect();

@@ -67,6 +67,16 @@ impl Body<'_> {
         self.branch(sign).eval(speed).0
     }
 
+    /// The kinetic friction force at relative velocity `v_rel` (0 at
+    /// v_rel = 0, where the force is the holding force instead).
+    pub fn kinetic_friction(&self, v_rel: f64) -> f64 {
+        if v_rel == 0.0 {
+            return 0.0;
+        }
+        let sign = v_rel.signum();
+        self.branch(sign).eval(sign * v_rel).0
+    }
+
     /// The friction force that holds the body on the guide when `force`
     /// drives it (a = 0).
     fn holding(&self, force: f64) -> f64 {
