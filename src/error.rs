@@ -105,6 +105,9 @@ pub enum Error {
     /// model file, a rig file.
     #[error("{}: {source}", path.display())]
     In { path: PathBuf, source: Box<Error> },
+    /// The caller asked the work to stop (Ctrl-C in the Python package).
+    #[error("interrupted")]
+    Interrupted,
     /// A setting outside what it accepts.
     #[error("{setting}: {value}: expected {expected}")]
     Setting {
@@ -164,6 +167,12 @@ impl Error {
             Error::In { source, .. } => source.root(),
             other => other,
         }
+    }
+}
+
+impl From<crate::condition::FilterError> for Error {
+    fn from(e: crate::condition::FilterError) -> Error {
+        Error::Condition(e.into())
     }
 }
 

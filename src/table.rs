@@ -106,6 +106,14 @@ impl Table {
         self
     }
 
+    /// The numbers of column `name`, if it is a column of numbers.
+    pub fn f64(&self, name: &str) -> Option<&[f64]> {
+        self.columns.iter().find_map(|(n, c)| match c {
+            Column::F64(v) if n == name => Some(v.as_slice()),
+            _ => None,
+        })
+    }
+
     /// Number of rows.
     pub fn rows(&self) -> usize {
         self.columns.first().map_or(0, |(_, c)| c.len())

@@ -94,10 +94,44 @@ pub fn compare(
     progress: Option<crate::acquire::Progress>,
 ) -> Result<CompareReport> {
     let model = FrictionModel::read(model_path)?;
+    let (report, metrics) = compare_model(
+        &model,
+        &model_path.display().to_string(),
+        recording,
+        rig_path,
+        request,
+        progress,
+    )?;
+    let files = write_report(&report, out_dir)?;
+    Ok(CompareReport {
+        recording: recording.to_path_buf(),
+        out_dir: out_dir.to_path_buf(),
+        report: out_dir.join("report.html"),
+        files,
+        verdict: report.metrics["verdict"].clone(),
+        metrics,
+        warnings: report.warnings,
+    })
+}
+
+/// `compare` in memory: the report (figures, overlay, metrics, page) of
+/// `model` (called `model_name` in messages and on the page) against one
+/// recording; nothing is written.
+///
+/// # Errors
+/// [`Error`] naming the file, setting or stage at fault.
+pub fn compare_model(
+    model: &FrictionModel,
+    model_name: &str,
+    recording: &Path,
+    rig_path: &Path,
+    request: &CompareRequest,
+    progress: Option<crate::acquire::Progress>,
+) -> Result<(Report, Metrics)> {
     // Refuse a model that cannot be simulated before reading the recording.
     model
         .law_or_mirror()
-        .map_err(|e| Error::from(e).at(model_path))?;
+        .map_err(|e| Error::from(e).at(model_name))?;
     let (rig_file, rig) = load_rig(rig_path)?;
     let (tare, belt) = model.setup_of(recording).unwrap_or((None, None));
     let identify = IdentifyRequest {
@@ -114,26 +148,26 @@ pub fn compare(
         &identify.read,
         progress,
     )?;
-    let (report, metrics) = report_of(
-        &model,
-        &model_path.display().to_string(),
+    report_of(
+        model,
+        model_name,
         &rig_path.display().to_string(),
         &states,
         &setup,
         &request.compare,
-        input_changed(&model, recording)?.into_iter().collect(),
-    )?;
-    let files = write_report_dir(out_dir, "report.html", |tmp| {
-        write_staged(&report, tmp, Path::new(""), out_dir)
-    })?;
-    Ok(CompareReport {
-        recording: recording.to_path_buf(),
-        out_dir: out_dir.to_path_buf(),
-        report: out_dir.join("report.html"),
-        files,
-        verdict: report.metrics["verdict"].clone(),
-        metrics,
-        warnings: report.warnings,
+        input_changed(model, recording)?.into_iter().collect(),
+    )
+}
+
+/// Writes one report as the folder `out_dir` (whole, or not at all; an
+/// existing folder is replaced only if it holds an earlier report) and
+/// returns the files written.
+///
+/// # Errors
+/// As [`Report::write`], and [`Error::Io`] for the folder.
+pub fn write_report(report: &Report, out_dir: &Path) -> Result<Vec<PathBuf>> {
+    write_report_dir(out_dir, "report.html", |tmp| {
+        write_staged(report, tmp, Path::new(""), out_dir)
     })
 }
 
@@ -268,6 +302,39 @@ pub struct RunPlan {
 }
 
 impl RunPlan {
+    /// The plan of `run`: `recordings` of the rig file `rig` (default:
+    /// `rig.toml` beside the first recording) into `model.json` in
+    /// `models_dir`, or, with no recordings, the manifest's.
+    ///
+    /// # Errors
+    /// As [`RunPlan::from_manifest`].
+    pub fn of(
+        recordings: &[PathBuf],
+        rig: Option<&Path>,
+        (manifest, models_dir, out_dir): (&Path, &Path, &Path),
+        tare_s: Option<f64>,
+        belt_speeds_m_per_s: &[f64],
+    ) -> Result<RunPlan> {
+        let Some(first) = recordings.first() else {
+            return RunPlan::from_manifest(manifest, models_dir, out_dir);
+        };
+        let rig = match rig {
+            Some(r) => r.to_path_buf(),
+            None => first.parent().unwrap_or(Path::new(".")).join("rig.toml"),
+        };
+        Ok(RunPlan {
+            recordings: recordings.to_vec(),
+            rig,
+            model_out: models_dir.join("model.json"),
+            out_dir: out_dir.to_path_buf(),
+            request: IdentifyRequest {
+                tare_s,
+                belt_speeds_m_per_s: belt_speeds_m_per_s.to_vec(),
+                ..IdentifyRequest::default()
+            },
+        })
+    }
+
     /// The plan of a manifest: its recordings and rig (relative to it),
     /// `models/NAME.json` and `out_dir`.
     ///
@@ -399,6 +466,7 @@ pub fn run(plan: &RunPlan, observer: &mut dyn Observer) -> Result<RunReport> {
     if plan.recordings.is_empty() {
         return Err(crate::identify::IdentifyError::NoRecordings.into());
     }
+    super::go_on(observer)?;
     observer.stage(&format!(
         "identifying {} from {} recording(s)",
         plan.model_out.display(),
@@ -413,6 +481,7 @@ pub fn run(plan: &RunPlan, observer: &mut dyn Observer) -> Result<RunReport> {
         let recording = PathBuf::from(&setup.name);
         let dir = report_dir_name(&recording, &taken);
         taken.push(dir.clone());
+        super::go_on(observer)?;
         observer.stage(&format!(
             "comparing {} → {}",
             recording.display(),

@@ -36,7 +36,7 @@ pub struct DrivenRequest {
 }
 
 impl DrivenRequest {
-    fn guide_for(&self, rig: &DrivenRig, k: usize, count: usize) -> Result<f64> {
+    pub fn guide_for(&self, rig: &DrivenRig, k: usize, count: usize) -> Result<f64> {
         let v = super::identify::speed_for(&self.guide_speeds_m_per_s, k, count, "guide speed")?
             .unwrap_or(rig.guide_speed_m_per_s);
         if !v.is_finite() {
@@ -199,6 +199,7 @@ pub fn identify_files(
     let mut warnings = Vec::new();
     for (k, path) in recordings.iter().enumerate() {
         let guide = request.guide_for(&rig, k, recordings.len())?;
+        super::go_on(observer)?;
         let mut bar = observer.reading(path);
         let progress = bar.as_mut().map(|b| b.as_mut() as &mut dyn FnMut(u64));
         let (c, w) = condition_file(path, (rig_path, &file), guide, request, progress)?;
@@ -385,8 +386,43 @@ pub fn compare(
     progress: Option<crate::acquire::Progress>,
 ) -> Result<DrivenCompareReport> {
     let model = FrictionModel::read(model_path)?;
+    let (report, metrics) = compare_model(
+        &model,
+        &model_path.display().to_string(),
+        recording,
+        rig_path,
+        request,
+        settings,
+        progress,
+    )?;
+    let files = super::compare::write_report(&report, out_dir)?;
+    Ok(DrivenCompareReport {
+        recording: recording.to_path_buf(),
+        out_dir: out_dir.to_path_buf(),
+        report: out_dir.join("report.html"),
+        files,
+        verdict: report.metrics["verdict"].clone(),
+        metrics,
+        warnings: report.warnings,
+    })
+}
+
+/// `compare` on a driven rig in memory: the report of `model` (called
+/// `model_name` in messages) against one recording; nothing is written.
+///
+/// # Errors
+/// [`Error`] naming the file, setting or stage at fault.
+pub fn compare_model(
+    model: &FrictionModel,
+    model_name: &str,
+    recording: &Path,
+    rig_path: &Path,
+    request: &DrivenRequest,
+    settings: &DrivenCompareSettings,
+    progress: Option<crate::acquire::Progress>,
+) -> Result<(crate::report::Report, DrivenMetrics)> {
     let (file, rig) = load(rig_path)?;
-    simulated_law(&model, rig.normal_force_n).map_err(|e| e.at(model_path))?;
+    simulated_law(model, rig.normal_force_n).map_err(|e| e.at(model_name))?;
     // The model's own conditioning of this recording when it is one of its
     // inputs: its cutoff and guide speed.
     let mut request = request.clone();
@@ -406,27 +442,15 @@ pub fn compare(
     }
     let guide = request.guide_for(&rig, 0, 1)?;
     let (c, warnings) = condition_file(recording, (rig_path, &file), guide, &request, progress)?;
-    let (report, metrics) = build_report(
-        &model,
-        &model_path.display().to_string(),
+    build_report(
+        model,
+        model_name,
         &rig_path.display().to_string(),
         &c,
         settings,
         rig.normal_force_n,
         warnings,
-    )?;
-    let files = super::compare::write_report_dir(out_dir, "report.html", |tmp| {
-        super::compare::write_staged(&report, tmp, Path::new(""), out_dir)
-    })?;
-    Ok(DrivenCompareReport {
-        recording: recording.to_path_buf(),
-        out_dir: out_dir.to_path_buf(),
-        report: out_dir.join("report.html"),
-        files,
-        verdict: report.metrics["verdict"].clone(),
-        metrics,
-        warnings: report.warnings,
-    })
+    )
 }
 
 /// What `run` wrote for a driven rig.
@@ -501,6 +525,7 @@ pub fn run(
     request: &DrivenRequest,
     observer: &mut dyn Observer,
 ) -> Result<DrivenRunReport> {
+    super::go_on(observer)?;
     observer.stage(&format!(
         "identifying {} from {} recording(s) (driven rig)",
         model_out.display(),
@@ -516,6 +541,7 @@ pub fn run(
         let recording = PathBuf::from(&c.name);
         let dir = super::compare::report_dir_name(&recording, &taken);
         taken.push(dir.clone());
+        super::go_on(observer)?;
         observer.stage(&format!(
             "comparing {} → {}",
             recording.display(),

@@ -68,28 +68,22 @@ pub struct PoincareReport {
     pub plot: Option<PathBuf>,
 }
 
-/// `poincare`: simulate to `t_end` and record the section's crossings from
-/// `t_start` on.
+/// The section's crossings from `t_start` to `t_end`, in memory: the
+/// report (without files) and the points table `t,x1,x2[,y1,y2],phase`.
 ///
 /// # Errors
-/// [`Error`] for bad settings or a failed simulation; nothing is written
-/// then.
-pub fn poincare(
+/// [`Error`] for bad settings or a failed simulation.
+pub fn poincare_points(
     spec: &SimulateSpec,
     section: Section,
     (t_start, t_end): (f64, f64),
-    out: Option<&Path>,
-    plot_to: Option<(&Path, [Coordinate; 2])>,
-) -> Result<PoincareReport> {
+) -> Result<(PoincareReport, Table)> {
     if !(t_start.is_finite() && t_end.is_finite() && 0.0 <= t_start && t_start < t_end) {
         return Err(Error::setting(
             "t_start",
             format!("{t_start} (t_end {t_end})"),
             "0 ≤ t_start < t_end",
         ));
-    }
-    if let Some(p) = out {
-        Format::of(p)?;
     }
     let model = spec.model()?;
     let dim = model.dim();
@@ -104,47 +98,75 @@ pub fn poincare(
     let mut rec = PoincareRecorder::new(&model, section, t_start, rtol, atol);
     let mut sim = Simulator::new(model, &x0[..dim], 0.0, settings)?;
     sim.run(&mut rec)?;
-    if let Some(path) = out {
-        let col = |i: usize| Column::F64(rec.points.iter().map(|p| p.state[i]).collect());
-        let mut t = Table::new().with("t", Column::F64(rec.points.iter().map(|p| p.t).collect()));
-        for c in Coordinate::ALL.iter().take(dim) {
-            t = t.with(c.name(), col(c.index()));
-        }
-        t = t.with(
-            "phase",
-            Column::Str(rec.points.iter().map(|p| p.phase.as_str()).collect()),
-        );
-        t.write(path)?;
+    let col = |i: usize| Column::F64(rec.points.iter().map(|p| p.state[i]).collect());
+    let mut table = Table::new().with("t", Column::F64(rec.points.iter().map(|p| p.t).collect()));
+    for c in Coordinate::ALL.iter().take(dim) {
+        table = table.with(c.name(), col(c.index()));
     }
-    if let Some((path, [ca, cb])) = plot_to {
-        let (a, b) = (ca.index(), cb.index());
-        let fig = Figure {
-            id: "poincare".into(),
-            title: format!("Poincaré section ({} points)", rec.points.len()),
-            x_label: ca.name().into(),
-            y_label: cb.name().into(),
-            series: vec![Series {
-                label: "section points".into(),
-                kind: SeriesKind::Points,
-                colour: Colour::Measured,
-                x: rec.points.iter().map(|p| p.state[a]).collect(),
-                y: rec.points.iter().map(|p| p.state[b]).collect(),
-            }],
-            x_range: None,
-            y_range: None,
-        };
-        write_svg(path, &fig)?;
-    }
-    Ok(PoincareReport {
+    table = table.with(
+        "phase",
+        Column::Str(rec.points.iter().map(|p| p.phase.as_str()).collect()),
+    );
+    let report = PoincareReport {
         section,
         points: rec.points.len(),
         failed_landings: rec.failed,
         max_residual: rec.points.iter().map(|p| p.residual).fold(0.0, f64::max),
         t_start,
         t_end,
-        output: out.map(Path::to_path_buf),
-        plot: plot_to.map(|(p, _)| p.to_path_buf()),
-    })
+        output: None,
+        plot: None,
+    };
+    Ok((report, table))
+}
+
+/// `poincare`: simulate to `t_end` and record the section's crossings from
+/// `t_start` on.
+///
+/// # Errors
+/// [`Error`] for bad settings or a failed simulation; nothing is written
+/// then.
+pub fn poincare(
+    spec: &SimulateSpec,
+    section: Section,
+    window: (f64, f64),
+    out: Option<&Path>,
+    plot_to: Option<(&Path, [Coordinate; 2])>,
+) -> Result<PoincareReport> {
+    if let Some(p) = out {
+        Format::of(p)?;
+    }
+    let (mut report, table) = poincare_points(spec, section, window)?;
+    if let Some(path) = out {
+        table.write(path)?;
+    }
+    if let Some((path, [ca, cb])) = plot_to {
+        // A block-only rig's angle coordinates are zero.
+        let column = |c: Coordinate| {
+            table
+                .f64(c.name())
+                .map_or_else(|| vec![0.0; report.points], <[f64]>::to_vec)
+        };
+        let fig = Figure {
+            id: "poincare".into(),
+            title: format!("Poincaré section ({} points)", report.points),
+            x_label: ca.name().into(),
+            y_label: cb.name().into(),
+            series: vec![Series {
+                label: "section points".into(),
+                kind: SeriesKind::Points,
+                colour: Colour::Measured,
+                x: column(ca),
+                y: column(cb),
+            }],
+            x_range: None,
+            y_range: None,
+        };
+        write_svg(path, &fig)?;
+    }
+    report.output = out.map(Path::to_path_buf);
+    report.plot = plot_to.map(|(p, _)| p.to_path_buf());
+    Ok(report)
 }
 
 /// What `bifurcation` is asked to do.
@@ -235,18 +257,30 @@ pub fn sweep_table(rows: &[Row], dim: usize) -> Table {
     table.with("status", Column::Text(status))
 }
 
-/// `bifurcation`: sweep a parameter, record each value's section points.
+/// A sweep's rows in memory (the shard's values only).
+#[derive(Debug, Clone)]
+pub struct SweepRows {
+    pub rows: Vec<Row>,
+    /// The state's dimension (2 on a block-only rig, 4 on a two-dof one).
+    pub dim: usize,
+    /// The index of the recorded coordinate in the state.
+    pub coordinate: usize,
+    /// The block of the grid computed, and the grid's length.
+    pub grid_range: std::ops::Range<usize>,
+    pub grid_len: usize,
+}
+
+/// `bifurcation`'s sweep without writing anything; `progress` is called
+/// once per value.
 ///
 /// # Errors
 /// [`Error`] for bad settings (before anything runs); failed values are
 /// rows, not errors.
-pub fn bifurcation(
+pub fn bifurcation_rows(
     spec: &SimulateSpec,
     req: &BifurcationRequest,
     progress: &(dyn Fn() + Sync),
-) -> Result<BifurcationReport> {
-    let started = std::time::Instant::now();
-    Format::of(&req.out)?;
+) -> Result<SweepRows> {
     check_rows(
         (req.steps as f64 + 1.0) * req.max_points.max(1) as f64,
         req.max_samples,
@@ -350,6 +384,34 @@ pub fn bifurcation(
     };
     let mut rows = bifurcation::run(&sweep, &model_at, progress);
     rows.drain(..warmup);
+    Ok(SweepRows {
+        rows,
+        dim,
+        coordinate,
+        grid_range,
+        grid_len: all_values.len(),
+    })
+}
+
+/// `bifurcation`: sweep a parameter, record each value's section points.
+///
+/// # Errors
+/// [`Error`] for bad settings (before anything runs); failed values are
+/// rows, not errors.
+pub fn bifurcation(
+    spec: &SimulateSpec,
+    req: &BifurcationRequest,
+    progress: &(dyn Fn() + Sync),
+) -> Result<BifurcationReport> {
+    let started = std::time::Instant::now();
+    Format::of(&req.out)?;
+    let SweepRows {
+        rows,
+        dim,
+        coordinate,
+        grid_range,
+        grid_len,
+    } = bifurcation_rows(spec, req, progress)?;
     let table = sweep_table(&rows, dim);
     // Render before writing anything.
     let svg = match &req.plot {
@@ -402,13 +464,7 @@ pub fn bifurcation(
         });
         super::sweep::write_part(
             &req.out,
-            &super::sweep::PartFile::new(
-                definition,
-                shard,
-                grid_range,
-                all_values.len(),
-                table.rows(),
-            ),
+            &super::sweep::PartFile::new(definition, shard, grid_range, grid_len, table.rows()),
         )?;
     }
     if let (Some(path), Some(fig)) = (&req.plot, &svg) {

@@ -356,6 +356,7 @@ pub fn identify_files(
             k,
             recordings.len(),
         )?;
+        super::go_on(observer)?;
         let mut bar = observer.reading(path);
         let states = ingest_file(
             path,

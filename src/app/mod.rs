@@ -18,6 +18,7 @@ pub mod identify;
 pub mod init;
 pub mod print;
 pub mod reproduce;
+pub mod settings;
 pub mod simulate;
 pub mod sweep;
 
@@ -36,6 +37,23 @@ pub trait Observer {
     }
     /// Something the user should know about a result.
     fn warning(&mut self, _message: &str) {}
+    /// Whether the caller asks the work to stop (asked between stages and
+    /// between recordings).
+    fn interrupted(&mut self) -> bool {
+        false
+    }
+}
+
+/// `Err(Error::Interrupted)` when `observer` asks the work to stop.
+///
+/// # Errors
+/// [`crate::Error::Interrupted`].
+pub fn go_on(observer: &mut dyn Observer) -> Result<()> {
+    if observer.interrupted() {
+        Err(crate::Error::Interrupted)
+    } else {
+        Ok(())
+    }
 }
 
 /// An observer that ignores everything.

@@ -251,11 +251,57 @@ pub struct SimulateReport {
     pub final_phase: Phase,
 }
 
-/// Runs `simulate`: builds the model, integrates, writes the outputs.
+/// What to keep of a simulation in memory.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct Record {
+    /// Keep the trajectory (on the uniform grid, or every step).
+    pub trajectory: bool,
+    /// Keep the events.
+    pub events: bool,
+    /// Record every step instead of the uniform grid.
+    pub every_step: bool,
+    /// Most trajectory rows ([`MAX_SAMPLES`] if not given).
+    pub max_samples: Option<u64>,
+    /// Most events simulated ([`default_max_events`] if not given).
+    pub max_events: Option<u64>,
+}
+
+/// A simulation's summary and what was kept of it.
+#[derive(Debug, Clone)]
+pub struct Simulated {
+    pub report: SimulateReport,
+    /// `t, x1, x2[, y1, y2], phase` ([`trajectory_table`]).
+    pub trajectory: Option<Table>,
+    /// `t, kind, x1, x2[, y1, y2]` ([`events_table`]).
+    pub events: Option<Table>,
+}
+
+/// Steps `sim` to its end, asking `interrupted` every 1024 steps.
+fn drive(
+    sim: &mut Simulator,
+    sink: &mut impl crate::simulate::Sink,
+    interrupted: &mut dyn FnMut() -> bool,
+) -> Result<Stats> {
+    let mut steps = 0u32;
+    while sim.step(sink)? != crate::simulate::StepOutcome::End {
+        steps = steps.wrapping_add(1);
+        if steps % 1024 == 0 && interrupted() {
+            return Err(Error::Interrupted);
+        }
+    }
+    Ok(sim.stats())
+}
+
+/// Runs a simulation in memory: builds the model, integrates (asking
+/// `interrupted` as it goes), and keeps what `record` asks for.
 ///
 /// # Errors
-/// Any [`Error`]; no output file is left half written.
-pub fn simulate(spec: &SimulateSpec, outputs: &Outputs) -> Result<SimulateReport> {
+/// Any [`Error`]; [`Error::Interrupted`] when `interrupted` says so.
+pub fn simulate_in_memory(
+    spec: &SimulateSpec,
+    record: &Record,
+    interrupted: &mut dyn FnMut() -> bool,
+) -> Result<Simulated> {
     let model = spec.model()?;
     let dim = model.dim();
     let x0 = spec.x0.clone().unwrap_or_else(|| vec![0.0; dim]);
@@ -278,8 +324,8 @@ pub fn simulate(spec: &SimulateSpec, outputs: &Outputs) -> Result<SimulateReport
     if !(dt_out.is_finite() && dt_out > 0.0) {
         return Err(Error::setting("dt_out", dt_out, "a positive step"));
     }
-    let max_samples = outputs.max_samples.unwrap_or(MAX_SAMPLES);
-    if outputs.trajectory.is_some() && !outputs.every_step {
+    let max_samples = record.max_samples.unwrap_or(MAX_SAMPLES);
+    if record.trajectory && !record.every_step {
         let rows = ((settings.t_end - t_start) / dt_out).floor() + 2.0;
         if rows > max_samples as f64 {
             return Err(Error::setting(
@@ -295,19 +341,16 @@ pub fn simulate(spec: &SimulateSpec, outputs: &Outputs) -> Result<SimulateReport
     }
     let settings = Settings {
         // Every step is a row: the step budget bounds the table.
-        max_steps: (outputs.trajectory.is_some() && outputs.every_step).then_some(max_samples),
+        max_steps: (record.trajectory && record.every_step).then_some(max_samples),
         max_events: Some(
-            outputs
+            record
                 .max_events
                 .unwrap_or_else(|| default_max_events(settings.t_end)),
         ),
         ..settings
     };
-    for path in [&outputs.trajectory, &outputs.events].into_iter().flatten() {
-        crate::table::Format::of(path)?;
-    }
     let mut sim = Simulator::new(model.clone(), &x0, 0.0, settings)?;
-    let mut traj = if outputs.every_step {
+    let mut traj = if record.every_step {
         TrajectoryRecorder::every_step(t_start)
     } else {
         TrajectoryRecorder::uniform(t_start, dt_out)
@@ -315,24 +358,21 @@ pub fn simulate(spec: &SimulateSpec, outputs: &Outputs) -> Result<SimulateReport
     let mut log = EventLog::from(t_start);
     let mut summary = Summary::from(t_start);
     let started = Instant::now();
-    // Only what is written is kept: without outputs, memory does not grow
-    // with the run's length.
-    let stats: Stats = match (outputs.trajectory.is_some(), outputs.events.is_some()) {
-        (true, true) => sim.run(&mut (&mut traj, &mut log, &mut summary))?,
-        (true, false) => sim.run(&mut (&mut traj, &mut summary))?,
-        (false, true) => sim.run(&mut (&mut log, &mut summary))?,
-        (false, false) => sim.run(&mut summary)?,
+    // Only what is kept is recorded: otherwise memory does not grow with
+    // the run's length.
+    let stats: Stats = match (record.trajectory, record.events) {
+        (true, true) => drive(
+            &mut sim,
+            &mut (&mut traj, &mut log, &mut summary),
+            interrupted,
+        )?,
+        (true, false) => drive(&mut sim, &mut (&mut traj, &mut summary), interrupted)?,
+        (false, true) => drive(&mut sim, &mut (&mut log, &mut summary), interrupted)?,
+        (false, false) => drive(&mut sim, &mut summary, interrupted)?,
     };
     let wall = started.elapsed().as_secs_f64();
     traj.finish(sim.time(), sim.state(), sim.phase());
-
-    if let Some(path) = &outputs.trajectory {
-        trajectory_table(&traj, dim).write(path)?;
-    }
-    if let Some(path) = &outputs.events {
-        events_table(&log, dim).write(path)?;
-    }
-    Ok(SimulateReport {
+    let report = SimulateReport {
         law: model.law.name(),
         conventions: model.conventions,
         contact: model.contact,
@@ -347,17 +387,45 @@ pub fn simulate(spec: &SimulateSpec, outputs: &Outputs) -> Result<SimulateReport
         rejected_steps: stats.rejected,
         rhs_evaluations: stats.evaluations,
         wall_time_s: wall,
-        rows_written: if outputs.trajectory.is_some() {
-            traj.len()
-        } else {
-            0
-        },
-        trajectory: outputs.trajectory.clone(),
-        events_file: outputs.events.clone(),
+        rows_written: if record.trajectory { traj.len() } else { 0 },
+        trajectory: None,
+        events_file: None,
         final_time: sim.time(),
         final_state: sim.state()[..dim].to_vec(),
         final_phase: sim.phase(),
+    };
+    Ok(Simulated {
+        report,
+        trajectory: record.trajectory.then(|| trajectory_table(&traj, dim)),
+        events: record.events.then(|| events_table(&log, dim)),
     })
+}
+
+/// Runs `simulate`: builds the model, integrates, writes the outputs.
+///
+/// # Errors
+/// Any [`Error`]; no output file is left half written.
+pub fn simulate(spec: &SimulateSpec, outputs: &Outputs) -> Result<SimulateReport> {
+    for path in [&outputs.trajectory, &outputs.events].into_iter().flatten() {
+        crate::table::Format::of(path)?;
+    }
+    let record = Record {
+        trajectory: outputs.trajectory.is_some(),
+        events: outputs.events.is_some(),
+        every_step: outputs.every_step,
+        max_samples: outputs.max_samples,
+        max_events: outputs.max_events,
+    };
+    let mut done = simulate_in_memory(spec, &record, &mut || false)?;
+    if let (Some(path), Some(table)) = (&outputs.trajectory, &done.trajectory) {
+        table.write(path)?;
+    }
+    if let (Some(path), Some(table)) = (&outputs.events, &done.events) {
+        table.write(path)?;
+    }
+    done.report.trajectory = outputs.trajectory.clone();
+    done.report.events_file = outputs.events.clone();
+    Ok(done.report)
 }
 
 const STATE_NAMES: [&str; 4] = ["x1", "x2", "y1", "y2"];

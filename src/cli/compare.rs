@@ -4,8 +4,8 @@ use std::path::PathBuf;
 
 use frictionlab::app::compare::{self as cmp, CompareRequest, RunPlan};
 use frictionlab::app::driven::DrivenRequest;
-use frictionlab::app::identify::IdentifyRequest;
 use frictionlab::app::print::RunSummary;
+use frictionlab::app::settings::{run_any, RunOutcome};
 use frictionlab::compare::CompareSettings;
 use frictionlab::driven::compare::DrivenCompareSettings;
 use frictionlab::Result;
@@ -143,77 +143,28 @@ pub struct RunArgs {
 }
 
 pub fn run(a: &RunArgs) -> Result<()> {
-    let plan = if a.recordings.is_empty() {
-        RunPlan::from_manifest(&a.manifest, &a.models_dir, &a.out_dir)?
-    } else {
-        let rig = match &a.rig {
-            Some(r) => r.clone(),
-            None => a.recordings[0]
-                .parent()
-                .unwrap_or(std::path::Path::new("."))
-                .join("rig.toml"),
-        };
-        RunPlan {
-            recordings: a.recordings.clone(),
-            rig,
-            model_out: a.models_dir.join("model.json"),
-            out_dir: a.out_dir.clone(),
-            request: IdentifyRequest {
-                tare_s: a.tare,
-                belt_speeds_m_per_s: a.belt_speeds.clone(),
-                ..IdentifyRequest::default()
-            },
-        }
-    };
+    let plan = RunPlan::of(
+        &a.recordings,
+        a.rig.as_deref(),
+        (&a.manifest, &a.models_dir, &a.out_dir),
+        a.tare,
+        &a.belt_speeds,
+    )?;
     let started = std::time::Instant::now();
     let mut terminal = Terminal {
         command: "run",
         stages: true,
     };
-    // A rig file that cannot be read is the belt path's to report (it names
-    // --rig).
-    if frictionlab::driven::is_driven(&plan.rig).unwrap_or(false) {
-        let request = DrivenRequest {
-            settings: frictionlab::driven::DrivenSettings {
-                identify_mass: a.identify_mass,
-                symmetric: a.symmetric,
-                ..Default::default()
-            },
-            tare_s: plan.request.tare_s,
-            guide_speeds_m_per_s: plan.request.belt_speeds_m_per_s.clone(),
-            ..DrivenRequest::default()
-        };
-        let report = frictionlab::app::driven::run(
-            &plan.recordings,
-            &plan.rig,
-            &plan.model_out,
-            &plan.out_dir,
-            &request,
-            &mut terminal,
-        )?;
-        return if a.json {
-            out(json_text(&report))
-        } else {
-            out(format!(
-                "{report} ({:.1} s)",
-                started.elapsed().as_secs_f64()
-            ))
-        };
-    }
-    if a.identify_mass || a.symmetric {
-        return Err(frictionlab::Error::setting(
-            "identify_mass",
-            "--identify-mass or --symmetric",
-            "a rig file with kind = \"driven\" for these flags",
-        ));
-    }
-    let report = cmp::run(&plan, &mut terminal)?;
-    if a.json {
-        out(json_text(&report))
-    } else {
-        out(RunSummary {
+    let outcome = run_any(&plan, a.identify_mass, a.symmetric, &mut terminal)?;
+    match outcome {
+        _ if a.json => out(json_text(&outcome)),
+        RunOutcome::Driven(report) => out(format!(
+            "{report} ({:.1} s)",
+            started.elapsed().as_secs_f64()
+        )),
+        RunOutcome::Belt(report) => out(RunSummary {
             run: &report,
             wall_time_s: started.elapsed().as_secs_f64(),
-        })
+        }),
     }
 }

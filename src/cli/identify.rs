@@ -2,12 +2,10 @@
 
 use std::path::PathBuf;
 
-use frictionlab::app::driven::DrivenRequest;
-use frictionlab::app::identify::{self as id, IdentifyRequest};
+use frictionlab::app::identify as id;
 use frictionlab::app::print::ModelSummary;
-use frictionlab::driven::DrivenSettings;
-use frictionlab::identify::{FormChoice, IdentifyOptions, Quantity};
-use frictionlab::model::Form;
+use frictionlab::app::settings::{IdentifySettings, KindRequest};
+use frictionlab::identify::FormChoice;
 use frictionlab::{Error, Result};
 
 use super::args::ReadArgs;
@@ -72,108 +70,27 @@ pub struct IdentifyArgs {
 }
 
 impl IdentifyArgs {
-    fn request(&self) -> IdentifyRequest {
-        IdentifyRequest {
+    /// The flags as the library's settings.
+    fn settings(&self) -> IdentifySettings {
+        IdentifySettings {
             tare_s: self.tare,
-            belt_speeds_m_per_s: self.belt_speeds.clone(),
-            stick_threshold_m_per_s: self.stick_threshold_m_per_s,
+            positive: self.positive,
+            negative: self.negative,
+            identify_mass: self.identify_mass,
+            symmetric: self.symmetric,
+            method: self.method,
+            coefficient: self.coefficient,
+            guard_samples: self.guard_samples,
             cutoff_hz: self.cutoff_hz,
-            options: IdentifyOptions {
-                method: self.method,
-                positive: self.positive.unwrap_or(FormChoice::Form(Form::Linear)),
-                negative: self
-                    .negative
-                    .unwrap_or(FormChoice::Form(Form::DoubleExponential)),
-                quantity: if self.coefficient {
-                    Quantity::Coefficient
-                } else {
-                    Quantity::Force
-                },
-                guard_samples: self.guard_samples,
-                ..IdentifyOptions::default()
-            },
+            stick_threshold_m_per_s: self.stick_threshold_m_per_s,
+            belt_speeds_m_per_s: self.belt_speeds.clone(),
             read: self.read.options(),
         }
     }
 
-    /// Whether the rig file is a driven rig's; belt-rig-only flags are
-    /// refused with one.
-    fn driven(&self) -> Result<bool> {
-        let driven = frictionlab::driven::is_driven(&self.rig)?;
-        if !driven && (self.identify_mass || self.symmetric) {
-            return Err(Error::setting(
-                "identify_mass",
-                "--identify-mass or --symmetric",
-                "a rig file with kind = \"driven\" for these flags",
-            ));
-        }
-        if driven {
-            let refuse = |name: &'static str, given: bool| {
-                if given {
-                    Err(Error::setting(
-                        name,
-                        "given",
-                        "nothing on a driven rig (a flag of belt rigs' stick-slip identification)",
-                    ))
-                } else {
-                    Ok(())
-                }
-            };
-            refuse(
-                "method",
-                self.method != frictionlab::identify::Method::default(),
-            )?;
-            refuse("guard_samples", self.guard_samples.is_some())?;
-            refuse(
-                "stick_threshold_m_per_s",
-                self.stick_threshold_m_per_s.is_some(),
-            )?;
-        }
-        Ok(driven)
-    }
-
-    /// The request of a driven rig.
-    fn driven_request(&self) -> Result<DrivenRequest> {
-        let form = |choice: Option<FormChoice>, which: &'static str| match choice {
-            None => Ok(Form::CoulombViscous),
-            Some(FormChoice::Form(f)) => Ok(f),
-            Some(FormChoice::Auto) => Err(Error::setting(
-                which,
-                "auto",
-                "a form on a driven rig (coulomb-viscous, linear, stribeck, …): auto chooses by \
-                 stick-slip cycle, which a driven recording does not have",
-            )),
-        };
-        let cutoff_hz = match self.cutoff_hz {
-            None => None,
-            Some(frictionlab::model::rig::Auto::Value(c)) => Some(c),
-            Some(frictionlab::model::rig::Auto::Auto) => {
-                return Err(Error::setting(
-                    "cutoff_hz",
-                    "auto",
-                    "a cutoff in Hz on a driven rig (default: the rig file's, else a 25th of \
-                     the sample rate)",
-                ))
-            }
-        };
-        Ok(DrivenRequest {
-            settings: DrivenSettings {
-                identify_mass: self.identify_mass,
-                symmetric: self.symmetric,
-                positive: form(self.positive, "positive")?,
-                negative: form(self.negative, "negative")?,
-                quantity: if self.coefficient {
-                    Quantity::Coefficient
-                } else {
-                    Quantity::Force
-                },
-                cutoff_hz,
-                ..DrivenSettings::default()
-            },
-            tare_s: self.tare,
-            guide_speeds_m_per_s: self.belt_speeds.clone(),
-            read: self.read.options(),
-        })
+    /// The request for the rig file's kind.
+    fn request(&self) -> Result<KindRequest> {
+        self.settings().for_rig(&self.rig)
     }
 }
 
@@ -189,23 +106,19 @@ pub struct IngestArgs {
 }
 
 pub fn ingest(a: &IngestArgs) -> Result<()> {
-    if a.identify.driven()? {
-        let request = a.identify.driven_request()?;
-        let report = with_progress(&a.recording, |p| {
-            frictionlab::app::driven::ingest(&a.recording, &a.identify.rig, &request, &a.out, p)
-        })?;
-        return emit(&report, a.identify.json);
+    let (recording, rig) = (&a.recording, &a.identify.rig);
+    match a.identify.request()? {
+        KindRequest::Driven(r) => {
+            let report = with_progress(recording, |p| {
+                frictionlab::app::driven::ingest(recording, rig, &r, &a.out, p)
+            })?;
+            emit(&report, a.identify.json)
+        }
+        KindRequest::Belt(r) => {
+            let report = with_progress(recording, |p| id::ingest(recording, rig, &r, &a.out, p))?;
+            emit(&report, a.identify.json)
+        }
     }
-    let report = with_progress(&a.recording, |p| {
-        id::ingest(
-            &a.recording,
-            &a.identify.rig,
-            &a.identify.request(),
-            &a.out,
-            p,
-        )
-    })?;
-    emit(&report, a.identify.json)
 }
 
 #[derive(clap::Args)]
@@ -232,15 +145,15 @@ fn print_model(
 }
 
 pub fn fit(a: &FitArgs) -> Result<()> {
-    if a.identify.driven()? {
+    let KindRequest::Belt(request) = a.identify.request()? else {
         return Err(Error::setting(
             "rig",
             a.identify.rig.display(),
             "a belt rig: `fit` fits a belt rig's states table; a driven rig's recordings are \
              fitted by `identify`",
         ));
-    }
-    let model = id::fit(&a.states, &a.identify.rig, &a.identify.request(), &a.out)?;
+    };
+    let model = id::fit(&a.states, &a.identify.rig, &request, &a.out)?;
     print_model(&model, &a.out, a.identify.json)
 }
 
@@ -261,23 +174,12 @@ pub fn identify(a: &IdentifyCommandArgs) -> Result<()> {
         command: "identify",
         stages: false,
     };
-    if a.identify.driven()? {
-        let request = a.identify.driven_request()?;
-        let model = frictionlab::app::driven::identify(
-            &a.recordings,
-            &a.identify.rig,
-            &request,
-            &a.out,
-            &mut terminal,
-        )?;
-        return print_model(&model, &a.out, a.identify.json);
-    }
-    let model = id::identify(
-        &a.recordings,
-        &a.identify.rig,
-        &a.identify.request(),
-        &a.out,
-        &mut terminal,
-    )?;
+    let (recordings, rig) = (&a.recordings, &a.identify.rig);
+    let model = match a.identify.request()? {
+        KindRequest::Driven(r) => {
+            frictionlab::app::driven::identify(recordings, rig, &r, &a.out, &mut terminal)?
+        }
+        KindRequest::Belt(r) => id::identify(recordings, rig, &r, &a.out, &mut terminal)?,
+    };
     print_model(&model, &a.out, a.identify.json)
 }

@@ -19,7 +19,7 @@ pub mod sos;
 pub use complex::{Complex, ComplexExt};
 pub use design::{Band, Design, DesignError, EllipticSpec, MinimumOrder, OrderSpec};
 pub use elliptic::Zpk;
-pub use sos::{FilterError, PadLen, Sos};
+pub use sos::{Extension, FilterError, PadLen, Sos};
 
 /// Why a signal could not be despiked, filtered or differentiated.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]

@@ -1,14 +1,34 @@
 //! Second-order-section cascades: frequency response, the steady-state
-//! initial conditions of `scipy.signal.sosfilt_zi`, causal filtering with
-//! `biquad::DirectForm2Transposed`, and zero-phase forward–backward
-//! filtering equal to `scipy.signal.sosfiltfilt`.
+//! initial conditions of `scipy.signal.sosfilt_zi`, causal filtering (direct
+//! form II transposed, as `scipy.signal.sosfilt`), and zero-phase
+//! forward–backward filtering equal to `scipy.signal.sosfiltfilt`.
+//!
+//! The cascade runs with its coefficients and states in fixed-size arrays
+//! for up to eight sections (the loop over sections unrolled), a slice of
+//! sections beyond.
 
 use std::f64::consts::PI;
 
-use biquad::{Biquad, Coefficients, DirectForm2Transposed};
-
 use super::complex::Complex;
 use super::design::DesignError;
+
+/// Calls `f(cascade, args…)` with the cascade of `sos` in its fastest
+/// form for its number of sections.
+macro_rules! with_cascade {
+    ($sos:expr, $f:ident ( $($arg:expr),* )) => {
+        match $sos.sections.len() {
+            1 => $f($sos.fixed::<1>(), $($arg),*),
+            2 => $f($sos.fixed::<2>(), $($arg),*),
+            3 => $f($sos.fixed::<3>(), $($arg),*),
+            4 => $f($sos.fixed::<4>(), $($arg),*),
+            5 => $f($sos.fixed::<5>(), $($arg),*),
+            6 => $f($sos.fixed::<6>(), $($arg),*),
+            7 => $f($sos.fixed::<7>(), $($arg),*),
+            8 => $f($sos.fixed::<8>(), $($arg),*),
+            _ => $f($sos.dynamic(), $($arg),*),
+        }
+    };
+}
 
 /// Errors filtering a signal.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -19,12 +39,27 @@ pub enum FilterError {
         "filter: the signal has {len} samples; zero-phase filtering with padlen {padlen} needs more than {padlen}"
     )]
     TooShort { len: usize, padlen: usize },
+    #[error("filter: {given} initial state pair(s) for {sections} section(s); expected one pair per section")]
+    States { given: usize, sections: usize },
 }
 
 /// A cascade of second-order sections `[b0, b1, b2, 1, a1, a2]`.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Sos {
     sections: Vec<[f64; 6]>,
+}
+
+/// How zero-phase filtering extends the signal past its ends
+/// (`scipy.signal.sosfiltfilt`'s `padtype`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum Extension {
+    /// Point reflection about the end sample: 2·x\[0\] − x\[i\].
+    #[default]
+    Odd,
+    /// Mirror reflection: x\[i\].
+    Even,
+    /// The end sample repeated.
+    Constant,
 }
 
 /// How far zero-phase filtering extends the signal at each end (odd
@@ -176,26 +211,9 @@ impl Sos {
         }
     }
 
-    fn cascade(&self) -> Vec<DirectForm2Transposed<f64>> {
-        self.sections
-            .iter()
-            .map(|s| {
-                DirectForm2Transposed::<f64>::new(Coefficients {
-                    a1: s[4],
-                    a2: s[5],
-                    b0: s[0],
-                    b1: s[1],
-                    b2: s[2],
-                })
-            })
-            .collect()
-    }
-
-    fn set_state(&self, cascade: &mut [DirectForm2Transposed<f64>], level: f64) {
-        for (section, zi) in cascade.iter_mut().zip(self.zi()) {
-            section.s1 = zi[0] * level;
-            section.s2 = zi[1] * level;
-        }
+    /// The coefficients `[b0, b1, b2, a1, a2]` of each section.
+    fn coefficients(&self) -> impl Iterator<Item = [f64; 5]> + '_ {
+        self.sections.iter().map(|s| [s[0], s[1], s[2], s[4], s[5]])
     }
 
     /// Causal filtering from zero initial state (`scipy.signal.sosfilt`).
@@ -203,9 +221,32 @@ impl Sos {
     /// # Errors
     /// [`FilterError::NonFinite`] naming the first non-finite sample.
     pub fn filter(&self, x: &[f64]) -> Result<Vec<f64>, FilterError> {
+        let mut state = vec![[0.0; 2]; self.sections.len()];
+        self.filter_from(x, &mut state)
+    }
+
+    /// Causal filtering from the section states `state` (one pair per
+    /// section, direct form II transposed, as `scipy.signal.sosfilt`'s
+    /// `zi`), which are left holding the final states (its `zf`).
+    ///
+    /// # Errors
+    /// [`FilterError::NonFinite`] naming the first non-finite sample;
+    /// [`FilterError::States`] unless there is one pair per section.
+    pub fn filter_from(&self, x: &[f64], state: &mut [[f64; 2]]) -> Result<Vec<f64>, FilterError> {
+        if state.len() != self.sections.len() {
+            return Err(FilterError::States {
+                given: state.len(),
+                sections: self.sections.len(),
+            });
+        }
         check_finite(x)?;
-        let mut cascade = self.cascade();
-        Ok(x.iter().map(|&v| run(&mut cascade, v)).collect())
+        fn pass<C: Cascade>(mut c: C, x: &[f64], state: &mut [[f64; 2]]) -> Vec<f64> {
+            c.states().copy_from_slice(state);
+            let y = x.iter().map(|&v| c.run(v)).collect();
+            state.copy_from_slice(c.states());
+            y
+        }
+        Ok(with_cascade!(self, pass(x, state)))
     }
 
     /// Zero-phase filtering (`scipy.signal.sosfiltfilt` with odd
@@ -222,6 +263,21 @@ impl Sos {
     /// [`FilterError::TooShort`] when the signal is not longer than the
     /// pad length.
     pub fn filtfilt(&self, x: &[f64], padlen: PadLen) -> Result<Vec<f64>, FilterError> {
+        self.filtfilt_extended(x, padlen, Extension::Odd)
+    }
+
+    /// Zero-phase filtering with the ends extended by `extension`
+    /// (`scipy.signal.sosfiltfilt`'s `padtype`); as [`Sos::filtfilt`]
+    /// otherwise.
+    ///
+    /// # Errors
+    /// As [`Sos::filtfilt`].
+    pub fn filtfilt_extended(
+        &self,
+        x: &[f64],
+        padlen: PadLen,
+        extension: Extension,
+    ) -> Result<Vec<f64>, FilterError> {
         check_finite(x)?;
         let n = x.len();
         let edge = self.padlen(padlen, n);
@@ -232,37 +288,143 @@ impl Sos {
             });
         }
         let (first, last) = (x[0], x[n - 1]);
-        let left = (1..=edge).rev().map(|i| 2.0 * first - x[i]);
-        let right = (0..edge).map(|j| 2.0 * last - x[n - 2 - j]);
-
-        let mut cascade = self.cascade();
+        // The extension's sample mirrored from x[i] at the end `at`.
+        let extend = |at: f64, xi: f64| match extension {
+            Extension::Odd => 2.0 * at - xi,
+            Extension::Even => xi,
+            Extension::Constant => at,
+        };
         let start = if edge > 0 {
-            2.0 * first - x[edge]
+            extend(first, x[edge])
         } else {
             first
         };
-        self.set_state(&mut cascade, start);
-        for v in left {
-            run(&mut cascade, v);
-        }
-        let mut out: Vec<f64> = x.iter().map(|&v| run(&mut cascade, v)).collect();
-        let tail: Vec<f64> = right.map(|v| run(&mut cascade, v)).collect();
-
-        let end = tail.last().copied().unwrap_or(out[n - 1]);
-        self.set_state(&mut cascade, end);
-        for &v in tail.iter().rev() {
-            run(&mut cascade, v);
-        }
-        for v in out.iter_mut().rev() {
-            *v = run(&mut cascade, *v);
-        }
-        Ok(out)
+        let zi = self.zi();
+        let ends = Ends {
+            x,
+            edge,
+            first,
+            last,
+            start,
+            zi: &zi,
+            extend: &extend,
+        };
+        Ok(with_cascade!(self, forward_backward(&ends)))
     }
 }
 
-#[inline(always)]
-fn run(cascade: &mut [DirectForm2Transposed<f64>], x: f64) -> f64 {
-    cascade.iter_mut().fold(x, |v, s| s.run(v))
+/// What the two passes of zero-phase filtering need of the signal.
+struct Ends<'a> {
+    x: &'a [f64],
+    edge: usize,
+    first: f64,
+    last: f64,
+    /// The first sample of the extended signal.
+    start: f64,
+    zi: &'a [[f64; 2]],
+    extend: &'a dyn Fn(f64, f64) -> f64,
+}
+
+fn set_level<C: Cascade>(c: &mut C, zi: &[[f64; 2]], level: f64) {
+    for (s, z) in c.states().iter_mut().zip(zi) {
+        *s = [z[0] * level, z[1] * level];
+    }
+}
+
+fn forward_backward<C: Cascade>(mut c: C, e: &Ends<'_>) -> Vec<f64> {
+    let (x, n, edge) = (e.x, e.x.len(), e.edge);
+    set_level(&mut c, e.zi, e.start);
+    for i in (1..=edge).rev() {
+        c.run((e.extend)(e.first, x[i]));
+    }
+    let mut out: Vec<f64> = x.iter().map(|&v| c.run(v)).collect();
+    let tail: Vec<f64> = (0..edge)
+        .map(|j| c.run((e.extend)(e.last, x[n - 2 - j])))
+        .collect();
+    let end = tail.last().copied().unwrap_or(out[n - 1]);
+    set_level(&mut c, e.zi, end);
+    for &v in tail.iter().rev() {
+        c.run(v);
+    }
+    for v in out.iter_mut().rev() {
+        *v = c.run(*v);
+    }
+    out
+}
+
+/// A cascade of direct-form-II-transposed sections:
+/// y = b0·x + s0; s0 ← b1·x − a1·y + s1; s1 ← b2·x − a2·y.
+trait Cascade {
+    fn run(&mut self, x: f64) -> f64;
+    fn states(&mut self) -> &mut [[f64; 2]];
+}
+
+/// `N` sections in arrays: the loop over them unrolls.
+struct Fixed<const N: usize> {
+    c: [[f64; 5]; N],
+    s: [[f64; 2]; N],
+}
+
+impl<const N: usize> Cascade for Fixed<N> {
+    #[inline(always)]
+    fn run(&mut self, x: f64) -> f64 {
+        let mut v = x;
+        for k in 0..N {
+            let [b0, b1, b2, a1, a2] = self.c[k];
+            let y = b0 * v + self.s[k][0];
+            self.s[k][0] = b1 * v - a1 * y + self.s[k][1];
+            self.s[k][1] = b2 * v - a2 * y;
+            v = y;
+        }
+        v
+    }
+    fn states(&mut self) -> &mut [[f64; 2]] {
+        &mut self.s
+    }
+}
+
+/// Any number of sections.
+struct Dynamic {
+    c: Vec<[f64; 5]>,
+    s: Vec<[f64; 2]>,
+}
+
+impl Cascade for Dynamic {
+    #[inline(always)]
+    fn run(&mut self, x: f64) -> f64 {
+        let mut v = x;
+        for (c, s) in self.c.iter().zip(self.s.iter_mut()) {
+            let [b0, b1, b2, a1, a2] = *c;
+            let y = b0 * v + s[0];
+            s[0] = b1 * v - a1 * y + s[1];
+            s[1] = b2 * v - a2 * y;
+            v = y;
+        }
+        v
+    }
+    fn states(&mut self) -> &mut [[f64; 2]] {
+        &mut self.s
+    }
+}
+
+impl Sos {
+    fn fixed<const N: usize>(&self) -> Fixed<N> {
+        let mut c = [[0.0; 5]; N];
+        for (to, from) in c.iter_mut().zip(self.coefficients()) {
+            *to = from;
+        }
+        Fixed {
+            c,
+            s: [[0.0; 2]; N],
+        }
+    }
+
+    fn dynamic(&self) -> Dynamic {
+        Dynamic {
+            c: self.coefficients().collect(),
+            s: vec![[0.0; 2]; self.sections.len()],
+        }
+    }
 }
 
 fn check_finite(x: &[f64]) -> Result<(), FilterError> {
@@ -272,5 +434,82 @@ fn check_finite(x: &[f64]) -> Result<(), FilterError> {
             value: x[index],
         }),
         None => Ok(()),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::condition::EllipticSpec;
+
+    fn signal(n: usize) -> Vec<f64> {
+        (0..n)
+            .map(|i| {
+                let t = i as f64;
+                (0.013 * t).sin() + 0.3 * (0.41 * t).cos() + 1e-3 * t
+            })
+            .collect()
+    }
+
+    fn cascade(order: usize) -> Sos {
+        EllipticSpec::lowpass(order, 0.5, 50.0, 40.0, 1000.0)
+            .design()
+            .unwrap()
+            .sos
+    }
+
+    #[test]
+    fn filtering_in_pieces_through_the_states_is_filtering_at_once() {
+        let sos = cascade(6);
+        let x = signal(1000);
+        let whole = sos.filter(&x).unwrap();
+        let mut state = vec![[0.0; 2]; 3];
+        let mut pieces = sos.filter_from(&x[..377], &mut state).unwrap();
+        pieces.extend(sos.filter_from(&x[377..], &mut state).unwrap());
+        assert_eq!(pieces, whole);
+        let e = sos.filter_from(&x, &mut [[0.0; 2]; 2]).unwrap_err();
+        assert!(e
+            .to_string()
+            .contains("2 initial state pair(s) for 3 section(s)"));
+    }
+
+    #[test]
+    fn a_long_cascade_is_its_halves_in_turn() {
+        // Ten sections run as a slice; five as fixed arrays: filtering by
+        // the ten is filtering by the first five, then by the last five.
+        let five = cascade(10);
+        let mut rows = five.sections().to_vec();
+        rows.extend(cascade(9).sections().iter().take(5));
+        let ten = Sos::new(rows.clone()).unwrap();
+        let last = Sos::new(rows[5..].to_vec()).unwrap();
+        let x = signal(2000);
+        let direct = ten.filter(&x).unwrap();
+        let in_turn = last.filter(&five.filter(&x).unwrap()).unwrap();
+        for (a, b) in direct.iter().zip(&in_turn) {
+            assert!((a - b).abs() <= 1e-12 * (1.0 + b.abs()), "{a} {b}");
+        }
+    }
+
+    #[test]
+    fn even_and_constant_ends_are_explicit_extensions() {
+        let sos = cascade(4);
+        let x = signal(500);
+        let p = 30;
+        let n = x.len();
+        for (ext, left, right) in [
+            (
+                Extension::Even,
+                (1..=p).rev().map(|i| x[i]).collect::<Vec<_>>(),
+                (0..p).map(|j| x[n - 2 - j]).collect::<Vec<_>>(),
+            ),
+            (Extension::Constant, vec![x[0]; p], vec![x[n - 1]; p]),
+        ] {
+            let padded: Vec<f64> = left.iter().chain(&x).chain(&right).copied().collect();
+            let explicit = sos.filtfilt(&padded, PadLen::Samples(0)).unwrap();
+            let ours = sos.filtfilt_extended(&x, PadLen::Samples(p), ext).unwrap();
+            for (a, b) in ours.iter().zip(&explicit[p..p + n]) {
+                assert!((a - b).abs() < 1e-12, "{ext:?}: {a} {b}");
+            }
+        }
     }
 }

@@ -763,3 +763,22 @@ fn mirror_warning(missing: &str, have: &str) -> String {
         "the model has no {missing} branch: the simulation uses the {have} branch mirrored (same magnitudes, opposite sign)"
     )
 }
+
+#[cfg(test)]
+mod tests {
+    /// A model file read back holds the numbers written, bit for bit:
+    /// serde_json's default parser is off by one ulp on some (these three
+    /// came out of a fit of recordings/belt_positive.lvm).
+    #[test]
+    fn model_files_read_back_the_numbers_they_wrote() {
+        for v in [
+            3.6756220540487283_f64,
+            5.2852330987083044e-6,
+            -0.18142993035640662,
+        ] {
+            let text = serde_json::to_string(&v).unwrap();
+            let back: f64 = serde_json::from_str(&text).unwrap();
+            assert_eq!(back.to_bits(), v.to_bits(), "{text}");
+        }
+    }
+}

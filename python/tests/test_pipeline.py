@@ -1,0 +1,103 @@
+"""Reading, ingesting, identifying, comparing and running on the shipped
+recordings, and the errors of bad input."""
+
+import json
+
+import numpy as np
+import pytest
+
+import frictionlab as fl
+
+
+def test_read_gives_channels_and_calibrated_signals(positive, rig):
+    raw = fl.read(positive)
+    assert raw.format == "lvm" and raw.calibrated is None
+    assert set(raw.channels) == {"Laser", "Hall"} and raw.sample_rate_hz == 1000.0
+    rec = fl.read(positive, rig=rig, tare_s=1.0)
+    cal = rec.calibrated
+    assert sorted(cal) == ["phi", "t", "x", "y"]
+    assert all(v.dtype == np.float64 and len(v) == len(raw["Laser"]) for v in cal.values())
+    # The tare zeroes the displacement over the first second.
+    assert abs(np.mean(cal["x"][cal["t"] < cal["t"][0] + 1.0])) < 1e-9
+    table = raw.to_dict()
+    assert set(table) == {"t", "Laser", "Hall"}
+
+
+def test_ingest_gives_an_equal_length_states_table(positive, rig):
+    s = fl.ingest(positive, rig, tare_s=1.0, belt_speed_m_per_s=0.0333)
+    n = len(s["t"])
+    assert n > 1000 and all(len(v) == n for v in s.values())
+    assert set(np.unique(s["phase"])) <= {"stick", "slip+", "slip-"}
+    # v_rel is the belt's speed relative to the block (docs/model.md).
+    np.testing.assert_allclose(s["v_rel"], 0.0333 - s["v"], atol=1e-12)
+
+
+@pytest.fixture(scope="module")
+def model():
+    from conftest import RECORDINGS
+
+    return fl.identify(
+        RECORDINGS / "belt_positive.lvm",
+        RECORDINGS / "rig.toml",
+        tare_s=1.0,
+        belt_speed_m_per_s=0.0333,
+    )
+
+
+def test_identify_save_load_curve_round_trip(model, tmp_path):
+    assert model.branches == ["positive"] and model.forms["positive"] == "linear"
+    p, se = model.params["positive"], model.stderr["positive"]
+    assert all(se[k] is not None and se[k] > 0 for k in se)
+    path = tmp_path / "m.json"
+    model.save(path)
+    back = fl.load(path)
+    assert json.loads(back.to_json()) == json.loads(model.to_json())
+    assert back.to_json() == model.to_json()
+    v = np.linspace(0.001, 0.05, 20)
+    np.testing.assert_array_equal(back.curve(v), model.curve(v))
+    # The linear form: T(v) = ts - (ts - tmin) * v / vmax (docs/laws.md).
+    expected = p["ts"] - (p["ts"] - p["tmin"]) * v / p["vmax"]
+    np.testing.assert_allclose(model.curve(v, "positive"), expected, rtol=1e-12)
+    lower, upper = model.band(v, "positive")
+    assert np.all(lower < model.curve(v)) and np.all(model.curve(v) < upper)
+    with pytest.raises(fl.SettingError, match="negative"):
+        model.curve([-0.01], "negative")
+
+
+def test_compare_gives_a_verdict_metrics_and_series(model, positive, rig, tmp_path):
+    with pytest.warns(fl.FrictionlabWarning, match="no negative branch"):
+        r = fl.compare(model, positive, rig, tmp_path / "report")
+    assert r["verdict"] in ("pass", "warn", "fail")
+    n = len(r["series"]["t"])
+    assert n > 1000 and all(len(v) == n for v in r["series"].values())
+    assert (tmp_path / "report" / "report.html").is_file()
+    assert r["metrics"]["displacement_resync"]["nrmse"] < 0.05
+    on_disk = json.loads((tmp_path / "report" / "metrics.json").read_text())
+    assert on_disk["verdict"] == r["verdict"]
+
+
+def test_errors_name_what_is_wrong(tmp_path, rig):
+    with pytest.raises(fl.ReadError, match="no-such.lvm") as e:
+        fl.read(tmp_path / "no-such.lvm")
+    assert isinstance(e.value, OSError)
+    with pytest.raises(TypeError, match="tare"):
+        fl.ingest(tmp_path / "x.lvm", rig, tare=1.0)
+    with pytest.raises(fl.SettingError, match="positive") as e:
+        fl.ingest(tmp_path / "x.lvm", rig, positive="quadratic")
+    assert isinstance(e.value, ValueError)
+    with pytest.raises(fl.SettingError, match=r"sos.*\(n_sections, 6\)"):
+        fl.sosfilt(np.ones((2, 5)), np.ones(10))
+    with pytest.raises(fl.SettingError, match="sample 3"):
+        fl.sosfiltfilt(fl.ellip(2, 0.1, 40, 0.2, output="sos"), [0, 1, 2, np.nan] + [0] * 50)
+    with pytest.raises(fl.SettingError, match="analog"):
+        fl.ellip(4, 0.1, 40, 0.2, analog=True)
+    with pytest.raises(fl.DesignError, match="cutoff_hz"):
+        fl.ellip(4, 0.1, 40, 1.5)
+    with pytest.raises(fl.SettingError, match="gamma9"):
+        fl.simulate({"gamma9": 1.0})
+    with pytest.raises(fl.ModelFileError):
+        bad = tmp_path / "bad.json"
+        bad.write_text("{}")
+        fl.load(bad)
+    with pytest.raises(fl.SettingError, match="filter"):
+        fl.sosfiltfilt(fl.ellip(4, 0.1, 40, 0.2, output="sos"), np.ones(10))

@@ -1,0 +1,277 @@
+//! The identification settings every front end takes (the command line's
+//! flags, the Python package's keywords), checked against the kind of rig
+//! once, here: a belt rig's stick-slip identification and a driven rig's
+//! inverse dynamics take different settings, and a setting the rig's kind
+//! does not use is refused by name rather than ignored.
+
+use std::path::{Path, PathBuf};
+
+use super::driven::DrivenRequest;
+use super::identify::IdentifyRequest;
+use super::Observer;
+use crate::acquire::ReadOptions;
+use crate::driven::DrivenSettings;
+use crate::error::{Error, Result};
+use crate::identify::{FormChoice, FrictionModel, IdentifyOptions, Method, Quantity};
+use crate::model::rig::Auto;
+use crate::model::Form;
+use crate::table::Table;
+
+/// How to read, condition and fit recordings, for either kind of rig.
+/// `None` and `false` are the defaults of the rig's kind.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct IdentifySettings {
+    /// Take sensor offsets from the first `tare_s` seconds (rig at rest).
+    pub tare_s: Option<f64>,
+    /// Form of the positive branch (default: linear on a belt rig,
+    /// coulomb-viscous on a driven one), or `auto` (belt rigs).
+    pub positive: Option<FormChoice>,
+    /// Form of the negative branch (default: double-exponential on a belt
+    /// rig, coulomb-viscous on a driven one), or `auto` (belt rigs).
+    pub negative: Option<FormChoice>,
+    /// Driven rigs: estimate the moving mass with the friction.
+    pub identify_mass: bool,
+    /// Driven rigs: one curve for both directions plus an offset force.
+    pub symmetric: bool,
+    /// Belt rigs: back-solve or output-error.
+    pub method: Method,
+    /// Fit the coefficient F/N instead of the force.
+    pub coefficient: bool,
+    /// Belt rigs: slip samples skipped next to each stick/slip boundary.
+    pub guard_samples: Option<usize>,
+    /// The low-pass cutoff, Hz, or `auto` (belt rigs), instead of the rig
+    /// file's.
+    pub cutoff_hz: Option<Auto<f64>>,
+    /// Belt rigs: |v_rel| below which a sample sticks, m/s.
+    pub stick_threshold_m_per_s: Option<f64>,
+    /// The belt's (or the driven rig's guide's) speed, m/s: one for all
+    /// recordings, or one per recording in order; empty: the rig file's.
+    pub belt_speeds_m_per_s: Vec<f64>,
+    pub read: ReadOptions,
+}
+
+/// The request for the rig's kind.
+#[derive(Debug, Clone)]
+pub enum KindRequest {
+    Belt(IdentifyRequest),
+    Driven(DrivenRequest),
+}
+
+impl IdentifySettings {
+    fn quantity(&self) -> Quantity {
+        if self.coefficient {
+            Quantity::Coefficient
+        } else {
+            Quantity::Force
+        }
+    }
+
+    /// The request of a belt rig (block-only or two-dof).
+    ///
+    /// # Errors
+    /// [`Error::Setting`] for a driven rig's setting.
+    pub fn belt(&self) -> Result<IdentifyRequest> {
+        if self.identify_mass || self.symmetric {
+            return Err(Error::setting(
+                "identify_mass",
+                "--identify-mass or --symmetric",
+                "a rig file with kind = \"driven\" for these flags",
+            ));
+        }
+        Ok(IdentifyRequest {
+            tare_s: self.tare_s,
+            belt_speeds_m_per_s: self.belt_speeds_m_per_s.clone(),
+            stick_threshold_m_per_s: self.stick_threshold_m_per_s,
+            cutoff_hz: self.cutoff_hz,
+            options: IdentifyOptions {
+                method: self.method,
+                positive: self.positive.unwrap_or(FormChoice::Form(Form::Linear)),
+                negative: self
+                    .negative
+                    .unwrap_or(FormChoice::Form(Form::DoubleExponential)),
+                quantity: self.quantity(),
+                guard_samples: self.guard_samples,
+                ..IdentifyOptions::default()
+            },
+            read: self.read.clone(),
+        })
+    }
+
+    /// The request of a driven rig.
+    ///
+    /// # Errors
+    /// [`Error::Setting`] for a belt rig's setting or an `auto` the driven
+    /// identification has no use for.
+    pub fn driven(&self) -> Result<DrivenRequest> {
+        let refuse = |name: &'static str, given: bool| {
+            if given {
+                Err(Error::setting(
+                    name,
+                    "given",
+                    "nothing on a driven rig (a flag of belt rigs' stick-slip identification)",
+                ))
+            } else {
+                Ok(())
+            }
+        };
+        refuse("method", self.method != Method::default())?;
+        refuse("guard_samples", self.guard_samples.is_some())?;
+        refuse(
+            "stick_threshold_m_per_s",
+            self.stick_threshold_m_per_s.is_some(),
+        )?;
+        let form = |choice: Option<FormChoice>, which: &'static str| match choice {
+            None => Ok(Form::CoulombViscous),
+            Some(FormChoice::Form(f)) => Ok(f),
+            Some(FormChoice::Auto) => Err(Error::setting(
+                which,
+                "auto",
+                "a form on a driven rig (coulomb-viscous, linear, stribeck, …): auto chooses by \
+                 stick-slip cycle, which a driven recording does not have",
+            )),
+        };
+        let cutoff_hz = match self.cutoff_hz {
+            None => None,
+            Some(Auto::Value(c)) => Some(c),
+            Some(Auto::Auto) => {
+                return Err(Error::setting(
+                    "cutoff_hz",
+                    "auto",
+                    "a cutoff in Hz on a driven rig (default: the rig file's, else a 25th of \
+                     the sample rate)",
+                ))
+            }
+        };
+        Ok(DrivenRequest {
+            settings: DrivenSettings {
+                identify_mass: self.identify_mass,
+                symmetric: self.symmetric,
+                positive: form(self.positive, "positive")?,
+                negative: form(self.negative, "negative")?,
+                quantity: self.quantity(),
+                cutoff_hz,
+                ..DrivenSettings::default()
+            },
+            tare_s: self.tare_s,
+            guide_speeds_m_per_s: self.belt_speeds_m_per_s.clone(),
+            read: self.read.clone(),
+        })
+    }
+
+    /// The request for the rig file at `rig`, by its `kind`.
+    ///
+    /// # Errors
+    /// [`Error::Rig`] for a rig file that cannot be read, or as
+    /// [`IdentifySettings::belt`] and [`IdentifySettings::driven`].
+    pub fn for_rig(&self, rig: &Path) -> Result<KindRequest> {
+        if crate::driven::is_driven(rig)? {
+            Ok(KindRequest::Driven(self.driven()?))
+        } else {
+            Ok(KindRequest::Belt(self.belt()?))
+        }
+    }
+}
+
+/// Identifies one friction model from `recordings` of the rig at `rig`,
+/// of either kind; nothing is written.
+///
+/// # Errors
+/// As [`super::identify::identify_files`] and
+/// [`super::driven::identify_files`].
+pub fn identify_model(
+    recordings: &[PathBuf],
+    rig: &Path,
+    settings: &IdentifySettings,
+    observer: &mut dyn Observer,
+) -> Result<FrictionModel> {
+    Ok(match settings.for_rig(rig)? {
+        KindRequest::Belt(r) => {
+            super::identify::identify_files(recordings, rig, &r, observer)?.model
+        }
+        KindRequest::Driven(r) => {
+            super::driven::identify_files(recordings, rig, &r, observer)?.model
+        }
+    })
+}
+
+/// The conditioned table of one recording (what `ingest` writes): a belt
+/// rig's states, or a driven rig's `t,x,v,a,force,v_rel,fitted`.
+///
+/// # Errors
+/// As [`super::identify::ingest`] and [`super::driven::ingest`].
+pub fn ingest_table(
+    recording: &Path,
+    rig: &Path,
+    settings: &IdentifySettings,
+    progress: Option<crate::acquire::Progress>,
+) -> Result<Table> {
+    match settings.for_rig(rig)? {
+        KindRequest::Belt(r) => {
+            let (file, physical) = super::load_rig(rig)?;
+            let setup = r.setup(&recording.display().to_string(), &file, &physical, 0, 1)?;
+            let states =
+                super::identify::ingest_file(recording, (rig, &file), &setup, &r.read, progress)?;
+            Ok(super::identify::states_table(&states))
+        }
+        KindRequest::Driven(r) => {
+            let (file, physical) = super::driven::load(rig)?;
+            let guide = r.guide_for(&physical, 0, 1)?;
+            let (c, _) =
+                super::driven::condition_file(recording, (rig, &file), guide, &r, progress)?;
+            Ok(super::driven::conditioned_table(&c))
+        }
+    }
+}
+
+/// What `run` wrote, for either kind of rig.
+#[derive(Debug, Clone, serde::Serialize)]
+#[serde(untagged)]
+pub enum RunOutcome {
+    Belt(super::compare::RunReport),
+    Driven(super::driven::DrivenRunReport),
+}
+
+/// `run` for the rig file's kind: identify one model from the plan's
+/// recordings, compare and report each. `identify_mass` and `symmetric`
+/// are a driven rig's and refused on a belt rig.
+///
+/// # Errors
+/// As [`super::compare::run`] and [`super::driven::run`].
+pub fn run_any(
+    plan: &super::compare::RunPlan,
+    identify_mass: bool,
+    symmetric: bool,
+    observer: &mut dyn Observer,
+) -> Result<RunOutcome> {
+    // A rig file that cannot be read is the belt path's to report (it
+    // names the rig file).
+    if crate::driven::is_driven(&plan.rig).unwrap_or(false) {
+        let request = DrivenRequest {
+            settings: DrivenSettings {
+                identify_mass,
+                symmetric,
+                ..Default::default()
+            },
+            tare_s: plan.request.tare_s,
+            guide_speeds_m_per_s: plan.request.belt_speeds_m_per_s.clone(),
+            ..DrivenRequest::default()
+        };
+        let report = super::driven::run(
+            &plan.recordings,
+            &plan.rig,
+            &plan.model_out,
+            &plan.out_dir,
+            &request,
+            observer,
+        )?;
+        return Ok(RunOutcome::Driven(report));
+    }
+    if identify_mass || symmetric {
+        return Err(Error::setting(
+            "identify_mass",
+            "--identify-mass or --symmetric",
+            "a rig file with kind = \"driven\" for these flags",
+        ));
+    }
+    Ok(RunOutcome::Belt(super::compare::run(plan, observer)?))
+}
