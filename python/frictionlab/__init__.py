@@ -136,7 +136,7 @@ def read(
     time_column: Optional[str] = None,
     repair: str = "refuse",
 ) -> Recording:
-    """Read a recording (``.lvm``, ``.tdms``, ``.csv``, ``.parquet``).
+    """Read a recording (``.lvm``, ``.tdms``, ``.csv``, ``.parquet``, ``.mat``).
 
     With ``rig`` (a ``rig.toml``) the recording is also calibrated: volts to
     metres and radians, offsets from the rig file or measured over the

@@ -101,3 +101,39 @@ def test_errors_name_what_is_wrong(tmp_path, rig):
         fl.load(bad)
     with pytest.raises(fl.SettingError, match="filter"):
         fl.sosfiltfilt(fl.ellip(4, 0.1, 40, 0.2, output="sos"), np.ones(10))
+
+
+def test_run_writes_the_model_and_the_reports(positive, rig, tmp_path):
+    out = fl.run(
+        [positive],
+        rig,
+        out_dir=tmp_path / "report",
+        models_dir=tmp_path / "models",
+        tare_s=1.0,
+        belt_speeds_m_per_s=[0.0333],
+    )
+    assert out["model"] == str(tmp_path / "models" / "model.json")
+    assert (tmp_path / "report" / "index.html").is_file()
+    (report,) = out["reports"]
+    assert report["verdict"] in ("pass", "warn", "fail")
+    assert fl.load(out["model"]).branches == ["positive"]
+    with pytest.raises(fl.SettingError, match="driven"):
+        fl.run([positive], rig, out_dir=tmp_path / "r2", models_dir=tmp_path / "m2", identify_mass=True)
+
+
+def test_mat_files_read_as_scipy_reads_them():
+    from conftest import ROOT
+
+    io = pytest.importorskip("scipy.io", reason="SciPy is not installed: no reference to compare with")
+    for name in ("recording.mat", "recording_compressed.mat"):
+        path = ROOT / "fixtures" / "mat" / name
+        rec = fl.read(path)
+        ref = io.loadmat(path)
+        assert rec.format == "mat"
+        np.testing.assert_array_equal(rec["x"], ref["x"].ravel())
+        np.testing.assert_array_equal(rec["force"], ref["force"].ravel())
+        np.testing.assert_array_equal(rec["volts_2"], ref["volts"][:, 1])
+        t = ref["t"].ravel()
+        assert rec.channels["x"].t0_s == t[0]
+        assert rec.channels["x"].dt_s == pytest.approx((t[-1] - t[0]) / (len(t) - 1), rel=1e-12)
+        assert rec.metadata["fs"] == "2000"

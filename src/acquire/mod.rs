@@ -13,6 +13,7 @@
 pub mod calibrate;
 pub mod emulate;
 pub mod lvm;
+pub mod mat;
 pub mod recording;
 pub mod tabular;
 pub mod tdms;
@@ -80,6 +81,14 @@ pub fn read(
             },
         ),
         Some(SourceFormat::Lvm) => (lvm::read_lvm(path, progress)?, "`Delta_X`"),
+        Some(SourceFormat::Mat) => (
+            mat::read_mat(path, options)?,
+            if options.sample_rate_hz.is_some() {
+                "the spacing of the sample rate given"
+            } else {
+                "the time variable's spacing"
+            },
+        ),
         Some(SourceFormat::Tdms) => (
             tdms::read_tdms(path, options.sample_rate_hz.map(|fs| 1.0 / fs), progress)?,
             "`wf_increment`",
@@ -87,7 +96,7 @@ pub fn read(
         None => {
             return Err(AcquireError::file(
                 path,
-                "unsupported extension; expected .lvm, .tdms, .csv or .parquet",
+                "unsupported extension; expected .lvm, .tdms, .csv, .parquet or .mat",
             ))
         }
     };

@@ -69,6 +69,8 @@ pub enum SourceFormat {
     Tdms,
     Csv,
     Parquet,
+    /// MATLAB level-5 `.mat`.
+    Mat,
 }
 
 impl SourceFormat {
@@ -78,6 +80,7 @@ impl SourceFormat {
             SourceFormat::Tdms => "tdms",
             SourceFormat::Csv => "csv",
             SourceFormat::Parquet => "parquet",
+            SourceFormat::Mat => "mat",
         }
     }
 
@@ -89,6 +92,7 @@ impl SourceFormat {
             "tdms" => Some(SourceFormat::Tdms),
             "csv" => Some(SourceFormat::Csv),
             "parquet" => Some(SourceFormat::Parquet),
+            "mat" => Some(SourceFormat::Mat),
             _ => None,
         }
     }

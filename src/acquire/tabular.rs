@@ -116,11 +116,11 @@ pub fn read_table(path: &Path, options: &ReadOptions) -> Result<Recording, Acqui
                 if scale != 1.0 {
                     t.iter_mut().for_each(|v| *v *= scale);
                 }
-                time_spacing(
-                    path,
-                    &t,
-                    names.iter().position(|n| n == name).map_or(0, |i| i + 1),
-                )?
+                let column = names.iter().position(|n| n == name).map_or(0, |i| i + 1);
+                time_spacing(&t).map_err(|(i, m)| match i {
+                    Some(i) => AcquireError::field(path, i + 2, column, m),
+                    None => AcquireError::file(path, m),
+                })?
             }
             None => match options.sample_rate_hz {
                 Some(fs) => (0.0, 1.0 / fs),
@@ -205,20 +205,16 @@ fn is_text_column(df: &polars::prelude::DataFrame, name: &str) -> bool {
 }
 
 /// t0 and the mean spacing of a time column, checked strictly increasing
-/// and uniform (every step within 2 % of the first).
-fn time_spacing(path: &Path, t: &[f64], column: usize) -> Result<(f64, f64), AcquireError> {
+/// and uniform (every step within 2 % of the first); the error names the
+/// 0-based sample at fault, if one is.
+pub(crate) fn time_spacing(t: &[f64]) -> Result<(f64, f64), (Option<usize>, String)> {
     if t.len() < 2 {
-        return Err(AcquireError::file(
-            path,
-            "a time column needs at least two rows",
-        ));
+        return Err((None, "a time column needs at least two rows".into()));
     }
     for i in 1..t.len() {
         if t[i] <= t[i - 1] {
-            return Err(AcquireError::field(
-                path,
-                i + 2,
-                column,
+            return Err((
+                Some(i),
                 format!("time {} does not increase (previous {})", t[i], t[i - 1]),
             ));
         }
@@ -227,10 +223,8 @@ fn time_spacing(path: &Path, t: &[f64], column: usize) -> Result<(f64, f64), Acq
     for i in 2..t.len() {
         let step = t[i] - t[i - 1];
         if (step - first).abs() > SPACING_TOLERANCE * first {
-            return Err(AcquireError::field(
-                path,
-                i + 2,
-                column,
+            return Err((
+                Some(i),
                 format!("time step {step} s differs from the first step {first} s: not uniformly sampled"),
             ));
         }

@@ -153,6 +153,12 @@ pub fn write_recording(path: &Path, rec: &Recording) -> Result<()> {
             })?;
             Ok(())
         }
+        Some(SourceFormat::Mat) => Err(AcquireError::file(
+            path,
+            "frictionlab reads .mat recordings but does not write them; expected .lvm, .tdms, \
+             .csv or .parquet",
+        )
+        .into()),
         None => Err(AcquireError::file(
             path,
             "unsupported extension; expected .lvm, .tdms, .csv or .parquet",

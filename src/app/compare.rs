@@ -72,9 +72,18 @@ fn report_of(
             "belt_speed_m_per_s": setup.rig.belt_speed_m_per_s,
             "guard_samples": guard,
         }),
+        truth: truth_law(Path::new(&setup.name)),
     };
     let report = Report::build(model, states, &comparison, guard, &context)?;
     Ok((report, comparison.metrics))
+}
+
+/// The friction law of the recording's truth file (`RECORDING.truth.json`,
+/// written beside a twin's recording), if it has one that reads.
+fn truth_law(recording: &Path) -> Option<serde_json::Value> {
+    let text = std::fs::read_to_string(super::acquire::truth_path(recording)).ok()?;
+    let truth: serde_json::Value = serde_json::from_str(&text).ok()?;
+    truth.get("law").filter(|l| l.is_object()).cloned()
 }
 
 /// `compare --model M --recording R --rig rig.toml --out-dir DIR`: simulate

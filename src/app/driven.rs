@@ -365,6 +365,7 @@ fn build_report(
             "cutoff_hz": c.filter.cutoff_hz,
             "guide_speed_m_per_s": c.guide_speed_m_per_s,
         }),
+        truth: None,
     };
     let report = page::build(model, c, &comparison, &context, q)?;
     Ok((report, comparison.metrics))

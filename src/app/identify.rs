@@ -460,6 +460,7 @@ pub fn fit(
     let pick = |which| {
         let idx = slip_samples_by_event(&motion, which, g);
         BranchPoints {
+            time: idx.iter().map(|&(i, _)| t[i]).collect(),
             speed: idx.iter().map(|&(i, _)| v_rel[i].abs()).collect(),
             force: idx
                 .iter()

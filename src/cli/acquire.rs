@@ -14,7 +14,7 @@ use super::{emit, with_progress};
 
 #[derive(clap::Args)]
 pub struct InspectArgs {
-    /// A recording: .lvm, .tdms, .csv or .parquet.
+    /// A recording: .lvm, .tdms, .csv, .parquet or .mat (MATLAB level 5).
     file: PathBuf,
     #[command(flatten)]
     read: ReadArgs,
@@ -24,7 +24,7 @@ pub struct InspectArgs {
 }
 
 pub fn inspect(a: &InspectArgs) -> Result<()> {
-    let report = with_progress(&a.file, |p| {
+    let report = with_progress(&a.file, "summarising the channels", |p| {
         app::acquire::inspect(&a.file, &a.read.options(), p)
     })?;
     emit(&report, a.json)
@@ -317,7 +317,7 @@ pub fn emulate(a: &EmulateArgs) -> Result<()> {
 
 #[derive(clap::Args)]
 pub struct CalibrateArgs {
-    /// A recording: .lvm, .tdms, .csv or .parquet.
+    /// A recording: .lvm, .tdms, .csv, .parquet or .mat (MATLAB level 5).
     recording: PathBuf,
     /// The rig description (rig.toml): its channels calibrate the recording.
     #[arg(long)]
@@ -337,7 +337,7 @@ pub struct CalibrateArgs {
 }
 
 pub fn calibrate(a: &CalibrateArgs) -> Result<()> {
-    let report = with_progress(&a.recording, |p| {
+    let report = with_progress(&a.recording, "calibrating", |p| {
         app::acquire::calibrate(&a.recording, &a.rig, a.tare, &a.read.options(), &a.out, p)
     })?;
     emit(&report, a.json)?;

@@ -71,17 +71,21 @@ pub fn compare(a: &CompareArgs) -> Result<()> {
             restart_s: a.restart_s,
             ..DrivenCompareSettings::default()
         };
-        let report = with_progress(&a.recording, |p| {
-            frictionlab::app::driven::compare(
-                &a.model,
-                &a.recording,
-                &a.rig,
-                &a.out_dir,
-                &request,
-                &settings,
-                p,
-            )
-        })?;
+        let report = with_progress(
+            &a.recording,
+            "simulating the model open loop and building the report",
+            |p| {
+                frictionlab::app::driven::compare(
+                    &a.model,
+                    &a.recording,
+                    &a.rig,
+                    &a.out_dir,
+                    &request,
+                    &settings,
+                    p,
+                )
+            },
+        )?;
         for w in &report.warnings {
             eprintln!("frictionlab compare: warning: {w}");
         }
@@ -98,9 +102,11 @@ pub fn compare(a: &CompareArgs) -> Result<()> {
             atol: a.atol,
         },
     };
-    let report = with_progress(&a.recording, |p| {
-        cmp::compare(&a.model, &a.recording, &a.rig, &a.out_dir, &request, p)
-    })?;
+    let report = with_progress(
+        &a.recording,
+        "simulating the fitted law on the rig and building the report",
+        |p| cmp::compare(&a.model, &a.recording, &a.rig, &a.out_dir, &request, p),
+    )?;
     for w in &report.warnings {
         eprintln!("frictionlab compare: warning: {w}");
     }

@@ -11,39 +11,15 @@ use frictionlab::{Error, Result};
 use super::args::ReadArgs;
 use super::{emit, json_text, out, with_progress, Terminal};
 
-/// Settings of ingest, fit and identify.
+/// How ingest, fit and identify read and condition recordings.
 #[derive(clap::Args)]
-pub struct IdentifyArgs {
+pub struct ConditionArgs {
     /// The rig description (rig.toml).
     #[arg(long)]
     rig: PathBuf,
     /// Take sensor offsets from the first SECONDS (rig at rest).
     #[arg(long, value_name = "SECONDS")]
     tare: Option<f64>,
-    /// Form of the positive branch, or auto (chosen by cross-validation by
-    /// stick-slip cycle) [default: linear; coulomb-viscous on a driven rig].
-    #[arg(long, value_enum)]
-    positive: Option<FormChoice>,
-    /// Form of the negative branch, or auto [default: double-exponential;
-    /// coulomb-viscous on a driven rig].
-    #[arg(long, value_enum)]
-    negative: Option<FormChoice>,
-    /// Driven rigs: estimate the moving mass jointly with the friction (it
-    /// is estimated anyway when the rig file gives none).
-    #[arg(long)]
-    identify_mass: bool,
-    /// Driven rigs: one friction curve for both directions, T(−v) = −T(v),
-    /// plus a constant offset force.
-    #[arg(long)]
-    symmetric: bool,
-    /// back-solve (least squares on the back-solved friction force), or
-    /// output-error (that fit refined by simulating every stick-slip cycle
-    /// from its measured stick onset against the unfiltered displacement).
-    #[arg(long, value_enum, default_value = "back-solve")]
-    method: frictionlab::identify::Method,
-    /// Fit the normalised coefficient F/N instead of the force.
-    #[arg(long)]
-    coefficient: bool,
     /// Slip samples skipped next to each stick/slip boundary (default: half
     /// a period of the filter cutoff).
     #[arg(long)]
@@ -69,22 +45,47 @@ pub struct IdentifyArgs {
     json: bool,
 }
 
-impl IdentifyArgs {
-    /// The flags as the library's settings.
+/// What fit and identify fit.
+#[derive(clap::Args)]
+#[command(next_help_heading = "Fitting")]
+pub struct FitFlags {
+    /// Form of the positive branch, or auto (chosen by cross-validation by
+    /// stick-slip cycle) [default: linear; coulomb-viscous on a driven rig].
+    #[arg(long, value_enum)]
+    positive: Option<FormChoice>,
+    /// Form of the negative branch, or auto [default: double-exponential;
+    /// coulomb-viscous on a driven rig].
+    #[arg(long, value_enum)]
+    negative: Option<FormChoice>,
+    /// Driven rigs: estimate the moving mass jointly with the friction (it
+    /// is estimated anyway when the rig file gives none).
+    #[arg(long)]
+    identify_mass: bool,
+    /// Driven rigs: one friction curve for both directions, T(−v) = −T(v),
+    /// plus a constant offset force.
+    #[arg(long)]
+    symmetric: bool,
+    /// back-solve (least squares on the back-solved friction force), or
+    /// output-error (that fit refined by simulating every stick-slip cycle
+    /// from its measured stick onset against the unfiltered displacement).
+    #[arg(long, value_enum, default_value = "back-solve")]
+    method: frictionlab::identify::Method,
+    /// Fit the normalised coefficient F/N instead of the force.
+    #[arg(long)]
+    coefficient: bool,
+}
+
+impl ConditionArgs {
+    /// The flags as the library's settings (the fit's at their defaults).
     fn settings(&self) -> IdentifySettings {
         IdentifySettings {
             tare_s: self.tare,
-            positive: self.positive,
-            negative: self.negative,
-            identify_mass: self.identify_mass,
-            symmetric: self.symmetric,
-            method: self.method,
-            coefficient: self.coefficient,
             guard_samples: self.guard_samples,
             cutoff_hz: self.cutoff_hz,
             stick_threshold_m_per_s: self.stick_threshold_m_per_s,
             belt_speeds_m_per_s: self.belt_speeds.clone(),
             read: self.read.options(),
+            ..IdentifySettings::default()
         }
     }
 
@@ -94,12 +95,38 @@ impl IdentifyArgs {
     }
 }
 
+/// Settings of fit and identify: the conditioning and the fit.
+#[derive(clap::Args)]
+pub struct IdentifyArgs {
+    #[command(flatten)]
+    condition: ConditionArgs,
+    #[command(flatten)]
+    fit: FitFlags,
+}
+
+impl IdentifyArgs {
+    /// The request for the rig file's kind.
+    fn request(&self) -> Result<KindRequest> {
+        let f = &self.fit;
+        IdentifySettings {
+            positive: f.positive,
+            negative: f.negative,
+            identify_mass: f.identify_mass,
+            symmetric: f.symmetric,
+            method: f.method,
+            coefficient: f.coefficient,
+            ..self.condition.settings()
+        }
+        .for_rig(&self.condition.rig)
+    }
+}
+
 #[derive(clap::Args)]
 pub struct IngestArgs {
-    /// A recording: .lvm, .tdms, .csv or .parquet.
+    /// A recording: .lvm, .tdms, .csv, .parquet or .mat (MATLAB level 5).
     recording: PathBuf,
     #[command(flatten)]
-    identify: IdentifyArgs,
+    identify: ConditionArgs,
     /// Output table (.csv or .parquet).
     #[arg(long)]
     out: PathBuf,
@@ -109,13 +136,19 @@ pub fn ingest(a: &IngestArgs) -> Result<()> {
     let (recording, rig) = (&a.recording, &a.identify.rig);
     match a.identify.request()? {
         KindRequest::Driven(r) => {
-            let report = with_progress(recording, |p| {
-                frictionlab::app::driven::ingest(recording, rig, &r, &a.out, p)
-            })?;
+            let report = with_progress(
+                recording,
+                "conditioning (filtering, differentiating, segmenting)",
+                |p| frictionlab::app::driven::ingest(recording, rig, &r, &a.out, p),
+            )?;
             emit(&report, a.identify.json)
         }
         KindRequest::Belt(r) => {
-            let report = with_progress(recording, |p| id::ingest(recording, rig, &r, &a.out, p))?;
+            let report = with_progress(
+                recording,
+                "conditioning (filtering, differentiating, segmenting)",
+                |p| id::ingest(recording, rig, &r, &a.out, p),
+            )?;
             emit(&report, a.identify.json)
         }
     }
@@ -148,18 +181,18 @@ pub fn fit(a: &FitArgs) -> Result<()> {
     let KindRequest::Belt(request) = a.identify.request()? else {
         return Err(Error::setting(
             "rig",
-            a.identify.rig.display(),
+            a.identify.condition.rig.display(),
             "a belt rig: `fit` fits a belt rig's states table; a driven rig's recordings are \
              fitted by `identify`",
         ));
     };
-    let model = id::fit(&a.states, &a.identify.rig, &request, &a.out)?;
-    print_model(&model, &a.out, a.identify.json)
+    let model = id::fit(&a.states, &a.identify.condition.rig, &request, &a.out)?;
+    print_model(&model, &a.out, a.identify.condition.json)
 }
 
 #[derive(clap::Args)]
 pub struct IdentifyCommandArgs {
-    /// Recordings: .lvm, .tdms, .csv or .parquet.
+    /// Recordings: .lvm, .tdms, .csv, .parquet or .mat (MATLAB level 5).
     #[arg(required = true)]
     recordings: Vec<PathBuf>,
     #[command(flatten)]
@@ -174,12 +207,12 @@ pub fn identify(a: &IdentifyCommandArgs) -> Result<()> {
         command: "identify",
         stages: false,
     };
-    let (recordings, rig) = (&a.recordings, &a.identify.rig);
+    let (recordings, rig) = (&a.recordings, &a.identify.condition.rig);
     let model = match a.identify.request()? {
         KindRequest::Driven(r) => {
             frictionlab::app::driven::identify(recordings, rig, &r, &a.out, &mut terminal)?
         }
         KindRequest::Belt(r) => id::identify(recordings, rig, &r, &a.out, &mut terminal)?,
     };
-    print_model(&model, &a.out, a.identify.json)
+    print_model(&model, &a.out, a.identify.condition.json)
 }

@@ -225,12 +225,32 @@ fn progress_bar(path: &Path) -> Option<indicatif::ProgressBar> {
     Some(bar)
 }
 
-/// Runs `f` with a progress callback feeding a bar (if any).
-fn with_progress<T>(path: &Path, f: impl FnOnce(Option<frictionlab::acquire::Progress>) -> T) -> T {
+/// Runs `f` with a progress callback feeding a bar (if any); once the file
+/// is read, the bar turns into a spinner saying `then` (what `f` does
+/// after reading), with the time it has taken.
+fn with_progress<T>(
+    path: &Path,
+    then: &str,
+    f: impl FnOnce(Option<frictionlab::acquire::Progress>) -> T,
+) -> T {
     match progress_bar(path) {
         None => f(None),
         Some(bar) => {
-            let mut update = |bytes: u64| bar.set_position(bytes);
+            let total = bar.length().unwrap_or(u64::MAX);
+            let mut turned = false;
+            let mut update = |bytes: u64| {
+                bar.set_position(bytes);
+                if bytes >= total && !turned {
+                    turned = true;
+                    if let Ok(style) =
+                        indicatif::ProgressStyle::with_template("{spinner} {msg} ({elapsed})")
+                    {
+                        bar.set_style(style);
+                    }
+                    bar.set_message(then.to_string());
+                    bar.enable_steady_tick(std::time::Duration::from_millis(120));
+                }
+            };
             let out = f(Some(&mut update));
             bar.finish_and_clear();
             out

@@ -441,17 +441,22 @@ pub fn reproduce(a: &ReproduceArgs) -> Result<()> {
     };
     let mut session = reproduce::Session::new(&a.out_dir, readings)?;
     let mut done = Vec::new();
+    let bar = count_bar(list.len() as u64, "reproduce {msg}");
     for t in list {
-        eprintln!("frictionlab reproduce: {t}");
+        bar.set_message(t.to_string());
         let r = session.run(t)?;
+        bar.inc(1);
         if !a.json {
-            out(ReproducedSummary {
-                reproduced: &r,
-                dir: &a.out_dir,
+            bar.suspend(|| {
+                out(ReproducedSummary {
+                    reproduced: &r,
+                    dir: &a.out_dir,
+                })
             })?;
         }
         done.push(r);
     }
+    bar.finish_and_clear();
     if a.json {
         out(json_text(&done))?;
     }

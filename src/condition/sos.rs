@@ -353,7 +353,7 @@ fn forward_backward<C: Cascade>(mut c: C, e: &Ends<'_>) -> Vec<f64> {
 }
 
 /// A cascade of direct-form-II-transposed sections:
-/// y = b0·x + s0; s0 ← b1·x − a1·y + s1; s1 ← b2·x − a2·y.
+/// y = b0·x + s0; s0 ← (b1·x + s1) − a1·y; s1 ← b2·x − a2·y.
 trait Cascade {
     fn run(&mut self, x: f64) -> f64;
     fn states(&mut self) -> &mut [[f64; 2]];
@@ -372,7 +372,9 @@ impl<const N: usize> Cascade for Fixed<N> {
         for k in 0..N {
             let [b0, b1, b2, a1, a2] = self.c[k];
             let y = b0 * v + self.s[k][0];
-            self.s[k][0] = b1 * v - a1 * y + self.s[k][1];
+            // (b1·v + s1) − a1·y: the state's recursion waits on y for one
+            // multiply and one subtraction only.
+            self.s[k][0] = (b1 * v + self.s[k][1]) - a1 * y;
             self.s[k][1] = b2 * v - a2 * y;
             v = y;
         }
@@ -396,7 +398,7 @@ impl Cascade for Dynamic {
         for (c, s) in self.c.iter().zip(self.s.iter_mut()) {
             let [b0, b1, b2, a1, a2] = *c;
             let y = b0 * v + s[0];
-            s[0] = b1 * v - a1 * y + s[1];
+            s[0] = (b1 * v + s[1]) - a1 * y;
             s[1] = b2 * v - a2 * y;
             v = y;
         }

@@ -747,6 +747,8 @@ pub fn characteristic(
 /// slip event (stick-slip cycle) each belongs to.
 #[derive(Debug, Clone, PartialEq, Default)]
 pub struct BranchPoints {
+    /// The sample's time, s.
+    pub time: Vec<f64>,
     pub speed: Vec<f64>,
     pub force: Vec<f64>,
     pub event: Vec<usize>,
@@ -772,6 +774,7 @@ pub fn branch_points(
     let normalise = quantity == Quantity::Coefficient;
     let idx = super::segment::fit_samples_by_event(&states.segmentation.events, which, guard);
     BranchPoints {
+        time: idx.iter().map(|&(i, _)| states.t[i]).collect(),
         speed: idx.iter().map(|&(i, _)| states.v_rel[i].abs()).collect(),
         force: idx
             .iter()

@@ -125,6 +125,10 @@ pub struct FittedBranch {
     pub selection: Option<super::select::Selection>,
 }
 
+/// The relative standard error above which a fitted parameter counts as
+/// not determined by the data (the verdict's fail threshold, 50 %).
+pub const UNDETERMINED: f64 = 0.5;
+
 impl FittedBranch {
     /// The stored form of a fit.
     pub fn of(fit: &BranchFit) -> FittedBranch {
@@ -184,10 +188,34 @@ impl FittedBranch {
         })
     }
 
+    /// The fitted parameters the data do not determine, with their
+    /// relative standard errors: those without a standard error (`None`)
+    /// and those whose error is more than [`UNDETERMINED`] of their value
+    /// (the verdict's fail threshold).
+    pub fn undetermined(&self) -> Vec<(&'static str, Option<f64>)> {
+        self.form
+            .fitted()
+            .iter()
+            .filter_map(|n| {
+                let value = self.params.get(*n).copied().unwrap_or(f64::NAN);
+                match self.stderr.get(*n).copied().flatten() {
+                    None => Some((*n, None)),
+                    Some(e) if value != 0.0 && e / value.abs() > UNDETERMINED => {
+                        Some((*n, Some(e / value.abs())))
+                    }
+                    Some(e) if value == 0.0 && e > 0.0 => Some((*n, Some(f64::INFINITY))),
+                    _ => None,
+                }
+            })
+            .collect()
+    }
+
     /// The curve at `speeds` and its 95 % confidence band (1.96 standard
     /// errors by the delta method, from the standard errors and
-    /// correlations). The band is `None` when a parameter has no standard
-    /// error (not identifiable).
+    /// correlations). The band is `None` when a parameter is not
+    /// determined ([`FittedBranch::undetermined`]): the linearised band of
+    /// strongly correlated, undetermined parameters can be far narrower
+    /// than their errors, and is not drawn as if it were sound.
     ///
     /// # Errors
     /// A missing parameter or one outside the form's domain.
@@ -197,11 +225,14 @@ impl FittedBranch {
     ) -> Result<(Vec<f64>, Option<Band>), ModelFileError> {
         let form = self.form;
         let (fitted, fixed) = self.values()?;
-        let stderr: Option<Vec<f64>> = form
-            .fitted()
-            .iter()
-            .map(|n| self.stderr.get(*n).copied().flatten())
-            .collect();
+        let stderr: Option<Vec<f64>> = if self.undetermined().is_empty() {
+            form.fitted()
+                .iter()
+                .map(|n| self.stderr.get(*n).copied().flatten())
+                .collect()
+        } else {
+            None
+        };
         let names = form.fitted();
         let corr = |i: usize, j: usize| -> f64 {
             if i == j {

@@ -209,7 +209,11 @@ pub fn build(
         verdict::STYLE,
         escape(&title)
     );
-    out.push_str(&verdict::html(&criteria, &verdict::param_rows(model)));
+    out.push_str(&verdict::html(
+        &criteria,
+        &verdict::param_rows(model, None),
+        false,
+    ));
     if !warnings.is_empty() {
         out.push_str("<h2>Warnings</h2><ul id=\"warnings\">");
         for w in &warnings {

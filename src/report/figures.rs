@@ -159,22 +159,62 @@ pub fn phase_planes(c: &Comparison) -> Vec<Figure> {
     figs
 }
 
-/// Fig. 19: simulated over measured displacement and velocity.
+/// A shaded span over the height of `values` wherever `stick` holds: the
+/// measured stick phases behind a time history (NaN breaks the band
+/// between them).
+fn stick_shading(t: &[f64], stick: &[bool], values: &[&[f64]]) -> Option<Series> {
+    let (lo, hi) = values
+        .iter()
+        .flat_map(|v| v.iter())
+        .filter(|v| v.is_finite())
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &v| {
+            (a.min(v), b.max(v))
+        });
+    // lo < hi fails for an empty or flat (or NaN) history: no shading.
+    if lo.partial_cmp(&hi) != Some(std::cmp::Ordering::Less) || !stick.iter().any(|&s| s) {
+        return None;
+    }
+    let at = |want: f64| -> Vec<f64> {
+        stick
+            .iter()
+            .map(|&s| if s { want } else { f64::NAN })
+            .collect()
+    };
+    Some(Series {
+        label: "stick (measured)".into(),
+        kind: SeriesKind::Band {
+            upper: at(hi)[..stick.len().min(t.len())].to_vec(),
+        },
+        colour: Colour::Band,
+        x: t[..stick.len().min(t.len())].to_vec(),
+        y: at(lo)[..stick.len().min(t.len())].to_vec(),
+    })
+}
+
+/// Fig. 19: simulated over measured displacement and velocity, the
+/// measured stick phases shaded.
 pub fn overlays(c: &Comparison) -> Vec<Figure> {
     let k = display_samples(c);
     let t = c.t[..k].to_vec();
     let (m, s) = (&c.measured, &c.simulated);
     let pair = |id: &str, title: &str, y_label: &str, mv: &[f64], sv: &[f64]| {
-        figure(
-            id,
-            title,
-            "t (s)",
-            y_label,
-            vec![
-                line("measured", Colour::Measured, t.clone(), mv[..k].to_vec()),
-                line("simulated", Colour::Simulated, t.clone(), sv[..k].to_vec()),
-            ],
-        )
+        let mut series: Vec<Series> =
+            stick_shading(&t, &m.stick[..k.min(m.stick.len())], &[&mv[..k], &sv[..k]])
+                .into_iter()
+                .collect();
+        series.push(line(
+            "measured",
+            Colour::Measured,
+            t.clone(),
+            mv[..k].to_vec(),
+        ));
+        series.push(line(
+            "simulated",
+            Colour::Simulated,
+            t.clone(),
+            sv[..k].to_vec(),
+        ));
+        figure(id, title, "t (s)", y_label, series)
     };
     let mut figs = vec![
         pair(
@@ -272,7 +312,9 @@ pub fn characteristics(
     let unit = model.quantity.unit_label();
     let mut all = Vec::new();
     let mut single = Vec::new();
-    for (name, sign, pts, record, fig_id, title) in [
+    // Fig. 16 tells the branches apart by colour: blue points and green fit
+    // for T+, orange points and reddish-purple fit for T−.
+    for (name, sign, pts, record, fig_id, title, colours) in [
         (
             "positive",
             1.0,
@@ -280,6 +322,7 @@ pub fn characteristics(
             &model.positive,
             "fig17_branch_positive",
             "T+ (v_rel > 0): fitted branch and 95 % band",
+            (Colour::Measured, Colour::Fit),
         ),
         (
             "negative",
@@ -288,12 +331,13 @@ pub fn characteristics(
             &model.negative,
             "fig18_branch_negative",
             "T− (v_rel < 0): fitted branch and 95 % band",
+            (Colour::Other(0), Colour::Other(1)),
         ),
     ] {
         let (px, py) = thin(&pts.0, &pts.1, 3000);
         let label = format!("measured {name}");
         if !px.is_empty() {
-            all.push(points(&label, Colour::Measured, px.clone(), py.clone()));
+            all.push(points(&label, colours.0, px.clone(), py.clone()));
         }
         let Some(record) = record else {
             continue;
@@ -301,13 +345,31 @@ pub fn characteristics(
         let speeds = speeds_over(record.speed_range, 200);
         let (values, band) = branch_curve(record, &speeds)?;
         let signed: Vec<f64> = speeds.iter().map(|v| sign * v).collect();
-        let fit_label = format!("fit {} ({})", name, record.form);
-        all.push(line(
-            &fit_label,
-            Colour::Fit,
-            signed.clone(),
-            values.clone(),
-        ));
+        let undetermined = record.undetermined();
+        let fit_label = if undetermined.is_empty() {
+            format!("fit {} ({})", name, record.form)
+        } else {
+            format!("fit {} ({}), undetermined", name, record.form)
+        };
+        // An undetermined fit is said so in its figure's title, with the
+        // parameters at fault, and drawn without a band.
+        let title = if undetermined.is_empty() {
+            title.to_string()
+        } else {
+            let which: Vec<String> = undetermined
+                .iter()
+                .map(|(n, r)| match r {
+                    Some(r) if r.is_finite() => format!("{n} ± {:.0} %", 100.0 * r),
+                    _ => format!("{n} without an error"),
+                })
+                .collect();
+            format!(
+                "{}: undetermined ({}), no band drawn",
+                title.split(':').next().unwrap_or(title),
+                which.join(", ")
+            )
+        };
+        all.push(line(&fit_label, colours.1, signed.clone(), values.clone()));
         let mut series = Vec::new();
         if let Some((lo, hi)) = band {
             series.push(Series {
@@ -322,7 +384,7 @@ pub fn characteristics(
             series.push(points("measured", Colour::Measured, px, py));
         }
         series.push(line(&fit_label, Colour::Fit, signed, values));
-        single.push(figure(fig_id, title, "v_rel (m/s)", unit, series));
+        single.push(figure(fig_id, &title, "v_rel (m/s)", unit, series));
     }
     let mut figs = vec![figure(
         "fig16_characteristic",
@@ -333,4 +395,77 @@ pub fn characteristics(
     )];
     figs.extend(single);
     Ok(figs)
+}
+
+/// The residuals of the fit, measured minus fitted friction at every
+/// fitted slip sample, against time and against the signed relative
+/// velocity, one colour per branch (as Fig. 16).
+///
+/// # Errors
+/// A branch whose form or parameters cannot be evaluated.
+pub fn residuals(
+    model: &FrictionModel,
+    states: &crate::identify::chain::States,
+    guard: usize,
+) -> Result<Vec<Figure>, ModelFileError> {
+    use crate::identify::chain::branch_points;
+    use crate::simulate::Phase;
+    let unit = model.quantity.unit_label();
+    let mut in_time = Vec::new();
+    let mut in_speed = Vec::new();
+    for (name, sign, phase, record, colour) in [
+        (
+            "T+",
+            1.0,
+            Phase::SlipPositive,
+            &model.positive,
+            Colour::Measured,
+        ),
+        (
+            "T−",
+            -1.0,
+            Phase::SlipNegative,
+            &model.negative,
+            Colour::Other(0),
+        ),
+    ] {
+        let Some(branch) = record else {
+            continue;
+        };
+        let p = branch_points(states, phase, guard, model.quantity);
+        if p.is_empty() {
+            continue;
+        }
+        let residual = p
+            .speed
+            .iter()
+            .zip(&p.force)
+            .map(|(&v, &f)| Ok(f - branch.eval(v)?))
+            .collect::<Result<Vec<f64>, ModelFileError>>()?;
+        let signed: Vec<f64> = p.speed.iter().map(|v| sign * v).collect();
+        let (tx, ty) = thin(&p.time, &residual, 3000);
+        let (sx, sy) = thin(&signed, &residual, 3000);
+        let label = format!("{name} ({})", branch.form);
+        in_time.push(points(&label, colour, tx, ty));
+        in_speed.push(points(&label, colour, sx, sy));
+    }
+    if in_time.is_empty() {
+        return Ok(Vec::new());
+    }
+    Ok(vec![
+        figure(
+            "residual_time",
+            "Residual of the fit against time: measured − fitted friction",
+            "t (s)",
+            unit,
+            in_time,
+        ),
+        figure(
+            "residual_speed",
+            "Residual of the fit against speed: measured − fitted friction",
+            "v_rel (m/s)",
+            unit,
+            in_speed,
+        ),
+    ])
 }

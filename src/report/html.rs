@@ -47,6 +47,8 @@ pub struct Page<'a> {
     pub warnings: Vec<String>,
     /// The verdict's criteria.
     pub criteria: Vec<super::verdict::Criterion>,
+    /// The law the recording was made with, if it ships one.
+    pub truth: Option<&'a serde_json::Value>,
 }
 
 pub(crate) const STYLE: &str = "body{font-family:DejaVu Sans,Helvetica,Arial,sans-serif;max-width:1100px;margin:2em auto;padding:0 1em;color:#222;line-height:1.4}\
@@ -117,7 +119,8 @@ pub fn render(page: &Page<'_>) -> String {
     );
     out.push_str(&super::verdict::html(
         &page.criteria,
-        &super::verdict::param_rows(page.model),
+        &super::verdict::param_rows(page.model, page.truth),
+        page.truth.is_some(),
     ));
     if !page.warnings.is_empty() {
         out.push_str("<h2>Warnings</h2><ul id=\"warnings\">");
@@ -180,11 +183,14 @@ pub fn render(page: &Page<'_>) -> String {
     let _ = writeln!(
         out,
         "<p>{}</p>",
-        match m.free_run_horizon_s {
-            Some(h) => format!(
+        match (m.free_run_horizon_s, sliding(m.stick_fraction.measured), sliding(m.stick_fraction.simulated)) {
+            (_, true, true) => "Neither the measurement nor the simulation sticks: both slide steadily over the window, and the free run is the comparison.".to_string(),
+            (_, false, true) => "The simulation slides steadily (it never sticks) where the measurement sticks and slips: the fitted law does not reproduce the stick-slip, and the difference of the free run is that, not a sensitivity to the initial state.".to_string(),
+            (_, true, false) => "The measurement slides steadily where the simulation sticks and slips: the fitted law predicts a stick-slip the rig does not show.".to_string(),
+            (Some(h), _, _) => format!(
                 "The free run stays within 5 % of the measured displacement range for the first {h:.3} s of the window, then drifts away: the motion is sensitive to its initial state (the seed's Sec. 3), so over longer spans the resynchronised run, the period, the amplitudes and the phase-plane distance are the measures of agreement."
             ),
-            None => "The free run stays within 5 % of the measured displacement range over the whole window.".to_string(),
+            (None, _, _) => "The free run stays within 5 % of the measured displacement range over the whole window.".to_string(),
         }
     );
     let _ = writeln!(
@@ -307,6 +313,11 @@ pub fn render(page: &Page<'_>) -> String {
         escape(&pretty(&page.settings))
     );
     out
+}
+
+/// A stick fraction of (practically) none: steady sliding.
+fn sliding(stick_fraction: Option<f64>) -> bool {
+    stick_fraction.is_some_and(|f| f < 1e-3)
 }
 
 #[cfg(test)]

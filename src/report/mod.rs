@@ -85,6 +85,9 @@ pub struct ReportContext {
     pub rig: String,
     /// The comparison's settings, recorded in the page and `metrics.json`.
     pub settings: serde_json::Value,
+    /// The friction law the recording was made with, when it ships one (a
+    /// twin's truth file's `law`): shown beside the fitted parameters.
+    pub truth: Option<serde_json::Value>,
 }
 
 /// One recording's comparison report, in memory: every figure drawn, the
@@ -127,29 +130,61 @@ fn null_fields(value: &serde_json::Value, at: &str) -> Vec<String> {
     }
 }
 
-/// The caption after a figure's title.
-fn caption(id: &str) -> &'static str {
+/// What the displayed start of the window holds, in words: its length
+/// and how many measured breakaways (stick → slip) fall in it.
+fn shown_span(c: &Comparison, from: usize, to: usize) -> String {
+    if to <= from + 1 || to > c.t.len() {
+        return "the window".into();
+    }
+    let (t0, t1) = (c.t[from], c.t[to - 1]);
+    let events = c
+        .measured
+        .breakaways_s
+        .iter()
+        .filter(|&&b| t0 <= b && b <= t1)
+        .count();
+    let stick = c.measured.stick[from..to.min(c.measured.stick.len())]
+        .iter()
+        .filter(|&&s| s)
+        .count();
+    let what = match (events, stick) {
+        (0, 0) => "no stick phase in it: the block slides throughout".to_string(),
+        (0, _) => "no breakaway in it".to_string(),
+        (1, _) => "one breakaway".to_string(),
+        (n, _) => format!("{n} breakaways"),
+    };
+    format!("{:.2} s from t = {t0:.2} s ({what})", t1 - t0)
+}
+
+/// The caption after a figure's title; `first` and `last` say what the
+/// window's first and last displayed spans hold.
+fn caption(id: &str, first: &str, last: &str) -> String {
     match id {
-        "fig14_displacement" | "fig14_velocity" | "fig14_acceleration" => {
-            "As the seed's Fig. 14: the conditioned measurement (zero-phase elliptic filter, central differences), the first five stick-slip periods."
-        }
-        "fig14_angle_displacement" => "As Fig. 14, the angle body's leg displacement y = r·φ.",
+        "fig14_displacement" | "fig14_velocity" | "fig14_acceleration" => format!(
+            "As the seed's Fig. 14: the conditioned measurement (zero-phase elliptic filter, central differences), over {first}."
+        ),
+        "fig14_angle_displacement" => format!("As Fig. 14, the angle body's leg displacement y = r·φ, over {first}."),
         "fig15_phase_block" | "fig15_phase_angle" => {
-            "As the seed's Fig. 15: measured states (points) and the simulated orbit (line) over the whole window."
+            "As the seed's Fig. 15: measured states (points) and the simulated orbit (line) over the whole window.".into()
         }
         "fig16_characteristic" => {
-            "As the seed's Fig. 16: the friction force of every slip sample (away from stick/slip boundaries) against the relative velocity, with both fitted branches."
+            "As the seed's Fig. 16: the friction force of every slip sample (away from stick/slip boundaries) against the relative velocity, with both fitted branches; T+ in blue points and a green line, T− in orange points and a reddish-purple line.".into()
         }
         "fig17_branch_positive" => {
-            "As the seed's Fig. 17: the T+ branch, its measured points and the 95 % confidence band of the fitted curve (delta method)."
+            "As the seed's Fig. 17: the T+ branch, its measured points and the 95 % confidence band of the fitted curve (delta method; not drawn when a parameter is undetermined).".into()
         }
         "fig18_branch_negative" => {
-            "As the seed's Fig. 18: the T− branch, its measured points and the 95 % confidence band of the fitted curve (delta method)."
+            "As the seed's Fig. 18: the T− branch, its measured points and the 95 % confidence band of the fitted curve (delta method; not drawn when a parameter is undetermined).".into()
         }
-        "fig19_resync_displacement" => {
-            "The last five stick-slip periods of the window: the free run from the window's start, and the simulation restarted from the measured state at every measured stick onset (one cycle per leg)."
+        "residual_time" | "residual_speed" => {
+            "Every fitted slip sample's back-solved friction minus the fitted branch at its speed: a trend in time is drift or wear, a trend in speed a form that does not fit.".into()
         }
-        _ => "As the seed's Fig. 19: the fitted law simulated on the rig, over the measured motion; the first five stick-slip periods.",
+        "fig19_resync_displacement" => format!(
+            "The window's end, {last}: the free run from the window's start, and the simulation restarted from the measured state at every measured stick onset (one cycle per leg)."
+        ),
+        _ => format!(
+            "As the seed's Fig. 19: the fitted law simulated on the rig, over the measured motion, over {first}; measured stick phases shaded."
+        ),
     }
 }
 
@@ -229,7 +264,18 @@ impl Report {
                 figures::characteristics(model, &points)?,
                 SQUARE,
             ),
+            (
+                "Residuals of the fit",
+                figures::residuals(model, states, guard)?,
+                WIDE,
+            ),
         ];
+        let shown = figures::display_samples(comparison);
+        let n = comparison.t.len();
+        let (first, last) = (
+            shown_span(comparison, 0, shown),
+            shown_span(comparison, n - shown, n),
+        );
         let mut rendered = Vec::new();
         let mut sections = Vec::new();
         for (heading, figs, size) in &groups {
@@ -238,7 +284,7 @@ impl Report {
                 let r = Rendered::of(f, *size)?;
                 page_figs.push(PageFigure {
                     id: r.id.clone(),
-                    caption: format!("{} {}", f.title, caption(&f.id)),
+                    caption: format!("{} {}", f.title, caption(&f.id, &first, &last)),
                     svg: r.svg.clone(),
                 });
                 rendered.push(r);
@@ -282,6 +328,7 @@ impl Report {
             settings: context.settings.clone(),
             warnings: warnings.clone(),
             criteria: criteria.clone(),
+            truth: context.truth.as_ref(),
         };
         let metrics = serde_json::json!({
             "schema": "frictionlab.compare-metrics.v1",

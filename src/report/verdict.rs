@@ -216,7 +216,7 @@ ul#warnings{padding-left:0}ul#warnings li{background:#fff2cc;border-left:4px sol
 
 /// The verdict block: the overall grade, the criteria, and `params` (rows
 /// already rendered: name, unit, value, standard error, relative).
-pub fn html(criteria: &[Criterion], params: &str) -> String {
+pub fn html(criteria: &[Criterion], params: &str, with_truth: bool) -> String {
     let grade = overall(criteria);
     let mut out = String::new();
     let _ = write!(
@@ -241,7 +241,13 @@ pub fn html(criteria: &[Criterion], params: &str) -> String {
             escape(k.note.as_deref().unwrap_or(""))
         );
     }
-    out.push_str("</table>\n<table id=\"parameter-summary\"><tr><th class=\"l\">parameter</th><th class=\"l\">unit</th><th>value</th><th>standard error</th><th>relative</th></tr>");
+    out.push_str("</table>\n<table id=\"parameter-summary\"><tr><th class=\"l\">parameter</th><th class=\"l\">unit</th><th>value</th><th>standard error</th><th>relative</th>");
+    if with_truth {
+        out.push_str(
+            "<th>truth (the recording's own law; — where its fixed parameters differ)</th>",
+        );
+    }
+    out.push_str("</tr>");
     out.push_str(params);
     out.push_str("</table></section>\n");
     out
@@ -255,6 +261,7 @@ pub fn param_row(
     value: f64,
     se: Option<f64>,
     fixed: bool,
+    truth: Option<Option<f64>>,
 ) {
     let rel = match se {
         Some(e) if value != 0.0 => format!("{:.2} %", 100.0 * e / value.abs()),
@@ -272,19 +279,42 @@ pub fn param_row(
     };
     let _ = write!(
         out,
-        "<tr{class}><td class=\"l\">{}</td><td class=\"l\">{}</td><td>{}</td><td>{}</td><td>{}</td></tr>",
+        "<tr{class}><td class=\"l\">{}</td><td class=\"l\">{}</td><td>{}</td><td>{}</td><td>{}</td>{}</tr>",
         escape(name),
         escape(unit),
         number(Some(value)),
         se_text,
-        rel
+        rel,
+        truth.map_or(String::new(), |t| format!("<td>{}</td>", number(t)))
     );
 }
 
 /// The parameter rows of a model: mass and offset (driven rigs), then
 /// every branch parameter with its unit.
-pub fn param_rows(model: &FrictionModel) -> String {
+pub fn param_rows(model: &FrictionModel, truth: Option<&serde_json::Value>) -> String {
     let mut out = String::new();
+    // A truth column when there is a truth: the branch's parameter when
+    // the truth has the same form and the same fixed parameters (else the
+    // fitted ones mean other things: "—"); a fixed parameter's own value
+    // always, so that a difference in it shows.
+    let truth_of = |branch: &str, b: &crate::identify::model_file::FittedBranch, name: &str| {
+        let law = truth?;
+        let t = &law[branch];
+        if t["form"].as_str() != Some(b.form.to_string().as_str()) {
+            return Some(None);
+        }
+        let same = |n: &str| match (t[n].as_f64(), b.params.get(n)) {
+            (Some(x), Some(&y)) => (x - y).abs() <= 1e-9 * x.abs().max(y.abs()).max(1e-300),
+            _ => false,
+        };
+        let fixed = b.form.fixed();
+        if fixed.contains(&name) || fixed.iter().all(|n| same(n)) {
+            Some(t[name].as_f64())
+        } else {
+            Some(None)
+        }
+    };
+    let none = truth.map(|_| None);
     if let Some(m) = model.mass_kg {
         param_row(
             &mut out,
@@ -293,6 +323,7 @@ pub fn param_rows(model: &FrictionModel) -> String {
             m.value,
             m.stderr,
             false,
+            none,
         );
     } else if let Some(d) = &model.driven {
         param_row(
@@ -302,10 +333,19 @@ pub fn param_rows(model: &FrictionModel) -> String {
             d.mass_kg,
             None,
             true,
+            none,
         );
     }
     if let Some(o) = model.offset_n {
-        param_row(&mut out, "offset force", "N", o.value, o.stderr, false);
+        param_row(
+            &mut out,
+            "offset force",
+            "N",
+            o.value,
+            o.stderr,
+            false,
+            none,
+        );
     }
     for (branch, b) in model.branches() {
         for n in b.form.params() {
@@ -317,6 +357,7 @@ pub fn param_rows(model: &FrictionModel) -> String {
                 b.params.get(*n).copied().unwrap_or(f64::NAN),
                 b.stderr.get(*n).copied().flatten(),
                 fixed,
+                truth_of(branch, b, n),
             );
         }
     }

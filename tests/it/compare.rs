@@ -320,9 +320,21 @@ fn figures_carry_the_comparison_data() {
     assert_eq!(k, ((5.0 * period).max(1.0) * 1000.0).round() as usize + 1);
     let overlay = &figures::overlays(&c)[0];
     assert_eq!(overlay.id, "fig19_displacement");
-    assert_eq!(overlay.series[0].y, c.measured.x[..k]);
-    assert_eq!(overlay.series[1].y, c.simulated.x[..k]);
-    assert_eq!(overlay.series[0].x, c.t[..k]);
+    let by = |label: &str| {
+        overlay
+            .series
+            .iter()
+            .find(|s| s.label == label)
+            .unwrap_or_else(|| panic!("no series {label}"))
+    };
+    assert_eq!(by("measured").y, c.measured.x[..k]);
+    assert_eq!(by("simulated").y, c.simulated.x[..k]);
+    assert_eq!(by("measured").x, c.t[..k]);
+    // The measured stick phases are shaded, and only they.
+    let shade = by("stick (measured)");
+    for (i, y) in shade.y.iter().enumerate() {
+        assert_eq!(y.is_finite(), c.measured.stick[i], "sample {i}");
+    }
     let ((x0, x1), (y0, y1)) = overlay.ranges().unwrap();
     let lo = c.measured.x[..k]
         .iter()
