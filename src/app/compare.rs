@@ -28,17 +28,38 @@ pub struct CompareRequest {
     pub compare: CompareSettings,
 }
 
-/// What `compare` wrote.
+/// What `compare` wrote (a belt rig's metrics, or a driven rig's).
 #[derive(Debug, Clone, Serialize)]
-pub struct CompareReport {
+pub struct CompareReport<M = Metrics> {
     pub recording: PathBuf,
     pub out_dir: PathBuf,
     pub report: PathBuf,
     pub files: Vec<PathBuf>,
     /// `pass`, `warn` or `fail` (the report's verdict).
     pub verdict: serde_json::Value,
-    pub metrics: Metrics,
+    pub metrics: M,
     pub warnings: Vec<String>,
+}
+
+impl<M> CompareReport<M> {
+    /// What a report written into `out_dir` (as `files`) says.
+    pub(crate) fn of(
+        recording: PathBuf,
+        out_dir: PathBuf,
+        files: Vec<PathBuf>,
+        report: Report,
+        metrics: M,
+    ) -> CompareReport<M> {
+        CompareReport {
+            recording,
+            report: out_dir.join("report.html"),
+            out_dir,
+            files,
+            verdict: report.metrics["verdict"].clone(),
+            metrics,
+            warnings: report.warnings,
+        }
+    }
 }
 
 /// A comparison of one conditioned recording, compared and reported in
@@ -112,15 +133,13 @@ pub fn compare(
         progress,
     )?;
     let files = write_report(&report, out_dir)?;
-    Ok(CompareReport {
-        recording: recording.to_path_buf(),
-        out_dir: out_dir.to_path_buf(),
-        report: out_dir.join("report.html"),
+    Ok(CompareReport::of(
+        recording.to_path_buf(),
+        out_dir.to_path_buf(),
         files,
-        verdict: report.metrics["verdict"].clone(),
+        report,
         metrics,
-        warnings: report.warnings,
-    })
+    ))
 }
 
 /// `compare` in memory: the report (figures, overlay, metrics, page) of
@@ -521,15 +540,7 @@ pub fn run(plan: &RunPlan, observer: &mut dyn Observer) -> Result<RunReport> {
             let out_dir = plan.out_dir.join(&dir);
             reports.push((
                 dir,
-                CompareReport {
-                    recording,
-                    report: out_dir.join("report.html"),
-                    out_dir,
-                    files,
-                    verdict: report.metrics["verdict"].clone(),
-                    metrics,
-                    warnings: report.warnings,
-                },
+                CompareReport::of(recording, out_dir, files, report, metrics),
             ));
         }
         write_bytes(

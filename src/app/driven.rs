@@ -298,16 +298,7 @@ pub fn ingest(
 }
 
 /// What `compare` wrote for a driven recording.
-#[derive(Debug, Clone, Serialize)]
-pub struct DrivenCompareReport {
-    pub recording: PathBuf,
-    pub out_dir: PathBuf,
-    pub report: PathBuf,
-    pub files: Vec<PathBuf>,
-    pub verdict: serde_json::Value,
-    pub metrics: DrivenMetrics,
-    pub warnings: Vec<String>,
-}
+pub type DrivenCompareReport = super::compare::CompareReport<DrivenMetrics>;
 
 /// The model's law in newtons, its mass and its offset.
 fn simulated_law(
@@ -397,15 +388,13 @@ pub fn compare(
         progress,
     )?;
     let files = super::compare::write_report(&report, out_dir)?;
-    Ok(DrivenCompareReport {
-        recording: recording.to_path_buf(),
-        out_dir: out_dir.to_path_buf(),
-        report: out_dir.join("report.html"),
+    Ok(DrivenCompareReport::of(
+        recording.to_path_buf(),
+        out_dir.to_path_buf(),
         files,
-        verdict: report.metrics["verdict"].clone(),
+        report,
         metrics,
-        warnings: report.warnings,
-    })
+    ))
 }
 
 /// `compare` on a driven rig in memory: the report of `model` (called
@@ -570,15 +559,7 @@ pub fn run(
             let dir_out = out_dir.join(&dir);
             reports.push((
                 dir,
-                DrivenCompareReport {
-                    recording,
-                    report: dir_out.join("report.html"),
-                    out_dir: dir_out,
-                    files,
-                    verdict: report.metrics["verdict"].clone(),
-                    metrics,
-                    warnings: report.warnings,
-                },
+                DrivenCompareReport::of(recording, dir_out, files, report, metrics),
             ));
         }
         write_bytes(

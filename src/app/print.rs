@@ -533,7 +533,7 @@ impl fmt::Display for crate::app::driven::DrivenIngestReport {
     }
 }
 
-impl fmt::Display for crate::app::driven::DrivenCompareReport {
+impl fmt::Display for crate::app::compare::CompareReport<crate::driven::compare::DrivenMetrics> {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         let m = &self.metrics;
         write!(
