@@ -136,7 +136,6 @@ pub struct RunArgs {
     /// recording in order (repeat the flag); default the rig file's.
     #[arg(long = "belt-speed-m-per-s", allow_negative_numbers = true)]
     belt_speeds: Vec<f64>,
-    /// Print what was written as JSON.
     /// Driven rigs: estimate the moving mass jointly with the friction.
     #[arg(long)]
     identify_mass: bool,
@@ -144,6 +143,7 @@ pub struct RunArgs {
     /// offset force.
     #[arg(long)]
     symmetric: bool,
+    /// Print what was written as JSON.
     #[arg(long)]
     json: bool,
 }
@@ -156,6 +156,13 @@ pub fn run(a: &RunArgs) -> Result<()> {
         a.tare,
         &a.belt_speeds,
     )?;
+    if a.rig.is_none() && !a.recordings.is_empty() && !plan.rig.exists() {
+        return Err(frictionlab::Error::setting(
+            "rig",
+            plan.rig.display(),
+            "a rig file: none is beside the first recording; name it with --rig",
+        ));
+    }
     let started = std::time::Instant::now();
     let mut terminal = Terminal {
         command: "run",

@@ -125,6 +125,14 @@ pub fn time_histories(c: &Comparison) -> Vec<Figure> {
             vec![line("measured", Colour::Measured, t, y[..k].to_vec())],
         ));
     }
+    // The measured stick phases shaded behind each history.
+    let stick = &m.stick[..k.min(m.stick.len())];
+    for f in &mut figs {
+        let ys: Vec<f64> = f.series.iter().flat_map(|s| s.y.iter().copied()).collect();
+        if let Some(shade) = stick_shading(&c.t[..k], stick, &[&ys]) {
+            f.series.insert(0, shade);
+        }
+    }
     figs
 }
 

@@ -161,9 +161,9 @@ fn shown_span(c: &Comparison, from: usize, to: usize) -> String {
 fn caption(id: &str, first: &str, last: &str) -> String {
     match id {
         "fig14_displacement" | "fig14_velocity" | "fig14_acceleration" => format!(
-            "As the seed's Fig. 14: the conditioned measurement (zero-phase elliptic filter, central differences), over {first}."
+            "As the seed's Fig. 14: the conditioned measurement (zero-phase elliptic filter, central differences), over {first}; stick phases shaded."
         ),
-        "fig14_angle_displacement" => format!("As Fig. 14, the angle body's leg displacement y = r·φ, over {first}."),
+        "fig14_angle_displacement" => format!("As Fig. 14, the angle body's leg displacement y = r·φ, over {first}; stick phases shaded."),
         "fig15_phase_block" | "fig15_phase_angle" => {
             "As the seed's Fig. 15: measured states (points) and the simulated orbit (line) over the whole window.".into()
         }

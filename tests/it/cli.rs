@@ -618,3 +618,121 @@ fn init_templates_are_accepted_by_params_and_run() {
             .unwrap();
     assert!(script.contains("frictionlab") && script.contains("--identify-mass"));
 }
+
+#[test]
+fn a_closed_stdout_ends_the_program_quietly() {
+    // The reader goes away before the first line is written (`| head -0`):
+    // the program ends with 141, as a shell reports a pipe's reader gone,
+    // or 0 if it finished first, and never panics.
+    let mut child = bin()
+        .args(["simulate", "--t-end", "10", "--json"])
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    drop(child.stdout.take());
+    let out = child.wait_with_output().unwrap();
+    let code = out.status.code();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(matches!(code, Some(0 | 141)), "{code:?}: {err}");
+    assert!(
+        !err.contains("panicked") && !err.contains("Broken pipe"),
+        "{err}"
+    );
+}
+
+#[test]
+fn run_without_a_rig_file_names_the_file_and_the_flag() {
+    let dir = scratch("norig");
+    let rec = dir.join("rec.lvm");
+    std::fs::copy(
+        concat!(env!("CARGO_MANIFEST_DIR"), "/recordings/belt_positive.lvm"),
+        &rec,
+    )
+    .unwrap();
+    let out = bin()
+        .arg("run")
+        .arg(&rec)
+        .arg("--out-dir")
+        .arg(dir.join("report"))
+        .arg("--models-dir")
+        .arg(dir.join("models"))
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{err}");
+    assert!(err.contains("rig.toml") && err.contains("--rig"), "{err}");
+    // Refused before any stage starts, and nothing written.
+    assert!(!err.contains("identifying"), "{err}");
+    assert!(!dir.join("models").exists() && !dir.join("report").exists());
+}
+
+#[test]
+fn every_help_entry_says_what_it_does_in_plain_numbers() {
+    let top = run_ok(bin().arg("--help"));
+    let top = String::from_utf8_lossy(&top.stdout).into_owned();
+    let commands: Vec<String> = top
+        .lines()
+        .skip_while(|l| !l.starts_with("Commands:"))
+        .skip(1)
+        .take_while(|l| l.starts_with("  "))
+        .filter_map(|l| l.split_whitespace().next().map(str::to_string))
+        .filter(|c| c != "help")
+        .collect();
+    assert!(commands.len() > 15, "{commands:?}");
+    let mut subs = Vec::new();
+    for c in &commands {
+        subs.push(vec![c.clone()]);
+        if c == "filter" || c == "sweep" {
+            for s in ["design", "order", "apply", "join", "slurm"] {
+                if bin()
+                    .args([c.as_str(), s, "--help"])
+                    .output()
+                    .unwrap()
+                    .status
+                    .success()
+                {
+                    subs.push(vec![c.clone(), s.to_string()]);
+                }
+            }
+        }
+    }
+    for args in &subs {
+        let out = run_ok(bin().args(args).arg("--help"));
+        let help = String::from_utf8_lossy(&out.stdout).into_owned();
+        let lines: Vec<&str> = help.lines().collect();
+        for (i, l) in lines.iter().enumerate() {
+            let t = l.trim_start();
+            // Flags (`-h, --help`, `--rig <RIG>`), not the `- value: …`
+            // lists of possible values.
+            if !t.starts_with('-') || t.starts_with("- ") {
+                continue;
+            }
+            // `--flag <VALUE>  What it does`, or the text on the next line.
+            let spec_end = t.find("  ").unwrap_or(t.len());
+            let said_here = !t[spec_end..].trim().is_empty();
+            let said_below = lines
+                .get(i + 1)
+                .is_some_and(|n| n.starts_with("          ") && !n.trim().is_empty());
+            assert!(said_here || said_below, "{args:?}: `{t}` says nothing");
+        }
+        assert!(
+            !help.contains("0.000000001"),
+            "{args:?}: a tolerance in long form"
+        );
+    }
+    // ingest conditions; the fit's flags are identify's and fit's.
+    let ingest = run_ok(bin().args(["ingest", "--help"]));
+    let ingest = String::from_utf8_lossy(&ingest.stdout).into_owned();
+    for fit_flag in [
+        "--positive",
+        "--negative",
+        "--method",
+        "--coefficient",
+        "--symmetric",
+    ] {
+        assert!(!ingest.contains(fit_flag), "ingest --help lists {fit_flag}");
+    }
+    let identify = run_ok(bin().args(["identify", "--help"]));
+    assert!(String::from_utf8_lossy(&identify.stdout).contains("--positive"));
+}
