@@ -14,7 +14,7 @@ use std::time::{Duration, Instant};
 
 use clap::ValueEnum;
 use numpy::{
-    Complex64, IntoPyArray, PyArray1, PyArray2, PyReadonlyArray1, PyReadonlyArray2,
+    Complex64, IntoPyArray, PyArray1, PyArray2, PyArrayMethods, PyReadonlyArray1, PyReadonlyArray2,
     PyUntypedArrayMethods,
 };
 use pyo3::exceptions::{PyKeyboardInterrupt, PyTypeError};
@@ -526,10 +526,21 @@ fn sosfiltfilt<'py>(
     };
     let mut copy = Vec::new();
     let x = samples(&x, &mut copy);
-    let y = detached(py, |_| {
-        Ok(sos.filtfilt_extended(x, padlen, extension.unwrap_or_default())?)
-    })?;
-    Ok(y.into_pyarray(py))
+    // The output in numpy's own buffer (huge pages for large arrays),
+    // every element written before it is returned.
+    // SAFETY: `filtfilt_into` writes every element, or fails and the
+    // array is dropped unseen.
+    let y = unsafe { PyArray1::<f64>::new(py, [x.len()], false) };
+    {
+        let mut w = y.readwrite();
+        let out = w
+            .as_slice_mut()
+            .map_err(|e| raise_as(py, "Error", format!("internal error: {e}")))?;
+        detached(py, |_| {
+            Ok(sos.filtfilt_into(x, padlen, extension.unwrap_or_default(), out)?)
+        })?;
+    }
+    Ok(y)
 }
 
 /// A derivative: `central` (second-order central differences) or the

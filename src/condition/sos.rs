@@ -41,6 +41,8 @@ pub enum FilterError {
     TooShort { len: usize, padlen: usize },
     #[error("filter: {given} initial state pair(s) for {sections} section(s); expected one pair per section")]
     States { given: usize, sections: usize },
+    #[error("filter: an output of {len} samples for {expected} input samples")]
+    Output { len: usize, expected: usize },
 }
 
 /// A cascade of second-order sections `[b0, b1, b2, 1, a1, a2]`.
@@ -278,6 +280,32 @@ impl Sos {
         padlen: PadLen,
         extension: Extension,
     ) -> Result<Vec<f64>, FilterError> {
+        let mut out = vec![0.0; x.len()];
+        self.filtfilt_into(x, padlen, extension, &mut out)?;
+        Ok(out)
+    }
+
+    /// [`Sos::filtfilt_extended`] into `out` (as long as `x`), which the
+    /// caller allocates: the Python package hands numpy's own buffer (numpy
+    /// maps large arrays on huge pages, which the first writes fault in
+    /// 512 times less often).
+    ///
+    /// # Errors
+    /// As [`Sos::filtfilt`]; [`FilterError::Output`] for an `out` of
+    /// another length.
+    pub fn filtfilt_into(
+        &self,
+        x: &[f64],
+        padlen: PadLen,
+        extension: Extension,
+        out: &mut [f64],
+    ) -> Result<(), FilterError> {
+        if out.len() != x.len() {
+            return Err(FilterError::Output {
+                len: out.len(),
+                expected: x.len(),
+            });
+        }
         check_finite(x)?;
         let n = x.len();
         let edge = self.padlen(padlen, n);
@@ -309,7 +337,8 @@ impl Sos {
             zi: &zi,
             extend: &extend,
         };
-        Ok(with_cascade!(self, forward_backward(&ends)))
+        with_cascade!(self, forward_backward(&ends, out));
+        Ok(())
     }
 }
 
@@ -331,13 +360,15 @@ fn set_level<C: Cascade>(c: &mut C, zi: &[[f64; 2]], level: f64) {
     }
 }
 
-fn forward_backward<C: Cascade>(mut c: C, e: &Ends<'_>) -> Vec<f64> {
+fn forward_backward<C: Cascade>(mut c: C, e: &Ends<'_>, out: &mut [f64]) {
     let (x, n, edge) = (e.x, e.x.len(), e.edge);
     set_level(&mut c, e.zi, e.start);
     for i in (1..=edge).rev() {
         c.run((e.extend)(e.first, x[i]));
     }
-    let mut out: Vec<f64> = x.iter().map(|&v| c.run(v)).collect();
+    for (o, &v) in out.iter_mut().zip(x) {
+        *o = c.run(v);
+    }
     let tail: Vec<f64> = (0..edge)
         .map(|j| c.run((e.extend)(e.last, x[n - 2 - j])))
         .collect();
@@ -349,7 +380,6 @@ fn forward_backward<C: Cascade>(mut c: C, e: &Ends<'_>) -> Vec<f64> {
     for v in out.iter_mut().rev() {
         *v = c.run(*v);
     }
-    out
 }
 
 /// A cascade of direct-form-II-transposed sections:
