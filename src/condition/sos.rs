@@ -315,27 +315,12 @@ impl Sos {
                 padlen: edge,
             });
         }
-        let (first, last) = (x[0], x[n - 1]);
-        // The extension's sample mirrored from x[i] at the end `at`.
-        let extend = |at: f64, xi: f64| match extension {
-            Extension::Odd => 2.0 * at - xi,
-            Extension::Even => xi,
-            Extension::Constant => at,
-        };
-        let start = if edge > 0 {
-            extend(first, x[edge])
-        } else {
-            first
-        };
         let zi = self.zi();
         let ends = Ends {
             x,
             edge,
-            first,
-            last,
-            start,
             zi: &zi,
-            extend: &extend,
+            extension,
         };
         with_cascade!(self, forward_backward(&ends, out));
         Ok(())
@@ -346,12 +331,19 @@ impl Sos {
 struct Ends<'a> {
     x: &'a [f64],
     edge: usize,
-    first: f64,
-    last: f64,
-    /// The first sample of the extended signal.
-    start: f64,
     zi: &'a [[f64; 2]],
-    extend: &'a dyn Fn(f64, f64) -> f64,
+    extension: Extension,
+}
+
+impl Extension {
+    /// The extension's sample mirrored from `xi` about the end sample `at`.
+    fn sample(self, at: f64, xi: f64) -> f64 {
+        match self {
+            Extension::Odd => 2.0 * at - xi,
+            Extension::Even => xi,
+            Extension::Constant => at,
+        }
+    }
 }
 
 fn set_level<C: Cascade>(c: &mut C, zi: &[[f64; 2]], level: f64) {
@@ -362,15 +354,22 @@ fn set_level<C: Cascade>(c: &mut C, zi: &[[f64; 2]], level: f64) {
 
 fn forward_backward<C: Cascade>(mut c: C, e: &Ends<'_>, out: &mut [f64]) {
     let (x, n, edge) = (e.x, e.x.len(), e.edge);
-    set_level(&mut c, e.zi, e.start);
+    let (first, last) = (x[0], x[n - 1]);
+    // The steady state of the extended signal's first sample.
+    let start = if edge > 0 {
+        e.extension.sample(first, x[edge])
+    } else {
+        first
+    };
+    set_level(&mut c, e.zi, start);
     for i in (1..=edge).rev() {
-        c.run((e.extend)(e.first, x[i]));
+        c.run(e.extension.sample(first, x[i]));
     }
     for (o, &v) in out.iter_mut().zip(x) {
         *o = c.run(v);
     }
     let tail: Vec<f64> = (0..edge)
-        .map(|j| c.run((e.extend)(e.last, x[n - 2 - j])))
+        .map(|j| c.run(e.extension.sample(last, x[n - 2 - j])))
         .collect();
     let end = tail.last().copied().unwrap_or(out[n - 1]);
     set_level(&mut c, e.zi, end);
@@ -389,6 +388,18 @@ trait Cascade {
     fn states(&mut self) -> &mut [[f64; 2]];
 }
 
+/// One section's step on `v`.
+#[inline(always)]
+fn section(c: &[f64; 5], s: &mut [f64; 2], v: f64) -> f64 {
+    let [b0, b1, b2, a1, a2] = *c;
+    let y = b0 * v + s[0];
+    // (b1·v + s1) − a1·y: the state's recursion waits on y for one
+    // multiply and one subtraction only.
+    s[0] = (b1 * v + s[1]) - a1 * y;
+    s[1] = b2 * v - a2 * y;
+    y
+}
+
 /// `N` sections in arrays: the loop over them unrolls.
 struct Fixed<const N: usize> {
     c: [[f64; 5]; N],
@@ -400,13 +411,7 @@ impl<const N: usize> Cascade for Fixed<N> {
     fn run(&mut self, x: f64) -> f64 {
         let mut v = x;
         for k in 0..N {
-            let [b0, b1, b2, a1, a2] = self.c[k];
-            let y = b0 * v + self.s[k][0];
-            // (b1·v + s1) − a1·y: the state's recursion waits on y for one
-            // multiply and one subtraction only.
-            self.s[k][0] = (b1 * v + self.s[k][1]) - a1 * y;
-            self.s[k][1] = b2 * v - a2 * y;
-            v = y;
+            v = section(&self.c[k], &mut self.s[k], v);
         }
         v
     }
@@ -424,15 +429,10 @@ struct Dynamic {
 impl Cascade for Dynamic {
     #[inline(always)]
     fn run(&mut self, x: f64) -> f64 {
-        let mut v = x;
-        for (c, s) in self.c.iter().zip(self.s.iter_mut()) {
-            let [b0, b1, b2, a1, a2] = *c;
-            let y = b0 * v + s[0];
-            s[0] = (b1 * v + s[1]) - a1 * y;
-            s[1] = b2 * v - a2 * y;
-            v = y;
-        }
-        v
+        self.c
+            .iter()
+            .zip(self.s.iter_mut())
+            .fold(x, |v, (c, s)| section(c, s, v))
     }
     fn states(&mut self) -> &mut [[f64; 2]] {
         &mut self.s
