@@ -5,8 +5,11 @@
 //! parameter is determined by the data: no undetermined direction (the
 //! condition number of JᵀWJ below 1e12, [`BranchFit::null_space`] empty),
 //! no force parameter larger than 10 times the largest measured friction
-//! force |F|max, no force parameter with a standard error above |F|max, and
-//! no decay speed with a standard error above its value. Otherwise the form
+//! force |F|max, no force parameter with a standard error above |F|max, no
+//! decay speed with a standard error above its value, and no amplitude of a
+//! decaying term (`a1`, `a2`) with a standard error above half its value (a
+//! term whose amplitude the data do not tell from zero at two standard
+//! errors is a term they do not show). Otherwise the form
 //! is refitted with its decay speeds confined to the observed speed range
 //! (where an exponential cannot flatten into a straight line that the
 //! static value cancels), and if that is not meaningful either, the branch
@@ -30,7 +33,9 @@
 
 use serde::{Deserialize, Serialize};
 
-use super::fit::{fit_branch, BranchData, BranchFit, FitError, FitOptions, Form};
+use super::fit::{
+    fit_branch, BranchData, BranchFit, FitError, FitOptions, Form, MAX_RELATIVE_STDERR,
+};
 
 /// What a branch is to be fitted with.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
@@ -232,7 +237,39 @@ fn meaningless_held(fit: &BranchFit, max_force: f64, allow_held: bool) -> Option
             }
         }
     }
+    for name in decay_amplitudes(fit.form) {
+        let v = fit.params.get(*name).copied().unwrap_or(f64::NAN);
+        if let Some(se) = fit.stderr.get(*name) {
+            if !within_relative(*se, v) {
+                return Some(format!(
+                    "{}: the amplitude `{name}` = {v:.4e} ± {se:.2e} of a decaying term is not determined (standard error above {:.0} % of its value: the data do not show that term)",
+                    fit.form,
+                    100.0 * MAX_RELATIVE_STDERR
+                ));
+            }
+        }
+    }
     None
+}
+
+/// The amplitudes of a form's decaying terms: a term whose amplitude the
+/// data do not tell from zero is a term the data do not show, and the
+/// simpler form without it is the one to report.
+fn decay_amplitudes(form: Form) -> &'static [&'static str] {
+    match form {
+        Form::DoubleExponential => &["a1", "a2"],
+        _ => &[],
+    }
+}
+
+/// Whether the standard error `se` is at most [`MAX_RELATIVE_STDERR`] of
+/// |`value`| (the threshold of the fit's "not identifiable" warning): the
+/// value is two standard errors from zero.
+fn within_relative(se: f64, value: f64) -> bool {
+    matches!(
+        se.partial_cmp(&(MAX_RELATIVE_STDERR * value.abs())),
+        Some(std::cmp::Ordering::Less | std::cmp::Ordering::Equal)
+    )
 }
 
 /// The next simpler form to fall back to.

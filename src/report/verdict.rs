@@ -167,7 +167,11 @@ pub fn belt(model: &FrictionModel, c: &Comparison) -> Vec<Criterion> {
     );
     if m.period_s.relative_error.is_none() {
         period.note = Some(if stick_slip {
-            "no dominant period in the measured or the simulated motion".into()
+            match (m.period_s.measured, m.period_s.simulated) {
+                (None, Some(_)) => "the measured motion has no dominant period (its cycles are irregular: read the breakaway interval instead)".into(),
+                (Some(_), None) => "the simulated motion has no dominant period".into(),
+                _ => "no dominant period in the measured or the simulated motion".into(),
+            }
         } else {
             "the recording shows no stick-slip (steady sliding or no motion): no period".into()
         });
@@ -185,7 +189,25 @@ pub fn belt(model: &FrictionModel, c: &Comparison) -> Vec<Criterion> {
     );
     if let (Some(a), Some(b)) = (m.stick_fraction.measured, m.stick_fraction.simulated) {
         stick.note = Some(format!("measured {a:.3}, simulated {b:.3}"));
-        if b > 0.99 && a < 0.99 {
+        // A recording with breakaways against a simulation with none fails
+        // whatever the fractions: a block sliding steadily slower than the
+        // stick threshold reads as stuck, so the fractions can agree while
+        // the motions do not.
+        let measured_cycles = m.breakaway_interval_s.measured.is_some();
+        let simulated_cycles = m.breakaway_interval_s.simulated.is_some();
+        if measured_cycles && !simulated_cycles {
+            stick.grade = Grade::Fail;
+            stick.note = Some(format!(
+                "measured {a:.3}, simulated {b:.3}: the recording has stick-slip cycles and the simulation none (it {})",
+                if b > 0.99 {
+                    "sticks, or slides steadily slower than the stick threshold"
+                } else if b < 0.01 {
+                    "settles into steady sliding"
+                } else {
+                    "slips at most once"
+                }
+            ));
+        } else if b > 0.99 && a < 0.99 {
             stick.note = Some(format!(
                 "measured {a:.3}, simulated {b:.3}: the simulated block never slips"
             ));

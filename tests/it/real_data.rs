@@ -319,3 +319,178 @@ fn the_recording_at_1100_um_per_s_holds() {
 fn the_recording_at_4300_um_per_s_holds() {
     whole_recording("k168Nm_v4300.csv", 4300.0);
 }
+
+/// Identifies the first 60 s of the 42 µm/s recording with the default
+/// forms (as `run FILE --rig rig.toml` does) into `dir`.
+fn identified_first_minute(dir: &Path) -> frictionlab::identify::FrictionModel {
+    use frictionlab::app::identify::{identify, IdentifyRequest};
+    let request = IdentifyRequest {
+        read: ReadOptions {
+            time_column: Some("t_s".into()),
+            ..ReadOptions::default()
+        },
+        ..IdentifyRequest::default()
+    };
+    identify(
+        &[fixture("k168Nm_v42_first60s.csv")],
+        &fixture("rig.toml"),
+        &request,
+        &dir.join("model.json"),
+        &mut frictionlab::app::Quiet,
+    )
+    .unwrap()
+}
+
+/// The comparison of `model` with the first minute, over `duration_s`.
+fn compare_first_minute(
+    model: &frictionlab::identify::FrictionModel,
+    duration_s: f64,
+) -> (frictionlab::report::Report, frictionlab::compare::Metrics) {
+    use frictionlab::app::compare::{compare_model, CompareRequest};
+    let request = CompareRequest {
+        read: ReadOptions {
+            time_column: Some("t_s".into()),
+            ..ReadOptions::default()
+        },
+        compare: frictionlab::compare::CompareSettings {
+            duration_s: Some(duration_s),
+            ..Default::default()
+        },
+        ..CompareRequest::default()
+    };
+    compare_model(
+        model,
+        "model.json",
+        &fixture("k168Nm_v42_first60s.csv"),
+        &fixture("rig.toml"),
+        &request,
+        None,
+    )
+    .unwrap()
+}
+
+/// The criterion called `name` (its start) of a report's verdict.
+fn criterion<'a>(report: &'a frictionlab::report::Report, name: &str) -> &'a serde_json::Value {
+    report.metrics["criteria"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|c| c["name"].as_str().unwrap().starts_with(name))
+        .unwrap_or_else(|| panic!("no criterion {name}"))
+}
+
+#[test]
+fn the_law_fitted_to_the_real_spring_slider_sticks_and_slips_when_simulated() {
+    // With the default forms the double exponential's fast term was not
+    // shown by these data (a1 = 3.9e-3 ± 3.6e-3 N, t1 = 0.48 ± 0.47 mm/s)
+    // and gave the law a rise below 1 mm/s on which the simulated slider
+    // slid steadily at the puller's speed: a stick fraction of 1.000 and
+    // no period. A branch reported as its form now has every decaying
+    // term determined, and the simulation of the fitted law sticks and
+    // slips as the recording does.
+    let dir = crate::common::scratch("spring_slider_compare");
+    let model = identified_first_minute(&dir);
+    let negative = model.negative.as_ref().unwrap();
+    for w in &negative.warnings {
+        assert!(!w.contains("not identifiable"), "{w}");
+    }
+    let (report, m) = compare_first_minute(&model, 20.0);
+    let measured = m.breakaway_interval_s.measured.unwrap();
+    let simulated = m
+        .breakaway_interval_s
+        .simulated
+        .expect("the simulated slider sticks and slips");
+    assert!(simulated > 0.0, "{simulated}");
+    // The breakaway interval is the one `identify` reports (the model's
+    // `period_s`, over the whole minute: the 20 s window is a third of
+    // it, so within 20 %).
+    let interval = model.segments.values().next().unwrap().period_s.unwrap();
+    assert!(
+        (measured / interval - 1.0).abs() < 0.2,
+        "{measured} vs {interval}"
+    );
+    // Irregular cycles have no dominant period: the verdict says which
+    // motion lacks it and what to read instead.
+    if m.period_s.measured.is_none() {
+        let note = criterion(&report, "dominant period")["note"]
+            .as_str()
+            .unwrap()
+            .to_string();
+        assert!(
+            note.contains("measured motion has no dominant period"),
+            "{note}"
+        );
+        assert!(note.contains("breakaway interval"), "{note}");
+    }
+    // The captions count the breakaways of the window they show: the
+    // measured stick → slip transitions of the overlay's first second.
+    let t = report.overlay.f64("t").unwrap();
+    let stick = report.overlay.f64("stick_measured").unwrap();
+    let shown = t.iter().take_while(|&&ti| ti <= t[0] + 1.0 + 1e-9).count();
+    let onsets = (1..shown)
+        .filter(|&i| stick[i - 1] == 1.0 && stick[i] == 0.0)
+        .count();
+    let want = match onsets {
+        1 => "(1 breakaway)".to_string(),
+        n => format!("({n} breakaways)"),
+    };
+    assert!(
+        report
+            .html
+            .contains(&format!("over 1.00 s from t = {:.2} s {want}", t[0])),
+        "{want} not in the Fig. 19 caption"
+    );
+}
+
+#[test]
+fn a_law_that_never_slips_fails_the_verdict_whatever_the_stick_fractions() {
+    // A law whose static force is ten times the measured breakaway
+    // (Stribeck, 1.0 N falling to 0.9 N) simulated on the recording: the
+    // slider sticks through the whole 20 s window, a stick fraction of
+    // 1.000 against the recording's 0.95, a difference under the 0.05
+    // pass threshold. (A slider sliding steadily at the puller's 42 µm/s,
+    // thirty times slower than the stick threshold, reads the same: this
+    // is how the double exponential once fitted to these data passed.)
+    // The verdict must fail it: the recording has cycles and the
+    // simulation none.
+    use frictionlab::identify::FittedBranch;
+    use frictionlab::model::Form;
+    let dir = crate::common::scratch("spring_slider_stuck");
+    let mut model = identified_first_minute(&dir);
+    let n = model.negative.clone().unwrap();
+    let params: std::collections::BTreeMap<String, f64> =
+        [("ts", -1.0), ("td", -0.9), ("vs", 1e-3)]
+            .map(|(k, v)| (k.to_string(), v))
+            .into();
+    model.negative = Some(FittedBranch {
+        form: Form::Stribeck,
+        stderr: params.keys().map(|k| (k.clone(), Some(1e-6))).collect(),
+        params,
+        correlation: Default::default(),
+        warnings: Vec::new(),
+        selection: None,
+        ..n
+    });
+    let (report, m) = compare_first_minute(&model, 20.0);
+    let (a, b) = (
+        m.stick_fraction.measured.unwrap(),
+        m.stick_fraction.simulated.unwrap(),
+    );
+    assert!(b > 0.99 && (b - a).abs() < 0.05, "{a} vs {b}");
+    assert!(m.breakaway_interval_s.measured.is_some());
+    assert!(
+        m.breakaway_interval_s.simulated.is_none(),
+        "{:?}",
+        m.breakaway_interval_s
+    );
+    let stick = criterion(&report, "stick fraction");
+    assert_eq!(stick["grade"], "fail", "{stick}");
+    assert!(
+        stick["note"]
+            .as_str()
+            .unwrap()
+            .contains("the simulation none"),
+        "{stick}"
+    );
+    assert_eq!(report.metrics["verdict"], "fail");
+}
