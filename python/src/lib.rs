@@ -23,7 +23,7 @@ use pyo3::types::{PyDict, PyList};
 
 use frictionlab::acquire::calibrate::Repair;
 use frictionlab::acquire::ReadOptions;
-use frictionlab::app::settings::{IdentifySettings, KindRequest};
+use frictionlab::app::settings::IdentifySettings;
 use frictionlab::app::{Observer, SimulateSpec};
 use frictionlab::condition::{Band, EllipticSpec, Extension, OrderSpec, PadLen, Sos};
 use frictionlab::identify::FormChoice;
@@ -221,13 +221,7 @@ fn repair(py: Python<'_>, text: &str) -> PyResult<Repair> {
 
 /// Refuses keys of `kwargs` outside `known`, as Python does for a
 /// function's keywords.
-fn check_keys(
-    py: Python<'_>,
-    kwargs: &Bound<'_, PyDict>,
-    function: &str,
-    known: &[&str],
-) -> PyResult<()> {
-    let _ = py;
+fn check_keys(kwargs: &Bound<'_, PyDict>, function: &str, known: &[&str]) -> PyResult<()> {
     for key in kwargs.keys() {
         let key: String = key.extract()?;
         if !known.contains(&key.as_str()) {
@@ -611,7 +605,7 @@ fn spec_of(
     extra: &[&str],
 ) -> PyResult<SimulateSpec> {
     let known: Vec<&str> = MODEL_KEYS.iter().chain(extra).copied().collect();
-    check_keys(py, model, function, &known)?;
+    check_keys(model, function, &known)?;
     let fail = |e: Error| raise(py, &e);
     let preset: Option<String> = get(model, "preset")?;
     let base = match preset {
@@ -841,7 +835,7 @@ fn settings_of(
     kw: &Bound<'_, PyDict>,
     function: &str,
 ) -> PyResult<IdentifySettings> {
-    check_keys(py, kw, function, &IDENTIFY_KEYS)?;
+    check_keys(kw, function, &IDENTIFY_KEYS)?;
     let form = |key: &str| -> PyResult<Option<FormChoice>> {
         get::<String>(kw, key)?
             .map(|t| choice::<FormChoice>(py, key, &t))
@@ -1024,46 +1018,27 @@ fn compare<'py>(
     settings: Bound<'py, PyDict>,
 ) -> PyResult<Bound<'py, PyDict>> {
     check_keys(
-        py,
         &compare,
         "compare",
         &["start_s", "duration_s", "rtol", "atol", "restart_s"],
     )?;
     let settings = settings_of(py, &settings, "compare")?;
-    let window = frictionlab::compare::CompareSettings {
-        start_s: get(&compare, "start_s")?,
-        duration_s: get(&compare, "duration_s")?,
-        rtol: get(&compare, "rtol")?.unwrap_or(1e-9),
-        atol: get(&compare, "atol")?.unwrap_or(1e-12),
+    let default = frictionlab::app::settings::CompareWindow::default();
+    let window = frictionlab::app::settings::CompareWindow {
+        belt: frictionlab::compare::CompareSettings {
+            start_s: get(&compare, "start_s")?,
+            duration_s: get(&compare, "duration_s")?,
+            rtol: get(&compare, "rtol")?.unwrap_or(default.belt.rtol),
+            atol: get(&compare, "atol")?.unwrap_or(default.belt.atol),
+        },
+        restart_s: get(&compare, "restart_s")?.unwrap_or(default.restart_s),
     };
-    let restart_s: f64 = get(&compare, "restart_s")?.unwrap_or(1.0);
     let name = "(in memory)";
     let model = &model.inner;
     let (report, metrics, files) = detached(py, |_| {
-        let (report, metrics) = match settings.for_rig(&rig)? {
-            KindRequest::Belt(r) => {
-                let request = frictionlab::app::compare::CompareRequest {
-                    tare_s: r.tare_s,
-                    belt_speed_m_per_s: r.belt_speeds_m_per_s.first().copied(),
-                    read: r.read,
-                    compare: window,
-                };
-                let (report, m) = frictionlab::app::compare::compare_model(
-                    model, name, &recording, &rig, &request, None,
-                )?;
-                (report, serde_json::to_value(m).unwrap_or_default())
-            }
-            KindRequest::Driven(r) => {
-                let s = frictionlab::driven::compare::DrivenCompareSettings {
-                    restart_s,
-                    ..Default::default()
-                };
-                let (report, m) = frictionlab::app::driven::compare_model(
-                    model, name, &recording, &rig, &r, &s, None,
-                )?;
-                (report, serde_json::to_value(m).unwrap_or_default())
-            }
-        };
+        let (report, metrics) = frictionlab::app::settings::compare_model(
+            model, name, &recording, &rig, &settings, &window, None,
+        )?;
         let files = match &out_dir {
             Some(dir) => frictionlab::app::compare::write_report(&report, dir)?,
             None => Vec::new(),

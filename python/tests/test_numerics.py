@@ -71,7 +71,9 @@ def test_long_simulations_release_the_gil():
     other = threading.Thread(target=count)
     other.start()
     started = time.perf_counter()
-    fl.simulate(t_end=20000, trajectory=False, events=False)
+    # 2e5 time units: about 0.35 s with either build profile on a 2-core
+    # machine (2e4 took 0.04 s, too short to count ticks in).
+    fl.simulate(t_end=200000, trajectory=False, events=False)
     ended = time.perf_counter()
     stop.set()
     other.join()

@@ -123,15 +123,22 @@ pub fn compare(
     request: &CompareRequest,
     progress: Option<crate::acquire::Progress>,
 ) -> Result<CompareReport> {
+    written(model_path, recording, out_dir, |model, name| {
+        compare_model(model, name, recording, rig_path, request, progress)
+    })
+}
+
+/// The steps `compare` takes for either kind of rig: read the model at
+/// `model_path`, `build` its report against `recording` (the model and
+/// the name to call it by), and write the report into `out_dir`.
+pub(crate) fn written<M>(
+    model_path: &Path,
+    recording: &Path,
+    out_dir: &Path,
+    build: impl FnOnce(&FrictionModel, &str) -> Result<(Report, M)>,
+) -> Result<CompareReport<M>> {
     let model = FrictionModel::read(model_path)?;
-    let (report, metrics) = compare_model(
-        &model,
-        &model_path.display().to_string(),
-        recording,
-        rig_path,
-        request,
-        progress,
-    )?;
+    let (report, metrics) = build(&model, &model_path.display().to_string())?;
     let files = write_report(&report, out_dir)?;
     Ok(CompareReport::of(
         recording.to_path_buf(),

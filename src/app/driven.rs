@@ -377,24 +377,11 @@ pub fn compare(
     settings: &DrivenCompareSettings,
     progress: Option<crate::acquire::Progress>,
 ) -> Result<DrivenCompareReport> {
-    let model = FrictionModel::read(model_path)?;
-    let (report, metrics) = compare_model(
-        &model,
-        &model_path.display().to_string(),
-        recording,
-        rig_path,
-        request,
-        settings,
-        progress,
-    )?;
-    let files = super::compare::write_report(&report, out_dir)?;
-    Ok(DrivenCompareReport::of(
-        recording.to_path_buf(),
-        out_dir.to_path_buf(),
-        files,
-        report,
-        metrics,
-    ))
+    super::compare::written(model_path, recording, out_dir, |model, name| {
+        compare_model(
+            model, name, recording, rig_path, request, settings, progress,
+        )
+    })
 }
 
 /// `compare` on a driven rig in memory: the report of `model` (called

@@ -275,3 +275,169 @@ pub fn run_any(
     }
     Ok(RunOutcome::Belt(super::compare::run(plan, observer)?))
 }
+
+/// How a model's simulation is set against a recording, for either kind
+/// of rig.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct CompareWindow {
+    /// Belt rigs: the window and the integrator's tolerances.
+    pub belt: crate::compare::CompareSettings,
+    /// Driven rigs: the open-loop simulation restarts from the measured
+    /// state every `restart_s` seconds.
+    pub restart_s: f64,
+}
+
+impl Default for CompareWindow {
+    fn default() -> Self {
+        CompareWindow {
+            belt: crate::compare::CompareSettings::default(),
+            restart_s: crate::driven::compare::DrivenCompareSettings::default().restart_s,
+        }
+    }
+}
+
+/// What `compare` wrote, for the rig's kind.
+#[derive(Debug, Clone, serde::Serialize)]
+#[serde(untagged)]
+pub enum Compared {
+    Belt(Box<super::compare::CompareReport>),
+    Driven(Box<super::driven::DrivenCompareReport>),
+}
+
+impl std::fmt::Display for Compared {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            Compared::Belt(r) => r.fmt(f),
+            Compared::Driven(r) => r.fmt(f),
+        }
+    }
+}
+
+impl Compared {
+    /// The comparison's caveats.
+    pub fn warnings(&self) -> &[String] {
+        match self {
+            Compared::Belt(r) => &r.warnings,
+            Compared::Driven(r) => &r.warnings,
+        }
+    }
+}
+
+/// The recording's belt (or guide) speed among `settings`' speeds: none
+/// or one, since a comparison reads one recording.
+fn one_speed(speeds: &[f64]) -> Result<Option<f64>> {
+    match speeds {
+        [] => Ok(None),
+        [v] => Ok(Some(*v)),
+        _ => Err(Error::setting(
+            "belt_speeds_m_per_s",
+            format!("{} speeds", speeds.len()),
+            "one speed (a comparison reads one recording)",
+        )),
+    }
+}
+
+/// The report of `model` (called `model_name` in messages and on the
+/// page) against one recording of the rig at `rig`, of either kind, and
+/// its metrics as `metrics.json` holds them; nothing is written.
+///
+/// # Errors
+/// As [`super::compare::compare_model`] and
+/// [`super::driven::compare_model`], and [`Error::Setting`] for a setting
+/// the rig's kind does not take.
+pub fn compare_model(
+    model: &FrictionModel,
+    model_name: &str,
+    recording: &Path,
+    rig: &Path,
+    settings: &IdentifySettings,
+    window: &CompareWindow,
+    progress: Option<crate::acquire::Progress>,
+) -> Result<(crate::report::Report, serde_json::Value)> {
+    match settings.for_rig(rig)? {
+        KindRequest::Belt(r) => {
+            let request = belt_request(r, window)?;
+            let (report, m) = super::compare::compare_model(
+                model, model_name, recording, rig, &request, progress,
+            )?;
+            Ok((report, json(&m)))
+        }
+        KindRequest::Driven(mut r) => {
+            r.guide_speeds_m_per_s = one_speed(&r.guide_speeds_m_per_s)?.into_iter().collect();
+            let (report, m) = super::driven::compare_model(
+                model,
+                model_name,
+                recording,
+                rig,
+                &r,
+                &driven_window(window),
+                progress,
+            )?;
+            Ok((report, json(&m)))
+        }
+    }
+}
+
+/// `compare`: the report of the model at `model_path` against one
+/// recording of the rig at `rig`, of either kind, written into `out_dir`.
+///
+/// # Errors
+/// As [`compare_model`], and [`Error::Io`] for the model file or the
+/// report's files.
+pub fn compare(
+    model_path: &Path,
+    recording: &Path,
+    rig: &Path,
+    out_dir: &Path,
+    settings: &IdentifySettings,
+    window: &CompareWindow,
+    progress: Option<crate::acquire::Progress>,
+) -> Result<Compared> {
+    Ok(match settings.for_rig(rig)? {
+        KindRequest::Belt(r) => Compared::Belt(Box::new(super::compare::compare(
+            model_path,
+            recording,
+            rig,
+            out_dir,
+            &belt_request(r, window)?,
+            progress,
+        )?)),
+        KindRequest::Driven(mut r) => {
+            r.guide_speeds_m_per_s = one_speed(&r.guide_speeds_m_per_s)?.into_iter().collect();
+            Compared::Driven(Box::new(super::driven::compare(
+                model_path,
+                recording,
+                rig,
+                out_dir,
+                &r,
+                &driven_window(window),
+                progress,
+            )?))
+        }
+    })
+}
+
+fn belt_request(
+    r: IdentifyRequest,
+    window: &CompareWindow,
+) -> Result<super::compare::CompareRequest> {
+    Ok(super::compare::CompareRequest {
+        tare_s: r.tare_s,
+        belt_speed_m_per_s: one_speed(&r.belt_speeds_m_per_s)?,
+        read: r.read,
+        compare: window.belt,
+    })
+}
+
+fn driven_window(window: &CompareWindow) -> crate::driven::compare::DrivenCompareSettings {
+    crate::driven::compare::DrivenCompareSettings {
+        restart_s: window.restart_s,
+        ..Default::default()
+    }
+}
+
+/// `m` as JSON: metrics hold numbers and strings only (a NaN becomes
+/// `null`), so this cannot fail.
+fn json(m: &impl serde::Serialize) -> serde_json::Value {
+    serde_json::to_value(m).unwrap_or(serde_json::Value::Null)
+}

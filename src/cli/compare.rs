@@ -2,12 +2,10 @@
 
 use std::path::PathBuf;
 
-use frictionlab::app::compare::{self as cmp, CompareRequest, RunPlan};
-use frictionlab::app::driven::DrivenRequest;
+use frictionlab::app::compare::RunPlan;
 use frictionlab::app::print::RunSummary;
-use frictionlab::app::settings::{run_any, RunOutcome};
+use frictionlab::app::settings::{self, run_any, CompareWindow, IdentifySettings, RunOutcome};
 use frictionlab::compare::CompareSettings;
-use frictionlab::driven::compare::DrivenCompareSettings;
 use frictionlab::Result;
 
 use super::args::ReadArgs;
@@ -60,54 +58,37 @@ pub struct CompareArgs {
 }
 
 pub fn compare(a: &CompareArgs) -> Result<()> {
-    if frictionlab::driven::is_driven(&a.rig)? {
-        let request = DrivenRequest {
-            tare_s: a.tare,
-            guide_speeds_m_per_s: a.belt_speed.into_iter().collect(),
-            read: a.read.options(),
-            ..DrivenRequest::default()
-        };
-        let settings = DrivenCompareSettings {
-            restart_s: a.restart_s,
-            ..DrivenCompareSettings::default()
-        };
-        let report = with_progress(
-            &a.recording,
-            "simulating the model open loop and building the report",
-            |p| {
-                frictionlab::app::driven::compare(
-                    &a.model,
-                    &a.recording,
-                    &a.rig,
-                    &a.out_dir,
-                    &request,
-                    &settings,
-                    p,
-                )
-            },
-        )?;
-        for w in &report.warnings {
-            eprintln!("frictionlab compare: warning: {w}");
-        }
-        return emit(&report, a.json);
-    }
-    let request = CompareRequest {
+    let settings = IdentifySettings {
         tare_s: a.tare,
-        belt_speed_m_per_s: a.belt_speed,
+        belt_speeds_m_per_s: a.belt_speed.into_iter().collect(),
         read: a.read.options(),
-        compare: CompareSettings {
+        ..IdentifySettings::default()
+    };
+    let window = CompareWindow {
+        belt: CompareSettings {
             start_s: a.start_s,
             duration_s: a.duration_s,
             rtol: a.rtol,
             atol: a.atol,
         },
+        restart_s: a.restart_s,
     };
     let report = with_progress(
         &a.recording,
-        "simulating the fitted law on the rig and building the report",
-        |p| cmp::compare(&a.model, &a.recording, &a.rig, &a.out_dir, &request, p),
+        "simulating the model on the rig and building the report",
+        |p| {
+            settings::compare(
+                &a.model,
+                &a.recording,
+                &a.rig,
+                &a.out_dir,
+                &settings,
+                &window,
+                p,
+            )
+        },
     )?;
-    for w in &report.warnings {
+    for w in report.warnings() {
         eprintln!("frictionlab compare: warning: {w}");
     }
     emit(&report, a.json)
