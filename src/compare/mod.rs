@@ -90,6 +90,27 @@ pub struct Trace {
     pub breakaways_s: Vec<f64>,
 }
 
+impl Trace {
+    /// Whether the motion slides steadily by the end of the window (times
+    /// `t`): it sticks in none of the window's second half, after any
+    /// start-up sticks (a transient that dies out, as on a belt whose
+    /// law gives stable steady sliding), or practically never (a stick
+    /// fraction below 1e-3).
+    pub fn settles_into_sliding(&self, t: &[f64]) -> bool {
+        let n = self.stick.len().min(t.len());
+        if n == 0 {
+            return false;
+        }
+        let sticking = self.stick[..n].iter().filter(|&&s| s).count();
+        let half = t[0] + 0.5 * (t[n - 1] - t[0]);
+        sticking < n.div_ceil(1000)
+            || !self.stick[..n]
+                .iter()
+                .zip(&t[..n])
+                .any(|(&s, &ti)| s && ti >= half)
+    }
+}
+
 /// A quantity of both motions.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
 pub struct Pair {

@@ -812,4 +812,52 @@ mod tests {
             assert_eq!(back.to_bits(), v.to_bits(), "{text}");
         }
     }
+
+    /// A linear branch T = ts − v·(ts − tmin)/vmax with the given standard
+    /// errors and no correlation.
+    fn linear(se_ts: Option<f64>, se_tmin: Option<f64>) -> super::FittedBranch {
+        super::FittedBranch {
+            form: crate::model::Form::Linear,
+            params: [("ts", 3.0), ("tmin", 2.0), ("vmax", 0.5)]
+                .map(|(k, v)| (k.to_string(), v))
+                .into(),
+            stderr: [("ts", se_ts), ("tmin", se_tmin)]
+                .map(|(k, v)| (k.to_string(), v))
+                .into(),
+            correlation: Default::default(),
+            speed_range: [0.0, 0.5],
+            rmse: 0.1,
+            n: 100,
+            warnings: Vec::new(),
+            selection: None,
+        }
+    }
+
+    #[test]
+    fn the_band_is_the_delta_method_and_is_not_drawn_for_an_undetermined_fit() {
+        // Closed form: ∂T/∂ts = 1 − v/vmax, ∂T/∂tmin = v/vmax, so with no
+        // correlation the half-width is 1.96·√((1 − u)²σts² + u²σtmin²),
+        // u = v/vmax.
+        let speeds = [0.0, 0.1, 0.25, 0.5];
+        let (curve, band) = linear(Some(0.03), Some(0.04))
+            .curve_with_band(&speeds)
+            .unwrap();
+        let (lower, upper) = band.expect("a determined fit has its band");
+        for (k, &v) in speeds.iter().enumerate() {
+            let u = v / 0.5;
+            let half =
+                1.96 * ((1.0 - u).powi(2) * 0.03_f64.powi(2) + u * u * 0.04_f64.powi(2)).sqrt();
+            assert!((curve[k] - (3.0 - u)).abs() < 1e-12);
+            assert!((upper[k] - curve[k] - half).abs() < 1e-12, "v {v}");
+            assert!((curve[k] - lower[k] - half).abs() < 1e-12, "v {v}");
+        }
+        // tmin known to 60 % (above the 50 % of UNDETERMINED), or not at
+        // all: no band, and the parameter is named with its relative error.
+        let vague = linear(Some(0.03), Some(1.2));
+        assert_eq!(vague.undetermined(), vec![("tmin", Some(0.6))]);
+        assert!(vague.curve_with_band(&speeds).unwrap().1.is_none());
+        let unknown = linear(Some(0.03), None);
+        assert_eq!(unknown.undetermined(), vec![("tmin", None)]);
+        assert!(unknown.curve_with_band(&speeds).unwrap().1.is_none());
+    }
 }

@@ -183,10 +183,10 @@ pub fn render(page: &Page<'_>) -> String {
     let _ = writeln!(
         out,
         "<p>{}</p>",
-        match (m.free_run_horizon_s, sliding(m.stick_fraction.measured), sliding(m.stick_fraction.simulated)) {
-            (_, true, true) => "Neither the measurement nor the simulation sticks: both slide steadily over the window, and the free run is the comparison.".to_string(),
-            (_, false, true) => "The simulation slides steadily (it never sticks) where the measurement sticks and slips: the fitted law does not reproduce the stick-slip, and the difference of the free run is that, not a sensitivity to the initial state.".to_string(),
-            (_, true, false) => "The measurement slides steadily where the simulation sticks and slips: the fitted law predicts a stick-slip the rig does not show.".to_string(),
+        match (m.free_run_horizon_s, c.measured.settles_into_sliding(&c.t), c.read.settles_into_sliding(&c.t)) {
+            (_, true, true) => "The measurement and the simulation both settle into steady sliding (neither sticks in the window's second half): the free run is the comparison, and its difference is not a sensitivity to the initial state.".to_string(),
+            (_, false, true) => "The simulation settles into steady sliding (it sticks nowhere in the window's second half) where the measurement sticks and slips: the fitted law does not reproduce the stick-slip, and the difference of the free run is that, not a sensitivity to the initial state.".to_string(),
+            (_, true, false) => "The measurement settles into steady sliding where the simulation sticks and slips: the fitted law predicts a stick-slip the rig does not show.".to_string(),
             (Some(h), _, _) => format!(
                 "The free run stays within 5 % of the measured displacement range for the first {h:.3} s of the window, then drifts away: the motion is sensitive to its initial state (the seed's Sec. 3), so over longer spans the resynchronised run, the period, the amplitudes and the phase-plane distance are the measures of agreement."
             ),
@@ -313,11 +313,6 @@ pub fn render(page: &Page<'_>) -> String {
         escape(&pretty(&page.settings))
     );
     out
-}
-
-/// A stick fraction of (practically) none: steady sliding.
-fn sliding(stick_fraction: Option<f64>) -> bool {
-    stick_fraction.is_some_and(|f| f < 1e-3)
 }
 
 #[cfg(test)]

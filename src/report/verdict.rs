@@ -154,6 +154,23 @@ pub fn belt(model: &FrictionModel, c: &Comparison) -> Vec<Criterion> {
         5.0,
         15.0,
     )];
+    // Both motions sliding steadily by the window's end have no cycles to
+    // time or measure: the free run's displacement is the comparison.
+    let both_slide = c.measured.settles_into_sliding(&c.t) && c.read.settles_into_sliding(&c.t);
+    if both_slide {
+        let mut free = criterion(
+            "displacement, free run from the window's start: NRMSE",
+            100.0 * m.displacement.nrmse,
+            "%",
+            5.0,
+            15.0,
+        );
+        free.note = Some(
+            "both motions settle into steady sliding: no period or cycle amplitude to compare"
+                .into(),
+        );
+        out.push(free);
+    }
     let stick_slip = m.stick_fraction.measured.is_some_and(|f| f > 0.01)
         && m.stick_fraction.measured.is_some_and(|f| f < 0.99);
     let mut period = criterion(
@@ -176,7 +193,9 @@ pub fn belt(model: &FrictionModel, c: &Comparison) -> Vec<Criterion> {
             "the recording shows no stick-slip (steady sliding or no motion): no period".into()
         });
     }
-    out.push(period);
+    if !both_slide {
+        out.push(period);
+    }
     let mut stick = criterion(
         "stick fraction: simulated − measured",
         match (m.stick_fraction.measured, m.stick_fraction.simulated) {
@@ -193,18 +212,18 @@ pub fn belt(model: &FrictionModel, c: &Comparison) -> Vec<Criterion> {
         // whatever the fractions: a block sliding steadily slower than the
         // stick threshold reads as stuck, so the fractions can agree while
         // the motions do not.
-        let measured_cycles = m.breakaway_interval_s.measured.is_some();
-        let simulated_cycles = m.breakaway_interval_s.simulated.is_some();
+        let measured_cycles =
+            m.breakaway_interval_s.measured.is_some() && !c.measured.settles_into_sliding(&c.t);
+        let simulated_cycles =
+            m.breakaway_interval_s.simulated.is_some() && !c.read.settles_into_sliding(&c.t);
         if measured_cycles && !simulated_cycles {
             stick.grade = Grade::Fail;
             stick.note = Some(format!(
                 "measured {a:.3}, simulated {b:.3}: the recording has stick-slip cycles and the simulation none (it {})",
                 if b > 0.99 {
                     "sticks, or slides steadily slower than the stick threshold"
-                } else if b < 0.01 {
-                    "settles into steady sliding"
                 } else {
-                    "slips at most once"
+                    "settles into steady sliding"
                 }
             ));
         } else if b > 0.99 && a < 0.99 {
@@ -218,15 +237,17 @@ pub fn belt(model: &FrictionModel, c: &Comparison) -> Vec<Criterion> {
         }
     }
     out.push(stick);
-    out.push(criterion(
-        "displacement amplitude: relative error",
-        m.amplitude_m
-            .relative_error
-            .map_or(f64::NAN, |e| 100.0 * e.abs()),
-        "%",
-        10.0,
-        25.0,
-    ));
+    if !both_slide {
+        out.push(criterion(
+            "displacement amplitude: relative error",
+            m.amplitude_m
+                .relative_error
+                .map_or(f64::NAN, |e| 100.0 * e.abs()),
+            "%",
+            10.0,
+            25.0,
+        ));
+    }
     out.push(determination(model));
     out
 }

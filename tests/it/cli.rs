@@ -535,6 +535,68 @@ fn run_with_no_arguments_reports_the_shipped_recordings() {
     assert!(nrmse < 0.05, "resynchronised NRMSE {nrmse}");
     let period = m["metrics"]["period_s"]["relative_error"].as_f64().unwrap();
     assert!(period.abs() < 0.01, "period error {period}");
+    // The names: stdout's summary speaks of the dominant period, and
+    // nothing is called a bare "period".
+    assert!(stdout.contains("dominant period"), "{stdout}");
+    assert!(!stdout.contains("; period"), "{stdout}");
+
+    // Every warning of a report is on stderr, in its metrics.json and in
+    // the index (the model's once, above the table); none is hidden. No
+    // progress line reaches a stderr that is not a terminal.
+    assert!(
+        !stderr.contains('\r'),
+        "a progress line on a pipe: {stderr:?}"
+    );
+    let escape = frictionlab::report::html::escape;
+    let mut seen = 0;
+    for name in ["belt_positive", "belt_negative"] {
+        let m: serde_json::Value = serde_json::from_str(
+            &std::fs::read_to_string(dir.join(format!("report/{name}/metrics.json"))).unwrap(),
+        )
+        .unwrap();
+        for w in m["warnings"].as_array().unwrap() {
+            let w = w.as_str().unwrap();
+            assert!(
+                stderr.contains(&format!(
+                    "frictionlab run: warning: recordings/{name}.lvm: {w}"
+                )),
+                "{name}: {w} not on stderr"
+            );
+            assert!(index.contains(&escape(w)), "{name}: {w} not in the index");
+            seen += 1;
+        }
+    }
+    // The negative belt's double exponential falls back, which is said.
+    assert!(seen > 0, "no warning at all: {stderr}");
+
+    // The negative belt settles into steady sliding, and its report says
+    // so instead of calling the motion sensitive to its initial state; its
+    // verdict compares the free run and grades neither a period nor a
+    // cycle amplitude.
+    let page = std::fs::read_to_string(dir.join("report/belt_negative/report.html")).unwrap();
+    assert!(page.contains("both settle into steady sliding"));
+    assert!(!page.contains("drifts away: the motion is sensitive to its initial state"));
+    let m: serde_json::Value = serde_json::from_str(
+        &std::fs::read_to_string(dir.join("report/belt_negative/metrics.json")).unwrap(),
+    )
+    .unwrap();
+    let names: Vec<&str> = m["criteria"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|c| c["name"].as_str().unwrap())
+        .collect();
+    assert!(names.iter().any(|n| n.contains("free run")), "{names:?}");
+    assert!(
+        !names
+            .iter()
+            .any(|n| n.contains("amplitude") || n.contains("period")),
+        "{names:?}"
+    );
+    // The positive belt sticks and slips throughout: its page keeps the
+    // paragraph on the sensitivity to the initial state.
+    let page = std::fs::read_to_string(dir.join("report/belt_positive/report.html")).unwrap();
+    assert!(page.contains("drifts away: the motion is sensitive to its initial state"));
 }
 
 #[test]

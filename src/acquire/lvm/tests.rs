@@ -7,8 +7,8 @@ use std::io::{self, Cursor, Read, Write};
 use super::number::parse_number;
 use crate::acquire::recording::{Channel, SourceFormat};
 
-/// A file of `fixtures/lvm-samples` (real LabVIEW files copied from
-/// `../shared/data/lvm-samples`, MIT, see its README and LICENSE).
+/// A file of `fixtures/lvm-samples` (real LabVIEW files made by others,
+/// MIT: see that folder's README and LICENSE).
 macro_rules! sample {
     ($name:literal) => {
         Path::new(concat!(
