@@ -158,6 +158,7 @@ fn model_of(
         method: None,
         displacement_rmse_m: None,
         cycles: None,
+        cycle_static_limits: None,
     };
     Ok(FrictionModel {
         quantity: request.settings.quantity,

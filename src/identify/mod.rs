@@ -67,6 +67,7 @@ pub use model_file::{
 pub use select::{FormChoice, Selection};
 
 use crate::acquire::calibrate::Calibrated;
+use crate::model::laws::Branch;
 use crate::model::rig::{PhysicalRig, RigFile};
 use crate::model::Phase;
 use fit::{BranchData, BranchFit};
@@ -400,6 +401,7 @@ pub fn fit_characteristics(
             method: None,
             displacement_rmse_m: None,
             cycles: None,
+            cycle_static_limits: None,
         },
     ))
 }
@@ -583,6 +585,55 @@ pub fn fit_recordings(
     })
 }
 
+/// The output-error start from the back-solved `law`: as it is, unless
+/// its static value is outside the reach of the output-error scan (a
+/// factor [`START_STATIC_REACH`]) of the `measured` mean breakaway force
+/// (same sign); then with the measured value as its static value. A
+/// back-solve that bends its curve near zero slip, where the guarded slips
+/// give few points, can put the static value far from any breakaway, and
+/// a start that never breaks away has no gradient to follow.
+fn reachable_start(law: Branch, measured: f64) -> Branch {
+    let ts = law.static_value();
+    let ratio = ts / measured;
+    if ratio.is_finite()
+        && ratio > 0.0
+        && (1.0 / START_STATIC_REACH..=START_STATIC_REACH).contains(&ratio)
+    {
+        return law;
+    }
+    match law {
+        Branch::Linear { tmin, vmax, .. } => Branch::Linear {
+            ts: measured,
+            tmin,
+            vmax,
+        },
+        Branch::DoubleExponential {
+            a1, t1, a2, t2, v0, ..
+        } => Branch::DoubleExponential {
+            ts: measured,
+            a1,
+            t1,
+            a2,
+            t2,
+            v0,
+        },
+        Branch::NegativeSlope { gamma, .. } => Branch::NegativeSlope {
+            ts: measured,
+            gamma,
+        },
+        Branch::Stribeck { td, vs, .. } => Branch::Stribeck {
+            ts: measured,
+            td,
+            vs,
+        },
+        Branch::CoulombViscous { cv, .. } => Branch::CoulombViscous { tc: measured, cv },
+    }
+}
+
+/// How far from its start the output-error scan looks for the static
+/// value (its default `static_scan`).
+const START_STATIC_REACH: f64 = 1.5;
+
 /// The back-solved branches refined by output error over every recording
 /// (restarts at every stick onset after a slip; the first stick of a
 /// recording, which starts with it, is not a measured onset).
@@ -598,12 +649,34 @@ fn refine_by_simulation(
     if options.quantity == Quantity::Coefficient {
         return Err(IdentifyError::OutputErrorCoefficient);
     }
-    let role = |b: &Option<FittedBranch>| -> Result<BranchRole, IdentifyError> {
+    // The measured breakaway forces, by direction: the mean over every
+    // recording's sticks.
+    let breakaway = |positive: bool| -> Option<f64> {
+        let (sum, count) = segments
+            .values()
+            .filter_map(|seg| {
+                if positive {
+                    seg.statics_positive.as_ref()
+                } else {
+                    seg.statics_negative.as_ref()
+                }
+            })
+            .fold((0.0, 0usize), |(s, n), st| {
+                (s + st.mean * st.count as f64, n + st.count)
+            });
+        (count > 0).then(|| sum / count as f64)
+    };
+    let role = |b: &Option<FittedBranch>, positive: bool| -> Result<BranchRole, IdentifyError> {
         Ok(match b {
-            Some(b) => BranchRole::Free(
-                b.branch()
-                    .map_err(|e| IdentifyError::Start(e.to_string()))?,
-            ),
+            Some(b) => {
+                let law = b
+                    .branch()
+                    .map_err(|e| IdentifyError::Start(e.to_string()))?;
+                BranchRole::Free(match breakaway(positive) {
+                    Some(measured) => reachable_start(law, measured),
+                    None => law,
+                })
+            }
             None => BranchRole::Mirror,
         })
     };
@@ -651,7 +724,12 @@ fn refine_by_simulation(
         static_per_cycle: spread,
         ..output_error::OutputErrorOptions::default()
     };
-    let result = fit_output_error_many(&oe, role(&positive)?, role(&negative)?, &oe_options)?;
+    let result = fit_output_error_many(
+        &oe,
+        role(&positive, true)?,
+        role(&negative, false)?,
+        &oe_options,
+    )?;
     let refined = |b: Option<BranchFit>, started: Option<FittedBranch>| {
         b.map(|b| {
             let mut record = FittedBranch::of(&b);
@@ -663,6 +741,25 @@ fn refine_by_simulation(
     fit.method = Some(Method::OutputError);
     fit.displacement_rmse_m = Some(result.displacement_rmse_m);
     fit.cycles = Some(result.cycles);
+    if spread {
+        let limits: Vec<f64> = result
+            .cycle_reports
+            .iter()
+            .filter(|c| c.used)
+            .filter_map(|c| c.static_limit_n)
+            .collect();
+        let side = |positive: bool| -> Vec<f64> {
+            limits
+                .iter()
+                .copied()
+                .filter(|&l| (l > 0.0) == positive)
+                .collect()
+        };
+        fit.cycle_static_limits = Some(model_file::CycleStaticLimits {
+            positive: model_file::Spread::of(&side(true)),
+            negative: model_file::Spread::of(&side(false)),
+        });
+    }
     Ok((
         refined(result.positive.clone(), positive),
         refined(result.negative.clone(), negative),

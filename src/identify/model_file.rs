@@ -325,6 +325,46 @@ pub struct FitSummary {
     pub displacement_rmse_m: Option<f64>,
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub cycles: Option<usize>,
+    /// The output-error fit with a static limit per cycle (breakaway
+    /// forces that spread from stick to stick): the cycles' fitted static
+    /// limits, N, by the direction each cycle slipped. The law's own
+    /// static value is then where its kinetic curve starts at zero slip.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub cycle_static_limits: Option<CycleStaticLimits>,
+}
+
+/// The static limits an output-error fit gave its cycles, by direction.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct CycleStaticLimits {
+    pub positive: Option<Spread>,
+    pub negative: Option<Spread>,
+}
+
+/// Count, mean and standard deviation of some values.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Spread {
+    pub count: usize,
+    pub mean: f64,
+    pub std: f64,
+}
+
+impl Spread {
+    /// The spread of `values`; `None` when there are none.
+    pub fn of(values: &[f64]) -> Option<Spread> {
+        if values.is_empty() {
+            return None;
+        }
+        let n = values.len() as f64;
+        let mean = values.iter().sum::<f64>() / n;
+        let var = values.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / (n - 1.0).max(1.0);
+        Some(Spread {
+            count: values.len(),
+            mean,
+            std: var.sqrt(),
+        })
+    }
 }
 
 /// What segmentation found in one recording.

@@ -163,10 +163,15 @@ fn slips_of_a_dozen_samples_in_noise_are_found_and_fitted() {
 fn output_error_refines_the_back_solve_on_the_twin() {
     // The same twin, its branch refined by simulating every cycle from its
     // measured stick onset against the unfiltered displacement. The
-    // static limit changes from stick to stick (5 %), which one law cannot
-    // follow: the fit says so in its warnings, and its static value is
-    // compared with the mean of the true limits.
-    let e = twin(1);
+    // static limit changes from stick to stick (5 %), so each cycle gets
+    // its own; their mean is compared with the mean of the true limits.
+    for seed in [1, 2, 3] {
+        output_error_on_the_twin(seed);
+    }
+}
+
+fn output_error_on_the_twin(seed: u64) {
+    let e = twin(seed);
     let rig = twin_rig();
     let physical = rig.physical(&rig_path()).unwrap();
     let cal = calibrate(&e.recording, &rig, None).unwrap();
@@ -203,27 +208,64 @@ fn output_error_refines_the_back_solve_on_the_twin() {
             (curve.eval(v).0 - truth_curve(v)).abs() / ts
         })
         .fold(0.0_f64, f64::max);
-    let static_value = positive.params["ts"];
+    // The breakaways spread (5 %), so every cycle has its own static
+    // limit; their mean is the static value, the law's `ts` is where its
+    // kinetic curve starts at zero slip (the truth's 0.048 N, below every
+    // static limit).
+    let limits = model
+        .fit
+        .cycle_static_limits
+        .as_ref()
+        .expect("a static limit per cycle")
+        .positive
+        .expect("cycles that slip positive");
+    let rmse = model.fit.displacement_rmse_m.unwrap();
     eprintln!(
-        "output error: {} {:?}; static {static_value:.5} vs mean true limit {true_mean:.5}; curve within {:.1} % of Ts over {:?}; displacement rmse {:?} m over {:?} cycles; warnings {:?}",
+        "seed {seed}: output error: {} {:?}; cycles' static limits {:.5} ± {:.5} N ({}) vs mean true limit {true_mean:.5}; curve within {:.1} % of Ts over {:?}; displacement rmse {rmse:.3e} m over {:?} cycles; warnings {:?}",
         positive.form,
         positive.params,
+        limits.mean,
+        limits.std,
+        limits.count,
         100.0 * worst,
         positive.speed_range,
-        model.fit.displacement_rmse_m,
         model.fit.cycles,
         positive.warnings,
     );
     assert!(model.fit.cycles.unwrap() > 100);
-    // Measured: static 1.7 % from the mean true limit, curve 6.8 % of Ts
-    // (issue 12 asks for 5 %: not met here), with the fit flagged (the
-    // iteration limit; residuals 2.9 times the noise). The back-solve's
+    // Measured for seeds 1, 2, 3: the cycles' static limits 1.9, 1.1 and
+    // 1.1 % above the mean true limit (the lowest limits break away at the
+    // kinetic curve's start and are left out), the curve within 4.7, 4.8
+    // and 3.0 % of Ts (issue 12's 5 %; seed 1 was 6.8 % before the cycles
+    // that never slipped were rescanned, and seed 3 did not start: its
+    // back-solved static value was a quarter of the breakaways),
+    // displacement residuals 1.07–1.09 times the noise (0.44 µm against
+    // 0.41 µm). The back-solve's
     // double exponential was undetermined and fell back to Stribeck, which
-    // the simulation refines.
+    // the simulation refines; the truth, over the slips' speeds, is a
+    // Stribeck curve to 0.5 % of Ts (its slow term is all but constant).
     assert!(
-        (static_value / true_mean - 1.0).abs() < 0.03,
-        "static {static_value} vs {true_mean}"
+        (limits.mean / true_mean - 1.0).abs() < 0.03,
+        "static {} vs {true_mean}",
+        limits.mean
     );
-    assert!(worst < 0.10, "curve off by {worst}");
-    assert!(!positive.warnings.is_empty(), "an unsound fit is flagged");
+    // Cycles that break away where the kinetic curve starts have no static
+    // limit of their own (22 of 152 here); the rest have one.
+    assert!(
+        limits.count as f64 > 0.8 * model.fit.cycles.unwrap() as f64,
+        "{limits:?}"
+    );
+    assert!(worst < 0.05, "curve off by {worst}");
+    // Displacement residuals at the noise: within 1.2 times the noise level
+    // the fit estimates (the twin's σx is 0.4 µm).
+    assert!(rmse < 1.2 * 0.406e-6, "displacement rmse {rmse}");
+    // The twin's impulsive noise (0.2 % of 40 000 samples) is what the
+    // fit reports as samples missing the simulation.
+    let outliers = positive
+        .warnings
+        .iter()
+        .find(|w| w.contains("miss the simulation by more than 6 noise levels"))
+        .expect("the spikes are reported");
+    let count: usize = outliers.split_whitespace().next().unwrap().parse().unwrap();
+    assert!((40..=160).contains(&count), "{outliers}");
 }

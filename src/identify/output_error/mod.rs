@@ -148,7 +148,14 @@
 //! [`Measurement::counted`] (a despiker's replaced samples); residuals
 //! beyond 6 noise levels at the optimum are reported. The static limit is
 //! the law's at every stick, unless
-//! [`OutputErrorOptions::static_per_cycle`] fits one per cycle.
+//! [`OutputErrorOptions::static_per_cycle`] fits one per cycle. Then a
+//! cycle whose simulation never slips has a flat cost in its static
+//! factor, which the solve cannot leave: after the solve the factors are
+//! scanned again under the law reached and the solve repeated, while
+//! that lowers the cost by half a percent (at most 12 times; on the
+//! spring–slider twins 70 of 152 cycles never slipped after the first
+//! solve, none after four rescans, and the displacement residuals fell
+//! from 2.9 to 1.09 times the noise).
 //!
 //! # Warnings
 //!
@@ -714,21 +721,61 @@ pub fn fit_output_error_many(
         }
         (role, _) => role,
     };
+    let per_cycle = OutputErrorOptions {
+        static_scan: None,
+        shape_scan: None,
+        ..*options
+    };
     let mut fit = fit_once(
         recordings,
         [
             refit(positive, &first.positive),
             refit(negative, &first.negative),
         ],
-        &OutputErrorOptions {
-            static_scan: None,
-            shape_scan: None,
-            ..*options
-        },
+        &per_cycle,
     )?;
     fit.evaluations += first.evaluations;
+    // A cycle that never slips in its simulation has a flat cost in its
+    // static factor (every nearby factor also never slips), so the solve
+    // cannot bring it back: its factors were scanned under the starting
+    // law, and the law has moved since. Rescanned under the law reached,
+    // then solved again, while that lowers the cost by [`RESCAN_GAIN`].
+    for _ in 0..RESCAN_ROUNDS {
+        let stuck = fit
+            .cycle_reports
+            .iter()
+            .filter(|c| c.used && !c.slips_positive && !c.slips_negative)
+            .count();
+        if stuck == 0 {
+            break;
+        }
+        let Ok(again) = fit_once(
+            recordings,
+            [
+                refit(positive, &fit.positive),
+                refit(negative, &fit.negative),
+            ],
+            &per_cycle,
+        ) else {
+            break;
+        };
+        let evaluations = fit.evaluations + again.evaluations;
+        if again.displacement_rmse_m >= (1.0 - RESCAN_GAIN) * fit.displacement_rmse_m {
+            fit.evaluations = evaluations;
+            break;
+        }
+        fit = again;
+        fit.evaluations = evaluations;
+    }
     Ok(fit)
 }
+
+/// Most rescans of the cycles' static factors after the per-cycle solve.
+const RESCAN_ROUNDS: usize = 12;
+
+/// The least relative fall of the displacement RMSE for a rescan to be
+/// kept and another tried.
+const RESCAN_GAIN: f64 = 0.005;
 
 /// [`fit_output_error_many`] for given roles and options: the scans, the
 /// Levenberg–Marquardt solve, the summary.
