@@ -645,6 +645,13 @@ pub fn states(
     }
     let mut warnings: Vec<String> = cal.out_of_range.iter().map(|r| r.to_string()).collect();
     warnings.extend(design.warning);
+    if let Some(f) = whole.filter(|f| f.verdict == Verdict::StickSlip) {
+        warnings.extend(stick_velocity_warning(
+            f.stick_velocity_m_per_s,
+            f.stick_velocity_sd_m_per_s,
+            belt,
+        ));
+    }
     for (quantity, values) in [
         ("filtered displacement", &x),
         ("velocity", &v),
@@ -687,6 +694,30 @@ pub fn states(
         y_raw,
     })
 }
+
+/// The plateaus' velocity `v` (standard error `sd`) against the belt speed
+/// `belt` given, when they differ by more than [`STICK_VELOCITY_TOLERANCE`]
+/// and three standard errors. A block that sticks moves with the belt, so
+/// a calibration that is right makes the two agree; the friction forces
+/// scale with the gain and the stiffness, so a disagreement is said.
+fn stick_velocity_warning(v: f64, sd: f64, belt: f64) -> Option<String> {
+    let ratio = v / belt;
+    let off = (ratio - 1.0).abs() > STICK_VELOCITY_TOLERANCE && (v - belt).abs() > 3.0 * sd;
+    (ratio.is_finite() && off).then(|| {
+        format!(
+            "while it sticks the block moves at {v:.4e} m/s, {ratio:.3} of the belt speed {belt:.4e} m/s given: \
+             the displacement's gain (volts_per_unit), the spring's stiffness or the belt speed is off by \
+             about {:.0} %, or the block {} while it sticks; the breakaway and kinetic forces scale with the \
+             gain and the stiffness",
+            100.0 * (ratio - 1.0).abs(),
+            if ratio < 1.0 { "creeps" } else { "moves back (a rebound after each slip)" }
+        )
+    })
+}
+
+/// How far the plateaus' velocity may be from the belt speed before
+/// [`stick_velocity_warning`] says so.
+const STICK_VELOCITY_TOLERANCE: f64 = 0.05;
 
 /// The direction of a stick-slip rig's slips: the block, carried along by
 /// the belt while it sticks, slips back against the belt's motion. A

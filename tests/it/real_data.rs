@@ -273,6 +273,21 @@ fn whole_recording(file: &str, v_um_per_s: f64) {
     // 10–90 % spread of 0.4–1.1: the estimator favours the steepest
     // plateaus. Not yet within 5 %.)
     assert!((ratio - 1.0).abs() < 0.2, "stick velocity {ratio} of −V");
+    // Beyond 5 % the chain says so, naming the calibration it puts in
+    // doubt. (The time-weighted mean slope of the same plateaus is 1.065
+    // and 1.109: every speed's sticks move faster than the puller, which
+    // no estimator of the slope removes; a gain or stiffness some 6–10 %
+    // off, or a rebound after each slip, would.)
+    let warned = s
+        .warnings
+        .iter()
+        .any(|w| w.contains("while it sticks the block moves at") && w.contains("volts_per_unit"));
+    assert_eq!(
+        warned,
+        (ratio - 1.0).abs() > 0.05,
+        "{ratio}: {:?}",
+        s.warnings
+    );
     assert!(
         (mu_s / raw.median_peak - 1.0).abs() < 0.05,
         "μs {mu_s} vs {}",

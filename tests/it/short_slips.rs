@@ -141,6 +141,17 @@ fn slips_of_a_dozen_samples_in_noise_are_found_and_fitted() {
         // end of the recording may be cut).
         let ratio = found.events.len() as f64 / truth.len() as f64;
         assert!((ratio - 1.0).abs() < 0.05, "seed {seed}: {ratio}");
+        // The plateaus move with the belt, and no warning says otherwise.
+        let v = found.stick_velocity_m_per_s / BELT;
+        assert!(
+            (v - 1.0).abs() < 0.05,
+            "seed {seed}: stick velocity {v} of V"
+        );
+        assert!(
+            !s.warnings.iter().any(|w| w.contains("while it sticks")),
+            "{:?}",
+            s.warnings
+        );
         // The static value from the stick extrapolated to each onset:
         // within 3 % of the true mean static limit.
         assert!(
