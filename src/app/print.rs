@@ -197,6 +197,9 @@ fn segment_details(f: &mut fmt::Formatter<'_>, s: &SegmentSummary) -> fmt::Resul
                     write!(f, "\n    warning: ageing: {w}")?;
                 }
             }
+            if let Some(w) = st.trend.as_ref().and_then(|t| t.warning.as_ref()) {
+                write!(f, "\n    warning: {w}")?;
+            }
         }
     }
     for w in &s.warnings {

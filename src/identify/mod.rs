@@ -471,8 +471,16 @@ pub fn segment_summary(states: &States, guard: usize) -> SegmentSummary {
         verdict: states.slips.as_ref().map(|f| verdict_text(&f.verdict)),
         staircase,
         fit_samples,
-        statics_positive: statics::summarise(&s.stick_before_positive_s, &s.breakaway_positive),
-        statics_negative: statics::summarise(&s.stick_before_negative_s, &s.breakaway_negative),
+        statics_positive: statics::summarise(
+            &s.stick_before_positive_s,
+            &s.breakaway_positive,
+            &s.breakaway_positive_t_s,
+        ),
+        statics_negative: statics::summarise(
+            &s.stick_before_negative_s,
+            &s.breakaway_negative,
+            &s.breakaway_negative_t_s,
+        ),
         warnings: states.warnings.clone(),
     }
 }

@@ -68,6 +68,9 @@ pub struct Segmentation {
     /// The duration of the stick before each of those breakaways, s.
     pub stick_before_positive_s: Vec<f64>,
     pub stick_before_negative_s: Vec<f64>,
+    /// The time of each of those breakaways, s on the recording's clock.
+    pub breakaway_positive_t_s: Vec<f64>,
+    pub breakaway_negative_t_s: Vec<f64>,
     /// Every slip run, in time order.
     #[serde(skip)]
     pub events: Vec<SlipRun>,
@@ -265,6 +268,7 @@ pub fn summarise(
     let mut breakaway_times = Vec::new();
     let (mut positive, mut negative) = (Vec::new(), Vec::new());
     let (mut stick_positive, mut stick_negative) = (Vec::new(), Vec::new());
+    let (mut t_positive, mut t_negative) = (Vec::new(), Vec::new());
     let mut next_onset = 0;
     let mut events: Vec<SlipRun> = runs
         .iter()
@@ -313,12 +317,15 @@ pub fn summarise(
             let stick_s = (e0 - s0) as f64 * dt_s;
             events[this].stick_before_s = Some(stick_s);
             events[this].breakaway = Some(f);
+            let at = t0_s + e0 as f64 * dt_s;
             if m1 == Phase::SlipPositive {
                 positive.push(f);
                 stick_positive.push(stick_s);
+                t_positive.push(at);
             } else {
                 negative.push(f);
                 stick_negative.push(stick_s);
+                t_negative.push(at);
             }
         }
     }
@@ -349,6 +356,8 @@ pub fn summarise(
         breakaway_negative: negative,
         stick_before_positive_s: stick_positive,
         stick_before_negative_s: stick_negative,
+        breakaway_positive_t_s: t_positive,
+        breakaway_negative_t_s: t_negative,
         events,
     }
 }

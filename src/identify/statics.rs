@@ -96,6 +96,83 @@ pub struct StaticSummary {
     /// `ageing_note` when it cannot be made.
     pub ageing: Option<Ageing>,
     pub ageing_note: Option<String>,
+    /// How the breakaway force moves over the recording (a straight line
+    /// against the time of each breakaway); `None` for fewer than
+    /// [`MIN_TREND_EVENTS`] breakaways.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub trend: Option<Trend>,
+}
+
+/// The breakaway force against time: a sensor's drift moves it (the zero
+/// of a displacement is a spring force), and so do wear and running-in.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Trend {
+    /// Slope of the force against time and its standard error, N/s.
+    pub slope_n_per_s: f64,
+    pub slope_stderr_n_per_s: f64,
+    /// From the first breakaway to the last, s.
+    pub span_s: f64,
+    /// slope × span over |mean|: the change over the recording, relative
+    /// (positive when the force grows towards positive values).
+    pub change: f64,
+    /// Said when the change exceeds [`TREND_TOLERANCE`] and five standard
+    /// errors.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub warning: Option<String>,
+}
+
+/// Fewest breakaways a trend is fitted to.
+pub const MIN_TREND_EVENTS: usize = 8;
+
+/// A change of the breakaway force over the recording beyond this share
+/// of its mean (and five standard errors) is said.
+pub const TREND_TOLERANCE: f64 = 0.02;
+
+/// The straight line through `force` against `t_s` (see [`Trend`]).
+pub fn trend(t_s: &[f64], force: &[f64]) -> Option<Trend> {
+    let n = force.len().min(t_s.len());
+    if n < MIN_TREND_EVENTS {
+        return None;
+    }
+    let (t, f) = (&t_s[..n], &force[..n]);
+    let mt = t.iter().sum::<f64>() / n as f64;
+    let mf = f.iter().sum::<f64>() / n as f64;
+    let stt: f64 = t.iter().map(|ti| (ti - mt).powi(2)).sum();
+    if stt.is_nan() || stt <= 0.0 {
+        return None;
+    }
+    let slope = t
+        .iter()
+        .zip(f)
+        .map(|(ti, fi)| (ti - mt) * (fi - mf))
+        .sum::<f64>()
+        / stt;
+    let rss: f64 = t
+        .iter()
+        .zip(f)
+        .map(|(ti, fi)| (fi - mf - slope * (ti - mt)).powi(2))
+        .sum();
+    let se = (rss / (n - 2) as f64 / stt).sqrt();
+    let span = t[n - 1] - t[0];
+    let change = slope * span / mf.abs();
+    let warning = (change.abs() > TREND_TOLERANCE && slope.abs() > 5.0 * se).then(|| {
+        format!(
+            "the breakaway force's magnitude {} by {:.1} % over the recording's {span:.0} s ({:.3e} ± {:.1e} N/s): \
+             a sensor that drifts (tare it again, or more often) or a contact that wears or runs in; \
+             a mean over the recording mixes the two ends",
+            if slope * mf > 0.0 { "rises" } else { "falls" },
+            100.0 * change.abs(),
+            slope,
+            se
+        )
+    });
+    Some(Trend {
+        slope_n_per_s: slope,
+        slope_stderr_n_per_s: se,
+        span_s: span,
+        change,
+        warning,
+    })
 }
 
 fn median(v: &[f64]) -> f64 {
@@ -112,8 +189,8 @@ fn median(v: &[f64]) -> f64 {
 }
 
 /// The summary of breakaway forces `force` (signed) after sticks lasting
-/// `stick_s`; `None` when there are none.
-pub fn summarise(stick_s: &[f64], force: &[f64]) -> Option<StaticSummary> {
+/// `stick_s`, at times `t_s`; `None` when there are none.
+pub fn summarise(stick_s: &[f64], force: &[f64], t_s: &[f64]) -> Option<StaticSummary> {
     let n = force.len();
     if n == 0 {
         return None;
@@ -138,6 +215,7 @@ pub fn summarise(stick_s: &[f64], force: &[f64]) -> Option<StaticSummary> {
         max: force.iter().copied().fold(f64::NEG_INFINITY, f64::max),
         ageing,
         ageing_note,
+        trend: trend(t_s, force),
     })
 }
 
@@ -327,6 +405,46 @@ pub fn fit_ageing(stick_s: &[f64], force: &[f64]) -> Result<Ageing, StaticsError
 
 #[cfg(test)]
 mod tests {
+
+    /// A straight line with alternating ±e scatter: the least-squares line
+    /// is the line itself (the scatter is orthogonal to a line over
+    /// evenly spaced pairs), its standard error the closed form
+    /// √(Σr²/(n − 2)/Σ(t − t̄)²).
+    #[test]
+    fn the_trend_is_the_least_squares_line_and_is_said_when_it_matters() {
+        let n = 40;
+        let t: Vec<f64> = (0..n).map(|i| 10.0 * i as f64).collect();
+        let scatter = |i: usize| if (i / 2) % 2 == 0 { 1e-3 } else { -1e-3 } * if i % 2 == 0 { 1.0 } else { -1.0 };
+        for (slope, said) in [(0.0, false), (1e-5, false), (2e-4, true), (-2e-4, true)] {
+            let f: Vec<f64> = (0..n).map(|i| 1.0 + slope * t[i] + scatter(i)).collect();
+            let tr = super::trend(&t, &f).unwrap();
+            let mt = t.iter().sum::<f64>() / n as f64;
+            let stt: f64 = t.iter().map(|v| (v - mt).powi(2)).sum();
+            let fitted_slope = tr.slope_n_per_s;
+            let rss: f64 = (0..n)
+                .map(|i| {
+                    let mf = f.iter().sum::<f64>() / n as f64;
+                    (f[i] - mf - fitted_slope * (t[i] - mt)).powi(2)
+                })
+                .sum();
+            assert!(
+                (fitted_slope - slope).abs() < 1e-7,
+                "{fitted_slope} vs {slope}"
+            );
+            assert!((tr.slope_stderr_n_per_s - (rss / (n - 2) as f64 / stt).sqrt()).abs() < 1e-15);
+            assert!((tr.span_s - 390.0).abs() < 1e-12);
+            // 2e-4 N/s over 390 s is 7.8 % of 1 N: said; 1e-5 N/s is 0.4 %.
+            assert_eq!(tr.warning.is_some(), said, "{slope}: {:?}", tr.warning);
+            if slope < 0.0 {
+                assert!(tr.warning.unwrap().contains("falls by"));
+            }
+        }
+        // The same for negative forces: a magnitude that grows rises.
+        let f: Vec<f64> = (0..n).map(|i| -1.0 - 2e-4 * t[i]).collect();
+        let w = super::trend(&t, &f).unwrap().warning.unwrap();
+        assert!(w.contains("rises by 7.5 %"), "{w}"); // 0.078 N over a mean of 1.039 N
+        assert!(super::trend(&t[..7], &f[..7]).is_none());
+    }
     use super::*;
 
     /// Deterministic Gaussian noise (SplitMix64 and Box–Muller).
@@ -463,10 +581,10 @@ mod tests {
             fit_ageing(&bad, &f),
             Err(StaticsError::Invalid { index: 3, .. })
         ));
-        let s = summarise(&t, &f).unwrap();
+        let s = summarise(&t, &f, &t).unwrap();
         assert_eq!(s.count, 60);
         assert!((s.mean - 0.33).abs() < 3.0 * s.mean_stderr + 1e-12);
         assert!(s.min <= s.median && s.median <= s.max);
-        assert!(summarise(&[], &[]).is_none());
+        assert!(summarise(&[], &[], &[]).is_none());
     }
 }

@@ -244,3 +244,45 @@ fn the_coefficient_mode_recovers_mu_on_a_block_only_rig() {
         );
     }
 }
+
+#[test]
+fn a_drifting_sensor_is_seen_in_the_breakaway_forces() {
+    // The shipped recordings' sensor model over 10 s, once with its own
+    // drift (2e-5 V/s: 1 µm of the laser's 200 V/m by the end, a spring
+    // force of 0.4 mN, 0.01 % of Ts) and once with 250 times that (5e-3
+    // V/s: 0.25 mm, 94 mN on k1 = 374 N/m, 2.6 % of Ts, with the Hall
+    // channel's drift on top). The breakaway forces rise with the drift,
+    // and the fit says so; without it, nothing is said.
+    let rig = RigFile::read(&rig_path()).unwrap();
+    for (drift, said) in [(2e-5, false), (5e-3, true)] {
+        let dir = scratch(&format!("drift_{drift}"));
+        let sensor = SensorModel {
+            drift_volts_per_s: drift,
+            ..SensorModel::default()
+        };
+        let model = twin(
+            &dir,
+            rig.clone(),
+            EmulatedLaw::paper(),
+            sensor,
+            0.0333,
+            1000.0,
+        );
+        let statics = model
+            .segments
+            .values()
+            .next()
+            .unwrap()
+            .statics_positive
+            .as_ref()
+            .unwrap();
+        let trend = statics.trend.as_ref().unwrap();
+        assert_eq!(trend.warning.is_some(), said, "drift {drift}: {trend:?}");
+        if said {
+            // The spring force's drift alone is 94 mN/9.5 s ≈ 1e-2 N/s
+            // over a breakaway of 3.63 N; the angle channel's adds to it.
+            assert!(trend.slope_n_per_s > 5e-3, "{trend:?}");
+            assert!(trend.warning.as_ref().unwrap().contains("rises by"));
+        }
+    }
+}
