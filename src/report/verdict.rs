@@ -287,7 +287,7 @@ pub fn html(criteria: &[Criterion], params: &str, with_truth: bool) -> String {
     out.push_str("</table>\n<table id=\"parameter-summary\"><tr><th class=\"l\">parameter</th><th class=\"l\">unit</th><th>value</th><th>standard error</th><th>relative</th>");
     if with_truth {
         out.push_str(
-            "<th>truth (the recording's own law; — where its fixed parameters differ)</th>",
+            "<th>truth (the recording's own law, at the fit's fixed parameters; — for another form)</th>",
         );
     }
     out.push_str("</tr>");
@@ -336,26 +336,33 @@ pub fn param_row(
 /// every branch parameter with its unit.
 pub fn param_rows(model: &FrictionModel, truth: Option<&serde_json::Value>) -> String {
     let mut out = String::new();
-    // A truth column when there is a truth: the branch's parameter when
-    // the truth has the same form and the same fixed parameters (else the
-    // fitted ones mean other things: "—"); a fixed parameter's own value
-    // always, so that a difference in it shows.
+    // A truth column when there is a truth of the branch's form: the
+    // truth's parameter, re-expressed at the fit's fixed parameters when
+    // they differ (the same curve: the linear form's tmin is the truth at
+    // the fit's vmax, the double exponential's amplitudes move with v0 as
+    // a·e^(−Δv0/t)); a fixed parameter's own truth, so that a difference
+    // in it shows; "—" for another form.
     let truth_of = |branch: &str, b: &crate::identify::model_file::FittedBranch, name: &str| {
         let law = truth?;
         let t = &law[branch];
         if t["form"].as_str() != Some(b.form.to_string().as_str()) {
             return Some(None);
         }
-        let same = |n: &str| match (t[n].as_f64(), b.params.get(n)) {
-            (Some(x), Some(&y)) => (x - y).abs() <= 1e-9 * x.abs().max(y.abs()).max(1e-300),
-            _ => false,
+        let of = |n: &str| t[n].as_f64();
+        let fit = |n: &str| b.params.get(n).copied();
+        let value = match (b.form, name) {
+            (_, n) if b.form.fixed().contains(&n) => of(n),
+            (crate::model::Form::Linear, "tmin") => (|| {
+                let (ts, tmin, vmax) = (of("ts")?, of("tmin")?, of("vmax")?);
+                Some(ts - fit("vmax")? * (ts - tmin) / vmax)
+            })(),
+            (crate::model::Form::DoubleExponential, a @ ("a1" | "a2")) => (|| {
+                let tau = of(if a == "a1" { "t1" } else { "t2" })?;
+                Some(of(a)? * (-(fit("v0")? - of("v0")?) / tau).exp())
+            })(),
+            (_, n) => of(n),
         };
-        let fixed = b.form.fixed();
-        if fixed.contains(&name) || fixed.iter().all(|n| same(n)) {
-            Some(t[name].as_f64())
-        } else {
-            Some(None)
-        }
+        Some(value)
     };
     let none = truth.map(|_| None);
     if let Some(m) = model.mass_kg {

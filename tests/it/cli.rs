@@ -798,3 +798,86 @@ fn every_help_entry_says_what_it_does_in_plain_numbers() {
     let identify = run_ok(bin().args(["identify", "--help"]));
     assert!(String::from_utf8_lossy(&identify.stdout).contains("--positive"));
 }
+
+#[test]
+fn a_twin_s_report_shows_its_truth_beside_the_fit_and_names_the_period() {
+    // An emulated recording has its truth beside it (FILE.truth.json):
+    // the report's parameter table gives the truth beside each fitted
+    // parameter, re-expressed at the fit's own fixed vmax (the linear
+    // branch's tmin is the true line at the fit's vmax).
+    let dir = scratch("truth_column");
+    let rig = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("recordings/rig.toml");
+    let rec = dir.join("rec.csv");
+    run_ok(
+        bin()
+            .args(["emulate", "--duration", "8", "--sample-rate-hz", "1000"])
+            .args(["--seed", "4", "--rest", "0.5", "--rig"])
+            .arg(&rig)
+            .arg("--out")
+            .arg(&rec),
+    );
+    // `ingest` names its period for what it is.
+    let run = run_ok(
+        bin()
+            .arg("ingest")
+            .arg(&rec)
+            .arg("--rig")
+            .arg(&rig)
+            .args(["--tare", "0.5", "--out"])
+            .arg(dir.join("states.csv")),
+    );
+    let text =
+        String::from_utf8_lossy(&run.stdout).into_owned() + &String::from_utf8_lossy(&run.stderr);
+    assert!(text.contains("mean breakaway interval"), "{text}");
+    assert!(!text.contains(" period "), "{text}");
+    run_ok(
+        bin()
+            .arg("run")
+            .arg(&rec)
+            .arg("--rig")
+            .arg(&rig)
+            .args(["--tare", "0.5", "--out-dir"])
+            .arg(dir.join("report"))
+            .arg("--models-dir")
+            .arg(dir.join("models")),
+    );
+    let page = std::fs::read_to_string(dir.join("report/rec/report.html")).unwrap();
+    assert!(
+        page.contains("truth (the recording's own law"),
+        "no truth column"
+    );
+    let model: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("models/model.json")).unwrap())
+            .unwrap();
+    let vmax = model["branches"]["positive"]["params"]["vmax"]
+        .as_f64()
+        .unwrap();
+    let (ts, tmin, vmax_truth) = (3.63, 0.86, 0.27);
+    let tmin_at_fit = ts - vmax * (ts - tmin) / vmax_truth;
+    // The rows of the parameter summary: the truth is the row's last cell.
+    let row = |name: &str| {
+        let at = page
+            .find(&format!(
+                "<td class=\"l\">positive branch (linear): {name}</td>"
+            ))
+            .unwrap_or_else(|| panic!("no row positive.{name}"));
+        let end = at + page[at..].find("</tr>").unwrap();
+        let cells: Vec<&str> = page[at..end].split("<td>").skip(1).collect();
+        cells.last().unwrap().trim_end_matches("</td>").to_string()
+    };
+    let number = |s: String| {
+        s.parse::<f64>()
+            .unwrap_or_else(|_| panic!("not a number: {s}"))
+    };
+    assert!((number(row("ts")) - ts).abs() < 1e-3, "{}", row("ts"));
+    assert!(
+        (number(row("tmin")) - tmin_at_fit).abs() < 1e-3 * tmin_at_fit,
+        "{} vs {tmin_at_fit}",
+        row("tmin")
+    );
+    assert!(
+        (number(row("vmax")) - vmax_truth).abs() < 1e-9,
+        "{}",
+        row("vmax")
+    );
+}
