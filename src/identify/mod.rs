@@ -594,19 +594,16 @@ pub fn fit_recordings(
 }
 
 /// The output-error start from the back-solved `law`: as it is, unless
-/// its static value is outside the reach of the output-error scan (a
-/// factor [`START_STATIC_REACH`]) of the `measured` mean breakaway force
-/// (same sign); then with the measured value as its static value. A
+/// its static value is outside the reach (a factor `reach`, the scan's) of
+/// the `measured` mean breakaway force (same sign); then with the measured
+/// value as its static value. A
 /// back-solve that bends its curve near zero slip, where the guarded slips
 /// give few points, can put the static value far from any breakaway, and
 /// a start that never breaks away has no gradient to follow.
-fn reachable_start(law: Branch, measured: f64) -> Branch {
+fn reachable_start(law: Branch, measured: f64, reach: f64) -> Branch {
     let ts = law.static_value();
     let ratio = ts / measured;
-    if ratio.is_finite()
-        && ratio > 0.0
-        && (1.0 / START_STATIC_REACH..=START_STATIC_REACH).contains(&ratio)
-    {
+    if ratio.is_finite() && ratio > 0.0 && (1.0 / reach..=reach).contains(&ratio) {
         return law;
     }
     match law {
@@ -638,10 +635,6 @@ fn reachable_start(law: Branch, measured: f64) -> Branch {
     }
 }
 
-/// How far from its start the output-error scan looks for the static
-/// value (its default `static_scan`).
-const START_STATIC_REACH: f64 = 1.5;
-
 /// The back-solved branches refined by output error over every recording
 /// (restarts at every stick onset after a slip; the first stick of a
 /// recording, which starts with it, is not a measured onset).
@@ -657,6 +650,11 @@ fn refine_by_simulation(
     if options.quantity == Quantity::Coefficient {
         return Err(IdentifyError::OutputErrorCoefficient);
     }
+    // How far the output-error scan looks for the static value from its
+    // start.
+    let reach = output_error::OutputErrorOptions::default()
+        .static_scan
+        .unwrap_or(1.0);
     // The measured breakaway forces, by direction: the mean over every
     // recording's sticks.
     let breakaway = |positive: bool| -> Option<f64> {
@@ -681,7 +679,7 @@ fn refine_by_simulation(
                     .branch()
                     .map_err(|e| IdentifyError::Start(e.to_string()))?;
                 BranchRole::Free(match breakaway(positive) {
-                    Some(measured) => reachable_start(law, measured),
+                    Some(measured) => reachable_start(law, measured, reach),
                     None => law,
                 })
             }
