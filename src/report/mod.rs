@@ -292,6 +292,22 @@ impl Report {
             sections.push((heading.to_string(), page_figs));
         }
         let mut warnings = comparison.warnings.clone();
+        // What conditioning this recording found (a cutoff that smears the
+        // slips, plateaus that do not move with the belt, breakaway forces
+        // that drift, ageing not determined).
+        let segment = crate::identify::segment_summary(states, guard);
+        warnings.extend(segment.warnings.iter().map(|w| format!("recording: {w}")));
+        for st in [&segment.statics_positive, &segment.statics_negative]
+            .into_iter()
+            .flatten()
+        {
+            if let Some(w) = st.trend.as_ref().and_then(|t| t.warning.as_ref()) {
+                warnings.push(format!("recording: {w}"));
+            }
+            for w in st.ageing.iter().flat_map(|a| &a.warnings) {
+                warnings.push(format!("recording: ageing: {w}"));
+            }
+        }
         // The model's own warnings belong on every page that uses it.
         for (branch, b) in model.branches() {
             warnings.extend(

@@ -566,8 +566,14 @@ fn run_with_no_arguments_reports_the_shipped_recordings() {
             seen += 1;
         }
     }
-    // The negative belt's double exponential falls back, which is said.
+    // The negative belt's double exponential falls back, which is said;
+    // so is what conditioning found in the recording itself (the rig
+    // file's 40 Hz cutoff smears the positive belt's shortest slips).
     assert!(seen > 0, "no warning at all: {stderr}");
+    assert!(
+        stderr.contains("recordings/belt_positive.lvm: recording: the 40 Hz cutoff is below the slips' bandwidth"),
+        "{stderr}"
+    );
 
     // The negative belt settles into steady sliding, and its report says
     // so instead of calling the motion sensitive to its initial state; its
