@@ -426,7 +426,7 @@ fn index_html(plan: &RunPlan, reports: &[(String, CompareReport)]) -> String {
     let mut out = String::new();
     let _ = write!(
         out,
-        "<!DOCTYPE html>\n<html lang=\"en\">\n<head>\n<meta charset=\"utf-8\">\n<title>frictionlab run</title>\n<style>{}{}img{{display:block}}body{{max-width:1400px}}</style>\n</head>\n<body>\n<h1>frictionlab run</h1>\n<p>One friction model, <code>{}</code>, identified from {} recording(s) of the rig <code>{}</code>, then simulated on the rig and compared with each recording. Each report opens with its verdict and the thresholds behind it.</p>\n<table id=\"runs\"><tr><th class=\"l\">recording</th><th>verdict</th><th>displacement error, resynchronised at each stick (NRMSE)</th><th>displacement error, free run (NRMSE)</th><th>dominant period, measured / simulated (s)</th><th>stick fraction, measured / simulated</th><th class=\"l\">warnings</th><th>simulated over measured</th></tr>",
+        "<!DOCTYPE html>\n<html lang=\"en\">\n<head>\n<meta charset=\"utf-8\">\n<title>frictionlab run</title>\n<style>{}{}img{{display:block}}body{{max-width:1400px}}</style>\n</head>\n<body>\n<h1>frictionlab run</h1>\n<p>One friction model, <code>{}</code>, identified from {} recording(s) of the rig <code>{}</code>, then simulated on the rig and compared with each recording. Each report opens with its verdict and the thresholds behind it.</p>\n<table id=\"runs\"><tr><th class=\"l\">recording</th><th>verdict</th><th>displacement error, resynchronised at each stick (NRMSE)</th><th>displacement error, free run (NRMSE)</th><th>dominant period, measured / simulated (s)</th><th>stick fraction, measured / simulated</th><th>simulated over measured</th></tr>",
         html::STYLE,
         crate::report::verdict::STYLE,
         e(&plan.model_out.display().to_string()),
@@ -462,11 +462,14 @@ fn index_html(plan: &RunPlan, reports: &[(String, CompareReport)]) -> String {
         let m = &r.metrics;
         let verdict = r.verdict.as_str().unwrap_or("—");
         let own: Vec<&String> = r.warnings.iter().filter(|w| !is_model(w)).collect();
+        // The recording's warnings in a full-width row under its numbers:
+        // as a column of their own they widened the table past the window.
         let warnings = if own.is_empty() {
-            "none".to_string()
+            String::new()
         } else {
             format!(
-                "<ul id=\"warnings\">{}</ul>",
+                "<tr class=\"{verdict}\"><td class=\"l\" colspan=\"7\">Warnings of {}:<ul id=\"warnings\">{}</ul></td></tr>",
+                e(&r.recording.display().to_string()),
                 own.iter()
                     .map(|w| format!("<li>{}</li>", e(w)))
                     .collect::<String>()
@@ -474,7 +477,7 @@ fn index_html(plan: &RunPlan, reports: &[(String, CompareReport)]) -> String {
         };
         let _ = write!(
             out,
-            "<tr class=\"{verdict}\"><td class=\"l\"><a href=\"{0}/report.html\">{1}</a></td><td>{verdict}</td><td>{2}</td><td>{3}</td><td>{4} / {5}</td><td>{6} / {7}</td><td class=\"l\">{warnings}</td><td><a href=\"{0}/report.html\"><img src=\"{0}/fig19_displacement.png\" width=\"240\" alt=\"{1}: simulated over measured displacement\"></a></td></tr>",
+            "<tr class=\"{verdict}\"><td class=\"l\"><a href=\"{0}/report.html\">{1}</a></td><td>{verdict}</td><td>{2}</td><td>{3}</td><td>{4} / {5}</td><td>{6} / {7}</td><td><a href=\"{0}/report.html\"><img src=\"{0}/fig19_displacement.png\" width=\"240\" alt=\"{1}: simulated over measured displacement\"></a></td></tr>{warnings}",
             e(dir),
             e(&r.recording.display().to_string()),
             pct(m.displacement_resync.nrmse),
