@@ -193,11 +193,8 @@ fn segment_details(f: &mut fmt::Formatter<'_>, s: &SegmentSummary) -> fmt::Resul
                     a.t0_s,
                     se(a.t0_stderr_s),
                 )?;
-                for w in &a.warnings {
-                    write!(f, "\n    warning: ageing: {w}")?;
-                }
             }
-            if let Some(w) = st.trend.as_ref().and_then(|t| t.warning.as_ref()) {
+            for w in st.warnings() {
                 write!(f, "\n    warning: {w}")?;
             }
         }

@@ -337,6 +337,33 @@ fn one_speed(speeds: &[f64]) -> Result<Option<f64>> {
     }
 }
 
+/// A comparison's requests for the rig at `rig`, by its kind.
+enum CompareRequests {
+    Belt(super::compare::CompareRequest),
+    Driven(DrivenRequest, crate::driven::compare::DrivenCompareSettings),
+}
+
+impl CompareRequests {
+    fn of(settings: &IdentifySettings, rig: &Path, window: &CompareWindow) -> Result<Self> {
+        Ok(match settings.for_rig(rig)? {
+            KindRequest::Belt(r) => CompareRequests::Belt(super::compare::CompareRequest {
+                tare_s: r.tare_s,
+                belt_speed_m_per_s: one_speed(&r.belt_speeds_m_per_s)?,
+                read: r.read,
+                compare: window.belt,
+            }),
+            KindRequest::Driven(mut r) => {
+                r.guide_speeds_m_per_s = one_speed(&r.guide_speeds_m_per_s)?.into_iter().collect();
+                let s = crate::driven::compare::DrivenCompareSettings {
+                    restart_s: window.restart_s,
+                    ..Default::default()
+                };
+                CompareRequests::Driven(r, s)
+            }
+        })
+    }
+}
+
 /// The report of `model` (called `model_name` in messages and on the
 /// page) against one recording of the rig at `rig`, of either kind, and
 /// its metrics as `metrics.json` holds them; nothing is written.
@@ -354,28 +381,18 @@ pub fn compare_model(
     window: &CompareWindow,
     progress: Option<crate::acquire::Progress>,
 ) -> Result<(crate::report::Report, serde_json::Value)> {
-    match settings.for_rig(rig)? {
-        KindRequest::Belt(r) => {
-            let request = belt_request(r, window)?;
-            let (report, m) = super::compare::compare_model(
-                model, model_name, recording, rig, &request, progress,
-            )?;
-            Ok((report, json(&m)))
+    Ok(match CompareRequests::of(settings, rig, window)? {
+        CompareRequests::Belt(r) => {
+            let (report, m) =
+                super::compare::compare_model(model, model_name, recording, rig, &r, progress)?;
+            (report, json(&m))
         }
-        KindRequest::Driven(mut r) => {
-            r.guide_speeds_m_per_s = one_speed(&r.guide_speeds_m_per_s)?.into_iter().collect();
-            let (report, m) = super::driven::compare_model(
-                model,
-                model_name,
-                recording,
-                rig,
-                &r,
-                &driven_window(window),
-                progress,
-            )?;
-            Ok((report, json(&m)))
+        CompareRequests::Driven(r, s) => {
+            let (report, m) =
+                super::driven::compare_model(model, model_name, recording, rig, &r, &s, progress)?;
+            (report, json(&m))
         }
-    }
+    })
 }
 
 /// `compare`: the report of the model at `model_path` against one
@@ -393,47 +410,14 @@ pub fn compare(
     window: &CompareWindow,
     progress: Option<crate::acquire::Progress>,
 ) -> Result<Compared> {
-    Ok(match settings.for_rig(rig)? {
-        KindRequest::Belt(r) => Compared::Belt(Box::new(super::compare::compare(
-            model_path,
-            recording,
-            rig,
-            out_dir,
-            &belt_request(r, window)?,
-            progress,
+    Ok(match CompareRequests::of(settings, rig, window)? {
+        CompareRequests::Belt(r) => Compared::Belt(Box::new(super::compare::compare(
+            model_path, recording, rig, out_dir, &r, progress,
         )?)),
-        KindRequest::Driven(mut r) => {
-            r.guide_speeds_m_per_s = one_speed(&r.guide_speeds_m_per_s)?.into_iter().collect();
-            Compared::Driven(Box::new(super::driven::compare(
-                model_path,
-                recording,
-                rig,
-                out_dir,
-                &r,
-                &driven_window(window),
-                progress,
-            )?))
-        }
+        CompareRequests::Driven(r, s) => Compared::Driven(Box::new(super::driven::compare(
+            model_path, recording, rig, out_dir, &r, &s, progress,
+        )?)),
     })
-}
-
-fn belt_request(
-    r: IdentifyRequest,
-    window: &CompareWindow,
-) -> Result<super::compare::CompareRequest> {
-    Ok(super::compare::CompareRequest {
-        tare_s: r.tare_s,
-        belt_speed_m_per_s: one_speed(&r.belt_speeds_m_per_s)?,
-        read: r.read,
-        compare: window.belt,
-    })
-}
-
-fn driven_window(window: &CompareWindow) -> crate::driven::compare::DrivenCompareSettings {
-    crate::driven::compare::DrivenCompareSettings {
-        restart_s: window.restart_s,
-        ..Default::default()
-    }
 }
 
 /// `m` as JSON: metrics hold numbers and strings only (a NaN becomes

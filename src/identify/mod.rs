@@ -606,33 +606,10 @@ fn reachable_start(law: Branch, measured: f64, reach: f64) -> Branch {
     if ratio.is_finite() && ratio > 0.0 && (1.0 / reach..=reach).contains(&ratio) {
         return law;
     }
-    match law {
-        Branch::Linear { tmin, vmax, .. } => Branch::Linear {
-            ts: measured,
-            tmin,
-            vmax,
-        },
-        Branch::DoubleExponential {
-            a1, t1, a2, t2, v0, ..
-        } => Branch::DoubleExponential {
-            ts: measured,
-            a1,
-            t1,
-            a2,
-            t2,
-            v0,
-        },
-        Branch::NegativeSlope { gamma, .. } => Branch::NegativeSlope {
-            ts: measured,
-            gamma,
-        },
-        Branch::Stribeck { td, vs, .. } => Branch::Stribeck {
-            ts: measured,
-            td,
-            vs,
-        },
-        Branch::CoulombViscous { cv, .. } => Branch::CoulombViscous { tc: measured, cv },
-    }
+    // Every form's static value is its first fitted parameter.
+    let (mut fitted, fixed) = law.slices();
+    fitted[0] = measured;
+    Branch::from_slices(law.form(), &fitted, &fixed).unwrap_or(law)
 }
 
 /// The back-solved branches refined by output error over every recording
@@ -762,8 +739,8 @@ fn refine_by_simulation(
                 .collect()
         };
         fit.cycle_static_limits = Some(model_file::CycleStaticLimits {
-            positive: model_file::Spread::of(&side(true)),
-            negative: model_file::Spread::of(&side(false)),
+            positive: statics::Spread::of(&side(true)),
+            negative: statics::Spread::of(&side(false)),
         });
     }
     Ok((

@@ -16,7 +16,7 @@ use serde::{Deserialize, Serialize};
 
 use super::conditioning::FilterChoice;
 use super::fit::{model_gradient, model_value, BranchFit, FitError, Form};
-use super::statics::StaticSummary;
+use super::statics::{Spread, StaticSummary};
 use crate::model::laws::{Asymmetric, Branch};
 
 pub const SCHEMA: &str = "frictionlab.friction-model.v1";
@@ -339,32 +339,6 @@ pub struct FitSummary {
 pub struct CycleStaticLimits {
     pub positive: Option<Spread>,
     pub negative: Option<Spread>,
-}
-
-/// Count, mean and standard deviation of some values.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct Spread {
-    pub count: usize,
-    pub mean: f64,
-    pub std: f64,
-}
-
-impl Spread {
-    /// The spread of `values`; `None` when there are none.
-    pub fn of(values: &[f64]) -> Option<Spread> {
-        if values.is_empty() {
-            return None;
-        }
-        let n = values.len() as f64;
-        let mean = values.iter().sum::<f64>() / n;
-        let var = values.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / (n - 1.0).max(1.0);
-        Some(Spread {
-            count: values.len(),
-            mean,
-            std: var.sqrt(),
-        })
-    }
 }
 
 /// What segmentation found in one recording.

@@ -297,7 +297,8 @@ pub fn summarise(
         // A stick interval that starts after the recording does (so that
         // it is a whole interval) and ends in slip.
         if m0 == Phase::Stick && s0 > 0 {
-            breakaway_times.push(t0_s + e0 as f64 * dt_s);
+            let at = t0_s + e0 as f64 * dt_s;
+            breakaway_times.push(at);
             while next_onset < onsets.len() && onsets[next_onset].1 <= e0 {
                 next_onset += 1;
             }
@@ -317,7 +318,6 @@ pub fn summarise(
             let stick_s = (e0 - s0) as f64 * dt_s;
             events[this].stick_before_s = Some(stick_s);
             events[this].breakaway = Some(f);
-            let at = t0_s + e0 as f64 * dt_s;
             if m1 == Phase::SlipPositive {
                 positive.push(f);
                 stick_positive.push(stick_s);

@@ -199,20 +199,14 @@ fn meaningless_held(fit: &BranchFit, max_force: f64, allow_held: bool) -> Option
     }
     for name in force_params(fit.form) {
         let v = fit.params.get(*name).copied().unwrap_or(f64::NAN);
-        if !matches!(
-            v.abs().partial_cmp(&(MAX_FORCE_RATIO * max_force)),
-            Some(std::cmp::Ordering::Less | std::cmp::Ordering::Equal)
-        ) {
+        if !at_most(v.abs(), MAX_FORCE_RATIO * max_force) {
             return Some(format!(
                 "{}: `{name}` = {v:.4e} is more than {MAX_FORCE_RATIO} times the largest measured force {max_force:.4e}",
                 fit.form
             ));
         }
         if let Some(se) = fit.stderr.get(*name) {
-            if !matches!(
-                se.partial_cmp(&max_force),
-                Some(std::cmp::Ordering::Less | std::cmp::Ordering::Equal)
-            ) {
+            if !at_most(*se, max_force) {
                 return Some(format!(
                     "{}: `{name}` = {v:.4e} ± {se:.2e}: its standard error exceeds the largest measured force {max_force:.4e}",
                     fit.form
@@ -226,10 +220,7 @@ fn meaningless_held(fit: &BranchFit, max_force: f64, allow_held: bool) -> Option
             continue;
         }
         if let Some(se) = fit.stderr.get(*name) {
-            if !matches!(
-                se.partial_cmp(&v.abs()),
-                Some(std::cmp::Ordering::Less | std::cmp::Ordering::Equal)
-            ) {
+            if !at_most(*se, v.abs()) {
                 return Some(format!(
                     "{}: decay speed `{name}` = {v:.4e} ± {se:.2e} m/s is not determined (standard error above its value)",
                     fit.form
@@ -240,7 +231,7 @@ fn meaningless_held(fit: &BranchFit, max_force: f64, allow_held: bool) -> Option
     for name in decay_amplitudes(fit.form) {
         let v = fit.params.get(*name).copied().unwrap_or(f64::NAN);
         if let Some(se) = fit.stderr.get(*name) {
-            if !within_relative(*se, v) {
+            if !at_most(*se, MAX_RELATIVE_STDERR * v.abs()) {
                 return Some(format!(
                     "{}: the amplitude `{name}` = {v:.4e} ± {se:.2e} of a decaying term is not determined (standard error above {:.0} % of its value: the data do not show that term)",
                     fit.form,
@@ -262,12 +253,10 @@ fn decay_amplitudes(form: Form) -> &'static [&'static str] {
     }
 }
 
-/// Whether the standard error `se` is at most [`MAX_RELATIVE_STDERR`] of
-/// |`value`| (the threshold of the fit's "not identifiable" warning): the
-/// value is two standard errors from zero.
-fn within_relative(se: f64, value: f64) -> bool {
+/// Whether `a ≤ b`, false when either is NaN (a bound a NaN cannot meet).
+fn at_most(a: f64, b: f64) -> bool {
     matches!(
-        se.partial_cmp(&(MAX_RELATIVE_STDERR * value.abs())),
+        a.partial_cmp(&b),
         Some(std::cmp::Ordering::Less | std::cmp::Ordering::Equal)
     )
 }

@@ -175,6 +175,45 @@ pub fn trend(t_s: &[f64], force: &[f64]) -> Option<Trend> {
     })
 }
 
+/// Count, mean and sample standard deviation of some values (0 for one).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Spread {
+    pub count: usize,
+    pub mean: f64,
+    pub std: f64,
+}
+
+impl Spread {
+    /// The spread of `values`; `None` when there are none.
+    pub fn of(values: &[f64]) -> Option<Spread> {
+        if values.is_empty() {
+            return None;
+        }
+        let n = values.len() as f64;
+        let mean = values.iter().sum::<f64>() / n;
+        let var = values.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / (n - 1.0).max(1.0);
+        Some(Spread {
+            count: values.len(),
+            mean,
+            std: var.sqrt(),
+        })
+    }
+}
+
+impl StaticSummary {
+    /// What the summary warns of: the ageing fit's warnings (prefixed
+    /// "ageing: ") and the trend's.
+    pub fn warnings(&self) -> Vec<String> {
+        let ageing = self.ageing.iter().flat_map(|a| &a.warnings);
+        let trend = self.trend.iter().filter_map(|t| t.warning.as_ref());
+        ageing
+            .map(|w| format!("ageing: {w}"))
+            .chain(trend.cloned())
+            .collect()
+    }
+}
+
 fn median(v: &[f64]) -> f64 {
     let mut s = v.to_vec();
     s.sort_by(f64::total_cmp);
@@ -191,16 +230,11 @@ fn median(v: &[f64]) -> f64 {
 /// The summary of breakaway forces `force` (signed) after sticks lasting
 /// `stick_s`, at times `t_s`; `None` when there are none.
 pub fn summarise(stick_s: &[f64], force: &[f64], t_s: &[f64]) -> Option<StaticSummary> {
-    let n = force.len();
-    if n == 0 {
-        return None;
-    }
-    let mean = force.iter().sum::<f64>() / n as f64;
-    let std = if n > 1 {
-        (force.iter().map(|f| (f - mean).powi(2)).sum::<f64>() / (n - 1) as f64).sqrt()
-    } else {
-        0.0
-    };
+    let Spread {
+        count: n,
+        mean,
+        std,
+    } = Spread::of(force)?;
     let (ageing, ageing_note) = match fit_ageing(stick_s, force) {
         Ok(a) => (Some(a), None),
         Err(e) => (None, Some(e.to_string())),

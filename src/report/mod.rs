@@ -301,12 +301,7 @@ impl Report {
             .into_iter()
             .flatten()
         {
-            if let Some(w) = st.trend.as_ref().and_then(|t| t.warning.as_ref()) {
-                warnings.push(format!("recording: {w}"));
-            }
-            for w in st.ageing.iter().flat_map(|a| &a.warnings) {
-                warnings.push(format!("recording: ageing: {w}"));
-            }
+            warnings.extend(st.warnings().iter().map(|w| format!("recording: {w}")));
         }
         // The model's own warnings belong on every page that uses it.
         for (branch, b) in model.branches() {

@@ -156,7 +156,9 @@ pub fn belt(model: &FrictionModel, c: &Comparison) -> Vec<Criterion> {
     )];
     // Both motions sliding steadily by the window's end have no cycles to
     // time or measure: the free run's displacement is the comparison.
-    let both_slide = c.measured.settles_into_sliding(&c.t) && c.read.settles_into_sliding(&c.t);
+    let measured_slides = c.measured.settles_into_sliding(&c.t);
+    let simulated_slides = c.read.settles_into_sliding(&c.t);
+    let both_slide = measured_slides && simulated_slides;
     if both_slide {
         let mut free = criterion(
             "displacement, free run from the window's start: NRMSE",
@@ -212,10 +214,8 @@ pub fn belt(model: &FrictionModel, c: &Comparison) -> Vec<Criterion> {
         // whatever the fractions: a block sliding steadily slower than the
         // stick threshold reads as stuck, so the fractions can agree while
         // the motions do not.
-        let measured_cycles =
-            m.breakaway_interval_s.measured.is_some() && !c.measured.settles_into_sliding(&c.t);
-        let simulated_cycles =
-            m.breakaway_interval_s.simulated.is_some() && !c.read.settles_into_sliding(&c.t);
+        let measured_cycles = m.breakaway_interval_s.measured.is_some() && !measured_slides;
+        let simulated_cycles = m.breakaway_interval_s.simulated.is_some() && !simulated_slides;
         if measured_cycles && !simulated_cycles {
             stick.grade = Grade::Fail;
             stick.note = Some(format!(
