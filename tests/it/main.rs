@@ -18,5 +18,6 @@ mod identify;
 mod real_data;
 mod reproduction;
 mod short_slips;
+mod stiff_twins;
 mod sweep;
 mod two_dof;

@@ -1,0 +1,204 @@
+//! Twins of the stiff-spring recordings issue 12 names (the Lyon
+//! spring–slider's 30.7 g slider on springs of about 1000 and 2250 N/m,
+//! pulled at 42 and 1100 µm/s, seen from the puller): written through the
+//! Lyon rig file's own conventions (a `force_over_weight` column, x = −F/k,
+//! the surface passing at −V) with the features of the real file measured
+//! on `fixtures/colas2019/k168Nm_v42.csv`: a quantum of 5.9e-4 in F/(m·g)
+//! (12 bits over ±1.214), white noise of about one quantum, impulsive
+//! noise (1.5 % of the differences beyond ten quanta, up to 0.03), a slow
+//! drift, and breakaways of many sizes. The truth is the emulator's law
+//! and every breakaway's static limit.
+
+use std::path::{Path, PathBuf};
+
+use frictionlab::acquire::calibrate::calibrate;
+use frictionlab::acquire::emulate::{emulate, BranchSpec, EmulateSpec, EmulatedLaw, SensorModel};
+use frictionlab::identify::{self, FormChoice, IdentifyOptions, RecordingSetup};
+use frictionlab::model::rig::{Auto, RigFile};
+
+const MASS: f64 = 0.0307;
+const G: f64 = 9.81;
+
+/// The negative branch in units of the weight m·g: static 0.33, the
+/// kinetic coefficient 0.27 at zero slip falling by 0.02 with the slip
+/// speed (decay 2 mm/s).
+const LAW: (f64, f64, f64, f64, f64) = (0.33, -0.08, 1.0, 0.02, 2e-3);
+
+fn weight() -> f64 {
+    MASS * G
+}
+
+fn truth_curve(v: f64) -> f64 {
+    let (ts, a1, t1, a2, t2) = LAW;
+    weight() * (ts + a1 * (-v / t1).exp() + a2 * (-v / t2).exp())
+}
+
+fn rig_path() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("fixtures/colas2019/rig.toml")
+}
+
+/// The Lyon rig file with a stiffer spring and its channel's gain
+/// (−k/(m·g) per metre of x) to match, pulled at `v` (m/s).
+fn twin_rig(k: f64, v: f64) -> RigFile {
+    let mut rig = RigFile::read(&rig_path()).unwrap();
+    rig.rig.k1_n_per_m = k;
+    rig.rig.belt_speed_m_per_s = -v;
+    let d = rig.channels.displacement.as_mut().unwrap();
+    d.volts_per_unit = -k / weight();
+    rig
+}
+
+fn twin(k: f64, v: f64, duration_s: f64, seed: u64) -> frictionlab::acquire::emulate::Emulated {
+    let (ts, a1, t1, a2, t2) = LAW;
+    let w = weight();
+    let branch = |sign: f64| BranchSpec::DoubleExponential {
+        ts: sign * w * ts,
+        a1: sign * w * a1,
+        t1,
+        a2: sign * w * a2,
+        t2,
+        v0: 0.0,
+    };
+    let spec = EmulateSpec {
+        rig: twin_rig(k, v),
+        rig_path: rig_path(),
+        law: EmulatedLaw::Measured {
+            positive: branch(1.0),
+            negative: branch(-1.0),
+        },
+        duration_s,
+        sample_rate_hz: 2000.0,
+        settle_s: 1.0,
+        rest_s: 0.0,
+        seed,
+        sensor: SensorModel {
+            noise_volts: 6e-4,
+            hum_volts: 0.0,
+            hum_hz: 50.0,
+            drift_volts_per_s: 5e-5,
+            adc_bits: Some(12),
+            adc_range_volts: [-1.2143, 1.2143],
+            spike_fraction: 0.01,
+            spike_volts: 0.03,
+        },
+        belt_speed_m_per_s: Some(-v),
+        static_spread: 0.05,
+    };
+    emulate(&spec).unwrap()
+}
+
+/// One twin through `ingest` and the back-solve with the forms chosen by
+/// cross-validation, as `identify --negative auto` runs it.
+fn identify_twin(k: f64, v: f64, duration_s: f64, seed: u64) {
+    let e = twin(k, v, duration_s, seed);
+    let rig = twin_rig(k, v);
+    let physical = rig.physical(&rig_path()).unwrap();
+    let cal = calibrate(&e.recording, &rig, None).unwrap();
+    let mut setup = RecordingSetup::new("twin", physical, &rig);
+    setup.chain = setup.chain.with_cutoff(Auto::Auto);
+    let s = identify::ingest(&cal, &setup).unwrap();
+    let truth: Vec<f64> = e
+        .truth
+        .breakaways
+        .iter()
+        .map(|b| b.static_force_n.abs())
+        .collect();
+    let true_mean = truth.iter().sum::<f64>() / truth.len() as f64;
+    let b = &s.segmentation.breakaway_negative;
+    let mean = b.iter().map(|f| f.abs()).sum::<f64>() / b.len() as f64;
+    let stick = s.slips.as_ref().unwrap().stick_velocity_m_per_s / physical.belt_speed_m_per_s;
+    let model = identify::fit_recordings(
+        &[(s.clone(), setup)],
+        &IdentifyOptions {
+            positive: FormChoice::Auto,
+            negative: FormChoice::Auto,
+            ..IdentifyOptions::default()
+        },
+    )
+    .unwrap_or_else(|err| panic!("k {k} V {v} seed {seed}: {err}"));
+    let negative = model
+        .negative
+        .as_ref()
+        .expect("the pulled slider slips in −");
+    let curve = negative.branch().unwrap();
+    let [lo, hi] = negative.speed_range;
+    let ts = weight() * LAW.0;
+    let worst = (0..=10)
+        .map(|j| {
+            let v = lo + (hi - lo) * j as f64 / 10.0;
+            (curve.eval(v).0.abs() - truth_curve(v.abs())).abs() / ts
+        })
+        .fold(0.0_f64, f64::max);
+    let samples = model.segments["twin"].fit_samples.clone().unwrap();
+    let case = format!("k {k} N/m, V {:.0} µm/s, seed {seed}", v * 1e6);
+    eprintln!(
+        "{case}: {} true breakaways, {} slip events ({} fitted, {}–{} samples each); stick {stick:.4} of −V; breakaway {mean:.5} vs {true_mean:.5} N; cutoff {:?}; {} {:?}, curve within {:.1} % of Ts",
+        truth.len(),
+        s.segmentation.slip_events,
+        samples.events,
+        samples.min,
+        samples.max,
+        s.filter.as_ref().map(|f| (f.cutoff_hz, f.order)),
+        negative.form,
+        negative.params,
+        100.0 * worst
+    );
+    // Every true slip is found, and no more (±5 %: a slip at either end of
+    // the recording may be cut; measured within 1.3 %).
+    let ratio = s.segmentation.slip_events as f64 / truth.len() as f64;
+    assert!((ratio - 1.0).abs() < 0.05, "{case}: {ratio}");
+    // Every found slip gives the fit samples, however short it is.
+    assert!(
+        samples.min >= 1 && samples.events + 2 >= truth.len(),
+        "{case}: {samples:?}"
+    );
+    // The twin's block does stick, so its plateaus move at −V: within 1 %
+    // (each plateau's slope is fitted over tens to hundreds of samples;
+    // measured within 0.05 %), and nothing says otherwise.
+    assert!(
+        (stick - 1.0).abs() < 0.01,
+        "{case}: stick velocity {stick} of −V"
+    );
+    assert!(
+        !s.warnings.iter().any(|w| w.contains("while it sticks")),
+        "{case}: {:?}",
+        s.warnings
+    );
+    // Issue 12's targets: the static value within 3 % (measured within
+    // 1.9 %: the onsets are extrapolated from the stick), the kinetic curve
+    // within 5 % of Ts over the observed speeds (measured within 2.7 %).
+    assert!(
+        (mean / true_mean - 1.0).abs() < 0.03,
+        "{case}: breakaway {mean} vs {true_mean}"
+    );
+    assert!(worst < 0.05, "{case}: curve off by {worst}");
+    // No parameter means nothing.
+    let largest = s.friction.iter().fold(0.0_f64, |m, f| m.max(f.abs()));
+    for (name, value) in &negative.params {
+        if ["ts", "tmin", "a1", "a2", "tc", "td", "tk"].contains(&name.as_str()) {
+            assert!(value.abs() < 10.0 * largest, "{case}: {name} = {value}");
+        }
+    }
+}
+
+/// At 42 µm/s a cycle lasts about 1.1 s (1000 N/m) and 0.46 s (2250 N/m);
+/// the fit gets 8–15 samples of each slip.
+#[test]
+fn stiff_spring_twins_at_42_um_per_s() {
+    for k in [1000.0, 2250.0] {
+        for seed in [1, 2, 3] {
+            identify_twin(k, 42e-6, 30.0, seed);
+        }
+    }
+}
+
+/// At 1100 µm/s a cycle lasts 126 samples (1000 N/m) and 66 (2250 N/m), a
+/// slip giving the fit 8–19.
+#[test]
+fn stiff_spring_twins_at_1100_um_per_s() {
+    for k in [1000.0, 2250.0] {
+        for seed in [1, 2, 3] {
+            identify_twin(k, 1100e-6, 10.0, seed);
+        }
+    }
+}
