@@ -107,6 +107,13 @@ fn identify_twin(k: f64, v: f64, duration_s: f64, seed: u64) {
     let b = &s.segmentation.breakaway_negative;
     let mean = b.iter().map(|f| f.abs()).sum::<f64>() / b.len() as f64;
     let stick = s.slips.as_ref().unwrap().stick_velocity_m_per_s / physical.belt_speed_m_per_s;
+    // The raw route of `real_data.rs` (a running median, its rises from
+    // trough to peak) reads the same plateaus at k·V/(m·g): within 2 %
+    // (it fits each rise's middle over 8 samples and up, at the quantum's
+    // resolution). On the Lyon files it reads 1.05–1.15.
+    let raw =
+        crate::real_data::raw_reading(&e.recording.channel("force_over_weight").unwrap().values);
+    let raw_ratio = raw.rise_per_sample / (k * v / weight() * s.dt_s);
     let model = identify::fit_recordings(
         &[(s.clone(), setup)],
         &IdentifyOptions {
@@ -132,7 +139,7 @@ fn identify_twin(k: f64, v: f64, duration_s: f64, seed: u64) {
     let samples = model.segments["twin"].fit_samples.clone().unwrap();
     let case = format!("k {k} N/m, V {:.0} µm/s, seed {seed}", v * 1e6);
     eprintln!(
-        "{case}: {} true breakaways, {} slip events ({} fitted, {}–{} samples each); stick {stick:.4} of −V; breakaway {mean:.5} vs {true_mean:.5} N; cutoff {:?}; {} {:?}, curve within {:.1} % of Ts",
+        "{case}: {} true breakaways, {} slip events ({} fitted, {}–{} samples each); stick {stick:.4} of −V (raw rises {raw_ratio:.4}); breakaway {mean:.5} vs {true_mean:.5} N; cutoff {:?}; {} {:?}, curve within {:.1} % of Ts",
         truth.len(),
         s.segmentation.slip_events,
         samples.events,
@@ -158,6 +165,10 @@ fn identify_twin(k: f64, v: f64, duration_s: f64, seed: u64) {
     assert!(
         (stick - 1.0).abs() < 0.01,
         "{case}: stick velocity {stick} of −V"
+    );
+    assert!(
+        (raw_ratio - 1.0).abs() < 0.02,
+        "{case}: raw rises {raw_ratio} of k·V/(m·g)"
     );
     assert!(
         !s.warnings.iter().any(|w| w.contains("while it sticks")),
