@@ -648,6 +648,14 @@ class FrictionModel:
         return self._per_branch("speed_range")
 
     @property
+    def static_limits(self) -> Dict[str, Optional[Dict[str, Any]]]:
+        """The stick limit each branch takes from the measured breakaways
+        (``value``, ``stderr``, ``breakaways``, ``curve_static_value``,
+        ``reason``), or None where the branch's own static value is its
+        stick limit."""
+        return self._per_branch("static_limit")
+
+    @property
     def quantity(self) -> str:
         """``"force"`` (newtons) or ``"coefficient"`` (F/N)."""
         return self.data.get("quantity", "force")

@@ -137,3 +137,36 @@ def test_mat_files_read_as_scipy_reads_them():
         assert rec.channels["x"].t0_s == t[0]
         assert rec.channels["x"].dt_s == pytest.approx((t[-1] - t[0]) / (len(t) - 1), rel=1e-12)
         assert rec.metadata["fs"] == "2000"
+
+
+def test_a_static_limit_apart_from_the_curve_is_read_and_simulated(model, positive, rig, tmp_path):
+    # The shipped T+ meets zero slip at its ts, within 0.1 % of the mean
+    # breakaway: the branch keeps its own static value (docs/laws.md).
+    assert model.static_limits == {"positive": None}
+    ts = model.params["positive"]["ts"]
+    data = json.loads(model.to_json())
+    data["branches"]["positive"]["static_limit"] = {
+        "value": 1.1 * ts,
+        "stderr": 0.01,
+        "breakaways": 10,
+        "curve_static_value": ts,
+        "reason": "edited: 10 % above the curve",
+    }
+    path = tmp_path / "limit.json"
+    path.write_text(json.dumps(data))
+    edited = fl.load(path)
+    assert edited.static_limits["positive"]["value"] == 1.1 * ts
+    window = {"duration_s": 10.0}
+    with pytest.warns(fl.FrictionlabWarning):
+        plain = fl.compare(model, positive, rig, **window)
+        higher = fl.compare(edited, positive, rig, **window)
+    # Sticking up to a higher limit, the simulated block loads the spring
+    # further before each breakaway and slips further: its breakaways come
+    # less often.
+    interval = lambda r: r["metrics"]["breakaway_interval_s"]["simulated"]
+    assert interval(higher) > 1.05 * interval(plain), (interval(plain), interval(higher))
+    # Below the curve's force at zero slip it is refused, naming it.
+    data["branches"]["positive"]["static_limit"]["value"] = 0.5 * ts
+    path.write_text(json.dumps(data))
+    with pytest.raises(fl.ModelFileError, match="static_limit"):
+        fl.load(path)

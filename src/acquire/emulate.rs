@@ -132,14 +132,14 @@ impl EmulatedLaw {
     fn law(&self, scales: &Scales) -> Result<Law, EmulateError> {
         match self {
             EmulatedLaw::Measured { positive, negative } => {
-                let law = Asymmetric {
-                    positive: positive
+                let law = Asymmetric::new(
+                    positive
                         .branch()
                         .scaled(scales.force_n, scales.velocity_m_per_s),
-                    negative: negative
+                    negative
                         .branch()
                         .scaled(scales.force_n, scales.velocity_m_per_s),
-                };
+                );
                 law.positive.validate("positive")?;
                 law.negative.validate("negative")?;
                 Ok(law.into())

@@ -260,6 +260,13 @@ impl fmt::Display for ModelSummary<'_> {
                 })
                 .collect();
             write!(f, "\n  {name} ({}): {}", b.form, params.join(", "))?;
+            if let Some(l) = &b.static_limit {
+                write!(
+                    f,
+                    "\n    static limit {:.5} ± {:.2e} (measured): {}",
+                    l.value, l.stderr, l.reason
+                )?;
+            }
             for w in &b.warnings {
                 write!(f, "\n    warning: {w}")?;
             }

@@ -202,13 +202,13 @@ impl EmulateArgs {
         };
         let tc = d.coulomb_n.unwrap_or(tc);
         let cv = d.viscous_n_s_per_m.unwrap_or(cv);
-        spec.law = Asymmetric {
-            positive: Branch::CoulombViscous { tc, cv },
-            negative: Branch::CoulombViscous {
+        spec.law = Asymmetric::new(
+            Branch::CoulombViscous { tc, cv },
+            Branch::CoulombViscous {
                 tc: -d.negative_coulomb_n.unwrap_or(tc),
                 cv: -d.negative_viscous_n_s_per_m.unwrap_or(cv),
             },
-        };
+        );
         if let Some(o) = d.offset_n {
             spec.offset_n = o;
         }

@@ -336,12 +336,8 @@ pub fn compare_law(
     // The model in nondimensional units.
     let sc = rig.scales();
     let (force, speed, length) = (sc.force_n, sc.velocity_m_per_s, sc.length_m);
-    let nondim = Asymmetric {
-        positive: law.positive.scaled(force, speed),
-        negative: law.negative.scaled(force, speed),
-    };
-    nondim.positive.validate("positive")?;
-    nondim.negative.validate("negative")?;
+    let nondim = law.scaled(force, speed);
+    nondim.validate()?;
     let model = Model::with_law(
         rig.params(),
         nondim,

@@ -83,10 +83,7 @@ impl DrivenEmulateSpec {
             rig,
             rig_path,
             offset_n: 3.0,
-            law: Asymmetric {
-                positive,
-                negative: positive.mirrored(),
-            },
+            law: Asymmetric::new(positive, positive.mirrored()),
             duration_s: 60.0,
             sample_rate_hz: 1000.0,
             rest_s: 0.5,

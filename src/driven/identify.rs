@@ -1096,6 +1096,7 @@ pub fn fit(
             n: speeds.len(),
             warnings,
             selection: None,
+            static_limit: None,
         }
     };
     let (positive, negative) = match &layout.negative {
@@ -1265,8 +1266,8 @@ pub fn law_of(
     q: f64,
 ) -> Result<Asymmetric, crate::identify::model_file::ModelFileError> {
     let scale = |b: Branch| if q == 1.0 { b } else { b.scaled(1.0 / q, 1.0) };
-    Ok(Asymmetric {
-        positive: scale(positive.branch()?),
-        negative: scale(negative.branch()?),
-    })
+    Ok(Asymmetric::new(
+        scale(positive.branch()?),
+        scale(negative.branch()?),
+    ))
 }

@@ -268,10 +268,7 @@ mod tests {
 
     fn coulomb_viscous(tc: f64, cv: f64) -> Asymmetric {
         let positive = Branch::CoulombViscous { tc, cv };
-        Asymmetric {
-            positive,
-            negative: positive.mirrored(),
-        }
+        Asymmetric::new(positive, positive.mirrored())
     }
 
     /// A body pushed by a constant force larger than the Coulomb level

@@ -62,7 +62,7 @@ pub use chain::{BranchPoints, ChainError, ChainSettings, States};
 pub use fit::{FitError, FitOptions, Form};
 pub use model_file::{
     FitSummary, FittedBranch, FrictionModel, ModelFile, Provenance, Quantity, RecordingFit,
-    SegmentSummary,
+    SegmentSummary, StaticLimit,
 };
 pub use select::{FormChoice, Selection};
 
@@ -560,6 +560,14 @@ pub fn fit_recordings(
             refine_by_simulation(recordings, &segments, options, positive, negative, &mut fit)?
         }
     };
+    let (positive, negative) = if options.quantity == Quantity::Force {
+        (
+            with_measured_static(positive, &segments, true),
+            with_measured_static(negative, &segments, false),
+        )
+    } else {
+        (positive, negative)
+    };
     for (branch, sign, b) in [("positive", 1.0, &positive), ("negative", -1.0, &negative)] {
         let Some(b) = b else { continue };
         let law = b
@@ -591,6 +599,47 @@ pub fn fit_recordings(
         offset_n: None,
         driven: None,
     })
+}
+
+/// The breakaways of one direction over every recording's sticks.
+fn measured_breakaways(
+    segments: &BTreeMap<String, SegmentSummary>,
+    positive: bool,
+) -> Option<statics::Spread> {
+    statics::pooled(segments.values().filter_map(|seg| {
+        if positive {
+            seg.statics_positive.as_ref()
+        } else {
+            seg.statics_negative.as_ref()
+        }
+    }))
+}
+
+/// The fewest breakaways whose mean may stand for a branch's stick limit.
+const MIN_BREAKAWAYS_FOR_LIMIT: usize = 3;
+
+/// The branch with what its direction's breakaways say of its static
+/// value ([`statics::check_static`]): a stick limit of its own when the
+/// curve meets zero slip short of them, a warning when beyond them.
+fn with_measured_static(
+    branch: Option<FittedBranch>,
+    segments: &BTreeMap<String, SegmentSummary>,
+    positive: bool,
+) -> Option<FittedBranch> {
+    let mut b = branch?;
+    let (Some(measured), Ok(law)) = (measured_breakaways(segments, positive), b.branch()) else {
+        return Some(b);
+    };
+    if measured.count < MIN_BREAKAWAYS_FOR_LIMIT {
+        return Some(b);
+    }
+    let sign = if positive { 1.0 } else { -1.0 };
+    match statics::check_static(&law, sign, &measured) {
+        statics::StaticCheck::Agrees => {}
+        statics::StaticCheck::Gap(limit) => b.static_limit = Some(limit),
+        statics::StaticCheck::Above(warning) => b.warnings.push(warning),
+    }
+    Some(b)
 }
 
 /// The output-error start from the back-solved `law`: as it is, unless
@@ -634,21 +683,7 @@ fn refine_by_simulation(
         .unwrap_or(1.0);
     // The measured breakaway forces, by direction: the mean over every
     // recording's sticks.
-    let breakaway = |positive: bool| -> Option<f64> {
-        let (sum, count) = segments
-            .values()
-            .filter_map(|seg| {
-                if positive {
-                    seg.statics_positive.as_ref()
-                } else {
-                    seg.statics_negative.as_ref()
-                }
-            })
-            .fold((0.0, 0usize), |(s, n), st| {
-                (s + st.mean * st.count as f64, n + st.count)
-            });
-        (count > 0).then(|| sum / count as f64)
-    };
+    let breakaway = |positive: bool| measured_breakaways(segments, positive).map(|s| s.mean);
     let role = |b: &Option<FittedBranch>, positive: bool| -> Result<BranchRole, IdentifyError> {
         Ok(match b {
             Some(b) => {

@@ -123,6 +123,38 @@ pub struct FittedBranch {
     /// for (a fallback); absent when the form asked for was fitted as is.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub selection: Option<super::select::Selection>,
+    /// The stick limit in this branch's direction, measured from the
+    /// breakaways, where the curve fitted to the slips meets zero slip
+    /// below it; absent when the branch's own static value is its stick
+    /// limit.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub static_limit: Option<StaticLimit>,
+}
+
+/// A stick limit taken from the measured breakaways instead of the
+/// branch's curve (see `docs/laws.md`, "A static limit apart from the
+/// curve").
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct StaticLimit {
+    /// The limit, signed as the branch (the model's quantity).
+    pub value: f64,
+    /// Its standard error: the breakaways' spread over √count.
+    pub stderr: f64,
+    /// How many breakaways it is the mean of.
+    pub breakaways: usize,
+    /// The branch's own static value, which it replaces as the stick limit.
+    pub curve_static_value: f64,
+    /// Why, in a sentence.
+    pub reason: String,
+}
+
+impl FittedBranch {
+    /// The stick limit the law sticks up to in this branch's direction:
+    /// the measured one when given, else the branch's own static value.
+    pub fn stick_limit(&self) -> Option<f64> {
+        self.static_limit.as_ref().map(|s| s.value)
+    }
 }
 
 /// The relative standard error above which a fitted parameter counts as
@@ -150,6 +182,7 @@ impl FittedBranch {
             n: fit.n,
             warnings: fit.warnings.clone(),
             selection: None,
+            static_limit: None,
         }
     }
 
@@ -581,7 +614,21 @@ fn check_branch(branch: &'static str, sign: f64, b: &FittedBranch) -> Result<(),
             source,
         })?;
     law.check_domain(sign, b.speed_range[1])
-        .map_err(|source| ModelFileError::Domain { branch, source })
+        .map_err(|source| ModelFileError::Domain { branch, source })?;
+    // A stick limit given apart: of the branch's sign and not below its
+    // force at zero slip (where a block that broke away would stop at once).
+    if let Some(l) = &b.static_limit {
+        let zero_slip = law.eval(0.0).0;
+        let v = sign * l.value;
+        if !(v.is_finite() && v > 0.0 && v >= sign * zero_slip * (1.0 - 1e-9)) {
+            return Err(ModelFileError::Field {
+                field: format!("branches.{branch}.static_limit.value"),
+                found: l.value.to_string(),
+                expected: "a force of the branch's sign, at least its force at zero slip",
+            });
+        }
+    }
+    Ok(())
 }
 
 /// The fit's per-recording setup and the provenance's fields that later
@@ -713,10 +760,13 @@ impl FrictionModel {
                 .ok_or(ModelFileError::MissingBranch { branch: name })?
                 .branch()
         };
-        Ok(Asymmetric {
-            positive: get("positive", &self.positive)?,
-            negative: get("negative", &self.negative)?,
-        })
+        let mut law = Asymmetric::new(
+            get("positive", &self.positive)?,
+            get("negative", &self.negative)?,
+        );
+        law.static_limits = [&self.positive, &self.negative]
+            .map(|b| b.as_ref().and_then(FittedBranch::stick_limit));
+        Ok(law)
     }
 
     /// The law to simulate, as [`FrictionModel::law`], except that a model
@@ -735,23 +785,15 @@ impl FrictionModel {
             (Some(_), Some(_)) | (None, None) => self.law().map(|l| (l, Vec::new())),
             (Some(p), None) => {
                 let positive = p.branch()?;
-                Ok((
-                    Asymmetric {
-                        positive,
-                        negative: positive.mirrored(),
-                    },
-                    vec![mirror_warning("negative", "positive")],
-                ))
+                let mut law = Asymmetric::new(positive, positive.mirrored());
+                law.static_limits = [p.stick_limit(), p.stick_limit().map(|v| -v)];
+                Ok((law, vec![mirror_warning("negative", "positive")]))
             }
             (None, Some(n)) => {
                 let negative = n.branch()?;
-                Ok((
-                    Asymmetric {
-                        positive: negative.mirrored(),
-                        negative,
-                    },
-                    vec![mirror_warning("positive", "negative")],
-                ))
+                let mut law = Asymmetric::new(negative.mirrored(), negative);
+                law.static_limits = [n.stick_limit().map(|v| -v), n.stick_limit()];
+                Ok((law, vec![mirror_warning("positive", "negative")]))
             }
         }
     }
@@ -844,6 +886,7 @@ mod tests {
             n: 100,
             warnings: Vec::new(),
             selection: None,
+            static_limit: None,
         }
     }
 

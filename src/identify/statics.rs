@@ -214,6 +214,85 @@ impl StaticSummary {
     }
 }
 
+/// The breakaways of one direction pooled over recordings: their count,
+/// mean and sample standard deviation (the spread within and between the
+/// recordings); `None` when there are none.
+pub fn pooled<'a>(summaries: impl IntoIterator<Item = &'a StaticSummary>) -> Option<Spread> {
+    let parts: Vec<&StaticSummary> = summaries.into_iter().filter(|s| s.count > 0).collect();
+    let n: usize = parts.iter().map(|s| s.count).sum();
+    if n == 0 {
+        return None;
+    }
+    let mean = parts.iter().map(|s| s.mean * s.count as f64).sum::<f64>() / n as f64;
+    let ss: f64 = parts
+        .iter()
+        .map(|s| {
+            (s.count as f64 - 1.0).max(0.0) * s.std * s.std
+                + s.count as f64 * (s.mean - mean).powi(2)
+        })
+        .sum();
+    Some(Spread {
+        count: n,
+        mean,
+        std: (ss / (n as f64 - 1.0).max(1.0)).sqrt(),
+    })
+}
+
+/// How far beyond the curve's own static value (a fraction of the mean
+/// breakaway) the mean breakaway must lie before the law sticks up to the measured one …
+pub const GAP_TOLERANCE: f64 = 0.05;
+/// … and by how many of its standard errors.
+pub const GAP_Z: f64 = 3.0;
+
+/// What the measured breakaways say of a fitted branch's static value
+/// (`sign` +1 for slip+, −1 for slip−; forces signed as the branch).
+#[derive(Debug, Clone, PartialEq)]
+pub enum StaticCheck {
+    /// Within [`GAP_TOLERANCE`] or [`GAP_Z`] standard errors: the branch's
+    /// own static value stands.
+    Agrees,
+    /// The breakaways lie beyond the curve's static value and its kinetic
+    /// force at zero slip: the curve, fitted to the slips, does not reach
+    /// the static level (a static–kinetic gap its form cannot hold). The
+    /// law sticks up to the measured limit.
+    Gap(super::model_file::StaticLimit),
+    /// The curve's static value lies beyond the breakaways: the simulated
+    /// block sticks longer than the measured one (said as a warning; a
+    /// limit below the curve cannot be used, the block would stop at once).
+    Above(String),
+}
+
+/// Compares a branch's static value with the breakaways `measured` in its
+/// direction (see `docs/laws.md`, "A static limit apart from the curve").
+pub fn check_static(branch: &crate::model::Branch, sign: f64, measured: &Spread) -> StaticCheck {
+    let own = branch.static_value();
+    let zero_slip = branch.eval(0.0).0;
+    let m = measured.mean;
+    let se = measured.std / (measured.count as f64).sqrt();
+    let gap = sign * (m - own);
+    let beyond = |d: f64| d > GAP_TOLERANCE * m.abs() && d > GAP_Z * se;
+    let pct = 100.0 * gap.abs() / m.abs();
+    if sign * m > 0.0 && beyond(gap) && sign * m >= sign * zero_slip {
+        StaticCheck::Gap(super::model_file::StaticLimit {
+            value: m,
+            stderr: se,
+            breakaways: measured.count,
+            curve_static_value: own,
+            reason: format!(
+                "the curve fitted to the slips meets zero slip at {own:.4e}, {pct:.0} % below the mean of {} breakaways, {m:.4e} ± {se:.1e}: the law sticks up to the measured limit and slips on the curve",
+                measured.count
+            ),
+        })
+    } else if beyond(-gap) {
+        StaticCheck::Above(format!(
+            "the static value {own:.4e} is {pct:.0} % above the mean of {} breakaways, {m:.4e} ± {se:.1e}: simulated, the block sticks longer than the measured one",
+            measured.count
+        ))
+    } else {
+        StaticCheck::Agrees
+    }
+}
+
 fn median(v: &[f64]) -> f64 {
     let mut s = v.to_vec();
     s.sort_by(f64::total_cmp);
@@ -620,5 +699,98 @@ mod tests {
         assert!((s.mean - 0.33).abs() < 3.0 * s.mean_stderr + 1e-12);
         assert!(s.min <= s.median && s.median <= s.max);
         assert!(summarise(&[], &[], &[]).is_none());
+    }
+
+    fn summary(values: &[f64]) -> StaticSummary {
+        let t: Vec<f64> = (0..values.len()).map(|i| 0.1 * (i + 1) as f64).collect();
+        summarise(&t, values, &t).unwrap()
+    }
+
+    #[test]
+    fn pooled_breakaways_are_the_mean_and_spread_of_all_of_them() {
+        // Two recordings pooled give exactly what one list of all their
+        // breakaways gives (the within- and between-recording sums of
+        // squares add up to the total).
+        let a = [0.30, 0.32, 0.31, 0.35];
+        let b = [0.40, 0.38, 0.41];
+        let all: Vec<f64> = a.iter().chain(&b).copied().collect();
+        let p = pooled([&summary(&a), &summary(&b)]).unwrap();
+        let direct = Spread::of(&all).unwrap();
+        assert_eq!(p.count, 7);
+        assert!((p.mean - direct.mean).abs() < 1e-15, "{p:?} {direct:?}");
+        assert!((p.std - direct.std).abs() < 1e-14, "{p:?} {direct:?}");
+        assert!(pooled(std::iter::empty()).is_none());
+    }
+
+    #[test]
+    fn a_curve_that_meets_zero_slip_below_the_breakaways_gets_their_limit() {
+        use crate::model::Branch;
+        // 40 breakaways at −0.099 ± 0.004 N (standard error 6.3e-4).
+        let measured = Spread {
+            count: 40,
+            mean: -0.099,
+            std: 0.004,
+        };
+        let se = 0.004 / 40f64.sqrt();
+        // A negative-slope curve meeting zero slip at −0.079 N: 20 % short.
+        let gap = Branch::NegativeSlope {
+            ts: -0.079,
+            gamma: 8.0,
+        };
+        match check_static(&gap, -1.0, &measured) {
+            StaticCheck::Gap(l) => {
+                assert_eq!(l.value, -0.099);
+                assert!((l.stderr - se).abs() < 1e-15);
+                assert_eq!((l.breakaways, l.curve_static_value), (40, -0.079));
+                assert!(l.reason.contains("20 % below"), "{}", l.reason);
+            }
+            other => panic!("{other:?}"),
+        }
+        // Within 5 %: the curve's own value stands, however many standard
+        // errors away (4.5 % here is 7 standard errors).
+        let close = Branch::NegativeSlope {
+            ts: -0.0945,
+            gamma: 8.0,
+        };
+        assert_eq!(check_static(&close, -1.0, &measured), StaticCheck::Agrees);
+        // Beyond 5 % but within 3 standard errors of a widely spread mean.
+        let spread = Spread {
+            std: 0.05,
+            ..measured
+        };
+        assert_eq!(check_static(&gap, -1.0, &spread), StaticCheck::Agrees);
+        // A curve above the breakaways: said, not replaced.
+        let above = Branch::NegativeSlope {
+            ts: -0.115,
+            gamma: 8.0,
+        };
+        match check_static(&above, -1.0, &measured) {
+            StaticCheck::Above(w) => assert!(w.contains("16 % above"), "{w}"),
+            other => panic!("{other:?}"),
+        }
+        // A double exponential whose kinetic force at zero slip (ts + a1 +
+        // a2 = −0.105 N) lies beyond the breakaways: a limit there would
+        // sit below the kinetic force, so none is given.
+        let de = Branch::DoubleExponential {
+            ts: -0.08,
+            a1: -0.02,
+            t1: 1e-3,
+            a2: -0.005,
+            t2: 1e-2,
+            v0: 0.0,
+        };
+        assert!(!matches!(
+            check_static(&de, -1.0, &measured),
+            StaticCheck::Gap(_)
+        ));
+        // The positive direction mirrors it.
+        let mirrored = Spread {
+            mean: 0.099,
+            ..measured
+        };
+        assert!(matches!(
+            check_static(&gap.mirrored(), 1.0, &mirrored),
+            StaticCheck::Gap(l) if l.value == 0.099
+        ));
     }
 }

@@ -605,10 +605,84 @@ impl std::fmt::Display for DomainError {
 /// The measured asymmetric law of Eq. 6–8 (nondimensional): T+ for
 /// `v_rel > 0`, T− for `v_rel < 0`, stick while `ts− ≤ T ≤ ts+`. The
 /// branches are forces, so N does not enter.
+///
+/// A stick limit may be given apart from a branch (`static_limits`): the
+/// measured breakaway force, when the branch's curve, fitted to the slips,
+/// meets zero slip below it (a static–kinetic gap that the form cannot
+/// hold). The block then sticks up to that limit and slips on the curve.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Asymmetric {
     pub positive: Branch,
     pub negative: Branch,
+    /// The stick limits into slip+ (positive) and slip− (negative, signed),
+    /// where they are not the branches' own static values.
+    pub static_limits: [Option<f64>; 2],
+}
+
+impl Asymmetric {
+    /// The law of two branches, each with its own static value as its
+    /// stick limit.
+    pub fn new(positive: Branch, negative: Branch) -> Asymmetric {
+        Asymmetric {
+            positive,
+            negative,
+            static_limits: [None, None],
+        }
+    }
+
+    /// The stick limit into slip+ (the band's upper end).
+    pub fn upper(&self) -> f64 {
+        self.static_limits[0].unwrap_or_else(|| self.positive.static_value())
+    }
+
+    /// The stick limit into slip− (the band's lower end, negative).
+    pub fn lower(&self) -> f64 {
+        self.static_limits[1].unwrap_or_else(|| self.negative.static_value())
+    }
+
+    /// The law in other units: forces divided by `force`, speeds by
+    /// `velocity` (as [`Branch::scaled`]).
+    pub fn scaled(&self, force: f64, velocity: f64) -> Asymmetric {
+        Asymmetric {
+            positive: self.positive.scaled(force, velocity),
+            negative: self.negative.scaled(force, velocity),
+            static_limits: self.static_limits.map(|l| l.map(|v| v / force)),
+        }
+    }
+
+    /// Checks both branches ([`Branch::validate`]) and the stick limits
+    /// given apart: finite, of their direction's sign, and not below the
+    /// branch's kinetic force at zero slip (a block that broke away below
+    /// its kinetic force would stop at once, over and over).
+    ///
+    /// # Errors
+    /// [`super::ModelError::InvalidParameter`] naming `positive.static_limit`
+    /// or `negative.static_limit` and what it must be.
+    pub fn validate(&self) -> Result<(), super::ModelError> {
+        self.positive.validate("positive")?;
+        self.negative.validate("negative")?;
+        for (limit, branch, name, sign) in [
+            (self.static_limits[0], &self.positive, "positive", 1.0),
+            (self.static_limits[1], &self.negative, "negative", -1.0),
+        ] {
+            let Some(limit) = limit else { continue };
+            let zero_slip = branch.eval(0.0).0;
+            let expected = if !(limit.is_finite() && sign * limit > 0.0) {
+                format!("a finite force of the {name} slips' sign, not {limit}")
+            } else if sign * limit < sign * zero_slip * (1.0 - 1e-9) {
+                format!(
+                    "at least the branch's kinetic force at zero slip, {zero_slip}, not {limit} (a block that broke away below it would stop at once)"
+                )
+            } else {
+                continue;
+            };
+            return Err(super::ModelError::InvalidParameter {
+                name: format!("{name}.static_limit"),
+                expected,
+            });
+        }
+        Ok(())
+    }
 }
 
 impl FrictionLaw for Asymmetric {
@@ -628,8 +702,8 @@ impl FrictionLaw for Asymmetric {
     }
     fn stick_band(&self, _normal: f64) -> StickBand {
         StickBand {
-            lower: self.negative.static_value(),
-            upper: self.positive.static_value(),
+            lower: self.lower(),
+            upper: self.upper(),
             d_lower_d_normal: 0.0,
             d_upper_d_normal: 0.0,
         }
@@ -712,13 +786,13 @@ mod tests {
                 mud: 0.4,
                 static_factor: 1.0,
             }),
-            Box::new(Asymmetric {
-                positive: Branch::Linear {
+            Box::new(Asymmetric::new(
+                Branch::Linear {
                     ts: 3.63,
                     tmin: 0.86,
                     vmax: 0.27,
                 },
-                negative: Branch::DoubleExponential {
+                Branch::DoubleExponential {
                     ts: -5.94,
                     a1: 3.23453,
                     t1: 0.0342,
@@ -726,7 +800,7 @@ mod tests {
                     t2: 0.30529,
                     v0: 0.01,
                 },
-            }),
+            )),
         ]
     }
 
@@ -985,10 +1059,7 @@ mod tests {
         let vb = 0.05;
         for b in every_form() {
             let form = b.form();
-            let law = Asymmetric {
-                positive: b,
-                negative: b.mirrored(),
-            };
+            let law = Asymmetric::new(b, b.mirrored());
             let params = Params {
                 vb,
                 ..Params::default()
@@ -1067,6 +1138,40 @@ mod tests {
                     "{form}: intervals {i1} and {i2}"
                 );
             }
+        }
+    }
+
+    #[test]
+    fn a_static_limit_given_apart_sets_the_stick_band_and_is_checked() {
+        let curve = Branch::NegativeSlope {
+            ts: 0.8,
+            gamma: 2.0,
+        };
+        let mut law = Asymmetric::new(curve, curve.mirrored());
+        let band = law.stick_band(1.0);
+        assert_eq!((band.lower, band.upper), (-0.8, 0.8));
+        law.static_limits = [Some(1.0), None];
+        let band = law.stick_band(1.0);
+        assert_eq!((band.lower, band.upper), (-0.8, 1.0));
+        // Slipping, the curve is unchanged: 0.8/(1 + 2·0.5) at v = 0.5.
+        assert_eq!(law.kinetic(Direction::Positive, 0.5, 1.0).value, 0.4);
+        assert!(law.validate().is_ok());
+        // Scaled with the forces, not the speeds.
+        let s = law.scaled(2.0, 10.0);
+        assert_eq!(s.static_limits, [Some(0.5), None]);
+        assert_eq!((s.upper(), s.lower()), (0.5, -0.4));
+        // A limit below the kinetic force at zero slip, of the wrong sign
+        // or not finite is refused, naming it.
+        for (bad, upper) in [
+            (Some(0.7), true),
+            (Some(0.9), false),
+            (Some(f64::NAN), true),
+        ] {
+            let mut l = law;
+            l.static_limits = if upper { [bad, None] } else { [None, bad] };
+            let e = l.validate().unwrap_err().to_string();
+            let name = if upper { "positive" } else { "negative" };
+            assert!(e.contains(&format!("{name}.static_limit")), "{e}");
         }
     }
 }

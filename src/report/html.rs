@@ -259,9 +259,21 @@ pub fn render(page: &Page<'_>) -> String {
                 escape(&se)
             );
         }
+        if let Some(l) = &b.static_limit {
+            let _ = write!(
+                out,
+                "<tr><td class=\"l\">static limit (measured)</td><td>{}</td><td>{}</td></tr>",
+                number(Some(l.value)),
+                number(Some(l.stderr))
+            );
+        }
         let _ = writeln!(
             out,
-            "</table>\n<p>RMSE {}, {} points, slip speeds {} – {} m/s.{}</p>",
+            "</table>\n{}<p>RMSE {}, {} points, slip speeds {} – {} m/s.{}</p>",
+            b.static_limit.as_ref().map_or(String::new(), |l| format!(
+                "<p>Static limit: {}.</p>\n",
+                escape(&l.reason)
+            )),
             number(Some(b.rmse)),
             b.n,
             number(Some(b.speed_range[0])),

@@ -210,10 +210,7 @@ fn measured_branch_law_runs_the_same_cycle_in_either_direction() {
         t2: 1.0,
         v0: 0.0,
     };
-    let law = Asymmetric {
-        positive: branch(1.0),
-        negative: branch(-1.0),
-    };
+    let law = Asymmetric::new(branch(1.0), branch(-1.0));
     for sign in [1.0, -1.0] {
         let p = Params {
             vb: sign * VB,

@@ -23,10 +23,7 @@ fn paper_law() -> Asymmetric {
     let EmulatedLaw::Measured { positive, negative } = EmulatedLaw::paper() else {
         unreachable!()
     };
-    Asymmetric {
-        positive: positive.branch(),
-        negative: negative.branch(),
-    }
+    Asymmetric::new(positive.branch(), negative.branch())
 }
 
 /// Emulates `duration_s` of the shipped rig (0.5 s at rest first), writes it, and

@@ -131,16 +131,16 @@ fn a_moving_guide_is_identified_in_relative_velocity() {
 fn two_directions_get_their_own_branches() {
     let mut spec = twin(31);
     spec.offset_n = 0.0;
-    spec.law = Asymmetric {
-        positive: Branch::CoulombViscous {
+    spec.law = Asymmetric::new(
+        Branch::CoulombViscous {
             tc: 30.0,
             cv: 120.0,
         },
-        negative: Branch::CoulombViscous {
+        Branch::CoulombViscous {
             tc: -18.0,
             cv: -200.0,
         },
-    };
+    );
     let settings = DrivenSettings::default();
     let c = conditioned(&spec, &settings);
     let f = fit(&[c], &settings, Some(95.0), None).unwrap();
@@ -167,10 +167,7 @@ fn a_stribeck_branch_is_fitted_jointly_with_the_mass() {
         td: 25.0,
         vs: 0.01,
     };
-    spec.law = Asymmetric {
-        positive,
-        negative: positive.mirrored(),
-    };
+    spec.law = Asymmetric::new(positive, positive.mirrored());
     let settings = DrivenSettings {
         positive: frictionlab::model::Form::Stribeck,
         ..symmetric()

@@ -246,7 +246,18 @@ fn compare(model: &Path, dir: &Path, extra: &[&str]) -> Output {
 fn model_files_outside_their_domain_are_refused_naming_the_model() {
     let dir = scratch("bad-model");
     type Edit = fn(&mut serde_json::Value);
-    let cases: [(Edit, &str); 5] = [
+    let cases: [(Edit, &str); 6] = [
+        (
+            // A stick limit below the branch's force at zero slip (the
+            // shipped T+ meets zero slip at its ts, 3.68 N).
+            |m| {
+                m["branches"]["positive"]["static_limit"] = serde_json::json!({
+                    "value": 1.0, "stderr": 0.01, "breakaways": 10,
+                    "curve_static_value": 3.68, "reason": "edited"
+                })
+            },
+            "branches.positive.static_limit.value",
+        ),
         (
             |m| m["branches"]["positive"]["params"]["tmin"] = (-1.0).into(),
             "branches.positive: expected a force ≥ 0",

@@ -528,6 +528,7 @@ fn a_law_that_never_slips_fails_the_verdict_whatever_the_stick_fractions() {
         correlation: Default::default(),
         warnings: Vec::new(),
         selection: None,
+        static_limit: None,
         ..n
     });
     let (report, m) = compare_first_minute(&model, 20.0);

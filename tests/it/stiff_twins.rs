@@ -213,3 +213,108 @@ fn stiff_spring_twins_at_1100_um_per_s() {
         }
     }
 }
+
+/// The twin at 2250 N/m and 42 µm/s written to a file with its rig file,
+/// identified with the forms chosen by cross-validation and compared as
+/// `run` does: the fitted law, sticking up to the measured breakaways, is
+/// simulated on the stiff rig, sticks and slips, and breaks away as often
+/// as the recording.
+#[test]
+fn a_stiff_twin_runs_end_to_end() {
+    use frictionlab::acquire::ReadOptions;
+    use frictionlab::app::compare::{compare_model, CompareRequest};
+    use frictionlab::app::identify::{identify, IdentifyRequest};
+    let (k, v) = (2250.0, 42e-6);
+    let dir = crate::common::scratch("stiff_end_to_end");
+    let rig_text = std::fs::read_to_string(rig_path()).unwrap();
+    let rig_text = rig_text
+        .replace("k1_n_per_m = 168.0", &format!("k1_n_per_m = {k:.1}"))
+        .replace(
+            "volts_per_unit = -557.8317",
+            &format!("volts_per_unit = {:.4}", -k / weight()),
+        );
+    let rig = dir.join("rig.toml");
+    std::fs::write(&rig, rig_text).unwrap();
+    assert_eq!(RigFile::read(&rig).unwrap().rig.k1_n_per_m, k);
+    let recording = dir.join("twin.lvm");
+    let e = twin(k, v, 30.0, 1);
+    frictionlab::app::acquire::write_recording(&recording, &e.recording).unwrap();
+    let truth: Vec<f64> = e
+        .truth
+        .breakaways
+        .iter()
+        .map(|b| b.static_force_n)
+        .collect();
+    let true_mean = truth.iter().sum::<f64>() / truth.len() as f64;
+    let request = IdentifyRequest {
+        cutoff_hz: Some(Auto::Auto),
+        options: IdentifyOptions {
+            positive: FormChoice::Auto,
+            negative: FormChoice::Auto,
+            ..IdentifyOptions::default()
+        },
+        ..IdentifyRequest::default()
+    };
+    let model = identify(
+        std::slice::from_ref(&recording),
+        &rig,
+        &request,
+        &dir.join("model.json"),
+        &mut frictionlab::app::Quiet,
+    )
+    .unwrap();
+    let (report, m) = compare_model(
+        &model,
+        "model.json",
+        &recording,
+        &rig,
+        &CompareRequest {
+            read: ReadOptions::default(),
+            ..CompareRequest::default()
+        },
+        None,
+    )
+    .unwrap();
+    let measured = m.breakaway_interval_s.measured.unwrap();
+    let simulated = m
+        .breakaway_interval_s
+        .simulated
+        .expect("the simulated slider sticks and slips");
+    let negative = model.negative.as_ref().unwrap();
+    // The curve fitted to the slips meets zero slip at the kinetic level,
+    // some 20 % below the breakaways (the twin's law has that gap); the
+    // law sticks up to the measured mean breakaway instead, within 3 % of
+    // the true mean static limit.
+    let limit = negative
+        .static_limit
+        .as_ref()
+        .expect("a static limit from the breakaways");
+    eprintln!(
+        "{} {:?}, static limit {:.5} N (true mean {true_mean:.5}; the curve's {:.5}): breakaway interval {simulated:.3} s simulated, {measured:.3} s measured; verdict {}",
+        negative.form,
+        negative.params,
+        limit.value,
+        limit.curve_static_value,
+        report.metrics["verdict"]
+    );
+    assert!((limit.value / true_mean - 1.0).abs() < 0.03, "{limit:?}");
+    assert!(limit.curve_static_value.abs() < 0.9 * limit.value.abs());
+    // Simulated, the block breaks away as often as the recorded one:
+    // within 10 % (measured 0.462 s against 0.462 s; with the curve's own
+    // static value it broke away every 0.024 s).
+    assert!(
+        (simulated / measured - 1.0).abs() < 0.1,
+        "{simulated} vs {measured}"
+    );
+    // The report's law table holds the limit, and the model file read back
+    // gives the law its stick limit (the positive one, mirrored, too).
+    assert!(report.html.contains("static limit (measured)"));
+    let back = frictionlab::identify::FrictionModel::read(&dir.join("model.json")).unwrap();
+    assert_eq!(
+        back.negative.as_ref().unwrap().static_limit.as_ref(),
+        Some(limit)
+    );
+    let (law, _) = back.law_or_mirror().unwrap();
+    assert_eq!(law.lower(), limit.value);
+    assert_eq!(law.upper(), -limit.value);
+}

@@ -273,7 +273,7 @@ pub(super) fn law_with(pb: &Problem<'_>, start: &[(Direction, Branch)]) -> Asymm
     let (p, n) = (get(0), get(1));
     let positive = p.unwrap_or_else(|| n.expect("one branch is given").mirrored());
     let negative = n.unwrap_or_else(|| positive.mirrored());
-    Asymmetric { positive, negative }
+    Asymmetric::new(positive, negative)
 }
 
 /// What a scan varies in a starting branch.

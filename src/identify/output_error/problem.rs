@@ -271,17 +271,13 @@ impl Problem<'_> {
         }
         let positive = got[0].unwrap_or_else(|| got[1].expect("one branch is given").mirrored());
         let negative = got[1].unwrap_or_else(|| positive.mirrored());
-        Asymmetric { positive, negative }
+        Asymmetric::new(positive, negative)
     }
 
     /// The models of `law` (physical units), one per recording.
     pub(super) fn model(&self, law: &Asymmetric) -> Result<Models, ModelError> {
-        let nondim = Asymmetric {
-            positive: law.positive.scaled(self.force, self.speed),
-            negative: law.negative.scaled(self.force, self.speed),
-        };
-        nondim.positive.validate("positive")?;
-        nondim.negative.validate("negative")?;
+        let nondim = law.scaled(self.force, self.speed);
+        nondim.validate()?;
         self.recs
             .iter()
             .map(|r| {

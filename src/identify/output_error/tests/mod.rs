@@ -95,10 +95,10 @@ fn simulate_truth(rig: &PhysicalRig, law: &Asymmetric, dt: f64, n: usize) -> Tru
     let sc = rig.scales();
     let model = Model::with_law(
         rig.params(),
-        Asymmetric {
-            positive: law.positive.scaled(sc.force_n, sc.velocity_m_per_s),
-            negative: law.negative.scaled(sc.force_n, sc.velocity_m_per_s),
-        },
+        Asymmetric::new(
+            law.positive.scaled(sc.force_n, sc.velocity_m_per_s),
+            law.negative.scaled(sc.force_n, sc.velocity_m_per_s),
+        ),
         rig.kind,
         Conventions::Derived,
         Contact::Unilateral,
@@ -139,10 +139,7 @@ fn simulate_truth(rig: &PhysicalRig, law: &Asymmetric, dt: f64, n: usize) -> Tru
 }
 
 fn block_law(negative: Branch) -> Asymmetric {
-    Asymmetric {
-        positive: negative.mirrored(),
-        negative,
-    }
+    Asymmetric::new(negative.mirrored(), negative)
 }
 
 /// Every fitted parameter times 1 ± `by`, the signs drawn from `rng`.
@@ -568,10 +565,7 @@ fn a_two_dof_rig_recovers_the_seed_linear_branch() {
         t2: 0.30529,
         v0: 0.0,
     };
-    let law = Asymmetric {
-        positive: truth,
-        negative,
-    };
+    let law = Asymmetric::new(truth, negative);
     let dt = 1e-3;
     let t = simulate_truth(&rig, &law, dt, 4000);
     let mut rng = Rng(77);
