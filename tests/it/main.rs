@@ -20,4 +20,5 @@ mod reproduction;
 mod short_slips;
 mod stiff_twins;
 mod sweep;
+mod twin_checks;
 mod two_dof;

@@ -245,7 +245,7 @@ pub(crate) fn raw_reading(force_over_weight: &[f64]) -> RawReading {
 /// cross-validation: the stick velocity, the breakaway coefficient and the
 /// kinetic curve against the raw reading.
 fn whole_recording(file: &str, v_um_per_s: f64) {
-    use frictionlab::identify::{self, FormChoice, IdentifyOptions, RecordingSetup};
+    use frictionlab::identify::{self, RecordingSetup};
     use frictionlab::model::rig::Auto;
     let rig_path = fixture("rig.toml");
     let rig = RigFile::read(&rig_path).unwrap();
@@ -271,15 +271,8 @@ fn whole_recording(file: &str, v_um_per_s: f64) {
     let b = &s.segmentation.breakaway_negative;
     let mu_s = b.iter().map(|f| f.abs()).sum::<f64>() / b.len() as f64 / weight;
     let choice = s.filter.as_ref().unwrap();
-    let model = identify::fit_recordings(
-        &[(s.clone(), setup)],
-        &IdentifyOptions {
-            positive: FormChoice::Auto,
-            negative: FormChoice::Auto,
-            ..IdentifyOptions::default()
-        },
-    )
-    .unwrap();
+    let model =
+        identify::fit_recordings(&[(s.clone(), setup)], &crate::twin_checks::auto_forms()).unwrap();
     let negative = model
         .negative
         .as_ref()

@@ -5,12 +5,12 @@
 //! from one stick to the next (events of many sizes). The truth is known:
 //! the emulator's law and every breakaway's static limit.
 
-use frictionlab::acquire::calibrate::calibrate;
 use frictionlab::acquire::emulate::{emulate, BranchSpec, EmulateSpec, EmulatedLaw, SensorModel};
-use frictionlab::identify::{self, FormChoice, IdentifyOptions, RecordingSetup};
-use frictionlab::model::rig::{Auto, RigFile};
+use frictionlab::identify::{self, FormChoice, IdentifyOptions};
+use frictionlab::model::rig::RigFile;
 
 use crate::common::rig_path;
+use crate::twin_checks;
 
 /// Ts, A1, t1, A2, t2 of the twin's positive branch (N, N, m/s, N,
 /// m/s), T+(v) = Ts + A1·exp(−v/t1) + A2·exp(−v/t2): the kinetic force at
@@ -92,18 +92,8 @@ fn slips_of_a_dozen_samples_in_noise_are_found_and_fitted() {
     let ts = LAW.0;
     for seed in [1, 2, 3] {
         let e = twin(seed);
-        let rig = twin_rig();
-        let physical = rig.physical(&rig_path()).unwrap();
-        let cal = calibrate(&e.recording, &rig, None).unwrap();
-        let mut setup = RecordingSetup::new("twin", physical, &rig);
-        setup.chain = setup.chain.with_cutoff(Auto::Auto);
-        let s = identify::ingest(&cal, &setup).unwrap();
-        let truth: Vec<f64> = e
-            .truth
-            .breakaways
-            .iter()
-            .map(|b| b.static_force_n)
-            .collect();
+        let (s, setup) = twin_checks::ingest_auto(&e, &twin_rig(), &rig_path());
+        let truth = twin_checks::true_statics(&e);
         let true_mean = truth.iter().sum::<f64>() / truth.len() as f64;
         let found = s.slips.as_ref().unwrap();
         let b = &s.segmentation.breakaway_positive;
@@ -142,22 +132,12 @@ fn slips_of_a_dozen_samples_in_noise_are_found_and_fitted() {
         let ratio = found.events.len() as f64 / truth.len() as f64;
         assert!((ratio - 1.0).abs() < 0.05, "seed {seed}: {ratio}");
         // The plateaus move with the belt, and no warning says otherwise.
+        let case = format!("seed {seed}");
         let v = found.stick_velocity_m_per_s / BELT;
-        assert!(
-            (v - 1.0).abs() < 0.05,
-            "seed {seed}: stick velocity {v} of V"
-        );
-        assert!(
-            !s.warnings.iter().any(|w| w.contains("while it sticks")),
-            "{:?}",
-            s.warnings
-        );
+        twin_checks::plateaus_move_with_the_belt(v, 0.05, &s.warnings, &case);
         // The static value from the stick extrapolated to each onset:
         // within 3 % of the true mean static limit.
-        assert!(
-            (mean / true_mean - 1.0).abs() < 0.03,
-            "seed {seed}: breakaway {mean} vs {true_mean}"
-        );
+        twin_checks::breakaway_within_3_percent(mean, true_mean, &case);
         // Every confirmed slip gives the fit samples, however short.
         let samples = summary.fit_samples.as_ref().unwrap();
         assert!(samples.min >= 1, "{samples:?}");
@@ -183,12 +163,7 @@ fn output_error_refines_the_back_solve_on_the_twin() {
 
 fn output_error_on_the_twin(seed: u64) {
     let e = twin(seed);
-    let rig = twin_rig();
-    let physical = rig.physical(&rig_path()).unwrap();
-    let cal = calibrate(&e.recording, &rig, None).unwrap();
-    let mut setup = RecordingSetup::new("twin", physical, &rig);
-    setup.chain = setup.chain.with_cutoff(Auto::Auto);
-    let s = identify::ingest(&cal, &setup).unwrap();
+    let (s, setup) = twin_checks::ingest_auto(&e, &twin_rig(), &rig_path());
     // The twin's law has a gap between the static limit and the kinetic
     // force at zero slip, which of the forms only the double exponential
     // (Ts apart from Ts + A1 + A2) can hold.

@@ -11,10 +11,11 @@
 
 use std::path::{Path, PathBuf};
 
-use frictionlab::acquire::calibrate::calibrate;
 use frictionlab::acquire::emulate::{emulate, BranchSpec, EmulateSpec, EmulatedLaw, SensorModel};
-use frictionlab::identify::{self, FormChoice, IdentifyOptions, RecordingSetup};
+use frictionlab::identify;
 use frictionlab::model::rig::{Auto, RigFile};
+
+use crate::twin_checks;
 
 const MASS: f64 = 0.0307;
 const G: f64 = 9.81;
@@ -91,21 +92,12 @@ fn twin(k: f64, v: f64, duration_s: f64, seed: u64) -> frictionlab::acquire::emu
 /// cross-validation, as `identify --negative auto` runs it.
 fn identify_twin(k: f64, v: f64, duration_s: f64, seed: u64) {
     let e = twin(k, v, duration_s, seed);
-    let rig = twin_rig(k, v);
-    let physical = rig.physical(&rig_path()).unwrap();
-    let cal = calibrate(&e.recording, &rig, None).unwrap();
-    let mut setup = RecordingSetup::new("twin", physical, &rig);
-    setup.chain = setup.chain.with_cutoff(Auto::Auto);
-    let s = identify::ingest(&cal, &setup).unwrap();
-    let truth: Vec<f64> = e
-        .truth
-        .breakaways
-        .iter()
-        .map(|b| b.static_force_n.abs())
-        .collect();
+    let (s, setup) = twin_checks::ingest_auto(&e, &twin_rig(k, v), &rig_path());
+    let physical = setup.rig;
+    let truth = twin_checks::true_statics(&e);
     let true_mean = truth.iter().sum::<f64>() / truth.len() as f64;
     let b = &s.segmentation.breakaway_negative;
-    let mean = b.iter().map(|f| f.abs()).sum::<f64>() / b.len() as f64;
+    let mean = b.iter().sum::<f64>() / b.len() as f64;
     let stick = s.slips.as_ref().unwrap().stick_velocity_m_per_s / physical.belt_speed_m_per_s;
     // The raw route of `real_data.rs` (a running median, its rises from
     // trough to peak) reads the same plateaus at k·V/(m·g): within 2 %
@@ -114,15 +106,8 @@ fn identify_twin(k: f64, v: f64, duration_s: f64, seed: u64) {
     let raw =
         crate::real_data::raw_reading(&e.recording.channel("force_over_weight").unwrap().values);
     let raw_ratio = raw.rise_per_sample / (k * v / weight() * s.dt_s);
-    let model = identify::fit_recordings(
-        &[(s.clone(), setup)],
-        &IdentifyOptions {
-            positive: FormChoice::Auto,
-            negative: FormChoice::Auto,
-            ..IdentifyOptions::default()
-        },
-    )
-    .unwrap_or_else(|err| panic!("k {k} V {v} seed {seed}: {err}"));
+    let model = identify::fit_recordings(&[(s.clone(), setup)], &twin_checks::auto_forms())
+        .unwrap_or_else(|err| panic!("k {k} V {v} seed {seed}: {err}"));
     let negative = model
         .negative
         .as_ref()
@@ -162,26 +147,15 @@ fn identify_twin(k: f64, v: f64, duration_s: f64, seed: u64) {
     // The twin's block does stick, so its plateaus move at −V: within 1 %
     // (each plateau's slope is fitted over tens to hundreds of samples;
     // measured within 0.05 %), and nothing says otherwise.
-    assert!(
-        (stick - 1.0).abs() < 0.01,
-        "{case}: stick velocity {stick} of −V"
-    );
+    twin_checks::plateaus_move_with_the_belt(stick, 0.01, &s.warnings, &case);
     assert!(
         (raw_ratio - 1.0).abs() < 0.02,
         "{case}: raw rises {raw_ratio} of k·V/(m·g)"
     );
-    assert!(
-        !s.warnings.iter().any(|w| w.contains("while it sticks")),
-        "{case}: {:?}",
-        s.warnings
-    );
     // Issue 12's targets: the static value within 3 % (measured within
     // 1.9 %: the onsets are extrapolated from the stick), the kinetic curve
     // within 5 % of Ts over the observed speeds (measured within 2.7 %).
-    assert!(
-        (mean / true_mean - 1.0).abs() < 0.03,
-        "{case}: breakaway {mean} vs {true_mean}"
-    );
+    twin_checks::breakaway_within_3_percent(mean, true_mean, &case);
     assert!(worst < 0.05, "{case}: curve off by {worst}");
     // No parameter means nothing.
     let largest = s.friction.iter().fold(0.0_f64, |m, f| m.max(f.abs()));
@@ -248,11 +222,7 @@ fn a_stiff_twin_runs_end_to_end() {
     let true_mean = truth.iter().sum::<f64>() / truth.len() as f64;
     let request = IdentifyRequest {
         cutoff_hz: Some(Auto::Auto),
-        options: IdentifyOptions {
-            positive: FormChoice::Auto,
-            negative: FormChoice::Auto,
-            ..IdentifyOptions::default()
-        },
+        options: twin_checks::auto_forms(),
         ..IdentifyRequest::default()
     };
     let model = identify(
