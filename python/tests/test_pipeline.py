@@ -148,7 +148,8 @@ def test_a_static_limit_apart_from_the_curve_is_read_and_simulated(model, positi
     data["branches"]["positive"]["static_limit"] = {
         "value": 1.1 * ts,
         "stderr": 0.01,
-        "breakaways": 10,
+        "count": 10,
+        "source": "breakaways",
         "curve_static_value": ts,
         "reason": "edited: 10 % above the curve",
     }

@@ -562,8 +562,8 @@ pub fn fit_recordings(
     };
     let (positive, negative) = if options.quantity == Quantity::Force {
         (
-            with_measured_static(positive, &segments, true),
-            with_measured_static(negative, &segments, false),
+            with_measured_static(positive, &segments, &fit, true),
+            with_measured_static(negative, &segments, &fit, false),
         )
     } else {
         (positive, negative)
@@ -618,23 +618,35 @@ fn measured_breakaways(
 /// The fewest breakaways whose mean may stand for a branch's stick limit.
 const MIN_BREAKAWAYS_FOR_LIMIT: usize = 3;
 
-/// The branch with what its direction's breakaways say of its static
-/// value ([`statics::check_static`]): a stick limit of its own when the
-/// curve meets zero slip short of them, a warning when beyond them.
+/// The branch with what the static limits of its direction say of its
+/// static value ([`statics::check_static`]): a stick limit of its own when
+/// the curve meets zero slip short of them, a warning when beyond them.
+/// The static limits are the cycles' that output error fitted when it
+/// fitted one per cycle (what its simulations stuck up to), else the
+/// measured breakaways.
 fn with_measured_static(
     branch: Option<FittedBranch>,
     segments: &BTreeMap<String, SegmentSummary>,
+    fit: &FitSummary,
     positive: bool,
 ) -> Option<FittedBranch> {
     let mut b = branch?;
-    let (Some(measured), Ok(law)) = (measured_breakaways(segments, positive), b.branch()) else {
+    let cycles =
+        fit.cycle_static_limits
+            .as_ref()
+            .and_then(|c| if positive { c.positive } else { c.negative });
+    let (limits, source) = match cycles {
+        Some(c) => (Some(c), "output-error cycles"),
+        None => (measured_breakaways(segments, positive), "breakaways"),
+    };
+    let (Some(limits), Ok(law)) = (limits, b.branch()) else {
         return Some(b);
     };
-    if measured.count < MIN_BREAKAWAYS_FOR_LIMIT {
+    if limits.count < MIN_BREAKAWAYS_FOR_LIMIT {
         return Some(b);
     }
     let sign = if positive { 1.0 } else { -1.0 };
-    match statics::check_static(&law, sign, &measured) {
+    match statics::check_static(&law, sign, &limits, source) {
         statics::StaticCheck::Agrees => {}
         statics::StaticCheck::Gap(limit) => b.static_limit = Some(limit),
         statics::StaticCheck::Above(warning) => b.warnings.push(warning),

@@ -139,10 +139,14 @@ pub struct FittedBranch {
 pub struct StaticLimit {
     /// The limit, signed as the branch (the model's quantity).
     pub value: f64,
-    /// Its standard error: the breakaways' spread over √count.
+    /// Its standard error: the spread over √count.
     pub stderr: f64,
-    /// How many breakaways it is the mean of.
-    pub breakaways: usize,
+    /// How many static limits it is the mean of …
+    pub count: usize,
+    /// … and what they are: `"breakaways"` (measured by segmentation) or
+    /// `"output-error cycles"` (each cycle's static limit fitted by
+    /// simulation, `fit.cycle_static_limits`).
+    pub source: String,
     /// The branch's own static value, which it replaces as the stick limit.
     pub curve_static_value: f64,
     /// Why, in a sentence.

@@ -264,7 +264,12 @@ pub enum StaticCheck {
 
 /// Compares a branch's static value with the breakaways `measured` in its
 /// direction (see `docs/laws.md`, "A static limit apart from the curve").
-pub fn check_static(branch: &crate::model::Branch, sign: f64, measured: &Spread) -> StaticCheck {
+pub fn check_static(
+    branch: &crate::model::Branch,
+    sign: f64,
+    measured: &Spread,
+    source: &str,
+) -> StaticCheck {
     let own = branch.static_value();
     let zero_slip = branch.eval(0.0).0;
     let m = measured.mean;
@@ -276,16 +281,17 @@ pub fn check_static(branch: &crate::model::Branch, sign: f64, measured: &Spread)
         StaticCheck::Gap(super::model_file::StaticLimit {
             value: m,
             stderr: se,
-            breakaways: measured.count,
+            count: measured.count,
+            source: source.to_string(),
             curve_static_value: own,
             reason: format!(
-                "the curve fitted to the slips meets zero slip at {own:.4e}, {pct:.0} % below the mean of {} breakaways, {m:.4e} ± {se:.1e}: the law sticks up to the measured limit and slips on the curve",
+                "the curve fitted to the slips meets zero slip at {own:.4e}, {pct:.0} % below the mean of {} {source}, {m:.4e} ± {se:.1e}: the law sticks up to that mean and slips on the curve",
                 measured.count
             ),
         })
     } else if beyond(-gap) {
         StaticCheck::Above(format!(
-            "the static value {own:.4e} is {pct:.0} % above the mean of {} breakaways, {m:.4e} ± {se:.1e}: simulated, the block sticks longer than the measured one",
+            "the static value {own:.4e} is {pct:.0} % above the mean of {} {source}, {m:.4e} ± {se:.1e}: simulated, the block sticks longer than the measured one",
             measured.count
         ))
     } else {
@@ -737,11 +743,12 @@ mod tests {
             ts: -0.079,
             gamma: 8.0,
         };
-        match check_static(&gap, -1.0, &measured) {
+        match check_static(&gap, -1.0, &measured, "breakaways") {
             StaticCheck::Gap(l) => {
                 assert_eq!(l.value, -0.099);
                 assert!((l.stderr - se).abs() < 1e-15);
-                assert_eq!((l.breakaways, l.curve_static_value), (40, -0.079));
+                assert_eq!((l.count, l.curve_static_value), (40, -0.079));
+                assert_eq!(l.source, "breakaways");
                 assert!(l.reason.contains("20 % below"), "{}", l.reason);
             }
             other => panic!("{other:?}"),
@@ -752,19 +759,25 @@ mod tests {
             ts: -0.0945,
             gamma: 8.0,
         };
-        assert_eq!(check_static(&close, -1.0, &measured), StaticCheck::Agrees);
+        assert_eq!(
+            check_static(&close, -1.0, &measured, "breakaways"),
+            StaticCheck::Agrees
+        );
         // Beyond 5 % but within 3 standard errors of a widely spread mean.
         let spread = Spread {
             std: 0.05,
             ..measured
         };
-        assert_eq!(check_static(&gap, -1.0, &spread), StaticCheck::Agrees);
+        assert_eq!(
+            check_static(&gap, -1.0, &spread, "breakaways"),
+            StaticCheck::Agrees
+        );
         // A curve above the breakaways: said, not replaced.
         let above = Branch::NegativeSlope {
             ts: -0.115,
             gamma: 8.0,
         };
-        match check_static(&above, -1.0, &measured) {
+        match check_static(&above, -1.0, &measured, "breakaways") {
             StaticCheck::Above(w) => assert!(w.contains("16 % above"), "{w}"),
             other => panic!("{other:?}"),
         }
@@ -780,7 +793,7 @@ mod tests {
             v0: 0.0,
         };
         assert!(!matches!(
-            check_static(&de, -1.0, &measured),
+            check_static(&de, -1.0, &measured, "breakaways"),
             StaticCheck::Gap(_)
         ));
         // The positive direction mirrors it.
@@ -789,7 +802,7 @@ mod tests {
             ..measured
         };
         assert!(matches!(
-            check_static(&gap.mirrored(), 1.0, &mirrored),
+            check_static(&gap.mirrored(), 1.0, &mirrored, "breakaways"),
             StaticCheck::Gap(l) if l.value == 0.099
         ));
     }

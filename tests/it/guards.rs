@@ -252,7 +252,7 @@ fn model_files_outside_their_domain_are_refused_naming_the_model() {
             // shipped T+ meets zero slip at its ts, 3.68 N).
             |m| {
                 m["branches"]["positive"]["static_limit"] = serde_json::json!({
-                    "value": 1.0, "stderr": 0.01, "breakaways": 10,
+                    "value": 1.0, "stderr": 0.01, "count": 10, "source": "breakaways",
                     "curve_static_value": 3.68, "reason": "edited"
                 })
             },
