@@ -649,10 +649,11 @@ class FrictionModel:
 
     @property
     def static_limits(self) -> Dict[str, Optional[Dict[str, Any]]]:
-        """The stick limit each branch takes from the measured breakaways
-        (``value``, ``stderr``, ``breakaways``, ``curve_static_value``,
+        """The stick limit each branch takes from the static limits the
+        data show (``value``, ``stderr``, ``count`` and ``source``: the mean
+        of how many breakaways or output-error cycles, ``curve_static_value``,
         ``reason``), or None where the branch's own static value is its
-        stick limit."""
+        stick limit (docs/laws.md)."""
         return self._per_branch("static_limit")
 
     @property

@@ -263,8 +263,8 @@ impl fmt::Display for ModelSummary<'_> {
             if let Some(l) = &b.static_limit {
                 write!(
                     f,
-                    "\n    static limit {:.5} ± {:.2e} (measured): {}",
-                    l.value, l.stderr, l.reason
+                    "\n    static limit {:.5} ± {:.2e} (mean of {} {}): {}",
+                    l.value, l.stderr, l.count, l.source, l.reason
                 )?;
             }
             for w in &b.warnings {

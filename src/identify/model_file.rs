@@ -123,17 +123,17 @@ pub struct FittedBranch {
     /// for (a fallback); absent when the form asked for was fitted as is.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub selection: Option<super::select::Selection>,
-    /// The stick limit in this branch's direction, measured from the
-    /// breakaways, where the curve fitted to the slips meets zero slip
-    /// below it; absent when the branch's own static value is its stick
-    /// limit.
+    /// The stick limit in this branch's direction, the mean of the
+    /// measured breakaways (or of output error's per-cycle limits), where
+    /// the curve fitted to the slips meets zero slip below it; absent when
+    /// the branch's own static value is its stick limit.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub static_limit: Option<StaticLimit>,
 }
 
-/// A stick limit taken from the measured breakaways instead of the
-/// branch's curve (see `docs/laws.md`, "A static limit apart from the
-/// curve").
+/// A stick limit taken from the static limits the data show (the
+/// breakaways, or output error's cycles) instead of the branch's curve
+/// (see `docs/laws.md`, "A static limit apart from the curve").
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct StaticLimit {
@@ -154,8 +154,8 @@ pub struct StaticLimit {
 }
 
 impl FittedBranch {
-    /// The stick limit the law sticks up to in this branch's direction:
-    /// the measured one when given, else the branch's own static value.
+    /// The stick limit given apart from the curve, if any (the law's
+    /// otherwise is the branch's own static value).
     pub fn stick_limit(&self) -> Option<f64> {
         self.static_limit.as_ref().map(|s| s.value)
     }

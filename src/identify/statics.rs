@@ -244,26 +244,28 @@ pub const GAP_TOLERANCE: f64 = 0.05;
 /// … and by how many of its standard errors.
 pub const GAP_Z: f64 = 3.0;
 
-/// What the measured breakaways say of a fitted branch's static value
-/// (`sign` +1 for slip+, −1 for slip−; forces signed as the branch).
+/// What the static limits the data show (the breakaways, or output
+/// error's per-cycle limits) say of a fitted branch's static value (`sign`
+/// +1 for slip+, −1 for slip−; forces signed as the branch).
 #[derive(Debug, Clone, PartialEq)]
 pub enum StaticCheck {
     /// Within [`GAP_TOLERANCE`] or [`GAP_Z`] standard errors: the branch's
     /// own static value stands.
     Agrees,
-    /// The breakaways lie beyond the curve's static value and its kinetic
+    /// The limits lie beyond the curve's static value and its kinetic
     /// force at zero slip: the curve, fitted to the slips, does not reach
     /// the static level (a static–kinetic gap its form cannot hold). The
-    /// law sticks up to the measured limit.
+    /// law sticks up to their mean.
     Gap(super::model_file::StaticLimit),
-    /// The curve's static value lies beyond the breakaways: the simulated
+    /// The curve's static value lies beyond the limits: the simulated
     /// block sticks longer than the measured one (said as a warning; a
     /// limit below the curve cannot be used, the block would stop at once).
     Above(String),
 }
 
-/// Compares a branch's static value with the breakaways `measured` in its
-/// direction (see `docs/laws.md`, "A static limit apart from the curve").
+/// Compares a branch's static value with the static limits `measured` in
+/// its direction (`source` says what they are, for the messages; see
+/// `docs/laws.md`, "A static limit apart from the curve").
 pub fn check_static(
     branch: &crate::model::Branch,
     sign: f64,

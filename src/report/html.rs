@@ -262,7 +262,9 @@ pub fn render(page: &Page<'_>) -> String {
         if let Some(l) = &b.static_limit {
             let _ = write!(
                 out,
-                "<tr><td class=\"l\">static limit (measured)</td><td>{}</td><td>{}</td></tr>",
+                "<tr><td class=\"l\">static limit (mean of {} {})</td><td>{}</td><td>{}</td></tr>",
+                l.count,
+                escape(&l.source),
                 number(Some(l.value)),
                 number(Some(l.stderr))
             );

@@ -278,7 +278,10 @@ fn a_stiff_twin_runs_end_to_end() {
     );
     // The report's law table holds the limit, and the model file read back
     // gives the law its stick limit (the positive one, mirrored, too).
-    assert!(report.html.contains("static limit (measured)"));
+    assert!(report.html.contains(&format!(
+        "static limit (mean of {} breakaways)",
+        limit.count
+    )));
     let back = frictionlab::identify::FrictionModel::read(&dir.join("model.json")).unwrap();
     assert_eq!(
         back.negative.as_ref().unwrap().static_limit.as_ref(),
