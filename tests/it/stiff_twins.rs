@@ -291,3 +291,51 @@ fn a_stiff_twin_runs_end_to_end() {
     assert_eq!(law.lower(), limit.value);
     assert_eq!(law.upper(), -limit.value);
 }
+
+/// Output error on the twin at 2250 N/m and 42 µm/s (seed 1) with the
+/// negative-slope form: the static limit varies from stick to stick, so
+/// each cycle's limit is fitted, and the law then sticks up to their mean
+/// (`source` "output-error cycles"), not to the curve's zero-slip value.
+/// (Output error on these twins is not yet robust: of seeds 1–2 on the
+/// three rigs with the double exponential and negative-slope forms, two
+/// runs stop with an error and six miss the curve by 8–24 %, where the
+/// back-solve stays within 2.7 %. This test checks where the law's stick
+/// limit comes from, on a run that converges.)
+#[test]
+fn output_error_sticks_up_to_the_cycles_fitted_limits() {
+    let (k, v) = (2250.0, 42e-6);
+    let e = twin(k, v, 30.0, 1);
+    let (s, setup) = twin_checks::ingest_auto(&e, &twin_rig(k, v), &rig_path());
+    let truth = twin_checks::true_statics(&e);
+    let true_mean = truth.iter().sum::<f64>() / truth.len() as f64;
+    let options = identify::IdentifyOptions {
+        method: identify::Method::OutputError,
+        negative: identify::FormChoice::Form(frictionlab::model::Form::NegativeSlope),
+        ..identify::IdentifyOptions::default()
+    };
+    let model = identify::fit_recordings(&[(s, setup)], &options).unwrap();
+    let cycles = model
+        .fit
+        .cycle_static_limits
+        .as_ref()
+        .and_then(|c| c.negative)
+        .expect("a static limit per cycle");
+    let negative = model.negative.as_ref().unwrap();
+    let limit = negative.static_limit.as_ref().expect("a limit apart");
+    eprintln!(
+        "{:?}: cycles' limits {:.5} ± {:.1e} N (true mean {true_mean:.5}), the curve's {:.5}",
+        negative.params, cycles.mean, cycles.std, limit.curve_static_value
+    );
+    assert_eq!(limit.source, "output-error cycles");
+    assert_eq!((limit.value, limit.count), (cycles.mean, cycles.count));
+    assert!(
+        limit.reason.contains("output-error cycles"),
+        "{}",
+        limit.reason
+    );
+    // The cycles' mean within 3 % of the true mean static limit (issue
+    // 12's target; measured 0.26 %), the curve's value at zero slip well
+    // below it (the twin's gap is 18 %).
+    twin_checks::breakaway_within_3_percent(cycles.mean, true_mean, "output error");
+    assert!(limit.curve_static_value.abs() < 0.9 * cycles.mean.abs());
+}
