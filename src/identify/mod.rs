@@ -772,22 +772,16 @@ fn refine_by_simulation(
     fit.displacement_rmse_m = Some(result.displacement_rmse_m);
     fit.cycles = Some(result.cycles);
     if spread {
-        let limits: Vec<f64> = result
+        // By the direction each cycle slipped: the sign of its limit.
+        let (into_positive, into_negative): (Vec<f64>, Vec<f64>) = result
             .cycle_reports
             .iter()
             .filter(|c| c.used)
             .filter_map(|c| c.static_limit_n)
-            .collect();
-        let side = |positive: bool| -> Vec<f64> {
-            limits
-                .iter()
-                .copied()
-                .filter(|&l| (l > 0.0) == positive)
-                .collect()
-        };
+            .partition(|&l| l > 0.0);
         fit.cycle_static_limits = Some(model_file::CycleStaticLimits {
-            positive: statics::Spread::of(&side(true)),
-            negative: statics::Spread::of(&side(false)),
+            positive: statics::Spread::of(&into_positive),
+            negative: statics::Spread::of(&into_negative),
         });
     }
     Ok((

@@ -622,9 +622,7 @@ fn check_branch(branch: &'static str, sign: f64, b: &FittedBranch) -> Result<(),
     // A stick limit given apart: of the branch's sign and not below its
     // force at zero slip (where a block that broke away would stop at once).
     if let Some(l) = &b.static_limit {
-        let zero_slip = law.eval(0.0).0;
-        let v = sign * l.value;
-        if !(v.is_finite() && v > 0.0 && v >= sign * zero_slip * (1.0 - 1e-9)) {
+        if law.static_limit_fault(sign, l.value).is_some() {
             return Err(ModelFileError::Field {
                 field: format!("branches.{branch}.static_limit.value"),
                 found: l.value.to_string(),

@@ -135,24 +135,12 @@ pub fn trend(t_s: &[f64], force: &[f64]) -> Option<Trend> {
         return None;
     }
     let (t, f) = (&t_s[..n], &force[..n]);
-    let mt = t.iter().sum::<f64>() / n as f64;
-    let mf = f.iter().sum::<f64>() / n as f64;
-    let stt: f64 = t.iter().map(|ti| (ti - mt).powi(2)).sum();
-    if stt.is_nan() || stt <= 0.0 {
+    let line = Line::fit(t, f);
+    if line.sxx.is_nan() || line.sxx <= 0.0 {
         return None;
     }
-    let slope = t
-        .iter()
-        .zip(f)
-        .map(|(ti, fi)| (ti - mt) * (fi - mf))
-        .sum::<f64>()
-        / stt;
-    let rss: f64 = t
-        .iter()
-        .zip(f)
-        .map(|(ti, fi)| (fi - mf - slope * (ti - mt)).powi(2))
-        .sum();
-    let se = (rss / (n - 2) as f64 / stt).sqrt();
+    let (slope, mf) = (line.slope, line.mean);
+    let se = (line.rss / (n - 2) as f64 / line.sxx).sqrt();
     let span = t[n - 1] - t[0];
     let change = slope * span / mf.abs();
     let warning = (change.abs() > TREND_TOLERANCE && slope.abs() > 5.0 * se).then(|| {
@@ -273,13 +261,12 @@ pub fn check_static(
     source: &str,
 ) -> StaticCheck {
     let own = branch.static_value();
-    let zero_slip = branch.eval(0.0).0;
     let m = measured.mean;
     let se = measured.std / (measured.count as f64).sqrt();
     let gap = sign * (m - own);
     let beyond = |d: f64| d > GAP_TOLERANCE * m.abs() && d > GAP_Z * se;
     let pct = 100.0 * gap.abs() / m.abs();
-    if sign * m > 0.0 && beyond(gap) && sign * m >= sign * zero_slip {
+    if beyond(gap) && branch.static_limit_fault(sign, m).is_none() {
         StaticCheck::Gap(super::model_file::StaticLimit {
             value: m,
             stderr: se,
@@ -340,23 +327,47 @@ pub fn summarise(stick_s: &[f64], force: &[f64], t_s: &[f64]) -> Option<StaticSu
     })
 }
 
+/// The least-squares line f ≈ intercept + slope·x.
+struct Line {
+    intercept: f64,
+    slope: f64,
+    /// The mean of f.
+    mean: f64,
+    /// Σ(x − x̄)²; 0 when x does not vary (the slope is then 0).
+    sxx: f64,
+    /// The residual sum of squares.
+    rss: f64,
+}
+
+impl Line {
+    fn fit(x: &[f64], f: &[f64]) -> Line {
+        let n = x.len() as f64;
+        let (mx, mf) = (x.iter().sum::<f64>() / n, f.iter().sum::<f64>() / n);
+        let sxx: f64 = x.iter().map(|xi| (xi - mx).powi(2)).sum();
+        let sxf: f64 = x.iter().zip(f).map(|(xi, fi)| (xi - mx) * (fi - mf)).sum();
+        let slope = if sxx > 0.0 { sxf / sxx } else { 0.0 };
+        let intercept = mf - slope * mx;
+        let rss = x
+            .iter()
+            .zip(f)
+            .map(|(xi, fi)| (fi - intercept - slope * xi).powi(2))
+            .sum();
+        Line {
+            intercept,
+            slope,
+            mean: mf,
+            sxx,
+            rss,
+        }
+    }
+}
+
 /// Least squares of (s0, B) at a fixed t0: the residual sum of squares and
 /// the pair.
 fn linear_at(t: &[f64], f: &[f64], t0: f64) -> (f64, f64, f64) {
-    let n = t.len() as f64;
     let g: Vec<f64> = t.iter().map(|&ti| (ti / t0).ln_1p()).collect();
-    let (sg, sf) = (g.iter().sum::<f64>(), f.iter().sum::<f64>());
-    let (mg, mf) = (sg / n, sf / n);
-    let sgg: f64 = g.iter().map(|gi| (gi - mg).powi(2)).sum();
-    let sgf: f64 = g.iter().zip(f).map(|(gi, fi)| (gi - mg) * (fi - mf)).sum();
-    let b = if sgg > 0.0 { sgf / sgg } else { 0.0 };
-    let s0 = mf - b * mg;
-    let rss = g
-        .iter()
-        .zip(f)
-        .map(|(gi, fi)| (fi - s0 - b * gi).powi(2))
-        .sum();
-    (rss, s0, b)
+    let line = Line::fit(&g, f);
+    (line.rss, line.intercept, line.slope)
 }
 
 /// Fits Fs(t) = s0 + B·ln(1 + t/t0) to breakaway forces `force` after

@@ -454,7 +454,32 @@ impl Branch {
     }
 }
 
+/// Why a force cannot be a branch's stick limit ([`Branch::static_limit_fault`]).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum StaticLimitFault {
+    /// Not finite, or not of the slips' sign.
+    Sign,
+    /// Below the branch's kinetic force at zero slip, `zero_slip`: a block
+    /// that broke away there would stop at once, over and over.
+    BelowZeroSlip { zero_slip: f64 },
+}
+
 impl Branch {
+    /// Why `limit` cannot be this branch's stick limit in the slip
+    /// direction `sign` (+1 for T+, −1 for T−), if it cannot: it must be
+    /// finite, of the slips' sign, and at least the branch's kinetic force
+    /// at zero slip (to 1e-9 of it).
+    pub fn static_limit_fault(&self, sign: f64, limit: f64) -> Option<StaticLimitFault> {
+        let zero_slip = self.eval(0.0).0;
+        if !(limit.is_finite() && sign * limit > 0.0) {
+            Some(StaticLimitFault::Sign)
+        } else if sign * limit < sign * zero_slip * (1.0 - 1e-9) {
+            Some(StaticLimitFault::BelowZeroSlip { zero_slip })
+        } else {
+            None
+        }
+    }
+
     /// Checks that the branch is friction in the slip direction `sign`
     /// gives (+1 for T+, −1 for T−) at every speed from 0 to `v_max`
     /// (the speeds it was fitted to): its force on the side of `sign`
@@ -666,15 +691,14 @@ impl Asymmetric {
             (self.static_limits[1], &self.negative, "negative", -1.0),
         ] {
             let Some(limit) = limit else { continue };
-            let zero_slip = branch.eval(0.0).0;
-            let expected = if !(limit.is_finite() && sign * limit > 0.0) {
-                format!("a finite force of the {name} slips' sign, not {limit}")
-            } else if sign * limit < sign * zero_slip * (1.0 - 1e-9) {
-                format!(
+            let expected = match branch.static_limit_fault(sign, limit) {
+                None => continue,
+                Some(StaticLimitFault::Sign) => {
+                    format!("a finite force of the {name} slips' sign, not {limit}")
+                }
+                Some(StaticLimitFault::BelowZeroSlip { zero_slip }) => format!(
                     "at least the branch's kinetic force at zero slip, {zero_slip}, not {limit} (a block that broke away below it would stop at once)"
-                )
-            } else {
-                continue;
+                ),
             };
             return Err(super::ModelError::InvalidParameter {
                 name: format!("{name}.static_limit"),
