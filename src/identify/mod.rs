@@ -661,7 +661,31 @@ fn with_measured_static(
 /// back-solve that bends its curve near zero slip, where the guarded slips
 /// give few points, can put the static value far from any breakaway, and
 /// a start that never breaks away has no gradient to follow.
+///
+/// A double exponential's decay speeds below its offset `v0` are raised to
+/// `v0` first (its value at `v0` kept): the back-solve saw no speed below
+/// `v0`, and the simulated slips start from zero slip, where such a decay
+/// puts the curve e^(v0/t) times its amplitude away, beyond any breakaway
+/// (seen: e^23 on a stiff twin, whose simulated block then never slips).
 fn reachable_start(law: Branch, measured: f64, reach: f64) -> Branch {
+    let law = match law {
+        Branch::DoubleExponential {
+            ts,
+            a1,
+            t1,
+            a2,
+            t2,
+            v0,
+        } if v0 > 0.0 => Branch::DoubleExponential {
+            ts,
+            a1,
+            t1: t1.max(v0),
+            a2,
+            t2: t2.max(v0),
+            v0,
+        },
+        law => law,
+    };
     let ts = law.static_value();
     let ratio = ts / measured;
     if ratio.is_finite() && ratio > 0.0 && (1.0 / reach..=reach).contains(&ratio) {
@@ -725,7 +749,17 @@ fn refine_by_simulation(
                     (k, [s.x_raw[k], s.v[k], y, vy])
                 })
                 .collect();
-            Cycle::between(&restarts)
+            let mut cycles = Cycle::between(&restarts);
+            // Each cycle's breakaway: that of the first slip starting in it.
+            for c in &mut cycles {
+                c.breakaway_n = s
+                    .segmentation
+                    .events
+                    .iter()
+                    .find(|e| (c.start..c.end).contains(&e.start))
+                    .and_then(|e| e.breakaway);
+            }
+            cycles
         })
         .collect();
     let oe: Vec<OeRecording<'_>> = recordings
@@ -788,4 +822,43 @@ fn refine_by_simulation(
         refined(result.positive.clone(), positive),
         refined(result.negative.clone(), negative),
     ))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The back-solve's double exponential of a stiff twin (its fast decay
+    /// 23 times below its offset v0): as output error's start, its decay
+    /// speeds are raised to v0, its value at v0 kept, and at zero slip it
+    /// is then within e (2.72) times its amplitudes of ts, where before it
+    /// was e^23 times.
+    #[test]
+    fn a_start_has_no_decay_below_its_offset() {
+        let (ts, a1, t1, a2, t2, v0) = (-0.0746, -0.0038, 4.57e-5, -0.0042, 3.0e-3, 1.063e-3);
+        let law = Branch::DoubleExponential {
+            ts,
+            a1,
+            t1,
+            a2,
+            t2,
+            v0,
+        };
+        assert!(law.eval(0.0).0.abs() > 1e6);
+        let start = reachable_start(law, -0.099, 1.5);
+        let Branch::DoubleExponential { t1: s1, t2: s2, .. } = start else {
+            panic!("{start:?}");
+        };
+        assert_eq!((s1, s2), (v0, t2));
+        let at_v0 = ts + a1 + a2;
+        assert!((start.eval(v0).0 - at_v0).abs() < 1e-15);
+        let at_zero = ts + a1 * std::f64::consts::E + a2 * (v0 / t2).exp();
+        assert!((start.eval(0.0).0 - at_zero).abs() < 1e-15);
+        // Its static value (ts) is within the scan's reach of the
+        // breakaways, so it is kept; one beyond is replaced by the mean
+        // breakaway.
+        assert_eq!(start.static_value(), ts);
+        let far = reachable_start(law, -0.2, 1.5);
+        assert_eq!(far.static_value(), -0.2);
+    }
 }

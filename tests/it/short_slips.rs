@@ -219,14 +219,15 @@ fn output_error_on_the_twin(seed: u64) {
         positive.warnings,
     );
     assert!(model.fit.cycles.unwrap() > 100);
-    // Measured for seeds 1, 2, 3: the cycles' static limits 1.9, 1.1 and
-    // 1.1 % above the mean true limit (the lowest limits break away at the
-    // kinetic curve's start and are left out), the curve within 4.7, 4.8
-    // and 3.0 % of Ts (issue 12's 5 %; seed 1 was 6.8 % before the cycles
-    // that never slipped were rescanned, and seed 3 did not start: its
-    // back-solved static value was a quarter of the breakaways),
-    // displacement residuals 1.07–1.09 times the noise (0.44 µm against
-    // 0.41 µm). The back-solve's
+    // Measured for seeds 1, 2, 3: the cycles' static limits 0.7, 1.1 and
+    // 1.0 % above the mean true limit (the lowest limits break away at the
+    // kinetic curve's start and count there), the curve within 4.4, 2.0
+    // and 1.4 % of Ts (issue 12's 5 %; 4.7, 4.8 and 3.0 % while each
+    // cycle's limit scaled the curve's static value and a fit with one
+    // limit came first; seed 1 was 6.8 % before the cycles that never
+    // slipped were rescanned, and seed 3 did not start: its back-solved
+    // static value was a quarter of the breakaways), displacement
+    // residuals 1.05–1.08 times the noise (0.43 µm against 0.41 µm). The back-solve's
     // double exponential was undetermined and fell back to Stribeck, which
     // the simulation refines; the truth, over the slips' speeds, is a
     // Stribeck curve to 0.5 % of Ts (its slow term is all but constant).
@@ -235,12 +236,10 @@ fn output_error_on_the_twin(seed: u64) {
         "static {} vs {true_mean}",
         limits.mean
     );
-    // Cycles that break away where the kinetic curve starts have no static
-    // limit of their own (22 of 152 here); the rest have one.
-    assert!(
-        limits.count as f64 > 0.8 * model.fit.cycles.unwrap() as f64,
-        "{limits:?}"
-    );
+    // Every cycle that slips has the force its stick ended at (those that
+    // break away where the kinetic curve starts, at its force at zero
+    // slip: 5, 0 and 0 of about 150 here); at most one never slips.
+    assert!(limits.count + 1 >= model.fit.cycles.unwrap(), "{limits:?}");
     assert!(worst < 0.05, "curve off by {worst}");
     // Displacement residuals at the noise: within 1.2 times the noise level
     // the fit estimates (the twin's σx is 0.4 µm).

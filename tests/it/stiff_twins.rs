@@ -296,11 +296,8 @@ fn a_stiff_twin_runs_end_to_end() {
 /// negative-slope form: the static limit varies from stick to stick, so
 /// each cycle's limit is fitted, and the law then sticks up to their mean
 /// (`source` "output-error cycles"), not to the curve's zero-slip value.
-/// (Output error on these twins is not yet robust: of seeds 1–2 on the
-/// three rigs with the double exponential and negative-slope forms, two
-/// runs stop with an error and six miss the curve by 8–24 %, where the
-/// back-solve stays within 2.7 %. This test checks where the law's stick
-/// limit comes from, on a run that converges.)
+/// (How close output error comes on these twins:
+/// `output_error_holds_on_the_stiff_twins`.)
 #[test]
 fn output_error_sticks_up_to_the_cycles_fitted_limits() {
     let (k, v) = (2250.0, 42e-6);
@@ -338,4 +335,83 @@ fn output_error_sticks_up_to_the_cycles_fitted_limits() {
     // below it (the twin's gap is 18 %).
     twin_checks::breakaway_within_3_percent(cycles.mean, true_mean, "output error");
     assert!(limit.curve_static_value.abs() < 0.9 * cycles.mean.abs());
+}
+
+/// The largest distance between a fitted branch and the twin's kinetic
+/// curve over the branch's own speed range, in units of the true static
+/// value (issue 12's measure: within 5 % of |Ts| over the observed
+/// speeds).
+fn curve_error(negative: &identify::FittedBranch) -> f64 {
+    let curve = negative.branch().unwrap();
+    let [lo, hi] = negative.speed_range;
+    (0..=10)
+        .map(|j| {
+            let v = lo + (hi - lo) * j as f64 / 10.0;
+            (curve.eval(v).0.abs() - truth_curve(v.abs())).abs() / (weight() * LAW.0)
+        })
+        .fold(0.0_f64, f64::max)
+}
+
+/// Output error on the stiff-spring twins (1000 and 2250 N/m at 42 and
+/// 1100 µm/s, two seeds each, the double exponential and the
+/// negative-slope form requested): every run finishes, the kinetic curve
+/// within 5 % of Ts over the observed speeds and the cycles' mean static
+/// limit within 3 % of the twin's true mean (issue 12's targets).
+/// Measured: curve within 0.3–3.4 %, static within 0.2–0.4 %. Before each
+/// cycle's limit started at its measured breakaway and stood apart from
+/// the curve (it scaled the curve's own static value, and a fit with one
+/// limit for every cycle came first), two of twelve such runs stopped with
+/// an error and six missed the curve by 8–24 %.
+#[test]
+fn output_error_holds_on_the_stiff_twins() {
+    use frictionlab::model::Form;
+    let mut worst = (0.0_f64, 0.0_f64);
+    for (k, v, duration) in [
+        (1000.0, 42e-6, 30.0),
+        (2250.0, 42e-6, 30.0),
+        (1000.0, 1100e-6, 10.0),
+        (2250.0, 1100e-6, 10.0),
+    ] {
+        for seed in [1, 2] {
+            let e = twin(k, v, duration, seed);
+            let (s, setup) = twin_checks::ingest_auto(&e, &twin_rig(k, v), &rig_path());
+            let truth = twin_checks::true_statics(&e);
+            let true_mean = truth.iter().sum::<f64>() / truth.len() as f64;
+            for form in [Form::DoubleExponential, Form::NegativeSlope] {
+                let case = format!("k {k} N/m, V {:.0} µm/s, seed {seed}, {form}", v * 1e6);
+                let options = identify::IdentifyOptions {
+                    method: identify::Method::OutputError,
+                    negative: identify::FormChoice::Form(form),
+                    ..identify::IdentifyOptions::default()
+                };
+                let model = identify::fit_recordings(&[(s.clone(), setup.clone())], &options)
+                    .unwrap_or_else(|err| panic!("{case}: {err}"));
+                let negative = model.negative.as_ref().unwrap();
+                let cycles = model
+                    .fit
+                    .cycle_static_limits
+                    .as_ref()
+                    .and_then(|c| c.negative)
+                    .unwrap_or_else(|| panic!("{case}: a static limit per cycle"));
+                let curve = curve_error(negative);
+                let statics = (cycles.mean / true_mean - 1.0).abs();
+                eprintln!(
+                    "{case}: {} {:?}, curve within {:.1} %, cycles' static limits {:.5} N ({} cycles) vs {true_mean:.5} N",
+                    negative.form,
+                    negative.params,
+                    100.0 * curve,
+                    cycles.mean,
+                    cycles.count
+                );
+                assert!(curve < 0.05, "{case}: curve off by {curve}");
+                twin_checks::breakaway_within_3_percent(cycles.mean, true_mean, &case);
+                worst = (worst.0.max(curve), worst.1.max(statics));
+            }
+        }
+    }
+    eprintln!(
+        "output error on the stiff twins: curve within {:.1} %, static within {:.1} %",
+        100.0 * worst.0,
+        100.0 * worst.1
+    );
 }

@@ -148,14 +148,33 @@
 //! [`Measurement::counted`] (a despiker's replaced samples); residuals
 //! beyond 6 noise levels at the optimum are reported. The static limit is
 //! the law's at every stick, unless
-//! [`OutputErrorOptions::static_per_cycle`] fits one per cycle. Then a
-//! cycle whose simulation never slips has a flat cost in its static
-//! factor, which the solve cannot leave: after the solve the factors are
-//! scanned again under the law reached and the solve repeated, while
-//! that lowers the cost by half a percent (at most 12 times; on the
-//! spring–slider twins 70 of 152 cycles never slipped after the first
-//! solve, none after four rescans, and the displacement residuals fell
-//! from 2.9 to 1.09 times the noise).
+//! [`OutputErrorOptions::static_per_cycle`] fits one per cycle.
+//!
+//! # A static limit per cycle
+//!
+//! With [`OutputErrorOptions::static_per_cycle`] cycle c sticks up to
+//! `f_c·L_d`, where `L_d` is fixed for the fit: the mean of the cycles'
+//! measured breakaways ([`Cycle::breakaway_n`]) of direction d, else the
+//! starting law's static value; the factor `f_c` is a nuisance, starting
+//! at the cycle's own breakaway over `L_d`. The limits thus stand apart
+//! from the law's curve: its zero-slip value may lie below them (paper on
+//! paper: the force falls the moment the block breaks away), and moving
+//! the curve does not move a breakaway. (Scaling the curve's own static
+//! value instead let the factors and the curve trade off: on the
+//! stiff-spring twins of `tests/it/stiff_twins.rs` six of twelve fits
+//! missed the curve by 8–24 %, two stopped; now sixteen of sixteen are
+//! within 3.4 % of Ts and the limits' mean within 0.4 %.) The factors are
+//! scanned (1/1.3 … 1.3 of their start) under the starting law before
+//! the law's own scans, so that those see every cycle break away in time,
+//! and again after. A cycle whose limit lies short of the curve's
+//! zero-slip force breaks away at the curve's start: its limit is not
+//! determined, and its stick counts as ending there. A cycle whose
+//! simulation never slips has a flat cost in its factor, which the solve
+//! cannot leave: after the solve the factors are scanned again under the
+//! law reached and the solve repeated, while that lowers the cost by half
+//! a percent (at most 12 times; on the spring–slider twins 70 of 152
+//! cycles never slipped after the first solve, none after four rescans,
+//! and the displacement residuals fell from 2.9 to 1.09 times the noise).
 //!
 //! # Warnings
 //!
@@ -191,7 +210,7 @@
 //! from the back-solve; `tests/twins.rs`): 0.04–0.16 % on Ts and
 //! 0.10–0.19 % on the curve with one static limit, 0.2–0.6 % and
 //! 1.8–2.5 % when it varies by 2 % from stick to stick, and with a
-//! static limit fitted per cycle 0.1–0.35 % and 0.9–3.9 % when it varies
+//! static limit fitted per cycle 0.05–0.4 % and 0.4–1.0 % when it varies
 //! by 5 % (the back-solve's best over three cutoffs and two estimates of
 //! Ts: 0.3–3.7 % and 1.6–7.6 %).
 
@@ -327,6 +346,13 @@ pub enum OutputErrorError {
         component: &'static str,
         value: f64,
     },
+    /// A measured breakaway force that is not a finite, non-zero force.
+    #[error("cycle {cycle} (sample {sample}): breakaway force is {value} N; expected a finite, non-zero force")]
+    InvalidBreakaway {
+        cycle: usize,
+        sample: usize,
+        value: f64,
+    },
     /// Neither branch is free.
     #[error("no branch is free: nothing to fit")]
     NothingToFit,
@@ -437,6 +463,11 @@ pub struct Cycle {
     /// a sticking block moves with the belt exactly), y (m), vy (m/s);
     /// y and vy are ignored on a block-only rig.
     pub state: [f64; 4],
+    /// The measured friction force at which the cycle's stick ended
+    /// (signed, N), when known: with
+    /// [`OutputErrorOptions::static_per_cycle`] the cycle's static limit
+    /// starts there.
+    pub breakaway_n: Option<f64>,
 }
 
 impl Cycle {
@@ -450,6 +481,7 @@ impl Cycle {
                 start: w[0].0,
                 end: w[1].0,
                 state: w[0].1,
+                breakaway_n: None,
             })
             .collect()
     }
@@ -508,12 +540,12 @@ pub struct OutputErrorOptions {
     /// Central-difference step η in internal coordinates (default
     /// rtol^(1/3)).
     pub fd_step: Option<f64>,
-    /// Fit each cycle's static limit (its stick band scaled by a factor of
-    /// its own, a nuisance parameter; the kinetic curve stays the law's)
-    /// for recordings whose grip changes from stick to stick (default
-    /// false). The law's static value is then what the slips' kinetic
-    /// curve extrapolates to at zero slip, and each cycle's breakaway
-    /// force is in [`CycleReport::static_limit_n`].
+    /// Fit each cycle's static limit for recordings whose grip changes
+    /// from stick to stick (default false): a nuisance parameter of its
+    /// own, apart from the law's curve (see the module docs, "A static
+    /// limit per cycle"). The law's static value is then what the slips'
+    /// kinetic curve extrapolates to at zero slip, and each cycle's
+    /// breakaway force is in [`CycleReport::static_limit_n`].
     pub static_per_cycle: bool,
     /// σy/σx, the noise of the angle channel over the displacement's;
     /// `None` estimates both from the data (third differences).
@@ -555,10 +587,12 @@ pub struct CycleReport {
     pub slips_negative: bool,
     /// Displacement RMSE over the cycle's counted samples, m.
     pub rmse_m: f64,
-    /// With [`OutputErrorOptions::static_per_cycle`], the static limit the
+    /// With [`OutputErrorOptions::static_per_cycle`], the force the
     /// cycle's stick ended at (signed, N, in the direction its simulation
-    /// slipped first; `None` when it never slips or the limit is not
-    /// fitted).
+    /// slipped first): its fitted static limit, or the kinetic curve's
+    /// force at zero slip when the limit lies short of it (the block then
+    /// breaks away at the curve's start); `None` when it never slips or the
+    /// limit is not fitted.
     pub static_limit_n: Option<f64>,
 }
 
@@ -700,21 +734,6 @@ pub fn fit_output_error_many(
     if !options.static_per_cycle {
         return fit_once(recordings, [positive, negative], options);
     }
-    // With a static limit per cycle, first the fit with one static limit
-    // (its scans find the law's scale), then the per-cycle fit from its
-    // optimum, without the law's scans: from the back-solve's start the
-    // cycles' factors and the law's static value trade off (a static
-    // value too high leaves every factor below the kinetic curve's start,
-    // where the cost is flat), and the solve stalls with cycles that
-    // never slip (seen on the virtual rig's twins).
-    let first = fit_once(
-        recordings,
-        [positive, negative],
-        &OutputErrorOptions {
-            static_per_cycle: false,
-            ..*options
-        },
-    )?;
     let refit = |role: BranchRole, fit: &Option<BranchFit>| match (role, fit) {
         (BranchRole::Free(b), Some(f)) => {
             BranchRole::Free(Branch::from_params(f.form, &f.params).unwrap_or(b))
@@ -726,15 +745,13 @@ pub fn fit_output_error_many(
         shape_scan: None,
         ..*options
     };
-    let mut fit = fit_once(
-        recordings,
-        [
-            refit(positive, &first.positive),
-            refit(negative, &first.negative),
-        ],
-        &per_cycle,
-    )?;
-    fit.evaluations += first.evaluations;
+    // No fit with one static limit first: with a limit per cycle apart
+    // from the curve, the law's scans and the limits do not trade off,
+    // and such a fit, which must put one limit on cycles whose limits
+    // spread, bends the curve to do so and leaves the per-cycle solve in
+    // the wrong valley (on the stiff-spring twins it ended 8–24 % off the
+    // curve, where started from the back-solve it ends within 3.4 %).
+    let mut fit = fit_once(recordings, [positive, negative], options)?;
     // A cycle that never slips in its simulation has a flat cost in its
     // static factor (every nearby factor also never slips), so the solve
     // cannot bring it back: its factors were scanned under the starting

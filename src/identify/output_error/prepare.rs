@@ -120,6 +120,15 @@ pub(super) fn prepare_many<'a>(
             ));
         }
     }
+    // Each cycle's static limit from its measured breakaway.
+    if pb.static_per_cycle {
+        for (c, cy) in pb.cycles.iter().enumerate() {
+            let base = pb.static_base[usize::from(cy.breakaway.is_some_and(|b| b > 0.0))];
+            if let Some(ratio) = cy.breakaway.map(|b| b / base).filter(|r| *r > 0.0) {
+                w[c][pb.qr] = ratio.ln();
+            }
+        }
+    }
     let mut solver = Solver {
         pb: &pb,
         active: (0..n_cycles).collect(),
@@ -130,6 +139,12 @@ pub(super) fn prepare_many<'a>(
         sensitivity: Vec::new(),
         nuisance_sensitivity: vec![[1.0; NUISANCES]; n_cycles],
     };
+    // With a static limit per cycle, the limits first (under the starting
+    // law; the law's scans then see each cycle break away in time).
+    if pb.static_per_cycle {
+        let model = pb.model(&law_with(&pb, &start))?;
+        scan_static_factors(&mut solver, &model);
+    }
     for k in 0..start.len() {
         let pick = scan_pick(&pb, start[k].0);
         let (branch, edges) = scan_start(&mut solver, &start, k, &pick, options);
@@ -667,6 +682,13 @@ pub(super) fn check_recording(recording: &OeRecording<'_>) -> Result<(), OutputE
                 previous_end: cycles[i - 1].end,
             });
         }
+        if let Some(b) = c.breakaway_n.filter(|b| !(b.is_finite() && *b != 0.0)) {
+            return Err(OutputErrorError::InvalidBreakaway {
+                cycle: i,
+                sample: c.start,
+                value: b,
+            });
+        }
         let used = if two_dof { 4 } else { 1 };
         for (j, name) in ["x", "v", "y", "vy"].iter().enumerate().take(used) {
             if j != 1 && !c.state[j].is_finite() {
@@ -788,6 +810,7 @@ pub(super) fn setup<'a>(
                 if two_dof { c.state[2] / length } else { 0.0 },
                 if two_dof { c.state[3] / speed } else { 0.0 },
             ],
+            breakaway: c.breakaway_n.map(|b| b / sc.force_n),
         }));
         let data = &recording.data;
         let y = if two_dof { data.y_m } else { None };
@@ -845,6 +868,7 @@ pub(super) fn setup<'a>(
         (true, true) => 3,
     };
     let q = qr + usize::from(options.static_per_cycle);
+    let static_base = static_base(&cycles, &roles, sc.force_n);
     Ok((
         Problem {
             kind,
@@ -859,10 +883,38 @@ pub(super) fn setup<'a>(
             q,
             qr,
             static_per_cycle: options.static_per_cycle,
+            static_base,
             rtol: options.rtol,
         },
         warnings,
     ))
+}
+
+/// The static limits the cycles' factors scale ([`Problem::static_base`],
+/// nondimensional with the force scale `force_n`): per direction the mean
+/// of the cycles' measured breakaways of that sign, else the starting
+/// law's static value.
+fn static_base(cycles: &[CycleNd], roles: &[BranchRole; 2], force_n: f64) -> [f64; 2] {
+    let start = |i: usize| match roles[i] {
+        BranchRole::Free(b) | BranchRole::Fixed(b) => Some(b),
+        BranchRole::Mirror => None,
+    };
+    let (p, n) = (start(0), start(1));
+    let positive = p.unwrap_or_else(|| n.expect("one branch is given").mirrored());
+    let negative = n.unwrap_or_else(|| positive.mirrored());
+    let law = Asymmetric::new(positive, negative);
+    let mean = |negative: bool| {
+        let got: Vec<f64> = cycles
+            .iter()
+            .filter_map(|c| c.breakaway)
+            .filter(|b| (*b < 0.0) == negative)
+            .collect();
+        (!got.is_empty()).then(|| got.iter().sum::<f64>() / got.len() as f64)
+    };
+    [
+        mean(true).unwrap_or(law.lower() / force_n),
+        mean(false).unwrap_or(law.upper() / force_n),
+    ]
 }
 
 /// The static factors of the cycles' scan: 1/1.3 … 1.3 in steps of 1 %.
@@ -889,7 +941,7 @@ fn scan_static_factors(solver: &mut Solver<'_, '_>, models: &Models) {
     for c in 0..n_cycles {
         for &z in &grid {
             let mut w = solver.w[c];
-            w[at] = z;
+            w[at] += z;
             tasks.push((c, 0, w));
         }
     }
@@ -899,10 +951,10 @@ fn scan_static_factors(solver: &mut Solver<'_, '_>, models: &Models) {
     let step = grid[1] - grid[0];
     let mut brackets: Vec<(f64, f64, f64)> = Vec::with_capacity(n_cycles);
     for (c, chunk) in results.chunks(points).enumerate() {
-        // Ties go to the factor nearest 1: below the kinetic curve's
-        // start a static limit makes no difference to the motion (the
-        // block breaks away when the force reaches the kinetic level), and
-        // the cost is flat there.
+        // Ties go to the factor nearest the start: below the kinetic
+        // curve's start a static limit makes no difference to the motion
+        // (the block breaks away when the force reaches the kinetic
+        // level), and the cost is flat there.
         let costs: Vec<f64> = chunk.iter().map(cost).collect();
         let lowest = costs.iter().copied().fold(f64::INFINITY, f64::min);
         let best = (0..points)
@@ -910,10 +962,11 @@ fn scan_static_factors(solver: &mut Solver<'_, '_>, models: &Models) {
             .min_by(|&a, &b| grid[a].abs().total_cmp(&grid[b].abs()))
             .unwrap_or(points / 2);
         let best_cost = costs[best];
+        let z = tasks[c * points + best].2[at];
         if best_cost.is_finite() {
-            solver.w[c][at] = grid[best];
+            solver.w[c][at] = z;
         }
-        brackets.push((grid[best] - step, grid[best] + step, best_cost));
+        brackets.push((z - step, z + step, best_cost));
     }
     // Golden section, every cycle's step in one parallel batch.
     let phi = 0.5 * (5f64.sqrt() - 1.0);

@@ -150,6 +150,8 @@ pub(super) struct CycleNd {
     pub(super) end: usize,
     /// x1, x2 (= vb), y1, y2 as measured.
     pub(super) state: [f64; 4],
+    /// The measured breakaway force (nondimensional), when given.
+    pub(super) breakaway: Option<f64>,
 }
 
 /// One simulated cycle.
@@ -234,6 +236,12 @@ pub(super) struct Problem<'a> {
     pub(super) q: usize,
     pub(super) qr: usize,
     pub(super) static_per_cycle: bool,
+    /// With `static_per_cycle`, the static limits the cycles' factors
+    /// scale (nondimensional, [lower, upper]: the negative and the
+    /// positive): the mean measured breakaway of each direction, else the
+    /// starting law's static value. Fixed during the fit, so that a
+    /// cycle's limit does not move with the law's curve.
+    pub(super) static_base: [f64; 2],
     pub(super) rtol: f64,
 }
 
@@ -336,6 +344,23 @@ impl Problem<'_> {
         }
     }
 
+    /// The stick band of a cycle with nuisances w when the static limit
+    /// is fitted per cycle ([`Problem::static_base`] times its factor,
+    /// nondimensional), else `None` (the law's own).
+    pub(super) fn cycle_band(&self, w: &[f64]) -> Option<[f64; 2]> {
+        self.static_per_cycle.then(|| {
+            let f = self.static_factor(w);
+            [f * self.static_base[0], f * self.static_base[1]]
+        })
+    }
+
+    /// A cycle's signed static limit in N, the direction `negative` or
+    /// not, when the static limit is fitted per cycle.
+    pub(super) fn cycle_limit_n(&self, w: &[f64], negative: bool) -> Option<f64> {
+        self.cycle_band(w)
+            .map(|b| self.force * if negative { b[0] } else { b[1] })
+    }
+
     /// Simulates cycle c under its recording's model of `models` with
     /// nuisances w.
     pub(super) fn simulate(&self, models: &Models, c: usize, w: &[f64]) -> SimResult {
@@ -355,7 +380,7 @@ impl Problem<'_> {
             ..Settings::default()
         };
         let s0 = self.restart(c, w);
-        let model = with_static(&models[cy.rec], self.static_factor(w));
+        let model = with_static(&models[cy.rec], self.cycle_band(w));
         let mut sim = Simulator::new(model, &s0[..self.dim()], 0.0, settings)
             .map_err(CycleFailure::Simulation)?;
         let mut recorder = TrajectoryRecorder::uniform(0.0, rec.dt_tau);
@@ -467,43 +492,43 @@ pub(super) fn noise_level(v: &[f64], counted: Option<&[bool]>, cycles: &[CycleNd
     (sigma.is_finite() && sigma > 0.0).then_some(sigma)
 }
 
-/// A law whose stick band is `factor` times another's, its kinetic part
-/// unchanged: the static limit of one stick when it varies from stick to
-/// stick (as the virtual rig's `static_spread` makes it).
+/// A law with a stick band of its own (constant, nondimensional) and
+/// another's kinetic part: the static limit of one stick when it varies
+/// from stick to stick (as the virtual rig's `static_spread` makes it),
+/// apart from the kinetic curve the slips follow.
 #[derive(Debug)]
-pub(super) struct ScaledStatic {
+pub(super) struct CycleStatic {
     pub(super) law: Law,
-    pub(super) factor: f64,
+    /// [lower, upper].
+    pub(super) band: [f64; 2],
 }
 
-impl FrictionLaw for ScaledStatic {
+impl FrictionLaw for CycleStatic {
     fn name(&self) -> &'static str {
         self.law.name()
     }
     fn kinetic(&self, slip: Direction, speed: f64, normal: f64) -> Kinetic {
         self.law.kinetic(slip, speed, normal)
     }
-    fn stick_band(&self, normal: f64) -> StickBand {
-        let b = self.law.stick_band(normal);
+    fn stick_band(&self, _normal: f64) -> StickBand {
         StickBand {
-            lower: self.factor * b.lower,
-            upper: self.factor * b.upper,
-            d_lower_d_normal: self.factor * b.d_lower_d_normal,
-            d_upper_d_normal: self.factor * b.d_upper_d_normal,
+            lower: self.band[0],
+            upper: self.band[1],
+            d_lower_d_normal: 0.0,
+            d_upper_d_normal: 0.0,
         }
     }
 }
 
-/// `model` with its stick band scaled by `factor` (a copy of it when the
-/// factor is 1).
-pub(super) fn with_static(model: &Model, factor: f64) -> Model {
-    if factor == 1.0 {
+/// `model` with the stick band `band` (a copy of it when `None`).
+pub(super) fn with_static(model: &Model, band: Option<[f64; 2]>) -> Model {
+    let Some(band) = band else {
         return model.clone();
-    }
+    };
     Model {
-        law: Law::Custom(std::sync::Arc::new(ScaledStatic {
+        law: Law::Custom(std::sync::Arc::new(CycleStatic {
             law: model.law.clone(),
-            factor,
+            band,
         })),
         ..model.clone()
     }

@@ -197,14 +197,18 @@ pub(super) fn summarise(
             let reference = if pb.qr > 0 { sens[0] } else { 1.0 };
             let seen = sens[pb.qr] > 1e-6 * reference;
             if let Some(neg) = negative {
-                if seen {
-                    let b = if neg { law.negative } else { law.positive };
-                    let f = pb.static_factor(&solver.w[c]);
-                    report.static_limit_n = Some(f * b.static_value());
-                    factors.push(f);
+                let b = if neg { law.negative } else { law.positive };
+                // Where its stick ended: at its limit, or, when that lies
+                // below the curve's start, at the curve's force at zero
+                // slip (leaving those out would bias the mean upwards).
+                let limit = if seen {
+                    pb.cycle_limit_n(&solver.w[c], neg)
                 } else {
                     unseen.push(pb.cycle_name(c));
-                }
+                    Some(b.eval(0.0).0)
+                };
+                report.static_limit_n = limit;
+                factors.extend(limit.map(|l| l / b.static_value()));
             }
         }
         for (dir, sp) in sim.speeds.iter().enumerate() {
@@ -236,7 +240,7 @@ pub(super) fn summarise(
 
     if !unseen.is_empty() {
         warnings.push(format!(
-            "{} cycle(s) break away at the kinetic curve's start, below any static limit: their static limits are not determined by the motion (none reported): {}",
+            "{} cycle(s) break away at the kinetic curve's start, which lies beyond their static limit: the motion does not determine the limit, and their stick is counted as ending at the curve's force at zero slip: {}",
             unseen.len(),
             unseen.join(", ")
         ));

@@ -214,6 +214,7 @@ fn recordings_of_different_rigs_or_bad_recordings_are_named() {
         start: 10,
         end: 150,
         state: [0.0, BELT, 0.0, 0.0],
+        breakaway_n: None,
     }];
     fn rec<'a>(rig: PhysicalRig, x: &'a [f64], cycles: &'a [Cycle]) -> OeRecording<'a> {
         OeRecording {

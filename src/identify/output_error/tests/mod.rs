@@ -813,6 +813,7 @@ fn bad_inputs_give_named_errors() {
         start: 10,
         end: 50,
         state: [0.0, BELT, 0.0, 0.0],
+        breakaway_n: None,
     }];
     let run = |x: &[f64],
                cycles: &[Cycle],
@@ -926,6 +927,30 @@ fn bad_inputs_give_named_errors() {
         ),
         "{e}"
     );
+    for value in [f64::NAN, 0.0] {
+        let e = run(
+            &x,
+            &[Cycle {
+                breakaway_n: Some(value),
+                ..good[0]
+            }],
+            BranchRole::Mirror,
+            free,
+            opts,
+        );
+        assert!(
+            matches!(
+                e,
+                OutputErrorError::InvalidBreakaway {
+                    cycle: 0,
+                    sample: 10,
+                    ..
+                }
+            ),
+            "{e}"
+        );
+        assert!(e.to_string().contains("breakaway force"), "{e}");
+    }
     let e = run(&x, &good, BranchRole::Free(truth), BranchRole::Mirror, opts);
     assert!(
         matches!(
