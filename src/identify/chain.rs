@@ -235,6 +235,10 @@ pub struct States {
     pub angle_residual: Option<f64>,
     /// Samples the despiker replaced, per channel (x, then y).
     pub despiked: Vec<usize>,
+    /// Where: the indices of the samples it replaced in either channel,
+    /// increasing. Their values in [`States::x_raw`] (and `y_raw`) are a
+    /// window's median, not a measurement.
+    pub replaced: Vec<usize>,
     pub dt_s: f64,
     /// The slips found as steps of the displacement (before filtering),
     /// with the recording's verdict; `None` for a recording too short to
@@ -289,15 +293,17 @@ fn displacement(source: ConditionError) -> ChainError {
     }
 }
 
-/// Despikes one signal: the values and the number of samples replaced.
-fn despike(signal: &[f64], settings: &ChainSettings) -> Result<(Vec<f64>, usize), ConditionError> {
+/// A despiked signal and the samples replaced (increasing).
+type DespikedSignal = (Vec<f64>, Vec<usize>);
+
+/// Despikes one signal.
+fn despike(signal: &[f64], settings: &ChainSettings) -> Result<DespikedSignal, ConditionError> {
     match &settings.despike {
         Some(Despike::Hampel { window, threshold }) => {
             let d = Hampel::new(*window, *threshold)?.apply(signal)?;
-            let replaced = d.replaced_count();
-            Ok((d.values, replaced))
+            Ok((d.values, d.replaced))
         }
-        None => Ok((signal.to_vec(), 0)),
+        None => Ok((signal.to_vec(), Vec::new())),
     }
 }
 
@@ -471,14 +477,14 @@ pub fn states(
         )?))
     };
     // The angle body's leg, despiked (two-dof rigs).
-    let despike_y = || -> Result<Option<(Vec<f64>, usize)>, ChainError> {
+    let despike_y = || -> Result<Option<DespikedSignal>, ChainError> {
         match (rig.kind, &cal.y_m) {
             (RigKind::TwoDof, Some(y_in)) => Ok(Some(despike(y_in, settings).map_err(angle)?)),
             (RigKind::TwoDof, None) => Err(ChainError::NoAngleChannel),
             (RigKind::BlockOnly, _) => Ok(None),
         }
     };
-    let condition = |design: &Design, y: Option<(Vec<f64>, usize)>| {
+    let condition = |design: &Design, y: Option<DespikedSignal>| {
         let sos = design.sos.as_ref();
         rayon::join(
             || {
@@ -540,7 +546,8 @@ pub fn states(
     let x_raw = x_despiked;
     let Conditioned { x, v, a } = conditioned_x?;
     let conditioned_y = conditioned_y?;
-    let mut despiked = vec![dx];
+    let mut despiked = vec![dx.len()];
+    let mut replaced = dx;
     let n = x.len();
     let (m, k1, c1) = (rig.block_mass_kg, rig.k1_n_per_m, rig.c1_n_s_per_m);
     let v_rel: Vec<f64> = v.iter().map(|&vi| belt - vi).collect();
@@ -548,7 +555,10 @@ pub fn states(
     let (friction, normal, y, vy, ay, residual) = match conditioned_y {
         Some((Conditioned { x: y, v: vy, a: ay }, dy, y_despiked)) => {
             y_raw = Some(y_despiked);
-            despiked.push(dy);
+            despiked.push(dy.len());
+            replaced.extend(dy);
+            replaced.sort_unstable();
+            replaced.dedup();
             let (k2, k3, c2) = (rig.k2_n_per_m, rig.k3_n_per_m, rig.c2_n_s_per_m);
             let jr2 = rig.angle_inertia_kg_m2 / (rig.lever_arm_m * rig.lever_arm_m);
             let friction: Vec<f64> = (0..n)
@@ -684,6 +694,7 @@ pub fn states(
         segmentation,
         angle_residual: residual,
         despiked,
+        replaced,
         dt_s: dt,
         slips: found,
         slips_searched: searched,

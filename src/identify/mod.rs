@@ -762,16 +762,32 @@ fn refine_by_simulation(
             cycles
         })
         .collect();
+    // The despiker's replaced samples are a window's median, not a
+    // measurement (and in a slip of a handful of samples, where the
+    // median lags, not even near one): left out of the cost.
+    let counted: Vec<Option<Vec<bool>>> = recordings
+        .iter()
+        .map(|(s, _)| {
+            (!s.replaced.is_empty()).then(|| {
+                let mut counted = vec![true; s.x_raw.len()];
+                for &k in &s.replaced {
+                    counted[k] = false;
+                }
+                counted
+            })
+        })
+        .collect();
     let oe: Vec<OeRecording<'_>> = recordings
         .iter()
         .zip(&cycles)
-        .map(|((s, setup), cycles)| OeRecording {
+        .zip(&counted)
+        .map(|(((s, setup), cycles), counted)| OeRecording {
             rig: setup.rig,
             data: Measurement {
                 dt_s: s.dt_s,
                 x_m: &s.x_raw,
                 y_m: s.y_raw.as_deref(),
-                counted: None,
+                counted: counted.as_deref(),
             },
             cycles,
         })
@@ -788,17 +804,24 @@ fn refine_by_simulation(
         static_per_cycle: spread,
         ..output_error::OutputErrorOptions::default()
     };
-    let result = fit_output_error_many(
-        &oe,
-        role(&positive, true)?,
-        role(&negative, false)?,
-        &oe_options,
-    )?;
-    let refined = |b: Option<BranchFit>, started: Option<FittedBranch>| {
+    let roles = [role(&positive, true)?, role(&negative, false)?];
+    let result = fit_output_error_many(&oe, roles[0], roles[1], &oe_options)?;
+    let largest = recordings
+        .iter()
+        .flat_map(|(s, _)| s.friction.iter())
+        .fold(0.0_f64, |m, f| m.max(f.abs()));
+    let requested = [options.positive, options.negative];
+    let (result, notes) = richer_by_simulation(&oe, roles, requested, result, &oe_options, largest);
+    let refined = |b: Option<BranchFit>, started: Option<FittedBranch>, notes: &[String]| {
         b.map(|b| {
             let mut record = FittedBranch::of(&b);
             record.warnings.extend(result.warnings.iter().cloned());
             record.selection = started.and_then(|s| s.selection);
+            if let Some(selection) = record.selection.as_mut() {
+                for note in notes {
+                    selection.reason = format!("{}; {note}", selection.reason);
+                }
+            }
             record
         })
     };
@@ -819,9 +842,153 @@ fn refine_by_simulation(
         });
     }
     Ok((
-        refined(result.positive.clone(), positive),
-        refined(result.negative.clone(), negative),
+        refined(result.positive.clone(), positive, &notes[0]),
+        refined(result.negative.clone(), negative, &notes[1]),
     ))
+}
+
+/// The forms output error tries when the back-solve fell back from the
+/// form asked for, `requested`, to `fitted`: those of the fallback chain
+/// between them, richest first, but for the double exponential (its start
+/// would need two decays the simpler curve does not show).
+fn forms_to_try(requested: Form, fitted: Form) -> Vec<Form> {
+    let chain = |mut f: Form| {
+        let mut all = vec![f];
+        while let Some(next) = select::simpler(f) {
+            all.push(next);
+            f = next;
+        }
+        all
+    };
+    let all = chain(requested);
+    match all.iter().position(|&f| f == fitted) {
+        Some(at) => all[..at]
+            .iter()
+            .copied()
+            .filter(|&f| f != Form::DoubleExponential)
+            .collect(),
+        None => Vec::new(),
+    }
+}
+
+/// A start of `form` from the curve `b` over slip speeds up to `vmax`:
+/// the same force at zero slip, and `b`'s force at `vmax` as Stribeck's
+/// level at speed (its decay speed a third of `vmax`) or as the negative
+/// slope's force there.
+fn start_of(form: Form, b: &Branch, vmax: f64) -> Option<Branch> {
+    let (t0, t1) = (b.eval(0.0).0, b.eval(vmax).0);
+    let start = match form {
+        Form::Stribeck => Branch::Stribeck {
+            ts: t0,
+            td: t1,
+            vs: vmax / 3.0,
+        },
+        Form::NegativeSlope => Branch::NegativeSlope {
+            ts: t0,
+            gamma: ((t0 / t1 - 1.0) / vmax).max(-0.5 / vmax),
+        },
+        _ => return None,
+    };
+    start.validate("start").ok().map(|_| start)
+}
+
+/// Where the back-solve fell back from the form asked for to a simpler one
+/// (its parameters were not determined by the smeared slips), output
+/// error tries the richer forms between them from the simpler fit, the
+/// other branch held: the motion may determine what the filtered forces
+/// did not. The first whose parameters the motion determines
+/// ([`select::meaningless`], with `largest` the largest measured friction
+/// force) and that fits the motion at least as well is kept. The notes say
+/// what was tried, per branch.
+fn richer_by_simulation(
+    oe: &[output_error::OeRecording<'_>],
+    roles: [output_error::BranchRole; 2],
+    requested: [FormChoice; 2],
+    mut result: output_error::OutputErrorFit,
+    options: &output_error::OutputErrorOptions,
+    largest: f64,
+) -> (output_error::OutputErrorFit, [Vec<String>; 2]) {
+    use output_error::BranchRole;
+    let mut notes: [Vec<String>; 2] = [Vec::new(), Vec::new()];
+    for d in 0..2 {
+        let FormChoice::Form(asked) = requested[d] else {
+            continue;
+        };
+        let fitted = if d == 0 {
+            &result.positive
+        } else {
+            &result.negative
+        };
+        let Some(fitted) = fitted.clone() else {
+            continue;
+        };
+        let Ok(curve) = Branch::from_params(fitted.form, &fitted.params) else {
+            continue;
+        };
+        for form in forms_to_try(asked, fitted.form) {
+            let Some(start) = start_of(form, &curve, fitted.speed_range[1]) else {
+                continue;
+            };
+            let mut trial_roles = roles;
+            trial_roles[d] = BranchRole::Free(start);
+            let other = if d == 0 {
+                &result.negative
+            } else {
+                &result.positive
+            };
+            if let (BranchRole::Free(_), Some(o)) = (roles[1 - d], other) {
+                if let Ok(b) = Branch::from_params(o.form, &o.params) {
+                    trial_roles[1 - d] = BranchRole::Fixed(b);
+                }
+            }
+            // No scans: the start is the simpler form's optimum, already
+            // on the motion.
+            let unscanned = output_error::OutputErrorOptions {
+                static_scan: None,
+                shape_scan: None,
+                ..*options
+            };
+            let trial =
+                output_error::fit_output_error_many(oe, trial_roles[0], trial_roles[1], &unscanned)
+                    .map_err(|e| e.to_string())
+                    .and_then(|t| {
+                        let branch = if d == 0 { &t.positive } else { &t.negative };
+                        match branch.as_ref().map(|b| select::meaningless(b, largest)) {
+                            None => Err("no fit".to_string()),
+                            Some(Some(why)) => Err(why),
+                            Some(None) if t.displacement_rmse_m > result.displacement_rmse_m => {
+                                Err(format!(
+                                    "it fits the motion worse: {:.3e} m rms against {:.3e} m",
+                                    t.displacement_rmse_m, result.displacement_rmse_m
+                                ))
+                            }
+                            Some(None) => Ok(t),
+                        }
+                    });
+            match trial {
+                Ok(mut t) => {
+                    notes[d].push(format!(
+                        "output error determines {form} from the motion (displacement {:.3e} m rms against {:.3e} m with {}): {form} kept",
+                        t.displacement_rmse_m, result.displacement_rmse_m, fitted.form
+                    ));
+                    // The other branch was held at its fit: its record
+                    // stays the first solve's.
+                    if d == 0 {
+                        t.negative = result.negative.take();
+                    } else {
+                        t.positive = result.positive.take();
+                    }
+                    result = t;
+                    break;
+                }
+                Err(why) => notes[d].push(format!(
+                    "output error does not determine {form} either ({why}): {} kept",
+                    fitted.form
+                )),
+            }
+        }
+    }
+    (result, notes)
 }
 
 #[cfg(test)]
@@ -860,5 +1027,37 @@ mod tests {
         assert_eq!(start.static_value(), ts);
         let far = reachable_start(law, -0.2, 1.5);
         assert_eq!(far.static_value(), -0.2);
+    }
+
+    #[test]
+    fn richer_forms_are_tried_between_the_one_asked_for_and_the_fallback() {
+        use Form::*;
+        assert_eq!(forms_to_try(DoubleExponential, Linear), [Stribeck]);
+        assert_eq!(forms_to_try(Stribeck, Linear), [Stribeck]);
+        assert_eq!(forms_to_try(NegativeSlope, Linear), [NegativeSlope]);
+        assert!(forms_to_try(DoubleExponential, Stribeck).is_empty());
+        assert!(forms_to_try(Linear, Linear).is_empty());
+        // Not a fallback of the form asked for (`auto` chose it, say).
+        assert!(forms_to_try(Stribeck, NegativeSlope).is_empty());
+        // The starts keep the line's force at zero slip and at its top
+        // speed (the negative slope exactly; Stribeck as its level).
+        let line = Branch::Linear {
+            ts: -1.0,
+            tmin: -0.8,
+            vmax: 0.01,
+        };
+        let s = start_of(Stribeck, &line, 0.01).unwrap();
+        assert_eq!(
+            s,
+            Branch::Stribeck {
+                ts: -1.0,
+                td: -0.8,
+                vs: 0.01 / 3.0
+            }
+        );
+        let n = start_of(NegativeSlope, &line, 0.01).unwrap();
+        assert!((n.eval(0.0).0 + 1.0).abs() < 1e-15);
+        assert!((n.eval(0.01).0 + 0.8).abs() < 1e-12);
+        assert!(start_of(Linear, &line, 0.01).is_none());
     }
 }

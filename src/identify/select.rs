@@ -262,7 +262,7 @@ fn at_most(a: f64, b: f64) -> bool {
 }
 
 /// The next simpler form to fall back to.
-fn simpler(form: Form) -> Option<Form> {
+pub(crate) fn simpler(form: Form) -> Option<Form> {
     match form {
         Form::DoubleExponential => Some(Form::Stribeck),
         Form::Stribeck | Form::NegativeSlope => Some(Form::Linear),

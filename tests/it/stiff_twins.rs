@@ -106,6 +106,16 @@ fn identify_twin(k: f64, v: f64, duration_s: f64, seed: u64) {
     let raw =
         crate::real_data::raw_reading(&e.recording.channel("force_over_weight").unwrap().values);
     let raw_ratio = raw.rise_per_sample / (k * v / weight() * s.dt_s);
+    // The despiker's replaced samples are named (output error leaves them
+    // out): exactly the samples whose despiked value differs from the
+    // calibrated one.
+    let cal =
+        frictionlab::acquire::calibrate::calibrate(&e.recording, &twin_rig(k, v), None).unwrap();
+    let changed: Vec<usize> = (0..cal.x_m.len())
+        .filter(|&i| cal.x_m[i] != s.x_raw[i])
+        .collect();
+    assert_eq!(s.despiked, [changed.len()]);
+    assert_eq!(s.replaced, changed);
     let model = identify::fit_recordings(&[(s.clone(), setup)], &twin_checks::auto_forms())
         .unwrap_or_else(|err| panic!("k {k} V {v} seed {seed}: {err}"));
     let negative = model
@@ -353,11 +363,12 @@ fn curve_error(negative: &identify::FittedBranch) -> f64 {
 }
 
 /// Output error on the stiff-spring twins (1000 and 2250 N/m at 42 and
-/// 1100 µm/s, two seeds each, the double exponential and the
-/// negative-slope form requested): every run finishes, the kinetic curve
+/// 1100 µm/s, two seeds each, the double exponential, the negative-slope
+/// and the Stribeck form requested): every run finishes, the kinetic curve
 /// within 5 % of Ts over the observed speeds and the cycles' mean static
 /// limit within 3 % of the twin's true mean (issue 12's targets).
-/// Measured: curve within 0.3–3.4 %, static within 0.2–0.4 %. Before each
+/// Measured: curve within 0.1–3.6 % (Stribeck 0.1–3.6 %, negative slope
+/// 1.3–3.3 %), static within 0.1–0.4 %. Before each
 /// cycle's limit started at its measured breakaway and stood apart from
 /// the curve (it scaled the curve's own static value, and a fit with one
 /// limit for every cycle came first), two of twelve such runs stopped with
@@ -366,6 +377,7 @@ fn curve_error(negative: &identify::FittedBranch) -> f64 {
 fn output_error_holds_on_the_stiff_twins() {
     use frictionlab::model::Form;
     let mut worst = (0.0_f64, 0.0_f64);
+    let mut promoted = 0;
     for (k, v, duration) in [
         (1000.0, 42e-6, 30.0),
         (2250.0, 42e-6, 30.0),
@@ -377,7 +389,7 @@ fn output_error_holds_on_the_stiff_twins() {
             let (s, setup) = twin_checks::ingest_auto(&e, &twin_rig(k, v), &rig_path());
             let truth = twin_checks::true_statics(&e);
             let true_mean = truth.iter().sum::<f64>() / truth.len() as f64;
-            for form in [Form::DoubleExponential, Form::NegativeSlope] {
+            for form in [Form::DoubleExponential, Form::NegativeSlope, Form::Stribeck] {
                 let case = format!("k {k} N/m, V {:.0} µm/s, seed {seed}, {form}", v * 1e6);
                 let options = identify::IdentifyOptions {
                     method: identify::Method::OutputError,
@@ -404,14 +416,37 @@ fn output_error_holds_on_the_stiff_twins() {
                     cycles.count
                 );
                 assert!(curve < 0.05, "{case}: curve off by {curve}");
+                // Stribeck's decay speed is not determined by the
+                // back-solve's smeared slips here, which fall back to a
+                // line; by the motion it is, and output error keeps it,
+                // saying so.
+                let back = identify::fit_recordings(
+                    &[(s.clone(), setup.clone())],
+                    &identify::IdentifyOptions {
+                        method: identify::Method::BackSolve,
+                        ..options
+                    },
+                )
+                .unwrap();
+                let fell_back = back.negative.as_ref().unwrap().form != form;
+                if form == Form::Stribeck && fell_back {
+                    promoted += 1;
+                    assert_eq!(negative.form, Form::Stribeck, "{case}");
+                    let why = &negative.selection.as_ref().unwrap().reason;
+                    assert!(
+                        why.contains("output error determines stribeck"),
+                        "{case}: {why}"
+                    );
+                }
                 twin_checks::breakaway_within_3_percent(cycles.mean, true_mean, &case);
                 worst = (worst.0.max(curve), worst.1.max(statics));
             }
         }
     }
     eprintln!(
-        "output error on the stiff twins: curve within {:.1} %, static within {:.1} %",
+        "output error on the stiff twins: curve within {:.1} %, static within {:.1} %; {promoted} Stribeck fits kept where the back-solve fell back",
         100.0 * worst.0,
         100.0 * worst.1
     );
+    assert!(promoted > 0);
 }

@@ -163,7 +163,8 @@
 //! value instead let the factors and the curve trade off: on the
 //! stiff-spring twins of `tests/it/stiff_twins.rs` six of twelve fits
 //! missed the curve by 8–24 %, two stopped; now sixteen of sixteen are
-//! within 3.4 % of Ts and the limits' mean within 0.4 %.) The factors are
+//! within 3.4 % of Ts and the limits' mean within 0.4 %, with the same
+//! forms.) The factors are
 //! scanned (1/1.3 … 1.3 of their start) under the starting law before
 //! the law's own scans, so that those see every cycle break away in time,
 //! and again after. A cycle whose limit lies short of the curve's

@@ -479,7 +479,7 @@ fn misfit_warnings(
         }
         if outliers > 0 {
             warnings.push(format!(
-                "{}{outliers} sample(s) miss the simulation by more than {OUTLIER_SIGMAS} noise levels ({:.3} µm): impulsive noise? leave such samples out through `counted` (a despiker's replaced samples)",
+                "{}{outliers} sample(s) miss the simulation by more than {OUTLIER_SIGMAS} noise levels ({:.3} µm): impulsive noise that was not left out? (`identify` leaves out the samples its despiker replaced, and a lower `conditioning.despike` threshold replaces more; a caller of the library leaves them out through `counted`)",
                 named(r),
                 1e6 * OUTLIER_SIGMAS * sigma
             ));
