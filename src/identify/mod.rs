@@ -669,21 +669,14 @@ fn with_measured_static(
 /// (seen: e^23 on a stiff twin, whose simulated block then never slips).
 fn reachable_start(law: Branch, measured: f64, reach: f64) -> Branch {
     let law = match law {
-        Branch::DoubleExponential {
-            ts,
-            a1,
-            t1,
-            a2,
-            t2,
-            v0,
-        } if v0 > 0.0 => Branch::DoubleExponential {
-            ts,
-            a1,
-            t1: t1.max(v0),
-            a2,
-            t2: t2.max(v0),
-            v0,
-        },
+        Branch::DoubleExponential { v0, .. } if v0 > 0.0 => {
+            // The decay speeds are `t1` and `t2`, fitted parameters 2 and 4.
+            let (mut fitted, fixed) = law.slices();
+            for t in [2, 4] {
+                fitted[t] = fitted[t].max(v0);
+            }
+            Branch::from_slices(law.form(), &fitted, &fixed).unwrap_or(law)
+        }
         law => law,
     };
     let ts = law.static_value();
