@@ -712,9 +712,7 @@ pub fn states(
 /// a calibration that is right makes the two agree; the friction forces
 /// scale with the gain and the stiffness, so a disagreement is said.
 fn stick_velocity_warning(v: f64, sd: f64, belt: f64) -> Option<String> {
-    let ratio = v / belt;
-    let off = (ratio - 1.0).abs() > STICK_VELOCITY_TOLERANCE && (v - belt).abs() > 3.0 * sd;
-    (ratio.is_finite() && off).then(|| {
+    plateaus_off_belt(v, sd, belt).map(|ratio| {
         format!(
             "while it sticks the block moves at {v:.4e} m/s, {ratio:.3} of the belt speed {belt:.4e} m/s given: \
              the displacement's gain (volts_per_unit), the spring's stiffness or the belt speed is off by \
@@ -724,6 +722,15 @@ fn stick_velocity_warning(v: f64, sd: f64, belt: f64) -> Option<String> {
             if ratio < 1.0 { "creeps" } else { "moves back (a rebound after each slip)" }
         )
     })
+}
+
+/// The plateaus' velocity `v` (standard error `sd`) over the belt speed
+/// `belt`, when they differ by more than [`STICK_VELOCITY_TOLERANCE`] and
+/// three standard errors.
+pub(crate) fn plateaus_off_belt(v: f64, sd: f64, belt: f64) -> Option<f64> {
+    let ratio = v / belt;
+    let off = (ratio - 1.0).abs() > STICK_VELOCITY_TOLERANCE && (v - belt).abs() > 3.0 * sd;
+    (ratio.is_finite() && off).then_some(ratio)
 }
 
 /// How far the plateaus' velocity may be from the belt speed before

@@ -804,7 +804,29 @@ fn refine_by_simulation(
         .flat_map(|(s, _)| s.friction.iter())
         .fold(0.0_f64, |m, f| m.max(f.abs()));
     let requested = [options.positive, options.negative];
-    let (result, notes) = richer_by_simulation(&oe, roles, requested, result, &oe_options, largest);
+    let (mut result, notes) =
+        richer_by_simulation(&oe, roles, requested, result, &oe_options, largest);
+    // Output error puts every misfit on the friction law; a recording whose
+    // plateaus do not move with the belt says the rig or the gain is off.
+    for (s, setup) in recordings {
+        let off = s
+            .slips
+            .as_ref()
+            .filter(|f| f.verdict == slips::Verdict::StickSlip)
+            .and_then(|f| {
+                chain::plateaus_off_belt(
+                    f.stick_velocity_m_per_s,
+                    f.stick_velocity_sd_m_per_s,
+                    setup.rig.belt_speed_m_per_s,
+                )
+            });
+        if let Some(ratio) = off {
+            result.warnings.push(format!(
+                "{}: output error takes the rig (its stiffness, mass and belt speed) and the displacement's gain as exact, but the plateaus move at {ratio:.3} of the belt speed: a misfit of the motion is then the calibration's as much as the friction law's",
+                setup.name
+            ));
+        }
+    }
     let refined = |b: Option<BranchFit>, started: Option<FittedBranch>, notes: &[String]| {
         b.map(|b| {
             let mut record = FittedBranch::of(&b);

@@ -450,3 +450,42 @@ fn output_error_holds_on_the_stiff_twins() {
     );
     assert!(promoted > 0);
 }
+
+/// A twin pulled at 42 µm/s whose rig file says 37 µm/s (as the Lyon
+/// files' plateaus move some 10 % faster than their nominal k·V/(m·g)):
+/// output error, which takes the rig as exact, says that its misfit may be
+/// the calibration's.
+#[test]
+fn output_error_says_when_the_plateaus_do_not_move_with_the_belt() {
+    let (k, v) = (2250.0, 42e-6);
+    let e = twin(k, v, 10.0, 1);
+    let (s, setup) = twin_checks::ingest_auto(&e, &twin_rig(k, 0.88 * v), &rig_path());
+    assert!(
+        s.warnings.iter().any(|w| w.contains("while it sticks")),
+        "{:?}",
+        s.warnings
+    );
+    let options = identify::IdentifyOptions {
+        method: identify::Method::OutputError,
+        ..identify::IdentifyOptions::default()
+    };
+    let model = identify::fit_recordings(&[(s, setup)], &options).unwrap();
+    let negative = model.negative.as_ref().unwrap();
+    let said = negative
+        .warnings
+        .iter()
+        .find(|w| w.contains("output error takes the rig"))
+        .unwrap_or_else(|| panic!("{:?}", negative.warnings));
+    // 1/0.88 = 1.136.
+    assert!(said.contains("1.13") || said.contains("1.14"), "{said}");
+    // The same twin with its own belt speed gets no such warning.
+    let (s, setup) = twin_checks::ingest_auto(&e, &twin_rig(k, v), &rig_path());
+    let model = identify::fit_recordings(&[(s, setup)], &options).unwrap();
+    assert!(!model
+        .negative
+        .as_ref()
+        .unwrap()
+        .warnings
+        .iter()
+        .any(|w| w.contains("output error takes the rig")));
+}
