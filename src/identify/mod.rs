@@ -836,6 +836,11 @@ fn refine_by_simulation(
                 for note in notes {
                     selection.reason = format!("{}; {note}", selection.reason);
                 }
+                // As the back-solve says a fallback (and now what output
+                // error made of it).
+                if selection.requested != "auto" {
+                    record.warnings.push(selection.reason.clone());
+                }
             }
             record
         })

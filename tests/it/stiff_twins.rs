@@ -437,6 +437,8 @@ fn output_error_holds_on_the_stiff_twins() {
                         why.contains("output error determines stribeck"),
                         "{case}: {why}"
                     );
+                    // On stderr too (a branch's warnings are printed).
+                    assert!(negative.warnings.contains(why), "{case}");
                 }
                 twin_checks::breakaway_within_3_percent(cycles.mean, true_mean, &case);
                 worst = (worst.0.max(curve), worst.1.max(statics));

@@ -285,10 +285,7 @@ pub(super) fn law_with(pb: &Problem<'_>, start: &[(Direction, Branch)]) -> Asymm
         }
         BranchRole::Mirror => None,
     };
-    let (p, n) = (get(0), get(1));
-    let positive = p.unwrap_or_else(|| n.expect("one branch is given").mirrored());
-    let negative = n.unwrap_or_else(|| positive.mirrored());
-    Asymmetric::new(positive, negative)
+    completed(get(0), get(1))
 }
 
 /// What a scan varies in a starting branch.
@@ -899,10 +896,7 @@ fn static_base(cycles: &[CycleNd], roles: &[BranchRole; 2], force_n: f64) -> [f6
         BranchRole::Free(b) | BranchRole::Fixed(b) => Some(b),
         BranchRole::Mirror => None,
     };
-    let (p, n) = (start(0), start(1));
-    let positive = p.unwrap_or_else(|| n.expect("one branch is given").mirrored());
-    let negative = n.unwrap_or_else(|| positive.mirrored());
-    let law = Asymmetric::new(positive, negative);
+    let law = completed(start(0), start(1));
     let mean = |negative: bool| {
         let got: Vec<f64> = cycles
             .iter()

@@ -245,6 +245,15 @@ pub(super) struct Problem<'a> {
     pub(super) rtol: f64,
 }
 
+/// The law of a positive and a negative branch, a missing one the other
+/// mirrored (one is always given: [`BranchRole::Mirror`] is refused for
+/// both).
+pub(super) fn completed(positive: Option<Branch>, negative: Option<Branch>) -> Asymmetric {
+    let positive = positive.unwrap_or_else(|| negative.expect("one branch is given").mirrored());
+    let negative = negative.unwrap_or_else(|| positive.mirrored());
+    Asymmetric::new(positive, negative)
+}
+
 /// One model per recording (they differ in the belt speed).
 pub(super) type Models = Vec<Model>;
 
@@ -277,9 +286,7 @@ impl Problem<'_> {
                 BranchRole::Mirror => None,
             };
         }
-        let positive = got[0].unwrap_or_else(|| got[1].expect("one branch is given").mirrored());
-        let negative = got[1].unwrap_or_else(|| positive.mirrored());
-        Asymmetric::new(positive, negative)
+        completed(got[0], got[1])
     }
 
     /// The models of `law` (physical units), one per recording.
