@@ -364,9 +364,9 @@ fn emulated_twins_are_identified_within_3_and_5_percent() {
     //   2 %     1     no         0.29 / 1.80      0.8 / 7.6
     //   2 %     2     no         0.23 / 1.78      0.8 / 6.9
     //   2 %     3     no         0.59 / 2.45      0.6 / 3.3
-    //   5 %     1     yes        0.28 / 3.78      0.5 / 1.6
-    //   5 %     2     yes        0.34 / 3.87      0.3 / 3.5
-    //   5 %     3     yes        0.10 / 0.94      3.1 / 4.4
+    //   5 %     1     yes        0.05 / 1.00      0.5 / 1.6
+    //   5 %     2     yes        0.40 / 0.59      0.3 / 3.5
+    //   5 %     3     yes        0.29 / 0.42      3.1 / 4.4
     //   5 %     1     no         1.67 / 18.4      (flagged: residuals 1.2 σ)
     //
     // The back-solve at one fixed cutoff is far worse than its best: at
