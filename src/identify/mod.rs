@@ -757,14 +757,20 @@ fn refine_by_simulation(
         .collect();
     // The despiker's replaced samples are a window's median, not a
     // measurement (and in a slip of a handful of samples, where the
-    // median lags, not even near one): left out of the cost.
+    // median lags, not even near one): left out of the cost. So are the
+    // spikes the staircase found (a sample beyond both neighbours, on the
+    // displacement less the belt's ramp), which a window's median misses
+    // where the sticks ramp by more than the noise per sample.
     let counted: Vec<Option<Vec<bool>>> = recordings
         .iter()
         .map(|(s, _)| {
-            (!s.replaced.is_empty()).then(|| {
+            let spikes = s.slips.as_ref().map_or(&[][..], |f| &f.spike_samples[..]);
+            (!s.replaced.is_empty() || !spikes.is_empty()).then(|| {
                 let mut counted = vec![true; s.x_raw.len()];
-                for &k in &s.replaced {
-                    counted[k] = false;
+                for &k in s.replaced.iter().chain(spikes) {
+                    if let Some(c) = counted.get_mut(k) {
+                        *c = false;
+                    }
                 }
                 counted
             })
@@ -973,7 +979,7 @@ fn richer_by_simulation(
                     .map_err(|e| e.to_string())
                     .and_then(|t| {
                         let branch = if d == 0 { &t.positive } else { &t.negative };
-                        match branch.as_ref().map(|b| select::meaningless(b, largest)) {
+                        match branch.as_ref().map(|b| richer_fault(b, largest)) {
                             None => Err("no fit".to_string()),
                             Some(Some(why)) => Err(why),
                             Some(None) if t.displacement_rmse_m > result.displacement_rmse_m => {
@@ -1009,6 +1015,24 @@ fn richer_by_simulation(
         }
     }
     (result, notes)
+}
+
+/// Why output error's fit `b` of a richer form may not replace the simpler
+/// one: [`select::meaningless`], or a parameter whose standard error
+/// exceeds [`fit::MAX_RELATIVE_STDERR`] of its value (which output error
+/// reports as not identifiable).
+fn richer_fault(b: &BranchFit, largest: f64) -> Option<String> {
+    select::meaningless(b, largest).or_else(|| {
+        b.form.fitted().iter().find_map(|name| {
+            let (v, se) = (b.params.get(*name)?, b.stderr.get(*name)?);
+            (se.is_nan() || *se > fit::MAX_RELATIVE_STDERR * v.abs()).then(|| {
+                format!(
+                    "`{name}` = {v:.4e} ± {se:.2e} is not identifiable from the motion (standard error above {:.0} %)",
+                    100.0 * fit::MAX_RELATIVE_STDERR
+                )
+            })
+        })
+    })
 }
 
 #[cfg(test)]

@@ -244,13 +244,19 @@ fn output_error_on_the_twin(seed: u64) {
     // Displacement residuals at the noise: within 1.2 times the noise level
     // the fit estimates (the twin's σx is 0.4 µm).
     assert!(rmse < 1.2 * 0.406e-6, "displacement rmse {rmse}");
-    // The twin's impulsive noise (0.2 % of 40 000 samples) is what the
-    // fit reports as samples missing the simulation.
-    let outliers = positive
+    // The twin's impulsive noise (0.2 % of 40 000 samples): the staircase
+    // finds the spikes and output error leaves them out of its cost, so
+    // few samples miss the simulation by more than 6 noise levels
+    // (measured 9; 58–87 while the spikes were counted).
+    let count = positive
         .warnings
         .iter()
         .find(|w| w.contains("miss the simulation by more than 6 noise levels"))
-        .expect("the spikes are reported");
-    let count: usize = outliers.split_whitespace().next().unwrap().parse().unwrap();
-    assert!((40..=160).contains(&count), "{outliers}");
+        .map_or(0, |w| {
+            w.split_whitespace()
+                .next()
+                .and_then(|n| n.parse::<usize>().ok())
+                .unwrap()
+        });
+    assert!(count < 30, "{count} samples miss the simulation");
 }

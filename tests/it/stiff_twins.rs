@@ -367,7 +367,7 @@ fn curve_error(negative: &identify::FittedBranch) -> f64 {
 /// and the Stribeck form requested): every run finishes, the kinetic curve
 /// within 5 % of Ts over the observed speeds and the cycles' mean static
 /// limit within 3 % of the twin's true mean (issue 12's targets).
-/// Measured: curve within 0.1–3.6 % (Stribeck 0.1–3.6 %, negative slope
+/// Measured: curve within 0.1–3.8 % (Stribeck 0.1–3.8 %, negative slope
 /// 1.3–3.3 %), static within 0.1–0.4 %. Before each
 /// cycle's limit started at its measured breakaway and stood apart from
 /// the curve (it scaled the curve's own static value, and a fit with one
@@ -416,6 +416,21 @@ fn output_error_holds_on_the_stiff_twins() {
                     cycles.count
                 );
                 assert!(curve < 0.05, "{case}: curve off by {curve}");
+                // At 1000 N/m and 1100 µm/s the sticks ramp by 3 noise
+                // levels a sample, so the despiker's window median sees
+                // none of the twin's ~210 spikes; the staircase's
+                // neighbour test finds 193–211, and output error leaves
+                // them out: 23–24 samples then miss the simulation by more
+                // than 6 noise levels, 208 with them counted.
+                if k == 1000.0 && v > 1e-3 {
+                    let missed = negative
+                        .warnings
+                        .iter()
+                        .find(|w| w.contains("miss the simulation by more than"))
+                        .and_then(|w| w.split_whitespace().next()?.parse::<usize>().ok())
+                        .unwrap_or(0);
+                    assert!(missed < 60, "{case}: {missed} samples miss");
+                }
                 // Stribeck's decay speed is not determined by the
                 // back-solve's smeared slips here, which fall back to a
                 // line; by the motion it is, and output error keeps it,
