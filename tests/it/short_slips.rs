@@ -219,15 +219,16 @@ fn output_error_on_the_twin(seed: u64) {
         positive.warnings,
     );
     assert!(model.fit.cycles.unwrap() > 100);
-    // Measured for seeds 1, 2, 3: the cycles' static limits 0.7, 1.1 and
+    // Measured for seeds 1, 2, 3: the cycles' static limits 0.8, 1.1 and
     // 1.0 % above the mean true limit (the lowest limits break away at the
-    // kinetic curve's start and count there), the curve within 4.4, 2.0
-    // and 1.4 % of Ts (issue 12's 5 %; 4.7, 4.8 and 3.0 % while each
+    // kinetic curve's start and count there), the curve within 4.1, 2.0
+    // and 1.3 % of Ts (issue 12's 5 %; 4.7, 4.8 and 3.0 % while each
     // cycle's limit scaled the curve's static value and a fit with one
     // limit came first; seed 1 was 6.8 % before the cycles that never
     // slipped were rescanned, and seed 3 did not start: its back-solved
     // static value was a quarter of the breakaways), displacement
-    // residuals 1.05–1.08 times the noise (0.43 µm against 0.41 µm). The back-solve's
+    // residuals 0.99 times the noise (0.40 µm; 1.05–1.08 while the
+    // staircase's spikes were counted). The back-solve's
     // double exponential was undetermined and fell back to Stribeck, which
     // the simulation refines; the truth, over the slips' speeds, is a
     // Stribeck curve to 0.5 % of Ts (its slow term is all but constant).
