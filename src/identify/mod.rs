@@ -743,13 +743,14 @@ fn refine_by_simulation(
                 })
                 .collect();
             let mut cycles = Cycle::between(&restarts);
-            // Each cycle's breakaway: that of the first slip starting in it.
+            // Each cycle's breakaway: that of the first slip starting in it
+            // (the events are in time order).
+            let events = &s.segmentation.events;
             for c in &mut cycles {
-                c.breakaway_n = s
-                    .segmentation
-                    .events
-                    .iter()
-                    .find(|e| (c.start..c.end).contains(&e.start))
+                let first = events.partition_point(|e| e.start < c.start);
+                c.breakaway_n = events
+                    .get(first)
+                    .filter(|e| e.start < c.end)
                     .and_then(|e| e.breakaway);
             }
             cycles
@@ -918,13 +919,30 @@ fn start_of(form: Form, b: &Branch, vmax: f64) -> Option<Branch> {
     start.validate("start").ok().map(|_| start)
 }
 
+/// An output-error fit's branch of side `d` (0 positive, 1 negative).
+fn side(fit: &output_error::OutputErrorFit, d: usize) -> &Option<BranchFit> {
+    if d == 0 {
+        &fit.positive
+    } else {
+        &fit.negative
+    }
+}
+
+fn side_mut(fit: &mut output_error::OutputErrorFit, d: usize) -> &mut Option<BranchFit> {
+    if d == 0 {
+        &mut fit.positive
+    } else {
+        &mut fit.negative
+    }
+}
+
 /// Where the back-solve fell back from the form asked for to a simpler one
 /// (its parameters were not determined by the smeared slips), output
 /// error tries the richer forms between them from the simpler fit, the
 /// other branch held: the motion may determine what the filtered forces
 /// did not. The first whose parameters the motion determines
-/// ([`select::meaningless`], with `largest` the largest measured friction
-/// force) and that fits the motion at least as well is kept. The notes say
+/// ([`select::meaningless_or_loose`], with `largest` the largest measured
+/// friction force) and that fits the motion at least as well is kept. The notes say
 /// what was tried, per branch.
 fn richer_by_simulation(
     oe: &[output_error::OeRecording<'_>],
@@ -940,12 +958,7 @@ fn richer_by_simulation(
         let FormChoice::Form(asked) = requested[d] else {
             continue;
         };
-        let fitted = if d == 0 {
-            &result.positive
-        } else {
-            &result.negative
-        };
-        let Some(fitted) = fitted.clone() else {
+        let Some(fitted) = side(&result, d).clone() else {
             continue;
         };
         let Ok(curve) = Branch::from_params(fitted.form, &fitted.params) else {
@@ -957,12 +970,7 @@ fn richer_by_simulation(
             };
             let mut trial_roles = roles;
             trial_roles[d] = BranchRole::Free(start);
-            let other = if d == 0 {
-                &result.negative
-            } else {
-                &result.positive
-            };
-            if let (BranchRole::Free(_), Some(o)) = (roles[1 - d], other) {
+            if let (BranchRole::Free(_), Some(o)) = (roles[1 - d], side(&result, 1 - d)) {
                 if let Ok(b) = Branch::from_params(o.form, &o.params) {
                     trial_roles[1 - d] = BranchRole::Fixed(b);
                 }
@@ -978,8 +986,10 @@ fn richer_by_simulation(
                 output_error::fit_output_error_many(oe, trial_roles[0], trial_roles[1], &unscanned)
                     .map_err(|e| e.to_string())
                     .and_then(|t| {
-                        let branch = if d == 0 { &t.positive } else { &t.negative };
-                        match branch.as_ref().map(|b| richer_fault(b, largest)) {
+                        match side(&t, d)
+                            .as_ref()
+                            .map(|b| select::meaningless_or_loose(b, largest))
+                        {
                             None => Err("no fit".to_string()),
                             Some(Some(why)) => Err(why),
                             Some(None) if t.displacement_rmse_m > result.displacement_rmse_m => {
@@ -999,11 +1009,7 @@ fn richer_by_simulation(
                     ));
                     // The other branch was held at its fit: its record
                     // stays the first solve's.
-                    if d == 0 {
-                        t.negative = result.negative.take();
-                    } else {
-                        t.positive = result.positive.take();
-                    }
+                    *side_mut(&mut t, 1 - d) = side_mut(&mut result, 1 - d).take();
                     result = t;
                     break;
                 }
@@ -1015,24 +1021,6 @@ fn richer_by_simulation(
         }
     }
     (result, notes)
-}
-
-/// Why output error's fit `b` of a richer form may not replace the simpler
-/// one: [`select::meaningless`], or a parameter whose standard error
-/// exceeds [`fit::MAX_RELATIVE_STDERR`] of its value (which output error
-/// reports as not identifiable).
-fn richer_fault(b: &BranchFit, largest: f64) -> Option<String> {
-    select::meaningless(b, largest).or_else(|| {
-        b.form.fitted().iter().find_map(|name| {
-            let (v, se) = (b.params.get(*name)?, b.stderr.get(*name)?);
-            (se.is_nan() || *se > fit::MAX_RELATIVE_STDERR * v.abs()).then(|| {
-                format!(
-                    "`{name}` = {v:.4e} ± {se:.2e} is not identifiable from the motion (standard error above {:.0} %)",
-                    100.0 * fit::MAX_RELATIVE_STDERR
-                )
-            })
-        })
-    })
 }
 
 #[cfg(test)]

@@ -243,6 +243,24 @@ fn meaningless_held(fit: &BranchFit, max_force: f64, allow_held: bool) -> Option
     None
 }
 
+/// As [`meaningless`], and a fitted parameter whose standard error
+/// exceeds [`MAX_RELATIVE_STDERR`] of its value is a fault too (the bound
+/// at which a fit reports a parameter as not identifiable): what a richer
+/// form must pass to replace a simpler one.
+pub(crate) fn meaningless_or_loose(fit: &BranchFit, max_force: f64) -> Option<String> {
+    meaningless(fit, max_force).or_else(|| {
+        fit.form.fitted().iter().find_map(|name| {
+            let (v, se) = (fit.params.get(*name)?, fit.stderr.get(*name)?);
+            (!at_most(*se, MAX_RELATIVE_STDERR * v.abs())).then(|| {
+                format!(
+                    "`{name}` = {v:.4e} ± {se:.2e} is not identifiable (standard error above {:.0} % of its value)",
+                    100.0 * MAX_RELATIVE_STDERR
+                )
+            })
+        })
+    })
+}
+
 /// The amplitudes of a form's decaying terms: a term whose amplitude the
 /// data do not tell from zero is a term the data do not show, and the
 /// simpler form without it is the one to report.

@@ -732,8 +732,16 @@ pub fn fit_output_error_many(
     negative: BranchRole,
     options: &OutputErrorOptions,
 ) -> Result<OutputErrorFit, OutputErrorError> {
+    // With a limit per cycle, no fit with one static limit comes first:
+    // the limits stand apart from the curve, so the law's scans and the
+    // limits do not trade off, and such a fit, which must put one limit on
+    // cycles whose limits spread, bends the curve to do so and leaves the
+    // per-cycle solve in the wrong valley (on the stiff-spring twins it
+    // ended 8–24 % off the curve, where started from the back-solve it
+    // ends within 3.4 %).
+    let mut fit = fit_once(recordings, [positive, negative], options)?;
     if !options.static_per_cycle {
-        return fit_once(recordings, [positive, negative], options);
+        return Ok(fit);
     }
     let refit = |role: BranchRole, fit: &Option<BranchFit>| match (role, fit) {
         (BranchRole::Free(b), Some(f)) => {
@@ -746,13 +754,6 @@ pub fn fit_output_error_many(
         shape_scan: None,
         ..*options
     };
-    // No fit with one static limit first: with a limit per cycle apart
-    // from the curve, the law's scans and the limits do not trade off,
-    // and such a fit, which must put one limit on cycles whose limits
-    // spread, bends the curve to do so and leaves the per-cycle solve in
-    // the wrong valley (on the stiff-spring twins it ended 8–24 % off the
-    // curve, where started from the back-solve it ends within 3.4 %).
-    let mut fit = fit_once(recordings, [positive, negative], options)?;
     // A cycle that never slips in its simulation has a flat cost in its
     // static factor (every nearby factor also never slips), so the solve
     // cannot bring it back: its factors were scanned under the starting
