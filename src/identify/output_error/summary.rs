@@ -136,6 +136,7 @@ pub(super) fn summarise(
     let mut factors: Vec<f64> = Vec::new();
     let mut unseen: Vec<String> = Vec::new();
     let stride = if two_dof { 2 } else { 1 };
+    let law = pb.law(&solver.u);
     for (ci, &c) in solver.active.iter().enumerate() {
         let sim = base[ci].as_ref().expect("active cycles simulate");
         let cy = pb.cycles[c];
@@ -189,7 +190,6 @@ pub(super) fn summarise(
                 (false, true) => Some(true),
                 (true, true) => Some(rec.vb < 0.0),
             };
-            let law = pb.law(&solver.u);
             // A limit the motion does not see (below the kinetic curve's
             // start: the block breaks away at the kinetic level) is not
             // determined: its column of the Jacobian is zero, or round-off against the restart position's.
@@ -251,7 +251,6 @@ pub(super) fn summarise(
         let var = factors.iter().map(|f| (f - mean).powi(2)).sum::<f64>() / (n - 1.0);
         [mean, var.sqrt()]
     });
-    let law = pb.law(&solver.u);
     let mut fits: [Option<BranchFit>; 2] = [None, None];
     for f in &pb.free {
         let dir = if f.slip == Direction::Positive { 0 } else { 1 };
@@ -479,7 +478,7 @@ fn misfit_warnings(
         }
         if outliers > 0 {
             warnings.push(format!(
-                "{}{outliers} sample(s) miss the simulation by more than {OUTLIER_SIGMAS} noise levels ({:.3} µm): impulsive noise that was not left out? (`identify` leaves out the samples its despiker replaced, and a lower `conditioning.despike` threshold replaces more; a caller of the library leaves them out through `counted`)",
+                "{}{outliers} sample(s) miss the simulation by more than {OUTLIER_SIGMAS} noise levels ({:.3} µm): impulsive noise that was not left out? (`identify` leaves out the samples its despiker replaced and the spikes its staircase found, and a lower `conditioning.despike` threshold replaces more; a caller of the library leaves them out through `counted`)",
                 named(r),
                 1e6 * OUTLIER_SIGMAS * sigma
             ));
