@@ -353,6 +353,7 @@ impl RunPlan {
         let Some(first) = recordings.first() else {
             return RunPlan::from_manifest(manifest, models_dir, out_dir);
         };
+        super::recordings_exist(recordings)?;
         let rig = match rig {
             Some(r) => r.to_path_buf(),
             None => first.parent().unwrap_or(Path::new(".")).join("rig.toml"),
@@ -387,8 +388,10 @@ impl RunPlan {
                 .collect(),
             ..IdentifyRequest::default()
         };
+        let recordings: Vec<PathBuf> = m.recording.iter().map(|r| base.join(&r.file)).collect();
+        super::recordings_exist(&recordings).map_err(|e| e.at(path))?;
         Ok(RunPlan {
-            recordings: m.recording.iter().map(|r| base.join(&r.file)).collect(),
+            recordings,
             rig: base.join(&m.rig),
             model_out: models_dir.join(format!("{}.json", m.model)),
             out_dir: out_dir.to_path_buf(),

@@ -159,6 +159,7 @@ fn model_of(
         displacement_rmse_m: None,
         cycles: None,
         cycle_static_limits: None,
+        listed_cycles: Default::default(),
     };
     Ok(FrictionModel {
         quantity: request.settings.quantity,

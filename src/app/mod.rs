@@ -24,6 +24,19 @@ pub mod sweep;
 
 pub use simulate::{params, simulate, Outputs, ParamsReport, SimulateReport, SimulateSpec};
 
+/// Every recording is a file that can be opened: a command names a
+/// missing recording before anything it would say of the rig file (the
+/// recording is what was mistyped; `run` looks for the rig beside it).
+///
+/// # Errors
+/// [`crate::Error::Io`] naming the first recording that cannot be opened.
+pub fn recordings_exist(recordings: &[std::path::PathBuf]) -> Result<()> {
+    for r in recordings {
+        std::fs::File::open(r).map_err(|e| crate::Error::io(r, "read the recording", e))?;
+    }
+    Ok(())
+}
+
 /// What a long job tells its caller as it goes: the stages it starts,
 /// the files it reads (for a progress bar), its warnings. Every method
 /// has a default that does nothing.

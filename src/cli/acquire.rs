@@ -337,6 +337,7 @@ pub struct CalibrateArgs {
 }
 
 pub fn calibrate(a: &CalibrateArgs) -> Result<()> {
+    frictionlab::app::recordings_exist(std::slice::from_ref(&a.recording))?;
     let report = with_progress(&a.recording, "calibrating", |p| {
         app::acquire::calibrate(&a.recording, &a.rig, a.tare, &a.read.options(), &a.out, p)
     })?;

@@ -58,6 +58,7 @@ pub struct CompareArgs {
 }
 
 pub fn compare(a: &CompareArgs) -> Result<()> {
+    frictionlab::app::recordings_exist(std::slice::from_ref(&a.recording))?;
     let settings = IdentifySettings {
         tare_s: a.tare,
         belt_speeds_m_per_s: a.belt_speed.into_iter().collect(),

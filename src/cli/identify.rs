@@ -134,6 +134,7 @@ pub struct IngestArgs {
 
 pub fn ingest(a: &IngestArgs) -> Result<()> {
     let (recording, rig) = (&a.recording, &a.identify.rig);
+    frictionlab::app::recordings_exist(std::slice::from_ref(recording))?;
     match a.identify.request()? {
         KindRequest::Driven(r) => {
             let report = with_progress(
@@ -203,6 +204,7 @@ pub struct IdentifyCommandArgs {
 }
 
 pub fn identify(a: &IdentifyCommandArgs) -> Result<()> {
+    frictionlab::app::recordings_exist(&a.recordings)?;
     let mut terminal = Terminal {
         command: "identify",
         stages: false,

@@ -409,6 +409,9 @@ pub fn compare_law(
     // noisy measurement cannot.
     let mut chain = chain.clone();
     chain.segment.threshold_m_per_s = Some(states.segmentation.threshold_m_per_s);
+    // The staircase sees steps against the measurement's noise, not the
+    // simulation's round-off.
+    chain.slips.noise_floor_m = states.slips.as_ref().map(|s| s.sigma_m);
     let cal = Calibrated {
         source: std::path::PathBuf::from("simulation"),
         t0_s: t[0],

@@ -402,6 +402,7 @@ pub fn fit_characteristics(
             displacement_rmse_m: None,
             cycles: None,
             cycle_static_limits: None,
+            listed_cycles: Default::default(),
         },
     ))
 }
@@ -855,6 +856,7 @@ fn refine_by_simulation(
     fit.method = Some(Method::OutputError);
     fit.displacement_rmse_m = Some(result.displacement_rmse_m);
     fit.cycles = Some(result.cycles);
+    fit.listed_cycles = result.listed_cycles.clone();
     if spread {
         // By the direction each cycle slipped: the sign of its limit.
         let (into_positive, into_negative): (Vec<f64>, Vec<f64>) = result

@@ -368,6 +368,10 @@ pub struct FitSummary {
     /// static value is then where its kinetic curve starts at zero slip.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub cycle_static_limits: Option<CycleStaticLimits>,
+    /// The output-error cycles a warning names only the first few of, all
+    /// of them, by what the warning says (`never_slip`, `limit_unseen`).
+    #[serde(default, skip_serializing_if = "BTreeMap::is_empty")]
+    pub listed_cycles: BTreeMap<String, Vec<String>>,
 }
 
 /// The static limits an output-error fit gave its cycles, by direction.

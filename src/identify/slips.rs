@@ -185,6 +185,13 @@ pub struct SlipSettings {
     pub max_window_samples: usize,
     /// Fewest plateau samples an event needs on each side.
     pub min_plateau_samples: usize,
+    /// The least noise σ assumed, m (`None`: round-off only). A signal
+    /// with less noise than its instrument (a simulation read by the chain
+    /// of the recording it is compared with) is searched as that
+    /// instrument would see it: without a floor every bend of a noise-free
+    /// curve is a step of many standard errors, and a smooth slide is cut
+    /// into thousands of "slips", each fitted.
+    pub noise_floor_m: Option<f64>,
 }
 
 impl Default for SlipSettings {
@@ -195,6 +202,7 @@ impl Default for SlipSettings {
             max_slip_samples: 256,
             max_window_samples: 512,
             min_plateau_samples: 8,
+            noise_floor_m: None,
         }
     }
 }
@@ -364,8 +372,9 @@ pub fn detect_slips(
     check(x, dt_s, belt_m_per_s, settings)?;
     let n = x.len();
     let scale = x.iter().fold(0.0_f64, |m, v| m.max(v.abs()));
-    // Round-off floor: a noise-free signal still has a σ to divide by.
-    let floor = 1e-12 * scale.max(f64::MIN_POSITIVE);
+    // Round-off floor: a noise-free signal still has a σ to divide by;
+    // the instrument's, when the settings give one.
+    let floor = (1e-12 * scale.max(f64::MIN_POSITIVE)).max(settings.noise_floor_m.unwrap_or(0.0));
 
     let nominal_s: Vec<f64> = (0..n)
         .map(|i| x[i] - belt_m_per_s * dt_s * i as f64)
@@ -387,7 +396,15 @@ pub fn detect_slips(
             sigma,
             kappa: kappa.clone(),
         };
-        let found = detect(&s, &noise, settings, typical);
+        // Where s steps at nearly every position it has no plateau at
+        // this velocity (x slides past it): there is no staircase to cut,
+        // and cutting one would localise a "slip" at every few samples.
+        // The velocity fit below then starts from the data alone.
+        let found = if step_density(&s, &noise, settings) > NO_PLATEAU_DENSITY {
+            Vec::new()
+        } else {
+            detect(&s, &noise, settings, typical)
+        };
         events = prune(&s, found, &noise, settings);
         typical = typical_duration(&events, sigma);
         let bounds: Vec<(usize, usize)> = events.iter().map(|e| (e.start, e.end)).collect();
@@ -483,6 +500,10 @@ const REFIT_SIGMAS: f64 = 6.0;
 /// x follows the belt when its plateau velocity lies within this fraction
 /// of the nominal belt speed.
 const FOLLOW_TOLERANCE: f64 = 0.3;
+/// The share of positions stepping at the shortest window above which s
+/// has no plateau: a staircase steps only within a window of its slips,
+/// so only sticks shorter than a tenth of the cycle come near it.
+const NO_PLATEAU_DENSITY: f64 = 0.9;
 /// The fluctuation ratio above which x is taken to move.
 const FLUCTUATION_LIMIT: f64 = 4.0;
 
@@ -535,6 +556,11 @@ fn check(x: &[f64], dt_s: f64, belt: f64, settings: &SlipSettings) -> Result<(),
             s.max_window_samples.to_string(),
             "at least 2 and at least min_plateau_samples",
         );
+    }
+    if let Some(f) = s.noise_floor_m {
+        if !(f.is_finite() && f >= 0.0) {
+            return invalid("noise_floor_m", f.to_string(), "a finite σ ≥ 0 m");
+        }
     }
     Ok(())
 }
@@ -724,6 +750,24 @@ fn window_scales(settings: &SlipSettings) -> Vec<usize> {
     }
     w.push(cap);
     w
+}
+
+/// The share of positions at which s steps by the detection threshold
+/// between the adjacent windows of the shortest scale (no gap): near 1
+/// where s has no plateau at all, about (slip + two windows)/cycle on a
+/// staircase.
+fn step_density(s: &[f64], noise: &Noise, settings: &SlipSettings) -> f64 {
+    let w = window_scales(settings)[0];
+    let n = s.len();
+    if n < 2 * w + 1 {
+        return 0.0;
+    }
+    let prefix = Prefix::new(s);
+    let limit = settings.threshold * noise.se(w, w);
+    let stepping = (w..=n - w)
+        .filter(|&a| (prefix.mean(a, a + w) - prefix.mean(a - w, a)).abs() >= limit)
+        .count();
+    stepping as f64 / (n - 2 * w + 1) as f64
 }
 
 /// Segments of plateau between sorted events.

@@ -5,9 +5,28 @@
 //! - [`staged`]: files and directories that appear whole or not at all.
 //! - [`interpolate_over`]: a signal with marked samples bridged by straight
 //!   lines (despiked spikes, readings outside a sensor's range).
+//! - [`first_few`]: a long list shortened for a one-line message.
 
 pub mod sha256;
 pub mod staged;
+
+/// Items a message names before it says how many more there are.
+pub const FEW: usize = 5;
+
+/// `items` for a one-line message: all of them when there are at most
+/// [`FEW`], otherwise the first few, how many more, and `whole`, where the
+/// full list is (for example "the model file's `fit.listed_cycles.never_slip`").
+pub fn first_few(items: &[String], whole: &str) -> String {
+    if items.len() <= FEW {
+        return items.join(", ");
+    }
+    format!(
+        "{}, … and {} more (all {} in {whole})",
+        items[..FEW].join(", "),
+        items.len() - FEW,
+        items.len()
+    )
+}
 
 /// `x` with every run of marked samples replaced by the straight line
 /// between the samples around it (a run at an end takes the nearest
@@ -36,4 +55,29 @@ pub fn interpolate_over(x: &[f64], marked: &[bool]) -> Vec<f64> {
         }
     }
     out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn first_few_names_a_short_list_whole_and_a_long_one_by_count() {
+        let short: Vec<String> = (0..FEW).map(|i| format!("c{i}")).collect();
+        assert_eq!(first_few(&short, "x"), "c0, c1, c2, c3, c4");
+        let long: Vec<String> = (0..346)
+            .map(|i| format!("cycle {i} (sample {})", 100 * i))
+            .collect();
+        let line = first_few(&long, "the model file");
+        assert!(
+            line.starts_with("cycle 0 (sample 0), cycle 1 (sample 100)"),
+            "{line}"
+        );
+        assert!(
+            line.ends_with("… and 341 more (all 346 in the model file)"),
+            "{line}"
+        );
+        assert!(!line.contains("cycle 5 "), "{line}");
+        assert!(line.chars().count() < 200, "{line}");
+    }
 }

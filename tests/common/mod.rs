@@ -51,3 +51,20 @@ pub fn repo(path: &str) -> PathBuf {
 pub fn rig_path() -> PathBuf {
     repo("recordings/rig.toml")
 }
+
+/// The shipped rig file with a fixed elliptic filter (order 6, 0.1 dB,
+/// 60 dB, `cutoff_hz`) instead of its chosen-from-the-data one: for the
+/// twins whose tolerances were set with that filter (the shipped file had
+/// a fixed 40 Hz cutoff until the filter was chosen from each recording).
+pub fn shipped_rig_with_cutoff(cutoff_hz: f64) -> frictionlab::model::rig::RigFile {
+    use frictionlab::model::rig::{Auto, FilterSpec, RigFile};
+    let mut rig = RigFile::read(&rig_path()).unwrap();
+    let conditioning = rig.conditioning.as_mut().expect("[conditioning]");
+    conditioning.filter = Some(FilterSpec::Elliptic {
+        order: Auto::Value(6),
+        ripple_db: 0.1,
+        attenuation_db: 60.0,
+        cutoff_hz: Auto::Value(cutoff_hz),
+    });
+    rig
+}

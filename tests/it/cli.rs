@@ -567,13 +567,11 @@ fn run_with_no_arguments_reports_the_shipped_recordings() {
         }
     }
     // The negative belt's double exponential falls back, which is said;
-    // so is what conditioning found in the recording itself (the rig
-    // file's 40 Hz cutoff smears the positive belt's shortest slips).
+    // the shipped example's own settings (the filter chosen from each
+    // recording, as `init` writes it) draw no warning.
     assert!(seen > 0, "no warning at all: {stderr}");
-    assert!(
-        stderr.contains("recordings/belt_positive.lvm: recording: the 40 Hz cutoff is below the slips' bandwidth"),
-        "{stderr}"
-    );
+    assert!(!stderr.contains("cutoff is below"), "{stderr}");
+    assert!(!stderr.contains("cutoff_hz"), "{stderr}");
 
     // The negative belt settles into steady sliding, and its report says
     // so instead of calling the motion sensitive to its initial state; its

@@ -621,7 +621,12 @@ fn a_filter_the_recording_cannot_take_names_the_rig_file_and_its_key() {
     let dir = scratch("cutoff");
     let text = std::fs::read_to_string(rig_path()).unwrap();
     let rig = dir.join("rig.toml");
-    std::fs::write(&rig, text.replace("cutoff_hz = 40.0", "cutoff_hz = 600.0")).unwrap();
+    let fixed = text.replace(
+        r#"filter = { kind = "elliptic", order = "auto", cutoff_hz = "auto" }"#,
+        r#"filter = { kind = "elliptic", order = 6, cutoff_hz = 600.0 }"#,
+    );
+    assert_ne!(fixed, text, "the shipped filter line changed");
+    std::fs::write(&rig, fixed).unwrap();
     let err = ingest_fails(&repo("recordings/belt_positive.lvm"), &rig, &dir);
     assert!(
         err.contains("belt_positive.lvm: ") && err.contains("rig.toml: "),
@@ -717,4 +722,48 @@ fn filter_apply_takes_the_rate_from_the_time_column_and_refuses_a_wrong_one() {
     assert!(apply(Some("2000")).status.success());
     // The rate taken from the time column designs the same filter.
     assert_eq!(std::fs::read_to_string(&output).unwrap(), given);
+}
+
+#[test]
+fn a_missing_recording_is_named_first_by_every_command() {
+    // Neither the recording nor a rig file exists: the recording is what
+    // the user mistyped, so it is named, not the rig file it would sit by.
+    let dir = scratch("missing_recording");
+    let recording = dir.join("nonexistent.lvm");
+    let rig = dir.join("nowhere/rig.toml");
+    let model = dir.join("model.json");
+    let recording_s = recording.to_str().unwrap();
+    let rig_s = rig.to_str().unwrap();
+    let out_s = dir.join("out");
+    let out_s = out_s.to_str().unwrap();
+    let model_s = model.to_str().unwrap();
+    let cases: [Vec<&str>; 6] = [
+        vec!["run", recording_s],
+        vec!["identify", "--rig", rig_s, "--out", model_s, recording_s],
+        vec!["ingest", "--rig", rig_s, "--out", out_s, recording_s],
+        vec![
+            "compare",
+            "--model",
+            model_s,
+            "--rig",
+            rig_s,
+            "--out-dir",
+            out_s,
+            "--recording",
+            recording_s,
+        ],
+        vec!["calibrate", recording_s, "--rig", rig_s, "--out", out_s],
+        vec!["inspect", recording_s],
+    ];
+    for args in cases {
+        let out = bin().args(&args).output().unwrap();
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(2), "{args:?}: {err}");
+        let first = err.lines().next().unwrap_or("");
+        assert!(
+            first.contains("nonexistent.lvm") && !first.contains("rig"),
+            "{args:?}: the first line should name the recording only: {err}"
+        );
+    }
+    assert!(!model.exists() && !dir.join("out").exists());
 }

@@ -634,10 +634,20 @@ pub struct OutputErrorFit {
     pub recordings: Vec<RecordingFit>,
     /// Every given cycle, recording by recording.
     pub cycle_reports: Vec<CycleReport>,
+    /// The cycles a warning speaks of, every one, by what it says of them
+    /// ([`NEVER_SLIP`], [`LIMIT_UNSEEN`]): the warning names the first few.
+    pub listed_cycles: BTreeMap<String, Vec<String>>,
     /// Problems that do not prevent a result: dropped cycles, cycles that
     /// never slip, parameters not determined, the iteration limit.
     pub warnings: Vec<String>,
 }
+
+/// [`OutputErrorFit::listed_cycles`]: the cycles that never slip in the
+/// simulation at the optimum.
+pub const NEVER_SLIP: &str = "never_slip";
+/// [`OutputErrorFit::listed_cycles`]: the cycles whose static limit the
+/// motion does not determine (they break away at the kinetic curve's start).
+pub const LIMIT_UNSEEN: &str = "limit_unseen";
 
 /// How one recording fared at the optimum.
 #[derive(Debug, Clone, PartialEq, Serialize)]

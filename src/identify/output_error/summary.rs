@@ -4,6 +4,7 @@
 use super::problem::*;
 use super::solve::*;
 use super::*;
+use crate::util::first_few;
 
 /// Uncertainties, per-branch results and reports at the optimum.
 #[allow(clippy::too_many_arguments)]
@@ -230,20 +231,22 @@ pub(super) fn summarise(
         }
     }
     misfit_warnings(pb, solver, base, &per_rec, &mut warnings);
+    let mut listed_cycles = BTreeMap::new();
     if !never.is_empty() {
         warnings.push(format!(
             "{} cycle(s) never slip in the simulation at the optimum: {}",
             never.len(),
-            never.join(", ")
+            first_few(&never, "the model file's `fit.listed_cycles.never_slip`")
         ));
+        listed_cycles.insert(NEVER_SLIP.to_string(), never);
     }
-
     if !unseen.is_empty() {
         warnings.push(format!(
-            "{} cycle(s) break away at the kinetic curve's start, which lies beyond their static limit: the motion does not determine the limit, and their stick is counted as ending at the curve's force at zero slip: {}",
+            "{} cycle(s) break away at the kinetic curve's start, beyond their static limit: the motion does not determine the limit, and their stick is counted as ending at the curve's force at zero slip: {}",
             unseen.len(),
-            unseen.join(", ")
+            first_few(&unseen, "the model file's `fit.listed_cycles.limit_unseen`")
         ));
+        listed_cycles.insert(LIMIT_UNSEEN.to_string(), unseen);
     }
     let static_spread = (factors.len() >= 2).then(|| {
         let n = factors.len() as f64;
@@ -400,6 +403,7 @@ pub(super) fn summarise(
         static_factors: static_spread,
         recordings: per_rec,
         cycle_reports,
+        listed_cycles,
         warnings,
     })
 }

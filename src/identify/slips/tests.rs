@@ -608,3 +608,79 @@ fn robust_sd_is_smooth_on_quantised_noise_and_ignores_outliers() {
     let expected = (1.0f64 + 1.0 / 12.0).sqrt();
     assert!((sd / expected - 1.0).abs() < 0.03, "{sd}");
 }
+
+#[test]
+fn the_no_plateau_guard_tells_a_staircase_from_a_slide() {
+    // The guard skips detection where s steps at nearly every position.
+    // On the hard twins (slips of 1 to 40 samples, a 3 % error in the
+    // nominal speed) s must stay well below it, or the slips would go
+    // unsearched; on a slide past the belt it must be far above it.
+    let settings = SlipSettings::default();
+    for slip_samples in [1.0, 5.0, 20.0, 40.0] {
+        let twin = generate(&TwinSpec::hard(slip_samples, 30_000, 7));
+        let dt = twin.spec.dt_s;
+        let s = relative(&twin.x, 1.03 * twin.stick_m_per_s, dt);
+        let noise = Noise {
+            sigma: twin.effective_sigma(),
+            kappa: vec![1.0; 10],
+        };
+        let density = step_density(&s, &noise, &settings);
+        assert!(
+            density < 0.6 * NO_PLATEAU_DENSITY,
+            "slips of {slip_samples} samples: density {density}"
+        );
+    }
+    // The shipped negative-belt recording's case: the block stays put
+    // (σ = 5 µm) while the nominal belt runs at 33 µm per sample.
+    let (n, dt, sigma) = (30_000, 1e-3, 5e-6);
+    let x = white(n, sigma, 11);
+    let s = relative(&x, -0.0333, dt);
+    let noise = Noise {
+        sigma,
+        kappa: vec![1.0; 10],
+    };
+    let density = step_density(&s, &noise, &settings);
+    assert!(density > 0.99, "density {density}");
+    // And detection still says what it is.
+    let slips = detect_slips(&x, dt, -0.0333, &settings).unwrap();
+    assert!(
+        matches!(slips.verdict, Verdict::NoMotion { .. }),
+        "{:?}",
+        slips.verdict
+    );
+    assert!(slips.stick_velocity_m_per_s.abs() < 1e-5);
+}
+
+#[test]
+fn a_noise_free_curve_is_read_against_the_instruments_noise_floor() {
+    // A simulation has no noise: with the instrument's σ as the floor,
+    // its smooth oscillation is searched as that instrument would see it
+    // (no steps, σ the floor); a floor that is not a σ is refused.
+    let (n, dt, v) = (20_000, 5e-4, 1.1e-3);
+    let omega = 2.0 * PI / (100.0 * dt);
+    let amplitude = 0.5 * v / omega;
+    let x: Vec<f64> = (0..n)
+        .map(|i| -4e-4 + amplitude * (omega * i as f64 * dt).sin())
+        .collect();
+    let floor = 0.5e-6;
+    let settings = SlipSettings {
+        noise_floor_m: Some(floor),
+        ..SlipSettings::default()
+    };
+    let slips = detect_slips(&x, dt, -v, &settings).unwrap();
+    assert_eq!(slips.sigma_m, floor);
+    assert!(slips.events.is_empty());
+    assert!(
+        matches!(slips.verdict, Verdict::SteadySliding { .. }),
+        "{:?}",
+        slips.verdict
+    );
+    for bad in [-1e-6, f64::NAN, f64::INFINITY] {
+        let bad = SlipSettings {
+            noise_floor_m: Some(bad),
+            ..SlipSettings::default()
+        };
+        let e = detect_slips(&x, dt, -v, &bad).unwrap_err();
+        assert!(e.to_string().contains("noise_floor_m"), "{e}");
+    }
+}
