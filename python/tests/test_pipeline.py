@@ -140,30 +140,32 @@ def test_mat_files_read_as_scipy_reads_them():
 
 
 def test_a_static_limit_apart_from_the_curve_is_read_and_simulated(model, positive, rig, tmp_path):
-    # The shipped T+ meets zero slip at its ts, within 0.1 % of the mean
-    # breakaway: the branch keeps its own static value (docs/laws.md).
+    # The shipped T+ meets zero slip at its ts, 4.6 % below the mean
+    # breakaway (short of the 5 % a limit apart needs): the branch keeps
+    # its own static value (docs/laws.md).
     assert model.static_limits == {"positive": None}
     ts = model.params["positive"]["ts"]
     data = json.loads(model.to_json())
     data["branches"]["positive"]["static_limit"] = {
-        "value": 1.1 * ts,
+        "value": 1.2 * ts,
         "stderr": 0.01,
         "count": 10,
         "source": "breakaways",
         "curve_static_value": ts,
-        "reason": "edited: 10 % above the curve",
+        "reason": "edited: 20 % above the curve",
     }
     path = tmp_path / "limit.json"
     path.write_text(json.dumps(data))
     edited = fl.load(path)
-    assert edited.static_limits["positive"]["value"] == 1.1 * ts
+    assert edited.static_limits["positive"]["value"] == 1.2 * ts
     window = {"duration_s": 10.0}
     with pytest.warns(fl.FrictionlabWarning):
         plain = fl.compare(model, positive, rig, **window)
         higher = fl.compare(edited, positive, rig, **window)
     # Sticking up to a higher limit, the simulated block loads the spring
     # further before each breakaway and slips further: its breakaways come
-    # less often.
+    # less often. (On this rig's attractor 10 % more moves the period by
+    # under 1 %; 20 % by a third.)
     interval = lambda r: r["metrics"]["breakaway_interval_s"]["simulated"]
     assert interval(higher) > 1.05 * interval(plain), (interval(plain), interval(higher))
     # Below the curve's force at zero slip it is refused, naming it.

@@ -410,8 +410,13 @@ pub fn compare_law(
     let mut chain = chain.clone();
     chain.segment.threshold_m_per_s = Some(states.segmentation.threshold_m_per_s);
     // The staircase sees steps against the measurement's noise, not the
-    // simulation's round-off.
+    // simulation's round-off; a filter chosen from the recording is the
+    // one the simulation is read with (chosen again from a noise-free
+    // simulation, it would be another filter).
     chain.slips.noise_floor_m = states.slips.as_ref().map(|s| s.sigma_m);
+    if let Some(choice) = &states.filter {
+        chain.filter = Some(choice.filter_spec());
+    }
     let cal = Calibrated {
         source: std::path::PathBuf::from("simulation"),
         t0_s: t[0],
