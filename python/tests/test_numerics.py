@@ -85,11 +85,19 @@ def test_long_simulations_release_the_gil():
 
 def test_ctrl_c_stops_a_long_simulation():
     import _thread
+    import signal
 
-    timer = threading.Timer(0.2, _thread.interrupt_main)
-    timer.start()
-    started = time.perf_counter()
-    with pytest.raises(KeyboardInterrupt):
-        fl.simulate(t_end=1e7, trajectory=False, events=False, max_events=10**9)
-    timer.cancel()
-    assert time.perf_counter() - started < 5
+    # A process started in the background by a shell without job control
+    # ignores SIGINT, and interrupt_main then does nothing: Python's own
+    # handler is put back for the test.
+    previous = signal.signal(signal.SIGINT, signal.default_int_handler)
+    try:
+        timer = threading.Timer(0.2, _thread.interrupt_main)
+        timer.start()
+        started = time.perf_counter()
+        with pytest.raises(KeyboardInterrupt):
+            fl.simulate(t_end=1e7, trajectory=False, events=False, max_events=10**9)
+        timer.cancel()
+        assert time.perf_counter() - started < 5
+    finally:
+        signal.signal(signal.SIGINT, previous)

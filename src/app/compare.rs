@@ -400,6 +400,12 @@ impl RunPlan {
     }
 }
 
+/// Whether a report's warning is the model's own (the same on every
+/// report of a run), not its recording's.
+fn is_model_warning(w: &str) -> bool {
+    w.starts_with("model, ")
+}
+
 /// A directory name for a recording's report: its file stem, made unique.
 pub(crate) fn report_dir_name(recording: &Path, taken: &[String]) -> String {
     let stem: String = recording
@@ -437,7 +443,7 @@ fn index_html(plan: &RunPlan, reports: &[(String, CompareReport)]) -> String {
         e(&plan.rig.display().to_string())
     );
     // The model's own warnings once, above the table; each row its own.
-    let is_model = |w: &&String| w.starts_with("model, ");
+    let is_model = |w: &&String| is_model_warning(w);
     let model_warnings: Vec<&String> = reports
         .first()
         .map(|(_, r)| r.warnings.iter().filter(is_model).collect())
@@ -537,8 +543,14 @@ pub fn run(plan: &RunPlan, observer: &mut dyn Observer) -> Result<RunReport> {
             &CompareSettings::default(),
             Vec::new(),
         )?;
+        // The model's own warnings once (every report repeats them), each
+        // recording's under its name.
         for w in &report.warnings {
-            observer.warning(&format!("{}: {w}", recording.display()));
+            if !is_model_warning(w) {
+                observer.warning(&format!("{}: {w}", recording.display()));
+            } else if built.is_empty() {
+                observer.warning(w);
+            }
         }
         built.push((recording, dir, report, metrics));
     }

@@ -193,6 +193,10 @@ pub struct IdentifyOptions {
     /// half a period of the filter cutoff).
     pub guard_samples: Option<usize>,
     pub fit: FitOptions,
+    /// Per branch (positive, negative), the candidates `auto` passes over:
+    /// those a later stage refused ([`fit_recordings`] fills it in).
+    #[serde(skip)]
+    pub refused: [select::FormSet; 2],
 }
 
 impl Default for IdentifyOptions {
@@ -205,6 +209,7 @@ impl Default for IdentifyOptions {
             quantity: Quantity::Force,
             guard_samples: None,
             fit: FitOptions::default(),
+            refused: [select::FormSet::default(); 2],
         }
     }
 }
@@ -320,8 +325,13 @@ pub fn fit_characteristics(
             };
             let (fit, selection) = match form {
                 FormChoice::Auto => {
-                    let (fit, sel) =
-                        select::choose_form(&data, &event, &options.fit).map_err(fail)?;
+                    let (fit, sel) = select::choose_form_among(
+                        &data,
+                        &event,
+                        &options.fit,
+                        options.refused[slot],
+                    )
+                    .map_err(fail)?;
                     (fit, Some(sel))
                 }
                 FormChoice::Form(form) => {
@@ -346,7 +356,9 @@ pub fn fit_characteristics(
             let mut record = FittedBranch::of(&fit);
             if let Some(sel) = &selection {
                 if sel.requested != "auto" {
-                    record.warnings.push(sel.reason.clone());
+                    record
+                        .warnings
+                        .push(select::fallback_warning(sel, fit.form));
                 }
             }
             record.selection = selection;
@@ -507,6 +519,60 @@ pub fn verdict_text(verdict: &slips::Verdict) -> String {
 /// [`IdentifyError`]: no recordings, no slip points, or a branch fit that
 /// failed.
 pub fn fit_recordings(
+    recordings: &[(States, RecordingSetup)],
+    options: &IdentifyOptions,
+) -> Result<FrictionModel, IdentifyError> {
+    // A form `auto` chose that a later stage refuses (output error or the
+    // domain check makes it unphysical) is dropped and the choice made
+    // again without it, saying so; a form asked for by name is not
+    // replaced.
+    let mut options = *options;
+    let mut dropped: [Vec<String>; 2] = [Vec::new(), Vec::new()];
+    loop {
+        match fit_recordings_once(recordings, &options) {
+            Err(IdentifyError::Unphysical {
+                branch,
+                form,
+                source,
+            }) => {
+                let d = usize::from(branch == "negative");
+                let choice = if d == 0 {
+                    options.positive
+                } else {
+                    options.negative
+                };
+                if choice != FormChoice::Auto || options.refused[d].contains(form) {
+                    return Err(IdentifyError::Unphysical {
+                        branch,
+                        form,
+                        source,
+                    });
+                }
+                options.refused[d] = options.refused[d].with(form);
+                dropped[d].push(format!(
+                    "auto: {form} dropped, its fit is not friction ({source}); the next candidate kept"
+                ));
+            }
+            Ok(mut model) => {
+                for (d, notes) in dropped.into_iter().enumerate() {
+                    let branch = if d == 0 {
+                        model.positive.as_mut()
+                    } else {
+                        model.negative.as_mut()
+                    };
+                    if let Some(b) = branch {
+                        b.warnings.extend(notes);
+                    }
+                }
+                return Ok(model);
+            }
+            Err(e) => return Err(e),
+        }
+    }
+}
+
+/// [`fit_recordings`] once, with the options' refused candidates.
+fn fit_recordings_once(
     recordings: &[(States, RecordingSetup)],
     options: &IdentifyOptions,
 ) -> Result<FrictionModel, IdentifyError> {
@@ -830,7 +896,7 @@ fn refine_by_simulation(
             });
         if let Some(ratio) = off {
             result.warnings.push(format!(
-                "{}: output error takes the rig (its stiffness, mass and belt speed) and the displacement's gain as exact, but the plateaus move at {ratio:.3} of the belt speed: a misfit of the motion is then the calibration's as much as the friction law's",
+                "{}: the plateaus move at {ratio:.3} of the belt speed, but output error takes the rig and the displacement's gain as exact: a misfit is then the calibration's as much as the law's",
                 setup.name
             ));
         }
@@ -847,7 +913,9 @@ fn refine_by_simulation(
                 // As the back-solve says a fallback (and now what output
                 // error made of it).
                 if selection.requested != "auto" {
-                    record.warnings.push(selection.reason.clone());
+                    record
+                        .warnings
+                        .push(select::fallback_warning(selection, record.form));
                 }
             }
             record

@@ -87,9 +87,57 @@ pub const CANDIDATES: [Form; 5] = [
     Form::DoubleExponential,
 ];
 
+/// A set of [`CANDIDATES`]: those a later stage (output error, the domain
+/// check) refused, which `auto` then passes over.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub struct FormSet(u8);
+
+impl FormSet {
+    fn bit(form: Form) -> u8 {
+        CANDIDATES
+            .iter()
+            .position(|&f| f == form)
+            .map_or(0, |k| 1 << k)
+    }
+
+    /// The set with `form` added.
+    pub fn with(self, form: Form) -> FormSet {
+        FormSet(self.0 | FormSet::bit(form))
+    }
+
+    pub fn contains(self, form: Form) -> bool {
+        self.0 & FormSet::bit(form) != 0
+    }
+}
+
 /// A force parameter may not exceed this many times the largest measured
 /// friction force.
 pub const MAX_FORCE_RATIO: f64 = 10.0;
+
+/// The warning a branch carries when it is not the form asked for as it
+/// was fitted: one line, what was asked, what stands, and where each
+/// step's reason is (its `selection.reason`, which can run to several
+/// sentences).
+pub fn fallback_warning(selection: &Selection, now: Form) -> String {
+    let requested = &selection.requested;
+    let how = "each step's reason is the branch's `selection.reason` in the model file";
+    if requested == now.name() {
+        let by_motion = selection.reason.contains("output error determines");
+        format!(
+            "{requested}: {} ({how})",
+            if by_motion {
+                "not determined by the back-solve's slips, kept as output error determined it from the motion"
+            } else {
+                "refitted with its decay speeds within the speeds seen"
+            }
+        )
+    } else {
+        format!("{requested} not determined by the data: fell back to {now} ({how})")
+    }
+}
+
+/// The note of a candidate a later stage refused.
+pub const REFUSED_NOTE: &str = "refused by a later stage (see the branch's warnings)";
 
 /// The most folds of the cross-validation.
 const MAX_FOLDS: usize = 5;
@@ -188,7 +236,7 @@ fn meaningless_held(fit: &BranchFit, max_force: f64, allow_held: bool) -> Option
             .map(|(n, _)| *n)
             .collect();
         return Some(format!(
-            "{}: the data do not determine {} (condition number above 1e12)",
+            "{}: {} not determined by the data (condition number > 1e12)",
             fit.form,
             if names.is_empty() {
                 "a combination of its parameters".to_string()
@@ -322,7 +370,7 @@ pub fn fit_meaningful(
                                 None => {
                                     let held = held_at_bound(&fit2);
                                     notes.push(format!(
-                                        "{why}; refitted with its decay speeds within the observed speed range{}",
+                                        "{why}; refitted with its decay speeds within the speeds seen{}",
                                         if held.is_empty() {
                                             String::new()
                                         } else {
@@ -335,6 +383,9 @@ pub fn fit_meaningful(
                                     return Ok((fit2, notes));
                                 }
                                 Some(w2) => {
+                                    // The same form: its name once.
+                                    let w2 =
+                                        w2.strip_prefix(&format!("{current}: ")).unwrap_or(&w2);
                                     why = format!("{why}; within the speed range too ({w2})")
                                 }
                             }
@@ -450,6 +501,21 @@ pub fn choose_form(
     groups: &[usize],
     options: &FitOptions,
 ) -> Result<(BranchFit, Selection), FitError> {
+    choose_form_among(data, groups, options, FormSet::default())
+}
+
+/// [`choose_form`] passing over the candidates in `refused`: they are
+/// scored as not meaningful, with the reason, and never chosen (nor the
+/// fallback's linear form when it is refused too).
+///
+/// # Errors
+/// [`FitError`] when no candidate that is not refused can be fitted.
+pub fn choose_form_among(
+    data: &BranchData<'_>,
+    groups: &[usize],
+    options: &FitOptions,
+    refused: FormSet,
+) -> Result<(BranchFit, Selection), FitError> {
     let fmax = max_force(data);
     let mut events: Vec<usize> = groups.to_vec();
     events.sort_unstable();
@@ -462,6 +528,17 @@ pub fn choose_form(
     let mut scores = Vec::new();
     let mut fits = Vec::new();
     for form in CANDIDATES {
+        if refused.contains(form) {
+            scores.push(FormScore {
+                form,
+                cv_rmse: None,
+                cv_rmse_se: None,
+                meaningful: false,
+                note: Some(REFUSED_NOTE.to_string()),
+            });
+            fits.push((None, None));
+            continue;
+        }
         let full = fit_branch(form, data, options);
         let (meaningful, mut note) = match &full {
             Ok(fit) => match meaningless(fit, fmax) {
@@ -544,6 +621,9 @@ pub fn choose_form(
                     ),
                 ),
                 None => {
+                    if refused.contains(Form::Linear) {
+                        return Err(FitError::AllRefused);
+                    }
                     let (fit, notes) = fit_meaningful(Form::Linear, data, options)?;
                     let selection = Selection {
                         requested: "auto".into(),
@@ -675,6 +755,54 @@ mod tests {
             let v = 2e-4 + 2.8e-3 * k as f64 / 20.0;
             assert!((fit.eval(v) - law(v)).abs() < 0.05 * 0.12, "v {v}");
         }
+    }
+
+    #[test]
+    fn a_refused_candidate_is_passed_over_for_the_next() {
+        // The Stribeck drop above: refusing each chosen form in turn, auto
+        // keeps choosing among the rest, scores the refused ones as not
+        // meaningful with the reason, and never returns one of them; with
+        // every candidate refused it is an error, not a refused form.
+        let law = |v: f64| -0.08 - 0.04 * (-v / 6e-4).exp();
+        let (s, f, g) = branch(law, 40, 12, 2e-3, 5e-4, 2);
+        let data = BranchData {
+            speed: &s,
+            force: &f,
+            weight: None,
+        };
+        let options = FitOptions::default();
+        let mut refused = FormSet::default();
+        let mut chosen = Vec::new();
+        loop {
+            match choose_form_among(&data, &g, &options, refused) {
+                Ok((fit, sel)) => {
+                    assert!(!refused.contains(fit.form), "{:?} chosen again", fit.form);
+                    for score in &sel.scores {
+                        if refused.contains(score.form) {
+                            assert!(!score.meaningful);
+                            assert_eq!(score.note.as_deref(), Some(REFUSED_NOTE));
+                        }
+                    }
+                    chosen.push(fit.form);
+                    refused = refused.with(fit.form);
+                }
+                Err(e) => {
+                    assert_eq!(e, FitError::AllRefused);
+                    break;
+                }
+            }
+            assert!(chosen.len() <= CANDIDATES.len(), "{chosen:?}");
+        }
+        // The curved forms come first, and some form is kept while one
+        // that is not refused remains.
+        assert!(
+            matches!(
+                chosen[0],
+                Form::Stribeck | Form::NegativeSlope | Form::DoubleExponential
+            ),
+            "{chosen:?}"
+        );
+        assert!(chosen.contains(&Form::Linear), "{chosen:?}");
     }
 
     #[test]

@@ -11,11 +11,12 @@ pub mod sha256;
 pub mod staged;
 
 /// Items a message names before it says how many more there are.
-pub const FEW: usize = 5;
+pub const FEW: usize = 3;
 
 /// `items` for a one-line message: all of them when there are at most
 /// [`FEW`], otherwise the first few, how many more, and `whole`, where the
 /// full list is (for example "the model file's `fit.listed_cycles.never_slip`").
+/// Three items are enough to recognise a pattern and keep the line short.
 pub fn first_few(items: &[String], whole: &str) -> String {
     if items.len() <= FEW {
         return items.join(", ");
@@ -64,7 +65,7 @@ mod tests {
     #[test]
     fn first_few_names_a_short_list_whole_and_a_long_one_by_count() {
         let short: Vec<String> = (0..FEW).map(|i| format!("c{i}")).collect();
-        assert_eq!(first_few(&short, "x"), "c0, c1, c2, c3, c4");
+        assert_eq!(first_few(&short, "x"), "c0, c1, c2");
         let long: Vec<String> = (0..346)
             .map(|i| format!("cycle {i} (sample {})", 100 * i))
             .collect();
@@ -74,10 +75,10 @@ mod tests {
             "{line}"
         );
         assert!(
-            line.ends_with("… and 341 more (all 346 in the model file)"),
+            line.ends_with("… and 343 more (all 346 in the model file)"),
             "{line}"
         );
-        assert!(!line.contains("cycle 5 "), "{line}");
+        assert!(!line.contains("cycle 3 "), "{line}");
         assert!(line.chars().count() < 200, "{line}");
     }
 }

@@ -556,12 +556,15 @@ fn run_with_no_arguments_reports_the_shipped_recordings() {
         .unwrap();
         for w in m["warnings"].as_array().unwrap() {
             let w = w.as_str().unwrap();
-            assert!(
-                stderr.contains(&format!(
-                    "frictionlab run: warning: recordings/{name}.lvm: {w}"
-                )),
-                "{name}: {w} not on stderr"
-            );
+            // The model's warnings once, unprefixed; a recording's under
+            // its name.
+            let line = if w.starts_with("model, ") {
+                format!("frictionlab run: warning: {w}\n")
+            } else {
+                format!("frictionlab run: warning: recordings/{name}.lvm: {w}\n")
+            };
+            assert!(stderr.contains(&line), "{name}: {w} not on stderr");
+            assert_eq!(stderr.matches(&line).count(), 1, "{name}: {w} said twice");
             assert!(index.contains(&escape(w)), "{name}: {w} not in the index");
             seen += 1;
         }
@@ -570,6 +573,14 @@ fn run_with_no_arguments_reports_the_shipped_recordings() {
     // the shipped example's own settings (the filter chosen from each
     // recording, as `init` writes it) draw no warning.
     assert!(seen > 0, "no warning at all: {stderr}");
+    // Every warning reads on one line of at most 300 characters.
+    for line in stderr.lines().filter(|l| l.contains("warning: ")) {
+        assert!(
+            line.chars().count() <= 300,
+            "{} characters: {line}",
+            line.chars().count()
+        );
+    }
     assert!(!stderr.contains("cutoff is below"), "{stderr}");
     assert!(!stderr.contains("cutoff_hz"), "{stderr}");
 

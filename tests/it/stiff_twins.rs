@@ -398,6 +398,22 @@ fn output_error_holds_on_the_stiff_twins() {
                 };
                 let model = identify::fit_recordings(&[(s.clone(), setup.clone())], &options)
                     .unwrap_or_else(|err| panic!("{case}: {err}"));
+                // Readable warnings: a long list gives its first few and
+                // the count, and each fits a line with its prefix
+                // ("frictionlab run: warning: model, negative branch: ").
+                for w in model
+                    .positive
+                    .iter()
+                    .chain(&model.negative)
+                    .flat_map(|b| &b.warnings)
+                {
+                    let n = w.chars().count();
+                    assert!(n <= 240, "{case}: a warning of {n} characters: {w}");
+                    // Where the solve does not converge it says why.
+                    if w.contains("max_iters") {
+                        assert!(w.contains("the cost is rough"), "{case}: {w}");
+                    }
+                }
                 let negative = model.negative.as_ref().unwrap();
                 let cycles = model
                     .fit
@@ -452,8 +468,15 @@ fn output_error_holds_on_the_stiff_twins() {
                         why.contains("output error determines stribeck"),
                         "{case}: {why}"
                     );
-                    // On stderr too (a branch's warnings are printed).
-                    assert!(negative.warnings.contains(why), "{case}");
+                    // On stderr too, in one line (a branch's warnings are
+                    // printed), pointing to the reason.
+                    assert!(
+                        negative.warnings.iter().any(|w| w
+                            .contains("kept as output error determined it from the motion")
+                            && w.contains("selection.reason")),
+                        "{case}: {:?}",
+                        negative.warnings
+                    );
                 }
                 twin_checks::breakaway_within_3_percent(cycles.mean, true_mean, &case);
                 worst = (worst.0.max(curve), worst.1.max(statics));
@@ -505,4 +528,45 @@ fn output_error_says_when_the_plateaus_do_not_move_with_the_belt() {
         .warnings
         .iter()
         .any(|w| w.contains("output error takes the rig")));
+}
+
+/// `auto` with output error on the twins at 1000 N/m and 42 µm/s (the
+/// rig and speed of a real recording on which `auto` once ended without a
+/// model: output error made its chosen form unphysical): every seed ends
+/// with a model, and a form dropped on the way is named in the branch's
+/// warnings and scored as refused.
+#[test]
+fn auto_with_output_error_ends_with_a_model() {
+    let (k, v) = (1000.0, 42e-6);
+    for seed in [1, 2] {
+        let e = twin(k, v, 30.0, seed);
+        let (s, setup) = twin_checks::ingest_auto(&e, &twin_rig(k, v), &rig_path());
+        let options = identify::IdentifyOptions {
+            method: identify::Method::OutputError,
+            negative: identify::FormChoice::Auto,
+            ..identify::IdentifyOptions::default()
+        };
+        let model = identify::fit_recordings(&[(s, setup)], &options)
+            .unwrap_or_else(|err| panic!("seed {seed}: {err}"));
+        let negative = model.negative.as_ref().expect("a negative branch");
+        let selection = negative.selection.as_ref().expect("auto's selection");
+        let refused: Vec<_> = selection
+            .scores
+            .iter()
+            .filter(|s| s.note.as_deref() == Some(identify::select::REFUSED_NOTE))
+            .map(|s| s.form)
+            .collect();
+        eprintln!("seed {seed}: {} kept, refused {refused:?}", negative.form);
+        assert!(!refused.contains(&negative.form));
+        for form in &refused {
+            assert!(
+                negative
+                    .warnings
+                    .iter()
+                    .any(|w| w.starts_with(&format!("auto: {form} dropped"))),
+                "seed {seed}: {form} refused without a word: {:?}",
+                negative.warnings
+            );
+        }
+    }
 }

@@ -44,6 +44,10 @@ pub enum FitError {
         /// The value.
         value: f64,
     },
+    /// `auto` with every candidate refused by a later stage (output error,
+    /// the domain check).
+    #[error("auto: every candidate form was refused by a later stage")]
+    AllRefused,
     /// Not enough points: at least one more than the fitted parameters.
     #[error("{form}: {n} data points for {fitted} fitted parameters; need at least {needed}")]
     TooFewPoints {

@@ -74,8 +74,11 @@
 //! evaluation is one simulation per cycle, run in parallel with rayon. The
 //! solve stops when the undamped Gauss–Newton step would lower the cost by
 //! less than `tolerance·C/dof` (moving the parameters by less than
-//! √tolerance standard errors), when no step lowers the cost, or at
-//! `max_iters`.
+//! √tolerance standard errors), after three accepted steps in a row that
+//! each lowered it by less than 10⁻³·C/dof (the parameters then move by
+//! under 0.03 standard errors a step: the estimate has settled where the
+//! event times make the cost rough and the Gauss–Newton prediction does
+//! not fall), when no step lowers the cost, or at `max_iters`.
 //!
 //! Parameters live in internal coordinates scaled as in [`super::fit`]:
 //! the static value (`ts`, `tc`) as ts₀·e^u, within a factor 10 of the
@@ -295,6 +298,14 @@ const NUISANCES: usize = 4;
 
 /// Consecutive rejected steps after which no step lowers the cost.
 const MAX_REJECTED: u32 = 25;
+
+/// An accepted step that lowers the cost by less than this fraction of
+/// its noise variance (cost/dof) is small: the parameters moved by less
+/// than √SETTLED = 0.03 standard errors.
+const SETTLED: f64 = 1e-3;
+
+/// Consecutive small steps after which the solve has settled.
+const SETTLED_STEPS: u32 = 3;
 
 /// Why an output-error fit could not be made.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -861,6 +872,11 @@ fn fit_once(
     let mut nu = 2.0;
     let mut iterations = 0;
     let mut stop: Option<&'static str> = None;
+    let mut small_steps = 0;
+    // The last accepted step: its ρ (realised over predicted fall), and
+    // the Gauss–Newton step's predicted and the step's realised fall, in
+    // units of the noise variance (Δχ²).
+    let mut last_step: Option<(f64, f64, f64)> = None;
     let mut fd_warnings = Vec::new();
     // The normal equations at the current point, when still valid.
     let mut current: Option<Normal> = None;
@@ -897,7 +913,19 @@ fn fit_once(
                 cost = new_cost;
                 lambda *= (1.0f64 / 3.0).max(1.0 - (2.0 * rho - 1.0).powi(3));
                 nu = 2.0;
-                if gained <= 1e-15 * cost {
+                // Steps that each lower the cost by less than SETTLED of
+                // its noise variance (Δχ² < SETTLED) move the parameters
+                // by under √SETTLED standard errors: where the event
+                // times make the cost rough at the simulation's
+                // tolerance, the Gauss–Newton prediction never falls under
+                // `tolerance`, but the estimate has settled.
+                last_step = Some((rho, normal.gain(&gn) / (cost / dof), gained / (cost / dof)));
+                small_steps = if gained <= SETTLED * cost / dof {
+                    small_steps + 1
+                } else {
+                    0
+                };
+                if gained <= 1e-15 * cost || small_steps >= SETTLED_STEPS {
                     stop = Some("converged");
                 }
                 break;
@@ -918,10 +946,20 @@ fn fit_once(
         }
     }
     match stop {
-        Some("max_iters") => warnings.push(format!(
-            "the solver stopped at max_iters = {} before converging; the parameters may not be at the optimum",
-            options.max_iters
-        )),
+        Some("max_iters") => warnings.push(match last_step {
+            // Steps that keep realising a fraction of the fall the local
+            // model predicts: the model (the Jacobian by differences of
+            // simulations) does not describe the cost there.
+            Some((rho, promised, realised)) if rho < 0.5 => format!(
+                "the solver stopped at max_iters = {} with Δχ² {promised:.2e} still predicted, its steps realising {:.0} % of their predicted fall (last {realised:.2e}): the cost is rough where the events move; the parameters may not be at the optimum",
+                options.max_iters,
+                100.0 * rho
+            ),
+            _ => format!(
+                "the solver stopped at max_iters = {} before converging; the parameters may not be at the optimum",
+                options.max_iters
+            ),
+        }),
         Some("stalled") => warnings.push(
             "the solver stopped: no step lowers the cost further (the optimum is found to the simulation's accuracy, or the cost is not smooth here)".to_string(),
         ),

@@ -242,7 +242,7 @@ pub(super) fn summarise(
     }
     if !unseen.is_empty() {
         warnings.push(format!(
-            "{} cycle(s) break away at the kinetic curve's start, beyond their static limit: the motion does not determine the limit, and their stick is counted as ending at the curve's force at zero slip: {}",
+            "{} cycle(s) break away at the kinetic curve's start, above their static limit, which the motion then cannot show: {}",
             unseen.len(),
             first_few(&unseen, "the model file's `fit.listed_cycles.limit_unseen`")
         ));
@@ -461,18 +461,26 @@ fn misfit_warnings(
             }
             let rmse = (sq / m.max(1) as f64).sqrt();
             if rmse > 2.0 * MISFIT_RATIO * sigma {
-                bad.push((rmse, pb.cycle_name(c)));
+                // The cycle's index (recording:index with several).
+                bad.push((
+                    rmse,
+                    if pb.recs.len() > 1 {
+                        format!("{}:{}", cy.rec, cy.index)
+                    } else {
+                        cy.index.to_string()
+                    },
+                ));
             }
         }
         if out.displacement_rmse_m > MISFIT_RATIO * sigma {
             bad.sort_by(|a, b| b.0.total_cmp(&a.0));
             let worst: Vec<String> = bad
                 .iter()
-                .take(5)
-                .map(|(e, name)| format!("{name} {:.3} µm", 1e6 * e))
+                .take(3)
+                .map(|(e, name)| format!("{name} ({:.3} µm)", 1e6 * e))
                 .collect();
             warnings.push(format!(
-                "{}the simulated displacement misses the measured one by {:.3} µm rms, {:.1} times its noise ({:.3} µm): the law, the rig's parameters or the restarts do not explain the motion (or the static limit changes from stick to stick), so the parameters are not sound; worst cycles: {}",
+                "{}the simulated displacement misses the measured one by {:.3} µm rms, {:.1} times its noise ({:.3} µm): the law, rig or restarts do not explain it: the parameters are not sound; worst cycles: {}",
                 named(r),
                 1e6 * out.displacement_rmse_m,
                 out.displacement_rmse_m / sigma,
@@ -482,7 +490,7 @@ fn misfit_warnings(
         }
         if outliers > 0 {
             warnings.push(format!(
-                "{}{outliers} sample(s) miss the simulation by more than {OUTLIER_SIGMAS} noise levels ({:.3} µm): impulsive noise that was not left out? (`identify` leaves out the samples its despiker replaced and the spikes its staircase found, and a lower `conditioning.despike` threshold replaces more; a caller of the library leaves them out through `counted`)",
+                "{}{outliers} sample(s) miss the simulation by more than {OUTLIER_SIGMAS} noise levels ({:.3} µm): impulsive noise left in? A lower `conditioning.despike` threshold replaces more (`counted` in the library)",
                 named(r),
                 1e6 * OUTLIER_SIGMAS * sigma
             ));
