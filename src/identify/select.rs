@@ -721,11 +721,15 @@ mod tests {
         assert!((r / 2.24e-3 - 1.0).abs() < 0.2, "{r}");
     }
 
+    /// Stribeck: td = −0.08, ts = −0.12, vs = 0.6 mm/s; the drop is ten
+    /// times the noise, so a straight line is clearly worse held out.
+    fn stribeck_drop(v: f64) -> f64 {
+        -0.08 - 0.04 * (-v / 6e-4).exp()
+    }
+
     #[test]
     fn a_velocity_weakening_drop_chooses_a_curved_form() {
-        // Stribeck: td = −0.08, ts = −0.12, vs = 0.6 mm/s; the drop is ten
-        // times the noise, so a straight line is clearly worse held out.
-        let law = |v: f64| -0.08 - 0.04 * (-v / 6e-4).exp();
+        let law = stribeck_drop;
         let (s, f, g) = branch(law, 40, 12, 2e-3, 5e-4, 2);
         let data = BranchData {
             speed: &s,
@@ -763,8 +767,7 @@ mod tests {
         // keeps choosing among the rest, scores the refused ones as not
         // meaningful with the reason, and never returns one of them; with
         // every candidate refused it is an error, not a refused form.
-        let law = |v: f64| -0.08 - 0.04 * (-v / 6e-4).exp();
-        let (s, f, g) = branch(law, 40, 12, 2e-3, 5e-4, 2);
+        let (s, f, g) = branch(stribeck_drop, 40, 12, 2e-3, 5e-4, 2);
         let data = BranchData {
             speed: &s,
             force: &f,
