@@ -358,7 +358,7 @@ pub fn fit_characteristics(
                 if sel.requested != "auto" {
                     record
                         .warnings
-                        .push(select::fallback_warning(sel, fit.form));
+                        .push(select::fallback_warning(sel, fit.form, false));
                 }
             }
             record.selection = selection;
@@ -905,6 +905,9 @@ fn refine_by_simulation(
         b.map(|b| {
             let mut record = FittedBranch::of(&b);
             record.warnings.extend(result.warnings.iter().cloned());
+            // Output error changes a form only by keeping a richer one the
+            // back-solve fell back from (`richer_by_simulation`).
+            let by_motion = started.as_ref().is_some_and(|s| s.form != b.form);
             record.selection = started.and_then(|s| s.selection);
             if let Some(selection) = record.selection.as_mut() {
                 for note in notes {
@@ -913,9 +916,11 @@ fn refine_by_simulation(
                 // As the back-solve says a fallback (and now what output
                 // error made of it).
                 if selection.requested != "auto" {
-                    record
-                        .warnings
-                        .push(select::fallback_warning(selection, record.form));
+                    record.warnings.push(select::fallback_warning(
+                        selection,
+                        record.form,
+                        by_motion,
+                    ));
                 }
             }
             record

@@ -117,23 +117,23 @@ pub const MAX_FORCE_RATIO: f64 = 10.0;
 /// The warning a branch carries when it is not the form asked for as it
 /// was fitted: one line, what was asked, what stands, and where each
 /// step's reason is (its `selection.reason`, which can run to several
-/// sentences).
-pub fn fallback_warning(selection: &Selection, now: Form) -> String {
+/// sentences). `by_motion`: output error kept the form asked for where
+/// the back-solve had fallen back from it.
+pub fn fallback_warning(selection: &Selection, now: Form, by_motion: bool) -> String {
     let requested = &selection.requested;
     let how = "each step's reason is the branch's `selection.reason` in the model file";
-    if requested == now.name() {
-        let by_motion = selection.reason.contains("output error determines");
-        format!(
-            "{requested}: {} ({how})",
-            if by_motion {
-                "not determined by the back-solve's slips, kept as output error determined it from the motion"
-            } else {
-                "refitted with its decay speeds within the speeds seen"
-            }
-        )
-    } else {
-        format!("{requested} not determined by the data: fell back to {now} ({how})")
+    if requested != now.name() {
+        return format!("{requested} not determined by the data: fell back to {now} ({how})");
     }
+    let what = if by_motion {
+        "not determined by the back-solve's slips, kept as output error determined it from the motion"
+    } else if !decay_params(now).is_empty() {
+        "refitted with its decay speeds within the speeds seen"
+    } else {
+        // Nothing simpler to fall back to (`fit_meaningful`).
+        "not determined by the data and nothing simpler to fall back to: reported as fitted"
+    };
+    format!("{requested}: {what} ({how})")
 }
 
 /// The note of a candidate a later stage refused.
@@ -758,6 +758,43 @@ mod tests {
         for k in 0..=20 {
             let v = 2e-4 + 2.8e-3 * k as f64 / 20.0;
             assert!((fit.eval(v) - law(v)).abs() < 0.05 * 0.12, "v {v}");
+        }
+    }
+
+    #[test]
+    fn a_fallback_warning_says_what_was_done_in_one_line() {
+        let selection = |requested: &str| Selection {
+            requested: requested.into(),
+            folds: 0,
+            scores: Vec::new(),
+            reason: "a long narrative".into(),
+        };
+        let fell = fallback_warning(&selection("double-exponential"), Form::Stribeck, false);
+        assert!(
+            fell.starts_with(
+                "double-exponential not determined by the data: fell back to stribeck"
+            ),
+            "{fell}"
+        );
+        let kept = fallback_warning(&selection("stribeck"), Form::Stribeck, true);
+        assert!(
+            kept.contains("kept as output error determined it"),
+            "{kept}"
+        );
+        let confined = fallback_warning(&selection("stribeck"), Form::Stribeck, false);
+        assert!(
+            confined.contains("decay speeds within the speeds seen"),
+            "{confined}"
+        );
+        // A form with no decay speed and nothing simpler is not said to be
+        // refitted within the speeds seen.
+        let as_is = fallback_warning(&selection("linear"), Form::Linear, false);
+        assert!(as_is.contains("nothing simpler to fall back to"), "{as_is}");
+        for w in [fell, kept, confined, as_is] {
+            assert!(
+                w.contains("selection.reason") && w.chars().count() < 200,
+                "{w}"
+            );
         }
     }
 

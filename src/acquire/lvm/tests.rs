@@ -793,7 +793,8 @@ fn header_values_out_of_range() {
 /// One hour of three channels at 10 kHz (36 million rows, about 1 GB
 /// of text) generated on the fly, never held as text. Run alone (its
 /// memory bound is the process's peak, which other tests would raise):
-/// `cargo test --lib -- --ignored one_hour` (9 s in the test profile).
+/// `cargo test --workspace -- --ignored one_hour` (9 s in the test
+/// profile; --workspace as in `.ci/run`, so that it reuses that build).
 #[test]
 #[ignore = "reads 1 GB and bounds the process's peak memory: run alone"]
 fn one_hour_three_channels_at_10_khz_in_bounded_memory() {

@@ -889,7 +889,8 @@ fn fit_once(
         fd_warnings = warn;
         iterations += 1;
         let gn = normal.step(0.0);
-        if normal.gain(&gn) <= options.tolerance * cost / dof {
+        let gn_gain = normal.gain(&gn);
+        if gn_gain <= options.tolerance * cost / dof {
             current = Some(normal);
             break;
         }
@@ -919,7 +920,7 @@ fn fit_once(
                 // times make the cost rough at the simulation's
                 // tolerance, the Gauss–Newton prediction never falls under
                 // `tolerance`, but the estimate has settled.
-                last_step = Some((rho, normal.gain(&gn) / (cost / dof), gained / (cost / dof)));
+                last_step = Some((rho, gn_gain / (cost / dof), gained / (cost / dof)));
                 small_steps = if gained <= SETTLED * cost / dof {
                     small_steps + 1
                 } else {

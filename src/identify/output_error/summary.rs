@@ -236,7 +236,10 @@ pub(super) fn summarise(
         warnings.push(format!(
             "{} cycle(s) never slip in the simulation at the optimum: {}",
             never.len(),
-            first_few(&never, "the model file's `fit.listed_cycles.never_slip`")
+            first_few(
+                &never,
+                &format!("the model file's `fit.listed_cycles.{NEVER_SLIP}`")
+            )
         ));
         listed_cycles.insert(NEVER_SLIP.to_string(), never);
     }
@@ -244,7 +247,10 @@ pub(super) fn summarise(
         warnings.push(format!(
             "{} cycle(s) break away at the kinetic curve's start, above their static limit, which the motion then cannot show: {}",
             unseen.len(),
-            first_few(&unseen, "the model file's `fit.listed_cycles.limit_unseen`")
+            first_few(
+                &unseen,
+                &format!("the model file's `fit.listed_cycles.{LIMIT_UNSEEN}`")
+            )
         ));
         listed_cycles.insert(LIMIT_UNSEEN.to_string(), unseen);
     }
