@@ -10,6 +10,7 @@ use std::path::PathBuf;
 use serde::Serialize;
 
 use super::{Channel, Recording, SourceFormat};
+use crate::model::form::{double_exponential, linear};
 use crate::model::laws::{Asymmetric, Branch, Direction, FrictionLaw, Kinetic, StickBand};
 use crate::model::rig::{PhysicalRig, RigFile, Scales};
 use crate::model::{Contact, Conventions, Law, LawKind, Model, ModelError, Params, RigKind};
@@ -46,10 +47,7 @@ fn invalid(field: &'static str, value: impl std::fmt::Display, expected: &str) -
 pub enum EmulatedLaw {
     /// The asymmetric measured law (Eq. 6–8) with physical branches: forces
     /// in N as functions of the slip speed in m/s.
-    Measured {
-        positive: BranchSpec,
-        negative: BranchSpec,
-    },
+    Measured { positive: Branch, negative: Branch },
     /// μ1, μ2 or Coulomb with the given nondimensional law parameters.
     Coefficient {
         law: String,
@@ -57,48 +55,6 @@ pub enum EmulatedLaw {
         gamma2: f64,
         mud: f64,
     },
-}
-
-/// A physical branch, serialisable for the truth file.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
-#[serde(tag = "form", rename_all = "kebab-case")]
-pub enum BranchSpec {
-    Linear {
-        ts: f64,
-        tmin: f64,
-        vmax: f64,
-    },
-    DoubleExponential {
-        ts: f64,
-        a1: f64,
-        t1: f64,
-        a2: f64,
-        t2: f64,
-        v0: f64,
-    },
-}
-
-impl BranchSpec {
-    pub fn branch(self) -> Branch {
-        match self {
-            BranchSpec::Linear { ts, tmin, vmax } => Branch::Linear { ts, tmin, vmax },
-            BranchSpec::DoubleExponential {
-                ts,
-                a1,
-                t1,
-                a2,
-                t2,
-                v0,
-            } => Branch::DoubleExponential {
-                ts,
-                a1,
-                t1,
-                a2,
-                t2,
-                v0,
-            },
-        }
-    }
 }
 
 impl EmulatedLaw {
@@ -113,19 +69,15 @@ impl EmulatedLaw {
     pub fn paper() -> EmulatedLaw {
         let v_min: f64 = -0.28;
         EmulatedLaw::Measured {
-            positive: BranchSpec::Linear {
-                ts: 3.63,
-                tmin: 0.86,
-                vmax: 0.27,
-            },
-            negative: BranchSpec::DoubleExponential {
-                ts: -5.94,
-                a1: 3.23453 * (v_min / 0.0342).exp(),
-                t1: 0.0342,
-                a2: 2.87362 * (v_min / 0.30529).exp(),
-                t2: 0.30529,
-                v0: 0.0,
-            },
+            positive: linear::branch(3.63, 0.86, 0.27),
+            negative: double_exponential::branch(
+                -5.94,
+                3.23453 * (v_min / 0.0342).exp(),
+                0.0342,
+                2.87362 * (v_min / 0.30529).exp(),
+                0.30529,
+                0.0,
+            ),
         }
     }
 
@@ -133,12 +85,8 @@ impl EmulatedLaw {
         match self {
             EmulatedLaw::Measured { positive, negative } => {
                 let law = Asymmetric::new(
-                    positive
-                        .branch()
-                        .scaled(scales.force_n, scales.velocity_m_per_s),
-                    negative
-                        .branch()
-                        .scaled(scales.force_n, scales.velocity_m_per_s),
+                    positive.scaled(scales.force_n, scales.velocity_m_per_s),
+                    negative.scaled(scales.force_n, scales.velocity_m_per_s),
                 );
                 law.positive.validate("positive")?;
                 law.negative.validate("negative")?;

@@ -13,8 +13,8 @@ use crate::acquire::ReadOptions;
 use crate::driven::DrivenSettings;
 use crate::error::{Error, Result};
 use crate::identify::{FormChoice, FrictionModel, IdentifyOptions, Method, Quantity};
+use crate::model::form;
 use crate::model::rig::Auto;
-use crate::model::Form;
 use crate::table::Table;
 
 /// How to read, condition and fit recordings, for either kind of rig.
@@ -85,10 +85,12 @@ impl IdentifySettings {
             cutoff_hz: self.cutoff_hz,
             options: IdentifyOptions {
                 method: self.method,
-                positive: self.positive.unwrap_or(FormChoice::Form(Form::Linear)),
+                positive: self
+                    .positive
+                    .unwrap_or(FormChoice::Form(form::PAPER_POSITIVE)),
                 negative: self
                     .negative
-                    .unwrap_or(FormChoice::Form(Form::DoubleExponential)),
+                    .unwrap_or(FormChoice::Form(form::PAPER_NEGATIVE)),
                 quantity: self.quantity(),
                 guard_samples: self.guard_samples,
                 ..IdentifyOptions::default()
@@ -121,7 +123,7 @@ impl IdentifySettings {
             self.stick_threshold_m_per_s.is_some(),
         )?;
         let form = |choice: Option<FormChoice>, which: &'static str| match choice {
-            None => Ok(Form::CoulombViscous),
+            None => Ok(form::DRIVEN_DEFAULT),
             Some(FormChoice::Form(f)) => Ok(f),
             Some(FormChoice::Auto) => Err(Error::setting(
                 which,

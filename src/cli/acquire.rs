@@ -5,7 +5,8 @@ use std::path::PathBuf;
 use frictionlab::acquire::emulate::{EmulateSpec, EmulatedLaw, SensorModel};
 use frictionlab::app;
 use frictionlab::driven::emulate::DrivenEmulateSpec;
-use frictionlab::model::laws::{Asymmetric, Branch};
+use frictionlab::model::form::coulomb_viscous;
+use frictionlab::model::laws::Asymmetric;
 use frictionlab::model::rig::RigFile;
 use frictionlab::{Error, Result};
 
@@ -196,18 +197,15 @@ impl EmulateArgs {
         if let Some(m) = d.mass_kg {
             spec.mass_kg = m;
         }
-        let (tc, cv) = match spec.law.positive {
-            Branch::CoulombViscous { tc, cv } => (tc, cv),
-            _ => (25.0, 150.0),
-        };
+        let (tc, cv) = coulomb_viscous::parts(&spec.law.positive).unwrap_or((25.0, 150.0));
         let tc = d.coulomb_n.unwrap_or(tc);
         let cv = d.viscous_n_s_per_m.unwrap_or(cv);
         spec.law = Asymmetric::new(
-            Branch::CoulombViscous { tc, cv },
-            Branch::CoulombViscous {
-                tc: -d.negative_coulomb_n.unwrap_or(tc),
-                cv: -d.negative_viscous_n_s_per_m.unwrap_or(cv),
-            },
+            coulomb_viscous::branch(tc, cv),
+            coulomb_viscous::branch(
+                -d.negative_coulomb_n.unwrap_or(tc),
+                -d.negative_viscous_n_s_per_m.unwrap_or(cv),
+            ),
         );
         if let Some(o) = d.offset_n {
             spec.offset_n = o;

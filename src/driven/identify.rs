@@ -78,8 +78,8 @@ impl Default for DrivenSettings {
         DrivenSettings {
             identify_mass: false,
             symmetric: false,
-            positive: Form::CoulombViscous,
-            negative: Form::CoulombViscous,
+            positive: crate::model::form::DRIVEN_DEFAULT,
+            negative: crate::model::form::DRIVEN_DEFAULT,
             quantity: Quantity::Force,
             cutoff_hz: None,
             band_sigmas: 5.0,
@@ -906,11 +906,7 @@ pub fn fit(
     let both: Vec<f64> = pos.iter().chain(&neg).copied().collect();
     let fixed_of = |form: Form, speeds: &[f64]| -> Vec<f64> {
         let [lo, hi] = range(speeds);
-        match form {
-            Form::Linear => vec![hi],
-            Form::DoubleExponential => vec![lo],
-            _ => vec![],
-        }
+        form.fixed_from_speeds(lo, hi)
     };
     let need = |what: &str, count: usize, form: Form| -> Result<(), DrivenError> {
         let p = form.fitted().len() + 2;
@@ -1204,8 +1200,8 @@ fn start_values(
     normal_force_n: Option<f64>,
 ) -> Result<Vec<f64>, DrivenError> {
     let linear = DrivenSettings {
-        positive: Form::CoulombViscous,
-        negative: Form::CoulombViscous,
+        positive: crate::model::form::LEVEL_AND_SLOPE,
+        negative: crate::model::form::LEVEL_AND_SLOPE,
         ..*settings
     };
     let first = fit(recs, &linear, rig_mass_kg, normal_force_n)?;

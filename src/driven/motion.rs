@@ -265,9 +265,10 @@ impl Body<'_> {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::model::form::coulomb_viscous;
 
     fn coulomb_viscous(tc: f64, cv: f64) -> Asymmetric {
-        let positive = Branch::CoulombViscous { tc, cv };
+        let positive = coulomb_viscous::branch(tc, cv);
         Asymmetric::new(positive, positive.mirrored())
     }
 

@@ -67,6 +67,7 @@ pub use model_file::{
 pub use select::{FormChoice, Selection};
 
 use crate::acquire::calibrate::Calibrated;
+use crate::model::form::{FixedBy, Role};
 use crate::model::laws::Branch;
 use crate::model::rig::{PhysicalRig, RigFile};
 use crate::model::Phase;
@@ -204,8 +205,8 @@ impl Default for IdentifyOptions {
     fn default() -> IdentifyOptions {
         IdentifyOptions {
             method: Method::BackSolve,
-            positive: FormChoice::Form(Form::Linear),
-            negative: FormChoice::Form(Form::DoubleExponential),
+            positive: FormChoice::Form(crate::model::form::PAPER_POSITIVE),
+            negative: FormChoice::Form(crate::model::form::PAPER_NEGATIVE),
             quantity: Quantity::Force,
             guard_samples: None,
             fit: FitOptions::default(),
@@ -735,16 +736,22 @@ fn with_measured_static(
 /// puts the curve e^(v0/t) times its amplitude away, beyond any breakaway
 /// (seen: e^23 on a stiff twin, whose simulated block then never slips).
 fn reachable_start(law: Branch, measured: f64, reach: f64) -> Branch {
-    let law = match law {
-        Branch::DoubleExponential { v0, .. } if v0 > 0.0 => {
-            // The decay speeds are `t1` and `t2`, fitted parameters 2 and 4.
+    let form = law.form();
+    let origin = form
+        .fixed_specs()
+        .iter()
+        .zip(law.slices().1)
+        .find(|(spec, _)| spec.role == Role::Fixed(FixedBy::SmallestSpeed))
+        .map(|(_, v0)| v0);
+    let law = match origin {
+        Some(v0) if v0 > 0.0 => {
             let (mut fitted, fixed) = law.slices();
-            for t in [2, 4] {
+            for t in form.fitted_with(Role::DecaySpeed) {
                 fitted[t] = fitted[t].max(v0);
             }
-            Branch::from_slices(law.form(), &fitted, &fixed).unwrap_or(law)
+            Branch::from_slices(form, &fitted, &fixed).unwrap_or(law)
         }
-        law => law,
+        _ => law,
     };
     let ts = law.static_value();
     let ratio = ts / measured;
@@ -951,8 +958,10 @@ fn refine_by_simulation(
 
 /// The forms output error tries when the back-solve fell back from the
 /// form asked for, `requested`, to `fitted`: those of the fallback chain
-/// between them, richest first, but for the double exponential (its start
-/// would need two decays the simpler curve does not show).
+/// between them, richest first. Those that cannot start from a simpler
+/// curve's two values ([`start_of`]: the double exponential, whose start
+/// would need two decays the simpler curve does not show) are passed over
+/// by the caller.
 fn forms_to_try(requested: Form, fitted: Form) -> Vec<Form> {
     let chain = |mut f: Form| {
         let mut all = vec![f];
@@ -964,33 +973,20 @@ fn forms_to_try(requested: Form, fitted: Form) -> Vec<Form> {
     };
     let all = chain(requested);
     match all.iter().position(|&f| f == fitted) {
-        Some(at) => all[..at]
-            .iter()
-            .copied()
-            .filter(|&f| f != Form::DoubleExponential)
-            .collect(),
+        Some(at) => all[..at].to_vec(),
         None => Vec::new(),
     }
 }
 
 /// A start of `form` from the curve `b` over slip speeds up to `vmax`:
-/// the same force at zero slip, and `b`'s force at `vmax` as Stribeck's
-/// level at speed (its decay speed a third of `vmax`) or as the negative
-/// slope's force there.
+/// the same force at zero slip and `b`'s force at `vmax`
+/// ([`FormDef::start_through`](crate::model::form::FormDef::start_through):
+/// Stribeck's level at speed with its decay speed a third of `vmax`, or
+/// the negative slope's force there).
 fn start_of(form: Form, b: &Branch, vmax: f64) -> Option<Branch> {
     let (t0, t1) = (b.eval(0.0).0, b.eval(vmax).0);
-    let start = match form {
-        Form::Stribeck => Branch::Stribeck {
-            ts: t0,
-            td: t1,
-            vs: vmax / 3.0,
-        },
-        Form::NegativeSlope => Branch::NegativeSlope {
-            ts: t0,
-            gamma: ((t0 / t1 - 1.0) / vmax).max(-0.5 / vmax),
-        },
-        _ => return None,
-    };
+    let fitted = form.def().start_through(t0, t1, vmax)?;
+    let start = Branch::from_slices(form, &fitted, &[]).ok()?;
     start.validate("start").ok().map(|_| start)
 }
 
@@ -1101,6 +1097,7 @@ fn richer_by_simulation(
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::model::form::{double_exponential, linear, stribeck};
 
     /// The back-solve's double exponential of a stiff twin (its fast decay
     /// 23 times below its offset v0): as output error's start, its decay
@@ -1110,17 +1107,10 @@ mod tests {
     #[test]
     fn a_start_has_no_decay_below_its_offset() {
         let (ts, a1, t1, a2, t2, v0) = (-0.0746, -0.0038, 4.57e-5, -0.0042, 3.0e-3, 1.063e-3);
-        let law = Branch::DoubleExponential {
-            ts,
-            a1,
-            t1,
-            a2,
-            t2,
-            v0,
-        };
+        let law = double_exponential::branch(ts, a1, t1, a2, t2, v0);
         assert!(law.eval(0.0).0.abs() > 1e6);
         let start = reachable_start(law, -0.099, 1.5);
-        let Branch::DoubleExponential { t1: s1, t2: s2, .. } = start else {
+        let (Some(s1), Some(s2)) = (start.get("t1"), start.get("t2")) else {
             panic!("{start:?}");
         };
         assert_eq!((s1, s2), (v0, t2));
@@ -1138,33 +1128,32 @@ mod tests {
 
     #[test]
     fn richer_forms_are_tried_between_the_one_asked_for_and_the_fallback() {
-        use Form::*;
-        assert_eq!(forms_to_try(DoubleExponential, Linear), [Stribeck]);
-        assert_eq!(forms_to_try(Stribeck, Linear), [Stribeck]);
-        assert_eq!(forms_to_try(NegativeSlope, Linear), [NegativeSlope]);
-        assert!(forms_to_try(DoubleExponential, Stribeck).is_empty());
-        assert!(forms_to_try(Linear, Linear).is_empty());
+        use crate::model::form::negative_slope;
+        let (de, st, ns, li) = (
+            double_exponential::FORM,
+            stribeck::FORM,
+            negative_slope::FORM,
+            linear::FORM,
+        );
+        // The double exponential is in the chain, but cannot start from
+        // the simpler curve's two values: the caller passes it over.
+        assert_eq!(forms_to_try(de, li), [de, st]);
+        assert!(start_of(de, &linear::branch(1.0, 0.5, 1.0), 1.0).is_none());
+        assert!(start_of(st, &linear::branch(1.0, 0.5, 1.0), 1.0).is_some());
+        assert_eq!(forms_to_try(st, li), [st]);
+        assert_eq!(forms_to_try(ns, li), [ns]);
+        assert_eq!(forms_to_try(de, st), [de]);
+        assert!(forms_to_try(li, li).is_empty());
         // Not a fallback of the form asked for (`auto` chose it, say).
-        assert!(forms_to_try(Stribeck, NegativeSlope).is_empty());
+        assert!(forms_to_try(st, ns).is_empty());
         // The starts keep the line's force at zero slip and at its top
         // speed (the negative slope exactly; Stribeck as its level).
-        let line = Branch::Linear {
-            ts: -1.0,
-            tmin: -0.8,
-            vmax: 0.01,
-        };
-        let s = start_of(Stribeck, &line, 0.01).unwrap();
-        assert_eq!(
-            s,
-            Branch::Stribeck {
-                ts: -1.0,
-                td: -0.8,
-                vs: 0.01 / 3.0
-            }
-        );
-        let n = start_of(NegativeSlope, &line, 0.01).unwrap();
+        let line = linear::branch(-1.0, -0.8, 0.01);
+        let s = start_of(st, &line, 0.01).unwrap();
+        assert_eq!(s, stribeck::branch(-1.0, -0.8, 0.01 / 3.0));
+        let n = start_of(ns, &line, 0.01).unwrap();
         assert!((n.eval(0.0).0 + 1.0).abs() < 1e-15);
         assert!((n.eval(0.01).0 + 0.8).abs() < 1e-12);
-        assert!(start_of(Linear, &line, 0.01).is_none());
+        assert!(start_of(li, &line, 0.01).is_none());
     }
 }

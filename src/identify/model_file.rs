@@ -210,7 +210,7 @@ impl FittedBranch {
         let get = |names: &[&'static str]| -> Result<Vec<f64>, ModelFileError> {
             names.iter().map(|n| self.param(n)).collect()
         };
-        Ok((get(self.form.fitted())?, get(self.form.fixed())?))
+        Ok((get(&self.form.fitted())?, get(&self.form.fixed())?))
     }
 
     /// T(v) of the branch.
@@ -879,7 +879,7 @@ mod tests {
     /// errors and no correlation.
     fn linear(se_ts: Option<f64>, se_tmin: Option<f64>) -> super::FittedBranch {
         super::FittedBranch {
-            form: crate::model::Form::Linear,
+            form: crate::model::form::linear::FORM,
             params: [("ts", 3.0), ("tmin", 2.0), ("vmax", 0.5)]
                 .map(|(k, v)| (k.to_string(), v))
                 .into(),

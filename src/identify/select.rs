@@ -33,6 +33,8 @@
 
 use serde::{Deserialize, Serialize};
 
+use crate::model::form::{Param, Role};
+
 use super::fit::{
     fit_branch, BranchData, BranchFit, FitError, FitOptions, Form, MAX_RELATIVE_STDERR,
 };
@@ -59,14 +61,18 @@ impl std::fmt::Display for FormChoice {
 
 impl clap::ValueEnum for FormChoice {
     fn value_variants<'a>() -> &'a [Self] {
-        &[
-            FormChoice::Auto,
-            FormChoice::Form(Form::Linear),
-            FormChoice::Form(Form::DoubleExponential),
-            FormChoice::Form(Form::NegativeSlope),
-            FormChoice::Form(Form::Stribeck),
-            FormChoice::Form(Form::CoulombViscous),
-        ]
+        // `auto` and every form, kept (leaked) once per set of forms: the
+        // list grows only when a form is registered.
+        static CHOICES: std::sync::Mutex<&'static [FormChoice]> = std::sync::Mutex::new(&[]);
+        let mut kept = CHOICES.lock().unwrap_or_else(|e| e.into_inner());
+        let forms = Form::all();
+        if kept.len() != forms.len() + 1 {
+            let all: Vec<FormChoice> = std::iter::once(FormChoice::Auto)
+                .chain(forms.into_iter().map(FormChoice::Form))
+                .collect();
+            *kept = Box::leak(all.into_boxed_slice());
+        }
+        *kept
     }
 
     fn to_possible_value(&self) -> Option<clap::builder::PossibleValue> {
@@ -78,25 +84,26 @@ impl clap::ValueEnum for FormChoice {
     }
 }
 
-/// The forms `auto` chooses among, simplest first.
-pub const CANDIDATES: [Form; 5] = [
-    Form::Linear,
-    Form::CoulombViscous,
-    Form::NegativeSlope,
-    Form::Stribeck,
-    Form::DoubleExponential,
-];
+/// The forms `auto` chooses among, simplest first (the order of
+/// [`Form::all`]).
+pub fn candidates() -> Vec<Form> {
+    Form::all()
+        .into_iter()
+        .filter(|f| f.def().auto_candidate())
+        .collect()
+}
 
-/// A set of [`CANDIDATES`]: those a later stage (output error, the domain
-/// check) refused, which `auto` then passes over.
+/// A set of forms: those a later stage (output error, the domain check)
+/// refused, which `auto` then passes over.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
-pub struct FormSet(u8);
+pub struct FormSet(u64);
 
 impl FormSet {
-    fn bit(form: Form) -> u8 {
-        CANDIDATES
+    fn bit(form: Form) -> u64 {
+        Form::all()
             .iter()
             .position(|&f| f == form)
+            .filter(|&k| k < 64)
             .map_or(0, |k| 1 << k)
     }
 
@@ -172,23 +179,13 @@ pub struct Selection {
 }
 
 /// The force parameters of a form (those the 10·|F|max rule bounds).
-fn force_params(form: Form) -> &'static [&'static str] {
-    match form {
-        Form::Linear => &["ts", "tmin"],
-        Form::DoubleExponential => &["ts", "a1", "a2"],
-        Form::NegativeSlope => &["ts"],
-        Form::Stribeck => &["ts", "td"],
-        Form::CoulombViscous => &["tc"],
-    }
+fn force_params(form: Form) -> Vec<&'static str> {
+    form.names_where(Param::is_force)
 }
 
 /// The decay speeds of a form.
-fn decay_params(form: Form) -> &'static [&'static str] {
-    match form {
-        Form::DoubleExponential => &["t1", "t2"],
-        Form::Stribeck => &["vs"],
-        _ => &[],
-    }
+fn decay_params(form: Form) -> Vec<&'static str> {
+    form.names_where(|p| p.role == Role::DecaySpeed)
 }
 
 /// Why `fit` may not be reported as it is, given the largest measured
@@ -245,7 +242,7 @@ fn meaningless_held(fit: &BranchFit, max_force: f64, allow_held: bool) -> Option
             }
         ));
     }
-    for name in force_params(fit.form) {
+    for name in force_params(fit.form).iter() {
         let v = fit.params.get(*name).copied().unwrap_or(f64::NAN);
         if !at_most(v.abs(), MAX_FORCE_RATIO * max_force) {
             return Some(format!(
@@ -262,7 +259,7 @@ fn meaningless_held(fit: &BranchFit, max_force: f64, allow_held: bool) -> Option
             }
         }
     }
-    for name in decay_params(fit.form) {
+    for name in decay_params(fit.form).iter() {
         let v = fit.params.get(*name).copied().unwrap_or(f64::NAN);
         if held.contains(name) {
             continue;
@@ -276,7 +273,7 @@ fn meaningless_held(fit: &BranchFit, max_force: f64, allow_held: bool) -> Option
             }
         }
     }
-    for name in decay_amplitudes(fit.form) {
+    for name in decay_amplitudes(fit.form).iter() {
         let v = fit.params.get(*name).copied().unwrap_or(f64::NAN);
         if let Some(se) = fit.stderr.get(*name) {
             if !at_most(*se, MAX_RELATIVE_STDERR * v.abs()) {
@@ -312,11 +309,8 @@ pub(crate) fn meaningless_or_loose(fit: &BranchFit, max_force: f64) -> Option<St
 /// The amplitudes of a form's decaying terms: a term whose amplitude the
 /// data do not tell from zero is a term the data do not show, and the
 /// simpler form without it is the one to report.
-fn decay_amplitudes(form: Form) -> &'static [&'static str] {
-    match form {
-        Form::DoubleExponential => &["a1", "a2"],
-        _ => &[],
-    }
+fn decay_amplitudes(form: Form) -> Vec<&'static str> {
+    form.names_where(|p| p.role == Role::Amplitude)
 }
 
 /// Whether `a ≤ b`, false when either is NaN (a bound a NaN cannot meet).
@@ -329,11 +323,7 @@ fn at_most(a: f64, b: f64) -> bool {
 
 /// The next simpler form to fall back to.
 pub(crate) fn simpler(form: Form) -> Option<Form> {
-    match form {
-        Form::DoubleExponential => Some(Form::Stribeck),
-        Form::Stribeck | Form::NegativeSlope => Some(Form::Linear),
-        Form::Linear | Form::CoulombViscous => None,
-    }
+    form.simpler()
 }
 
 /// The largest |force| of the data.
@@ -527,7 +517,8 @@ pub fn choose_form_among(
     let cycle: Vec<usize> = groups.iter().map(|g| rank[g]).collect();
     let mut scores = Vec::new();
     let mut fits = Vec::new();
-    for form in CANDIDATES {
+    let candidates = candidates();
+    for &form in &candidates {
         if refused.contains(form) {
             scores.push(FormScore {
                 form,
@@ -569,7 +560,7 @@ pub fn choose_form_among(
     }
     // The best meaningful candidate, then the simplest within one
     // standard error of it.
-    let usable: Vec<usize> = (0..CANDIDATES.len())
+    let usable: Vec<usize> = (0..candidates.len())
         .filter(|&k| scores[k].meaningful && fits[k].1.is_some())
         .collect();
     let (chosen, reason) = match usable
@@ -584,24 +575,24 @@ pub fn choose_form_among(
                 .copied()
                 .filter(|&k| fits[k].1.unwrap().0 <= best_mse + best_se)
                 .min_by(|&a, &b| {
-                    CANDIDATES[a]
+                    candidates[a]
                         .fitted()
                         .len()
-                        .cmp(&CANDIDATES[b].fitted().len())
+                        .cmp(&candidates[b].fitted().len())
                         .then(fits[a].1.unwrap().0.total_cmp(&fits[b].1.unwrap().0))
                 })
                 .unwrap_or(best);
             let reason = if pick == best {
                 format!(
                     "{} has the least held-out residual ({:.4e}) over {folds} folds by cycle",
-                    CANDIDATES[best],
+                    candidates[best],
                     best_mse.sqrt()
                 )
             } else {
                 format!(
                     "{} is the simplest form within one standard error of the best, {} ({:.4e} against {:.4e} over {folds} folds by cycle)",
-                    CANDIDATES[pick],
-                    CANDIDATES[best],
+                    candidates[pick],
+                    candidates[best],
                     fits[pick].1.unwrap().0.sqrt(),
                     best_mse.sqrt()
                 )
@@ -612,19 +603,20 @@ pub fn choose_form_among(
             // No cross-validation possible (one event) or no meaningful
             // candidate: the simplest meaningful fit, else linear with its
             // fallbacks.
-            match (0..CANDIDATES.len()).find(|&k| scores[k].meaningful) {
+            match (0..candidates.len()).find(|&k| scores[k].meaningful) {
                 Some(k) => (
                     k,
                     format!(
                         "{}: the simplest meaningful form (too few slip events to cross-validate)",
-                        CANDIDATES[k]
+                        candidates[k]
                     ),
                 ),
                 None => {
-                    if refused.contains(Form::Linear) {
+                    let simplest = candidates[0];
+                    if refused.contains(simplest) {
                         return Err(FitError::AllRefused);
                     }
-                    let (fit, notes) = fit_meaningful(Form::Linear, data, options)?;
+                    let (fit, notes) = fit_meaningful(simplest, data, options)?;
                     let selection = Selection {
                         requested: "auto".into(),
                         folds,
@@ -657,6 +649,7 @@ pub fn choose_form_among(
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::model::form::{double_exponential, linear, negative_slope, stribeck};
 
     /// Deterministic Gaussian noise (SplitMix64 and Box–Muller).
     struct Rng(u64);
@@ -716,7 +709,7 @@ mod tests {
         assert!(sel.scores.iter().all(|s| s.cv_rmse.is_some()), "{sel:?}");
         // The held-out RMS is the noise level (σ² + σ_e²)^½ ≈ 2.2e-3 to
         // 20 %: cross-validation does not flatter the fit.
-        let lin = sel.scores.iter().find(|s| s.form == Form::Linear).unwrap();
+        let lin = sel.scores.iter().find(|s| s.form == linear::FORM).unwrap();
         let r = lin.cv_rmse.unwrap();
         assert!((r / 2.24e-3 - 1.0).abs() < 0.2, "{r}");
     }
@@ -738,10 +731,12 @@ mod tests {
         };
         let (fit, sel) = choose_form(&data, &g, &FitOptions::default()).unwrap();
         assert!(
-            matches!(
-                fit.form,
-                Form::Stribeck | Form::NegativeSlope | Form::DoubleExponential
-            ),
+            [
+                stribeck::FORM,
+                negative_slope::FORM,
+                double_exponential::FORM
+            ]
+            .contains(&fit.form),
             "{sel:?}"
         );
         let score = |form| {
@@ -752,7 +747,7 @@ mod tests {
                 .cv_rmse
                 .unwrap()
         };
-        assert!(score(Form::Linear) > 1.2 * score(Form::Stribeck), "{sel:?}");
+        assert!(score(linear::FORM) > 1.2 * score(stribeck::FORM), "{sel:?}");
         // The chosen curve is within 5 % of |Ts| of the truth over the
         // speeds of the data.
         for k in 0..=20 {
@@ -769,26 +764,26 @@ mod tests {
             scores: Vec::new(),
             reason: "a long narrative".into(),
         };
-        let fell = fallback_warning(&selection("double-exponential"), Form::Stribeck, false);
+        let fell = fallback_warning(&selection("double-exponential"), stribeck::FORM, false);
         assert!(
             fell.starts_with(
                 "double-exponential not determined by the data: fell back to stribeck"
             ),
             "{fell}"
         );
-        let kept = fallback_warning(&selection("stribeck"), Form::Stribeck, true);
+        let kept = fallback_warning(&selection("stribeck"), stribeck::FORM, true);
         assert!(
             kept.contains("kept as output error determined it"),
             "{kept}"
         );
-        let confined = fallback_warning(&selection("stribeck"), Form::Stribeck, false);
+        let confined = fallback_warning(&selection("stribeck"), stribeck::FORM, false);
         assert!(
             confined.contains("decay speeds within the speeds seen"),
             "{confined}"
         );
         // A form with no decay speed and nothing simpler is not said to be
         // refitted within the speeds seen.
-        let as_is = fallback_warning(&selection("linear"), Form::Linear, false);
+        let as_is = fallback_warning(&selection("linear"), linear::FORM, false);
         assert!(as_is.contains("nothing simpler to fall back to"), "{as_is}");
         for w in [fell, kept, confined, as_is] {
             assert!(
@@ -831,18 +826,20 @@ mod tests {
                     break;
                 }
             }
-            assert!(chosen.len() <= CANDIDATES.len(), "{chosen:?}");
+            assert!(chosen.len() <= candidates().len(), "{chosen:?}");
         }
         // The curved forms come first, and some form is kept while one
         // that is not refused remains.
         assert!(
-            matches!(
-                chosen[0],
-                Form::Stribeck | Form::NegativeSlope | Form::DoubleExponential
-            ),
+            [
+                stribeck::FORM,
+                negative_slope::FORM,
+                double_exponential::FORM
+            ]
+            .contains(&chosen[0]),
             "{chosen:?}"
         );
-        assert!(chosen.contains(&Form::Linear), "{chosen:?}");
+        assert!(chosen.contains(&linear::FORM), "{chosen:?}");
     }
 
     #[test]
@@ -858,7 +855,7 @@ mod tests {
             weight: None,
         };
         let (fit, notes) =
-            fit_meaningful(Form::DoubleExponential, &data, &FitOptions::default()).unwrap();
+            fit_meaningful(double_exponential::FORM, &data, &FitOptions::default()).unwrap();
         assert!(meaningless(&fit, max_force(&data)).is_none(), "{fit:?}");
         assert!(!notes.is_empty(), "the fallback is said");
         for p in ["ts", "tmin", "td", "a1", "a2", "tc"] {
@@ -880,7 +877,7 @@ mod tests {
             force: &f,
             weight: None,
         };
-        let mut fit = fit_branch(Form::Linear, &data, &FitOptions::default()).unwrap();
+        let mut fit = fit_branch(linear::FORM, &data, &FitOptions::default()).unwrap();
         assert!(meaningless(&fit, max_force(&data)).is_none());
         fit.params.insert("ts".into(), 1058.0);
         let why = meaningless(&fit, max_force(&data)).unwrap();

@@ -743,7 +743,7 @@ mod tests {
 
     #[test]
     fn a_curve_that_meets_zero_slip_below_the_breakaways_gets_their_limit() {
-        use crate::model::Branch;
+        use crate::model::form::{double_exponential, negative_slope};
         // 40 breakaways at −0.099 ± 0.004 N (standard error 6.3e-4).
         let measured = Spread {
             count: 40,
@@ -752,10 +752,7 @@ mod tests {
         };
         let se = 0.004 / 40f64.sqrt();
         // A negative-slope curve meeting zero slip at −0.079 N: 20 % short.
-        let gap = Branch::NegativeSlope {
-            ts: -0.079,
-            gamma: 8.0,
-        };
+        let gap = negative_slope::branch(-0.079, 8.0);
         match check_static(&gap, -1.0, &measured, "breakaways") {
             StaticCheck::Gap(l) => {
                 assert_eq!(l.value, -0.099);
@@ -768,10 +765,7 @@ mod tests {
         }
         // Within 5 %: the curve's own value stands, however many standard
         // errors away (4.5 % here is 7 standard errors).
-        let close = Branch::NegativeSlope {
-            ts: -0.0945,
-            gamma: 8.0,
-        };
+        let close = negative_slope::branch(-0.0945, 8.0);
         assert_eq!(
             check_static(&close, -1.0, &measured, "breakaways"),
             StaticCheck::Agrees
@@ -786,10 +780,7 @@ mod tests {
             StaticCheck::Agrees
         );
         // A curve above the breakaways: said, not replaced.
-        let above = Branch::NegativeSlope {
-            ts: -0.115,
-            gamma: 8.0,
-        };
+        let above = negative_slope::branch(-0.115, 8.0);
         match check_static(&above, -1.0, &measured, "breakaways") {
             StaticCheck::Above(w) => assert!(w.contains("16 % above"), "{w}"),
             other => panic!("{other:?}"),
@@ -797,14 +788,7 @@ mod tests {
         // A double exponential whose kinetic force at zero slip (ts + a1 +
         // a2 = −0.105 N) lies beyond the breakaways: a limit there would
         // sit below the kinetic force, so none is given.
-        let de = Branch::DoubleExponential {
-            ts: -0.08,
-            a1: -0.02,
-            t1: 1e-3,
-            a2: -0.005,
-            t2: 1e-2,
-            v0: 0.0,
-        };
+        let de = double_exponential::branch(-0.08, -0.02, 1e-3, -0.005, 1e-2, 0.0);
         assert!(!matches!(
             check_static(&de, -1.0, &measured, "breakaways"),
             StaticCheck::Gap(_)

@@ -18,6 +18,7 @@ use std::collections::BTreeMap;
 use std::fmt::Debug;
 use std::sync::Arc;
 
+use super::form::{Param, MAX_PARAMS};
 use super::Form;
 
 /// The direction of a slip: the sign of `v_rel = vb − x2`. Not a phase of
@@ -162,32 +163,58 @@ impl FrictionLaw for Coulomb {
 }
 
 /// One branch of the measured law, a signed force as a function of the slip
-/// speed v = |v_rel|.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub enum Branch {
-    /// T(v) = ts − v·(ts − tmin)/vmax (Eq. 6).
-    Linear { ts: f64, tmin: f64, vmax: f64 },
-    /// T(v) = ts + a1·exp(−(v − v0)/t1) + a2·exp(−(v − v0)/t2) (Eq. 7 with its
-    /// lost `exp` restored; `v0` is fixed, not fitted).
-    DoubleExponential {
-        ts: f64,
-        a1: f64,
-        t1: f64,
-        a2: f64,
-        t2: f64,
-        v0: f64,
-    },
-    /// T(v) = ts/(1 + gamma·v) (Eq. 3 in forces). A negative `gamma` puts
-    /// a pole at v = −1/gamma: the fit keeps gamma·vmax > −0.999 over its
-    /// data, and a simulation whose slip speed reaches the pole blows up.
-    NegativeSlope { ts: f64, gamma: f64 },
-    /// T(v) = td + (ts − td)·exp(−v/vs), vs > 0 (Eq. 4 in forces).
-    Stribeck { ts: f64, td: f64, vs: f64 },
-    /// T(v) = tc + cv·v; its static value is `tc`.
-    CoulombViscous { tc: f64, cv: f64 },
+/// speed v = |v_rel|: a [`Form`] and its parameters (fitted, then fixed, in
+/// the order of [`Form::params`]).
+#[derive(Clone, Copy)]
+pub struct Branch {
+    form: Form,
+    p: [f64; MAX_PARAMS],
+}
+
+impl PartialEq for Branch {
+    fn eq(&self, other: &Branch) -> bool {
+        self.form == other.form && self.params() == other.params()
+    }
+}
+
+impl Debug for Branch {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        let mut s = f.debug_struct(self.form.name());
+        for (name, value) in self.named_params() {
+            s.field(name, &value);
+        }
+        s.finish()
+    }
+}
+
+/// As the truth file writes a branch: `{"form": name, param: value, …}`.
+impl serde::Serialize for Branch {
+    fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        use serde::ser::SerializeMap;
+        let named = self.named_params();
+        let mut map = s.serialize_map(Some(named.len() + 1))?;
+        map.serialize_entry("form", self.form.name())?;
+        for (name, value) in named {
+            map.serialize_entry(name, &value)?;
+        }
+        map.end()
+    }
 }
 
 impl Branch {
+    /// The branch of `form` with every parameter `all` (fitted then fixed).
+    ///
+    /// # Panics
+    /// When `all` is not as long as the form's parameters: a form module's
+    /// typed constructor is the one caller. Use [`Branch::from_slices`] for
+    /// parameters of unknown count.
+    pub fn new(form: Form, all: &[f64]) -> Branch {
+        assert_eq!(all.len(), form.param_specs().len(), "{form}: parameters");
+        let mut p = [0.0; MAX_PARAMS];
+        p[..all.len()].copy_from_slice(all);
+        Branch { form, p }
+    }
+
     /// The branch of `form` with its fitted parameters `fitted` (order of
     /// [`Form::fitted`]) and fixed ones `fixed` (order of [`Form::fixed`]),
     /// in whatever units they are given. The parameters are not checked
@@ -217,32 +244,10 @@ impl Branch {
                 });
             }
         }
-        let p = |j: usize| fitted[j];
-        Ok(match form {
-            Form::Linear => Branch::Linear {
-                ts: p(0),
-                tmin: p(1),
-                vmax: fixed[0],
-            },
-            Form::DoubleExponential => Branch::DoubleExponential {
-                ts: p(0),
-                a1: p(1),
-                t1: p(2),
-                a2: p(3),
-                t2: p(4),
-                v0: fixed[0],
-            },
-            Form::NegativeSlope => Branch::NegativeSlope {
-                ts: p(0),
-                gamma: p(1),
-            },
-            Form::Stribeck => Branch::Stribeck {
-                ts: p(0),
-                td: p(1),
-                vs: p(2),
-            },
-            Form::CoulombViscous => Branch::CoulombViscous { tc: p(0), cv: p(1) },
-        })
+        let mut p = [0.0; MAX_PARAMS];
+        p[..fitted.len()].copy_from_slice(fitted);
+        p[fitted.len()..fitted.len() + fixed.len()].copy_from_slice(fixed);
+        Ok(Branch { form, p })
     }
 
     /// The branch of `form` from its parameters by name (every name of
@@ -256,177 +261,89 @@ impl Branch {
         form: Form,
         params: &BTreeMap<String, f64>,
     ) -> Result<Branch, super::ModelError> {
-        let get = |name: &&str| {
-            params
-                .get(*name)
-                .copied()
-                .ok_or_else(|| super::ModelError::InvalidParameter {
-                    name: format!("{form}.{name}"),
+        let mut p = [0.0; MAX_PARAMS];
+        for (slot, spec) in p.iter_mut().zip(form.param_specs()) {
+            *slot = params.get(spec.name).copied().ok_or_else(|| {
+                super::ModelError::InvalidParameter {
+                    name: format!("{form}.{}", spec.name),
                     expected: format!("a value (the form has {})", form.params().join(", ")),
-                })
-        };
-        let fitted = form
-            .fitted()
-            .iter()
-            .map(get)
-            .collect::<Result<Vec<_>, _>>()?;
-        let fixed = form
-            .fixed()
-            .iter()
-            .map(get)
-            .collect::<Result<Vec<_>, _>>()?;
-        Branch::from_slices(form, &fitted, &fixed)
+                }
+            })?;
+        }
+        Ok(Branch { form, p })
     }
 
     /// The branch's form.
     pub fn form(&self) -> Form {
-        match self {
-            Branch::Linear { .. } => Form::Linear,
-            Branch::DoubleExponential { .. } => Form::DoubleExponential,
-            Branch::NegativeSlope { .. } => Form::NegativeSlope,
-            Branch::Stribeck { .. } => Form::Stribeck,
-            Branch::CoulombViscous { .. } => Form::CoulombViscous,
-        }
+        self.form
+    }
+
+    /// Every parameter, fitted then fixed.
+    pub fn params(&self) -> &[f64] {
+        &self.p[..self.form.param_specs().len()]
+    }
+
+    /// The parameter `name`, if the form has it.
+    pub fn get(&self, name: &str) -> Option<f64> {
+        self.form
+            .param_specs()
+            .iter()
+            .position(|s| s.name == name)
+            .map(|j| self.p[j])
     }
 
     /// The fitted and the fixed parameters in the order of [`Form::fitted`]
     /// and [`Form::fixed`]: the inverse of [`Branch::from_slices`].
     pub fn slices(&self) -> (Vec<f64>, Vec<f64>) {
-        match *self {
-            Branch::Linear { ts, tmin, vmax } => (vec![ts, tmin], vec![vmax]),
-            Branch::DoubleExponential {
-                ts,
-                a1,
-                t1,
-                a2,
-                t2,
-                v0,
-            } => (vec![ts, a1, t1, a2, t2], vec![v0]),
-            Branch::NegativeSlope { ts, gamma } => (vec![ts, gamma], vec![]),
-            Branch::Stribeck { ts, td, vs } => (vec![ts, td, vs], vec![]),
-            Branch::CoulombViscous { tc, cv } => (vec![tc, cv], vec![]),
-        }
+        let fitted = self.form.fitted_specs().len();
+        let all = self.params();
+        (all[..fitted].to_vec(), all[fitted..].to_vec())
     }
 
-    /// The branch's static value (the stick limit in its direction): `ts`,
-    /// or `tc` for the Coulomb–viscous form.
+    /// The branch's static value (the stick limit in its direction): its
+    /// parameter of [`Role::Static`], the first.
     pub fn static_value(&self) -> f64 {
-        match *self {
-            Branch::Linear { ts, .. }
-            | Branch::DoubleExponential { ts, .. }
-            | Branch::NegativeSlope { ts, .. }
-            | Branch::Stribeck { ts, .. } => ts,
-            Branch::CoulombViscous { tc, .. } => tc,
-        }
+        self.p[0]
     }
 
     /// T(v) and dT/dv.
+    #[inline]
     pub fn eval(&self, v: f64) -> (f64, f64) {
-        match *self {
-            Branch::Linear { ts, tmin, vmax } => {
-                let slope = -(ts - tmin) / vmax;
-                (ts + slope * v, slope)
-            }
-            Branch::DoubleExponential {
-                ts,
-                a1,
-                t1,
-                a2,
-                t2,
-                v0,
-            } => {
-                let e1 = a1 * (-(v - v0) / t1).exp();
-                let e2 = a2 * (-(v - v0) / t2).exp();
-                (ts + e1 + e2, -e1 / t1 - e2 / t2)
-            }
-            // The values by the fit module's expressions (`fit::model_value`),
-            // so that a fitted branch simulates the curve that was fitted.
-            Branch::NegativeSlope { ts, gamma } => {
-                let d = 1.0 / (1.0 + gamma * v);
-                (ts * d, -ts * gamma * d * d)
-            }
-            Branch::Stribeck { ts, td, vs } => {
-                let e = (-(v / vs)).exp();
-                (td + (ts - td) * e, -(ts - td) * e / vs)
-            }
-            Branch::CoulombViscous { tc, cv } => (tc + cv * v, cv),
+        self.form.def().eval(self.params(), v)
+    }
+
+    /// T(v) as the fits compute it, and ∂T/∂(fitted parameters) into `g`
+    /// (∂T/∂ln θ for the decay speeds): [`FormDef::value_log_grad`](super::form::FormDef::value_log_grad).
+    #[inline]
+    pub fn value_log_grad(&self, v: f64, g: &mut [f64]) -> f64 {
+        self.form.def().value_log_grad(self.params(), v, g)
+    }
+
+    /// T(v) as the fits compute it.
+    #[inline]
+    pub fn value(&self, v: f64) -> f64 {
+        self.form.def().value(self.params(), v)
+    }
+
+    /// The same branch with the parameters `f` gives for each of them.
+    fn mapped(&self, f: impl Fn(&Param, f64) -> f64) -> Branch {
+        let mut out = *self;
+        for (slot, spec) in out.p.iter_mut().zip(self.form.param_specs()) {
+            *slot = f(spec, *slot);
         }
+        out
     }
 
     /// The branch of the opposite slip direction with the same magnitude:
-    /// every force negated, speeds unchanged.
+    /// every force negated (a force per speed too), speeds unchanged.
     pub fn mirrored(&self) -> Branch {
-        match *self {
-            Branch::Linear { ts, tmin, vmax } => Branch::Linear {
-                ts: -ts,
-                tmin: -tmin,
-                vmax,
-            },
-            Branch::DoubleExponential {
-                ts,
-                a1,
-                t1,
-                a2,
-                t2,
-                v0,
-            } => Branch::DoubleExponential {
-                ts: -ts,
-                a1: -a1,
-                t1,
-                a2: -a2,
-                t2,
-                v0,
-            },
-            Branch::NegativeSlope { ts, gamma } => Branch::NegativeSlope { ts: -ts, gamma },
-            Branch::Stribeck { ts, td, vs } => Branch::Stribeck {
-                ts: -ts,
-                td: -td,
-                vs,
-            },
-            // cv is a force per speed: it changes sign with the force.
-            Branch::CoulombViscous { tc, cv } => Branch::CoulombViscous { tc: -tc, cv: -cv },
-        }
+        self.mapped(|spec, x| spec.dim.mirrored(x))
     }
 
     /// The same branch with forces divided by `force` and velocities by
     /// `velocity` (physical → nondimensional with the rig's scales).
     pub fn scaled(&self, force: f64, velocity: f64) -> Branch {
-        match *self {
-            Branch::Linear { ts, tmin, vmax } => Branch::Linear {
-                ts: ts / force,
-                tmin: tmin / force,
-                vmax: vmax / velocity,
-            },
-            Branch::DoubleExponential {
-                ts,
-                a1,
-                t1,
-                a2,
-                t2,
-                v0,
-            } => Branch::DoubleExponential {
-                ts: ts / force,
-                a1: a1 / force,
-                t1: t1 / velocity,
-                a2: a2 / force,
-                t2: t2 / velocity,
-                v0: v0 / velocity,
-            },
-            // gamma is an inverse speed, cv a force per speed.
-            Branch::NegativeSlope { ts, gamma } => Branch::NegativeSlope {
-                ts: ts / force,
-                gamma: gamma * velocity,
-            },
-            Branch::Stribeck { ts, td, vs } => Branch::Stribeck {
-                ts: ts / force,
-                td: td / force,
-                vs: vs / velocity,
-            },
-            Branch::CoulombViscous { tc, cv } => Branch::CoulombViscous {
-                tc: tc / force,
-                cv: cv * velocity / force,
-            },
-        }
+        self.mapped(|spec, x| spec.dim.scaled(x, force, velocity))
     }
 
     /// Checks the branch's parameters, naming the first bad one.
@@ -437,20 +354,17 @@ impl Branch {
                 expected: why.to_string(),
             })
         };
-        let finite = self.named_params();
-        for (name, v) in &finite {
+        for (name, v) in self.named_params() {
             if !v.is_finite() {
                 return bad(name, "a finite number");
             }
         }
-        match *self {
-            Branch::Linear { vmax, .. } if vmax <= 0.0 => bad("vmax", "a positive velocity"),
-            Branch::DoubleExponential { t1, .. } if t1 <= 0.0 => bad("t1", "a positive velocity"),
-            Branch::DoubleExponential { t2, .. } if t2 <= 0.0 => bad("t2", "a positive velocity"),
-            Branch::DoubleExponential { v0, .. } if v0 < 0.0 => bad("v0", "a speed ≥ 0"),
-            Branch::Stribeck { vs, .. } if vs <= 0.0 => bad("vs", "a positive velocity"),
-            _ => Ok(()),
+        for (spec, &v) in self.form.param_specs().iter().zip(self.params()) {
+            if spec.valid.bound.excludes(v) {
+                return bad(spec.name, spec.valid.expected);
+            }
         }
+        Ok(())
     }
 }
 
@@ -496,30 +410,10 @@ impl Branch {
                 expected,
             })
         };
-        match *self {
-            Branch::Linear { vmax, .. } if vmax.is_nan() || vmax <= 0.0 => {
-                return bad("vmax", vmax, "a speed > 0".into())
+        for (spec, &v) in self.form.param_specs().iter().zip(self.params()) {
+            if spec.physical.bound.excludes(v) {
+                return bad(spec.name, v, spec.physical.expected.into());
             }
-            Branch::DoubleExponential { t1, .. } if t1.is_nan() || t1 <= 0.0 => {
-                return bad("t1", t1, "a decay speed > 0".into())
-            }
-            Branch::DoubleExponential { t2, .. } if t2.is_nan() || t2 <= 0.0 => {
-                return bad("t2", t2, "a decay speed > 0".into())
-            }
-            Branch::DoubleExponential { v0, .. } if v0.is_nan() || v0 < 0.0 => {
-                return bad("v0", v0, "a speed ≥ 0".into())
-            }
-            Branch::NegativeSlope { gamma, .. } if gamma.is_nan() || gamma < 0.0 => {
-                return bad(
-                    "gamma",
-                    gamma,
-                    "γ ≥ 0 (a negative γ puts a pole at v = −1/γ)".into(),
-                )
-            }
-            Branch::Stribeck { vs, .. } if vs.is_nan() || vs <= 0.0 => {
-                return bad("vs", vs, "a decay speed > 0".into())
-            }
-            _ => {}
         }
         let side = if sign > 0.0 { "≥ 0" } else { "≤ 0" };
         let top = if v_max.is_finite() && v_max > 0.0 {
@@ -574,27 +468,12 @@ impl Branch {
 
     /// The branch's parameters by name.
     pub fn named_params(&self) -> Vec<(&'static str, f64)> {
-        match *self {
-            Branch::Linear { ts, tmin, vmax } => vec![("ts", ts), ("tmin", tmin), ("vmax", vmax)],
-            Branch::DoubleExponential {
-                ts,
-                a1,
-                t1,
-                a2,
-                t2,
-                v0,
-            } => vec![
-                ("ts", ts),
-                ("a1", a1),
-                ("t1", t1),
-                ("a2", a2),
-                ("t2", t2),
-                ("v0", v0),
-            ],
-            Branch::NegativeSlope { ts, gamma } => vec![("ts", ts), ("gamma", gamma)],
-            Branch::Stribeck { ts, td, vs } => vec![("ts", ts), ("td", td), ("vs", vs)],
-            Branch::CoulombViscous { tc, cv } => vec![("tc", tc), ("cv", cv)],
-        }
+        self.form
+            .param_specs()
+            .iter()
+            .zip(self.params())
+            .map(|(spec, &v)| (spec.name, v))
+            .collect()
     }
 }
 
@@ -786,6 +665,9 @@ impl From<Arc<dyn FrictionLaw>> for Law {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::model::form::{
+        coulomb_viscous, double_exponential, linear, negative_slope, stribeck,
+    };
 
     /// Central difference of a scalar function.
     fn fd(f: impl Fn(f64) -> f64, x: f64) -> f64 {
@@ -811,19 +693,8 @@ mod tests {
                 static_factor: 1.0,
             }),
             Box::new(Asymmetric::new(
-                Branch::Linear {
-                    ts: 3.63,
-                    tmin: 0.86,
-                    vmax: 0.27,
-                },
-                Branch::DoubleExponential {
-                    ts: -5.94,
-                    a1: 3.23453,
-                    t1: 0.0342,
-                    a2: 2.87362,
-                    t2: 0.30529,
-                    v0: 0.01,
-                },
+                linear::branch(3.63, 0.86, 0.27),
+                double_exponential::branch(-5.94, 3.23453, 0.0342, 2.87362, 0.30529, 0.01),
             )),
         ]
     }
@@ -881,21 +752,10 @@ mod tests {
 
     #[test]
     fn measured_branches_reproduce_eq6_and_eq7() {
-        let lin = Branch::Linear {
-            ts: 3.63,
-            tmin: 0.86,
-            vmax: 0.27,
-        };
+        let lin = linear::branch(3.63, 0.86, 0.27);
         // Eq. 6 reaches tmin exactly at vmax.
         assert!((lin.eval(0.27).0 - 0.86).abs() < 1e-14);
-        let de = Branch::DoubleExponential {
-            ts: -5.94,
-            a1: 3.23453,
-            t1: 0.0342,
-            a2: 2.87362,
-            t2: 0.30529,
-            v0: 0.0,
-        };
+        let de = double_exponential::branch(-5.94, 3.23453, 0.0342, 2.87362, 0.30529, 0.0);
         // At v = v0 both exponentials are 1.
         assert!((de.eval(0.0).0 - (-5.94 + 3.23453 + 2.87362)).abs() < 1e-14);
         // Scaling then evaluating at a scaled speed is the scaled force.
@@ -907,29 +767,11 @@ mod tests {
     /// in the same units), velocity weakening except the last.
     fn every_form() -> Vec<Branch> {
         vec![
-            Branch::Linear {
-                ts: 1.0,
-                tmin: 0.7,
-                vmax: 0.4,
-            },
-            Branch::DoubleExponential {
-                ts: 0.6,
-                a1: 0.25,
-                t1: 0.03,
-                a2: 0.15,
-                t2: 0.3,
-                v0: 0.0,
-            },
-            Branch::NegativeSlope {
-                ts: 1.0,
-                gamma: 2.5,
-            },
-            Branch::Stribeck {
-                ts: 1.0,
-                td: 0.7,
-                vs: 0.05,
-            },
-            Branch::CoulombViscous { tc: 1.0, cv: 0.3 },
+            linear::branch(1.0, 0.7, 0.4),
+            double_exponential::branch(0.6, 0.25, 0.03, 0.15, 0.3, 0.0),
+            negative_slope::branch(1.0, 2.5),
+            stribeck::branch(1.0, 0.7, 0.05),
+            coulomb_viscous::branch(1.0, 0.3),
         ]
     }
 
@@ -954,24 +796,27 @@ mod tests {
                 let mut g = vec![0.0; fitted.len()];
                 let t_fit = model_gradient(form, &fitted, &fixed, v, &mut g).unwrap();
                 assert_eq!(t_fit, model_value(form, &fitted, &fixed, v).unwrap());
-                let exact = !matches!(b, Branch::Linear { .. } | Branch::DoubleExponential { .. });
+                let exact = ![linear::FORM, double_exponential::FORM].contains(&form);
                 if exact {
                     assert_eq!(t, t_fit, "{form} at {v}");
                 } else {
                     assert!(ulps(t, t_fit) <= 4.0, "{form} at {v}: {t} vs {t_fit}");
                 }
                 // v·dT/dv from the parameter gradient.
-                let v_slope = match b {
-                    Branch::Linear { ts, tmin, vmax } => -(ts - tmin) / vmax * v,
-                    Branch::DoubleExponential { t1, t2, v0, .. } => {
-                        if v == v0 {
-                            continue;
-                        }
-                        (-t1 * g[2] - t2 * g[4]) * v / (v - v0)
+                let p = |n: &str| b.get(n).unwrap();
+                let v_slope = if form == linear::FORM {
+                    -(p("ts") - p("tmin")) / p("vmax") * v
+                } else if form == double_exponential::FORM {
+                    if v == p("v0") {
+                        continue;
                     }
-                    Branch::NegativeSlope { gamma, .. } => gamma * g[1],
-                    Branch::Stribeck { vs, .. } => -vs * g[2],
-                    Branch::CoulombViscous { cv, .. } => cv * g[1],
+                    (-p("t1") * g[2] - p("t2") * g[4]) * v / (v - p("v0"))
+                } else if form == negative_slope::FORM {
+                    p("gamma") * g[1]
+                } else if form == stribeck::FORM {
+                    -p("vs") * g[2]
+                } else {
+                    p("cv") * g[1]
                 };
                 assert!(
                     ulps(v * slope, v_slope) <= 8.0,
@@ -1037,7 +882,7 @@ mod tests {
             let named: BTreeMap<String, f64> = form
                 .fitted()
                 .iter()
-                .chain(form.fixed())
+                .chain(form.fixed().iter())
                 .zip(fitted.iter().chain(&fixed))
                 .map(|(n, v)| (n.to_string(), *v))
                 .collect();
@@ -1052,25 +897,15 @@ mod tests {
             assert!(b.validate("positive").is_ok());
             assert!(s.validate("positive").is_ok());
         }
-        let e = Branch::Stribeck {
-            ts: 1.0,
-            td: 0.7,
-            vs: 0.0,
-        }
-        .validate("negative")
-        .unwrap_err();
+        let e = stribeck::branch(1.0, 0.7, 0.0)
+            .validate("negative")
+            .unwrap_err();
         assert!(e.to_string().contains("negative.vs"), "{e}");
-        let e = Branch::CoulombViscous {
-            tc: 1.0,
-            cv: f64::NAN,
-        }
-        .validate("positive")
-        .unwrap_err();
+        let e = coulomb_viscous::branch(1.0, f64::NAN)
+            .validate("positive")
+            .unwrap_err();
         assert!(e.to_string().contains("positive.cv"), "{e}");
-        assert_eq!(
-            Branch::CoulombViscous { tc: 0.4, cv: 2.0 }.static_value(),
-            0.4
-        );
+        assert_eq!(coulomb_viscous::branch(0.4, 2.0).static_value(), 0.4);
     }
 
     #[test]
@@ -1136,7 +971,7 @@ mod tests {
                     e.state[0]
                 );
             }
-            if let Branch::CoulombViscous { tc, cv } = b {
+            if let Some((tc, cv)) = coulomb_viscous::parts(&b) {
                 // Velocity strengthening: one breakaway, then slip damped by
                 // cv into steady sliding at x1 = tc + cv·vb, x2 = 0 (decay
                 // e^(−cv·τ/2) ≈ 3e-20 by τ = 300).
@@ -1167,10 +1002,7 @@ mod tests {
 
     #[test]
     fn a_static_limit_given_apart_sets_the_stick_band_and_is_checked() {
-        let curve = Branch::NegativeSlope {
-            ts: 0.8,
-            gamma: 2.0,
-        };
+        let curve = negative_slope::branch(0.8, 2.0);
         let mut law = Asymmetric::new(curve, curve.mirrored());
         let band = law.stick_band(1.0);
         assert_eq!((band.lower, band.upper), (-0.8, 0.8));

@@ -113,6 +113,8 @@ pub enum ModelError {
         value: String,
         expected: &'static str,
     },
+    #[error("`friction-branch form`: unknown value `{value}`; expected one of {expected}")]
+    UnknownForm { value: String, expected: String },
 }
 
 fn invalid(name: &str, expected: &str) -> ModelError {

@@ -120,7 +120,7 @@ pub fn determination(model: &FrictionModel) -> Criterion {
         consider("offset_n".into(), o.value.abs().max(level), o.stderr);
     }
     for (branch, b) in model.branches() {
-        for n in b.form.fitted() {
+        for n in b.form.fitted().iter() {
             consider(
                 format!("{branch}.{n}"),
                 b.params.get(*n).copied().unwrap_or(f64::NAN),
@@ -349,18 +349,27 @@ pub fn param_rows(model: &FrictionModel, truth: Option<&serde_json::Value>) -> S
             return Some(None);
         }
         let of = |n: &str| t[n].as_f64();
-        let fit = |n: &str| b.params.get(n).copied();
-        let value = match (b.form, name) {
-            (_, n) if b.form.fixed().contains(&n) => of(n),
-            (crate::model::Form::Linear, "tmin") => (|| {
-                let (ts, tmin, vmax) = (of("ts")?, of("tmin")?, of("vmax")?);
-                Some(ts - fit("vmax")? * (ts - tmin) / vmax)
-            })(),
-            (crate::model::Form::DoubleExponential, a @ ("a1" | "a2")) => (|| {
-                let tau = of(if a == "a1" { "t1" } else { "t2" })?;
-                Some(of(a)? * (-(fit("v0")? - of("v0")?) / tau).exp())
-            })(),
-            (_, n) => of(n),
+        let value = if b.form.fixed().contains(&name) {
+            of(name)
+        } else {
+            // The truth's curve at the fit's fixed parameters.
+            (|| {
+                let truth: Vec<f64> = b
+                    .form
+                    .params()
+                    .iter()
+                    .map(|n| of(n))
+                    .collect::<Option<_>>()?;
+                let fixed: Vec<f64> = b
+                    .form
+                    .fixed()
+                    .iter()
+                    .map(|n| b.params.get(*n).copied())
+                    .collect::<Option<_>>()?;
+                let at = b.form.def().refixed(&truth, &fixed);
+                let j = b.form.params().iter().position(|n| *n == name)?;
+                Some(at[j])
+            })()
         };
         Some(value)
     };
@@ -398,7 +407,7 @@ pub fn param_rows(model: &FrictionModel, truth: Option<&serde_json::Value>) -> S
         );
     }
     for (branch, b) in model.branches() {
-        for n in b.form.params() {
+        for n in b.form.params().iter() {
             let fixed = b.form.fixed().contains(n);
             param_row(
                 &mut out,

@@ -14,6 +14,7 @@
 //! then sticks until x1 = 1 again, for 2(1 − k)/vb. Hence
 //! period = π + 2φ + 2(1 − k)/vb, max x1 = k + A, min x2 = −A (at x1 = k).
 
+use frictionlab::model::form::double_exponential;
 use frictionlab::model::{Contact, Conventions, LawKind, Model, Params, RigKind};
 use frictionlab::simulate::{
     Event, EventKind, EventLog, Phase, Segment, Settings, Simulator, Sink,
@@ -197,19 +198,12 @@ fn event_states_lie_on_their_switching_surfaces() {
 
 #[test]
 fn measured_branch_law_runs_the_same_cycle_in_either_direction() {
-    use frictionlab::model::{Asymmetric, Branch};
+    use frictionlab::model::Asymmetric;
     // A double-exponential branch with t1 → ∞ is a constant kinetic force
     // ts + a1; with ts = ±1, a1 = ∓0.6 it is Coulomb's k = 0.4 with static
     // limits ±1, so the closed-form cycle must come out, for a belt moving
     // either way (the negative branch mirrors the positive one).
-    let branch = |sign: f64| Branch::DoubleExponential {
-        ts: sign,
-        a1: -0.6 * sign,
-        t1: 1e300,
-        a2: 0.0,
-        t2: 1.0,
-        v0: 0.0,
-    };
+    let branch = |sign: f64| double_exponential::branch(sign, -0.6 * sign, 1e300, 0.0, 1.0, 0.0);
     let law = Asymmetric::new(branch(1.0), branch(-1.0));
     for sign in [1.0, -1.0] {
         let p = Params {

@@ -3,6 +3,7 @@
 //! the identified one; the report's figures are checked by content.
 
 use crate::common::{rig_path, scratch, shipped_rig_with_cutoff};
+use frictionlab::model::form::{double_exponential, linear};
 use std::path::{Path, PathBuf};
 
 use frictionlab::acquire::emulate::{EmulateSpec, EmulatedLaw, SensorModel};
@@ -11,9 +12,9 @@ use frictionlab::app::compare::{compare, CompareRequest};
 use frictionlab::app::identify::{identify, ingest_file, IdentifyRequest};
 use frictionlab::compare::{compare_law as compare_motion, CompareSettings};
 use frictionlab::identify::chain::{ChainSettings, States};
-use frictionlab::identify::fit::{fit_branch, BranchData, FitOptions, Form};
+use frictionlab::identify::fit::{fit_branch, BranchData, FitOptions};
 use frictionlab::identify::FittedBranch;
-use frictionlab::model::laws::{Asymmetric, Branch};
+use frictionlab::model::laws::Asymmetric;
 use frictionlab::model::rig::{PhysicalRig, RigFile};
 use frictionlab::report::figures;
 
@@ -23,7 +24,7 @@ fn paper_law() -> Asymmetric {
     let EmulatedLaw::Measured { positive, negative } = EmulatedLaw::paper() else {
         unreachable!()
     };
-    Asymmetric::new(positive.branch(), negative.branch())
+    Asymmetric::new(positive, negative)
 }
 
 /// Emulates `duration_s` of the shipped rig (0.5 s at rest first), writes it, and
@@ -159,12 +160,9 @@ fn a_wrong_law_is_seen_by_the_metrics() {
     let dir = scratch("wrong");
     let (file, physical, states) = clean_states(&dir, 2000.0);
     let mut law = paper_law();
-    if let Branch::Linear { ts, tmin, vmax } = law.positive {
-        law.positive = Branch::Linear {
-            ts: 1.1 * ts,
-            tmin,
-            vmax,
-        };
+    if let [ts, tmin, vmax] = *law.positive.params() {
+        assert_eq!(law.positive.form(), linear::FORM);
+        law.positive = linear::branch(1.1 * ts, tmin, vmax);
     }
     let c = compare_motion(
         &states,
@@ -371,7 +369,7 @@ fn the_confidence_band_matches_the_fit_s_own_delta_method() {
         force: &force,
         weight: None,
     };
-    let fit = fit_branch(Form::DoubleExponential, &data, &FitOptions::default()).unwrap();
+    let fit = fit_branch(double_exponential::FORM, &data, &FitOptions::default()).unwrap();
     let record = FittedBranch::of(&fit);
     let probe: Vec<f64> = (0..20).map(|k| 0.01 + 0.28 * k as f64 / 19.0).collect();
     let (values, band) = figures::branch_curve(&record, &probe).unwrap();

@@ -3,6 +3,7 @@
 //! intervals cover the truth, a moving guide, two directions with
 //! different friction, and the binary end to end.
 
+use frictionlab::model::form::{coulomb_viscous, stribeck};
 use std::path::PathBuf;
 
 use frictionlab::acquire::calibrate::calibrate_driven;
@@ -10,7 +11,7 @@ use frictionlab::acquire::calibrate::Repair;
 use frictionlab::driven::emulate::{emulate, DrivenEmulateSpec};
 use frictionlab::driven::identify::{condition, filter_spec, fit, Conditioned, DrivenFit};
 use frictionlab::driven::{DrivenRigFile, DrivenSettings};
-use frictionlab::model::laws::{Asymmetric, Branch};
+use frictionlab::model::laws::Asymmetric;
 
 use crate::common::{bin, repo, run_ok, scratch, stdout_of};
 
@@ -132,14 +133,8 @@ fn two_directions_get_their_own_branches() {
     let mut spec = twin(31);
     spec.offset_n = 0.0;
     spec.law = Asymmetric::new(
-        Branch::CoulombViscous {
-            tc: 30.0,
-            cv: 120.0,
-        },
-        Branch::CoulombViscous {
-            tc: -18.0,
-            cv: -200.0,
-        },
+        coulomb_viscous::branch(30.0, 120.0),
+        coulomb_viscous::branch(-18.0, -200.0),
     );
     let settings = DrivenSettings::default();
     let c = conditioned(&spec, &settings);
@@ -162,14 +157,10 @@ fn two_directions_get_their_own_branches() {
 #[test]
 fn a_stribeck_branch_is_fitted_jointly_with_the_mass() {
     let mut spec = twin(41);
-    let positive = Branch::Stribeck {
-        ts: 40.0,
-        td: 25.0,
-        vs: 0.01,
-    };
+    let positive = stribeck::branch(40.0, 25.0, 0.01);
     spec.law = Asymmetric::new(positive, positive.mirrored());
     let settings = DrivenSettings {
-        positive: frictionlab::model::Form::Stribeck,
+        positive: stribeck::FORM,
         ..symmetric()
     };
     let f = identify(&spec, &settings);

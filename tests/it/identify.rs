@@ -3,9 +3,10 @@
 //! fit) and the fitted model is compared with the truth.
 
 use crate::common::{rig_path, scratch, shipped_rig_with_cutoff};
+use frictionlab::model::form::{double_exponential, linear};
 use std::path::Path;
 
-use frictionlab::acquire::emulate::{BranchSpec, EmulateSpec, EmulatedLaw, SensorModel};
+use frictionlab::acquire::emulate::{EmulateSpec, EmulatedLaw, SensorModel};
 use frictionlab::app::acquire::write_recording;
 use frictionlab::app::identify::{identify, IdentifyRequest};
 use frictionlab::identify::FrictionModel;
@@ -145,19 +146,8 @@ fn a_velocity_weakening_negative_branch_is_recovered() {
     // A double-exponential T− whose magnitude falls with speed (both terms
     // matter), on a negative belt: sustained stick-slip covers the branch.
     let law = EmulatedLaw::Measured {
-        positive: BranchSpec::Linear {
-            ts: 3.63,
-            tmin: 0.86,
-            vmax: 0.27,
-        },
-        negative: BranchSpec::DoubleExponential {
-            ts: -2.0,
-            a1: -1.5,
-            t1: 0.02,
-            a2: -1.0,
-            t2: 0.2,
-            v0: 0.0,
-        },
+        positive: linear::branch(3.63, 0.86, 0.27),
+        negative: double_exponential::branch(-2.0, -1.5, 0.02, -1.0, 0.2, 0.0),
     };
     let dir = scratch("weak");
     let mut rig = RigFile::read(&rig_path()).unwrap();

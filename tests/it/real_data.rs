@@ -5,6 +5,7 @@
 //! independent route: a running median and force drops, no filter, no
 //! differentiation.
 
+use frictionlab::model::form::stribeck;
 use std::path::{Path, PathBuf};
 
 use frictionlab::acquire::calibrate::calibrate;
@@ -506,7 +507,6 @@ fn a_law_that_never_slips_fails_the_verdict_whatever_the_stick_fractions() {
     // The verdict must fail it: the recording has cycles and the
     // simulation none.
     use frictionlab::identify::FittedBranch;
-    use frictionlab::model::Form;
     let dir = crate::common::scratch("spring_slider_stuck");
     let mut model = identified_first_minute(&dir);
     let n = model.negative.clone().unwrap();
@@ -515,7 +515,7 @@ fn a_law_that_never_slips_fails_the_verdict_whatever_the_stick_fractions() {
             .map(|(k, v)| (k.to_string(), v))
             .into();
     model.negative = Some(FittedBranch {
-        form: Form::Stribeck,
+        form: stribeck::FORM,
         stderr: params.keys().map(|k| (k.clone(), Some(1e-6))).collect(),
         params,
         correlation: Default::default(),

@@ -5,8 +5,9 @@
 //! from one stick to the next (events of many sizes). The truth is known:
 //! the emulator's law and every breakaway's static limit.
 
-use frictionlab::acquire::emulate::{emulate, BranchSpec, EmulateSpec, EmulatedLaw, SensorModel};
+use frictionlab::acquire::emulate::{emulate, EmulateSpec, EmulatedLaw, SensorModel};
 use frictionlab::identify::{self, FormChoice, IdentifyOptions};
+use frictionlab::model::form::double_exponential;
 use frictionlab::model::rig::RigFile;
 
 use crate::common::rig_path;
@@ -51,14 +52,8 @@ fn twin_rig() -> RigFile {
 /// deflection Ts/k at its end), a static spread of 5 %.
 fn twin(seed: u64) -> frictionlab::acquire::emulate::Emulated {
     let (ts, a1, t1, a2, t2) = LAW;
-    let branch = |sign: f64| BranchSpec::DoubleExponential {
-        ts: sign * ts,
-        a1: sign * a1,
-        t1,
-        a2: sign * a2,
-        t2,
-        v0: 0.0,
-    };
+    let branch =
+        |sign: f64| double_exponential::branch(sign * ts, sign * a1, t1, sign * a2, t2, 0.0);
     let spec = EmulateSpec {
         rig: twin_rig(),
         rig_path: rig_path(),
@@ -169,7 +164,7 @@ fn output_error_on_the_twin(seed: u64) {
     // (Ts apart from Ts + A1 + A2) can hold.
     let options = IdentifyOptions {
         method: identify::Method::OutputError,
-        positive: FormChoice::Form(frictionlab::model::Form::DoubleExponential),
+        positive: FormChoice::Form(double_exponential::FORM),
         ..IdentifyOptions::default()
     };
     let model = identify::fit_recordings(&[(s, setup)], &options).unwrap();

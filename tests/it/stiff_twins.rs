@@ -9,9 +9,10 @@
 //! drift, and breakaways of many sizes. The truth is the emulator's law
 //! and every breakaway's static limit.
 
+use frictionlab::model::form::{double_exponential, negative_slope, stribeck};
 use std::path::{Path, PathBuf};
 
-use frictionlab::acquire::emulate::{emulate, BranchSpec, EmulateSpec, EmulatedLaw, SensorModel};
+use frictionlab::acquire::emulate::{emulate, EmulateSpec, EmulatedLaw, SensorModel};
 use frictionlab::identify;
 use frictionlab::model::rig::{Auto, RigFile};
 
@@ -52,13 +53,8 @@ fn twin_rig(k: f64, v: f64) -> RigFile {
 fn twin(k: f64, v: f64, duration_s: f64, seed: u64) -> frictionlab::acquire::emulate::Emulated {
     let (ts, a1, t1, a2, t2) = LAW;
     let w = weight();
-    let branch = |sign: f64| BranchSpec::DoubleExponential {
-        ts: sign * w * ts,
-        a1: sign * w * a1,
-        t1,
-        a2: sign * w * a2,
-        t2,
-        v0: 0.0,
+    let branch = |sign: f64| {
+        double_exponential::branch(sign * w * ts, sign * w * a1, t1, sign * w * a2, t2, 0.0)
     };
     let spec = EmulateSpec {
         rig: twin_rig(k, v),
@@ -317,7 +313,7 @@ fn output_error_sticks_up_to_the_cycles_fitted_limits() {
     let true_mean = truth.iter().sum::<f64>() / truth.len() as f64;
     let options = identify::IdentifyOptions {
         method: identify::Method::OutputError,
-        negative: identify::FormChoice::Form(frictionlab::model::Form::NegativeSlope),
+        negative: identify::FormChoice::Form(negative_slope::FORM),
         ..identify::IdentifyOptions::default()
     };
     let model = identify::fit_recordings(&[(s, setup)], &options).unwrap();
@@ -375,7 +371,6 @@ fn curve_error(negative: &identify::FittedBranch) -> f64 {
 /// an error and six missed the curve by 8–24 %.
 #[test]
 fn output_error_holds_on_the_stiff_twins() {
-    use frictionlab::model::Form;
     let mut worst = (0.0_f64, 0.0_f64);
     let mut promoted = 0;
     for (k, v, duration) in [
@@ -389,7 +384,11 @@ fn output_error_holds_on_the_stiff_twins() {
             let (s, setup) = twin_checks::ingest_auto(&e, &twin_rig(k, v), &rig_path());
             let truth = twin_checks::true_statics(&e);
             let true_mean = truth.iter().sum::<f64>() / truth.len() as f64;
-            for form in [Form::DoubleExponential, Form::NegativeSlope, Form::Stribeck] {
+            for form in [
+                double_exponential::FORM,
+                negative_slope::FORM,
+                stribeck::FORM,
+            ] {
                 let case = format!("k {k} N/m, V {:.0} µm/s, seed {seed}, {form}", v * 1e6);
                 let options = identify::IdentifyOptions {
                     method: identify::Method::OutputError,
@@ -460,9 +459,9 @@ fn output_error_holds_on_the_stiff_twins() {
                 )
                 .unwrap();
                 let fell_back = back.negative.as_ref().unwrap().form != form;
-                if form == Form::Stribeck && fell_back {
+                if form == stribeck::FORM && fell_back {
                     promoted += 1;
-                    assert_eq!(negative.form, Form::Stribeck, "{case}");
+                    assert_eq!(negative.form, stribeck::FORM, "{case}");
                     let why = &negative.selection.as_ref().unwrap().reason;
                     assert!(
                         why.contains("output error determines stribeck"),

@@ -67,8 +67,7 @@ use argmin::solver::trustregion::{Steihaug, TrustRegion};
 use nalgebra::{DMatrix, DVector, SymmetricEigen, SVD};
 use serde::{Deserialize, Serialize};
 
-/// Largest number of fitted parameters of any form.
-pub(super) const MAX_FITTED: usize = 5;
+pub(super) use crate::model::form::MAX_FITTED;
 
 /// Directions whose singular value (of the equilibrated weighted Jacobian)
 /// is below this fraction of the largest are undetermined: the condition

@@ -1,6 +1,7 @@
 //! Internal coordinates, the least-squares problem and the trust-region solver on it.
 
 use super::*;
+use crate::model::laws::Branch;
 
 /// Map from an internal coordinate x to a reported parameter θ:
 /// θ = scale·clamp(x) or θ = scale·exp(clamp(x)).
@@ -42,7 +43,7 @@ impl Coord {
         }
     }
 
-    /// The factor from [`Curve::value_log_grad`]'s derivative to ∂T/∂x:
+    /// The factor from [`Branch::value_log_grad`]'s derivative to ∂T/∂x:
     /// dθ/dx, or d ln θ/dx = 1 for a log coordinate; zero beyond the bounds
     /// (the clamp makes θ flat there).
     pub(super) fn chain(&self, x: f64) -> f64 {
@@ -99,8 +100,8 @@ pub(super) struct Lsq {
     pub(super) speed: Vec<f64>,
     pub(super) force: Vec<f64>,
     pub(super) sqrt_w: Vec<f64>,
-    /// `vmax` (linear) or `v0` (double-exponential).
-    pub(super) fixed: f64,
+    /// The fixed parameters (order of [`Form::fixed`]).
+    pub(super) fixed: Vec<f64>,
     pub(super) coords: Vec<Coord>,
     pub(super) force_scale: f64,
 }
@@ -119,19 +120,38 @@ impl Lsq {
     }
 
     /// The curve at x and the factors from its derivatives to ∂(T/F_scale)/∂x.
-    pub(super) fn curve(&self, x: &[f64]) -> (Curve, [f64; MAX_FITTED]) {
+    pub(super) fn curve(&self, x: &[f64]) -> (Branch, [f64; MAX_FITTED]) {
         let mut d = [0.0; MAX_FITTED];
         for (j, c) in self.coords.iter().enumerate() {
             d[j] = c.chain(x[j]) / self.force_scale;
         }
-        (Curve::new(self.form, &self.theta(x), self.fixed), d)
+        (self.branch(x), d)
+    }
+
+    /// The decays' origin: the fixed smallest speed, or 0.
+    pub(super) fn origin(&self) -> f64 {
+        self.form
+            .fixed_specs()
+            .iter()
+            .zip(&self.fixed)
+            .find(|(spec, _)| {
+                spec.role
+                    == crate::model::form::Role::Fixed(crate::model::form::FixedBy::SmallestSpeed)
+            })
+            .map_or(0.0, |(_, &v)| v)
+    }
+
+    /// The branch at x.
+    pub(super) fn branch(&self, x: &[f64]) -> Branch {
+        Branch::from_slices(self.form, &self.theta(x)[..self.p()], &self.fixed)
+            .expect("the coordinates and fixed values of the form")
     }
 
     /// r̃ᵢ, with the row ∂r̃ᵢ/∂x written into `row`.
     #[inline]
     pub(super) fn row(
         &self,
-        curve: &Curve,
+        curve: &Branch,
         d: &[f64; MAX_FITTED],
         i: usize,
         row: &mut [f64; MAX_FITTED],
@@ -147,7 +167,7 @@ impl Lsq {
 
     /// ½‖r̃‖², +∞ when not finite (so that solvers reject the point).
     pub(super) fn cost(&self, x: &[f64]) -> f64 {
-        let curve = Curve::new(self.form, &self.theta(x), self.fixed);
+        let curve = self.branch(x);
         let mut sum = 0.0;
         for ((&v, &f), &s) in self.speed.iter().zip(&self.force).zip(&self.sqrt_w) {
             // The same expression as `row`.

@@ -269,7 +269,7 @@ impl BranchFit {
         };
         let p = self.form.fitted().len();
         let mut g = [0.0; MAX_FITTED];
-        let value = curve.value_grad(v, &mut g);
+        let value = value_grad(&curve, v, &mut g);
         let g = &g[..p];
         // ∂T/∂(equilibrated coordinates), in which the null vectors are unit
         // vectors: gᵀu = g'ᵀv.
@@ -304,15 +304,7 @@ impl BranchFit {
         (value, if var < 0.0 { 0.0 } else { var.sqrt() })
     }
 
-    pub(super) fn curve(&self) -> Option<Curve> {
-        let mut fitted = [0.0; MAX_FITTED];
-        for (slot, name) in fitted.iter_mut().zip(self.form.fitted()) {
-            *slot = *self.params.get(*name)?;
-        }
-        let fixed = match self.form.fixed().first() {
-            Some(name) => *self.params.get(*name)?,
-            None => 0.0,
-        };
-        Some(Curve::new(self.form, &fitted, fixed))
+    pub(super) fn curve(&self) -> Option<crate::model::laws::Branch> {
+        crate::model::laws::Branch::from_params(self.form, &self.params).ok()
     }
 }

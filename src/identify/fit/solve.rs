@@ -1,6 +1,7 @@
 //! Fitting: validation, the exact linear solve, starting values, the trust region, the summary with standard errors and warnings.
 
 use super::*;
+use crate::model::form::{Role, Seed, SeedData};
 
 /// What validation learns about the data.
 pub(super) struct DataSummary {
@@ -76,32 +77,23 @@ pub(super) fn validate(form: Form, data: &BranchData<'_>) -> Result<DataSummary,
     })
 }
 
-/// Internal coordinates of each form, scaled by the data: forces by
-/// `f`, speeds by `v` (largest speed) or `r` (speed range).
+/// Internal coordinates of a form's fitted parameters, scaled by the
+/// data: forces by `f`, speeds by `v` (largest speed) or, for decays from
+/// a fixed origin, `r` (speed range).
 pub(super) fn coords(form: Form, f: f64, v: f64, r: f64, decay: [f64; 2]) -> Vec<Coord> {
-    match form {
-        Form::Linear => vec![Coord::linear(f), Coord::linear(f)],
-        Form::CoulombViscous => vec![Coord::linear(f), Coord::linear(f / v)],
-        Form::NegativeSlope => vec![
-            Coord::linear(f),
-            Coord {
+    let decay_scale = if form.has_origin() { r } else { v };
+    form.fitted_specs()
+        .iter()
+        .map(|spec| match spec.role {
+            Role::Slope => Coord::linear(f / v),
+            Role::PoleRate => Coord {
                 lo: MIN_GAMMA_VMAX,
                 ..Coord::linear(1.0 / v)
             },
-        ],
-        Form::Stribeck => vec![
-            Coord::linear(f),
-            Coord::linear(f),
-            Coord::time_constant(v, decay),
-        ],
-        Form::DoubleExponential => vec![
-            Coord::linear(f),
-            Coord::linear(f),
-            Coord::time_constant(r, decay),
-            Coord::linear(f),
-            Coord::time_constant(r, decay),
-        ],
-    }
+            Role::DecaySpeed => Coord::time_constant(decay_scale, decay),
+            Role::Static | Role::Level | Role::Amplitude | Role::Fixed(_) => Coord::linear(f),
+        })
+        .collect()
 }
 
 /// Fits `form` to `data` by weighted least squares.
@@ -110,11 +102,12 @@ pub(super) fn coords(form: Form, f: f64, v: f64, r: f64, decay: [f64; 2]) -> Vec
 /// `vmax` fixed at the largest speed:
 ///
 /// ```
-/// use frictionlab::identify::fit::{fit_branch, BranchData, FitOptions, Form};
+/// use frictionlab::identify::fit::{fit_branch, BranchData, FitOptions};
+/// use frictionlab::model::form::linear;
 /// let speed: Vec<f64> = (0..50).map(|k| 0.01 + 0.005 * k as f64).collect();
 /// let force: Vec<f64> = speed.iter().map(|v| 3.63 - v * (3.63 - 0.86) / 0.255).collect();
 /// let data = BranchData { speed: &speed, force: &force, weight: None };
-/// let fit = fit_branch(Form::Linear, &data, &FitOptions::default())?;
+/// let fit = fit_branch(linear::FORM, &data, &FitOptions::default())?;
 /// assert!((fit.params["ts"] - 3.63).abs() < 1e-9);
 /// assert!((fit.params["tmin"] - 0.86).abs() < 1e-9);
 /// assert_eq!(fit.params["vmax"], 0.255);
@@ -151,11 +144,7 @@ pub fn fit_branch(
         Some(w) => w.iter().map(|&wi| (wi / summary.wmax).sqrt()).collect(),
         None => vec![1.0; n],
     };
-    let fixed = match form {
-        Form::Linear => summary.vmax,
-        Form::DoubleExponential => summary.vmin,
-        _ => 0.0,
-    };
+    let fixed = form.fixed_from_speeds(summary.vmin, summary.vmax);
     let lsq = Lsq {
         form,
         speed: data.speed.to_vec(),
@@ -196,10 +185,14 @@ pub fn fit_branch(
         }
         (x, iters)
     };
-    if form == Form::DoubleExponential && lsq.coords[2].theta(x[2]) > lsq.coords[4].theta(x[4]) {
-        // Report the faster decay as term 1.
-        x.swap(1, 3);
-        x.swap(2, 4);
+    let theta: Vec<f64> = lsq
+        .coords
+        .iter()
+        .zip(&x)
+        .map(|(c, &u)| c.theta(u))
+        .collect();
+    for &(a, b) in form.def().canonical_swaps(&theta) {
+        x.swap(a, b);
     }
     let dof = n - p;
     if dof < 10 {
@@ -252,13 +245,8 @@ pub(super) fn solve_linear(lsq: &Lsq) -> Result<Vec<f64>, FitError> {
 }
 
 /// Which internal coordinates enter nonlinearly, and which linearly.
-pub(super) fn split(form: Form) -> (&'static [usize], &'static [usize]) {
-    match form {
-        Form::NegativeSlope => (&[1], &[0]),
-        Form::Stribeck => (&[2], &[0, 1]),
-        Form::DoubleExponential => (&[2, 4], &[0, 1, 3]),
-        Form::Linear | Form::CoulombViscous => (&[], &[0, 1]),
-    }
+pub(super) fn split(form: Form) -> (Vec<usize>, Vec<usize>) {
+    (0..form.fitted_specs().len()).partition(|&j| form.fitted_specs()[j].is_nonlinear())
 }
 
 /// Features of the data for starting values: mean force at the lowest and
@@ -320,45 +308,36 @@ pub(super) fn features(lsq: &Lsq) -> Features {
 pub(super) fn seeds(lsq: &Lsq) -> Vec<Vec<f64>> {
     let feat = features(lsq);
     let vmax = lsq.speed.iter().fold(0.0f64, |a, &b| a.max(b));
-    let mut out = Vec::new();
-    match lsq.form {
-        Form::NegativeSlope => {
-            // ts/(1 + γ·v) through the low- and high-speed means.
-            let den = feat.high * feat.v_high - feat.low * feat.v_low;
-            let gamma = (feat.low - feat.high) / den;
-            let c = lsq.coords[1];
-            if gamma.is_finite() {
-                out.push(vec![c.internal(gamma)]);
-            }
-            for u in [-0.9, -0.5, 0.0, 0.3, 1.0, 3.0, 10.0, 30.0, 100.0, 1000.0] {
-                out.push(vec![u]);
-            }
-        }
-        Form::Stribeck => {
-            let c = lsq.coords[2];
-            if let Some(v63) = feat.v63.filter(|v| *v > 0.0) {
-                out.push(vec![c.internal(v63)]);
-            }
-            for r in [1e-3, 3e-3, 0.01, 0.03, 0.1, 0.3, 1.0, 3.0, 10.0] {
-                out.push(vec![c.internal(r * vmax)]);
-            }
-        }
-        Form::DoubleExponential => {
-            let c = lsq.coords[2];
-            let ratios = [0.01, 0.03, 0.1, 0.3, 1.0, 3.0];
-            for (i, &r1) in ratios.iter().enumerate() {
-                for &r2 in &ratios[i + 1..] {
-                    out.push(vec![c.internal(r1 * c.scale), c.internal(r2 * c.scale)]);
-                }
-            }
-            if let Some(v63) = feat.v63 {
-                let t = (v63 - lsq.fixed).max(1e-3 * c.scale);
-                out.push(vec![c.internal(t / 3.0), c.internal(3.0 * t)]);
-            }
-        }
-        Form::Linear | Form::CoulombViscous => {}
-    }
-    out
+    let (nonlinear, _) = split(lsq.form);
+    let decay_scale = nonlinear
+        .iter()
+        .map(|&j| lsq.coords[j])
+        .find(|c| c.log)
+        .map_or(vmax, |c| c.scale);
+    let data = SeedData {
+        low: feat.low,
+        v_low: feat.v_low,
+        high: feat.high,
+        v_high: feat.v_high,
+        v63: feat.v63,
+        vmax,
+        decay_scale,
+        origin: lsq.origin(),
+    };
+    lsq.form
+        .def()
+        .seeds(&data)
+        .into_iter()
+        .map(|seed| {
+            seed.iter()
+                .zip(&nonlinear)
+                .map(|(s, &j)| match *s {
+                    Seed::Value(theta) => lsq.coords[j].internal(theta),
+                    Seed::Internal(u) => u,
+                })
+                .collect()
+        })
+        .collect()
 }
 
 /// Starting point for the trust region: grid and feature seeds on the
@@ -369,8 +348,8 @@ pub(super) fn starting_point(lsq: &Lsq, options: &FitOptions) -> Vec<f64> {
     let profile = ProfileProblem {
         lsq: &sample,
         base: vec![0.0; lsq.p()],
-        nonlinear,
-        linear,
+        nonlinear: &nonlinear,
+        linear: &linear,
     };
     let mut scored: Vec<(f64, Vec<f64>)> = seeds(&sample)
         .into_iter()
@@ -390,7 +369,7 @@ pub(super) fn starting_point(lsq: &Lsq, options: &FitOptions) -> Vec<f64> {
     // The profile's linear coordinates came from the subsample: project
     // again on the full data.
     let mut x = best.map(|b| b.1).unwrap_or_else(|| vec![0.0; lsq.p()]);
-    lsq.project(&mut x, linear);
+    lsq.project(&mut x, &linear);
     x
 }
 
@@ -586,8 +565,8 @@ pub(super) fn summarise(
         };
         stderr.insert(names[j].to_string(), se);
     }
-    if let Some(name) = form.fixed().first() {
-        params.insert(name.to_string(), lsq.fixed);
+    for (name, &value) in form.fixed().iter().zip(&lsq.fixed) {
+        params.insert(name.to_string(), value);
     }
 
     if !null.is_empty() {

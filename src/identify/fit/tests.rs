@@ -1,6 +1,7 @@
 //! Tests of the branch fits: closed forms, noise, identifiability, gradients.
 
 use super::*;
+use crate::model::form::{coulomb_viscous, double_exponential, linear, negative_slope, stribeck};
 
 /// SplitMix64 (Steele, Lea & Flood 2014) and Box–Muller: deterministic
 /// Gaussian noise without a dependency.
@@ -33,11 +34,10 @@ fn speeds(n: usize, lo: f64, hi: f64) -> Vec<f64> {
 /// The curve of `form` at `truth` (fitted order) on `v`, fixed parameters
 /// taken from the data as `fit_branch` does.
 fn synth(form: Form, truth: &[f64], v: &[f64]) -> Vec<f64> {
-    let fixed: Vec<f64> = match form {
-        Form::Linear => vec![v.iter().cloned().fold(f64::MIN, f64::max)],
-        Form::DoubleExponential => vec![v.iter().cloned().fold(f64::MAX, f64::min)],
-        _ => vec![],
-    };
+    let fixed = form.fixed_from_speeds(
+        v.iter().cloned().fold(f64::MAX, f64::min),
+        v.iter().cloned().fold(f64::MIN, f64::max),
+    );
     v.iter()
         .map(|&s| model_value(form, truth, &fixed, s).unwrap())
         .collect()
@@ -56,22 +56,22 @@ fn fit_plain(form: Form, v: &[f64], f: &[f64]) -> BranchFit {
 /// matter, each over its speed range.
 fn cases() -> Vec<(Form, Vec<f64>, f64, f64)> {
     vec![
-        (Form::Linear, vec![3.63, 0.86], 0.0, 0.27),
+        (linear::FORM, vec![3.63, 0.86], 0.0, 0.27),
         (
-            Form::DoubleExponential,
+            double_exponential::FORM,
             vec![-5.94, 0.00090, 0.0342, 1.146, 0.30529],
             0.002,
             0.28,
         ),
         (
-            Form::DoubleExponential,
+            double_exponential::FORM,
             vec![-2.0, -1.5, 0.02, -1.0, 0.2],
             0.002,
             0.28,
         ),
-        (Form::NegativeSlope, vec![1.0, 3.46], 0.0, 0.5),
-        (Form::Stribeck, vec![1.2, 0.4, 0.05], 0.0, 0.3),
-        (Form::CoulombViscous, vec![0.3, 2.0], 0.01, 0.4),
+        (negative_slope::FORM, vec![1.0, 3.46], 0.0, 0.5),
+        (stribeck::FORM, vec![1.2, 0.4, 0.05], 0.0, 0.3),
+        (coulomb_viscous::FORM, vec![0.3, 2.0], 0.01, 0.4),
     ]
 }
 
@@ -84,11 +84,7 @@ fn gradients_match_central_differences() {
     // added, which matters only for entries far below T/θ (∂T/∂t1 with
     // a1 = 9e-4 under ts = −5.94).
     for (form, truth, lo, hi) in cases() {
-        let fixed: Vec<f64> = match form {
-            Form::Linear => vec![hi],
-            Form::DoubleExponential => vec![lo],
-            _ => vec![],
-        };
+        let fixed = form.fixed_from_speeds(lo, hi);
         let tscale = [lo, hi, 1.7 * hi]
             .iter()
             .map(|&v| model_value(form, &truth, &fixed, v).unwrap().abs())
@@ -213,7 +209,7 @@ fn paper_double_exponential_tiny_a1_warns_but_fits_the_curve() {
     // fit must say which parameters the data leave open, not fail, and
     // still follow the curve.
     let (form, truth) = (
-        Form::DoubleExponential,
+        double_exponential::FORM,
         [-5.94, 0.00090, 0.0342, 1.146, 0.30529],
     );
     let v = speeds(300, 0.002, 0.28);
@@ -248,7 +244,7 @@ fn reported_stderr_matches_monte_carlo_spread() {
     // deviation of the estimates over the replicas should equal the mean
     // reported stderr. The sampling error of a standard deviation from
     // 200 draws is 1/√398 ≈ 5 %, so 20 % is a 4σ bound.
-    let (form, truth) = (Form::Stribeck, [1.2, 0.4, 0.05]);
+    let (form, truth) = (stribeck::FORM, [1.2, 0.4, 0.05]);
     let v = speeds(100, 0.0, 0.3);
     let clean = synth(form, &truth, &v);
     let mut rng = Rng(2024);
@@ -312,7 +308,7 @@ fn linear_form_is_the_closed_form_weighted_least_squares() {
         force: &f,
         weight: Some(&w),
     };
-    let fit = fit_branch(Form::Linear, &data, &FitOptions::default()).unwrap();
+    let fit = fit_branch(linear::FORM, &data, &FitOptions::default()).unwrap();
     let (mut a, mut b, mut c, mut d, mut e) = (0.0, 0.0, 0.0, 0.0, 0.0);
     for i in 0..v.len() {
         let (x0, x1) = (1.0 - v[i] / 0.27, v[i] / 0.27);
@@ -354,7 +350,7 @@ fn duplicating_a_point_equals_weighting_it_two() {
     // round-off limit so that the two optima agree to ~1e-10.
     let mut rng = Rng(3);
     let v = speeds(40, 0.0, 0.3);
-    let f: Vec<f64> = synth(Form::Stribeck, &[1.2, 0.4, 0.05], &v)
+    let f: Vec<f64> = synth(stribeck::FORM, &[1.2, 0.4, 0.05], &v)
         .iter()
         .map(|y| y + 0.02 * rng.gauss())
         .collect();
@@ -370,7 +366,7 @@ fn duplicating_a_point_equals_weighting_it_two() {
         ..FitOptions::default()
     };
     let dup = fit_branch(
-        Form::Stribeck,
+        stribeck::FORM,
         &BranchData {
             speed: &v2,
             force: &f2,
@@ -380,7 +376,7 @@ fn duplicating_a_point_equals_weighting_it_two() {
     )
     .unwrap();
     let wtd = fit_branch(
-        Form::Stribeck,
+        stribeck::FORM,
         &BranchData {
             speed: &v,
             force: &f,
@@ -390,7 +386,7 @@ fn duplicating_a_point_equals_weighting_it_two() {
     )
     .unwrap();
     let ratio = ((v.len() - 3) as f64 / (v.len() + 1 - 3) as f64).sqrt();
-    for name in Form::Stribeck.fitted() {
+    for name in stribeck::FORM.fitted().iter() {
         let (a, b) = (dup.params[*name], wtd.params[*name]);
         assert!((a - b).abs() <= 1e-8 * b.abs(), "{name}: {a} vs {b}");
         let (sa, sb) = (dup.stderr[*name], wtd.stderr[*name]);
@@ -410,14 +406,14 @@ fn units_do_not_change_the_fit() {
     let mut rng = Rng(11);
     let truth = [-2.0, -1.5, 0.02, -1.0, 0.2];
     let v = speeds(150, 0.002, 0.28);
-    let f: Vec<f64> = synth(Form::DoubleExponential, &truth, &v)
+    let f: Vec<f64> = synth(double_exponential::FORM, &truth, &v)
         .iter()
         .map(|y| y + 0.01 * rng.gauss())
         .collect();
-    let base = fit_plain(Form::DoubleExponential, &v, &f);
+    let base = fit_plain(double_exponential::FORM, &v, &f);
     let vs: Vec<f64> = v.iter().map(|s| s * 1e3).collect();
     let fs: Vec<f64> = f.iter().map(|y| y * 1e3).collect();
-    let scaled = fit_plain(Form::DoubleExponential, &vs, &fs);
+    let scaled = fit_plain(double_exponential::FORM, &vs, &fs);
     for (name, unit) in [
         ("ts", 1e3),
         ("a1", 1e3),
@@ -445,7 +441,7 @@ fn undetermined_parameters_warn_instead_of_failing() {
     // ts and td are undetermined.
     let v = speeds(50, 0.0, 0.3);
     let f = vec![0.7; 50];
-    let fit = fit_plain(Form::Stribeck, &v, &f);
+    let fit = fit_plain(stribeck::FORM, &v, &f);
     assert!(
         fit.warnings.iter().any(|w| w.contains("`vs`")),
         "{:?}",
@@ -461,8 +457,8 @@ fn undetermined_parameters_warn_instead_of_failing() {
     // A single exponential fitted with two terms.
     let truth = [-2.0, 0.0, 0.02, -1.0, 0.2];
     let v = speeds(100, 0.002, 0.28);
-    let f = synth(Form::DoubleExponential, &truth, &v);
-    let fit = fit_plain(Form::DoubleExponential, &v, &f);
+    let f = synth(double_exponential::FORM, &truth, &v);
+    let fit = fit_plain(double_exponential::FORM, &v, &f);
     assert!(!fit.warnings.is_empty());
     for (&s, &y) in v.iter().zip(&f) {
         assert!((fit.eval(s) - y).abs() < 1e-6 * 3.0, "at {s}");
@@ -472,7 +468,7 @@ fn undetermined_parameters_warn_instead_of_failing() {
 #[test]
 fn bad_inputs_give_named_errors() {
     let v = speeds(10, 0.0, 0.3);
-    let f = synth(Form::Stribeck, &[1.2, 0.4, 0.05], &v);
+    let f = synth(stribeck::FORM, &[1.2, 0.4, 0.05], &v);
     let opts = FitOptions::default();
     let run = |form: Form, speed: &[f64], force: &[f64], weight: Option<&[f64]>| {
         fit_branch(
@@ -486,9 +482,9 @@ fn bad_inputs_give_named_errors() {
         )
         .unwrap_err()
     };
-    assert_eq!(run(Form::Linear, &[], &[], None), FitError::Empty);
+    assert_eq!(run(linear::FORM, &[], &[], None), FitError::Empty);
     assert_eq!(
-        run(Form::Linear, &v, &f[..9], None),
+        run(linear::FORM, &v, &f[..9], None),
         FitError::LengthMismatch {
             what: "force",
             expected: 10,
@@ -496,7 +492,7 @@ fn bad_inputs_give_named_errors() {
         }
     );
     assert_eq!(
-        run(Form::Linear, &v, &f, Some(&[1.0; 3])),
+        run(linear::FORM, &v, &f, Some(&[1.0; 3])),
         FitError::LengthMismatch {
             what: "weight",
             expected: 10,
@@ -505,7 +501,7 @@ fn bad_inputs_give_named_errors() {
     );
     let mut bad = v.clone();
     bad[2] = f64::NAN;
-    let e = run(Form::Stribeck, &bad, &f, None);
+    let e = run(stribeck::FORM, &bad, &f, None);
     assert!(
         matches!(
             e,
@@ -520,7 +516,7 @@ fn bad_inputs_give_named_errors() {
     assert!(e.to_string().contains("speed[2]"));
     let mut bad = f.clone();
     bad[4] = f64::INFINITY;
-    let e = run(Form::Stribeck, &v, &bad, None);
+    let e = run(stribeck::FORM, &v, &bad, None);
     assert!(
         matches!(
             e,
@@ -535,7 +531,7 @@ fn bad_inputs_give_named_errors() {
     let mut bad = v.clone();
     bad[7] = -0.01;
     assert_eq!(
-        run(Form::Stribeck, &bad, &f, None),
+        run(stribeck::FORM, &bad, &f, None),
         FitError::NegativeSpeed {
             index: 7,
             value: -0.01
@@ -544,7 +540,7 @@ fn bad_inputs_give_named_errors() {
     for (i, w) in [0.0, -1.0, f64::NAN, f64::INFINITY].into_iter().enumerate() {
         let mut weight = vec![1.0; 10];
         weight[i + 3] = w;
-        let e = run(Form::Stribeck, &v, &f, Some(&weight));
+        let e = run(stribeck::FORM, &v, &f, Some(&weight));
         assert!(
             matches!(e, FitError::InvalidWeight { index, .. } if index == i + 3),
             "{e}"
@@ -552,23 +548,28 @@ fn bad_inputs_give_named_errors() {
         assert!(e.to_string().contains(&format!("weight[{}]", i + 3)));
     }
     assert_eq!(
-        run(Form::DoubleExponential, &v[..5], &f[..5], None),
+        run(double_exponential::FORM, &v[..5], &f[..5], None),
         FitError::TooFewPoints {
-            form: Form::DoubleExponential,
+            form: double_exponential::FORM,
             n: 5,
             fitted: 5,
             needed: 6
         }
     );
     assert_eq!(
-        run(Form::CoulombViscous, &[0.1; 4], &[1.0, 1.1, 0.9, 1.0], None),
+        run(
+            coulomb_viscous::FORM,
+            &[0.1; 4],
+            &[1.0, 1.1, 0.9, 1.0],
+            None
+        ),
         FitError::NoSpeedRange {
-            form: Form::CoulombViscous,
+            form: coulomb_viscous::FORM,
             speed: 0.1
         }
     );
     let e = fit_branch(
-        Form::Linear,
+        linear::FORM,
         &BranchData {
             speed: &v,
             force: &f,
@@ -592,7 +593,7 @@ fn bad_inputs_give_named_errors() {
     );
     // Just enough points (p + 1) is fine, with a warning.
     let fit = fit_branch(
-        Form::Stribeck,
+        stribeck::FORM,
         &BranchData {
             speed: &v[..4],
             force: &f[..4],
@@ -610,7 +611,7 @@ fn bad_inputs_give_named_errors() {
 
 #[test]
 fn model_functions_check_their_parameters() {
-    let e = model_value(Form::Stribeck, &[1.0, 0.5], &[], 0.1).unwrap_err();
+    let e = model_value(stribeck::FORM, &[1.0, 0.5], &[], 0.1).unwrap_err();
     assert!(matches!(
         e,
         FitError::ParamCount {
@@ -620,17 +621,17 @@ fn model_functions_check_their_parameters() {
             ..
         }
     ));
-    let e = model_value(Form::Linear, &[1.0, 0.5], &[], 0.1).unwrap_err();
+    let e = model_value(linear::FORM, &[1.0, 0.5], &[], 0.1).unwrap_err();
     assert!(matches!(e, FitError::ParamCount { what: "fixed", .. }));
-    let e = model_value(Form::Stribeck, &[1.0, 0.5, 0.0], &[], 0.1).unwrap_err();
+    let e = model_value(stribeck::FORM, &[1.0, 0.5, 0.0], &[], 0.1).unwrap_err();
     assert!(
         matches!(e, FitError::InvalidParameter { name: "vs", .. }),
         "{e}"
     );
-    let e = model_value(Form::NegativeSlope, &[f64::NAN, 1.0], &[], 0.1).unwrap_err();
+    let e = model_value(negative_slope::FORM, &[f64::NAN, 1.0], &[], 0.1).unwrap_err();
     assert!(matches!(e, FitError::InvalidParameter { name: "ts", .. }));
     let mut g = [0.0; 1];
-    let e = model_gradient(Form::CoulombViscous, &[1.0, 0.5], &[], 0.1, &mut g).unwrap_err();
+    let e = model_gradient(coulomb_viscous::FORM, &[1.0, 0.5], &[], 0.1, &mut g).unwrap_err();
     assert!(matches!(
         e,
         FitError::ParamCount {
@@ -640,11 +641,11 @@ fn model_functions_check_their_parameters() {
     ));
     // Eq. 6 reaches tmin at vmax; Eq. 7 at v0 is ts + a1 + a2.
     assert_eq!(
-        model_value(Form::Linear, &[3.63, 0.86], &[0.27], 0.27).unwrap(),
+        model_value(linear::FORM, &[3.63, 0.86], &[0.27], 0.27).unwrap(),
         0.86
     );
     let t = model_value(
-        Form::DoubleExponential,
+        double_exponential::FORM,
         &[-5.94, 3.2, 0.03, 2.9, 0.3],
         &[0.01],
         0.01,
@@ -654,7 +655,7 @@ fn model_functions_check_their_parameters() {
 
 #[test]
 fn form_names_round_trip() {
-    for form in Form::ALL {
+    for form in crate::model::form::BUILT_IN {
         assert_eq!(form.name().parse::<Form>().unwrap(), form);
         assert_eq!(form.to_string(), form.name());
         let all = form.params();
@@ -662,7 +663,7 @@ fn form_names_round_trip() {
         assert!(form.fixed().iter().all(|f| all.contains(f)));
     }
     let e = "stribek".parse::<Form>().unwrap_err().to_string();
-    for form in Form::ALL {
+    for form in crate::model::form::BUILT_IN {
         assert!(e.contains(form.name()), "{e}");
     }
 }
@@ -672,8 +673,8 @@ fn double_exponential_orders_its_terms() {
     // Data with the slow term listed first must come back with t1 < t2.
     let truth = [-2.0, -1.0, 0.2, -1.5, 0.02];
     let v = speeds(120, 0.002, 0.28);
-    let f = synth(Form::DoubleExponential, &truth, &v);
-    let fit = fit_plain(Form::DoubleExponential, &v, &f);
+    let f = synth(double_exponential::FORM, &truth, &v);
+    let fit = fit_plain(double_exponential::FORM, &v, &f);
     assert!(fit.params["t1"] < fit.params["t2"]);
     assert!((fit.params["t1"] - 0.02).abs() < 1e-8 && (fit.params["a1"] + 1.5).abs() < 1e-8);
     assert!((fit.params["t2"] - 0.2).abs() < 1e-8 && (fit.params["a2"] + 1.0).abs() < 1e-8);
@@ -729,7 +730,7 @@ fn awkward_data_give_results_or_errors_never_panics() {
         None,
     ));
     for (v, f, w) in &datasets {
-        for form in Form::ALL {
+        for form in crate::model::form::BUILT_IN {
             let data = BranchData {
                 speed: v,
                 force: f,
@@ -751,7 +752,7 @@ fn awkward_data_give_results_or_errors_never_panics() {
 #[test]
 fn max_iters_is_a_warning() {
     let v = speeds(100, 0.002, 0.28);
-    let f = synth(Form::DoubleExponential, &[-2.0, -1.5, 0.02, -1.0, 0.2], &v);
+    let f = synth(double_exponential::FORM, &[-2.0, -1.5, 0.02, -1.0, 0.2], &v);
     let data = BranchData {
         speed: &v,
         force: &f,
@@ -762,7 +763,7 @@ fn max_iters_is_a_warning() {
         start_iters: 0,
         ..FitOptions::default()
     };
-    let fit = fit_branch(Form::DoubleExponential, &data, &options).unwrap();
+    let fit = fit_branch(double_exponential::FORM, &data, &options).unwrap();
     assert_eq!(fit.iterations, 0);
     assert!(
         fit.warnings.iter().any(|w| w.contains("max_iters")),

@@ -5,6 +5,7 @@
 use super::problem::*;
 use super::solve::*;
 use super::*;
+use crate::model::form::Role;
 
 /// What [`prepare_many`] hands the solver: the cycles taking part, the
 /// start in internal coordinates, counters and warnings so far.
@@ -303,7 +304,19 @@ pub(super) enum Scan {
 /// Whether the shape coordinate is the ratio of kinetic level to static
 /// value (else the log of a factor).
 pub(super) fn ratio_shape(form: Form) -> bool {
-    matches!(form, Form::Linear | Form::Stribeck)
+    !form.fitted_with(Role::Level).is_empty()
+}
+
+/// The fitted parameters a shape scan multiplies by its factor (when it
+/// is not a ratio): the decaying terms' amplitudes, else the slopes.
+fn shape_factors(form: Form) -> Vec<usize> {
+    let amplitudes = form.fitted_with(Role::Amplitude);
+    if !amplitudes.is_empty() {
+        return amplitudes;
+    }
+    let mut slopes = form.fitted_with(Role::Slope);
+    slopes.extend(form.fitted_with(Role::PoleRate));
+    slopes
 }
 
 /// The scan's grid of z: `s` is the option's factor.
@@ -321,13 +334,19 @@ pub(super) fn scan_grid(scan: Scan, form: Form, s: f64) -> Vec<f64> {
 /// `b` moved to the scan's coordinate z (see [`Scan`]).
 pub(super) fn rescaled(b: &Branch, scan: Scan, z: f64) -> Branch {
     let (mut p, fixed) = b.slices();
-    match (scan, b.form()) {
-        (Scan::Static, _) => p[0] *= z.exp(),
-        (Scan::Shape, Form::Linear | Form::Stribeck) => p[1] = z * p[0],
-        (Scan::Shape, Form::NegativeSlope | Form::CoulombViscous) => p[1] *= z.exp(),
-        (Scan::Shape, Form::DoubleExponential) => {
-            p[1] *= z.exp();
-            p[3] *= z.exp();
+    let form = b.form();
+    match scan {
+        // The static value is every form's first parameter.
+        Scan::Static => p[0] *= z.exp(),
+        Scan::Shape if ratio_shape(form) => {
+            for j in form.fitted_with(Role::Level) {
+                p[j] = z * p[0];
+            }
+        }
+        Scan::Shape => {
+            for j in shape_factors(form) {
+                p[j] *= z.exp();
+            }
         }
     }
     Branch::from_slices(b.form(), &p, &fixed).expect("same form and lengths")

@@ -3,6 +3,7 @@
 //! simulation and residuals.
 
 use super::*;
+use crate::model::form::Role;
 use crate::model::laws::{FrictionLaw, Kinetic, Law, StickBand};
 
 // ---------------------------------------------------------------------------
@@ -90,19 +91,18 @@ pub(super) fn coords(form: Form, ts: f64, v: f64) -> Vec<Coord> {
     let level = Coord::linear(ts, 0.0, FORCE_RANGE);
     let amplitude = Coord::linear(f, -FORCE_RANGE, FORCE_RANGE);
     let speed = Coord::log(v, TIME_CONSTANT_RANGE);
-    match form {
-        Form::Linear => vec![static_value, level],
-        Form::DoubleExponential => vec![static_value, amplitude, speed, amplitude, speed],
-        Form::NegativeSlope => vec![
-            static_value,
-            Coord::linear(1.0 / v, MIN_GAMMA_VMAX, TIME_CONSTANT_RANGE),
-        ],
-        Form::Stribeck => vec![static_value, level, speed],
-        Form::CoulombViscous => vec![
-            static_value,
-            Coord::linear(f / v, -TIME_CONSTANT_RANGE, TIME_CONSTANT_RANGE),
-        ],
-    }
+    form.fitted_specs()
+        .iter()
+        .map(|spec| match spec.role {
+            Role::Static => static_value,
+            Role::Level => level,
+            Role::Amplitude => amplitude,
+            Role::DecaySpeed => speed,
+            Role::PoleRate => Coord::linear(1.0 / v, MIN_GAMMA_VMAX, TIME_CONSTANT_RANGE),
+            Role::Slope => Coord::linear(f / v, -TIME_CONSTANT_RANGE, TIME_CONSTANT_RANGE),
+            Role::Fixed(_) => Coord::linear(f, -FORCE_RANGE, FORCE_RANGE),
+        })
+        .collect()
 }
 
 // ---------------------------------------------------------------------------

@@ -272,9 +272,8 @@ pub(super) fn summarise(
             .iter()
             .map(|&j| coord_of(j).theta(solver.u[j]))
             .collect();
-        if f.form == Form::DoubleExponential && theta[2] > theta[4] {
-            order.swap(1, 3);
-            order.swap(2, 4);
+        for &(a, b) in f.form.def().canonical_swaps(&theta) {
+            order.swap(a, b);
         }
         let g = |a: usize| idx[order[a]];
         let mut bw = Vec::new();

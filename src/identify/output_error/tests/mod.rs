@@ -4,6 +4,7 @@ use super::prepare::prepare;
 use super::*;
 use crate::condition::{EllipticSpec, PadLen};
 use crate::identify::fit::{fit_branch, BranchData, FitOptions};
+use crate::model::form::{double_exponential, linear, stribeck};
 
 mod many;
 mod twins;
@@ -65,19 +66,11 @@ fn slider() -> PhysicalRig {
 /// the peak slip speed), the Stribeck one 25 % lower at high speed.
 fn linear_truth() -> Branch {
     let ts = -0.4 * MASS * G;
-    Branch::Linear {
-        ts,
-        tmin: ts + 7.0 * 1.1e-3,
-        vmax: 1.1e-3,
-    }
+    linear::branch(ts, ts + 7.0 * 1.1e-3, 1.1e-3)
 }
 
 fn stribeck_truth() -> Branch {
-    Branch::Stribeck {
-        ts: -0.4 * MASS * G,
-        td: -0.3 * MASS * G,
-        vs: 6e-4,
-    }
+    stribeck::branch(-0.4 * MASS * G, -0.3 * MASS * G, 6e-4)
 }
 
 /// The exact motion on the grid.
@@ -449,7 +442,7 @@ fn coverage(seeds: u64) -> Vec<(String, f64, f64, f64)> {
     let truth = stribeck_truth();
     let t = simulate_truth(&slider(), &block_law(truth), DT, 3600);
     let restarts = window(&t, 20);
-    let names = Form::Stribeck.fitted();
+    let names = stribeck::FORM.fitted();
     let mut est = vec![Vec::new(); names.len()];
     let mut se = vec![Vec::new(); names.len()];
     for seed in 0..seeds {
@@ -525,7 +518,7 @@ fn a_noise_free_twin_is_recovered_exactly() {
     );
     let b = fit.negative.unwrap();
     let (fitted, _) = truth.slices();
-    for (j, name) in Form::Stribeck.fitted().iter().enumerate() {
+    for (j, name) in stribeck::FORM.fitted().iter().enumerate() {
         let got = b.params[*name];
         assert!(
             (got - fitted[j]).abs() <= 1e-6 * fitted[j].abs(),
@@ -552,19 +545,8 @@ fn a_two_dof_rig_recovers_the_seed_linear_branch() {
         .unwrap()
         .physical(&path)
         .unwrap();
-    let truth = Branch::Linear {
-        ts: 3.63,
-        tmin: 0.86,
-        vmax: 0.27,
-    };
-    let negative = Branch::DoubleExponential {
-        ts: -5.94,
-        a1: 8.96e-4,
-        t1: 0.0342,
-        a2: 1.146,
-        t2: 0.30529,
-        v0: 0.0,
-    };
+    let truth = linear::branch(3.63, 0.86, 0.27);
+    let negative = double_exponential::branch(-5.94, 8.96e-4, 0.0342, 1.146, 0.30529, 0.0);
     let law = Asymmetric::new(truth, negative);
     let dt = 1e-3;
     let t = simulate_truth(&rig, &law, dt, 4000);
@@ -751,11 +733,7 @@ fn what_the_motion_cannot_tell_is_a_warning() {
     // a huge or infinite stderr), and the fit says so by name. A cycle
     // cut to its first 20 samples of stick never slips; a solve limited
     // to 2 iterations says that it stopped early.
-    let truth = Branch::Stribeck {
-        ts: -0.4 * MASS * G,
-        td: -0.3 * MASS * G,
-        vs: 1e-5,
-    };
+    let truth = stribeck::branch(-0.4 * MASS * G, -0.3 * MASS * G, 1e-5);
     let t = simulate_truth(&slider(), &block_law(truth), DT, 1800);
     let mut rng = Rng(8);
     let x = noisy(&t.x, SIGMA, &mut rng);
@@ -972,11 +950,7 @@ fn bad_inputs_give_named_errors() {
     assert_eq!(e, OutputErrorError::NothingToFit);
     let e = run(&x, &good, BranchRole::Mirror, BranchRole::Mirror, opts);
     assert_eq!(e, OutputErrorError::MirrorOfMirror);
-    let bad_branch = Branch::Stribeck {
-        ts: -0.04,
-        td: -0.03,
-        vs: -1.0,
-    };
+    let bad_branch = stribeck::branch(-0.04, -0.03, -1.0);
     let e = run(
         &x,
         &good,

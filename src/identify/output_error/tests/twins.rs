@@ -8,8 +8,9 @@
 //! back-solved for the starting branch, then fitted by output error.
 
 use super::*;
-use crate::acquire::emulate::{emulate, BranchSpec, EmulateSpec, EmulatedLaw, SensorModel};
+use crate::acquire::emulate::{emulate, EmulateSpec, EmulatedLaw, SensorModel};
 use crate::condition::hampel::Hampel;
+use crate::model::form::linear;
 use crate::model::rig::RigFile;
 
 const FS: f64 = 2000.0;
@@ -35,11 +36,7 @@ fn twin_rig() -> RigFile {
 /// 1.1 mm/s (about the peak slip speed).
 fn twin_truth() -> Branch {
     let ts = -0.4 * TWIN_MASS * G;
-    Branch::Linear {
-        ts,
-        tmin: 0.84 * ts,
-        vmax: 1.1e-3,
-    }
+    linear::branch(ts, 0.84 * ts, 1.1e-3)
 }
 
 /// The sensors: 5 mV (0.5 µm) of white noise, 0.5 mV of hum, 0.2 mV/s
@@ -143,11 +140,9 @@ fn make_twin(seed: u64, spread: f64, duration_s: f64) -> Twin {
     }
 }
 
-fn branch_spec(b: Branch) -> BranchSpec {
-    match b {
-        Branch::Linear { ts, tmin, vmax } => BranchSpec::Linear { ts, tmin, vmax },
-        _ => unreachable!("the twins' law is linear"),
-    }
+fn branch_spec(b: Branch) -> Branch {
+    assert_eq!(b.form(), linear::FORM, "the twins' law is linear");
+    b
 }
 
 fn twin_slider() -> PhysicalRig {
@@ -195,7 +190,7 @@ fn twin_back_solve(x: &[f64], cutoff_hz: f64) -> Option<(BranchFit, f64, f64)> {
     }
     let ts = breakaway.iter().sum::<f64>() / breakaway.len().max(1) as f64;
     let fit = fit_branch(
-        Form::Linear,
+        linear::FORM,
         &BranchData {
             speed: &speed,
             force: &force,
