@@ -105,3 +105,22 @@ fn every_document_the_readme_links_is_in_the_repository() {
         assert!(model.contains(part), "docs/model.md does not cite {part:?}");
     }
 }
+
+#[test]
+fn docs_laws_holds_every_built_in_form_as_its_definition_gives_it() {
+    // Each form's formula and parameter table (names, units, fitted or
+    // fixed, meaning) are written by its definition (`Form::doc_entry`):
+    // the page cannot drift from the code.
+    let page = std::fs::read_to_string(root().join("docs/laws.md")).unwrap();
+    for form in frictionlab::model::form::BUILT_IN {
+        let heading = format!("## `{}`", form.name());
+        let at = page
+            .find(&heading)
+            .unwrap_or_else(|| panic!("docs/laws.md has no section {heading}"));
+        let entry = form.doc_entry();
+        assert!(
+            page[at..].contains(&entry),
+            "docs/laws.md, section {heading}, should hold:\n{entry}"
+        );
+    }
+}

@@ -12,6 +12,7 @@ mod condition;
 mod docs;
 mod driven;
 mod dynamics;
+mod form_plugin;
 mod fuzz;
 mod guards;
 mod identify;

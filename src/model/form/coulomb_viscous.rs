@@ -13,9 +13,9 @@ const PARAMS: [Param; 2] = [
         "tc",
         Dim::Force,
         Role::Static,
-        "Coulomb level: the force at zero slip",
+        "the Coulomb force, at v = 0; the static value",
     ),
-    Param::free("cv", Dim::ForcePerSpeed, Role::Slope, "viscous coefficient"),
+    Param::free("cv", Dim::ForcePerSpeed, Role::Slope, "the viscous slope"),
 ];
 
 /// The branch of these parameters.

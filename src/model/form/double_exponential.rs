@@ -20,18 +20,53 @@ const DECAY_PHYSICAL: Domain = Domain {
 };
 
 const PARAMS: [Param; 6] = [
-    Param::free("ts", Dim::Force, Role::Static, "the force the curve tends to at speed; its static value is ts + a1·exp(v0/t1) + a2·exp(v0/t2)"),
-    Param::free("a1", Dim::Force, Role::Amplitude, "amplitude of the fast decay at v = v0"),
-    Param::bounded("t1", Dim::Speed, Role::DecaySpeed, DECAY, DECAY_PHYSICAL, "decay speed of the fast term"),
-    Param::free("a2", Dim::Force, Role::Amplitude, "amplitude of the slow decay at v = v0"),
-    Param::bounded("t2", Dim::Speed, Role::DecaySpeed, DECAY, DECAY_PHYSICAL, "decay speed of the slow term (t2 > t1)"),
+    Param::free(
+        "ts",
+        Dim::Force,
+        Role::Static,
+        "the limit as v grows; the static value",
+    ),
+    Param::free(
+        "a1",
+        Dim::Force,
+        Role::Amplitude,
+        "amplitude of the faster decay, at v = v0",
+    ),
+    Param::bounded(
+        "t1",
+        Dim::Speed,
+        Role::DecaySpeed,
+        DECAY,
+        DECAY_PHYSICAL,
+        "decay speed of the first term (> 0)",
+    ),
+    Param::free(
+        "a2",
+        Dim::Force,
+        Role::Amplitude,
+        "amplitude of the slower decay, at v = v0",
+    ),
+    Param::bounded(
+        "t2",
+        Dim::Speed,
+        Role::DecaySpeed,
+        DECAY,
+        DECAY_PHYSICAL,
+        "decay speed of the second term (> 0)",
+    ),
     Param::bounded(
         "v0",
         Dim::Speed,
         Role::Fixed(FixedBy::SmallestSpeed),
-        Domain { bound: Bound::NonNegative, expected: "a speed ≥ 0" },
-        Domain { bound: Bound::NonNegative, expected: "a speed ≥ 0" },
-        "the smallest slip speed fitted, the decays' origin",
+        Domain {
+            bound: Bound::NonNegative,
+            expected: "a speed ≥ 0",
+        },
+        Domain {
+            bound: Bound::NonNegative,
+            expected: "a speed ≥ 0",
+        },
+        "the smallest slip speed in the branch's data",
     ),
 ];
 

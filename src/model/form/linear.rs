@@ -14,9 +14,9 @@ const PARAMS: [Param; 3] = [
         "ts",
         Dim::Force,
         Role::Static,
-        "static value: the force at zero slip",
+        "the force at v = 0; the static value",
     ),
-    Param::free("tmin", Dim::Force, Role::Level, "the force at `vmax`"),
+    Param::free("tmin", Dim::Force, Role::Level, "the force at v = vmax"),
     Param::bounded(
         "vmax",
         Dim::Speed,
@@ -29,7 +29,7 @@ const PARAMS: [Param; 3] = [
             bound: Bound::Positive,
             expected: "a speed > 0",
         },
-        "the largest slip speed fitted",
+        "the largest slip speed in the branch's data",
     ),
 ];
 

@@ -102,13 +102,14 @@ impl Dim {
         }
     }
 
-    /// The unit in SI with forces in `force` (N, or 1 for a coefficient).
-    pub fn unit(self, force: &str) -> String {
+    /// The unit as `docs/laws.md` gives it: SI, with the coefficient
+    /// fit's (`--coefficient`) in parentheses where it differs.
+    pub fn doc_unit(self) -> &'static str {
         match self {
-            Dim::Force => force.to_string(),
-            Dim::Speed => "m/s".to_string(),
-            Dim::InverseSpeed => "s/m".to_string(),
-            Dim::ForcePerSpeed => format!("{force}·s/m"),
+            Dim::Force => "N (or F/N)",
+            Dim::Speed => "m/s",
+            Dim::InverseSpeed => "s/m",
+            Dim::ForcePerSpeed => "N·s/m (or s/m)",
         }
     }
 }
@@ -502,25 +503,19 @@ impl Form {
         self.0.simpler()
     }
 
-    /// The form's entry in `docs/laws.md`: its name, formula, where it
-    /// comes from, and a table of its parameters with units and meaning.
+    /// The form's entry in `docs/laws.md`: its formula and the table of
+    /// its parameters with their units, whether fitted, and meaning.
     pub fn doc_entry(self) -> String {
         let mut out = format!(
-            "### `{}`\n\n`T(v) = {}`\n\n{}\n\n| parameter | unit | meaning |\n|---|---|---|\n",
-            self.name(),
-            self.0.formula(),
-            self.0.about()
+            "```text\nT(v) = {}\n```\n\n| Parameter | Unit | Fitted | Meaning |\n|---|---|---|---|\n",
+            self.0.formula()
         );
         for p in self.param_specs() {
-            let fixed = if p.is_fixed() {
-                " (fixed by the data)"
-            } else {
-                ""
-            };
             out.push_str(&format!(
-                "| `{}` | {} | {}{fixed} |\n",
+                "| `{}` | {} | {} | {} |\n",
                 p.name,
-                p.dim.unit("N"),
+                p.dim.doc_unit(),
+                if p.is_fixed() { "fixed" } else { "yes" },
                 p.meaning
             ));
         }

@@ -13,7 +13,7 @@ const PARAMS: [Param; 2] = [
         "ts",
         Dim::Force,
         Role::Static,
-        "static value: the force at zero slip",
+        "the force at v = 0; the static value",
     ),
     Param::bounded(
         "gamma",
@@ -24,7 +24,7 @@ const PARAMS: [Param; 2] = [
             bound: Bound::NonNegative,
             expected: "γ ≥ 0 (a negative γ puts a pole at v = −1/γ)",
         },
-        "how fast the force falls with speed; a negative γ puts a pole at v = −1/γ",
+        "how fast the force falls with speed",
     ),
 ];
 

@@ -14,9 +14,14 @@ const PARAMS: [Param; 3] = [
         "ts",
         Dim::Force,
         Role::Static,
-        "static value: the force at zero slip",
+        "the force at v = 0; the static value",
     ),
-    Param::free("td", Dim::Force, Role::Level, "the kinetic level at speed"),
+    Param::free(
+        "td",
+        Dim::Force,
+        Role::Level,
+        "the dynamic force, the limit as v grows",
+    ),
     Param::bounded(
         "vs",
         Dim::Speed,
@@ -29,7 +34,7 @@ const PARAMS: [Param; 3] = [
             bound: Bound::Positive,
             expected: "a decay speed > 0",
         },
-        "Stribeck speed: the force falls 63 % of the way to `td` by v = vs",
+        "the Stribeck speed: the decay speed from ts to td (> 0)",
     ),
 ];
 

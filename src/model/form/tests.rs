@@ -203,11 +203,14 @@ fn refixed_keeps_the_curve() {
 #[test]
 fn the_docs_entry_names_every_parameter_with_its_unit() {
     let e = coulomb_viscous::FORM.doc_entry();
-    assert!(e.contains("`T(v) = tc + cv·v`"), "{e}");
-    assert!(e.contains("| `cv` | N·s/m |"), "{e}");
+    assert!(e.starts_with("```text\nT(v) = tc + cv·v\n```"), "{e}");
+    assert!(
+        e.contains("| `cv` | N·s/m (or s/m) | yes | the viscous slope |"),
+        "{e}"
+    );
     let e = linear::FORM.doc_entry();
     assert!(
-        e.contains("| `vmax` | m/s | the largest slip speed fitted (fixed by the data) |"),
+        e.contains("| `vmax` | m/s | fixed | the largest slip speed in the branch's data |"),
         "{e}"
     );
 }
