@@ -51,7 +51,7 @@ impl DrivenRequest {
 
     fn settings_json(&self) -> serde_json::Value {
         serde_json::json!({
-            "kind": "driven",
+            "kind": crate::model::rig::RigFileKind::Driven,
             "tare_s": self.tare_s,
             "identify_mass": self.settings.identify_mass,
             "symmetric": self.settings.symmetric,

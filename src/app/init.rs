@@ -10,17 +10,7 @@ use serde::Serialize;
 use super::write_bytes;
 use crate::error::{Error, Result};
 
-/// The rig kinds `init` writes a template for.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum, Serialize)]
-#[serde(rename_all = "kebab-case")]
-pub enum InitKind {
-    /// A block on a belt pressed by an angle body (the seed's rig).
-    TwoDof,
-    /// A block on a spring over a moving surface (a spring–slider).
-    BlockOnly,
-    /// A body moved by a measured drive force (a linear axis).
-    Driven,
-}
+use crate::model::rig::RigFileKind;
 
 const TWO_DOF: &str = r#"# A two-dof friction rig: a block (mass m) on a belt moving at the belt
 # speed, held by spring k1, pressed by an angle body (inertia J, lever arm
@@ -105,10 +95,10 @@ column = "force_v"
 volts_per_unit = 0.01
 "#;
 
-fn run_toml(kind: InitKind) -> String {
-    let (tare, speed) = match kind {
-        InitKind::Driven => ("", ""),
-        _ => (
+fn run_toml(kind: RigFileKind) -> String {
+    let (tare, speed) = match kind.belt() {
+        None => ("", ""),
+        Some(_) => (
             "# The recordings start with this many seconds at rest: the sensors'\n# offsets (leave out to use the rig file's offset_volts).\ntare_s = 1.0\n",
             "belt_speed_m_per_s = 0.0333   # this recording's belt speed (signed)\n",
         ),
@@ -131,16 +121,16 @@ fn run_toml(kind: InitKind) -> String {
 /// What `init` wrote.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct InitReport {
-    pub kind: InitKind,
+    pub kind: RigFileKind,
     pub files: Vec<PathBuf>,
 }
 
 /// The rig file template of `kind`.
-pub fn rig_template(kind: InitKind) -> &'static str {
+pub fn rig_template(kind: RigFileKind) -> &'static str {
     match kind {
-        InitKind::TwoDof => TWO_DOF,
-        InitKind::BlockOnly => BLOCK_ONLY,
-        InitKind::Driven => DRIVEN,
+        RigFileKind::TwoDof => TWO_DOF,
+        RigFileKind::BlockOnly => BLOCK_ONLY,
+        RigFileKind::Driven => DRIVEN,
     }
 }
 
@@ -149,7 +139,7 @@ pub fn rig_template(kind: InitKind) -> &'static str {
 ///
 /// # Errors
 /// [`Error::Setting`] for an existing file, [`Error::Io`] otherwise.
-pub fn init(dir: &Path, kind: InitKind) -> Result<InitReport> {
+pub fn init(dir: &Path, kind: RigFileKind) -> Result<InitReport> {
     let files = [dir.join("rig.toml"), dir.join("run.toml")];
     for f in &files {
         if f.exists() {
@@ -176,17 +166,15 @@ mod tests {
     #[test]
     fn every_template_is_a_valid_rig_file() {
         let dir = std::env::temp_dir().join(format!("frictionlab-init-{}", std::process::id()));
-        for kind in [InitKind::TwoDof, InitKind::BlockOnly, InitKind::Driven] {
+        for kind in RigFileKind::ALL {
             let _ = std::fs::remove_dir_all(&dir);
             init(&dir, kind).unwrap();
             let rig = dir.join("rig.toml");
-            match kind {
-                InitKind::Driven => {
-                    crate::driven::DrivenRigFile::read(&rig).unwrap();
-                }
-                _ => {
-                    crate::model::rig::RigFile::read(&rig).unwrap();
-                }
+            assert_eq!(RigFileKind::of_file(&rig).unwrap(), kind);
+            if kind.is_driven() {
+                crate::driven::DrivenRigFile::read(&rig).unwrap();
+            } else {
+                crate::model::rig::RigFile::read(&rig).unwrap();
             }
             crate::app::compare::Manifest::read(&dir.join("run.toml")).unwrap();
             // A second init refuses to overwrite.

@@ -100,7 +100,7 @@ struct InitArgs {
     dir: std::path::PathBuf,
     /// The rig kind.
     #[arg(long, value_enum, default_value = "two-dof")]
-    kind: frictionlab::app::init::InitKind,
+    kind: frictionlab::model::rig::RigFileKind,
     /// Print the result as JSON.
     #[arg(long)]
     json: bool,

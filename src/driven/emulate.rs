@@ -24,6 +24,7 @@ use super::DrivenError;
 use crate::acquire::emulate::{Noise, SensorModel};
 use crate::acquire::{Channel, Origin, Recording, SourceFormat};
 use crate::model::laws::{Asymmetric, Branch};
+use crate::model::rig::RigFileKind;
 
 /// Everything that defines a driven twin.
 #[derive(Debug, Clone, PartialEq)]
@@ -465,7 +466,10 @@ pub fn emulate(spec: &DrivenEmulateSpec) -> Result<DrivenEmulated, DrivenError> 
         format!("frictionlab {}", env!("CARGO_PKG_VERSION")),
     );
     metadata.insert("seed".to_string(), spec.seed.to_string());
-    metadata.insert("rig_kind".to_string(), "driven".to_string());
+    metadata.insert(
+        "rig_kind".to_string(),
+        RigFileKind::Driven.name().to_string(),
+    );
     let recording = Recording {
         source: PathBuf::new(),
         format: SourceFormat::Csv,
@@ -479,7 +483,7 @@ pub fn emulate(spec: &DrivenEmulateSpec) -> Result<DrivenEmulated, DrivenError> 
     };
     let truth = DrivenTruth {
         schema: "frictionlab.emulate-truth.v1",
-        kind: "driven",
+        kind: RigFileKind::Driven.name(),
         tool: format!("frictionlab {}", env!("CARGO_PKG_VERSION")),
         rig_file: spec.rig_path.clone(),
         mass_kg: spec.mass_kg,

@@ -21,7 +21,7 @@ use std::path::Path;
 
 use serde::{Deserialize, Serialize};
 
-use crate::model::rig::{Channel, Conditioning, RigError};
+use crate::model::rig::{Channel, Conditioning, RigError, RigFileKind};
 
 /// The whole driven `rig.toml`. Unknown keys anywhere are errors.
 #[derive(Debug, Clone, PartialEq, Deserialize, Serialize)]
@@ -33,18 +33,11 @@ pub struct DrivenRigFile {
     pub conditioning: Option<Conditioning>,
 }
 
-/// `kind = "driven"`.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, Serialize)]
-pub enum DrivenKind {
-    #[serde(rename = "driven")]
-    Driven,
-}
-
 /// The `[rig]` table of a driven rig.
 #[derive(Debug, Clone, PartialEq, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct DrivenSection {
-    pub kind: DrivenKind,
+    pub kind: RigFileKind,
     /// The moving mass, kg; absent: identified.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub block_mass_kg: Option<f64>,
@@ -72,34 +65,13 @@ pub struct DrivenRig {
     pub normal_force_n: Option<f64>,
 }
 
-/// The `kind` a rig file declares, read before the rest of it (so that a
-/// driven rig is read as one, and a command that does not take it can say
-/// so).
+/// Whether the rig file at `path` describes a driven rig
+/// ([`RigFileKind::of_file`]).
 ///
 /// # Errors
-/// [`RigError::Read`] or [`RigError::Parse`].
-pub fn declared_kind(path: &Path, text: &str) -> Result<Option<String>, RigError> {
-    let table: toml::Table = toml::from_str(text).map_err(|e| RigError::Parse {
-        path: path.to_path_buf(),
-        message: e.to_string().trim_end().to_string(),
-    })?;
-    Ok(table
-        .get("rig")
-        .and_then(|r| r.get("kind"))
-        .and_then(|k| k.as_str())
-        .map(str::to_string))
-}
-
-/// Whether the rig file at `path` describes a driven rig.
-///
-/// # Errors
-/// [`RigError::Read`] or [`RigError::Parse`].
+/// As [`RigFileKind::of_file`].
 pub fn is_driven(path: &Path) -> Result<bool, RigError> {
-    let text = std::fs::read_to_string(path).map_err(|source| RigError::Read {
-        path: path.to_path_buf(),
-        source,
-    })?;
-    Ok(declared_kind(path, &text)?.as_deref() == Some("driven"))
+    Ok(RigFileKind::of_file(path)?.is_driven())
 }
 
 impl DrivenRigFile {
@@ -131,6 +103,12 @@ impl DrivenRigFile {
             expected: expected.to_string(),
         };
         let r = &self.rig;
+        if !r.kind.is_driven() {
+            return Err(bad(
+                "rig.kind",
+                "\"driven\" (a belt rig is read as a RigFile)",
+            ));
+        }
         for (field, v) in [
             ("rig.block_mass_kg", r.block_mass_kg),
             ("rig.normal_force_n", r.normal_force_n),
@@ -211,8 +189,8 @@ volts_per_unit = 0.028449
         assert_eq!(rig.mass_kg, Some(95.0));
         assert_eq!(rig.guide_speed_m_per_s, 0.0);
         assert_eq!(
-            declared_kind(Path::new("r"), RIG).unwrap().as_deref(),
-            Some("driven")
+            RigFileKind::declared(Path::new("r"), RIG).unwrap(),
+            RigFileKind::Driven
         );
     }
 

@@ -61,7 +61,7 @@ pub struct RigFile {
 #[derive(Debug, Clone, PartialEq, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct RigSection {
-    pub kind: RigKindName,
+    pub kind: RigFileKind,
     pub block_mass_kg: f64,
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub angle_inertia_kg_m2: Option<f64>,
@@ -81,30 +81,110 @@ pub struct RigSection {
     pub belt_speed_m_per_s: f64,
 }
 
-/// `kind = "two-dof" | "block-only"`.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, Serialize)]
-pub enum RigKindName {
-    #[serde(rename = "two-dof")]
+/// Every kind of rig a rig file declares (`[rig] kind`): the one enum of
+/// rig kinds, read from the file once ([`RigFileKind::of_file`]) and
+/// dispatched on by the commands, `init`, `run` and the Python package.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Deserialize, Serialize, clap::ValueEnum)]
+#[serde(rename_all = "kebab-case")]
+pub enum RigFileKind {
+    /// A block on a belt pressed by an angle body (the seed's rig).
     TwoDof,
-    #[serde(rename = "block-only")]
+    /// A block on a spring over a moving surface (a spring–slider).
     BlockOnly,
+    /// A body moved by a measured drive force (a linear axis).
+    Driven,
 }
 
-impl From<RigKindName> for RigKind {
-    fn from(k: RigKindName) -> RigKind {
+impl RigFileKind {
+    /// Every kind, in the order `init` and the docs list them.
+    pub const ALL: [RigFileKind; 3] = [
+        RigFileKind::TwoDof,
+        RigFileKind::BlockOnly,
+        RigFileKind::Driven,
+    ];
+
+    /// The name a rig file gives it.
+    pub fn name(self) -> &'static str {
+        match self {
+            RigFileKind::TwoDof => "two-dof",
+            RigFileKind::BlockOnly => "block-only",
+            RigFileKind::Driven => "driven",
+        }
+    }
+
+    /// The simulated belt rig of this kind; `None` for a driven rig (no
+    /// belt: its motion is measured, not simulated from the springs).
+    pub fn belt(self) -> Option<RigKind> {
+        match self {
+            RigFileKind::TwoDof => Some(RigKind::TwoDof),
+            RigFileKind::BlockOnly => Some(RigKind::BlockOnly),
+            RigFileKind::Driven => None,
+        }
+    }
+
+    /// Whether it is the driven kind.
+    pub fn is_driven(self) -> bool {
+        self.belt().is_none()
+    }
+
+    /// The kind `text` (the rig file at `path`) declares, read before the
+    /// rest of it, so that each kind is read as itself and a command that
+    /// does not take it can say so.
+    ///
+    /// # Errors
+    /// [`RigError::Parse`] for text that is not TOML, [`RigError::Invalid`]
+    /// naming `rig.kind` when it is missing or not one of the kinds.
+    pub fn declared(path: &Path, text: &str) -> Result<RigFileKind, RigError> {
+        let table: toml::Table = toml::from_str(text).map_err(|e| RigError::Parse {
+            path: path.to_path_buf(),
+            message: e.to_string().trim_end().to_string(),
+        })?;
+        let kind = table.get("rig").and_then(|r| r.get("kind"));
+        let names = RigFileKind::ALL
+            .iter()
+            .map(|k| format!("\"{}\"", k.name()))
+            .collect::<Vec<_>>()
+            .join(", ");
+        let invalid = |found: String| RigError::Invalid {
+            path: path.to_path_buf(),
+            field: "rig.kind".into(),
+            expected: format!("one of {names}, not {found}"),
+        };
+        match kind {
+            None => Err(invalid("nothing".into())),
+            Some(toml::Value::String(s)) => RigFileKind::ALL
+                .into_iter()
+                .find(|k| k.name() == s)
+                .ok_or_else(|| invalid(format!("\"{s}\""))),
+            Some(other) => Err(invalid(other.to_string())),
+        }
+    }
+
+    /// The kind the rig file at `path` declares.
+    ///
+    /// # Errors
+    /// [`RigError::Read`], or as [`RigFileKind::declared`].
+    pub fn of_file(path: &Path) -> Result<RigFileKind, RigError> {
+        let text = std::fs::read_to_string(path).map_err(|source| RigError::Read {
+            path: path.to_path_buf(),
+            source,
+        })?;
+        RigFileKind::declared(path, &text)
+    }
+}
+
+impl From<RigKind> for RigFileKind {
+    fn from(k: RigKind) -> RigFileKind {
         match k {
-            RigKindName::TwoDof => RigKind::TwoDof,
-            RigKindName::BlockOnly => RigKind::BlockOnly,
+            RigKind::TwoDof => RigFileKind::TwoDof,
+            RigKind::BlockOnly => RigFileKind::BlockOnly,
         }
     }
 }
 
-impl From<RigKind> for RigKindName {
-    fn from(k: RigKind) -> RigKindName {
-        match k {
-            RigKind::TwoDof => RigKindName::TwoDof,
-            RigKind::BlockOnly => RigKindName::BlockOnly,
-        }
+impl std::fmt::Display for RigFileKind {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.name())
     }
 }
 
@@ -277,7 +357,7 @@ impl RigFile {
     /// channel (for twins of the one-degree-of-freedom rig).
     pub fn block_only(&self) -> RigFile {
         let mut rig = self.clone();
-        rig.rig.kind = RigKindName::BlockOnly;
+        rig.rig.kind = RigFileKind::BlockOnly;
         for key in [
             &mut rig.rig.angle_inertia_kg_m2,
             &mut rig.rig.lever_arm_m,
@@ -301,7 +381,7 @@ impl RigFile {
             path: path.to_path_buf(),
             source,
         })?;
-        if crate::driven::rig::declared_kind(path, &text)?.as_deref() == Some("driven") {
+        if RigFileKind::declared(path, &text)?.is_driven() {
             return Err(RigError::Invalid {
                 path: path.to_path_buf(),
                 field: "rig.kind".into(),
@@ -342,7 +422,12 @@ impl RigFile {
             Some(v) if v.is_finite() && v >= 0.0 => Ok(v),
             Some(_) => Err(bad(field, "a finite number ≥ 0")),
         };
-        let kind: RigKind = r.kind.into();
+        let kind = r.kind.belt().ok_or_else(|| {
+            bad(
+                "kind",
+                "\"two-dof\" or \"block-only\" (a driven rig is read as a DrivenRigFile)",
+            )
+        })?;
         positive("block_mass_kg", r.block_mass_kg)?;
         positive("k1_n_per_m", r.k1_n_per_m)?;
         positive("normal_force_n", r.normal_force_n)?;
@@ -670,6 +755,37 @@ differentiator = { kind = "central" }
         f.physical(Path::new("rig.toml"))
             .map_err(|e| e.to_string())?;
         Ok(f)
+    }
+
+    #[test]
+    fn the_kind_is_read_once_and_a_missing_or_unknown_one_is_named() {
+        let path = Path::new("r.toml");
+        for kind in RigFileKind::ALL {
+            let text = format!("[rig]\nkind = \"{kind}\"\n");
+            assert_eq!(RigFileKind::declared(path, &text).unwrap(), kind);
+            // The belt kinds are the simulator's; the driven one has none.
+            assert_eq!(
+                kind.belt().map(RigFileKind::from),
+                (!kind.is_driven()).then_some(kind)
+            );
+        }
+        for (text, found) in [
+            ("[rig]\nk1_n_per_m = 1.0\n", "not nothing"),
+            ("[rig]\nkind = \"tribometer\"\n", "not \"tribometer\""),
+            ("[rig]\nkind = 3\n", "not 3"),
+        ] {
+            let e = RigFileKind::declared(path, text).unwrap_err().to_string();
+            assert!(
+                e.contains("rig.kind") && e.contains("\"block-only\"") && e.contains(found),
+                "{e}"
+            );
+        }
+        // A driven rig file is not read as a belt rig, nor a belt rig as a
+        // driven one, whoever built it.
+        let mut belt = parse(SEED_RIG).unwrap();
+        belt.rig.kind = RigFileKind::Driven;
+        let e = belt.physical(path).unwrap_err().to_string();
+        assert!(e.contains("rig.kind"), "{e}");
     }
 
     #[test]

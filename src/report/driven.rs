@@ -270,7 +270,7 @@ pub fn build(
         .with("force_predicted", Column::F64(c.force_predicted.clone()))
         .with("fitted", Column::F64(used));
     let metrics = serde_json::json!({
-        "kind": "driven",
+        "kind": crate::model::rig::RigFileKind::Driven,
         "verdict": grade,
         "criteria": criteria,
         "metrics": c.metrics,
