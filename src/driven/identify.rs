@@ -851,14 +851,6 @@ fn residuals_and_meat(
     (rms, meat, blocks)
 }
 
-/// Force-valued parameters change sign when a branch is mirrored.
-fn mirror_sign(name: &str) -> f64 {
-    match name {
-        "ts" | "tmin" | "a1" | "a2" | "td" | "tc" | "cv" => -1.0,
-        _ => 1.0,
-    }
-}
-
 /// Fits a driven model to conditioned recordings.
 ///
 /// # Errors
@@ -1052,11 +1044,18 @@ pub fn fit(
                      mirror: bool|
      -> FittedBranch {
         let fitted = form.fitted();
-        let sign = |n: &str| if mirror { mirror_sign(n) } else { 1.0 };
+        let specs = form.fitted_specs();
+        let sign = |k: usize| {
+            if mirror {
+                specs[k].dim.mirrored(1.0)
+            } else {
+                1.0
+            }
+        };
         let mut params = BTreeMap::new();
         let mut stderr = BTreeMap::new();
         for (k, n) in fitted.iter().enumerate() {
-            params.insert(n.to_string(), sign(n) * theta[start + k]);
+            params.insert(n.to_string(), sign(k) * theta[start + k]);
             stderr.insert(n.to_string(), Some(se[start + k]).filter(|v| v.is_finite()));
         }
         for (n, v) in form.fixed().iter().zip(fixed) {
@@ -1067,7 +1066,7 @@ pub fn fit(
             for (b, nb) in fitted.iter().enumerate().skip(a + 1) {
                 correlation.insert(
                     format!("{na}:{nb}"),
-                    sign(na) * sign(nb) * corr(start + a, start + b),
+                    sign(a) * sign(b) * corr(start + a, start + b),
                 );
             }
         }
@@ -1122,8 +1121,14 @@ pub fn fit(
                 b.form
             ))
         })?;
+        let is_force = |n: &str| {
+            b.form
+                .param_specs()
+                .iter()
+                .any(|p| p.name == n && p.is_force())
+        };
         for (n, v) in &b.params {
-            if mirror_sign(n) < 0.0 && n != "cv" && v.abs() > 10.0 * largest {
+            if is_force(n) && v.abs() > 10.0 * largest {
                 return Err(err(format!(
                     "the fitted {name} branch's `{n}` = {v:.4e} is more than ten times the \
                      largest measured force ({largest:.4e}): the data do not determine the {} \

@@ -77,17 +77,13 @@ pub fn overall(criteria: &[Criterion]) -> Grade {
         .unwrap_or(Grade::Pass)
 }
 
-/// The unit of a branch parameter in a model of `quantity`.
-pub fn param_unit(name: &str, quantity: Quantity) -> &'static str {
-    let force = quantity == Quantity::Force;
-    match name {
-        "cv" if force => "N·s/m",
-        "cv" => "s/m",
-        "vs" | "t1" | "t2" | "vmax" | "v0" => "m/s",
-        "gamma" => "s/m",
-        _ if force => "N",
-        _ => "",
-    }
+/// The unit of the parameter `name` of `form` in a model of `quantity`
+/// (from its dimension); "" for a name the form does not have.
+pub fn param_unit(form: crate::model::Form, name: &str, quantity: Quantity) -> &'static str {
+    form.param_specs()
+        .iter()
+        .find(|p| p.name == name)
+        .map_or("", |p| p.dim.unit_of(quantity == Quantity::Force))
 }
 
 /// The largest relative standard error of the model's fitted parameters
@@ -412,7 +408,7 @@ pub fn param_rows(model: &FrictionModel, truth: Option<&serde_json::Value>) -> S
             param_row(
                 &mut out,
                 &format!("{branch} branch ({}): {n}", b.form),
-                param_unit(n, model.quantity),
+                param_unit(b.form, n, model.quantity),
                 b.params.get(*n).copied().unwrap_or(f64::NAN),
                 b.stderr.get(*n).copied().flatten(),
                 fixed,

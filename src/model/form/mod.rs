@@ -102,6 +102,19 @@ impl Dim {
         }
     }
 
+    /// The unit in a fit of forces (`force`: N, m/s) or of the
+    /// coefficient F/N (dimensionless forces).
+    pub fn unit_of(self, force: bool) -> &'static str {
+        match (self, force) {
+            (Dim::Force, true) => "N",
+            (Dim::Force, false) => "",
+            (Dim::Speed, _) => "m/s",
+            (Dim::InverseSpeed, _) => "s/m",
+            (Dim::ForcePerSpeed, true) => "N·s/m",
+            (Dim::ForcePerSpeed, false) => "s/m",
+        }
+    }
+
     /// The unit as `docs/laws.md` gives it: SI, with the coefficient
     /// fit's (`--coefficient`) in parentheses where it differs.
     pub fn doc_unit(self) -> &'static str {
