@@ -13,7 +13,6 @@ use std::path::PathBuf;
 use crate::acquire::emulate::EmulateError;
 use crate::acquire::AcquireError;
 use crate::analysis::AnalysisError;
-use crate::app::sweep::SweepError;
 use crate::compare::CompareError;
 use crate::condition::{ConditionError, DesignError};
 use crate::driven::DrivenError;
@@ -26,6 +25,60 @@ use crate::model::ModelError;
 use crate::report::ReportError;
 use crate::simulate::SimError;
 use crate::table::TableError;
+
+/// The schema of a sweep part's sidecar.
+pub const PART_SCHEMA: &str = "frictionlab.sweep-part.v1";
+
+/// Why parts cannot be merged, or batch scripts written.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[non_exhaustive]
+pub enum SweepError {
+    #[error("`{text}`: expected I/N with 1 ≤ I ≤ N")]
+    Shard { text: String },
+    #[error("no parts given")]
+    NoParts,
+    #[error("{}: schema `{found}`, expected `{PART_SCHEMA}`", sidecar.display())]
+    Schema { sidecar: PathBuf, found: String },
+    #[error("{}: the definition does not match its hash (edited?)", sidecar.display())]
+    Edited { sidecar: PathBuf },
+    #[error("{}: a part of another sweep than {} (definition {found} against {expected})", part.display(), first.display())]
+    OtherSweep {
+        part: PathBuf,
+        first: PathBuf,
+        found: String,
+        expected: String,
+    },
+    #[error("{}: shard {index}/{count} among parts of {expected}", part.display())]
+    ShardCount {
+        part: PathBuf,
+        index: usize,
+        count: usize,
+        expected: usize,
+    },
+    #[error("{}: shard {index}/{count} given twice (also {})", part.display(), other.display())]
+    Duplicate {
+        part: PathBuf,
+        other: PathBuf,
+        index: usize,
+        count: usize,
+    },
+    #[error("missing shards {}", missing.join(", "))]
+    Missing { missing: Vec<String> },
+    #[error("{}: parts and output must have the same format", part.display())]
+    Format { part: PathBuf },
+    #[error("{}: its columns differ from the first part's", part.display())]
+    Columns { part: PathBuf },
+    #[error("{}: {found} rows, its sidecar says {expected}", part.display())]
+    Rows {
+        part: PathBuf,
+        found: usize,
+        expected: usize,
+    },
+    #[error("{}: {message}", part.display())]
+    Join { part: PathBuf, message: String },
+    #[error("{message}")]
+    Slurm { message: &'static str },
+}
 
 /// Anything that can go wrong in frictionlab.
 #[derive(Debug, thiserror::Error)]

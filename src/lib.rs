@@ -12,7 +12,8 @@
 //! [`driven`] is the driven rig kind (a measured drive force) through
 //! every stage.
 //! [`app`] is the layer at the edges that reads and writes files for the
-//! front ends; [`Error`] collects every stage's errors.
+//! front ends; [`Error`] collects every stage's errors. The layers and
+//! the order in which they may use each other are in `docs/architecture.md`.
 
 pub mod acquire;
 pub mod analysis;

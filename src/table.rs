@@ -4,7 +4,7 @@
 //! interrupted run never leaves a partly written output.
 
 use std::fs::File;
-use std::io::{BufWriter, Write};
+use std::io::BufWriter;
 use std::path::{Path, PathBuf};
 
 /// Errors writing a table.
@@ -141,50 +141,73 @@ impl Table {
         let format = Format::of(path)?;
         self.check()?;
         write_atomically(path, |file| match format {
-            Format::Csv => self.write_csv(file),
-            Format::Parquet => self.write_parquet(file),
+            Format::Csv => self.write_csv(file).map_err(|e| e.to_string()),
+            Format::Parquet => self.write_parquet(file).map_err(|e| e.to_string()),
         })
     }
 
-    fn write_csv(&self, file: File) -> Result<(), String> {
-        let mut w = BufWriter::new(file);
-        let io = |e: std::io::Error| e.to_string();
-        let names: Vec<&str> = self.columns.iter().map(|(n, _)| n.as_str()).collect();
-        writeln!(w, "{}", names.join(",")).map_err(io)?;
-        let mut line = String::new();
+    /// The one CSV writer of frictionlab: a header row, then one record per
+    /// row; numbers in the shortest form that reads back to the same f64
+    /// (`{:?}`, with an exponent when that is shorter), text quoted where
+    /// it needs to be (the `csv` crate's rules, RFC 4180).
+    fn write_csv(&self, file: File) -> Result<(), csv::Error> {
+        let mut w = csv::WriterBuilder::new().from_writer(BufWriter::new(file));
+        w.write_record(self.columns.iter().map(|(n, _)| n.as_str()))?;
+        let mut number = String::new();
         for r in 0..self.rows() {
-            line.clear();
-            for (i, (_, c)) in self.columns.iter().enumerate() {
-                if i > 0 {
-                    line.push(',');
-                }
+            for (_, c) in &self.columns {
                 match c {
-                    // `{:?}` is the shortest representation that reads back
-                    // to the same f64 (and uses an exponent when short).
                     Column::F64(v) => {
                         use std::fmt::Write as _;
-                        let _ = write!(line, "{:?}", v[r]);
+                        number.clear();
+                        let _ = write!(number, "{:?}", v[r]);
+                        w.write_field(&number)?;
                     }
-                    Column::Str(v) => line.push_str(v[r]),
-                    Column::Text(v) => {
-                        let text = &v[r];
-                        if text.contains([',', '"', '\n', '\r']) {
-                            line.push('"');
-                            line.push_str(&text.replace('"', "\"\""));
-                            line.push('"');
-                        } else {
-                            line.push_str(text);
-                        }
-                    }
+                    Column::Str(v) => w.write_field(v[r])?,
+                    Column::Text(v) => w.write_field(&v[r])?,
                 }
             }
-            line.push('\n');
-            w.write_all(line.as_bytes()).map_err(io)?;
+            w.write_record(None::<&[u8]>)?;
         }
-        w.flush().map_err(io)
+        w.flush()?;
+        Ok(())
     }
 
-    fn write_parquet(&self, file: File) -> Result<(), String> {
+    /// The table of a polars frame: its `f64` columns as numbers (a null
+    /// as NaN), every other column as text (a null as an empty field).
+    ///
+    /// # Errors
+    /// [`TableError::Write`] naming `path` (the file it is for) when a
+    /// column cannot be read.
+    pub fn from_frame(df: &polars::prelude::DataFrame, path: &Path) -> Result<Table, TableError> {
+        use polars::prelude::{AnyValue, DataType};
+        let err = |name: &str, e: &dyn std::fmt::Display| TableError::Write {
+            path: path.to_path_buf(),
+            message: format!("column `{name}`: {e}"),
+        };
+        let mut table = Table::new();
+        for col in df.columns() {
+            let name = col.name().as_str();
+            let column = if col.dtype() == &DataType::Float64 {
+                let values = col.f64().map_err(|e| err(name, &e))?;
+                Column::F64(values.iter().map(|v| v.unwrap_or(f64::NAN)).collect())
+            } else {
+                let mut text = Vec::with_capacity(col.len());
+                for i in 0..col.len() {
+                    let value = col.get(i).map_err(|e| err(name, &e))?;
+                    text.push(match value {
+                        AnyValue::Null => String::new(),
+                        v => v.get_str().map_or_else(|| v.to_string(), str::to_string),
+                    });
+                }
+                Column::Text(text)
+            };
+            table.columns.push((name.to_string(), column));
+        }
+        Ok(table)
+    }
+
+    fn write_parquet(&self, file: File) -> Result<(), polars::prelude::PolarsError> {
         use polars::prelude::{Column as PColumn, DataFrame, ParquetWriter};
         let cols: Vec<PColumn> = self
             .columns
@@ -195,11 +218,10 @@ impl Table {
                 Column::Text(v) => PColumn::new(name.as_str().into(), v.as_slice()),
             })
             .collect();
-        let mut df = DataFrame::new(self.rows(), cols).map_err(|e| e.to_string())?;
+        let mut df = DataFrame::new(self.rows(), cols)?;
         ParquetWriter::new(BufWriter::new(file))
             .finish(&mut df)
             .map(|_| ())
-            .map_err(|e| e.to_string())
     }
 }
 
@@ -280,20 +302,32 @@ pub fn f64_column(
 }
 
 /// Writes a polars frame to `path` (CSV or Parquet by extension),
-/// atomically.
+/// atomically: CSV through [`Table`]'s writer (the one CSV writer),
+/// Parquet through polars'.
 ///
 /// # Errors
 /// [`TableError`] for an unknown extension or I/O failure.
 pub fn write_frame(path: &Path, df: &mut polars::prelude::DataFrame) -> Result<(), TableError> {
-    use polars::prelude::{CsvWriter, ParquetWriter, SerWriter};
-    let format = Format::of(path)?;
-    write_atomically(path, |file| {
-        let w = BufWriter::new(file);
-        match format {
-            Format::Csv => CsvWriter::new(w).finish(df),
-            Format::Parquet => ParquetWriter::new(w).finish(df).map(|_| ()),
-        }
-        .map_err(|e| e.to_string())
+    use polars::prelude::ParquetWriter;
+    match Format::of(path)? {
+        Format::Csv => Table::from_frame(df, path)?.write(path),
+        Format::Parquet => write_atomically(path, |file| {
+            ParquetWriter::new(BufWriter::new(file))
+                .finish(df)
+                .map(|_| ())
+                .map_err(|e| e.to_string())
+        }),
+    }
+}
+
+/// Writes `bytes` to `path` atomically (a temporary name, then a rename).
+///
+/// # Errors
+/// [`TableError::Write`] naming `path`.
+pub fn write_bytes(path: &Path, bytes: &[u8]) -> Result<(), TableError> {
+    write_atomically(path, |mut f| {
+        use std::io::Write;
+        f.write_all(bytes)
     })
 }
 

@@ -407,7 +407,7 @@ pub struct CalibratedDriven {
 /// As [`calibrate_with`].
 pub fn calibrate_driven(
     rec: &Recording,
-    rig: &crate::driven::DrivenRigFile,
+    rig: &crate::model::driven_rig::DrivenRigFile,
     tare_s: Option<f64>,
     repair: Repair,
 ) -> Result<CalibratedDriven, AcquireError> {

@@ -495,3 +495,17 @@ pub fn fit(
     write_model(out, &model)?;
     Ok(model)
 }
+
+/// Reading a model file from disk with the crate's errors is the
+/// application's (the model file's layer parses text, [`FrictionModel::parse`]).
+impl FrictionModel {
+    /// Reads a model file.
+    ///
+    /// # Errors
+    /// [`crate::Error`]: the file cannot be read, or is not a valid model
+    /// file (named by its path).
+    pub fn read(path: &Path) -> crate::Result<FrictionModel> {
+        let text = crate::error::read_text(path)?;
+        FrictionModel::parse(&text).map_err(|e| crate::Error::from(e).at(path))
+    }
+}

@@ -90,11 +90,7 @@ pub fn load_rig(path: &Path) -> Result<(RigFile, PhysicalRig)> {
 /// # Errors
 /// [`Error::Io`] naming the file.
 pub fn write_bytes(path: &Path, bytes: &[u8]) -> Result<()> {
-    crate::table::write_atomically(path, |mut f| {
-        use std::io::Write;
-        f.write_all(bytes)
-    })?;
-    Ok(())
+    Ok(crate::table::write_bytes(path, bytes)?)
 }
 
 /// Refuses a table path without a `.csv` or `.parquet` extension.

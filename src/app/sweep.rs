@@ -14,58 +14,9 @@ use super::{write_bytes, SimulateSpec};
 use crate::error::{read_text, Error, Result};
 use crate::util::sha256::hex_digest;
 
-pub const PART_SCHEMA: &str = "frictionlab.sweep-part.v1";
+pub use crate::error::PART_SCHEMA;
 
-/// Why parts cannot be merged, or batch scripts written.
-#[derive(Debug, Clone, PartialEq, thiserror::Error)]
-#[non_exhaustive]
-pub enum SweepError {
-    #[error("`{text}`: expected I/N with 1 ≤ I ≤ N")]
-    Shard { text: String },
-    #[error("no parts given")]
-    NoParts,
-    #[error("{}: schema `{found}`, expected `{PART_SCHEMA}`", sidecar.display())]
-    Schema { sidecar: PathBuf, found: String },
-    #[error("{}: the definition does not match its hash (edited?)", sidecar.display())]
-    Edited { sidecar: PathBuf },
-    #[error("{}: a part of another sweep than {} (definition {found} against {expected})", part.display(), first.display())]
-    OtherSweep {
-        part: PathBuf,
-        first: PathBuf,
-        found: String,
-        expected: String,
-    },
-    #[error("{}: shard {index}/{count} among parts of {expected}", part.display())]
-    ShardCount {
-        part: PathBuf,
-        index: usize,
-        count: usize,
-        expected: usize,
-    },
-    #[error("{}: shard {index}/{count} given twice (also {})", part.display(), other.display())]
-    Duplicate {
-        part: PathBuf,
-        other: PathBuf,
-        index: usize,
-        count: usize,
-    },
-    #[error("missing shards {}", missing.join(", "))]
-    Missing { missing: Vec<String> },
-    #[error("{}: parts and output must have the same format", part.display())]
-    Format { part: PathBuf },
-    #[error("{}: its columns differ from the first part's", part.display())]
-    Columns { part: PathBuf },
-    #[error("{}: {found} rows, its sidecar says {expected}", part.display())]
-    Rows {
-        part: PathBuf,
-        found: usize,
-        expected: usize,
-    },
-    #[error("{}: {message}", part.display())]
-    Join { part: PathBuf, message: String },
-    #[error("{message}")]
-    Slurm { message: &'static str },
-}
+pub use crate::error::SweepError;
 
 /// Shard `index` (1-based) of `count`.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]

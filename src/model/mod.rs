@@ -17,6 +17,7 @@
 //! `−α1·x1 + y1` and the static limit by μ0·N. The block-only rig is
 //! `ẋ2 = −x1 + T` with N = 1.
 
+pub mod driven_rig;
 pub mod form;
 pub mod laws;
 pub mod paper;

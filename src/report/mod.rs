@@ -9,6 +9,7 @@ pub mod html;
 pub mod plot;
 pub mod verdict;
 
+use crate::table::TableError;
 use std::path::{Path, PathBuf};
 
 use crate::compare::{Comparison, DEFINITIONS};
@@ -64,12 +65,12 @@ impl Rendered {
     /// Writes `ID.svg` and `ID.png` into `dir`, atomically each.
     ///
     /// # Errors
-    /// [`crate::Error::Table`] (the atomic writer's error) naming the file.
-    pub fn write(&self, dir: &Path) -> crate::Result<[PathBuf; 2]> {
+    /// [`TableError::Write`] (the atomic writer's error) naming the file.
+    pub fn write(&self, dir: &Path) -> Result<[PathBuf; 2], TableError> {
         let svg = dir.join(format!("{}.svg", self.id));
-        crate::app::write_bytes(&svg, self.svg.as_bytes())?;
+        crate::table::write_bytes(&svg, self.svg.as_bytes())?;
         let png = dir.join(format!("{}.png", self.id));
-        crate::app::write_bytes(&png, &self.png)?;
+        crate::table::write_bytes(&png, &self.png)?;
         Ok([svg, png])
     }
 }
@@ -371,10 +372,13 @@ impl Report {
     /// each file atomically. Returns the files written, the page last.
     ///
     /// # Errors
-    /// [`crate::Error`] naming the directory or file that could not be
-    /// written.
-    pub fn write(&self, dir: &Path) -> crate::Result<Vec<PathBuf>> {
-        std::fs::create_dir_all(dir).map_err(|e| crate::Error::io(dir, "create", e))?;
+    /// [`TableError::Write`] naming the directory or file that could not
+    /// be written.
+    pub fn write(&self, dir: &Path) -> Result<Vec<PathBuf>, TableError> {
+        std::fs::create_dir_all(dir).map_err(|e| TableError::Write {
+            path: dir.to_path_buf(),
+            message: format!("cannot create: {e}"),
+        })?;
         let mut files = Vec::new();
         for r in &self.figures {
             files.extend(r.write(dir)?);
@@ -383,9 +387,9 @@ impl Report {
         self.overlay.write(&overlay)?;
         let metrics = dir.join("metrics.json");
         let text = serde_json::to_string_pretty(&self.metrics).expect("metrics serialise");
-        crate::app::write_bytes(&metrics, text.as_bytes())?;
+        crate::table::write_bytes(&metrics, text.as_bytes())?;
         let page = dir.join("report.html");
-        crate::app::write_bytes(&page, self.html.as_bytes())?;
+        crate::table::write_bytes(&page, self.html.as_bytes())?;
         files.extend([overlay, metrics, page]);
         Ok(files)
     }

@@ -124,3 +124,128 @@ fn docs_laws_holds_every_built_in_form_as_its_definition_gives_it() {
         );
     }
 }
+
+/// The library's non-test source of `path` with `#[cfg(test)]` modules and
+/// line comments removed.
+fn non_test_source(path: &Path) -> String {
+    let mut s = std::fs::read_to_string(path).unwrap();
+    while let Some(at) = s.find("#[cfg(test)]") {
+        let rest = &s[at..];
+        // A test module's block (brace-matched), or the one item after the
+        // attribute (a `mod tests;` line).
+        let end = match (rest.find('{'), rest.find(';')) {
+            (Some(open), semi) if semi.is_none_or(|s| open < s) => {
+                let mut depth = 0;
+                let mut end = rest.len();
+                for (k, ch) in rest[open..].char_indices() {
+                    match ch {
+                        '{' => depth += 1,
+                        '}' => {
+                            depth -= 1;
+                            if depth == 0 {
+                                end = open + k + 1;
+                                break;
+                            }
+                        }
+                        _ => {}
+                    }
+                }
+                end
+            }
+            (_, Some(semi)) => semi + 1,
+            _ => rest.len(),
+        };
+        s.replace_range(at..at + end, "");
+    }
+    s.lines()
+        .map(|l| l.split("//").next().unwrap_or(""))
+        .collect::<Vec<_>>()
+        .join("\n")
+}
+
+#[test]
+fn layers_point_one_way() {
+    // docs/architecture.md lists the library's modules lowest first; each
+    // may use only those listed before it.
+    let page = std::fs::read_to_string(root().join("docs/architecture.md")).unwrap();
+    let block = page
+        .split("```text\n")
+        .nth(1)
+        .and_then(|b| b.split("```").next())
+        .expect("docs/architecture.md has the layers in a text block");
+    let order: Vec<&str> = block
+        .lines()
+        .map(str::trim)
+        .filter(|l| !l.is_empty())
+        .collect();
+    let src = root().join("src");
+    let mut listed: Vec<String> = std::fs::read_dir(&src)
+        .unwrap()
+        .filter_map(|e| {
+            let e = e.unwrap();
+            let name = e.file_name().into_string().unwrap();
+            let module = name.strip_suffix(".rs").unwrap_or(&name).to_string();
+            (!["lib", "main", "cli"].contains(&module.as_str())).then_some(module)
+        })
+        .collect();
+    listed.sort();
+    let mut documented: Vec<String> = order.iter().map(|s| s.to_string()).collect();
+    documented.sort();
+    assert_eq!(
+        documented, listed,
+        "docs/architecture.md lists every module of src/ once"
+    );
+    let rank = |m: &str| order.iter().position(|o| *o == m);
+    let mut upward = Vec::new();
+    let mut stack = vec![src.clone()];
+    while let Some(dir) = stack.pop() {
+        for e in std::fs::read_dir(&dir).unwrap() {
+            let path = e.unwrap().path();
+            if path.is_dir() {
+                if path.file_name().unwrap() != "tests" {
+                    stack.push(path);
+                }
+                continue;
+            }
+            let rel = path.strip_prefix(&src).unwrap();
+            let top = rel
+                .components()
+                .next()
+                .unwrap()
+                .as_os_str()
+                .to_str()
+                .unwrap();
+            let top = top.strip_suffix(".rs").unwrap_or(top);
+            let Some(own) = rank(top) else { continue };
+            if path.extension().is_none_or(|x| x != "rs") || path.file_name().unwrap() == "tests.rs"
+            {
+                continue;
+            }
+            let text = non_test_source(&path);
+            for (k, _) in text.match_indices("crate::") {
+                let name: String = text[k + 7..]
+                    .chars()
+                    .take_while(|c| c.is_alphanumeric() || *c == '_')
+                    .collect();
+                // `crate::Error` and `crate::Result` are the error layer's.
+                let name = if name == "Error" || name == "Result" {
+                    "error".to_string()
+                } else {
+                    name
+                };
+                if let Some(used) = rank(&name) {
+                    if used > own {
+                        upward.push(format!("{} uses crate::{name}", rel.display()));
+                    }
+                }
+            }
+        }
+    }
+    upward.sort();
+    upward.dedup();
+    assert!(
+        upward.is_empty(),
+        "imports from a layer above:\n{}",
+        upward.join("\n")
+    );
+}

@@ -9,6 +9,8 @@
 //! added to the schema since its first version have defaults, so older
 //! files still read.
 
+pub mod driven;
+
 use std::collections::BTreeMap;
 use std::path::Path;
 
@@ -490,13 +492,13 @@ pub struct ModelFile {
     pub provenance: Provenance,
     /// A driven rig's identified mass, kg (absent: not identified).
     #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub mass_kg: Option<crate::driven::Estimate>,
+    pub mass_kg: Option<driven::Estimate>,
     /// A driven rig's constant force offset, N (`--symmetric`).
     #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub offset_n: Option<crate::driven::Estimate>,
+    pub offset_n: Option<driven::Estimate>,
     /// What a driven rig's identification found (absent for belt rigs).
     #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub driven: Option<crate::driven::DrivenSummary>,
+    pub driven: Option<driven::DrivenSummary>,
 }
 
 impl ModelFile {
@@ -535,9 +537,9 @@ pub struct FrictionModel {
     pub provenance: Provenance,
     /// A driven rig's identified mass and offset, and what its
     /// identification found (all absent for belt rigs).
-    pub mass_kg: Option<crate::driven::Estimate>,
-    pub offset_n: Option<crate::driven::Estimate>,
-    pub driven: Option<crate::driven::DrivenSummary>,
+    pub mass_kg: Option<driven::Estimate>,
+    pub offset_n: Option<driven::Estimate>,
+    pub driven: Option<driven::DrivenSummary>,
 }
 
 impl From<&FrictionModel> for ModelFile {
@@ -728,16 +730,6 @@ impl FrictionModel {
     /// [`ModelFileError`] for text that is not a valid model file.
     pub fn parse(text: &str) -> Result<FrictionModel, ModelFileError> {
         FrictionModel::try_from(ModelFile::parse(text)?)
-    }
-
-    /// Reads a model file.
-    ///
-    /// # Errors
-    /// [`crate::Error`]: the file cannot be read, or is not a valid model
-    /// file (named by its path).
-    pub fn read(path: &Path) -> crate::Result<FrictionModel> {
-        let text = crate::error::read_text(path)?;
-        FrictionModel::parse(&text).map_err(|e| crate::Error::from(e).at(path))
     }
 
     /// The model file's text.
