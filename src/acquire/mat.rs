@@ -63,20 +63,48 @@ fn word(b: &[u8], big: bool) -> u32 {
     }
 }
 
+/// What is wrong with a level-5 file's elements or variables.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+enum MatFault {
+    #[error("byte {at}: a data element's tag is cut short")]
+    TagCut { at: usize },
+    #[error("byte {at}: a small data element of {n} bytes")]
+    SmallElement { at: usize, n: usize },
+    #[error("byte {at}: a data element of {n} bytes runs past the end ({len} bytes)")]
+    PastEnd { at: usize, n: usize, len: usize },
+    #[error("{what}: {fault}")]
+    InPart {
+        what: &'static str,
+        fault: Box<MatFault>,
+    },
+    #[error("an array ends before its {what}")]
+    Ends { what: &'static str },
+    #[error("an array's {0}")]
+    Shape(&'static str),
+    #[error("`{name}`: {fault}")]
+    InVariable { name: String, fault: Box<MatFault> },
+    #[error("`{name}`: its data are of an unknown type {kind}")]
+    UnknownType { name: String, kind: u32 },
+    #[error("`{name}`: {count} values for dimensions {dims:?}")]
+    Count {
+        name: String,
+        count: usize,
+        dims: Vec<usize>,
+    },
+}
+
 /// An element: its type, its data and the offset of its tag.
 type Element<'a> = (u32, &'a [u8], usize);
 
 impl<'a> Elements<'a> {
     /// The next element, or `None` at the end.
-    fn next_element(&mut self) -> Option<Result<Element<'a>, String>> {
+    fn next_element(&mut self) -> Option<Result<Element<'a>, MatFault>> {
         if self.at >= self.bytes.len() {
             return None;
         }
         let start = self.at;
         if start + 8 > self.bytes.len() {
-            return Some(Err(format!(
-                "byte {start}: a data element's tag is cut short"
-            )));
+            return Some(Err(MatFault::TagCut { at: start }));
         }
         let kind = word(&self.bytes[start..], self.big);
         if kind >> 16 != 0 {
@@ -84,9 +112,7 @@ impl<'a> Elements<'a> {
             // the next four bytes.
             let n = (kind >> 16) as usize;
             if n > 4 {
-                return Some(Err(format!(
-                    "byte {start}: a small data element of {n} bytes"
-                )));
+                return Some(Err(MatFault::SmallElement { at: start, n }));
             }
             self.at = start + 8;
             return Some(Ok((
@@ -98,10 +124,11 @@ impl<'a> Elements<'a> {
         let n = word(&self.bytes[start + 4..], self.big) as usize;
         let data = start + 8;
         let Some(end) = data.checked_add(n).filter(|&e| e <= self.bytes.len()) else {
-            return Some(Err(format!(
-                "byte {start}: a data element of {n} bytes runs past the end ({} bytes)",
-                self.bytes.len()
-            )));
+            return Some(Err(MatFault::PastEnd {
+                at: start,
+                n,
+                len: self.bytes.len(),
+            }));
         };
         // Elements are padded to 8 bytes; compressed ones are not.
         self.at = if kind == MI_COMPRESSED {
@@ -145,29 +172,32 @@ fn numbers(kind: u32, data: &[u8], big: bool) -> Option<Vec<f64>> {
 }
 
 /// The variable of one `miMATRIX` element's contents.
-fn variable(contents: &[u8], big: bool) -> Result<Variable, String> {
+fn variable(contents: &[u8], big: bool) -> Result<Variable, MatFault> {
     let mut e = Elements {
         bytes: contents,
         at: 0,
         big,
     };
-    let mut part = |what: &str| -> Result<(u32, &[u8]), String> {
+    let mut part = |what: &'static str| -> Result<(u32, &[u8]), MatFault> {
         match e.next_element() {
             Some(Ok((kind, data, _))) => Ok((kind, data)),
-            Some(Err(m)) => Err(format!("{what}: {m}")),
-            None => Err(format!("an array ends before its {what}")),
+            Some(Err(fault)) => Err(MatFault::InPart {
+                what,
+                fault: Box::new(fault),
+            }),
+            None => Err(MatFault::Ends { what }),
         }
     };
     let (kind, flags) = part("array flags")?;
     if kind != MI_UINT32 || flags.len() < 8 {
-        return Err("an array's flags are not two 32-bit words".into());
+        return Err(MatFault::Shape("flags are not two 32-bit words"));
     }
     let flags = word(flags, big);
     let class = flags & 0xff;
     let complex = flags & 0x0800 != 0;
     let (kind, dims) = part("dimensions")?;
     if kind != MI_INT32 {
-        return Err("an array's dimensions are not 32-bit integers".into());
+        return Err(MatFault::Shape("dimensions are not 32-bit integers"));
     }
     let dims: Vec<usize> = dims
         .chunks_exact(4)
@@ -175,20 +205,26 @@ fn variable(contents: &[u8], big: bool) -> Result<Variable, String> {
         .collect();
     let (kind, name) = part("name")?;
     if kind != MI_INT8 {
-        return Err("an array's name is not 8-bit text".into());
+        return Err(MatFault::Shape("name is not 8-bit text"));
     }
     let name = String::from_utf8_lossy(name).into_owned();
     // Numeric classes: double (6) … uint64 (15).
     let real = if (6..=15).contains(&class) {
-        let (kind, data) = part("real part").map_err(|m| format!("`{name}`: {m}"))?;
-        let values = numbers(kind, data, big)
-            .ok_or_else(|| format!("`{name}`: its data are of an unknown type {kind}"))?;
+        let (kind, data) = part("real part").map_err(|fault| MatFault::InVariable {
+            name: name.clone(),
+            fault: Box::new(fault),
+        })?;
+        let values = numbers(kind, data, big).ok_or_else(|| MatFault::UnknownType {
+            name: name.clone(),
+            kind,
+        })?;
         let count: usize = dims.iter().product();
         if values.len() != count {
-            return Err(format!(
-                "`{name}`: {} values for dimensions {dims:?}",
-                values.len()
-            ));
+            return Err(MatFault::Count {
+                name,
+                count: values.len(),
+                dims,
+            });
         }
         Some(values)
     } else {
@@ -211,15 +247,20 @@ fn variables(path: &Path, bytes: &[u8], big: bool) -> Result<Vec<Variable>, Acqu
         big,
     };
     while let Some(element) = e.next_element() {
-        let (kind, data, at) = element.map_err(|m| AcquireError::file(path, m))?;
-        let fail = |m: String| AcquireError::file(path, format!("byte {at}: {m}"));
+        let (kind, data, at) = element.map_err(|m| AcquireError::file(path, m.to_string()))?;
+        let fail = |m: MatFault| AcquireError::file(path, format!("byte {at}: {m}"));
         match kind {
             MI_MATRIX => out.push(variable(data, big).map_err(fail)?),
             MI_COMPRESSED => {
                 let mut inflated = Vec::new();
                 flate2::read::ZlibDecoder::new(data)
                     .read_to_end(&mut inflated)
-                    .map_err(|x| fail(format!("a compressed variable does not inflate: {x}")))?;
+                    .map_err(|x| {
+                        AcquireError::file(
+                            path,
+                            format!("byte {at}: a compressed variable does not inflate: {x}"),
+                        )
+                    })?;
                 let mut inner = Elements {
                     bytes: &inflated,
                     at: 0,

@@ -172,17 +172,30 @@ pub enum Origin {
 /// not a friction recording.
 pub const SAMPLE_RATE_RANGE_HZ: (f64, f64) = (1e-3, 1e9);
 
+/// A sample rate outside [`SAMPLE_RATE_RANGE_HZ`]; its message
+/// (`expected …`) is for the caller to put after the setting or header
+/// field and its value.
+#[derive(Debug, Clone, Copy, PartialEq, thiserror::Error)]
+#[error(
+    "expected a finite sample rate from {:e} to {:e} Hz",
+    SAMPLE_RATE_RANGE_HZ.0,
+    SAMPLE_RATE_RANGE_HZ.1
+)]
+pub struct RateOutOfRange {
+    pub rate_hz: f64,
+}
+
 /// Checks a sample rate (or the rate a spacing gives) against
-/// [`SAMPLE_RATE_RANGE_HZ`]; the message (`expected …`) is for the caller
-/// to put after the setting or header field and its value.
-pub fn check_rate(rate_hz: f64) -> Result<(), String> {
+/// [`SAMPLE_RATE_RANGE_HZ`].
+///
+/// # Errors
+/// [`RateOutOfRange`].
+pub fn check_rate(rate_hz: f64) -> Result<(), RateOutOfRange> {
     let (lo, hi) = SAMPLE_RATE_RANGE_HZ;
     if rate_hz.is_finite() && (lo..=hi).contains(&rate_hz) {
         Ok(())
     } else {
-        Err(format!(
-            "expected a finite sample rate from {lo:e} to {hi:e} Hz"
-        ))
+        Err(RateOutOfRange { rate_hz })
     }
 }
 

@@ -675,6 +675,18 @@ fn rcond(h: &DMatrix<f64>) -> f64 {
 /// A solve's parameters, normal matrix and designs at them.
 type Solved = (Vec<f64>, DMatrix<f64>, Vec<Design>);
 
+/// Why a driven solve has no result.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, thiserror::Error)]
+enum SolveError {
+    #[error("a parameter left the form's domain")]
+    Domain,
+    #[error(
+        "the data do not determine the parameters (the normal equations are singular: \
+         a parameter has no samples that move it, or two move the force the same way)"
+    )]
+    Singular,
+}
+
 /// Gauss–Newton with Levenberg–Marquardt damping from `theta`; one exact
 /// solve when the model is linear in its parameters.
 fn solve(
@@ -684,8 +696,8 @@ fn solve(
     mut theta: Vec<f64>,
     linear: bool,
     cached: Option<Vec<Design>>,
-) -> Result<Solved, String> {
-    let domain = "a parameter left the form's domain";
+) -> Result<Solved, SolveError> {
+    let domain = SolveError::Domain;
     let mut lambda = 0.0;
     let mut iterations = 0;
     let mut current = match cached {
@@ -698,11 +710,7 @@ fn solve(
         }
         let (h, g, cost) = normal(layout, recs, &current, weights, &theta);
         if rcond(&h) < 1e-13 {
-            return Err(
-                "the data do not determine the parameters (the normal equations are singular: \
-                 a parameter has no samples that move it, or two move the force the same way)"
-                    .into(),
-            );
+            return Err(SolveError::Singular);
         }
         iterations += 1;
         let mut accepted = None;
@@ -893,7 +901,7 @@ pub fn fit(
         start_values(&layout, recs, settings, rig_mass_kg, normal_force_n)?
     };
     let (mut theta, mut h, mut design) =
-        solve(&layout, recs, &weights, start, linear, None).map_err(err)?;
+        solve(&layout, recs, &weights, start, linear, None).map_err(|e| err(e.to_string()))?;
     let block: Vec<usize> = recs
         .iter()
         .map(|r| {
@@ -912,7 +920,8 @@ pub fn fit(
             .map(|(r, _)| if *r > 0.0 { (worst / r).powi(2) } else { 1.0 })
             .collect();
         let cached = linear.then_some(design);
-        (theta, h, design) = solve(&layout, recs, &weights, theta, linear, cached).map_err(err)?;
+        (theta, h, design) = solve(&layout, recs, &weights, theta, linear, cached)
+            .map_err(|e| err(e.to_string()))?;
         (rms, meat, blocks) = residuals_and_meat(&layout, recs, &design, &weights, &block);
     }
     let hinv = h

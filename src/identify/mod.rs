@@ -46,6 +46,7 @@
 
 pub mod chain;
 pub mod conditioning;
+mod coord;
 pub mod fit;
 pub mod model_file;
 pub mod output_error;

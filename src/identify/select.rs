@@ -146,6 +146,15 @@ pub fn fallback_warning(selection: &Selection, now: Form, by_motion: bool) -> St
 /// The note of a candidate a later stage refused.
 pub const REFUSED_NOTE: &str = "refused by a later stage (see the branch's warnings)";
 
+/// Why a fold of the cross-validation gave no held-out error.
+#[derive(Debug, Clone, thiserror::Error)]
+pub enum FoldError {
+    #[error("fold {fold}: {source}")]
+    Fit { fold: usize, source: FitError },
+    #[error("fold {fold}: held-out prediction is not finite")]
+    NotFinite { fold: usize },
+}
+
 /// The most folds of the cross-validation.
 const MAX_FOLDS: usize = 5;
 
@@ -439,7 +448,7 @@ fn cross_validate(
     groups: &[usize],
     folds: usize,
     options: &FitOptions,
-) -> Result<(f64, f64), String> {
+) -> Result<(f64, f64), FoldError> {
     let mut fold_mse = Vec::with_capacity(folds);
     let (mut total, mut total_w) = (0.0, 0.0);
     for k in 0..folds {
@@ -458,7 +467,10 @@ fn cross_validate(
             },
             options,
         )
-        .map_err(|e| format!("fold {}: {e}", k + 1))?;
+        .map_err(|source| FoldError::Fit {
+            fold: k + 1,
+            source,
+        })?;
         let (mut sq, mut sw) = (0.0, 0.0);
         for &i in &test {
             let w = data.weight.map_or(1.0, |w| w[i]);
@@ -467,7 +479,7 @@ fn cross_validate(
             sw += w;
         }
         if !sq.is_finite() {
-            return Err(format!("fold {}: held-out prediction is not finite", k + 1));
+            return Err(FoldError::NotFinite { fold: k + 1 });
         }
         fold_mse.push(sq / sw);
         total += sq;
@@ -542,7 +554,7 @@ pub fn choose_form_among(
             match cross_validate(form, data, &cycle, folds, options) {
                 Ok(v) => Some(v),
                 Err(e) => {
-                    note.get_or_insert(e);
+                    note.get_or_insert(e.to_string());
                     None
                 }
             }

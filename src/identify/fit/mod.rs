@@ -113,6 +113,7 @@ mod solve;
 #[cfg(test)]
 mod tests;
 
+use crate::identify::coord::Coord;
 pub use crate::model::Form;
 use curve::*;
 pub use curve::{model_gradient, model_value};

@@ -3,6 +3,7 @@
 //! simulation and residuals.
 
 use super::*;
+pub(super) use crate::identify::coord::Coord;
 use crate::model::form::Role;
 use crate::model::laws::{FrictionLaw, Kinetic, Law, StickBand};
 
@@ -10,86 +11,13 @@ use crate::model::laws::{FrictionLaw, Kinetic, Law, StickBand};
 // Internal coordinates
 // ---------------------------------------------------------------------------
 
-/// θ = scale·clamp(u) or θ = scale·exp(clamp(u)) (after `fit.rs`'s private
-/// `Coord`, with signed scales for the force levels).
-#[derive(Debug, Clone, Copy)]
-pub(super) struct Coord {
-    pub(super) log: bool,
-    pub(super) scale: f64,
-    pub(super) lo: f64,
-    pub(super) hi: f64,
-}
-
-impl Coord {
-    pub(super) fn linear(scale: f64, lo: f64, hi: f64) -> Coord {
-        Coord {
-            log: false,
-            scale,
-            lo,
-            hi,
-        }
-    }
-
-    pub(super) fn log(scale: f64, range: f64) -> Coord {
-        let r = range.ln();
-        Coord {
-            log: true,
-            scale,
-            lo: -r,
-            hi: r,
-        }
-    }
-
-    pub(super) fn theta(&self, u: f64) -> f64 {
-        let c = u.clamp(self.lo, self.hi);
-        if self.log {
-            self.scale * c.exp()
-        } else {
-            self.scale * c
-        }
-    }
-
-    /// dθ/du (inside the bounds, where the solver keeps u).
-    pub(super) fn dtheta(&self, u: f64) -> f64 {
-        if self.log {
-            self.scale * u.clamp(self.lo, self.hi).exp()
-        } else {
-            self.scale
-        }
-    }
-
-    pub(super) fn internal(&self, theta: f64) -> f64 {
-        let u = if self.log {
-            (theta / self.scale).ln()
-        } else {
-            theta / self.scale
-        };
-        if u.is_nan() {
-            0.0
-        } else {
-            u.clamp(self.lo, self.hi)
-        }
-    }
-
-    pub(super) fn at_bound(&self, u: f64) -> Option<&'static str> {
-        let tol = 1e-9 * (1.0 + u.abs());
-        if u <= self.lo + tol {
-            Some("lower")
-        } else if u >= self.hi - tol {
-            Some("upper")
-        } else {
-            None
-        }
-    }
-}
-
 /// The coordinates of `form`'s fitted parameters: `ts` the signed starting
 /// static value, `v` the observed slip-speed scale.
 pub(super) fn coords(form: Form, ts: f64, v: f64) -> Vec<Coord> {
     let f = ts.abs();
     let static_value = Coord::log(ts, STATIC_RANGE);
-    let level = Coord::linear(ts, 0.0, FORCE_RANGE);
-    let amplitude = Coord::linear(f, -FORCE_RANGE, FORCE_RANGE);
+    let level = Coord::bounded(ts, 0.0, FORCE_RANGE);
+    let amplitude = Coord::bounded(f, -FORCE_RANGE, FORCE_RANGE);
     let speed = Coord::log(v, TIME_CONSTANT_RANGE);
     form.fitted_specs()
         .iter()
@@ -98,9 +26,9 @@ pub(super) fn coords(form: Form, ts: f64, v: f64) -> Vec<Coord> {
             Role::Level => level,
             Role::Amplitude => amplitude,
             Role::DecaySpeed => speed,
-            Role::PoleRate => Coord::linear(1.0 / v, MIN_GAMMA_VMAX, TIME_CONSTANT_RANGE),
-            Role::Slope => Coord::linear(f / v, -TIME_CONSTANT_RANGE, TIME_CONSTANT_RANGE),
-            Role::Fixed(_) => Coord::linear(f, -FORCE_RANGE, FORCE_RANGE),
+            Role::PoleRate => Coord::bounded(1.0 / v, MIN_GAMMA_VMAX, TIME_CONSTANT_RANGE),
+            Role::Slope => Coord::bounded(f / v, -TIME_CONSTANT_RANGE, TIME_CONSTANT_RANGE),
+            Role::Fixed(_) => Coord::bounded(f, -FORCE_RANGE, FORCE_RANGE),
         })
         .collect()
 }
