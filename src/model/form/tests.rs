@@ -36,12 +36,12 @@ fn dimensions_mirror_and_scale_as_their_units() {
     assert_eq!(Dim::ForcePerSpeed.scaled(2.0, f, v), 0.25);
 }
 
-/// A definition that breaks a rule.
-struct Broken(&'static [Param]);
+/// A definition of a name and parameters (that may break a rule).
+struct Broken(&'static str, &'static [Param]);
 
 impl FormDef for Broken {
     fn name(&self) -> &'static str {
-        "broken-test-form"
+        self.0
     }
     fn formula(&self) -> &'static str {
         "-"
@@ -50,7 +50,7 @@ impl FormDef for Broken {
         "-"
     }
     fn params(&self) -> &'static [Param] {
-        self.0
+        self.1
     }
     fn value(&self, p: &[f64], _v: f64) -> f64 {
         p[0]
@@ -80,9 +80,9 @@ fn registration_refuses_a_broken_definition_and_a_taken_name() {
         Param::free("ts", Dim::Force, Role::Static, ""),
         Param::free("ts", Dim::Force, Role::Level, ""),
     ];
-    static A: Broken = Broken(&NO_STATIC);
-    static B: Broken = Broken(&FIXED_BETWEEN);
-    static C: Broken = Broken(&TWICE);
+    static A: Broken = Broken("broken-test-form", &NO_STATIC);
+    static B: Broken = Broken("broken-test-form", &FIXED_BETWEEN);
+    static C: Broken = Broken("broken-test-form", &TWICE);
     for (def, why) in [
         (&A as &dyn FormDef, "Static"),
         (&B, "fixed parameters after"),
@@ -92,33 +92,10 @@ fn registration_refuses_a_broken_definition_and_a_taken_name() {
         assert!(e.contains(why), "{e}");
     }
     // A fixed parameter last is fine; the name of a built-in form is taken.
-    assert!(Form::of(&Broken(&FIXED_FIRST)).check_definition().is_ok());
-    struct Taken;
-    impl FormDef for Taken {
-        fn name(&self) -> &'static str {
-            "linear"
-        }
-        fn formula(&self) -> &'static str {
-            "-"
-        }
-        fn about(&self) -> &'static str {
-            "-"
-        }
-        fn params(&self) -> &'static [Param] {
-            &FIXED_FIRST
-        }
-        fn value(&self, p: &[f64], _v: f64) -> f64 {
-            p[0]
-        }
-        fn value_log_grad(&self, p: &[f64], _v: f64, g: &mut [f64]) -> f64 {
-            g[0] = 1.0;
-            p[0]
-        }
-        fn eval(&self, p: &[f64], _v: f64) -> (f64, f64) {
-            (p[0], 0.0)
-        }
-    }
-    let e = Form::register(&Taken).unwrap_err().to_string();
+    static FINE: Broken = Broken("broken-test-form", &FIXED_FIRST);
+    assert!(Form::of(&FINE).check_definition().is_ok());
+    static TAKEN: Broken = Broken("linear", &FIXED_FIRST);
+    let e = Form::register(&TAKEN).unwrap_err().to_string();
     assert!(e.contains("a name no other form has"), "{e}");
     // The built-in forms register as themselves.
     assert_eq!(Form::register(linear::FORM.def()).unwrap(), linear::FORM);
