@@ -1199,27 +1199,11 @@ fn localise(
             ext *= 2;
             continue;
         }
-        if !fit.sse.is_finite() || fit.jump == 0.0 || fit.jump.signum() != c.z.signum() {
-            return None;
+        match settle(&fit, c, &y, f_lo, (lo, hi), sigma, settings) {
+            Settled::Slip(slip) => return slip,
+            Settled::Left(at) => left = at,
+            Settled::Right(at) => right = at,
         }
-        let i0 = ((fit.t0.floor() + 1.0).max(0.0) as usize).min(y.len());
-        let i1 = (fit.t1.ceil().max(0.0) as usize).clamp(i0 + 1, y.len());
-        // A plateau of the fit that holds a step of its own reaches into
-        // another slip (short sticks between long slips): end the region
-        // there and fit again.
-        if let Some(k) = inner_step(&y[..i0], sigma, minp, settings.threshold) {
-            left = f_lo + k;
-            continue;
-        }
-        if let Some(k) = inner_step(&y[i1..], sigma, minp, settings.threshold) {
-            right = f_lo + i1 + k;
-            continue;
-        }
-        let (start, end) = (f_lo + i0, f_lo + i1);
-        if start < lo + minp || end + minp > hi {
-            return None;
-        }
-        return Some((start, end));
     }
     None
 }
@@ -1269,26 +1253,56 @@ fn localise_weak(
         if changed {
             fit = fit_transition(&y, l0, l1, dd / 1.5, longest);
         }
-        if !fit.sse.is_finite() || fit.jump == 0.0 || fit.jump.signum() != c.z.signum() {
-            return None;
+        match settle(&fit, c, &y, f_lo, (lo, hi), sigma, settings) {
+            Settled::Slip(slip) => return slip,
+            Settled::Left(at) => left = at,
+            Settled::Right(at) => right = at,
         }
-        let i0 = ((fit.t0.floor() + 1.0).max(0.0) as usize).min(y.len());
-        let i1 = (fit.t1.ceil().max(0.0) as usize).clamp(i0 + 1, y.len());
-        if let Some(k) = inner_step(&y[..i0], sigma, minp, settings.threshold) {
-            left = f_lo + k;
-            continue;
-        }
-        if let Some(k) = inner_step(&y[i1..], sigma, minp, settings.threshold) {
-            right = f_lo + i1 + k;
-            continue;
-        }
-        let (start, end) = (f_lo + i0, f_lo + i1);
-        if start < lo + minp || end + minp > hi {
-            return None;
-        }
-        return Some((start, end));
     }
     None
+}
+
+/// What a fitted transition says of its region ([`localise`],
+/// [`localise_weak`]).
+enum Settled {
+    /// The slip's samples, or none: the fit is not a step of the
+    /// candidate's sign, or it ends too near the region's edges.
+    Slip(Option<(usize, usize)>),
+    /// A plateau of the fit holds a step of its own: it reaches into
+    /// another slip (short sticks between long slips), so the region ends
+    /// there (its new left or right end) and is fitted again.
+    Left(usize),
+    Right(usize),
+}
+
+/// The slip `fit` (of `y` = the region's samples from `f_lo`, levelled)
+/// gives for candidate `c` in the region `(lo, hi)`.
+fn settle(
+    fit: &Fit,
+    c: &Candidate,
+    y: &[f64],
+    f_lo: usize,
+    (lo, hi): (usize, usize),
+    sigma: f64,
+    settings: &SlipSettings,
+) -> Settled {
+    let minp = settings.min_plateau_samples;
+    if !fit.sse.is_finite() || fit.jump == 0.0 || fit.jump.signum() != c.z.signum() {
+        return Settled::Slip(None);
+    }
+    let i0 = ((fit.t0.floor() + 1.0).max(0.0) as usize).min(y.len());
+    let i1 = (fit.t1.ceil().max(0.0) as usize).clamp(i0 + 1, y.len());
+    if let Some(k) = inner_step(&y[..i0], sigma, minp, settings.threshold) {
+        return Settled::Left(f_lo + k);
+    }
+    if let Some(k) = inner_step(&y[i1..], sigma, minp, settings.threshold) {
+        return Settled::Right(f_lo + i1 + k);
+    }
+    let (start, end) = (f_lo + i0, f_lo + i1);
+    if start < lo + minp || end + minp > hi {
+        return Settled::Slip(None);
+    }
+    Settled::Slip(Some((start, end)))
 }
 
 /// The CUSUM maximum of `y` (pieces of at least `minp` samples) if it is a

@@ -6,23 +6,22 @@ use super::solve::*;
 use super::*;
 use crate::util::first_few;
 
-/// Uncertainties, per-branch results and reports at the optimum.
-#[allow(clippy::too_many_arguments)]
-pub(super) fn summarise(
-    solver: &mut Solver<'_, '_>,
-    base: &[SimResult],
-    normal: &Normal,
-    cost: f64,
-    dof: f64,
-    iterations: u64,
-    mut warnings: Vec<String>,
-    given: &[OeRecording<'_>],
-) -> Result<OutputErrorFit, OutputErrorError> {
-    let pb = solver.pb;
-    let p = pb.p;
-    let s2 = 2.0 * cost / dof;
+/// The profiled information on the global parameters (the Schur
+/// complement of the nuisances), equilibrated by the square roots `d` of
+/// its diagonal, and its eigen-decomposition: the pseudo-inverse over the
+/// determined directions, the undetermined (null) directions, and the
+/// condition number.
+struct Information {
+    d: Vec<f64>,
+    /// Parameters with information (√ of their diagonal above 1e-10 of the
+    /// largest).
+    live: Vec<bool>,
+    pinv: DMatrix<f64>,
+    null: Vec<DVector<f64>>,
+    cond: f64,
+}
 
-    // Equilibrated profiled information matrix and its eigen-decomposition.
+fn information(normal: &Normal, p: usize, warnings: &mut Vec<String>) -> Information {
     let s = normal.schur();
     let d: Vec<f64> = (0..p)
         .map(|j| {
@@ -68,6 +67,38 @@ pub(super) fn summarise(
             null.extend((0..p).map(|j| DVector::from_fn(p, |i, _| f64::from(u8::from(i == j)))));
         }
     }
+    Information {
+        d,
+        live,
+        pinv,
+        null,
+        cond,
+    }
+}
+
+/// Uncertainties, per-branch results and reports at the optimum.
+#[allow(clippy::too_many_arguments)]
+pub(super) fn summarise(
+    solver: &mut Solver<'_, '_>,
+    base: &[SimResult],
+    normal: &Normal,
+    cost: f64,
+    dof: f64,
+    iterations: u64,
+    mut warnings: Vec<String>,
+    given: &[OeRecording<'_>],
+) -> Result<OutputErrorFit, OutputErrorError> {
+    let pb = solver.pb;
+    let p = pb.p;
+    let s2 = 2.0 * cost / dof;
+
+    let Information {
+        d,
+        live,
+        pinv,
+        null,
+        cond,
+    } = information(normal, p, &mut warnings);
     let coord_of = |j: usize| {
         pb.free
             .iter()
