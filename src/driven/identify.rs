@@ -539,53 +539,142 @@ impl Layout {
     }
 }
 
-/// Fits a driven model to conditioned recordings.
-///
-/// # Errors
-/// [`DrivenError`] for settings the rig cannot support (no mass and none to
-/// identify, `--coefficient` without a normal force), a direction without
-/// samples, or parameters the data do not determine.
-pub fn fit(
-    recs: &[Conditioned],
-    settings: &DrivenSettings,
-    rig_mass_kg: Option<f64>,
-    normal_force_n: Option<f64>,
-) -> Result<DrivenFit, DrivenError> {
-    let all = recs
-        .iter()
-        .map(|r| r.name.as_str())
-        .collect::<Vec<_>>()
-        .join(", ");
-    let err = |m: String| data_error(&all, m);
-    let identify_mass = settings.identify_mass || rig_mass_kg.is_none();
-    let q = match settings.quantity {
-        Quantity::Force => 1.0,
-        Quantity::Coefficient => normal_force_n.ok_or_else(|| DrivenError::Setting {
-            setting: "normal_force_n",
-            value: "absent".into(),
-            expected: "`rig.normal_force_n` in the rig file to fit the coefficient F/N",
-        })?,
-    };
-    // Speeds per direction.
-    let (mut pos, mut neg) = (Vec::new(), Vec::new());
-    for rec in recs {
-        for i in (0..rec.v.len()).filter(|&i| rec.used[i]) {
-            let w = rec.v_rel(i);
-            if w > 0.0 {
-                pos.push(w);
+/// A driven fit's solution: the parameters, their standard errors and
+/// covariance, and the weighted residual RMS.
+struct Solution<'a> {
+    theta: &'a [f64],
+    se: &'a [f64],
+    cov: &'a DMatrix<f64>,
+    rmse: f64,
+}
+
+/// The correlation of parameters `i` and `j` (0 where a standard error is).
+fn correlation_of(se: &[f64], cov: &DMatrix<f64>, i: usize, j: usize) -> f64 {
+    let d = se[i] * se[j];
+    if d > 0.0 {
+        (cov[(i, j)] / d).clamp(-1.0, 1.0)
+    } else {
+        0.0
+    }
+}
+
+impl Solution<'_> {
+    /// The fitted branch of the parameters at `slot` (their start, form and
+    /// fixed values) over `speeds`; `mirror`: the symmetric fit's curve for
+    /// the negative direction (forces negated).
+    fn branch(
+        &self,
+        (start, form, fixed): &(usize, Form, Vec<f64>),
+        speeds: &[f64],
+        mirror: bool,
+    ) -> FittedBranch {
+        let fitted = form.fitted();
+        let specs = form.fitted_specs();
+        let sign = |k: usize| {
+            if mirror {
+                specs[k].dim.mirrored(1.0)
             } else {
-                neg.push(-w);
+                1.0
+            }
+        };
+        let mut params = BTreeMap::new();
+        let mut stderr = BTreeMap::new();
+        for (k, n) in fitted.iter().enumerate() {
+            params.insert(n.to_string(), sign(k) * self.theta[start + k]);
+            stderr.insert(
+                n.to_string(),
+                Some(self.se[start + k]).filter(|v| v.is_finite()),
+            );
+        }
+        for (n, v) in form.fixed().iter().zip(fixed) {
+            params.insert(n.to_string(), *v);
+        }
+        let mut correlation = BTreeMap::new();
+        for (a, na) in fitted.iter().enumerate() {
+            for (b, nb) in fitted.iter().enumerate().skip(a + 1) {
+                correlation.insert(
+                    format!("{na}:{nb}"),
+                    sign(a) * sign(b) * correlation_of(self.se, self.cov, start + a, start + b),
+                );
             }
         }
+        let mut warnings = Vec::new();
+        for (k, n) in fitted.iter().enumerate() {
+            let (v, e) = (self.theta[start + k], self.se[start + k]);
+            if e.is_finite() && v != 0.0 && e > 0.5 * v.abs() {
+                warnings.push(format!(
+                    "`{n}` = {v:.4e} has a standard error of {:.0} % of its value: the data \
+                     barely determine it",
+                    100.0 * e / v.abs()
+                ));
+            }
+        }
+        FittedBranch {
+            form: *form,
+            params,
+            stderr,
+            correlation,
+            speed_range: speed_range(speeds),
+            rmse: self.rmse,
+            n: speeds.len(),
+            warnings,
+            selection: None,
+            static_limit: None,
+        }
     }
-    let range = |s: &[f64]| {
-        s.iter().fold([f64::INFINITY, 0.0f64], |[lo, hi], &v| {
-            [lo.min(v), hi.max(v)]
-        })
-    };
-    let both: Vec<f64> = pos.iter().chain(&neg).copied().collect();
+}
+
+/// The slip speeds |v_rel| of the fitted samples: those moving in the
+/// positive direction, in the negative one, and both.
+struct Speeds {
+    pos: Vec<f64>,
+    neg: Vec<f64>,
+    both: Vec<f64>,
+}
+
+impl Speeds {
+    fn of(recs: &[Conditioned]) -> Speeds {
+        let (mut pos, mut neg) = (Vec::new(), Vec::new());
+        for rec in recs {
+            for i in (0..rec.v.len()).filter(|&i| rec.used[i]) {
+                let w = rec.v_rel(i);
+                if w > 0.0 {
+                    pos.push(w);
+                } else {
+                    neg.push(-w);
+                }
+            }
+        }
+        let both: Vec<f64> = pos.iter().chain(&neg).copied().collect();
+        Speeds { pos, neg, both }
+    }
+}
+
+/// The smallest and largest of `s` ([∞, 0] when empty).
+fn speed_range(s: &[f64]) -> [f64; 2] {
+    s.iter().fold([f64::INFINITY, 0.0f64], |[lo, hi], &v| {
+        [lo.min(v), hi.max(v)]
+    })
+}
+
+/// Where each fitted parameter sits (the mass, the offset, each branch's
+/// fitted parameters) and each branch's fixed parameters from its speeds.
+///
+/// # Errors
+/// [`DrivenError`] naming the recordings `all` when a direction has too
+/// few samples for its form.
+fn layout_of(
+    settings: &DrivenSettings,
+    identify_mass: bool,
+    rig_mass_kg: Option<f64>,
+    q: f64,
+    speeds: &Speeds,
+    all: &str,
+) -> Result<Layout, DrivenError> {
+    let err = |m: String| data_error(all, m);
+    let Speeds { pos, neg, both } = speeds;
     let fixed_of = |form: Form, speeds: &[f64]| -> Vec<f64> {
-        let [lo, hi] = range(speeds);
+        let [lo, hi] = speed_range(speeds);
         form.fixed_from_speeds(lo, hi)
     };
     let need = |what: &str, count: usize, form: Form| -> Result<(), DrivenError> {
@@ -615,16 +704,16 @@ pub fn fit(
     let (positive, negative) = if settings.symmetric {
         need("of either sign: |v_rel| >", both.len(), settings.positive)?;
         let f = settings.positive;
-        ((take(f.fitted().len()), f, fixed_of(f, &both)), None)
+        ((take(f.fitted().len()), f, fixed_of(f, both)), None)
     } else {
         need(">", pos.len(), settings.positive)?;
         need("<", neg.len(), settings.negative)?;
         let (fp, fnn) = (settings.positive, settings.negative);
-        let positive = (take(fp.fitted().len()), fp, fixed_of(fp, &pos));
-        let negative = (take(fnn.fitted().len()), fnn, fixed_of(fnn, &neg));
+        let positive = (take(fp.fitted().len()), fp, fixed_of(fp, pos));
+        let negative = (take(fnn.fitted().len()), fnn, fixed_of(fnn, neg));
         (positive, Some(negative))
     };
-    let layout = Layout {
+    Ok(Layout {
         mass,
         offset,
         positive,
@@ -632,7 +721,108 @@ pub fn fit(
         p,
         known_mass: rig_mass_kg.unwrap_or(0.0),
         q,
+    })
+}
+
+/// The name of every fitted parameter, for the correlations: `mass_kg`,
+/// `offset_n`, `positive.NAME`, `negative.NAME`.
+fn param_names(layout: &Layout) -> Vec<String> {
+    let mut names = vec![String::new(); layout.p];
+    if let Some(j) = layout.mass {
+        names[j] = "mass_kg".into();
+    }
+    if let Some(j) = layout.offset {
+        names[j] = "offset_n".into();
+    }
+    let (ps, pf, _) = &layout.positive;
+    for (k, n) in pf.fitted().iter().enumerate() {
+        names[ps + k] = format!("positive.{n}");
+    }
+    if let Some((ns, nf, _)) = &layout.negative {
+        for (k, n) in nf.fitted().iter().enumerate() {
+            names[ns + k] = format!("negative.{n}");
+        }
+    }
+    names
+}
+
+/// Checks the fitted branches: friction at every fitted speed, and no
+/// force parameter beyond ten times the largest drive force measured.
+///
+/// # Errors
+/// [`DrivenError`] naming the recordings `all` and the branch at fault.
+fn check_branches(
+    recs: &[Conditioned],
+    q: f64,
+    [positive, negative]: [&FittedBranch; 2],
+    all: &str,
+) -> Result<(), DrivenError> {
+    let err = |m: String| data_error(all, m);
+    let largest = recs
+        .iter()
+        .flat_map(|r| r.force.iter())
+        .fold(0.0f64, |m, f| m.max(f.abs()))
+        / q;
+    for (name, sign, b) in [("positive", 1.0, positive), ("negative", -1.0, negative)] {
+        let law = b.branch().map_err(|e| err(format!("{name} branch: {e}")))?;
+        law.check_domain(sign, b.speed_range[1]).map_err(|e| {
+            err(format!(
+                "the fitted {name} branch is not friction: {e}; the data do not support the \
+                 {} form (try coulomb-viscous, or --symmetric)",
+                b.form
+            ))
+        })?;
+        let is_force = |n: &str| {
+            b.form
+                .param_specs()
+                .iter()
+                .any(|p| p.name == n && p.is_force())
+        };
+        for (n, v) in &b.params {
+            if is_force(n) && v.abs() > 10.0 * largest {
+                return Err(err(format!(
+                    "the fitted {name} branch's `{n}` = {v:.4e} is more than ten times the \
+                     largest measured force ({largest:.4e}): the data do not determine the {} \
+                     form",
+                    b.form
+                )));
+            }
+        }
+    }
+    Ok(())
+}
+
+/// Fits a driven model to conditioned recordings.
+///
+/// # Errors
+/// [`DrivenError`] for settings the rig cannot support (no mass and none to
+/// identify, `--coefficient` without a normal force), a direction without
+/// samples, or parameters the data do not determine.
+pub fn fit(
+    recs: &[Conditioned],
+    settings: &DrivenSettings,
+    rig_mass_kg: Option<f64>,
+    normal_force_n: Option<f64>,
+) -> Result<DrivenFit, DrivenError> {
+    let all = recs
+        .iter()
+        .map(|r| r.name.as_str())
+        .collect::<Vec<_>>()
+        .join(", ");
+    let err = |m: String| data_error(&all, m);
+    let identify_mass = settings.identify_mass || rig_mass_kg.is_none();
+    let q = match settings.quantity {
+        Quantity::Force => 1.0,
+        Quantity::Coefficient => normal_force_n.ok_or_else(|| DrivenError::Setting {
+            setting: "normal_force_n",
+            value: "absent".into(),
+            expected: "`rig.normal_force_n` in the rig file to fit the coefficient F/N",
+        })?,
     };
+    let speeds = Speeds::of(recs);
+    let layout = layout_of(settings, identify_mass, rig_mass_kg, q, &speeds, &all)?;
+    let Speeds { pos, neg, both } = &speeds;
+    let (p, mass, offset) = (layout.p, layout.mass, layout.offset);
     let linear =
         settings.positive.is_linear() && (settings.symmetric || settings.negative.is_linear());
     let mut weights = vec![1.0; recs.len()];
@@ -684,35 +874,14 @@ pub fn fit(
         ));
     }
 
-    // Names of every fitted parameter, for the correlations.
-    let mut names = vec![String::new(); p];
-    if let Some(j) = mass {
-        names[j] = "mass_kg".into();
-    }
-    if let Some(j) = offset {
-        names[j] = "offset_n".into();
-    }
-    let (ps, pf, _) = &layout.positive;
-    for (k, n) in pf.fitted().iter().enumerate() {
-        names[ps + k] = format!("positive.{n}");
-    }
-    if let Some((ns, nf, _)) = &layout.negative {
-        for (k, n) in nf.fitted().iter().enumerate() {
-            names[ns + k] = format!("negative.{n}");
-        }
-    }
-    let corr = |i: usize, j: usize| {
-        let d = se[i] * se[j];
-        if d > 0.0 {
-            (cov[(i, j)] / d).clamp(-1.0, 1.0)
-        } else {
-            0.0
-        }
-    };
+    let names = param_names(&layout);
     let mut correlation = BTreeMap::new();
     for i in 0..p {
         for j in i + 1..p {
-            correlation.insert(format!("{}:{}", names[i], names[j]), corr(i, j));
+            correlation.insert(
+                format!("{}:{}", names[i], names[j]),
+                correlation_of(&se, &cov, i, j),
+            );
         }
     }
     let total_n: usize = rms.iter().map(|(_, n)| n).sum();
@@ -728,105 +897,27 @@ pub fn fit(
         .sum();
     let rmse = (total_ss / total_w.max(f64::MIN_POSITIVE)).sqrt();
 
-    let branch_of = |(start, form, fixed): &(usize, Form, Vec<f64>),
-                     speeds: &[f64],
-                     mirror: bool|
-     -> FittedBranch {
-        let fitted = form.fitted();
-        let specs = form.fitted_specs();
-        let sign = |k: usize| {
-            if mirror {
-                specs[k].dim.mirrored(1.0)
-            } else {
-                1.0
-            }
-        };
-        let mut params = BTreeMap::new();
-        let mut stderr = BTreeMap::new();
-        for (k, n) in fitted.iter().enumerate() {
-            params.insert(n.to_string(), sign(k) * theta[start + k]);
-            stderr.insert(n.to_string(), Some(se[start + k]).filter(|v| v.is_finite()));
-        }
-        for (n, v) in form.fixed().iter().zip(fixed) {
-            params.insert(n.to_string(), *v);
-        }
-        let mut correlation = BTreeMap::new();
-        for (a, na) in fitted.iter().enumerate() {
-            for (b, nb) in fitted.iter().enumerate().skip(a + 1) {
-                correlation.insert(
-                    format!("{na}:{nb}"),
-                    sign(a) * sign(b) * corr(start + a, start + b),
-                );
-            }
-        }
-        let mut warnings = Vec::new();
-        for (k, n) in fitted.iter().enumerate() {
-            let (v, e) = (theta[start + k], se[start + k]);
-            if e.is_finite() && v != 0.0 && e > 0.5 * v.abs() {
-                warnings.push(format!(
-                    "`{n}` = {v:.4e} has a standard error of {:.0} % of its value: the data \
-                     barely determine it",
-                    100.0 * e / v.abs()
-                ));
-            }
-        }
-        FittedBranch {
-            form: *form,
-            params,
-            stderr,
-            correlation,
-            speed_range: range(speeds),
-            rmse,
-            n: speeds.len(),
-            warnings,
-            selection: None,
-            static_limit: None,
-        }
+    let solution = Solution {
+        theta: &theta,
+        se: &se,
+        cov: &cov,
+        rmse,
+    };
+    let branch_of = |slot: &(usize, Form, Vec<f64>), speeds: &[f64], mirror: bool| {
+        solution.branch(slot, speeds, mirror)
     };
     let (positive, negative) = match &layout.negative {
         None => {
-            let b = branch_of(&layout.positive, &both, false);
-            let m = branch_of(&layout.positive, &both, true);
+            let b = branch_of(&layout.positive, both, false);
+            let m = branch_of(&layout.positive, both, true);
             (b, m)
         }
         Some(neg_layout) => (
-            branch_of(&layout.positive, &pos, false),
-            branch_of(neg_layout, &neg, false),
+            branch_of(&layout.positive, pos, false),
+            branch_of(neg_layout, neg, false),
         ),
     };
-    // Friction at every fitted speed, and no force parameter beyond ten
-    // times the largest drive force measured.
-    let largest = recs
-        .iter()
-        .flat_map(|r| r.force.iter())
-        .fold(0.0f64, |m, f| m.max(f.abs()))
-        / q;
-    for (name, sign, b) in [("positive", 1.0, &positive), ("negative", -1.0, &negative)] {
-        let law = b.branch().map_err(|e| err(format!("{name} branch: {e}")))?;
-        law.check_domain(sign, b.speed_range[1]).map_err(|e| {
-            err(format!(
-                "the fitted {name} branch is not friction: {e}; the data do not support the \
-                 {} form (try coulomb-viscous, or --symmetric)",
-                b.form
-            ))
-        })?;
-        let is_force = |n: &str| {
-            b.form
-                .param_specs()
-                .iter()
-                .any(|p| p.name == n && p.is_force())
-        };
-        for (n, v) in &b.params {
-            if is_force(n) && v.abs() > 10.0 * largest {
-                return Err(err(format!(
-                    "the fitted {name} branch's `{n}` = {v:.4e} is more than ten times the \
-                     largest measured force ({largest:.4e}): the data do not determine the {} \
-                     form",
-                    b.form
-                )));
-            }
-        }
-    }
+    check_branches(recs, q, [&positive, &negative], &all)?;
     let estimate = |j: Option<usize>| {
         j.map(|j| Estimate {
             value: theta[j],
