@@ -424,6 +424,126 @@ fn rms(v: impl Iterator<Item = f64>) -> f64 {
     (s / n.max(1) as f64).sqrt()
 }
 
+impl States {
+    /// Every conditioned and back-solved series finite, or the first
+    /// sample that is not (times from `t0_s` at steps of `dt`).
+    fn check_finite(&self, t0_s: f64, dt: f64) -> Result<(), ChainError> {
+        for (quantity, values) in [
+            ("filtered displacement", &self.x),
+            ("velocity", &self.v),
+            ("acceleration", &self.a),
+            ("friction force", &self.friction),
+            ("normal force", &self.normal),
+        ] {
+            check_finite(quantity, values, t0_s, dt)?;
+        }
+        for (quantity, values) in [
+            ("filtered leg displacement", &self.y),
+            ("leg velocity", &self.vy),
+            ("leg acceleration", &self.ay),
+        ] {
+            if let Some(values) = values {
+                check_finite(quantity, values, t0_s, dt)?;
+            }
+        }
+        Ok(())
+    }
+}
+
+/// The slips of the whole recording's staircase, `found`, in the motion's
+/// classification, and their onsets with the stick force there.
+///
+/// The staircase's slips that the velocity threshold missed (a slip of
+/// a handful of samples, smeared by the filter below the threshold),
+/// when it missed most of them: where the filtered velocity shows the
+/// slips (long, smooth slips, which the staircase may also cut into
+/// several steps), its classification stands as it is.
+fn staircase_onsets(
+    found: &Slips,
+    rig: &PhysicalRig,
+    dt: f64,
+    smear_samples: usize,
+    motion: &mut [Phase],
+) -> Vec<(usize, usize, f64)> {
+    let belt = rig.belt_speed_m_per_s;
+    let n = motion.len();
+    let missed = missed_by(&found.events, motion, smear_samples);
+    if 2 * missed.len() > found.events.len() {
+        for e in missed
+            .into_iter()
+            .filter(|e| e.direction == natural_slip(belt))
+        {
+            for p in &mut motion[e.start..e.end.min(n)] {
+                *p = e.direction.phase();
+            }
+        }
+    }
+    // Stick force at each onset, extrapolated along the stick's plateau
+    // (block-only rigs: in stick a = 0 and v is the stick velocity).
+    if rig.kind != RigKind::BlockOnly {
+        return Vec::new();
+    }
+    let vs = found.stick_velocity_m_per_s;
+    found
+        .events
+        .iter()
+        .map(|e| {
+            let x_onset = e.level_before_m + vs * dt * e.start as f64;
+            (
+                e.start,
+                e.end,
+                rig.k1_n_per_m * x_onset + rig.c1_n_s_per_m * vs,
+            )
+        })
+        .collect()
+}
+
+/// The forces the equations of motion give from the conditioned motion
+/// (docs/model.md): the friction force on the block, the normal force, and
+/// for a two-dof rig the angle body's equation's relative residual.
+struct BackSolved {
+    friction: Vec<f64>,
+    normal: Vec<f64>,
+    residual: Option<f64>,
+}
+
+/// The back-solve of the block's (`[x, v, a]`) and, on a two-dof rig, the
+/// angle body's leg's (`angle`: `[y, vy, ay]`) conditioned motion.
+fn back_solve(
+    rig: &PhysicalRig,
+    [x, v, a]: [&[f64]; 3],
+    angle: Option<&[Vec<f64>; 3]>,
+) -> BackSolved {
+    let n = x.len();
+    let (m, k1, c1) = (rig.block_mass_kg, rig.k1_n_per_m, rig.c1_n_s_per_m);
+    match angle {
+        Some([y, vy, ay]) => {
+            let (k2, k3, c2) = (rig.k2_n_per_m, rig.k3_n_per_m, rig.c2_n_s_per_m);
+            let jr2 = rig.angle_inertia_kg_m2 / (rig.lever_arm_m * rig.lever_arm_m);
+            let friction: Vec<f64> = (0..n)
+                .map(|i| m * a[i] + k1 * x[i] + k2 * (x[i] + y[i]) + c1 * (v[i] + vy[i]))
+                .collect();
+            let normal: Vec<f64> = (0..n)
+                .map(|i| rig.normal_force_n - k3 * y[i] - c2 * vy[i])
+                .collect();
+            let residual = rms((0..n).map(|i| {
+                jr2 * ay[i] + k2 * (x[i] + y[i]) + k3 * y[i] + c1 * (v[i] + vy[i]) + c2 * vy[i]
+            }));
+            let scale = rms((0..n).map(|i| k2 * (x[i] + y[i])));
+            BackSolved {
+                friction,
+                normal,
+                residual: (scale > 0.0).then(|| residual / scale),
+            }
+        }
+        None => BackSolved {
+            friction: (0..n).map(|i| m * a[i] + k1 * x[i] + c1 * v[i]).collect(),
+            normal: vec![rig.normal_force_n; n],
+            residual: None,
+        },
+    }
+}
+
 /// Runs the chain on a calibrated recording of `rig`.
 ///
 /// The displacement is despiked, then searched for slips as the steps of a
@@ -548,49 +668,25 @@ pub fn states(
     let conditioned_y = conditioned_y?;
     let mut despiked = vec![dx.len()];
     let mut replaced = dx;
-    let n = x.len();
-    let (m, k1, c1) = (rig.block_mass_kg, rig.k1_n_per_m, rig.c1_n_s_per_m);
     let v_rel: Vec<f64> = v.iter().map(|&vi| belt - vi).collect();
-    let mut y_raw = None;
-    let (friction, normal, y, vy, ay, residual) = match conditioned_y {
+    let (angle, y_raw) = match conditioned_y {
         Some((Conditioned { x: y, v: vy, a: ay }, dy, y_despiked)) => {
-            y_raw = Some(y_despiked);
             despiked.push(dy.len());
             replaced.extend(dy);
             replaced.sort_unstable();
             replaced.dedup();
-            let (k2, k3, c2) = (rig.k2_n_per_m, rig.k3_n_per_m, rig.c2_n_s_per_m);
-            let jr2 = rig.angle_inertia_kg_m2 / (rig.lever_arm_m * rig.lever_arm_m);
-            let friction: Vec<f64> = (0..n)
-                .map(|i| m * a[i] + k1 * x[i] + k2 * (x[i] + y[i]) + c1 * (v[i] + vy[i]))
-                .collect();
-            let normal: Vec<f64> = (0..n)
-                .map(|i| rig.normal_force_n - k3 * y[i] - c2 * vy[i])
-                .collect();
-            let residual = rms((0..n).map(|i| {
-                jr2 * ay[i] + k2 * (x[i] + y[i]) + k3 * y[i] + c1 * (v[i] + vy[i]) + c2 * vy[i]
-            }));
-            let scale = rms((0..n).map(|i| k2 * (x[i] + y[i])));
-            (
-                friction,
-                normal,
-                Some(y),
-                Some(vy),
-                Some(ay),
-                (scale > 0.0).then(|| residual / scale),
-            )
+            (Some([y, vy, ay]), Some(y_despiked))
         }
-        None => {
-            let friction = (0..n).map(|i| m * a[i] + k1 * x[i] + c1 * v[i]).collect();
-            (
-                friction,
-                vec![rig.normal_force_n; n],
-                None,
-                None,
-                None,
-                None,
-            )
-        }
+        None => (None, None),
+    };
+    let BackSolved {
+        friction,
+        normal,
+        residual,
+    } = back_solve(rig, [&x, &v, &a], angle.as_ref());
+    let [y, vy, ay] = match angle {
+        Some([y, vy, ay]) => [Some(y), Some(vy), Some(ay)],
+        None => [None, None, None],
     };
     let mut segment_settings = settings.segment;
     if segment_settings.peak_window == 0 {
@@ -608,38 +704,10 @@ pub fn states(
     // Events that stand for the whole recording, when it was all searched.
     let whole = found.as_ref().filter(|_| searched == x_raw.len());
 
-    // The staircase's slips that the velocity threshold missed (a slip of
-    // a handful of samples, smeared by the filter below the threshold),
-    // when it missed most of them: where the filtered velocity shows the
-    // slips (long, smooth slips, which the staircase may also cut into
-    // several steps), its classification stands as it is.
-    let mut onsets = Vec::new();
-    if let Some(found) = whole.filter(|f| f.verdict == Verdict::StickSlip) {
-        let missed = missed_by(&found.events, &motion, design.smear_samples);
-        if 2 * missed.len() > found.events.len() {
-            for e in missed
-                .into_iter()
-                .filter(|e| e.direction == natural_slip(belt))
-            {
-                for p in &mut motion[e.start..e.end.min(n)] {
-                    *p = e.direction.phase();
-                }
-            }
-        }
-        // Stick force at each onset, extrapolated along the stick's plateau
-        // (block-only rigs: in stick a = 0 and v is the stick velocity).
-        if rig.kind == RigKind::BlockOnly {
-            let vs = found.stick_velocity_m_per_s;
-            onsets = found
-                .events
-                .iter()
-                .map(|e| {
-                    let x_onset = e.level_before_m + vs * dt * e.start as f64;
-                    (e.start, e.end, k1 * x_onset + c1 * vs)
-                })
-                .collect();
-        }
-    }
+    let onsets = match whole.filter(|f| f.verdict == Verdict::StickSlip) {
+        Some(found) => staircase_onsets(found, rig, dt, design.smear_samples, &mut motion),
+        None => Vec::new(),
+    };
     let mut segmentation = summarise(
         motion,
         &friction,
@@ -662,25 +730,7 @@ pub fn states(
             belt,
         ));
     }
-    for (quantity, values) in [
-        ("filtered displacement", &x),
-        ("velocity", &v),
-        ("acceleration", &a),
-        ("friction force", &friction),
-        ("normal force", &normal),
-    ] {
-        check_finite(quantity, values, cal.t0_s, dt)?;
-    }
-    for (quantity, values) in [
-        ("filtered leg displacement", &y),
-        ("leg velocity", &vy),
-        ("leg acceleration", &ay),
-    ] {
-        if let Some(values) = values {
-            check_finite(quantity, values, cal.t0_s, dt)?;
-        }
-    }
-    Ok(States {
+    let states = States {
         t: cal.times(),
         x,
         v,
@@ -703,7 +753,9 @@ pub fn states(
         warnings,
         x_raw,
         y_raw,
-    })
+    };
+    states.check_finite(cal.t0_s, dt)?;
+    Ok(states)
 }
 
 /// The plateaus' velocity `v` (standard error `sd`) against the belt speed
