@@ -439,6 +439,96 @@ fn with_static(model: &Model, factor: f64) -> Model {
     }
 }
 
+/// The rig file's displacement channel, and its angle channel on a
+/// two-dof rig: the sensors the twin records.
+fn sensor_channels(
+    spec: &EmulateSpec,
+    rig_file: &RigFile,
+    kind: RigKind,
+) -> Result<
+    (
+        crate::model::rig::Channel,
+        Option<crate::model::rig::Channel>,
+    ),
+    EmulateError,
+> {
+    let displacement = rig_file.channels.displacement.clone().ok_or_else(|| {
+        invalid(
+            "rig",
+            spec.rig_path.display(),
+            "a [channels.displacement] table",
+        )
+    })?;
+    let angle = match kind {
+        RigKind::TwoDof => Some(rig_file.channels.angle.clone().ok_or_else(|| {
+            invalid(
+                "rig",
+                spec.rig_path.display(),
+                "a [channels.angle] table for a two-dof rig",
+            )
+        })?),
+        RigKind::BlockOnly => None,
+    };
+    Ok((displacement, angle))
+}
+
+/// What the sensors record of the simulated states.
+struct Sensed {
+    /// The displacement sensor's volts, and the angle sensor's (two-dof).
+    laser: Vec<f64>,
+    hall: Vec<f64>,
+    /// Samples hit by a spike.
+    spikes: usize,
+}
+
+/// The sensor voltages of `states` (nondimensional: x, ẋ, y, ẏ in units of
+/// `length`; the angle is y·length/r, r the lever arm): each channel's gain and offset,
+/// then the sensor model's noise, hum, drift, spikes and quantisation,
+/// from the spec's seed.
+fn sensed(
+    spec: &EmulateSpec,
+    states: &[[f64; 4]],
+    r: f64,
+    length: f64,
+    displacement: &crate::model::rig::Channel,
+    angle: Option<&crate::model::rig::Channel>,
+) -> Sensed {
+    let rows = states.len();
+    let mut noise = Noise::new(spec.seed);
+    let hum_phases = [2.0 * PI * noise.uniform(), 2.0 * PI * noise.uniform()];
+    let mut laser = Vec::with_capacity(rows);
+    let mut hall = Vec::with_capacity(if angle.is_some() { rows } else { 0 });
+    let mut spikes = 0;
+    for (i, state) in states.iter().enumerate() {
+        let t = i as f64 / spec.sample_rate_hz;
+        let x_m = state[0] * length;
+        let (v, hit) = spec.sensor.acquire(
+            displacement.volts_per_unit * x_m + displacement.offset_volts,
+            t,
+            hum_phases[0],
+            &mut noise,
+        );
+        laser.push(v);
+        spikes += usize::from(hit);
+        if let Some(a) = angle {
+            let phi = state[2] * length / r;
+            let (v, hit) = spec.sensor.acquire(
+                a.volts_per_unit * phi + a.offset_volts,
+                t,
+                hum_phases[1],
+                &mut noise,
+            );
+            hall.push(v);
+            spikes += usize::from(hit);
+        }
+    }
+    Sensed {
+        laser,
+        hall,
+        spikes,
+    }
+}
+
 /// Runs the virtual rig.
 ///
 /// # Errors
@@ -456,23 +546,7 @@ pub fn emulate(spec: &EmulateSpec) -> Result<Emulated, EmulateError> {
     let rig = rig_file
         .physical(&spec.rig_path)
         .map_err(|e| invalid("rig", e, "a valid rig"))?;
-    let displacement = rig_file.channels.displacement.clone().ok_or_else(|| {
-        invalid(
-            "rig",
-            spec.rig_path.display(),
-            "a [channels.displacement] table",
-        )
-    })?;
-    let angle = match rig.kind {
-        RigKind::TwoDof => Some(rig_file.channels.angle.clone().ok_or_else(|| {
-            invalid(
-                "rig",
-                spec.rig_path.display(),
-                "a [channels.angle] table for a two-dof rig",
-            )
-        })?),
-        RigKind::BlockOnly => None,
-    };
+    let (displacement, angle) = sensor_channels(spec, &rig_file, rig.kind)?;
     let scales = rig.scales();
     let mut params: Params = rig.params();
     let model = match &spec.law {
@@ -575,39 +649,21 @@ pub fn emulate(spec: &EmulateSpec) -> Result<Emulated, EmulateError> {
     let states: Vec<[f64; 4]> = rest
         .chain(recorder.x.iter().take(motion).copied())
         .collect();
-    let rows = states.len();
 
     // Physical signals and sensor voltages.
     let length = scales.length_m;
-    let r = rig.lever_arm_m;
-    let mut noise = Noise::new(spec.seed);
-    let hum_phases = [2.0 * PI * noise.uniform(), 2.0 * PI * noise.uniform()];
-    let mut laser = Vec::with_capacity(rows);
-    let mut hall = Vec::with_capacity(if angle.is_some() { rows } else { 0 });
-    let mut spikes = 0;
-    for (i, state) in states.iter().enumerate() {
-        let t = i as f64 / spec.sample_rate_hz;
-        let x_m = state[0] * length;
-        let (v, hit) = spec.sensor.acquire(
-            displacement.volts_per_unit * x_m + displacement.offset_volts,
-            t,
-            hum_phases[0],
-            &mut noise,
-        );
-        laser.push(v);
-        spikes += usize::from(hit);
-        if let Some(a) = &angle {
-            let phi = state[2] * length / r;
-            let (v, hit) = spec.sensor.acquire(
-                a.volts_per_unit * phi + a.offset_volts,
-                t,
-                hum_phases[1],
-                &mut noise,
-            );
-            hall.push(v);
-            spikes += usize::from(hit);
-        }
-    }
+    let Sensed {
+        laser,
+        hall,
+        spikes,
+    } = sensed(
+        spec,
+        &states,
+        rig.lever_arm_m,
+        length,
+        &displacement,
+        angle.as_ref(),
+    );
     let dt_s = 1.0 / spec.sample_rate_hz;
     let volts = |name: &str, values| Channel {
         name: name.to_string(),
