@@ -105,6 +105,83 @@ fn difference_row(out: &mut String, name: &str, unit: &str, d: &Difference) {
     );
 }
 
+/// The page's "Fitted parameters" section: the quantity and overall fit,
+/// then per branch its parameters with standard errors, its static limit,
+/// its fit and warnings, and its correlations.
+fn parameters_section(out: &mut String, model: &FrictionModel) {
+    out.push_str("<h2 id=\"parameters\">Fitted parameters</h2>\n");
+    let _ = writeln!(
+        out,
+        "<p>Quantity: {} (SI units: N and m/s). Overall fit RMSE {} over {} points; {} samples skipped next to each stick/slip boundary.</p>",
+        escape(model.quantity.as_str()),
+        number(Some(model.fit.rmse)),
+        model.fit.n,
+        model.fit.guard_samples
+    );
+    for (name, b) in model.branches() {
+        let _ = write!(
+            out,
+            "<h3>{} branch: {}</h3>\n<table class=\"params\"><tr><th class=\"l\">parameter</th><th>value</th><th>standard error</th></tr>",
+            escape(name),
+            escape(b.form.name())
+        );
+        for (p, v) in &b.params {
+            let se = match b.stderr.get(p) {
+                Some(Some(s)) => number(Some(*s)),
+                Some(None) => "not identifiable".into(),
+                None => "fixed".into(),
+            };
+            let _ = write!(
+                out,
+                "<tr><td class=\"l\">{}</td><td>{}</td><td>{}</td></tr>",
+                escape(p),
+                number(Some(*v)),
+                escape(&se)
+            );
+        }
+        if let Some(l) = &b.static_limit {
+            let _ = write!(
+                out,
+                "<tr><td class=\"l\">static limit (mean of {} {})</td><td>{}</td><td>{}</td></tr>",
+                l.count,
+                escape(&l.source),
+                number(Some(l.value)),
+                number(Some(l.stderr))
+            );
+        }
+        let _ = writeln!(
+            out,
+            "</table>\n{}<p>RMSE {}, {} points, slip speeds {} – {} m/s.{}</p>",
+            b.static_limit.as_ref().map_or(String::new(), |l| format!(
+                "<p>Static limit: {}.</p>\n",
+                escape(&l.reason)
+            )),
+            number(Some(b.rmse)),
+            b.n,
+            number(Some(b.speed_range[0])),
+            number(Some(b.speed_range[1])),
+            if b.warnings.is_empty() {
+                String::new()
+            } else {
+                format!(" Warnings: {}", escape(&b.warnings.join("; ")))
+            }
+        );
+        if !b.correlation.is_empty() {
+            let _ = writeln!(
+                out,
+                "<p>Correlations: {}.</p>",
+                escape(
+                    &b.correlation
+                        .iter()
+                        .map(|(k, r)| format!("{k} {r:+.3}"))
+                        .collect::<Vec<_>>()
+                        .join(", ")
+                )
+            );
+        }
+    }
+}
+
 /// The page as one HTML document.
 pub fn render(page: &Page<'_>) -> String {
     let c = page.comparison;
@@ -229,77 +306,7 @@ pub fn render(page: &Page<'_>) -> String {
         }
     }
 
-    out.push_str("<h2 id=\"parameters\">Fitted parameters</h2>\n");
-    let _ = writeln!(
-        out,
-        "<p>Quantity: {} (SI units: N and m/s). Overall fit RMSE {} over {} points; {} samples skipped next to each stick/slip boundary.</p>",
-        escape(page.model.quantity.as_str()),
-        number(Some(page.model.fit.rmse)),
-        page.model.fit.n,
-        page.model.fit.guard_samples
-    );
-    for (name, b) in page.model.branches() {
-        let _ = write!(
-            out,
-            "<h3>{} branch: {}</h3>\n<table class=\"params\"><tr><th class=\"l\">parameter</th><th>value</th><th>standard error</th></tr>",
-            escape(name),
-            escape(b.form.name())
-        );
-        for (p, v) in &b.params {
-            let se = match b.stderr.get(p) {
-                Some(Some(s)) => number(Some(*s)),
-                Some(None) => "not identifiable".into(),
-                None => "fixed".into(),
-            };
-            let _ = write!(
-                out,
-                "<tr><td class=\"l\">{}</td><td>{}</td><td>{}</td></tr>",
-                escape(p),
-                number(Some(*v)),
-                escape(&se)
-            );
-        }
-        if let Some(l) = &b.static_limit {
-            let _ = write!(
-                out,
-                "<tr><td class=\"l\">static limit (mean of {} {})</td><td>{}</td><td>{}</td></tr>",
-                l.count,
-                escape(&l.source),
-                number(Some(l.value)),
-                number(Some(l.stderr))
-            );
-        }
-        let _ = writeln!(
-            out,
-            "</table>\n{}<p>RMSE {}, {} points, slip speeds {} – {} m/s.{}</p>",
-            b.static_limit.as_ref().map_or(String::new(), |l| format!(
-                "<p>Static limit: {}.</p>\n",
-                escape(&l.reason)
-            )),
-            number(Some(b.rmse)),
-            b.n,
-            number(Some(b.speed_range[0])),
-            number(Some(b.speed_range[1])),
-            if b.warnings.is_empty() {
-                String::new()
-            } else {
-                format!(" Warnings: {}", escape(&b.warnings.join("; ")))
-            }
-        );
-        if !b.correlation.is_empty() {
-            let _ = writeln!(
-                out,
-                "<p>Correlations: {}.</p>",
-                escape(
-                    &b.correlation
-                        .iter()
-                        .map(|(k, r)| format!("{k} {r:+.3}"))
-                        .collect::<Vec<_>>()
-                        .join(", ")
-                )
-            );
-        }
-    }
+    parameters_section(&mut out, page.model);
 
     out.push_str("<h2 id=\"provenance\">Provenance</h2>\n<table class=\"provenance\">");
     let p = &page.model.provenance;
