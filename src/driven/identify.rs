@@ -772,12 +772,7 @@ fn check_branches(
                 b.form
             ))
         })?;
-        let is_force = |n: &str| {
-            b.form
-                .param_specs()
-                .iter()
-                .any(|p| p.name == n && p.is_force())
-        };
+        let is_force = |n: &str| b.form.param(n).is_some_and(|(_, p)| p.is_force());
         for (n, v) in &b.params {
             if is_force(n) && v.abs() > 10.0 * largest {
                 return Err(err(format!(

@@ -70,7 +70,7 @@ pub use model_file::{
 pub use select::{FormChoice, Selection};
 
 use crate::acquire::calibrate::Calibrated;
-use crate::model::form::{FixedBy, Role};
+use crate::model::form::Role;
 use crate::model::laws::Branch;
 use crate::model::rig::{PhysicalRig, RigFile};
 use crate::model::Phase;
@@ -740,13 +740,7 @@ fn with_measured_static(
 /// (seen: e^23 on a stiff twin, whose simulated block then never slips).
 fn reachable_start(law: Branch, measured: f64, reach: f64) -> Branch {
     let form = law.form();
-    let origin = form
-        .fixed_specs()
-        .iter()
-        .zip(law.slices().1)
-        .find(|(spec, _)| spec.role == Role::Fixed(FixedBy::SmallestSpeed))
-        .map(|(_, v0)| v0);
-    let law = match origin {
+    let law = match form.origin(&law.slices().1) {
         Some(v0) if v0 > 0.0 => {
             let (mut fitted, fixed) = law.slices();
             for t in form.fitted_with(Role::DecaySpeed) {

@@ -204,7 +204,7 @@ pub(super) fn refine_by_simulation(
 pub(super) fn forms_to_try(requested: Form, fitted: Form) -> Vec<Form> {
     let chain = |mut f: Form| {
         let mut all = vec![f];
-        while let Some(next) = select::simpler(f) {
+        while let Some(next) = f.simpler() {
             all.push(next);
             f = next;
         }

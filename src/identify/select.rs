@@ -330,11 +330,6 @@ fn at_most(a: f64, b: f64) -> bool {
     )
 }
 
-/// The next simpler form to fall back to.
-pub(crate) fn simpler(form: Form) -> Option<Form> {
-    form.simpler()
-}
-
 /// The largest |force| of the data.
 pub fn max_force(data: &BranchData<'_>) -> f64 {
     data.force.iter().fold(0.0, |m, f| m.max(f.abs()))
@@ -390,7 +385,7 @@ pub fn fit_meaningful(
                             }
                         }
                     }
-                    match simpler(current) {
+                    match current.simpler() {
                         Some(next) => {
                             notes.push(format!("{why}; fell back to {next}"));
                             last_fit = Some(fit);
@@ -411,7 +406,7 @@ pub fn fit_meaningful(
                 if first_error.is_none() {
                     first_error = Some(e.clone());
                 }
-                match simpler(current) {
+                match current.simpler() {
                     Some(next) => {
                         notes.push(format!("{current}: {e}; fell back to {next}"));
                         current = next;

@@ -285,11 +285,7 @@ impl Branch {
 
     /// The parameter `name`, if the form has it.
     pub fn get(&self, name: &str) -> Option<f64> {
-        self.form
-            .param_specs()
-            .iter()
-            .position(|s| s.name == name)
-            .map(|j| self.p[j])
+        self.form.param(name).map(|(j, _)| self.p[j])
     }
 
     /// The fitted and the fixed parameters in the order of [`Form::fitted`]
@@ -309,20 +305,22 @@ impl Branch {
     /// T(v) and dT/dv.
     #[inline]
     pub fn eval(&self, v: f64) -> (f64, f64) {
-        self.form.def().eval(self.params(), v)
+        // The whole array: the form reads its own parameters by position,
+        // and the simulator's inner loop is spared the parameter count.
+        self.form.def().eval(&self.p, v)
     }
 
     /// T(v) as the fits compute it, and ∂T/∂(fitted parameters) into `g`
     /// (∂T/∂ln θ for the decay speeds): [`FormDef::value_log_grad`](super::form::FormDef::value_log_grad).
     #[inline]
     pub fn value_log_grad(&self, v: f64, g: &mut [f64]) -> f64 {
-        self.form.def().value_log_grad(self.params(), v, g)
+        self.form.def().value_log_grad(&self.p, v, g)
     }
 
     /// T(v) as the fits compute it.
     #[inline]
     pub fn value(&self, v: f64) -> f64 {
-        self.form.def().value(self.params(), v)
+        self.form.def().value(&self.p, v)
     }
 
     /// The same branch with the parameters `f` gives for each of them.

@@ -80,10 +80,8 @@ pub fn overall(criteria: &[Criterion]) -> Grade {
 /// The unit of the parameter `name` of `form` in a model of `quantity`
 /// (from its dimension); "" for a name the form does not have.
 pub fn param_unit(form: crate::model::Form, name: &str, quantity: Quantity) -> &'static str {
-    form.param_specs()
-        .iter()
-        .find(|p| p.name == name)
-        .map_or("", |p| p.dim.unit_of(quantity == Quantity::Force))
+    form.param(name)
+        .map_or("", |(_, p)| p.dim.unit_of(quantity == Quantity::Force))
 }
 
 /// The largest relative standard error of the model's fitted parameters

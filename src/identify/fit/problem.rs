@@ -41,15 +41,7 @@ impl Lsq {
 
     /// The decays' origin: the fixed smallest speed, or 0.
     pub(super) fn origin(&self) -> f64 {
-        self.form
-            .fixed_specs()
-            .iter()
-            .zip(&self.fixed)
-            .find(|(spec, _)| {
-                spec.role
-                    == crate::model::form::Role::Fixed(crate::model::form::FixedBy::SmallestSpeed)
-            })
-            .map_or(0.0, |(_, &v)| v)
+        self.form.origin(&self.fixed).unwrap_or(0.0)
     }
 
     /// The branch at x.

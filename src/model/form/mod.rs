@@ -289,8 +289,9 @@ pub struct SeedData {
     pub origin: f64,
 }
 
-/// A functional form of a friction branch. `p` is every parameter in the
-/// order of [`FormDef::params`] (fitted, then fixed).
+/// A functional form of a friction branch. `p` holds every parameter in
+/// the order of [`FormDef::params`] (fitted, then fixed), and may be longer
+/// (a branch passes its whole parameter array).
 pub trait FormDef: Send + Sync + 'static {
     /// The name the CLI, model files and truth files use (kebab-case).
     fn name(&self) -> &'static str;
@@ -488,6 +489,25 @@ impl Form {
         self.fixed_specs()
             .iter()
             .any(|p| p.role == Role::Fixed(FixedBy::SmallestSpeed))
+    }
+
+    /// The decays' origin among the fixed values `fixed` (order of
+    /// [`Form::fixed`]), if the form has one.
+    pub fn origin(self, fixed: &[f64]) -> Option<f64> {
+        self.fixed_specs()
+            .iter()
+            .zip(fixed)
+            .find(|(spec, _)| spec.role == Role::Fixed(FixedBy::SmallestSpeed))
+            .map(|(_, &v)| v)
+    }
+
+    /// The parameter `name` and its position in [`Form::params`], if the
+    /// form has it.
+    pub fn param(self, name: &str) -> Option<(usize, &'static Param)> {
+        self.param_specs()
+            .iter()
+            .enumerate()
+            .find(|(_, p)| p.name == name)
     }
 
     /// The indices of the fitted parameters of `role`.
