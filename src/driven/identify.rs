@@ -50,6 +50,7 @@ use crate::condition::differentiate::central_difference;
 use crate::condition::{EllipticSpec, PadLen, Sos};
 use crate::identify::conditioning::impulse_halfwidth;
 use crate::identify::fit::{fit_branch, model_gradient, BranchData, FitOptions, Form};
+use crate::identify::lsq;
 pub use crate::identify::model_file::driven::{
     DrivenRecording, DrivenSummary, Estimate, FilterUsed,
 };
@@ -850,10 +851,11 @@ pub fn fit(
             .map_err(|e| err(e.to_string()))?;
         (rms, meat, blocks) = residuals_and_meat(&layout, recs, &design, &weights, &block);
     }
-    let hinv = h
-        .clone()
-        .try_inverse()
-        .ok_or_else(|| err("the normal equations are singular".into()))?;
+    let information = lsq::Information::of_normal(&h);
+    if information.failed || information.undetermined().contains(&true) {
+        return Err(err("the normal equations are singular".into()));
+    }
+    let hinv = information.inverse();
     let correction = if blocks > 1 {
         blocks as f64 / (blocks - 1) as f64
     } else {

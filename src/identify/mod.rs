@@ -46,8 +46,8 @@
 
 pub mod chain;
 pub mod conditioning;
-mod coord;
 pub mod fit;
+pub(crate) mod lsq;
 pub mod model_file;
 pub mod output_error;
 mod refine;

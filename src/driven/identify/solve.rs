@@ -3,6 +3,7 @@
 //! and the residuals' batch-means meat for the standard errors.
 
 use super::*;
+use crate::identify::lsq;
 
 /// The normal equations at `theta`: JᵀWJ, JᵀW·r and Σw·r².
 pub(super) fn normal(
@@ -83,49 +84,15 @@ pub(super) fn repredict(
     }
 }
 
-pub(super) fn cost_at(
-    layout: &Layout,
-    recs: &[Conditioned],
-    weights: &[f64],
-    theta: &[f64],
-) -> f64 {
-    // Nonlinear models only: the design filtered again at θ.
+/// Σw·r² over the used samples of every recording, with the designs at θ.
+fn cost_of(recs: &[Conditioned], designs: &[Design], weights: &[f64]) -> f64 {
     let mut cost = 0.0;
-    for (rec, &w) in recs.iter().zip(weights) {
-        let Some(d) = layout.design(rec, theta) else {
-            return f64::INFINITY;
-        };
+    for ((rec, d), &w) in recs.iter().zip(designs).zip(weights) {
         for i in (0..rec.v.len()).filter(|&i| rec.used[i]) {
             cost += w * (rec.force_slip[i] - d.pred[i]).powi(2);
         }
     }
     cost
-}
-
-/// The step (H + λ·diag H)⁻¹·g, with H equilibrated so that the solve sees
-/// a matrix of unit diagonal.
-pub(super) fn step(h: &DMatrix<f64>, g: &DVector<f64>, lambda: f64) -> Option<DVector<f64>> {
-    let p = h.nrows();
-    let d: Vec<f64> = (0..p)
-        .map(|j| {
-            let v = h[(j, j)];
-            if v > 0.0 {
-                1.0 / v.sqrt()
-            } else {
-                1.0
-            }
-        })
-        .collect();
-    let mut a = DMatrix::zeros(p, p);
-    for j in 0..p {
-        for k in 0..p {
-            a[(j, k)] = h[(j, k)] * d[j] * d[k];
-        }
-        a[(j, j)] += lambda;
-    }
-    let b = DVector::from_iterator(p, (0..p).map(|j| g[j] * d[j]));
-    let y = a.cholesky()?.solve(&b);
-    Some(DVector::from_iterator(p, (0..p).map(|j| y[j] * d[j])))
 }
 
 /// Reciprocal condition number of H equilibrated to a unit diagonal.
@@ -164,69 +131,117 @@ pub(super) enum SolveError {
     Singular,
 }
 
-/// Gauss–Newton with Levenberg–Marquardt damping from `theta`; one exact
-/// solve when the model is linear in its parameters.
+/// Consecutive rejected steps after which no step lowers the cost.
+const MAX_REJECTED: u32 = 20;
+
+/// Most Levenberg–Marquardt iterations of a nonlinear model.
+const MAX_ITERS: u64 = 100;
+
+/// The solve stops when the Gauss–Newton step would move the parameters by
+/// less than √TOLERANCE standard errors.
+const TOLERANCE: f64 = 1e-10;
+
+/// The driven fit as a problem of the shared least-squares layer: cost
+/// ½Σw·r² (r = predicted − measured force), with the errors-in-variables
+/// correction of the mass in its normal equations.
+struct Driven<'a> {
+    layout: &'a Layout,
+    recs: &'a [Conditioned],
+    weights: &'a [f64],
+}
+
+impl lsq::Problem for Driven<'_> {
+    type Point = Vec<f64>;
+    /// The designs at the point; `None` outside the forms' domain.
+    type Eval = Option<Vec<Design>>;
+    type Normal = lsq::Dense;
+    type Error = SolveError;
+
+    fn evaluate(&mut self, theta: &Vec<f64>) -> (f64, Option<Vec<Design>>) {
+        match designs(self.layout, self.recs, theta) {
+            Some(d) => (0.5 * cost_of(self.recs, &d, self.weights), Some(d)),
+            None => (f64::INFINITY, None),
+        }
+    }
+
+    fn normal(
+        &mut self,
+        theta: &Vec<f64>,
+        at: &Option<Vec<Design>>,
+    ) -> Result<lsq::Dense, SolveError> {
+        let designs = at.as_ref().ok_or(SolveError::Domain)?;
+        dense(self.layout, self.recs, designs, self.weights, theta)
+    }
+
+    fn apply(&self, theta: &Vec<f64>, step: &DVector<f64>) -> Vec<f64> {
+        theta.iter().zip(step.iter()).map(|(t, d)| t + d).collect()
+    }
+}
+
+/// The normal equations in the layer's convention (g = Jᵀ·W·(predicted −
+/// measured)); singular ones are refused.
+fn dense(
+    layout: &Layout,
+    recs: &[Conditioned],
+    designs: &[Design],
+    weights: &[f64],
+    theta: &[f64],
+) -> Result<lsq::Dense, SolveError> {
+    let (h, g, _) = normal(layout, recs, designs, weights, theta);
+    if rcond(&h) < 1e-13 {
+        return Err(SolveError::Singular);
+    }
+    Ok(lsq::Dense { h, g: -g })
+}
+
+/// The least squares from `theta`: one exact solve of the normal equations
+/// when the model is linear in its parameters (its columns, `cached` or
+/// computed at `theta`, do not depend on them), the shared
+/// Levenberg–Marquardt otherwise.
 pub(super) fn solve(
     layout: &Layout,
     recs: &[Conditioned],
     weights: &[f64],
-    mut theta: Vec<f64>,
+    theta: Vec<f64>,
     linear: bool,
     cached: Option<Vec<Design>>,
 ) -> Result<Solved, SolveError> {
     let domain = SolveError::Domain;
-    let mut lambda = 0.0;
-    let mut iterations = 0;
     let mut current = match cached {
         Some(d) => d,
         None => designs(layout, recs, &theta).ok_or(domain)?,
     };
-    loop {
-        if linear {
-            repredict(layout, recs, &mut current, &theta);
-        }
-        let (h, g, cost) = normal(layout, recs, &current, weights, &theta);
-        if rcond(&h) < 1e-13 {
-            return Err(SolveError::Singular);
-        }
-        iterations += 1;
-        let mut accepted = None;
-        while lambda < 1e12 {
-            let Some(delta) = step(&h, &g, lambda) else {
-                lambda = if lambda == 0.0 { 1e-4 } else { lambda * 10.0 };
-                continue;
-            };
-            let cand: Vec<f64> = theta.iter().zip(delta.iter()).map(|(t, d)| t + d).collect();
-            let c = if linear {
-                0.0
-            } else {
-                cost_at(layout, recs, weights, &cand)
-            };
-            if linear || c <= cost {
-                accepted = Some((cand, c));
-                lambda *= 0.1;
-                if lambda < 1e-10 {
-                    lambda = 0.0;
-                }
-                break;
-            }
-            lambda = if lambda == 0.0 { 1e-4 } else { lambda * 10.0 };
-        }
-        let Some((cand, c)) = accepted else {
-            return Ok((theta, h, current));
-        };
-        theta = cand;
-        if linear {
-            // One exact step; the normal matrix does not depend on θ.
-            repredict(layout, recs, &mut current, &theta);
-            return Ok((theta, h, current));
-        }
-        current = designs(layout, recs, &theta).ok_or(domain)?;
-        if cost - c <= 1e-12 * cost.max(f64::MIN_POSITIVE) || iterations >= 100 {
-            let (h, _, _) = normal(layout, recs, &current, weights, &theta);
-            return Ok((theta, h, current));
-        }
+    if linear {
+        repredict(layout, recs, &mut current, &theta);
+        let normal = dense(layout, recs, &current, weights, &theta)?;
+        let step = lsq::Normal::step(&normal, 0.0);
+        let theta: Vec<f64> = theta.iter().zip(step.iter()).map(|(t, d)| t + d).collect();
+        repredict(layout, recs, &mut current, &theta);
+        return Ok((theta, normal.h, current));
     }
+    let mut problem = Driven {
+        layout,
+        recs,
+        weights,
+    };
+    let n: usize = recs.iter().map(|r| r.used_count()).sum();
+    let options = lsq::Options {
+        max_iters: MAX_ITERS,
+        tolerance: TOLERANCE,
+        dof: n.saturating_sub(layout.p).max(1) as f64,
+        lambda: 0.0,
+        max_rejected: MAX_REJECTED,
+        cost_floor: 0.0,
+        settled: None,
+    };
+    let start = (0.5 * cost_of(recs, &current, weights), Some(current));
+    let solution = lsq::solve(&mut problem, theta, start, &options)?;
+    let designs = solution.eval.ok_or(domain)?;
+    let h = match solution.normal {
+        Some(normal) => normal.h,
+        None => dense(layout, recs, &designs, weights, &solution.x)?.h,
+    };
+    Ok((solution.x, h, designs))
 }
 
 /// Per recording its residuals' RMS and count; the meat; the blocks.

@@ -31,11 +31,12 @@
 //!   the nonlinear parameters (`gamma`, `vs`, `t1`, `t2`), with the linear
 //!   ones (`ts`, `td`, `a1`, `a2`) eliminated by solving for them exactly
 //!   (variable projection). argmin's Nelder–Mead refines the three best
-//!   seeds on that profiled cost (on at most 4096 points), and argmin's
-//!   trust-region method with the Steihaug subproblem finishes on the full
-//!   cost, with gradient JᵀW·r and the Gauss–Newton Hessian JᵀWJ. It stops
-//!   when the remaining Gauss–Newton step is shorter than √tolerance
-//!   standard errors, when the cost reaches round-off, or when no step
+//!   seeds on that profiled cost (on at most 4096 points), and the shared
+//!   Levenberg–Marquardt ([`crate::identify::lsq`]) finishes on the full
+//!   cost, with gradient JᵀW·r and the Gauss–Newton matrix JᵀWJ. It stops
+//!   when the remaining Gauss–Newton step would lower the cost by less
+//!   than `tolerance`·s²/2 (the parameters move by less than √tolerance
+//!   standard errors), when the cost reaches round-off, or when no step
 //!   lowers it.
 //! - `vs`, `t1` and `t2` are kept within a factor 1000 of the speed scale
 //!   (beyond that the exponential is a step or a straight line over the
@@ -55,40 +56,16 @@
 //! fewer distinct speeds than parameters + 1, and a solve stopped by
 //! `max_iters`.
 
-use std::cell::RefCell;
 use std::collections::BTreeMap;
 
-use argmin::core::{
-    CostFunction, Error as ArgminError, Executor, Gradient, Hessian, IterState, Problem, Solver,
-    State, TerminationReason, TerminationStatus, KV,
-};
+use argmin::core::{CostFunction, Error as ArgminError, Executor, State};
 use argmin::solver::neldermead::NelderMead;
-use argmin::solver::trustregion::{Steihaug, TrustRegion};
-use nalgebra::{DMatrix, DVector, SymmetricEigen, SVD};
+use nalgebra::{DMatrix, DVector, SVD};
 use serde::{Deserialize, Serialize};
 
+use crate::identify::lsq;
+pub(super) use crate::identify::lsq::MAX_RELATIVE_STDERR;
 pub(super) use crate::model::form::MAX_FITTED;
-
-/// Directions whose singular value (of the equilibrated weighted Jacobian)
-/// is below this fraction of the largest are undetermined: the condition
-/// number of JᵀWJ is then above 1e12, where double precision leaves fewer
-/// than four significant digits in the solution.
-pub(super) const SINGULAR_CUTOFF: f64 = 1e-6;
-
-/// Jacobian columns (internal coordinates, which share one scale) below
-/// this fraction of the largest are round-off and count as zero.
-pub(super) const ZERO_COLUMN: f64 = 1e-10;
-
-/// A parameter takes part in an undetermined direction when its component
-/// in the (unit) null vector exceeds this.
-pub(super) const NULL_COMPONENT: f64 = 1e-3;
-
-/// Relative standard error above which a parameter is reported as not
-/// identifiable.
-pub(super) const MAX_RELATIVE_STDERR: f64 = 0.5;
-
-/// |correlation| above which two parameters are reported as confounded.
-pub(super) const MAX_CORRELATION: f64 = 0.995;
 
 /// Time constants (`vs`, `t1`, `t2`) are confined to this factor of the
 /// speed scale either way: beyond it the exponential is a step at the first
@@ -101,9 +78,9 @@ pub(super) const MIN_GAMMA_VMAX: f64 = -0.999;
 /// Starting values are computed on at most this many points (every k-th).
 pub(super) const START_POINTS: usize = 4096;
 
-/// The trust region stops after this many consecutive rejected steps: each
-/// rejection shrinks the radius at least fourfold, so by then no step of
-/// any useful length lowers the cost.
+/// Levenberg–Marquardt stops after this many consecutive rejected steps:
+/// the damping then has grown by 2^(30·31/2), and no step of any useful
+/// length lowers the cost.
 pub(super) const MAX_REJECTED: u32 = 30;
 
 mod curve;
@@ -113,7 +90,7 @@ mod solve;
 #[cfg(test)]
 mod tests;
 
-use crate::identify::coord::Coord;
+use crate::identify::lsq::Coord;
 pub use crate::model::Form;
 use curve::*;
 pub use curve::{model_gradient, model_value};

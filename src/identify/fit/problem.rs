@@ -1,4 +1,5 @@
-//! Internal coordinates, the least-squares problem and the trust-region solver on it.
+//! The least-squares problem in internal coordinates, for the shared
+//! Levenberg–Marquardt ([`crate::identify::lsq`]), and its profile for the starts.
 
 use super::*;
 use crate::model::laws::Branch;
@@ -168,7 +169,7 @@ impl Lsq {
         }
         // The model is linear in these coordinates, so the row entries do
         // not depend on their current values; solve M·c = b.
-        let Some(sol) = solve_symmetric(&m, &b) else {
+        let Some(sol) = lsq::solve_symmetric(&m, &b, 1e-12) else {
             return f64::INFINITY;
         };
         for (a, &j) in linear.iter().enumerate() {
@@ -178,92 +179,34 @@ impl Lsq {
     }
 }
 
-/// Pseudo-inverse solution of a small symmetric positive semi-definite
-/// system, after Jacobi scaling, dropping eigenvalues below 1e-12 of the
-/// largest.
-pub(super) fn solve_symmetric(m: &DMatrix<f64>, b: &DVector<f64>) -> Option<DVector<f64>> {
-    let k = m.nrows();
-    if !(m.iter().all(|v| v.is_finite()) && b.iter().all(|v| v.is_finite())) {
-        return None;
-    }
-    let s = DVector::from_fn(k, |i, _| {
-        let d = m[(i, i)];
-        if d > 0.0 {
-            1.0 / d.sqrt()
-        } else {
-            1.0
-        }
-    });
-    let ms = DMatrix::from_fn(k, k, |i, j| s[i] * m[(i, j)] * s[j]);
-    let bs = b.component_mul(&s);
-    let eig = SymmetricEigen::try_new(ms, f64::EPSILON, 1000)?;
-    let lmax = eig.eigenvalues.iter().fold(0.0f64, |a, &l| a.max(l));
-    let mut y = DVector::zeros(k);
-    for (l, q) in eig.eigenvalues.iter().zip(eig.eigenvectors.column_iter()) {
-        if *l > 1e-12 * lmax {
-            y += q * (q.dot(&bs) / l);
-        }
-    }
-    Some(y.component_mul(&s))
-}
-
 // ---------------------------------------------------------------------------
-// argmin glue
+// The least-squares layer's problem
 // ---------------------------------------------------------------------------
 
-pub(super) type TrState = IterState<DVector<f64>, DVector<f64>, (), DMatrix<f64>, (), f64>;
+impl lsq::Problem for Lsq {
+    type Point = Vec<f64>;
+    type Eval = ();
+    type Normal = lsq::Dense;
+    type Error = FitError;
 
-/// The full problem for the trust region; gradient and Hessian come from
-/// one pass over the data and are cached for the call that follows.
-pub(super) struct TrProblem<'p> {
-    pub(super) lsq: &'p Lsq,
-    /// Factor on the cost (see [`RESCALE_BELOW`]).
-    pub(super) scale: f64,
-    pub(super) cache: RefCell<Option<(DVector<f64>, DMatrix<f64>)>>,
-    pub(super) cached_at: RefCell<Option<DVector<f64>>>,
-}
+    fn evaluate(&mut self, x: &Vec<f64>) -> (f64, ()) {
+        (self.cost(x), ())
+    }
 
-impl TrProblem<'_> {
-    pub(super) fn both(
-        &self,
-        x: &DVector<f64>,
-    ) -> Result<(DVector<f64>, DMatrix<f64>), ArgminError> {
-        if self.cached_at.borrow().as_ref() == Some(x) {
-            if let Some(c) = self.cache.borrow().as_ref() {
-                return Ok(c.clone());
-            }
-        }
-        let (g, h) = self.lsq.gradient_hessian(x.as_slice()).ok_or_else(|| {
-            ArgminError::msg("non-finite gradient or Hessian of the least-squares cost")
+    fn normal(&mut self, x: &Vec<f64>, _: &()) -> Result<lsq::Dense, FitError> {
+        let (g, h) = self.gradient_hessian(x).ok_or_else(|| FitError::Solver {
+            form: self.form,
+            message: "non-finite gradient or Hessian of the least-squares cost".to_string(),
         })?;
-        let gh = (g * self.scale, h * self.scale);
-        *self.cache.borrow_mut() = Some(gh.clone());
-        *self.cached_at.borrow_mut() = Some(x.clone());
-        Ok(gh)
+        Ok(lsq::Dense { h, g })
     }
-}
 
-impl CostFunction for TrProblem<'_> {
-    type Param = DVector<f64>;
-    type Output = f64;
-    fn cost(&self, x: &Self::Param) -> Result<f64, ArgminError> {
-        Ok(self.scale * self.lsq.cost(x.as_slice()))
-    }
-}
-
-impl Gradient for TrProblem<'_> {
-    type Param = DVector<f64>;
-    type Gradient = DVector<f64>;
-    fn gradient(&self, x: &Self::Param) -> Result<DVector<f64>, ArgminError> {
-        Ok(self.both(x)?.0)
-    }
-}
-
-impl Hessian for TrProblem<'_> {
-    type Param = DVector<f64>;
-    type Hessian = DMatrix<f64>;
-    fn hessian(&self, x: &Self::Param) -> Result<DMatrix<f64>, ArgminError> {
-        Ok(self.both(x)?.1)
+    fn apply(&self, x: &Vec<f64>, step: &DVector<f64>) -> Vec<f64> {
+        x.iter()
+            .zip(step.iter())
+            .zip(&self.coords)
+            .map(|((u, d), c)| (u + d).clamp(c.lo, c.hi))
+            .collect()
     }
 }
 
@@ -293,90 +236,5 @@ impl CostFunction for ProfileProblem<'_> {
     type Output = f64;
     fn cost(&self, z: &Self::Param) -> Result<f64, ArgminError> {
         Ok(self.full(z.as_slice()).0)
-    }
-}
-
-/// argmin's trust region with stopping rules for least squares (argmin's
-/// own `TrustRegion` only stops at `max_iters`).
-#[derive(Clone)]
-pub(super) struct LsqTrustRegion {
-    pub(super) inner: TrustRegion<Steihaug<DVector<f64>, f64>, f64>,
-    /// Stop when the Gauss–Newton step would gain less than this × cost/dof.
-    pub(super) tolerance: f64,
-    pub(super) dof: f64,
-    /// Round-off level of the (scaled) cost.
-    pub(super) cost_floor: f64,
-    pub(super) rejected: u32,
-    /// The radius of the last step, to carry over a restart.
-    pub(super) radius: f64,
-}
-
-/// Steihaug's CG returns a zero step once ‖gradient‖ < 1e-9 (an absolute
-/// test inside argmin); before that happens the solve is restarted with the
-/// cost rescaled so that ‖gradient‖ = 1.
-pub(super) const RESCALE_BELOW: f64 = 1e-8;
-
-/// Most restarts of [`trust_region`] (each gains a factor 1e8 in ‖gradient‖).
-pub(super) const MAX_RESTARTS: u32 = 6;
-
-/// Reason for stopping that asks [`trust_region`] to rescale and restart.
-pub(super) const RESCALE: &str = "rescale";
-
-impl<'p> Solver<TrProblem<'p>, TrState> for LsqTrustRegion {
-    fn name(&self) -> &str {
-        "trust region (Steihaug) on the least-squares cost"
-    }
-
-    fn init(
-        &mut self,
-        problem: &mut Problem<TrProblem<'p>>,
-        state: TrState,
-    ) -> Result<(TrState, Option<KV>), ArgminError> {
-        self.inner.init(problem, state)
-    }
-
-    fn next_iter(
-        &mut self,
-        problem: &mut Problem<TrProblem<'p>>,
-        state: TrState,
-    ) -> Result<(TrState, Option<KV>), ArgminError> {
-        let before = state.get_param().cloned();
-        let (state, kv) = self.inner.next_iter(problem, state)?;
-        if state.get_param() == before.as_ref() {
-            self.rejected += 1;
-        } else {
-            self.rejected = 0;
-        }
-        if let Some(r) = kv.as_ref().and_then(|kv| kv.get("radius")?.get_float()) {
-            self.radius = r;
-        }
-        Ok((state, kv))
-    }
-
-    fn terminate(&mut self, state: &TrState) -> TerminationStatus {
-        let cost = state.get_cost();
-        if cost <= self.cost_floor {
-            return TerminationStatus::Terminated(TerminationReason::SolverConverged);
-        }
-        if self.rejected >= MAX_REJECTED {
-            return TerminationStatus::Terminated(TerminationReason::SolverExit(
-                "no step lowers the cost".to_string(),
-            ));
-        }
-        if let (Some(g), Some(h)) = (state.get_gradient(), state.get_hessian()) {
-            if let Some(step) = solve_symmetric(h, g) {
-                // Decrease of the quadratic model along the Gauss–Newton step.
-                let gain = 0.5 * g.dot(&step);
-                if gain <= self.tolerance * cost / self.dof {
-                    return TerminationStatus::Terminated(TerminationReason::SolverConverged);
-                }
-            }
-            if g.norm() < RESCALE_BELOW {
-                return TerminationStatus::Terminated(TerminationReason::SolverExit(
-                    RESCALE.to_string(),
-                ));
-            }
-        }
-        TerminationStatus::NotTerminated
     }
 }

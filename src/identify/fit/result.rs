@@ -145,7 +145,7 @@ pub struct BranchData<'a> {
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct FitOptions {
-    /// Maximum trust-region iterations (default 200). Reaching it gives a
+    /// Maximum Levenberg–Marquardt iterations (default 200). Reaching it gives a
     /// warning, not an error.
     pub max_iters: u64,
     /// Maximum Nelder–Mead iterations per starting seed (default 200).

@@ -1,4 +1,4 @@
-//! Fitting: validation, the exact linear solve, starting values, the trust region, the summary with standard errors and warnings.
+//! Fitting: validation, the exact linear solve, starting values, the least squares, the summary with standard errors and warnings.
 
 use super::*;
 use crate::model::form::{Role, Seed, SeedData};
@@ -176,8 +176,8 @@ pub fn fit_branch(
         (solve_linear(&lsq)?, 0)
     } else {
         let start = starting_point(&lsq, options);
-        let (x, iters, reason) = trust_region(&lsq, start, options)?;
-        if matches!(reason, Some(TerminationReason::MaxItersReached)) {
+        let (x, iters, at_max_iters) = least_squares(&lsq, start, options)?;
+        if at_max_iters {
             warnings.push(format!(
                 "{form}: the solver stopped at max_iters = {} before converging; the parameters may not be at the optimum",
                 options.max_iters
@@ -234,7 +234,7 @@ pub(super) fn solve_linear(lsq: &Lsq) -> Result<Vec<f64>, FitError> {
             message: "SVD of the design matrix did not converge".to_string(),
         })?;
     let smax = svd.singular_values.max();
-    let eps = (smax * SINGULAR_CUTOFF * SINGULAR_CUTOFF).max(f64::MIN_POSITIVE);
+    let eps = (smax * lsq::SINGULAR_CUTOFF * lsq::SINGULAR_CUTOFF).max(f64::MIN_POSITIVE);
     let y = svd.solve(&(-r0), eps).map_err(|e| FitError::Solver {
         form: lsq.form,
         message: e.to_string(),
@@ -340,7 +340,7 @@ pub(super) fn seeds(lsq: &Lsq) -> Vec<Vec<f64>> {
         .collect()
 }
 
-/// Starting point for the trust region: grid and feature seeds on the
+/// Starting point for the least squares: grid and feature seeds on the
 /// profiled cost, the best three refined by Nelder–Mead, the best kept.
 pub(super) fn starting_point(lsq: &Lsq, options: &FitOptions) -> Vec<f64> {
     let sample = lsq.subsample(START_POINTS);
@@ -401,76 +401,36 @@ pub(super) fn nelder_mead(
     result.state.get_best_param().map(|p| p.as_slice().to_vec())
 }
 
-pub(super) type TrResult = (Vec<f64>, u64, Option<TerminationReason>);
-
-pub(super) fn trust_region(
+/// The shared Levenberg–Marquardt ([`lsq::solve`]) from `x0`: the optimum,
+/// the iterations, and whether `max_iters` stopped it.
+pub(super) fn least_squares(
     lsq: &Lsq,
     x0: Vec<f64>,
     options: &FitOptions,
-) -> Result<TrResult, FitError> {
-    let fail = |message: String| FitError::Solver {
-        form: lsq.form,
-        message,
+) -> Result<(Vec<f64>, u64, bool), FitError> {
+    let mut problem = lsq.clone();
+    let settings = lsq::Options {
+        max_iters: options.max_iters,
+        tolerance: options.tolerance,
+        dof: (lsq.speed.len() - lsq.p()).max(1) as f64,
+        lambda: 1e-3,
+        max_rejected: MAX_REJECTED,
+        cost_floor: lsq.cost_floor(),
+        settled: None,
     };
-    let floor = lsq.cost_floor();
-    let dof = (lsq.speed.len() - lsq.p()).max(1) as f64;
-    let mut x = x0;
-    let mut used = 0;
-    let mut radius = 1.0;
-    // Each restart starts from ‖gradient‖ = 1 and ends below 1e-8: a few
-    // are more than double precision can use.
-    let mut restarts = 0;
-    loop {
-        let (g, _) = lsq
-            .gradient_hessian(&x)
-            .ok_or_else(|| fail("non-finite gradient at the starting point".to_string()))?;
-        let norm = g.norm();
-        let scale = if norm.is_normal() { 1.0 / norm } else { 1.0 };
-        let steihaug = Steihaug::new().with_max_iters(4 * lsq.p() as u64 + 10);
-        let inner = TrustRegion::new(steihaug)
-            .with_radius(radius)
-            .map_err(|e| fail(e.to_string()))?;
-        let solver = LsqTrustRegion {
-            inner,
-            tolerance: options.tolerance,
-            dof,
-            cost_floor: floor * scale,
-            rejected: 0,
-            radius,
-        };
-        let problem = TrProblem {
-            lsq,
-            scale,
-            cache: RefCell::new(None),
-            cached_at: RefCell::new(None),
-        };
-        let result = Executor::new(problem, solver)
-            .configure(|s| {
-                s.param(DVector::from_vec(x.clone()))
-                    .max_iters(options.max_iters - used)
-            })
-            .run()
-            .map_err(|e| fail(e.to_string()))?;
-        let state = result.state;
-        x = state
-            .get_best_param()
-            .or(state.get_param())
-            .ok_or_else(|| fail("no parameters after the solve".to_string()))?
-            .as_slice()
-            .to_vec();
-        used += state.get_iter();
-        let reason = state.get_termination_reason().cloned();
-        match &reason {
-            Some(TerminationReason::SolverExit(why))
-                if why == RESCALE && used < options.max_iters && restarts < MAX_RESTARTS =>
-            {
-                restarts += 1;
-                let r = result.solver.radius;
-                radius = if r.is_finite() && r > 0.0 { r } else { 1.0 };
-            }
-            _ => return Ok((x, used, reason)),
-        }
+    let start = lsq::Problem::evaluate(&mut problem, &x0);
+    if !start.0.is_finite() {
+        return Err(FitError::Solver {
+            form: lsq.form,
+            message: "non-finite cost at the starting point".to_string(),
+        });
     }
+    let solution = lsq::solve(&mut problem, x0, start, &settings)?;
+    Ok((
+        solution.x,
+        solution.iterations,
+        solution.stop == lsq::Stop::MaxIters,
+    ))
 }
 
 /// Parameters, covariance, correlations and warnings at the optimum x.
@@ -493,136 +453,31 @@ pub(super) fn summarise(
     let rmse = lsq.force_scale * (rss / sum_w).sqrt();
     let s2 = rss / dof as f64;
 
-    // Equilibrate the columns, then SVD: the condition number is then that
-    // of the problem, not of the units.
-    // A column 1e-10 below the largest (the internal coordinates share one
-    // scale) is round-off, e.g. ∂T/∂vs when ts − td is a few ulps: zero it,
-    // or equilibration would blow it up into a spurious direction.
-    let norms: Vec<f64> = jac.column_iter().map(|c| c.norm()).collect();
-    let cmax = norms.iter().fold(0.0f64, |a, &b| a.max(b));
-    let live: Vec<bool> = norms.iter().map(|&c| c > ZERO_COLUMN * cmax).collect();
-    let d: Vec<f64> = (0..p)
-        .map(|j| if live[j] { norms[j] } else { 1.0 })
-        .collect();
-    let scaled = DMatrix::from_fn(n, p, |i, j| if live[j] { jac[(i, j)] / d[j] } else { 0.0 });
+    let info = lsq::Information::of_jacobian(&jac);
     let dtheta: Vec<f64> = (0..p).map(|j| lsq.coords[j].dtheta(x[j])).collect();
-
-    let mut pinv = DMatrix::<f64>::zeros(p, p);
-    let mut null = Vec::new();
-    let mut cond = f64::INFINITY;
-    match SVD::try_new(scaled, false, true, f64::EPSILON, 10_000)
-        .and_then(|svd| svd.v_t.clone().map(|vt| (svd.singular_values, vt)))
-    {
-        Some((sv, vt)) => {
-            let smax = sv.max();
-            let smin = sv.min();
-            if smin > 0.0 {
-                cond = (smax / smin).powi(2);
-            }
-            for (k, &s) in sv.iter().enumerate() {
-                let v = vt.row(k).transpose();
-                if smax > 0.0 && s > SINGULAR_CUTOFF * smax {
-                    pinv += &v * v.transpose() / (s * s);
-                } else {
-                    null.push(v);
-                }
-            }
-        }
-        None => {
-            warnings.push(format!(
-                "{form}: the SVD of the Jacobian did not converge; no standard errors"
-            ));
-            null.extend((0..p).map(|j| DVector::from_fn(p, |i, _| f64::from(u8::from(i == j)))));
-        }
-    }
-
-    // Covariance of θ = θ(x): Dθ·D⁻¹·s²(J'ᵀJ')⁺·D⁻¹·Dθ.
-    let to_theta: Vec<f64> = (0..p).map(|j| dtheta[j] / d[j]).collect();
-    let covariance: Vec<Vec<f64>> = (0..p)
-        .map(|i| {
-            (0..p)
-                .map(|j| s2 * to_theta[i] * pinv[(i, j)] * to_theta[j])
-                .collect()
-        })
-        .collect();
-    let undetermined: Vec<bool> = (0..p)
-        .map(|j| null.iter().any(|v| v[j].abs() > NULL_COMPONENT))
-        .collect();
-    let null_space: Vec<Vec<f64>> = null
-        .iter()
-        .map(|v| (0..p).map(|j| to_theta[j] * v[j]).collect())
-        .collect();
-
+    let to_theta = info.to_theta(&dtheta);
+    let block = lsq::Block {
+        form,
+        names: &names,
+        index: (0..p).collect(),
+        theta: theta[..p].to_vec(),
+        at_bound: (0..p).map(|j| lsq.coords[j].at_bound(x[j])).collect(),
+    };
+    let lsq::BlockUncertainty {
+        stderr,
+        covariance,
+        null_space,
+        equilibration,
+        correlation,
+        warnings: found,
+    } = info.block(s2, &to_theta, &block, &lsq::DATA);
+    warnings.extend(found);
     let mut params = BTreeMap::new();
-    let mut stderr = BTreeMap::new();
     for j in 0..p {
         params.insert(names[j].to_string(), theta[j]);
-        // √ of each factor separately: θ² alone may overflow.
-        let se = if undetermined[j] {
-            f64::INFINITY
-        } else {
-            to_theta[j].abs() * (s2 * pinv[(j, j)]).max(0.0).sqrt()
-        };
-        stderr.insert(names[j].to_string(), se);
     }
     for (name, &value) in form.fixed().iter().zip(&lsq.fixed) {
         params.insert(name.to_string(), value);
-    }
-
-    if !null.is_empty() {
-        let which: Vec<String> = (0..p)
-            .filter(|&j| undetermined[j])
-            .map(|j| format!("`{}`", names[j]))
-            .collect();
-        warnings.push(format!(
-            "{form}: JᵀWJ is singular or ill-conditioned (condition number {cond:.3e} > 1e12): {} not determined by the data; stderr reported as infinite",
-            match which.len() {
-                0 => "some parameter combinations are".to_string(),
-                1 => format!("{} is", which[0]),
-                _ => format!("{} are", which.join(", ")),
-            }
-        ));
-    }
-    for j in 0..p {
-        if let Some(side) = lsq.coords[j].at_bound(x[j]) {
-            warnings.push(format!(
-                "{form}: parameter `{}` = {:.6e} is at its {side} bound: the data do not determine it",
-                names[j], theta[j]
-            ));
-        }
-    }
-    for j in 0..p {
-        let se = stderr[names[j]];
-        if se.is_finite() && se > MAX_RELATIVE_STDERR * theta[j].abs() {
-            warnings.push(format!(
-                "{form}: parameter `{}` = {:.6e} ± {:.3e} ({:.0} %) is not identifiable from the data",
-                names[j],
-                theta[j],
-                se,
-                100.0 * se / theta[j].abs()
-            ));
-        }
-    }
-    let mut correlation = Vec::new();
-    for i in 0..p {
-        for j in i + 1..p {
-            if undetermined[i] || undetermined[j] {
-                continue;
-            }
-            // From the scale-free (J'ᵀJ')⁺: dθ/dx > 0, so the signs agree.
-            let den = (pinv[(i, i)] * pinv[(j, j)]).sqrt();
-            if !(den > 0.0 && den.is_finite()) {
-                continue;
-            }
-            let r = (pinv[(i, j)] / den).clamp(-1.0, 1.0);
-            if r.abs() > MAX_CORRELATION {
-                warnings.push(format!(
-                    "{form}: parameters `{}` and `{}` are correlated (r = {r:.5}): the data determine only a combination of them",
-                    names[i], names[j]
-                ));
-            }
-            correlation.push((names[i].to_string(), names[j].to_string(), r));
-        }
     }
 
     BranchFit {
@@ -631,7 +486,7 @@ pub(super) fn summarise(
         stderr,
         covariance,
         null_space,
-        equilibration: to_theta,
+        equilibration,
         correlation,
         rmse,
         n,

@@ -64,13 +64,13 @@
 //!
 //! # The solver
 //!
-//! Levenberg–Marquardt (Marquardt's diagonal scaling, Nielsen's damping
-//! update) written here rather than argmin's trust region, because the
-//! normal matrix is an arrow: p global parameters plus q ≤ 3 nuisances
-//! per cycle, each coupled only to its own cycle. The nuisances are
-//! eliminated cycle by cycle (Schur complement), so a step costs
-//! O(C·q³ + p³) whatever the number of cycles C, where argmin's dense
-//! Steihaug subproblem would work on (p + qC)² matrices. Each cost
+//! The shared Levenberg–Marquardt of [`crate::identify::lsq`] (Marquardt's
+//! diagonal scaling, Nielsen's damping update) on normal equations of
+//! output error's own: the normal matrix is an arrow, p global parameters
+//! plus q ≤ 4 nuisances per cycle, each coupled only to its own cycle. The
+//! nuisances are eliminated cycle by cycle (Schur complement), so a step
+//! costs O(C·q³ + p³) whatever the number of cycles C, where a dense
+//! solve would work on (p + qC)² matrices. Each cost
 //! evaluation is one simulation per cycle, run in parallel with rayon. The
 //! solve stops when the undamped Gauss–Newton step would lower the cost by
 //! less than `tolerance·C/dof` (moving the parameters by less than
@@ -220,11 +220,12 @@
 
 use std::collections::BTreeMap;
 
-use nalgebra::{DMatrix, DVector, SymmetricEigen};
+use nalgebra::{DMatrix, DVector};
 use rayon::prelude::*;
 use serde::Serialize;
 
 use super::fit::{BranchFit, Form};
+use super::lsq;
 use crate::model::laws::{Asymmetric, Branch, Direction};
 use crate::model::rig::PhysicalRig;
 use crate::model::{Contact, Conventions, Model, ModelError, Params, RigKind};
@@ -241,22 +242,6 @@ use prepare::{prepare_many, single, Prepared};
 use problem::*;
 use solve::*;
 use summary::summarise;
-
-/// Directions whose singular value (of the equilibrated, nuisance-profiled
-/// Jacobian) is below this fraction of the largest are undetermined, as in
-/// [`super::fit`].
-const SINGULAR_CUTOFF: f64 = 1e-6;
-
-/// A parameter takes part in an undetermined direction when its component
-/// in the (unit) null vector exceeds this.
-const NULL_COMPONENT: f64 = 1e-3;
-
-/// Relative standard error above which a parameter is reported as not
-/// identifiable.
-const MAX_RELATIVE_STDERR: f64 = 0.5;
-
-/// |correlation| above which two parameters are reported as confounded.
-const MAX_CORRELATION: f64 = 0.995;
 
 /// Decay speeds stay within this factor of the observed slip speed.
 const TIME_CONSTANT_RANGE: f64 = 1e3;
@@ -844,11 +829,12 @@ fn fit_once(
         evaluations,
         step,
         nuisance_sensitivity,
+        fd_warnings: Vec::new(),
     };
 
     // Levenberg–Marquardt.
-    let mut base = solver.evaluate(&solver.u.clone(), &solver.w.clone());
-    let mut cost = cost_of(&base);
+    let base = solver.evaluate(&solver.u.clone(), &solver.w.clone());
+    let cost = cost_of(&base);
     if !cost.is_finite() {
         // The internal coordinates clamped a start outside their bounds
         // into one that does not simulate.
@@ -868,90 +854,40 @@ fn fit_once(
             },
         ));
     }
-    let mut lambda = 1e-3;
-    let mut nu = 2.0;
-    let mut iterations = 0;
-    let mut stop: Option<&'static str> = None;
-    let mut small_steps = 0;
-    // The last accepted step: its ρ (realised over predicted fall), and
-    // the Gauss–Newton step's predicted and the step's realised fall, in
-    // units of the noise variance (Δχ²).
-    let mut last_step: Option<(f64, f64, f64)> = None;
-    let mut fd_warnings = Vec::new();
-    // The normal equations at the current point, when still valid.
-    let mut current: Option<Normal> = None;
-    while cost.is_finite() {
-        if iterations >= options.max_iters {
-            stop = Some("max_iters");
-            break;
-        }
-        let (normal, warn) = solver.normal(&base);
-        fd_warnings = warn;
-        iterations += 1;
-        let gn = normal.step(0.0);
-        let gn_gain = normal.gain(&gn);
-        if gn_gain <= options.tolerance * cost / dof {
-            current = Some(normal);
-            break;
-        }
-        let mut rejected = 0;
-        loop {
-            let step = normal.step(lambda);
-            let predicted = normal.gain(&step);
-            let (u, w) = solver.apply(&step);
-            let trial = solver.evaluate(&u, &w);
-            let new_cost = cost_of(&trial);
-            let rho = if predicted > 0.0 {
-                (cost - new_cost) / predicted
-            } else {
-                -1.0
-            };
-            if new_cost < cost && rho > 0.0 {
-                let gained = cost - new_cost;
-                solver.u = u;
-                solver.w = w;
-                base = trial;
-                cost = new_cost;
-                lambda *= (1.0f64 / 3.0).max(1.0 - (2.0 * rho - 1.0).powi(3));
-                nu = 2.0;
-                // Steps that each lower the cost by less than SETTLED of
-                // its noise variance (Δχ² < SETTLED) move the parameters
-                // by under √SETTLED standard errors: where the event
-                // times make the cost rough at the simulation's
-                // tolerance, the Gauss–Newton prediction never falls under
-                // `tolerance`, but the estimate has settled.
-                last_step = Some((rho, gn_gain / (cost / dof), gained / (cost / dof)));
-                small_steps = if gained <= SETTLED * cost / dof {
-                    small_steps + 1
-                } else {
-                    0
-                };
-                if gained <= 1e-15 * cost || small_steps >= SETTLED_STEPS {
-                    stop = Some("converged");
-                }
-                break;
-            }
-            lambda *= nu;
-            nu *= 2.0;
-            rejected += 1;
-            if rejected >= MAX_REJECTED {
-                stop = Some("stalled");
-                break;
-            }
-        }
-        if stop == Some("stalled") {
-            current = Some(normal);
-        }
-        if stop.is_some() {
-            break;
-        }
-    }
+    let settings = lsq::Options {
+        max_iters: options.max_iters,
+        tolerance: options.tolerance,
+        dof,
+        lambda: 1e-3,
+        max_rejected: MAX_REJECTED,
+        cost_floor: 0.0,
+        settled: Some(lsq::Settled {
+            fraction: SETTLED,
+            steps: SETTLED_STEPS,
+        }),
+    };
+    let x0 = (solver.u.clone(), solver.w.clone());
+    let Ok(solution) = lsq::solve(&mut solver, x0, (cost, base), &settings);
+    let lsq::Solution {
+        x: (u, w),
+        eval: base,
+        cost,
+        normal: current,
+        iterations,
+        stop,
+        last_step,
+    } = solution;
+    (solver.u, solver.w) = (u, w);
     match stop {
-        Some("max_iters") => warnings.push(match last_step {
+        lsq::Stop::MaxIters => warnings.push(match last_step {
             // Steps that keep realising a fraction of the fall the local
             // model predicts: the model (the Jacobian by differences of
             // simulations) does not describe the cost there.
-            Some((rho, promised, realised)) if rho < 0.5 => format!(
+            Some(lsq::LastStep {
+                rho,
+                promised,
+                realised,
+            }) if rho < 0.5 => format!(
                 "the solver stopped at max_iters = {} with Δχ² {promised:.2e} still predicted, its steps realising {:.0} % of their predicted fall (last {realised:.2e}): the cost is rough where the events move; the parameters may not be at the optimum",
                 options.max_iters,
                 100.0 * rho
@@ -961,12 +897,12 @@ fn fit_once(
                 options.max_iters
             ),
         }),
-        Some("stalled") => warnings.push(
+        lsq::Stop::Stalled => warnings.push(
             "the solver stopped: no step lowers the cost further (the optimum is found to the simulation's accuracy, or the cost is not smooth here)".to_string(),
         ),
-        _ => {}
+        lsq::Stop::Converged | lsq::Stop::Settled => {}
     }
-    warnings.extend(fd_warnings);
+    warnings.extend(std::mem::take(&mut solver.fd_warnings));
 
     // The Jacobian at the optimum for the uncertainties.
     let normal = match current {

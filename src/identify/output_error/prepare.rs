@@ -141,6 +141,7 @@ pub(super) fn prepare_many<'a>(
         step: options.fd_step.unwrap_or(options.rtol.cbrt()),
         sensitivity: Vec::new(),
         nuisance_sensitivity: vec![[1.0; NUISANCES]; n_cycles],
+        fd_warnings: Vec::new(),
     };
     // With a static limit per cycle, the limits first (under the starting
     // law; the law's scans then see each cycle break away in time).

@@ -3,7 +3,7 @@
 //! simulation and residuals.
 
 use super::*;
-pub(super) use crate::identify::coord::Coord;
+pub(super) use crate::identify::lsq::Coord;
 use crate::model::form::Role;
 use crate::model::laws::{FrictionLaw, Kinetic, Law, StickBand};
 

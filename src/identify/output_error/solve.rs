@@ -1,46 +1,44 @@
-//! The Levenberg–Marquardt machinery: the arrow-shaped normal equations
-//! with the nuisances eliminated cycle by cycle, and the Jacobians by
-//! central differences.
+//! Output error as a problem of the shared least-squares layer
+//! ([`crate::identify::lsq`]): the arrow-shaped normal equations with the
+//! nuisances eliminated cycle by cycle, and the Jacobians by central
+//! differences.
 
 use super::problem::*;
 use super::*;
+use crate::identify::lsq::{self, pinv_symmetric};
+
+/// A point of the problem: the global coordinates and each cycle's
+/// nuisances.
+pub(super) type Point = (Vec<f64>, Vec<[f64; NUISANCES]>);
+
+impl lsq::Problem for Solver<'_, '_> {
+    type Point = Point;
+    /// The active cycles' simulations.
+    type Eval = Vec<SimResult>;
+    type Normal = Normal;
+    type Error = std::convert::Infallible;
+
+    fn evaluate(&mut self, (u, w): &Point) -> (f64, Vec<SimResult>) {
+        let sims = Solver::evaluate(self, u, w);
+        (cost_of(&sims), sims)
+    }
+
+    fn normal(&mut self, (u, w): &Point, at: &Vec<SimResult>) -> Result<Normal, Self::Error> {
+        self.u.clone_from(u);
+        self.w.clone_from(w);
+        let (normal, warnings) = Solver::normal(self, at);
+        self.fd_warnings = warnings;
+        Ok(normal)
+    }
+
+    fn apply(&self, x: &Point, step: &Step) -> Point {
+        Solver::apply(self, x, step)
+    }
+}
 
 // ---------------------------------------------------------------------------
 // Linear algebra
 // ---------------------------------------------------------------------------
-
-/// The pseudo-inverse of a small symmetric positive semi-definite matrix,
-/// after Jacobi scaling, dropping eigenvalues below `cutoff` of the largest
-/// (after `fit.rs`'s private `solve_symmetric`).
-pub(super) fn pinv_symmetric(m: &DMatrix<f64>, cutoff: f64) -> DMatrix<f64> {
-    let k = m.nrows();
-    if k == 0 {
-        return DMatrix::zeros(0, 0);
-    }
-    let s = DVector::from_fn(k, |i, _| {
-        let d = m[(i, i)];
-        if d > 0.0 && d.is_finite() {
-            1.0 / d.sqrt()
-        } else {
-            0.0
-        }
-    });
-    let ms = DMatrix::from_fn(k, k, |i, j| s[i] * m[(i, j)] * s[j]);
-    let mut out = DMatrix::zeros(k, k);
-    if !ms.iter().all(|v| v.is_finite()) {
-        return out;
-    }
-    let Some(eig) = SymmetricEigen::try_new(ms, f64::EPSILON, 1000) else {
-        return out;
-    };
-    let lmax = eig.eigenvalues.iter().fold(0.0f64, |a, &l| a.max(l));
-    for (l, q) in eig.eigenvalues.iter().zip(eig.eigenvectors.column_iter()) {
-        if *l > cutoff * lmax {
-            out += q * q.transpose() / *l;
-        }
-    }
-    DMatrix::from_fn(k, k, |i, j| s[i] * out[(i, j)] * s[j])
-}
 
 /// The normal equations of the arrow-shaped problem: global block A, and
 /// per cycle its coupling B (p×q), own block D (q×q) and gradient parts.
@@ -58,10 +56,12 @@ pub(super) struct Step {
     pub(super) dw: Vec<DVector<f64>>,
 }
 
-impl Normal {
-    /// The Levenberg–Marquardt step for damping λ (Marquardt's scaling:
-    /// the diagonal is multiplied by 1 + λ), nuisances eliminated.
-    pub(super) fn step(&self, lambda: f64) -> Step {
+impl lsq::Normal for Normal {
+    type Step = Step;
+
+    /// Marquardt's scaling (the diagonal multiplied by 1 + λ), the
+    /// nuisances eliminated cycle by cycle.
+    fn step(&self, lambda: f64) -> Step {
         let damp = |m: &DMatrix<f64>| {
             let mut m = m.clone();
             for i in 0..m.nrows() {
@@ -89,8 +89,7 @@ impl Normal {
         Step { du, dw }
     }
 
-    /// The decrease of the Gauss–Newton model −(gᵀδ + ½δᵀHδ) along `step`.
-    pub(super) fn gain(&self, step: &Step) -> f64 {
+    fn gain(&self, step: &Step) -> f64 {
         let du = &step.du;
         let mut lin = self.g.dot(du);
         let mut quad = du.dot(&(&self.a * du));
@@ -100,7 +99,9 @@ impl Normal {
         }
         -(lin + 0.5 * quad)
     }
+}
 
+impl Normal {
     /// The Schur complement A − Σ B D⁺ Bᵀ: the information on the global
     /// parameters with the nuisances profiled out.
     pub(super) fn schur(&self) -> DMatrix<f64> {
@@ -132,6 +133,8 @@ pub(super) struct Solver<'p, 'a> {
     pub(super) sensitivity: Vec<f64>,
     /// The same per cycle and nuisance.
     pub(super) nuisance_sensitivity: Vec<[f64; NUISANCES]>,
+    /// The warnings of the last Jacobian.
+    pub(super) fd_warnings: Vec<String>,
 }
 
 impl Solver<'_, '_> {
@@ -306,16 +309,18 @@ impl Solver<'_, '_> {
         (jacobians, warnings)
     }
 
-    pub(super) fn apply(&self, step: &Step) -> (Vec<f64>, Vec<[f64; NUISANCES]>) {
+    /// `(u, w)` moved by `step`, the global coordinates kept within their
+    /// bounds.
+    pub(super) fn apply(&self, (u, w): &Point, step: &Step) -> Point {
         let pb = self.pb;
-        let mut u = self.u.clone();
+        let mut u = u.clone();
         for f in &pb.free {
             for (j, c) in f.coords.iter().enumerate() {
                 let i = f.offset + j;
                 u[i] = (u[i] + step.du[i]).clamp(c.lo, c.hi);
             }
         }
-        let mut w = self.w.clone();
+        let mut w = w.clone();
         for (ci, &c) in self.active.iter().enumerate() {
             for (wi, d) in w[c].iter_mut().zip(step.dw[ci].iter()) {
                 *wi += d;

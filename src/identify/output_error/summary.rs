@@ -4,77 +4,8 @@
 use super::problem::*;
 use super::solve::*;
 use super::*;
+use crate::identify::lsq;
 use crate::util::first_few;
-
-/// The profiled information on the global parameters (the Schur
-/// complement of the nuisances), equilibrated by the square roots `d` of
-/// its diagonal, and its eigen-decomposition: the pseudo-inverse over the
-/// determined directions, the undetermined (null) directions, and the
-/// condition number.
-struct Information {
-    d: Vec<f64>,
-    /// Parameters with information (√ of their diagonal above 1e-10 of the
-    /// largest).
-    live: Vec<bool>,
-    pinv: DMatrix<f64>,
-    null: Vec<DVector<f64>>,
-    cond: f64,
-}
-
-fn information(normal: &Normal, p: usize, warnings: &mut Vec<String>) -> Information {
-    let s = normal.schur();
-    let d: Vec<f64> = (0..p)
-        .map(|j| {
-            let v = s[(j, j)];
-            if v > 0.0 && v.is_finite() {
-                v.sqrt()
-            } else {
-                0.0
-            }
-        })
-        .collect();
-    let dmax = d.iter().fold(0.0f64, |a, &b| a.max(b));
-    let live: Vec<bool> = d.iter().map(|&x| x > 1e-10 * dmax).collect();
-    let se = DMatrix::from_fn(p, p, |i, j| {
-        if live[i] && live[j] {
-            s[(i, j)] / (d[i] * d[j])
-        } else {
-            0.0
-        }
-    });
-    let mut pinv = DMatrix::<f64>::zeros(p, p);
-    let mut null: Vec<DVector<f64>> = Vec::new();
-    let mut cond = f64::INFINITY;
-    match SymmetricEigen::try_new(se, f64::EPSILON, 1000) {
-        Some(eig) => {
-            let lmax = eig.eigenvalues.iter().fold(0.0f64, |a, &l| a.max(l));
-            let lmin = eig.eigenvalues.iter().fold(f64::INFINITY, |a, &l| a.min(l));
-            if lmin > 0.0 {
-                cond = lmax / lmin;
-            }
-            for (l, v) in eig.eigenvalues.iter().zip(eig.eigenvectors.column_iter()) {
-                if lmax > 0.0 && *l > SINGULAR_CUTOFF * SINGULAR_CUTOFF * lmax {
-                    pinv += v * v.transpose() / *l;
-                } else {
-                    null.push(v.into_owned());
-                }
-            }
-        }
-        None => {
-            warnings.push(
-                "the eigen-decomposition of JᵀJ did not converge; no standard errors".to_string(),
-            );
-            null.extend((0..p).map(|j| DVector::from_fn(p, |i, _| f64::from(u8::from(i == j)))));
-        }
-    }
-    Information {
-        d,
-        live,
-        pinv,
-        null,
-        cond,
-    }
-}
 
 /// Uncertainties, per-branch results and reports at the optimum.
 #[allow(clippy::too_many_arguments)]
@@ -92,13 +23,9 @@ pub(super) fn summarise(
     let p = pb.p;
     let s2 = 2.0 * cost / dof;
 
-    let Information {
-        d,
-        live,
-        pinv,
-        null,
-        cond,
-    } = information(normal, p, &mut warnings);
+    // The information on the global parameters with the nuisances
+    // profiled out (the Schur complement).
+    let info = lsq::Information::of_normal(&normal.schur());
     let coord_of = |j: usize| {
         pb.free
             .iter()
@@ -106,19 +33,8 @@ pub(super) fn summarise(
             .map(|f| f.coords[j - f.offset])
             .expect("every global parameter belongs to a free branch")
     };
-    let to_theta: Vec<f64> = (0..p)
-        .map(|j| {
-            let dt = coord_of(j).dtheta(solver.u[j]);
-            if live[j] {
-                dt / d[j]
-            } else {
-                0.0
-            }
-        })
-        .collect();
-    let undetermined: Vec<bool> = (0..p)
-        .map(|j| !live[j] || null.iter().any(|v| v[j].abs() > NULL_COMPONENT))
-        .collect();
+    let dtheta: Vec<f64> = (0..p).map(|j| coord_of(j).dtheta(solver.u[j])).collect();
+    let to_theta = info.to_theta(&dtheta);
 
     // Per-cycle, per-recording and per-direction statistics.
     let two_dof = pb.kind == RigKind::TwoDof;
@@ -306,93 +222,33 @@ pub(super) fn summarise(
         for &(a, b) in f.form.def().canonical_swaps(&theta) {
             order.swap(a, b);
         }
-        let g = |a: usize| idx[order[a]];
-        let mut bw = Vec::new();
+        let index: Vec<usize> = (0..k).map(|a| idx[order[a]]).collect();
         let mut params = BTreeMap::new();
-        let mut stderr = BTreeMap::new();
-        for a in 0..k {
-            let j = g(a);
-            let th = theta[order[a]];
-            params.insert(names[a].to_string(), th);
-            let e = if undetermined[j] {
-                f64::INFINITY
-            } else {
-                to_theta[j].abs() * (s2 * pinv[(j, j)]).max(0.0).sqrt()
-            };
-            stderr.insert(names[a].to_string(), e);
+        for (a, name) in names.iter().enumerate() {
+            params.insert(name.to_string(), theta[order[a]]);
         }
         for (name, v) in f.form.fixed().iter().zip(&f.fixed) {
             params.insert(name.to_string(), *v);
         }
-        let covariance: Vec<Vec<f64>> = (0..k)
-            .map(|a| {
-                (0..k)
-                    .map(|b| s2 * to_theta[g(a)] * pinv[(g(a), g(b))] * to_theta[g(b)])
-                    .collect()
-            })
-            .collect();
-        let null_space: Vec<Vec<f64>> = null
-            .iter()
-            .filter(|v| (0..k).any(|a| v[g(a)].abs() > NULL_COMPONENT))
-            .map(|v| (0..k).map(|a| to_theta[g(a)] * v[g(a)]).collect())
-            .collect();
-        let equilibration: Vec<f64> = (0..k).map(|a| to_theta[g(a)]).collect();
+        let block = lsq::Block {
+            form: f.form,
+            names: &names,
+            theta: (0..k).map(|a| theta[order[a]]).collect(),
+            at_bound: index
+                .iter()
+                .map(|&j| coord_of(j).at_bound(solver.u[j]))
+                .collect(),
+            index,
+        };
         let form = f.form;
-        let which: Vec<String> = (0..k)
-            .filter(|&a| undetermined[g(a)])
-            .map(|a| format!("`{}`", names[a]))
-            .collect();
-        if !which.is_empty() {
-            bw.push(format!(
-                "{form}: JᵀJ is singular or ill-conditioned (condition number {cond:.3e} > 1e12): {} not determined by the motion; stderr reported as infinite",
-                if which.len() == 1 {
-                    format!("{} is", which[0])
-                } else {
-                    format!("{} are", which.join(", "))
-                }
-            ));
-        }
-        for a in 0..k {
-            let j = g(a);
-            if let Some(side) = coord_of(j).at_bound(solver.u[j]) {
-                bw.push(format!(
-                    "{form}: parameter `{}` = {:.6e} is at its {side} bound: the motion does not determine it",
-                    names[a], params[names[a]]
-                ));
-            }
-            let e = stderr[names[a]];
-            let v = params[names[a]];
-            if e.is_finite() && e > MAX_RELATIVE_STDERR * v.abs() {
-                bw.push(format!(
-                    "{form}: parameter `{}` = {v:.6e} ± {e:.3e} ({:.0} %) is not identifiable from the motion",
-                    names[a],
-                    100.0 * e / v.abs()
-                ));
-            }
-        }
-        let mut correlation = Vec::new();
-        for a in 0..k {
-            for b in a + 1..k {
-                let (i, j) = (g(a), g(b));
-                if undetermined[i] || undetermined[j] {
-                    continue;
-                }
-                let den = (pinv[(i, i)] * pinv[(j, j)]).sqrt();
-                if !(den > 0.0 && den.is_finite()) {
-                    continue;
-                }
-                // dθ/du has the sign of the scale: correct the sign of r.
-                let sign = (to_theta[i] * to_theta[j]).signum();
-                let r = (sign * pinv[(i, j)] / den).clamp(-1.0, 1.0);
-                if r.abs() > MAX_CORRELATION {
-                    bw.push(format!(
-                        "{form}: parameters `{}` and `{}` are correlated (r = {r:.5}): the motion determines only a combination of them",
-                        names[a], names[b]
-                    ));
-                }
-                correlation.push((names[a].to_string(), names[b].to_string(), r));
-            }
-        }
+        let lsq::BlockUncertainty {
+            stderr,
+            covariance,
+            null_space,
+            equilibration,
+            correlation,
+            warnings: bw,
+        } = info.block(s2, &to_theta, &block, &lsq::MOTION);
         let (sx, m, rows, cyc, range) = by_dir[dir];
         let p_b = k as f64 + (pb.q * cyc) as f64;
         warnings.extend(

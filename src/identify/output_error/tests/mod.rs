@@ -292,6 +292,7 @@ fn jacobian_steps_agree() {
         evaluations: 0,
         step: eta,
         nuisance_sensitivity: prep.nuisance_sensitivity,
+        fd_warnings: Vec::new(),
     };
     let base = solver.evaluate(&solver.u.clone(), &solver.w.clone());
     // The first Jacobian sets the sensitivities of the step rule.
