@@ -516,7 +516,6 @@ impl Information {
         let names = block.names;
         let k = names.len();
         let g = |a: usize| block.index[a];
-        let form = block.form;
         let mut stderr = BTreeMap::new();
         for (a, name) in names.iter().enumerate() {
             let j = g(a);
@@ -542,11 +541,34 @@ impl Information {
             .map(|v| (0..k).map(|a| to_theta[g(a)] * v[g(a)]).collect())
             .collect();
         let equilibration: Vec<f64> = (0..k).map(|a| to_theta[g(a)]).collect();
+        let mut warnings = self.parameter_warnings(&stderr, &undetermined, block, wording);
+        let correlation = self.correlations(to_theta, &undetermined, block, wording, &mut warnings);
+        BlockUncertainty {
+            stderr,
+            covariance,
+            null_space,
+            equilibration,
+            correlation,
+            warnings,
+        }
+    }
+
+    /// The warnings on a block's parameters: no decomposition, the
+    /// undetermined ones, those at a bound, those not identifiable.
+    fn parameter_warnings(
+        &self,
+        stderr: &BTreeMap<String, f64>,
+        undetermined: &[bool],
+        block: &Block<'_>,
+        wording: &Wording,
+    ) -> Vec<String> {
+        let (form, names) = (block.form, block.names);
+        let g = |a: usize| block.index[a];
         let mut warnings = Vec::new();
         if self.failed {
             warnings.push(format!("{form}: {}", wording.failed));
         }
-        let which: Vec<String> = (0..k)
+        let which: Vec<String> = (0..names.len())
             .filter(|&a| undetermined[g(a)])
             .map(|a| format!("`{}`", names[a]))
             .collect();
@@ -581,6 +603,22 @@ impl Information {
                 ));
             }
         }
+        warnings
+    }
+
+    /// The correlations of a block's determined parameters, with a warning
+    /// for each pair above [`MAX_CORRELATION`].
+    fn correlations(
+        &self,
+        to_theta: &[f64],
+        undetermined: &[bool],
+        block: &Block<'_>,
+        wording: &Wording,
+        warnings: &mut Vec<String>,
+    ) -> Vec<(String, String, f64)> {
+        let (form, names) = (block.form, block.names);
+        let k = names.len();
+        let g = |a: usize| block.index[a];
         let mut correlation = Vec::new();
         for a in 0..k {
             for b in a + 1..k {
@@ -604,14 +642,7 @@ impl Information {
                 correlation.push((names[a].to_string(), names[b].to_string(), r));
             }
         }
-        BlockUncertainty {
-            stderr,
-            covariance,
-            null_space,
-            equilibration,
-            correlation,
-            warnings,
-        }
+        correlation
     }
 }
 

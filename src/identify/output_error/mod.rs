@@ -836,23 +836,7 @@ fn fit_once(
     let base = solver.evaluate(&solver.u.clone(), &solver.w.clone());
     let cost = cost_of(&base);
     if !cost.is_finite() {
-        // The internal coordinates clamped a start outside their bounds
-        // into one that does not simulate.
-        let (c, e) = solver
-            .active
-            .iter()
-            .zip(&base)
-            .find_map(|(&c, r)| r.as_ref().err().map(|e| (c, e.to_string())))
-            .unwrap_or((solver.active[0], "a non-finite cost".to_string()));
-        let cy = pb.cycles[c];
-        return Err(OutputErrorError::in_recording(
-            cy.rec,
-            OutputErrorError::StartFails {
-                cycle: cy.index,
-                sample: cy.start,
-                message: e,
-            },
-        ));
+        return Err(start_fails(&solver, &base));
     }
     let settings = lsq::Options {
         max_iters: options.max_iters,
@@ -867,8 +851,7 @@ fn fit_once(
         }),
     };
     let x0 = (solver.u.clone(), solver.w.clone());
-    let Ok(solution) = lsq::solve(&mut solver, x0, (cost, base), &settings);
-    let lsq::Solution {
+    let Ok(lsq::Solution {
         x: (u, w),
         eval: base,
         cost,
@@ -876,32 +859,9 @@ fn fit_once(
         iterations,
         stop,
         last_step,
-    } = solution;
+    }) = lsq::solve(&mut solver, x0, (cost, base), &settings);
     (solver.u, solver.w) = (u, w);
-    match stop {
-        lsq::Stop::MaxIters => warnings.push(match last_step {
-            // Steps that keep realising a fraction of the fall the local
-            // model predicts: the model (the Jacobian by differences of
-            // simulations) does not describe the cost there.
-            Some(lsq::LastStep {
-                rho,
-                promised,
-                realised,
-            }) if rho < 0.5 => format!(
-                "the solver stopped at max_iters = {} with Δχ² {promised:.2e} still predicted, its steps realising {:.0} % of their predicted fall (last {realised:.2e}): the cost is rough where the events move; the parameters may not be at the optimum",
-                options.max_iters,
-                100.0 * rho
-            ),
-            _ => format!(
-                "the solver stopped at max_iters = {} before converging; the parameters may not be at the optimum",
-                options.max_iters
-            ),
-        }),
-        lsq::Stop::Stalled => warnings.push(
-            "the solver stopped: no step lowers the cost further (the optimum is found to the simulation's accuracy, or the cost is not smooth here)".to_string(),
-        ),
-        lsq::Stop::Converged | lsq::Stop::Settled => {}
-    }
+    warnings.extend(stop_warning(stop, last_step, options.max_iters));
     warnings.extend(std::mem::take(&mut solver.fd_warnings));
 
     // The Jacobian at the optimum for the uncertainties.
@@ -919,4 +879,54 @@ fn fit_once(
         warnings,
         recordings,
     )
+}
+
+/// Why the start does not simulate: the internal coordinates clamped a
+/// start outside their bounds into one that does not simulate.
+fn start_fails(solver: &Solver<'_, '_>, base: &[SimResult]) -> OutputErrorError {
+    let (c, e) = solver
+        .active
+        .iter()
+        .zip(base)
+        .find_map(|(&c, r)| r.as_ref().err().map(|e| (c, e.to_string())))
+        .unwrap_or((solver.active[0], "a non-finite cost".to_string()));
+    let cy = solver.pb.cycles[c];
+    OutputErrorError::in_recording(
+        cy.rec,
+        OutputErrorError::StartFails {
+            cycle: cy.index,
+            sample: cy.start,
+            message: e,
+        },
+    )
+}
+
+/// The warning of a solve that did not converge.
+fn stop_warning(
+    stop: lsq::Stop,
+    last_step: Option<lsq::LastStep>,
+    max_iters: u64,
+) -> Option<String> {
+    match stop {
+        lsq::Stop::MaxIters => Some(match last_step {
+            // Steps that keep realising a fraction of the fall the local
+            // model predicts: the model (the Jacobian by differences of
+            // simulations) does not describe the cost there.
+            Some(lsq::LastStep {
+                rho,
+                promised,
+                realised,
+            }) if rho < 0.5 => format!(
+                "the solver stopped at max_iters = {max_iters} with Δχ² {promised:.2e} still predicted, its steps realising {:.0} % of their predicted fall (last {realised:.2e}): the cost is rough where the events move; the parameters may not be at the optimum",
+                100.0 * rho
+            ),
+            _ => format!(
+                "the solver stopped at max_iters = {max_iters} before converging; the parameters may not be at the optimum"
+            ),
+        }),
+        lsq::Stop::Stalled => Some(
+            "the solver stopped: no step lowers the cost further (the optimum is found to the simulation's accuracy, or the cost is not smooth here)".to_string(),
+        ),
+        lsq::Stop::Converged | lsq::Stop::Settled => None,
+    }
 }

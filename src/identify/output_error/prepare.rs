@@ -85,53 +85,8 @@ pub(super) fn prepare_many<'a>(
     let (pb, mut warnings) = setup(recordings, roles, options)?;
     let n_cycles = pb.cycles.len();
 
-    // Restart positions from the first quarter of each cycle (stick:
-    // x = x0 + vb·t), the median of the offsets from that line: the
-    // noise of one sample averages away, and a spike the caller did not
-    // leave out cannot move it.
-    let mut w = vec![[0.0; NUISANCES]; n_cycles];
-    if pb.qr > 0 {
-        for (c, cy) in pb.cycles.iter().enumerate() {
-            let rec = &pb.recs[cy.rec];
-            let quarter = ((cy.end - cy.start) / 4).max(1);
-            let mut offsets: Vec<f64> = (cy.start..cy.start + quarter)
-                .filter(|&k| pb.is_counted(cy.rec, k))
-                .map(|k| {
-                    let line = cy.state[0] + rec.vb * (k - cy.start) as f64 * rec.dt_tau;
-                    rec.x[k] / pb.length - line
-                })
-                .collect();
-            if !offsets.is_empty() {
-                offsets.sort_by(f64::total_cmp);
-                let m = offsets.len();
-                w[c][0] = 0.5 * (offsets[(m - 1) / 2] + offsets[m / 2]);
-            }
-        }
-    }
-
-    // The starting branches, and the static-value scan.
-    let mut start: Vec<(Direction, Branch)> = Vec::new();
-    for (i, role) in pb.roles.iter().enumerate() {
-        if let BranchRole::Free(b) = role {
-            start.push((
-                if i == 0 {
-                    Direction::Positive
-                } else {
-                    Direction::Negative
-                },
-                *b,
-            ));
-        }
-    }
-    // Each cycle's static limit from its measured breakaway.
-    if pb.static_per_cycle {
-        for (c, cy) in pb.cycles.iter().enumerate() {
-            let base = pb.static_base[usize::from(cy.breakaway.is_some_and(|b| b > 0.0))];
-            if let Some(ratio) = cy.breakaway.map(|b| b / base).filter(|r| *r > 0.0) {
-                w[c][pb.qr] = ratio.ln();
-            }
-        }
-    }
+    let w = starting_nuisances(&pb);
+    let mut start = starting_branches(&pb);
     let mut solver = Solver {
         pb: &pb,
         active: (0..n_cycles).collect(),
@@ -170,76 +125,11 @@ pub(super) fn prepare_many<'a>(
     let tasks: Vec<_> = (0..n_cycles).map(|c| (c, 0, solver.w[c])).collect();
     solver.evaluations += tasks.len() as u64;
     let first = pb.run(std::slice::from_ref(&model), &tasks);
-    let mut failures: BTreeMap<usize, String> = BTreeMap::new();
-    for (c, r) in first.iter().enumerate() {
-        if let Err(e) = r {
-            failures.insert(c, e.to_string());
-        }
-    }
-    if failures.len() == n_cycles {
-        let (&c, message) = failures.iter().next().expect("at least one cycle");
-        let cy = pb.cycles[c];
-        return Err(OutputErrorError::in_recording(
-            cy.rec,
-            OutputErrorError::AllCyclesFailed {
-                cycle: cy.index,
-                sample: cy.start,
-                message: message.clone(),
-            },
-        ));
-    }
-    for (&c, message) in &failures {
-        warnings.push(format!(
-            "{} (samples {}..{}) left out: its simulation failed at the start: {message}",
-            pb.cycle_name(c),
-            pb.cycles[c].start,
-            pb.cycles[c].end
-        ));
-    }
-    if pb.recs.len() > 1 {
-        for (r, rec) in pb.recs.iter().enumerate() {
-            if rec.cycles.clone().all(|c| failures.contains_key(&c)) {
-                warnings.push(format!(
-                    "recording {r}: every cycle failed to simulate at the start: the recording takes no part in the fit"
-                ));
-            }
-        }
-    }
+    let failures = start_failures(&pb, &first, &mut warnings)?;
     solver.active = (0..n_cycles)
         .filter(|c| !failures.contains_key(c))
         .collect();
-    let mut vmax = [0.0f64; 2];
-    for r in first.iter().flatten() {
-        for (d, s) in r.speeds.iter().enumerate() {
-            if let Some([_, hi]) = s {
-                vmax[d] = vmax[d].max(*hi);
-            }
-        }
-    }
-    // Coordinates from the observed speeds; the starting point.
-    let mut free = Vec::new();
-    let mut offset = 0;
-    let mut u = Vec::new();
-    for (slip, b) in &start {
-        let d = if *slip == Direction::Positive { 0 } else { 1 };
-        if vmax[d] <= 0.0 {
-            return Err(OutputErrorError::NeverSlips {
-                direction: direction(*slip),
-            });
-        }
-        let (fitted, fixed) = b.slices();
-        let cs = coords(b.form(), fitted[0], vmax[d]);
-        u.extend(cs.iter().zip(&fitted).map(|(c, &t)| c.internal(t)));
-        let len = cs.len();
-        free.push(Free {
-            slip: *slip,
-            form: b.form(),
-            fixed,
-            coords: cs,
-            offset,
-        });
-        offset += len;
-    }
+    let (free, u) = free_branches(&start, &first)?;
     let Solver {
         active,
         w,
@@ -595,36 +485,7 @@ pub(super) fn setup<'a>(
         });
     }
 
-    // Weights: each recording's residuals over its own noise levels, in
-    // units of the first recording's σx (so one recording keeps weight 1
-    // on x, and σx/σy on y as the ratio of its own channels).
-    let mut warnings = Vec::new();
-    let reference = recs[0].x_noise;
-    let missing: Vec<usize> = (0..recs.len())
-        .filter(|&r| recs[r].x_noise.is_none())
-        .collect();
-    if recs.len() > 1 && !missing.is_empty() {
-        warnings.push(format!(
-            "no displacement noise level could be estimated for recording(s) {:?} (too few usable samples, or noise-free): the recordings are weighted equally",
-            missing
-        ));
-    }
-    let equal = recs.len() == 1 || !missing.is_empty();
-    for rec in &mut recs {
-        if !equal {
-            if let (Some(s0), Some(sx)) = (reference, rec.x_noise) {
-                rec.x_weight = s0 / sx;
-            }
-        }
-        rec.y_weight = match (rec.y, options.y_sigma_ratio) {
-            (None, _) => 1.0,
-            (Some(_), Some(ratio)) => rec.x_weight / ratio,
-            (Some(_), None) => match (rec.x_noise, rec.y_noise) {
-                (Some(sx), Some(sy)) => rec.x_weight * sx / sy,
-                _ => rec.x_weight,
-            },
-        };
-    }
+    let warnings = weigh(&mut recs, options.y_sigma_ratio);
 
     let qr = match (options.fit_restarts, two_dof) {
         (false, _) => 0,
@@ -760,4 +621,180 @@ fn scan_static_factors(solver: &mut Solver<'_, '_>, models: &Models) {
             }
         }
     }
+}
+
+/// Each cycle's nuisances at the start: the restart position from the
+/// first quarter of the cycle (stick: x = x0 + vb·t), the median of the
+/// offsets from that line, so that the noise of one sample averages away
+/// and a spike the caller did not leave out cannot move it; and with a
+/// static limit per cycle, its factor from the measured breakaway.
+fn starting_nuisances(pb: &Problem<'_>) -> Vec<[f64; NUISANCES]> {
+    let mut w = vec![[0.0; NUISANCES]; pb.cycles.len()];
+    if pb.qr > 0 {
+        for (c, cy) in pb.cycles.iter().enumerate() {
+            let rec = &pb.recs[cy.rec];
+            let quarter = ((cy.end - cy.start) / 4).max(1);
+            let mut offsets: Vec<f64> = (cy.start..cy.start + quarter)
+                .filter(|&k| pb.is_counted(cy.rec, k))
+                .map(|k| {
+                    let line = cy.state[0] + rec.vb * (k - cy.start) as f64 * rec.dt_tau;
+                    rec.x[k] / pb.length - line
+                })
+                .collect();
+            if !offsets.is_empty() {
+                offsets.sort_by(f64::total_cmp);
+                let m = offsets.len();
+                w[c][0] = 0.5 * (offsets[(m - 1) / 2] + offsets[m / 2]);
+            }
+        }
+    }
+    if pb.static_per_cycle {
+        for (c, cy) in pb.cycles.iter().enumerate() {
+            let base = pb.static_base[usize::from(cy.breakaway.is_some_and(|b| b > 0.0))];
+            if let Some(ratio) = cy.breakaway.map(|b| b / base).filter(|r| *r > 0.0) {
+                w[c][pb.qr] = ratio.ln();
+            }
+        }
+    }
+    w
+}
+
+/// The free branches' starting values, with their slip directions.
+fn starting_branches(pb: &Problem<'_>) -> Vec<(Direction, Branch)> {
+    let mut start = Vec::new();
+    for (i, role) in pb.roles.iter().enumerate() {
+        if let BranchRole::Free(b) = role {
+            start.push((
+                if i == 0 {
+                    Direction::Positive
+                } else {
+                    Direction::Negative
+                },
+                *b,
+            ));
+        }
+    }
+    start
+}
+
+/// The cycles whose simulation fails at the start, each with a warning
+/// (they are left out); an error when every cycle fails.
+fn start_failures(
+    pb: &Problem<'_>,
+    first: &[SimResult],
+    warnings: &mut Vec<String>,
+) -> Result<BTreeMap<usize, String>, OutputErrorError> {
+    let n_cycles = pb.cycles.len();
+    let mut failures: BTreeMap<usize, String> = BTreeMap::new();
+    for (c, r) in first.iter().enumerate() {
+        if let Err(e) = r {
+            failures.insert(c, e.to_string());
+        }
+    }
+    if failures.len() == n_cycles {
+        let (&c, message) = failures.iter().next().expect("at least one cycle");
+        let cy = pb.cycles[c];
+        return Err(OutputErrorError::in_recording(
+            cy.rec,
+            OutputErrorError::AllCyclesFailed {
+                cycle: cy.index,
+                sample: cy.start,
+                message: message.clone(),
+            },
+        ));
+    }
+    for (&c, message) in &failures {
+        warnings.push(format!(
+            "{} (samples {}..{}) left out: its simulation failed at the start: {message}",
+            pb.cycle_name(c),
+            pb.cycles[c].start,
+            pb.cycles[c].end
+        ));
+    }
+    if pb.recs.len() > 1 {
+        for (r, rec) in pb.recs.iter().enumerate() {
+            if rec.cycles.clone().all(|c| failures.contains_key(&c)) {
+                warnings.push(format!(
+                    "recording {r}: every cycle failed to simulate at the start: the recording takes no part in the fit"
+                ));
+            }
+        }
+    }
+    Ok(failures)
+}
+
+/// The free branches' coordinates, scaled by the slip speeds the start's
+/// simulations `first` show, and the starting point in them.
+fn free_branches(
+    start: &[(Direction, Branch)],
+    first: &[SimResult],
+) -> Result<(Vec<Free>, Vec<f64>), OutputErrorError> {
+    let mut vmax = [0.0f64; 2];
+    for r in first.iter().flatten() {
+        for (d, s) in r.speeds.iter().enumerate() {
+            if let Some([_, hi]) = s {
+                vmax[d] = vmax[d].max(*hi);
+            }
+        }
+    }
+    // Coordinates from the observed speeds; the starting point.
+    let mut free = Vec::new();
+    let mut offset = 0;
+    let mut u = Vec::new();
+    for (slip, b) in start {
+        let d = if *slip == Direction::Positive { 0 } else { 1 };
+        if vmax[d] <= 0.0 {
+            return Err(OutputErrorError::NeverSlips {
+                direction: direction(*slip),
+            });
+        }
+        let (fitted, fixed) = b.slices();
+        let cs = coords(b.form(), fitted[0], vmax[d]);
+        u.extend(cs.iter().zip(&fitted).map(|(c, &t)| c.internal(t)));
+        let len = cs.len();
+        free.push(Free {
+            slip: *slip,
+            form: b.form(),
+            fixed,
+            coords: cs,
+            offset,
+        });
+        offset += len;
+    }
+    Ok((free, u))
+}
+
+/// The recordings' weights: each recording's residuals over its own noise
+/// levels, in units of the first recording's σx (so one recording keeps
+/// weight 1 on x, and σx/σy on y as the ratio of its own channels, or the
+/// given `y_sigma_ratio`); a warning when a noise level is missing.
+fn weigh(recs: &mut [Rec<'_>], y_sigma_ratio: Option<f64>) -> Vec<String> {
+    let mut warnings = Vec::new();
+    let reference = recs[0].x_noise;
+    let missing: Vec<usize> = (0..recs.len())
+        .filter(|&r| recs[r].x_noise.is_none())
+        .collect();
+    if recs.len() > 1 && !missing.is_empty() {
+        warnings.push(format!(
+            "no displacement noise level could be estimated for recording(s) {:?} (too few usable samples, or noise-free): the recordings are weighted equally",
+            missing
+        ));
+    }
+    let equal = recs.len() == 1 || !missing.is_empty();
+    for rec in recs.iter_mut() {
+        if !equal {
+            if let (Some(s0), Some(sx)) = (reference, rec.x_noise) {
+                rec.x_weight = s0 / sx;
+            }
+        }
+        rec.y_weight = match (rec.y, y_sigma_ratio) {
+            (None, _) => 1.0,
+            (Some(_), Some(ratio)) => rec.x_weight / ratio,
+            (Some(_), None) => match (rec.x_noise, rec.y_noise) {
+                (Some(sx), Some(sy)) => rec.x_weight * sx / sy,
+                _ => rec.x_weight,
+            },
+        };
+    }
+    warnings
 }

@@ -186,6 +186,15 @@ pub(super) fn completed(positive: Option<Branch>, negative: Option<Branch>) -> A
 pub(super) type Models = Vec<Model>;
 
 impl Problem<'_> {
+    /// The internal coordinate of global parameter `j`.
+    pub(super) fn coord(&self, j: usize) -> Coord {
+        self.free
+            .iter()
+            .find(|f| j >= f.offset && j < f.offset + f.coords.len())
+            .map(|f| f.coords[j - f.offset])
+            .expect("every global parameter belongs to a free branch")
+    }
+
     pub(super) fn dim(&self) -> usize {
         if self.kind == RigKind::TwoDof {
             4

@@ -7,6 +7,10 @@ use super::problem::*;
 use super::*;
 use crate::identify::lsq::{self, pinv_symmetric};
 
+/// The models at u and at u ± h_j (or why each is not one), and the steps
+/// (h⁺, h⁻) taken.
+type Perturbed = (Vec<Result<Models, ModelError>>, Vec<(f64, f64)>);
+
 /// A point of the problem: the global coordinates and each cycle's
 /// nuisances.
 pub(super) type Point = (Vec<f64>, Vec<[f64; NUISANCES]>);
@@ -195,32 +199,7 @@ impl Solver<'_, '_> {
     pub(super) fn jacobians(&mut self, base: &[SimResult]) -> (Vec<DMatrix<f64>>, Vec<String>) {
         let pb = self.pb;
         let (p, q) = (pb.p, pb.q);
-        let hs: Vec<f64> = self
-            .u
-            .iter()
-            .zip(&self.sensitivity)
-            .map(|(x, s)| self.step * x.abs().max(1.0) / s.max(1.0))
-            .collect();
-        // Models: base, then u ± h_j (clamped into the bounds).
-        let mut laws = vec![pb.law(&self.u)];
-        let mut spans = Vec::with_capacity(p);
-        for j in 0..p {
-            let coord = pb
-                .free
-                .iter()
-                .find(|f| j >= f.offset && j < f.offset + f.coords.len())
-                .map(|f| f.coords[j - f.offset])
-                .expect("every global parameter belongs to a free branch");
-            let plus = (self.u[j] + hs[j]).min(coord.hi);
-            let minus = (self.u[j] - hs[j]).max(coord.lo);
-            for v in [plus, minus] {
-                let mut u = self.u.clone();
-                u[j] = v;
-                laws.push(pb.law(&u));
-            }
-            spans.push((plus - self.u[j], minus - self.u[j]));
-        }
-        let models = self.models(&laws);
+        let (models, spans) = self.perturbed_models();
         let base_model = models[0].clone().expect("the base point simulated");
         let usable: Vec<Models> = models
             .iter()
@@ -255,34 +234,12 @@ impl Solver<'_, '_> {
         let mut jacobians = Vec::with_capacity(self.active.len());
         for (ci, &c) in self.active.iter().enumerate() {
             let r0 = &base[ci].as_ref().expect("active cycles simulate").residuals;
-            let rows = r0.len();
-            let mut jac = DMatrix::<f64>::zeros(rows, p + q);
+            let mut jac = DMatrix::<f64>::zeros(r0.len(), p + q);
             let chunk = &results[ci * per_cycle..(ci + 1) * per_cycle];
-            let column = |jac: &mut DMatrix<f64>,
-                          col: usize,
-                          plus: &SimResult,
-                          minus: &SimResult,
-                          hp: f64,
-                          hm: f64|
-             -> bool {
-                let (a, ha, b, hb) = match (plus, minus) {
-                    (Ok(a), Ok(b)) => (&a.residuals, hp, &b.residuals, hm),
-                    (Ok(a), Err(_)) => (&a.residuals, hp, r0, 0.0),
-                    (Err(_), Ok(b)) => (r0, 0.0, &b.residuals, hm),
-                    (Err(_), Err(_)) => return false,
-                };
-                let span = ha - hb;
-                if span == 0.0 {
-                    return false;
-                }
-                for k in 0..rows {
-                    jac[(k, col)] = (a[k] - b[k]) / span;
-                }
-                true
-            };
             for j in 0..p {
                 let (hp, hm) = spans[j];
-                if !column(&mut jac, j, &chunk[2 * j], &chunk[2 * j + 1], hp, hm) {
+                let sides = [(&chunk[2 * j], hp), (&chunk[2 * j + 1], hm)];
+                if !difference_column(&mut jac, j, r0, sides) {
                     warnings.push(format!(
                         "{}: no derivative for parameter {j}: both perturbed simulations failed",
                         pb.cycle_name(c)
@@ -292,10 +249,45 @@ impl Solver<'_, '_> {
             for i in 0..q {
                 let at = 2 * p + 2 * i;
                 let h = hq(c, i);
-                column(&mut jac, p + i, &chunk[at], &chunk[at + 1], h, -h);
+                let sides = [(&chunk[at], h), (&chunk[at + 1], -h)];
+                difference_column(&mut jac, p + i, r0, sides);
             }
             jacobians.push(jac);
         }
+        self.remember_sensitivities(&jacobians);
+        (jacobians, warnings)
+    }
+
+    /// The models at u and at u ± h_j for each global coordinate j
+    /// (clamped into its bounds), with the steps (h⁺, h⁻) taken.
+    fn perturbed_models(&self) -> Perturbed {
+        let pb = self.pb;
+        let hs: Vec<f64> = self
+            .u
+            .iter()
+            .zip(&self.sensitivity)
+            .map(|(x, s)| self.step * x.abs().max(1.0) / s.max(1.0))
+            .collect();
+        let mut laws = vec![pb.law(&self.u)];
+        let mut spans = Vec::with_capacity(pb.p);
+        for j in 0..pb.p {
+            let coord = pb.coord(j);
+            let plus = (self.u[j] + hs[j]).min(coord.hi);
+            let minus = (self.u[j] - hs[j]).max(coord.lo);
+            for v in [plus, minus] {
+                let mut u = self.u.clone();
+                u[j] = v;
+                laws.push(pb.law(&u));
+            }
+            spans.push((plus - self.u[j], minus - self.u[j]));
+        }
+        (self.models(&laws), spans)
+    }
+
+    /// The largest |∂r/∂u_j| and, per cycle, |∂r/∂w_i| of `jacobians`,
+    /// for the next steps.
+    fn remember_sensitivities(&mut self, jacobians: &[DMatrix<f64>]) {
+        let (p, q) = (self.pb.p, self.pb.q);
         let mut sensitivity = vec![0.0f64; p];
         for (jac, &c) in jacobians.iter().zip(&self.active) {
             for (j, s) in sensitivity.iter_mut().enumerate() {
@@ -306,7 +298,6 @@ impl Solver<'_, '_> {
             }
         }
         self.sensitivity = sensitivity;
-        (jacobians, warnings)
     }
 
     /// `(u, w)` moved by `step`, the global coordinates kept within their
@@ -328,4 +319,29 @@ impl Solver<'_, '_> {
         }
         (u, w)
     }
+}
+
+/// Column `col` of `jac` by the difference of the simulations on either
+/// side, each with its step (a failed side is replaced by the base
+/// residuals `r0` at step 0); false when both failed or the steps cancel.
+fn difference_column(
+    jac: &mut DMatrix<f64>,
+    col: usize,
+    r0: &[f64],
+    [(plus, hp), (minus, hm)]: [(&SimResult, f64); 2],
+) -> bool {
+    let (a, ha, b, hb) = match (plus, minus) {
+        (Ok(a), Ok(b)) => (a.residuals.as_slice(), hp, b.residuals.as_slice(), hm),
+        (Ok(a), Err(_)) => (a.residuals.as_slice(), hp, r0, 0.0),
+        (Err(_), Ok(b)) => (r0, 0.0, b.residuals.as_slice(), hm),
+        (Err(_), Err(_)) => return false,
+    };
+    let span = ha - hb;
+    if span == 0.0 {
+        return false;
+    }
+    for k in 0..r0.len() {
+        jac[(k, col)] = (a[k] - b[k]) / span;
+    }
+    true
 }

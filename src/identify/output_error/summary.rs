@@ -20,165 +20,280 @@ pub(super) fn summarise(
     given: &[OeRecording<'_>],
 ) -> Result<OutputErrorFit, OutputErrorError> {
     let pb = solver.pb;
-    let p = pb.p;
-    let s2 = 2.0 * cost / dof;
-
-    // The information on the global parameters with the nuisances
-    // profiled out (the Schur complement).
-    let info = lsq::Information::of_normal(&normal.schur());
-    let coord_of = |j: usize| {
-        pb.free
-            .iter()
-            .find(|f| j >= f.offset && j < f.offset + f.coords.len())
-            .map(|f| f.coords[j - f.offset])
-            .expect("every global parameter belongs to a free branch")
-    };
-    let dtheta: Vec<f64> = (0..p).map(|j| coord_of(j).dtheta(solver.u[j])).collect();
-    let to_theta = info.to_theta(&dtheta);
-
-    // Per-cycle, per-recording and per-direction statistics.
     let two_dof = pb.kind == RigKind::TwoDof;
-    let mut cycle_reports: Vec<CycleReport> = pb
-        .cycles
-        .iter()
-        .map(|c| CycleReport {
-            recording: c.rec,
-            cycle: c.index,
-            start: c.start,
-            end: c.end,
-            used: false,
-            failure: Some("its simulation failed at the start".to_string()),
-            slips_positive: false,
-            slips_negative: false,
-            rmse_m: f64::NAN,
-            static_limit_n: None,
-        })
-        .collect();
-    let mut per_rec: Vec<RecordingFit> = pb
-        .recs
-        .iter()
-        .zip(given)
-        .map(|(rec, g)| RecordingFit {
-            belt_speed_m_per_s: rec.belt_speed,
-            x_noise_m: rec.x_noise,
-            y_noise_m: rec.y_noise,
-            weight: rec.x_weight * rec.x_weight,
-            displacement_rmse_m: f64::NAN,
-            angle_rmse_m: None,
-            cycles: 0,
-            samples: 0,
-            restart_states: g.cycles.iter().map(|c| c.state).collect(),
-            simulated_x_m: vec![f64::NAN; rec.x.len()],
-            simulated_y_m: two_dof.then(|| vec![f64::NAN; rec.x.len()]),
-        })
-        .collect();
-    // Per recording: squared x and y residual sums (m²).
-    let mut rec_sums = vec![(0.0, 0.0); pb.recs.len()];
-    let (mut sum_x, mut sum_y, mut samples) = (0.0, 0.0, 0usize);
-    // Per direction: squared x residual sum, samples, residual rows,
-    // cycles, speed range.
-    let mut by_dir = [(0.0, 0usize, 0usize, 0usize, [f64::INFINITY, 0.0f64]); 2];
-    let mut never = Vec::new();
-    // The fitted static factors of the cycles that slip, and the cycles
-    // whose factor the motion does not determine.
-    let mut factors: Vec<f64> = Vec::new();
-    let mut unseen: Vec<String> = Vec::new();
-    let stride = if two_dof { 2 } else { 1 };
     let law = pb.law(&solver.u);
-    for (ci, &c) in solver.active.iter().enumerate() {
-        let sim = base[ci].as_ref().expect("active cycles simulate");
-        let cy = pb.cycles[c];
-        let rec = &pb.recs[cy.rec];
-        let out = &mut per_rec[cy.rec];
-        out.simulated_x_m[cy.start..cy.end].copy_from_slice(&sim.x_m);
-        if let Some(sy) = out.simulated_y_m.as_mut() {
-            sy[cy.start..cy.end].copy_from_slice(&sim.y_m);
-        }
-        let (mut cx, mut cy_sum) = (0.0, 0.0);
-        for r in sim.residuals.chunks(stride) {
-            cx += (r[0] * pb.length / rec.x_weight).powi(2);
-            if two_dof {
-                cy_sum += (r[1] * pb.length / rec.y_weight).powi(2);
-            }
-        }
-        let m = sim.residuals.len() / stride;
-        sum_x += cx;
-        sum_y += cy_sum;
-        samples += m;
-        rec_sums[cy.rec].0 += cx;
-        rec_sums[cy.rec].1 += cy_sum;
-        out.cycles += 1;
-        out.samples += m;
-        let s = pb.restart(c, &solver.w[c]);
-        out.restart_states[cy.index] = [
-            s[0] * pb.length,
-            s[1] * pb.speed,
-            if two_dof { s[2] * pb.length } else { 0.0 },
-            if two_dof { s[3] * pb.speed } else { 0.0 },
-        ];
-        let report = &mut cycle_reports[c];
-        report.used = true;
-        report.failure = None;
-        report.slips_positive = sim.speeds[0].is_some();
-        report.slips_negative = sim.speeds[1].is_some();
-        report.rmse_m = if m > 0 {
-            (cx / m as f64).sqrt()
-        } else {
-            f64::NAN
+    let tally = Tally::of(solver, base, given, &law);
+    misfit_warnings(pb, solver, base, &tally.per_rec, &mut warnings);
+    let listed_cycles = listed_cycles(tally.never, tally.unseen, &mut warnings);
+    let static_spread = (tally.factors.len() >= 2).then(|| {
+        let n = tally.factors.len() as f64;
+        let mean = tally.factors.iter().sum::<f64>() / n;
+        let var = tally
+            .factors
+            .iter()
+            .map(|f| (f - mean).powi(2))
+            .sum::<f64>()
+            / (n - 1.0);
+        [mean, var.sqrt()]
+    });
+    let uncertainty = Uncertainty::of(solver, normal, 2.0 * cost / dof);
+    let mut fits: [Option<BranchFit>; 2] = [None, None];
+    for f in &pb.free {
+        let dir = if f.slip == Direction::Positive { 0 } else { 1 };
+        let fit = uncertainty.branch(solver, f, &tally.by_dir[dir], iterations);
+        warnings.extend(
+            fit.warnings
+                .iter()
+                .map(|w| format!("{} branch: {w}", direction(f.slip))),
+        );
+        fits[dir] = Some(fit);
+    }
+    let [positive, negative] = fits;
+    let samples = tally.samples;
+    Ok(OutputErrorFit {
+        positive,
+        negative,
+        law,
+        displacement_rmse_m: (tally.sum_x / samples.max(1) as f64).sqrt(),
+        angle_rmse_m: two_dof.then(|| (tally.sum_y / samples.max(1) as f64).sqrt()),
+        x_noise_m: pb.recs[0].x_noise,
+        y_noise_m: pb.recs[0].y_noise,
+        cycles: solver.active.len(),
+        samples,
+        evaluations: solver.evaluations,
+        iterations,
+        static_factors: static_spread,
+        recordings: tally.per_rec,
+        cycle_reports: tally.cycle_reports,
+        listed_cycles,
+        warnings,
+    })
+}
+
+/// Per direction: the squared x residual sum, samples, residual rows,
+/// cycles and speed range of the cycles that slip that way.
+#[derive(Clone, Copy)]
+struct DirectionSums {
+    sum_x: f64,
+    samples: usize,
+    rows: usize,
+    cycles: usize,
+    range: [f64; 2],
+}
+
+/// The per-cycle, per-recording and per-direction statistics of the
+/// simulations at the optimum.
+struct Tally {
+    cycle_reports: Vec<CycleReport>,
+    per_rec: Vec<RecordingFit>,
+    /// Per recording: squared x and y residual sums (m²).
+    rec_sums: Vec<(f64, f64)>,
+    sum_x: f64,
+    sum_y: f64,
+    samples: usize,
+    by_dir: [DirectionSums; 2],
+    /// The cycles that never slip.
+    never: Vec<String>,
+    /// The fitted static factors of the cycles that slip.
+    factors: Vec<f64>,
+    /// The cycles whose static factor the motion does not determine.
+    unseen: Vec<String>,
+}
+
+impl Tally {
+    /// Every cycle's report and the recordings' outputs before any cycle
+    /// is counted.
+    fn empty(pb: &Problem<'_>, given: &[OeRecording<'_>]) -> Tally {
+        let two_dof = pb.kind == RigKind::TwoDof;
+        let cycle_reports = pb
+            .cycles
+            .iter()
+            .map(|c| CycleReport {
+                recording: c.rec,
+                cycle: c.index,
+                start: c.start,
+                end: c.end,
+                used: false,
+                failure: Some("its simulation failed at the start".to_string()),
+                slips_positive: false,
+                slips_negative: false,
+                rmse_m: f64::NAN,
+                static_limit_n: None,
+            })
+            .collect();
+        let per_rec = pb
+            .recs
+            .iter()
+            .zip(given)
+            .map(|(rec, g)| RecordingFit {
+                belt_speed_m_per_s: rec.belt_speed,
+                x_noise_m: rec.x_noise,
+                y_noise_m: rec.y_noise,
+                weight: rec.x_weight * rec.x_weight,
+                displacement_rmse_m: f64::NAN,
+                angle_rmse_m: None,
+                cycles: 0,
+                samples: 0,
+                restart_states: g.cycles.iter().map(|c| c.state).collect(),
+                simulated_x_m: vec![f64::NAN; rec.x.len()],
+                simulated_y_m: two_dof.then(|| vec![f64::NAN; rec.x.len()]),
+            })
+            .collect();
+        let none = DirectionSums {
+            sum_x: 0.0,
+            samples: 0,
+            rows: 0,
+            cycles: 0,
+            range: [f64::INFINITY, 0.0],
         };
-        if sim.speeds.iter().all(|s| s.is_none()) {
-            never.push(pb.cycle_name(c));
-        }
-        if pb.static_per_cycle {
-            // The direction it broke away: the only one it slipped, or the
-            // one its belt loads the spring (both: a reversal after).
-            let negative = match (report.slips_positive, report.slips_negative) {
-                (false, false) => None,
-                (true, false) => Some(false),
-                (false, true) => Some(true),
-                (true, true) => Some(rec.vb < 0.0),
-            };
-            // A limit the motion does not see (below the kinetic curve's
-            // start: the block breaks away at the kinetic level) is not
-            // determined: its column of the Jacobian is zero, or round-off against the restart position's.
-            let sens = &solver.nuisance_sensitivity[c];
-            let reference = if pb.qr > 0 { sens[0] } else { 1.0 };
-            let seen = sens[pb.qr] > 1e-6 * reference;
-            if let Some(neg) = negative {
-                let b = if neg { law.negative } else { law.positive };
-                // Where its stick ended: at its limit, or, when that lies
-                // below the curve's start, at the curve's force at zero
-                // slip (leaving those out would bias the mean upwards).
-                let limit = if seen {
-                    pb.cycle_limit_n(&solver.w[c], neg)
-                } else {
-                    unseen.push(pb.cycle_name(c));
-                    Some(b.eval(0.0).0)
-                };
-                report.static_limit_n = limit;
-                factors.extend(limit.map(|l| l / b.static_value()));
-            }
-        }
-        for (dir, sp) in sim.speeds.iter().enumerate() {
-            if let Some([lo, hi]) = sp {
-                let e = &mut by_dir[dir];
-                e.0 += cx;
-                e.1 += m;
-                e.2 += sim.residuals.len();
-                e.3 += 1;
-                e.4[0] = e.4[0].min(*lo);
-                e.4[1] = e.4[1].max(*hi);
-            }
+        Tally {
+            cycle_reports,
+            per_rec,
+            rec_sums: vec![(0.0, 0.0); pb.recs.len()],
+            sum_x: 0.0,
+            sum_y: 0.0,
+            samples: 0,
+            by_dir: [none; 2],
+            never: Vec::new(),
+            factors: Vec::new(),
+            unseen: Vec::new(),
         }
     }
-    for (out, (sx, sy)) in per_rec.iter_mut().zip(&rec_sums) {
+
+    /// The statistics of the active cycles' simulations `base` under `law`.
+    fn of(
+        solver: &Solver<'_, '_>,
+        base: &[SimResult],
+        given: &[OeRecording<'_>],
+        law: &Asymmetric,
+    ) -> Tally {
+        let pb = solver.pb;
+        let two_dof = pb.kind == RigKind::TwoDof;
+        let stride = if two_dof { 2 } else { 1 };
+        let mut t = Tally::empty(pb, given);
+        for (ci, &c) in solver.active.iter().enumerate() {
+            let sim = base[ci].as_ref().expect("active cycles simulate");
+            let cy = pb.cycles[c];
+            let rec = &pb.recs[cy.rec];
+            let out = &mut t.per_rec[cy.rec];
+            out.simulated_x_m[cy.start..cy.end].copy_from_slice(&sim.x_m);
+            if let Some(sy) = out.simulated_y_m.as_mut() {
+                sy[cy.start..cy.end].copy_from_slice(&sim.y_m);
+            }
+            let (mut cx, mut cy_sum) = (0.0, 0.0);
+            for r in sim.residuals.chunks(stride) {
+                cx += (r[0] * pb.length / rec.x_weight).powi(2);
+                if two_dof {
+                    cy_sum += (r[1] * pb.length / rec.y_weight).powi(2);
+                }
+            }
+            let m = sim.residuals.len() / stride;
+            t.sum_x += cx;
+            t.sum_y += cy_sum;
+            t.samples += m;
+            t.rec_sums[cy.rec].0 += cx;
+            t.rec_sums[cy.rec].1 += cy_sum;
+            out.cycles += 1;
+            out.samples += m;
+            let s = pb.restart(c, &solver.w[c]);
+            out.restart_states[cy.index] = [
+                s[0] * pb.length,
+                s[1] * pb.speed,
+                if two_dof { s[2] * pb.length } else { 0.0 },
+                if two_dof { s[3] * pb.speed } else { 0.0 },
+            ];
+            let report = &mut t.cycle_reports[c];
+            report.used = true;
+            report.failure = None;
+            report.slips_positive = sim.speeds[0].is_some();
+            report.slips_negative = sim.speeds[1].is_some();
+            report.rmse_m = if m > 0 {
+                (cx / m as f64).sqrt()
+            } else {
+                f64::NAN
+            };
+            if sim.speeds.iter().all(|s| s.is_none()) {
+                t.never.push(pb.cycle_name(c));
+            }
+            if pb.static_per_cycle {
+                t.static_limit(solver, c, law);
+            }
+            for (dir, sp) in sim.speeds.iter().enumerate() {
+                if let Some([lo, hi]) = sp {
+                    let e = &mut t.by_dir[dir];
+                    e.sum_x += cx;
+                    e.samples += m;
+                    e.rows += sim.residuals.len();
+                    e.cycles += 1;
+                    e.range[0] = e.range[0].min(*lo);
+                    e.range[1] = e.range[1].max(*hi);
+                }
+            }
+        }
+        t.per_rec = per_rec_finished(t.per_rec, &t.rec_sums, two_dof);
+        t
+    }
+
+    /// Cycle `c`'s static limit, in its report and among the factors (a
+    /// static limit per cycle).
+    fn static_limit(&mut self, solver: &Solver<'_, '_>, c: usize, law: &Asymmetric) {
+        let pb = solver.pb;
+        let rec = &pb.recs[pb.cycles[c].rec];
+        let report = &mut self.cycle_reports[c];
+        // The direction it broke away: the only one it slipped, or the
+        // one its belt loads the spring (both: a reversal after).
+        let negative = match (report.slips_positive, report.slips_negative) {
+            (false, false) => None,
+            (true, false) => Some(false),
+            (false, true) => Some(true),
+            (true, true) => Some(rec.vb < 0.0),
+        };
+        // A limit the motion does not see (below the kinetic curve's
+        // start: the block breaks away at the kinetic level) is not
+        // determined: its column of the Jacobian is zero, or round-off against the restart position's.
+        let sens = &solver.nuisance_sensitivity[c];
+        let reference = if pb.qr > 0 { sens[0] } else { 1.0 };
+        let seen = sens[pb.qr] > 1e-6 * reference;
+        if let Some(neg) = negative {
+            let b = if neg { law.negative } else { law.positive };
+            // Where its stick ended: at its limit, or, when that lies
+            // below the curve's start, at the curve's force at zero
+            // slip (leaving those out would bias the mean upwards).
+            let limit = if seen {
+                pb.cycle_limit_n(&solver.w[c], neg)
+            } else {
+                self.unseen.push(pb.cycle_name(c));
+                Some(b.eval(0.0).0)
+            };
+            report.static_limit_n = limit;
+            self.factors.extend(limit.map(|l| l / b.static_value()));
+        }
+    }
+}
+
+/// The recordings' outputs with their RMSEs from the residual sums.
+fn per_rec_finished(
+    mut per_rec: Vec<RecordingFit>,
+    rec_sums: &[(f64, f64)],
+    two_dof: bool,
+) -> Vec<RecordingFit> {
+    for (out, (sx, sy)) in per_rec.iter_mut().zip(rec_sums) {
         if out.samples > 0 {
             out.displacement_rmse_m = (sx / out.samples as f64).sqrt();
             out.angle_rmse_m = two_dof.then(|| (sy / out.samples as f64).sqrt());
         }
     }
-    misfit_warnings(pb, solver, base, &per_rec, &mut warnings);
-    let mut listed_cycles = BTreeMap::new();
+    per_rec
+}
+
+/// The model file's lists of cycles that never slip and of cycles whose
+/// static limit the motion cannot show, each with its warning.
+fn listed_cycles(
+    never: Vec<String>,
+    unseen: Vec<String>,
+    warnings: &mut Vec<String>,
+) -> BTreeMap<String, Vec<String>> {
+    let mut listed = BTreeMap::new();
     if !never.is_empty() {
         warnings.push(format!(
             "{} cycle(s) never slip in the simulation at the optimum: {}",
@@ -188,7 +303,7 @@ pub(super) fn summarise(
                 &format!("the model file's `fit.listed_cycles.{NEVER_SLIP}`")
             )
         ));
-        listed_cycles.insert(NEVER_SLIP.to_string(), never);
+        listed.insert(NEVER_SLIP.to_string(), never);
     }
     if !unseen.is_empty() {
         warnings.push(format!(
@@ -199,17 +314,38 @@ pub(super) fn summarise(
                 &format!("the model file's `fit.listed_cycles.{LIMIT_UNSEEN}`")
             )
         ));
-        listed_cycles.insert(LIMIT_UNSEEN.to_string(), unseen);
+        listed.insert(LIMIT_UNSEEN.to_string(), unseen);
     }
-    let static_spread = (factors.len() >= 2).then(|| {
-        let n = factors.len() as f64;
-        let mean = factors.iter().sum::<f64>() / n;
-        let var = factors.iter().map(|f| (f - mean).powi(2)).sum::<f64>() / (n - 1.0);
-        [mean, var.sqrt()]
-    });
-    let mut fits: [Option<BranchFit>; 2] = [None, None];
-    for f in &pb.free {
-        let dir = if f.slip == Direction::Positive { 0 } else { 1 };
+    listed
+}
+
+/// The information on the global parameters at the optimum, with the
+/// nuisances profiled out (the Schur complement), and the noise variance.
+struct Uncertainty {
+    info: lsq::Information,
+    to_theta: Vec<f64>,
+    s2: f64,
+}
+
+impl Uncertainty {
+    fn of(solver: &Solver<'_, '_>, normal: &Normal, s2: f64) -> Uncertainty {
+        let info = lsq::Information::of_normal(&normal.schur());
+        let dtheta: Vec<f64> = (0..solver.pb.p)
+            .map(|j| solver.pb.coord(j).dtheta(solver.u[j]))
+            .collect();
+        let to_theta = info.to_theta(&dtheta);
+        Uncertainty { info, to_theta, s2 }
+    }
+
+    /// The fit of free branch `f`, whose cycles' sums are `sums`.
+    fn branch(
+        &self,
+        solver: &Solver<'_, '_>,
+        f: &Free,
+        sums: &DirectionSums,
+        iterations: u64,
+    ) -> BranchFit {
+        let pb = solver.pb;
         let names = f.form.fitted();
         let k = names.len();
         let idx: Vec<usize> = (f.offset..f.offset + k).collect();
@@ -217,7 +353,7 @@ pub(super) fn summarise(
         let mut order: Vec<usize> = (0..k).collect();
         let theta: Vec<f64> = idx
             .iter()
-            .map(|&j| coord_of(j).theta(solver.u[j]))
+            .map(|&j| pb.coord(j).theta(solver.u[j]))
             .collect();
         for &(a, b) in f.form.def().canonical_swaps(&theta) {
             order.swap(a, b);
@@ -236,68 +372,38 @@ pub(super) fn summarise(
             theta: (0..k).map(|a| theta[order[a]]).collect(),
             at_bound: index
                 .iter()
-                .map(|&j| coord_of(j).at_bound(solver.u[j]))
+                .map(|&j| pb.coord(j).at_bound(solver.u[j]))
                 .collect(),
             index,
         };
-        let form = f.form;
-        let lsq::BlockUncertainty {
-            stderr,
-            covariance,
-            null_space,
-            equilibration,
-            correlation,
-            warnings: bw,
-        } = info.block(s2, &to_theta, &block, &lsq::MOTION);
-        let (sx, m, rows, cyc, range) = by_dir[dir];
-        let p_b = k as f64 + (pb.q * cyc) as f64;
-        warnings.extend(
-            bw.iter()
-                .map(|w| format!("{} branch: {w}", direction(f.slip))),
-        );
-        fits[dir] = Some(BranchFit {
-            form,
+        let u = self
+            .info
+            .block(self.s2, &self.to_theta, &block, &lsq::MOTION);
+        let p_b = k as f64 + (pb.q * sums.cycles) as f64;
+        BranchFit {
+            form: f.form,
             params,
-            stderr,
-            covariance,
-            null_space,
-            equilibration,
-            correlation,
-            rmse: if m > 0 {
-                (sx / m as f64).sqrt()
+            stderr: u.stderr,
+            covariance: u.covariance,
+            null_space: u.null_space,
+            equilibration: u.equilibration,
+            correlation: u.correlation,
+            rmse: if sums.samples > 0 {
+                (sums.sum_x / sums.samples as f64).sqrt()
             } else {
                 f64::NAN
             },
-            n: m,
-            dof: (rows as f64 - p_b).max(0.0) as usize,
+            n: sums.samples,
+            dof: (sums.rows as f64 - p_b).max(0.0) as usize,
             iterations,
-            speed_range: if range[0].is_finite() {
-                range
+            speed_range: if sums.range[0].is_finite() {
+                sums.range
             } else {
                 [0.0, 0.0]
             },
-            warnings: bw,
-        });
+            warnings: u.warnings,
+        }
     }
-    let [positive, negative] = fits;
-    Ok(OutputErrorFit {
-        positive,
-        negative,
-        law,
-        displacement_rmse_m: (sum_x / samples.max(1) as f64).sqrt(),
-        angle_rmse_m: two_dof.then(|| (sum_y / samples.max(1) as f64).sqrt()),
-        x_noise_m: pb.recs[0].x_noise,
-        y_noise_m: pb.recs[0].y_noise,
-        cycles: solver.active.len(),
-        samples,
-        evaluations: solver.evaluations,
-        iterations,
-        static_factors: static_spread,
-        recordings: per_rec,
-        cycle_reports,
-        listed_cycles,
-        warnings,
-    })
 }
 
 /// A recording is misfitted when its displacement RMSE exceeds its noise

@@ -171,32 +171,13 @@ pub(super) fn scan_start(
         }
     }
     let costs = scan_costs(solver, start, k, &candidates, pick);
-    let best =
-        costs.iter().enumerate().fold(
-            (0, f64::INFINITY),
-            |(bi, bc), (i, &c)| {
-                if c < bc {
-                    (i, c)
-                } else {
-                    (bi, bc)
-                }
-            },
-        );
-    if !best.1.is_finite() {
+    let Some((ia, ir, best, edges)) = grid_best(&costs, zs.len(), zr.len()) else {
         return (base, Vec::new());
-    }
-    let (ia, ir) = (best.0 / zr.len(), best.0 % zr.len());
-    let mut edges = Vec::new();
-    if zs.len() > 1 && (ia == 0 || ia == zs.len() - 1) {
-        edges.push("static value");
-    }
-    if zr.len() > 1 && (ir == 0 || ir == zr.len() - 1) {
-        edges.push("kinetic curve");
-    }
+    };
     // Golden section of one coordinate around the best grid point.
     let mut a = zs[ia];
     let mut r = zr[ir];
-    let mut cost = best.1;
+    let mut cost = best;
     let step = |z: &[f64]| if z.len() > 1 { z[1] - z[0] } else { 0.0 };
     let (da, dr) = (step(&zs), {
         let v: Vec<f64> = zr.iter().flatten().copied().collect();
@@ -218,30 +199,10 @@ pub(super) fn scan_start(
             Scan::Static => at(z, *r),
             Scan::Shape => at(*a, Some(z)),
         };
-        let phi = 0.5 * (5f64.sqrt() - 1.0);
-        let (mut lo, mut hi) = (centre - width, centre + width);
-        let mut x1 = hi - phi * (hi - lo);
-        let mut x2 = lo + phi * (hi - lo);
-        let mut f = scan_costs(solver, start, k, &[point(x1), point(x2)], pick);
-        let (mut f1, mut f2) = (f[0], f[1]);
-        for _ in 0..SCAN_REFINE {
-            if f1 <= f2 {
-                hi = x2;
-                x2 = x1;
-                f2 = f1;
-                x1 = hi - phi * (hi - lo);
-                f = scan_costs(solver, start, k, &[point(x1)], pick);
-                f1 = f[0];
-            } else {
-                lo = x1;
-                x1 = x2;
-                f1 = f2;
-                x2 = lo + phi * (hi - lo);
-                f = scan_costs(solver, start, k, &[point(x2)], pick);
-                f2 = f[0];
-            }
-        }
-        let (z, fz) = if f1 <= f2 { (x1, f1) } else { (x2, f2) };
+        let (z, fz) = golden_section(centre, width, |zs| {
+            let points: Vec<Branch> = zs.iter().map(|&z| point(z)).collect();
+            scan_costs(solver, start, k, &points, pick)
+        });
         if fz < *cost {
             *cost = fz;
             match which {
@@ -256,4 +217,67 @@ pub(super) fn scan_start(
         refine(solver, Scan::Static, &mut a, &mut r, &mut cost);
     }
     (at(a, r), edges)
+}
+
+/// Golden-section search over [centre − width, centre + width] in
+/// [`SCAN_REFINE`] steps, `costs` evaluating a batch of points (the first
+/// two together): the best point and its cost.
+fn golden_section(
+    centre: f64,
+    width: f64,
+    mut costs: impl FnMut(&[f64]) -> Vec<f64>,
+) -> (f64, f64) {
+    let phi = 0.5 * (5f64.sqrt() - 1.0);
+    let (mut lo, mut hi) = (centre - width, centre + width);
+    let mut x1 = hi - phi * (hi - lo);
+    let mut x2 = lo + phi * (hi - lo);
+    let f = costs(&[x1, x2]);
+    let (mut f1, mut f2) = (f[0], f[1]);
+    for _ in 0..SCAN_REFINE {
+        if f1 <= f2 {
+            hi = x2;
+            x2 = x1;
+            f2 = f1;
+            x1 = hi - phi * (hi - lo);
+            f1 = costs(&[x1])[0];
+        } else {
+            lo = x1;
+            x1 = x2;
+            f1 = f2;
+            x2 = lo + phi * (hi - lo);
+            f2 = costs(&[x2])[0];
+        }
+    }
+    if f1 <= f2 {
+        (x1, f1)
+    } else {
+        (x2, f2)
+    }
+}
+
+/// The best point of the grid scan's `costs` (static values by `ns`
+/// shapes, row-major): its indices, its cost, and which scans ended at the
+/// edge of their range; `None` when no point simulates.
+fn grid_best(
+    costs: &[f64],
+    ns: usize,
+    nr: usize,
+) -> Option<(usize, usize, f64, Vec<&'static str>)> {
+    let best =
+        costs.iter().enumerate().fold(
+            (0, f64::INFINITY),
+            |(bi, bc), (i, &c)| if c < bc { (i, c) } else { (bi, bc) },
+        );
+    if !best.1.is_finite() {
+        return None;
+    }
+    let (ia, ir) = (best.0 / nr, best.0 % nr);
+    let mut edges = Vec::new();
+    if ns > 1 && (ia == 0 || ia == ns - 1) {
+        edges.push("static value");
+    }
+    if nr > 1 && (ir == 0 || ir == nr - 1) {
+        edges.push("kinetic curve");
+    }
+    Some((ia, ir, best.1, edges))
 }
