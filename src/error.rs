@@ -19,10 +19,12 @@ use crate::driven::DrivenError;
 use crate::identify::chain::ChainError;
 use crate::identify::fit::FitError;
 use crate::identify::model_file::ModelFileError;
+use crate::identify::rsf::InvertError;
 use crate::identify::IdentifyError;
 use crate::model::rig::RigError;
 use crate::model::ModelError;
 use crate::report::ReportError;
+use crate::simulate::rsf::RsfSimError;
 use crate::simulate::SimError;
 use crate::table::TableError;
 
@@ -117,6 +119,12 @@ pub enum Error {
     /// A branch fit outside identification (`fit_branch`).
     #[error(transparent)]
     Fit(#[from] FitError),
+    /// A rate-and-state run.
+    #[error(transparent)]
+    RateState(#[from] RsfSimError),
+    /// A rate-and-state inversion.
+    #[error(transparent)]
+    RateStateInversion(#[from] InvertError),
     /// Identification.
     #[error(transparent)]
     Identify(#[from] IdentifyError),

@@ -18,6 +18,7 @@ pub mod identify;
 pub mod init;
 pub mod print;
 pub mod reproduce;
+pub mod rsf;
 pub mod settings;
 pub mod simulate;
 pub mod sweep;

@@ -14,6 +14,7 @@ mod args;
 mod compare;
 mod filter;
 mod identify;
+mod rsf;
 mod simulate;
 mod sweep;
 
@@ -77,6 +78,10 @@ enum Command {
     /// Two-parameter map of the largest Lyapunov exponent or the period,
     /// every cell from --x0, in parallel.
     Map(Box<simulate::MapArgs>),
+    /// Rate-and-state friction: simulate a spring–slider through velocity
+    /// steps and slide-hold-slide, and invert velocity-step records.
+    #[command(subcommand)]
+    Rsf(rsf::RsfCommand),
     /// Sharded sweeps: join parts, or write Slurm batch scripts.
     #[command(subcommand)]
     Sweep(sweep::SweepCommand),
@@ -135,6 +140,7 @@ pub fn run(cli: Cli) -> Result<()> {
         Command::Reproduce(a) => simulate::reproduce(&a),
         Command::Map(a) => simulate::map(&a),
         Command::Sweep(c) => sweep::sweep(c),
+        Command::Rsf(c) => rsf::rsf(c),
         Command::Run(a) => compare::run(&a),
         Command::Init(a) => emit(&frictionlab::app::init::init(&a.dir, a.kind)?, a.json),
         Command::Completions(a) => {

@@ -51,6 +51,7 @@ pub(crate) mod lsq;
 pub mod model_file;
 pub mod output_error;
 mod refine;
+pub mod rsf;
 use refine::*;
 pub mod segment;
 pub mod select;

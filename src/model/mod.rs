@@ -22,6 +22,7 @@ pub mod form;
 pub mod laws;
 pub mod paper;
 pub mod rig;
+pub mod rsf;
 
 use std::fmt;
 use std::str::FromStr;

@@ -35,6 +35,8 @@
 mod dop853_tableau;
 mod equations;
 pub mod rk;
+pub mod rosenbrock;
+pub mod rsf;
 pub mod sink;
 use equations::*;
 pub use equations::{phase_jacobian, phase_rhs, surface_gradient};

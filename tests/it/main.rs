@@ -18,6 +18,7 @@ mod guards;
 mod identify;
 mod real_data;
 mod reproduction;
+mod rsf;
 mod short_slips;
 mod stiff_twins;
 mod sweep;

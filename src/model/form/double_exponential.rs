@@ -10,14 +10,8 @@ pub struct DoubleExponential;
 /// The form.
 pub const FORM: Form = Form::of(&DoubleExponential);
 
-const DECAY: Domain = Domain {
-    bound: Bound::Positive,
-    expected: "a positive velocity",
-};
-const DECAY_PHYSICAL: Domain = Domain {
-    bound: Bound::Positive,
-    expected: "a decay speed > 0",
-};
+const DECAY: Domain = Domain::POSITIVE_SPEED;
+const DECAY_PHYSICAL: Domain = Domain::positive("a decay speed > 0");
 
 const PARAMS: [Param; 6] = [
     Param::free(

@@ -1,7 +1,7 @@
 //! `linear`: T = ts − v·(ts − tmin)/vmax, the paper's T+ (Eq. 6), with
 //! `vmax` fixed at the largest speed fitted.
 
-use super::{Bound, Dim, Domain, FixedBy, Form, FormDef, Param, Role};
+use super::{Dim, Domain, FixedBy, Form, FormDef, Param, Role};
 
 /// The definition.
 pub struct Linear;
@@ -21,14 +21,8 @@ const PARAMS: [Param; 3] = [
         "vmax",
         Dim::Speed,
         Role::Fixed(FixedBy::LargestSpeed),
-        Domain {
-            bound: Bound::Positive,
-            expected: "a positive velocity",
-        },
-        Domain {
-            bound: Bound::Positive,
-            expected: "a speed > 0",
-        },
+        Domain::POSITIVE_SPEED,
+        Domain::positive("a speed > 0"),
         "the largest slip speed in the branch's data",
     ),
 ];

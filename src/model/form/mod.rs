@@ -192,6 +192,17 @@ impl Domain {
         bound: Bound::Any,
         expected: "a finite number",
     };
+
+    /// What a model file may hold for a speed parameter.
+    pub const POSITIVE_SPEED: Domain = Domain::positive("a positive velocity");
+
+    /// Positive, with what a message says is expected.
+    pub const fn positive(expected: &'static str) -> Domain {
+        Domain {
+            bound: Bound::Positive,
+            expected,
+        }
+    }
 }
 
 /// One parameter of a form.

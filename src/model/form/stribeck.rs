@@ -1,7 +1,7 @@
 //! `stribeck`: T = td + (ts − td)·exp(−v/vs), the seed's μ2 (Eq. 4) in
 //! forces.
 
-use super::{Bound, Dim, Domain, Form, FormDef, Param, Role, Seed, SeedData};
+use super::{Dim, Domain, Form, FormDef, Param, Role, Seed, SeedData};
 
 /// The definition.
 pub struct Stribeck;
@@ -26,14 +26,8 @@ const PARAMS: [Param; 3] = [
         "vs",
         Dim::Speed,
         Role::DecaySpeed,
-        Domain {
-            bound: Bound::Positive,
-            expected: "a positive velocity",
-        },
-        Domain {
-            bound: Bound::Positive,
-            expected: "a decay speed > 0",
-        },
+        Domain::POSITIVE_SPEED,
+        Domain::positive("a decay speed > 0"),
         "the Stribeck speed: the decay speed from ts to td (> 0)",
     ),
 ];

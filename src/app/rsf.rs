@@ -1,0 +1,306 @@
+//! `frictionlab rsf simulate | invert`: rate-and-state friction on a
+//! spring–slider, and the inversion of velocity steps.
+
+use std::fmt;
+use std::path::{Path, PathBuf};
+
+use serde::Serialize;
+
+use crate::error::{Error, Result};
+use crate::identify::rsf::{invert as invert_step, InvertOptions, RsfFit, StepData};
+use crate::model::rsf::RateState;
+use crate::simulate::rsf::{run, Protocol, RunSettings, Slider};
+use crate::table::{Column, Table};
+
+/// A run to simulate.
+#[derive(Debug, Clone)]
+pub struct SimulateRequest {
+    pub law: RateState,
+    pub slider: Slider,
+    pub protocol: Protocol,
+    pub dt_out_s: f64,
+    pub rtol: f64,
+    pub out: PathBuf,
+}
+
+/// What `rsf simulate` did.
+#[derive(Debug, Clone, Serialize)]
+pub struct SimulateReport {
+    pub out: PathBuf,
+    pub samples: usize,
+    pub duration_s: f64,
+    pub steps_accepted: usize,
+    pub steps_rejected: usize,
+    pub mu_min: f64,
+    pub mu_max: f64,
+    /// k/N against the critical (Σb − a)/Dc.
+    pub stiffness_per_m: f64,
+    pub critical_stiffness_per_m: f64,
+}
+
+impl fmt::Display for SimulateReport {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        writeln!(
+            f,
+            "wrote {} ({} samples over {:.6e} s; {} steps, {} rejected)",
+            self.out.display(),
+            self.samples,
+            self.duration_s,
+            self.steps_accepted,
+            self.steps_rejected
+        )?;
+        writeln!(f, "friction {:.6} … {:.6}", self.mu_min, self.mu_max)?;
+        let (k, kc) = (self.stiffness_per_m, self.critical_stiffness_per_m);
+        write!(
+            f,
+            "stiffness k/N = {k:.4e} /m against the critical (b − a)/Dc = {kc:.4e} /m: {}",
+            if kc <= 0.0 {
+                "velocity strengthening, steady sliding is stable"
+            } else if k > kc {
+                "above it, steady sliding is stable (quasi-static)"
+            } else {
+                "below it, steady sliding is unstable: stick–slip"
+            }
+        )
+    }
+}
+
+/// `rsf simulate`: the run written as CSV or Parquet (`t_s`,
+/// `load_point_m`, `slip_m`, `mu`, `v_m_per_s`, `theta_s`[, `theta2_s`]).
+///
+/// # Errors
+/// [`Error::RateState`] for a law, slider or protocol that is not one or a
+/// failed integration; [`Error::Table`] for the output.
+pub fn simulate(request: &SimulateRequest) -> Result<SimulateReport> {
+    let settings = RunSettings {
+        rtol: request.rtol,
+        ..RunSettings::default()
+    };
+    let r = run(
+        &request.law,
+        &request.slider,
+        &request.protocol,
+        request.dt_out_s,
+        &settings,
+    )?;
+    let mut table = Table::new()
+        .with("t_s", Column::F64(r.t_s.clone()))
+        .with("load_point_m", Column::F64(r.load_point_m))
+        .with("slip_m", Column::F64(r.slip_m))
+        .with("mu", Column::F64(r.mu.clone()))
+        .with("v_m_per_s", Column::F64(r.v_m_per_s));
+    for (i, th) in r.theta_s.into_iter().enumerate() {
+        let name = if i == 0 {
+            "theta_s".to_string()
+        } else {
+            format!("theta{}_s", i + 1)
+        };
+        table = table.with(&name, Column::F64(th));
+    }
+    table.write(&request.out)?;
+    let (mu_min, mu_max) =
+        r.mu.iter()
+            .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &m| {
+                (a.min(m), b.max(m))
+            });
+    Ok(SimulateReport {
+        out: request.out.clone(),
+        samples: r.t_s.len(),
+        duration_s: request.protocol.duration_s(),
+        steps_accepted: r.work.accepted,
+        steps_rejected: r.work.rejected,
+        mu_min,
+        mu_max,
+        stiffness_per_m: request.slider.stiffness_per_m(),
+        critical_stiffness_per_m: request.law.critical_stiffness_per_m(),
+    })
+}
+
+/// The columns of a velocity-step record and their units.
+#[derive(Debug, Clone)]
+pub struct StepColumns {
+    pub time: String,
+    pub displacement: String,
+    pub friction: String,
+    /// Metres per unit of the displacement column.
+    pub displacement_scale: f64,
+}
+
+/// An inversion to make.
+#[derive(Debug, Clone)]
+pub struct InvertRequest {
+    pub input: PathBuf,
+    pub columns: StepColumns,
+    pub protocol: Option<Protocol>,
+    pub options: InvertOptions,
+    pub out: PathBuf,
+    /// The measured and fitted friction (CSV or Parquet).
+    pub overlay: Option<PathBuf>,
+}
+
+/// What `rsf invert` did.
+#[derive(Debug, Clone, Serialize)]
+pub struct InvertReport {
+    pub input: PathBuf,
+    pub out: PathBuf,
+    pub fit: RsfFit,
+}
+
+impl fmt::Display for InvertReport {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        let fit = &self.fit;
+        writeln!(
+            f,
+            "{}: {} law, {} state variable(s), {} samples; protocol {}",
+            self.input.display(),
+            fit.law.evolution.name(),
+            fit.law.states.len(),
+            fit.n,
+            fit.protocol
+                .iter()
+                .map(|(d, v)| format!("{:.4e} m/s for {d:.4} s", v))
+                .collect::<Vec<_>>()
+                .join(", then ")
+        )?;
+        for (name, p) in &fit.params {
+            if fit.fitted.contains(name) {
+                writeln!(f, "  {name:<16} {:>14.6e} ± {:.3e}", p.value, p.stderr)?;
+            } else {
+                writeln!(f, "  {name:<16} {:>14.6e} (fixed)", p.value)?;
+            }
+        }
+        writeln!(
+            f,
+            "  rmse {:.4e}, χ² {:.4e} on {} degrees of freedom (reduced {:.4}), {} iterations{}",
+            fit.rmse,
+            fit.chi_square,
+            fit.dof,
+            fit.reduced_chi_square,
+            fit.iterations,
+            if fit.converged { "" } else { ", NOT converged" }
+        )?;
+        for w in &fit.warnings {
+            writeln!(f, "  warning: {w}")?;
+        }
+        write!(f, "wrote {}", self.out.display())
+    }
+}
+
+/// Reads the named columns of a delimited text table (comma, tab or
+/// semicolon, from its header line).
+fn read_columns(path: &Path, names: &[&str]) -> Result<Vec<Vec<f64>>> {
+    let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, "read", e))?;
+    let header = text.lines().next().unwrap_or("");
+    let delimiter = [b'\t', b',', b';']
+        .into_iter()
+        .max_by_key(|&d| header.bytes().filter(|&b| b == d).count())
+        .unwrap_or(b',');
+    let mut reader = csv::ReaderBuilder::new()
+        .delimiter(delimiter)
+        .trim(csv::Trim::All)
+        .from_reader(text.as_bytes());
+    let bad = |message: String| Error::In {
+        path: path.to_path_buf(),
+        source: Box::new(Error::setting("columns", "", message)),
+    };
+    let headers: Vec<String> = reader
+        .headers()
+        .map_err(|e| bad(format!("a header line ({e})")))?
+        .iter()
+        .map(str::to_string)
+        .collect();
+    let index: Vec<usize> = names
+        .iter()
+        .map(|n| {
+            headers.iter().position(|h| h == n).ok_or_else(|| {
+                bad(format!(
+                    "a column `{n}`; the file has {}",
+                    headers
+                        .iter()
+                        .map(|h| format!("`{h}`"))
+                        .collect::<Vec<_>>()
+                        .join(", ")
+                ))
+            })
+        })
+        .collect::<Result<_>>()?;
+    let mut columns = vec![Vec::new(); names.len()];
+    for (row, record) in reader.records().enumerate() {
+        let line = row + 2;
+        let record = record.map_err(|e| bad(format!("a readable line {line} ({e})")))?;
+        for (c, &i) in index.iter().enumerate() {
+            let field = record.get(i).unwrap_or("");
+            let value: f64 = field.parse().map_err(|_| {
+                bad(format!(
+                    "a number at line {line}, column `{}` (found `{field}`)",
+                    names[c]
+                ))
+            })?;
+            if !value.is_finite() {
+                return Err(bad(format!(
+                    "a finite number at line {line}, column `{}` (found {value})",
+                    names[c]
+                )));
+            }
+            columns[c].push(value);
+        }
+    }
+    Ok(columns)
+}
+
+/// `rsf invert`: the fit written as JSON, and the overlay when asked.
+///
+/// # Errors
+/// A file that cannot be read or lacks the columns (named with the line),
+/// [`Error::RateStateInversion`] for data or options the inversion
+/// refuses, or a failure to write.
+pub fn invert(request: &InvertRequest) -> Result<InvertReport> {
+    let c = &request.columns;
+    let columns = read_columns(
+        &request.input,
+        &[
+            c.time.as_str(),
+            c.displacement.as_str(),
+            c.friction.as_str(),
+        ],
+    )?;
+    let displacement: Vec<f64> = columns[1]
+        .iter()
+        .map(|x| x * c.displacement_scale)
+        .collect();
+    let data = StepData {
+        t_s: &columns[0],
+        load_point_m: &displacement,
+        mu: &columns[2],
+    };
+    let fit = invert_step(&data, request.protocol.as_ref(), &request.options)
+        .map_err(|e| Error::from(e).at(&request.input))?;
+    let json = serde_json::to_string_pretty(&fit).map_err(|e| {
+        Error::setting(
+            "out",
+            request.out.display(),
+            format!("a serialisable fit ({e})"),
+        )
+    })?;
+    crate::table::write_bytes(&request.out, json.as_bytes())?;
+    if let Some(path) = &request.overlay {
+        let residual = fit
+            .predicted
+            .iter()
+            .zip(data.mu)
+            .map(|(p, m)| m - p)
+            .collect();
+        Table::new()
+            .with("t_s", Column::F64(columns[0].clone()))
+            .with("load_point_m", Column::F64(displacement.clone()))
+            .with("mu", Column::F64(columns[2].clone()))
+            .with("mu_fitted", Column::F64(fit.predicted.clone()))
+            .with("residual", Column::F64(residual))
+            .write(path)?;
+    }
+    Ok(InvertReport {
+        input: request.input.clone(),
+        out: request.out.clone(),
+        fit,
+    })
+}

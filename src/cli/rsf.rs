@@ -1,0 +1,267 @@
+//! `rsf simulate | invert`.
+
+use std::path::PathBuf;
+
+use clap::Subcommand;
+use frictionlab::app::rsf::{self as app, InvertRequest, SimulateRequest, StepColumns};
+use frictionlab::identify::rsf::InvertOptions;
+use frictionlab::model::rsf::{Evolution, RateState, StateParams};
+use frictionlab::simulate::rsf::{Protocol, Slider};
+use frictionlab::{Error, Result};
+
+use super::emit;
+
+#[derive(Subcommand)]
+pub enum RsfCommand {
+    /// Simulate a rate-and-state law on a spring–slider (quasi-static, or
+    /// with a mass) through a load-point protocol; writes t_s,
+    /// load_point_m, slip_m, mu, v_m_per_s, theta_s[, theta2_s].
+    Simulate(Box<SimulateArgs>),
+    /// Invert a velocity-step (or slide-hold-slide) record for a, b, Dc
+    /// (and b2, Dc2), with the stiffness, μ0 and a detrend optionally
+    /// fitted; writes the fit as JSON.
+    Invert(Box<InvertArgs>),
+}
+
+#[derive(clap::Args)]
+pub struct LawArgs {
+    /// Reference friction μ0 (steady state at v0).
+    #[arg(long, default_value_t = 0.6)]
+    mu0: f64,
+    /// Direct effect a.
+    #[arg(long)]
+    a: f64,
+    /// State effect b, or b1,b2 for two state variables.
+    #[arg(long, value_delimiter = ',', required = true)]
+    b: Vec<f64>,
+    /// Critical slip distance Dc (m), or Dc1,Dc2.
+    #[arg(long, value_delimiter = ',', required = true)]
+    dc_m: Vec<f64>,
+    /// Reference speed v0 (m/s).
+    #[arg(long, default_value_t = 1e-6)]
+    v0_m_per_s: f64,
+    /// State evolution.
+    #[arg(long, value_enum, default_value = "ageing")]
+    evolution: Evolution,
+    /// The regularised law (defined at v = 0; needed with a mass).
+    #[arg(long)]
+    regularised: bool,
+}
+
+#[derive(clap::Args)]
+pub struct SimulateArgs {
+    #[command(flatten)]
+    law: LawArgs,
+    /// Stiffness over normal force k/N (1/m), quasi-static.
+    #[arg(long, conflicts_with = "mass_kg")]
+    stiffness_per_m: Option<f64>,
+    /// Mass (kg): the slider with inertia (with --stiffness-n-per-m and
+    /// --normal-force-n).
+    #[arg(long, requires_all = ["stiffness_n_per_m", "normal_force_n"])]
+    mass_kg: Option<f64>,
+    /// Spring stiffness (N/m), with --mass-kg.
+    #[arg(long)]
+    stiffness_n_per_m: Option<f64>,
+    /// Normal force (N), with --mass-kg.
+    #[arg(long)]
+    normal_force_n: Option<f64>,
+    /// A velocity step: V1,D1,V2,D2 (m/s, m of load-point displacement).
+    #[arg(long, value_delimiter = ',', group = "protocol")]
+    step: Option<Vec<f64>>,
+    /// Slide-hold-slide: V,SLIDE,HOLD1[,HOLD2…] (m/s, m, s).
+    #[arg(long, value_delimiter = ',', group = "protocol")]
+    shs: Option<Vec<f64>>,
+    /// Segments DURATION:SPEED (s, m/s), comma separated.
+    #[arg(long, value_delimiter = ',', group = "protocol")]
+    segments: Option<Vec<String>>,
+    /// Output interval (s).
+    #[arg(long)]
+    dt_out: f64,
+    /// Relative tolerance of the integration.
+    #[arg(long, default_value_t = 1e-10)]
+    rtol: f64,
+    /// Output table (.csv or .parquet).
+    #[arg(long)]
+    out: PathBuf,
+    /// Print the result as JSON.
+    #[arg(long)]
+    json: bool,
+}
+
+#[derive(clap::Args)]
+pub struct InvertArgs {
+    /// The record: a delimited text table with a header line.
+    input: PathBuf,
+    /// The time column (s).
+    #[arg(long, default_value = "Time(s)")]
+    time_column: String,
+    /// The load-point displacement column.
+    #[arg(long, default_value = "Displ(microns)")]
+    displacement_column: String,
+    /// Metres per unit of the displacement column (1e-6 for µm).
+    #[arg(long, default_value_t = 1e-6)]
+    displacement_scale: f64,
+    /// The friction column.
+    #[arg(long, default_value = "Friction")]
+    friction_column: String,
+    /// State evolution.
+    #[arg(long, value_enum, default_value = "ageing")]
+    evolution: Evolution,
+    /// State variables: 1 or 2.
+    #[arg(long, default_value_t = 1)]
+    states: usize,
+    /// Stiffness over normal force k/N (1/m); fitted when not given.
+    #[arg(long)]
+    stiffness_per_m: Option<f64>,
+    /// Fit μ0 (else the steady friction before the step).
+    #[arg(long)]
+    fit_mu0: bool,
+    /// Fit a linear trend in load-point displacement.
+    #[arg(long)]
+    detrend: bool,
+    /// The noise σ of the friction, for χ².
+    #[arg(long)]
+    sigma: Option<f64>,
+    /// The protocol DURATION:SPEED,… (s, m/s from the first sample); found
+    /// in the displacement (one velocity step) when not given.
+    #[arg(long, value_delimiter = ',')]
+    segments: Option<Vec<String>>,
+    /// Most iterations.
+    #[arg(long, default_value_t = 100)]
+    max_iters: u64,
+    /// The fit (JSON).
+    #[arg(long)]
+    out: PathBuf,
+    /// The measured and fitted friction (.csv or .parquet).
+    #[arg(long)]
+    overlay: Option<PathBuf>,
+    /// Print the result as JSON.
+    #[arg(long)]
+    json: bool,
+}
+
+fn law(a: &LawArgs) -> Result<RateState> {
+    if a.b.len() != a.dc_m.len() {
+        return Err(Error::setting(
+            "dc_m",
+            format!("{} values", a.dc_m.len()),
+            format!("as many values as --b ({})", a.b.len()),
+        ));
+    }
+    Ok(RateState {
+        mu0: a.mu0,
+        a: a.a,
+        v0_m_per_s: a.v0_m_per_s,
+        states: a
+            .b
+            .iter()
+            .zip(&a.dc_m)
+            .map(|(&b, &dc_m)| StateParams { b, dc_m })
+            .collect(),
+        evolution: a.evolution,
+        regularised: a.regularised,
+    })
+}
+
+fn segments(list: &[String]) -> Result<Protocol> {
+    let segments = list
+        .iter()
+        .map(|s| {
+            let parse = |x: &str| x.trim().parse::<f64>().ok();
+            match s.split_once(':') {
+                Some((d, v)) => parse(d).zip(parse(v)),
+                None => None,
+            }
+            .ok_or_else(|| Error::setting("segments", s, "DURATION:SPEED in s and m/s"))
+        })
+        .collect::<Result<_>>()?;
+    Ok(Protocol { segments })
+}
+
+fn protocol(a: &SimulateArgs) -> Result<Protocol> {
+    if let Some(s) = &a.step {
+        if s.len() != 4 {
+            return Err(Error::setting(
+                "step",
+                format!("{} values", s.len()),
+                "V1,D1,V2,D2",
+            ));
+        }
+        return Ok(Protocol::velocity_step(s[0], s[1], s[2], s[3]));
+    }
+    if let Some(s) = &a.shs {
+        if s.len() < 3 {
+            return Err(Error::setting(
+                "shs",
+                format!("{} values", s.len()),
+                "V,SLIDE,HOLD1[,HOLD2…]",
+            ));
+        }
+        return Ok(Protocol::slide_hold_slide(s[0], s[1], &s[2..]));
+    }
+    match &a.segments {
+        Some(list) => segments(list),
+        None => Err(Error::setting(
+            "step",
+            "absent",
+            "a protocol: --step, --shs or --segments",
+        )),
+    }
+}
+
+fn slider(a: &SimulateArgs) -> Result<Slider> {
+    match (a.stiffness_per_m, a.mass_kg) {
+        (Some(k), None) => Ok(Slider::QuasiStatic { stiffness_per_m: k }),
+        (None, Some(m)) => Ok(Slider::Inertial {
+            mass_kg: m,
+            stiffness_n_per_m: a.stiffness_n_per_m.unwrap_or(f64::NAN),
+            normal_force_n: a.normal_force_n.unwrap_or(f64::NAN),
+        }),
+        _ => Err(Error::setting(
+            "stiffness_per_m",
+            "absent",
+            "a slider: --stiffness-per-m (quasi-static) or --mass-kg with --stiffness-n-per-m and --normal-force-n",
+        )),
+    }
+}
+
+pub fn rsf(command: RsfCommand) -> Result<()> {
+    match command {
+        RsfCommand::Simulate(a) => {
+            let request = SimulateRequest {
+                law: law(&a.law)?,
+                slider: slider(&a)?,
+                protocol: protocol(&a)?,
+                dt_out_s: a.dt_out,
+                rtol: a.rtol,
+                out: a.out.clone(),
+            };
+            emit(&app::simulate(&request)?, a.json)
+        }
+        RsfCommand::Invert(a) => {
+            let request = InvertRequest {
+                input: a.input.clone(),
+                columns: StepColumns {
+                    time: a.time_column.clone(),
+                    displacement: a.displacement_column.clone(),
+                    friction: a.friction_column.clone(),
+                    displacement_scale: a.displacement_scale,
+                },
+                protocol: a.segments.as_deref().map(segments).transpose()?,
+                options: InvertOptions {
+                    evolution: a.evolution,
+                    states: a.states,
+                    stiffness_per_m: a.stiffness_per_m,
+                    fit_mu0: a.fit_mu0,
+                    detrend: a.detrend,
+                    sigma: a.sigma,
+                    max_iters: a.max_iters,
+                    ..InvertOptions::default()
+                },
+                out: a.out.clone(),
+                overlay: a.overlay.clone(),
+            };
+            emit(&app::invert(&request)?, a.json)
+        }
+    }
+}

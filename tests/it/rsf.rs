@@ -1,0 +1,147 @@
+//! `frictionlab rsf`: simulate a velocity step and invert it back from the
+//! command line, and invert the real velocity steps of `fixtures/velocity-steps`.
+
+use crate::common::{bin, repo, run_ok, scratch};
+
+#[test]
+fn a_simulated_step_is_inverted_back_from_the_command_line() {
+    let dir = scratch("rsf_cli");
+    let table = dir.join("step.csv");
+    let out = run_ok(
+        bin()
+            .args([
+                "rsf",
+                "simulate",
+                "--a",
+                "0.009",
+                "--b",
+                "0.012",
+                "--dc-m",
+                "15e-6",
+                "--evolution",
+                "slip",
+                "--stiffness-per-m",
+                "800",
+                "--step",
+                "1e-6,40e-6,10e-6,300e-6",
+                "--dt-out",
+                "0.1",
+                "--out",
+            ])
+            .arg(&table),
+    );
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        text.contains("above it, steady sliding is stable") || text.contains("below it"),
+        "{text}"
+    );
+    // k_c = (b − a)/Dc = 200 /m < 800: stable.
+    assert!(text.contains("above it"), "{text}");
+    let fit = dir.join("fit.json");
+    let out = run_ok(
+        bin()
+            .args(["rsf", "invert"])
+            .arg(&table)
+            .args([
+                "--time-column",
+                "t_s",
+                "--displacement-column",
+                "load_point_m",
+                "--displacement-scale",
+                "1",
+                "--friction-column",
+                "mu",
+                "--evolution",
+                "slip",
+                "--json",
+                "--out",
+            ])
+            .arg(&fit),
+    );
+    let report: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let p = &report["fit"]["params"];
+    for (name, want) in [
+        ("a", 0.009),
+        ("b1", 0.012),
+        ("dc1_m", 15e-6),
+        ("stiffness_per_m", 800.0),
+    ] {
+        let got = p[name]["value"].as_f64().unwrap();
+        // The step found in the displacement to a fraction of the 0.1 s
+        // sample, the rest exact: 1e-3.
+        assert!(
+            (got / want - 1.0).abs() < 1e-3,
+            "{name}: {got} against {want}"
+        );
+    }
+    assert_eq!(report["fit"]["converged"], true);
+    let written: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&fit).unwrap()).unwrap();
+    assert_eq!(written["law"]["evolution"], "slip");
+}
+
+#[test]
+fn real_velocity_steps_are_inverted_and_their_correlated_residuals_flagged() {
+    for (file, v1, v2) in [
+        ("velstep4_BRAVA_expb819_basalt.txt", 3e-6, 10e-6),
+        ("velstep3_TR2_exp013_sepiolite.txt", 0.2e-6, 2e-6),
+    ] {
+        let path = repo(&format!("fixtures/velocity-steps/{file}"));
+        let dir = scratch("rsf_real");
+        let out = run_ok(
+            bin()
+                .args(["rsf", "invert"])
+                .arg(&path)
+                .args(["--json", "--out"])
+                .arg(dir.join("fit.json")),
+        );
+        let report: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+        let fit = &report["fit"];
+        // The protocol found in the displacement: the step's speeds within
+        // 5 % of the lab's nominal ones.
+        let speeds: Vec<f64> = fit["protocol"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|s| s[1].as_f64().unwrap())
+            .collect();
+        assert!(
+            (speeds[0] / v1 - 1.0).abs() < 0.05 && (speeds[1] / v2 - 1.0).abs() < 0.05,
+            "{file}: {speeds:?}"
+        );
+        assert_eq!(fit["converged"], true, "{file}");
+        // The friction explained to the record's scatter: μ spans 0.014 and
+        // 0.05; the fit's RMS under 2e-3.
+        let rmse = fit["rmse"].as_f64().unwrap();
+        assert!(rmse < 2e-3, "{file}: rmse {rmse}");
+        let a = fit["params"]["a"]["value"].as_f64().unwrap();
+        assert!(a > 1e-3 && a < 0.05, "{file}: a = {a}");
+        // Lab noise is not white: the residuals are correlated, and the
+        // fit says its errors are statistical only and too small.
+        let r1 = fit["residual_lag1_correlation"].as_f64().unwrap();
+        assert!(r1 > 0.5, "{file}: lag-1 r {r1}");
+        let warned = fit["warnings"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .any(|w| w.as_str().unwrap().contains("statistical only"));
+        assert!(warned, "{file}: {:?}", fit["warnings"]);
+    }
+}
+
+#[test]
+fn a_missing_column_is_named_with_the_columns_there_are() {
+    let path = repo("fixtures/velocity-steps/velstep4_BRAVA_expb819_basalt.txt");
+    let out = bin()
+        .args(["rsf", "invert"])
+        .arg(&path)
+        .args(["--friction-column", "mu", "--out", "/dev/null"])
+        .output()
+        .unwrap();
+    assert!(!out.status.success());
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        err.contains("`mu`") && err.contains("`Friction`") && err.contains("velstep4"),
+        "{err}"
+    );
+}
