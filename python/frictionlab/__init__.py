@@ -850,3 +850,106 @@ __all__ = [
     "sosfilt",
     "sosfiltfilt",
 ]
+
+
+# ---------------------------------------------------------------------------
+# Rate-and-state friction (docs/rsf.md)
+
+
+def _segments(segments=None, step=None, shs=None):
+    """The load-point protocol as (duration s, speed m/s) pairs."""
+    given = [x is not None for x in (segments, step, shs)]
+    if sum(given) != 1:
+        raise SettingError("protocol: give exactly one of segments, step or shs")
+    if step is not None:
+        if len(step) != 4:
+            raise SettingError(f"step: {len(step)} values: expected (v1, d1, v2, d2)")
+        v1, d1, v2, d2 = (float(x) for x in step)
+        return [(d1 / v1, v1), (d2 / v2, v2)]
+    if shs is not None:
+        if len(shs) < 3:
+            raise SettingError(f"shs: {len(shs)} values: expected (v, slide, hold1, ...)")
+        v, slide = float(shs[0]), float(shs[1])
+        out = [(slide / v, v)]
+        for h in shs[2:]:
+            out += [(float(h), 0.0), (slide / v, v)]
+        return out
+    return [(float(d), float(v)) for d, v in segments]
+
+
+def rsf_simulate(
+    a: float,
+    b,
+    dc_m,
+    *,
+    dt_out: float,
+    mu0: float = 0.6,
+    v0_m_per_s: float = 1e-6,
+    evolution: str = "ageing",
+    regularised: bool = False,
+    stiffness_per_m: Optional[float] = None,
+    mass_kg: Optional[float] = None,
+    stiffness_n_per_m: Optional[float] = None,
+    normal_force_n: Optional[float] = None,
+    segments=None,
+    step=None,
+    shs=None,
+    rtol: float = 1e-10,
+) -> Dict[str, np.ndarray]:
+    """Rate-and-state friction on a spring-slider through a load-point
+    protocol, as ``frictionlab rsf simulate``: a table (dict of arrays)
+    ``t_s, load_point_m, slip_m, mu, v_m_per_s, theta_s[, theta2_s]``.
+
+    ``b`` and ``dc_m`` are a number or two (one or two state variables);
+    the slider is quasi-static (``stiffness_per_m`` = k/N in 1/m) or has a
+    mass (``mass_kg``, ``stiffness_n_per_m``, ``normal_force_n``, with
+    ``regularised=True``); the protocol is ``step=(v1, d1, v2, d2)``,
+    ``shs=(v, slide, hold1, ...)`` or ``segments=[(duration_s, speed), ...]``.
+
+    >>> r = rsf_simulate(0.01, 0.015, 10e-6, stiffness_per_m=1e4,
+    ...                  step=(1e-6, 20e-6, 10e-6, 300e-6), dt_out=0.5)
+    >>> round(float(r["mu"][-1]), 6)  # the new steady state, 0.6 + (a - b) ln 10
+    0.588487
+    """
+    bs = [float(b)] if np.ndim(b) == 0 else [float(x) for x in b]
+    dcs = [float(dc_m)] if np.ndim(dc_m) == 0 else [float(x) for x in dc_m]
+    return _native.rsf_simulate(
+        float(mu0), float(a), bs, dcs, float(v0_m_per_s), evolution, bool(regularised),
+        stiffness_per_m, mass_kg, stiffness_n_per_m, normal_force_n,
+        _segments(segments, step, shs), float(dt_out), float(rtol),
+    )
+
+
+def rsf_invert(
+    t_s,
+    load_point_m,
+    mu,
+    *,
+    evolution: str = "ageing",
+    states: int = 1,
+    stiffness_per_m: Optional[float] = None,
+    fit_mu0: bool = False,
+    detrend: bool = False,
+    sigma: Optional[float] = None,
+    segments=None,
+    max_iters: int = 100,
+) -> Dict[str, Any]:
+    """Invert a velocity-step record for rate-and-state parameters, as
+    ``frictionlab rsf invert``: the fit (``params`` with ``value`` and
+    ``stderr``, ``correlation``, ``chi_square``, ``iterations``,
+    ``converged``, ``warnings``, ...) with ``mu_fitted`` the fitted friction.
+    The protocol ``segments=[(duration_s, speed), ...]`` from the first
+    sample, or found in the load-point displacement (one velocity step).
+    Warnings are also issued as Python warnings.
+    """
+    fit, fitted = _native.rsf_invert(
+        np.ascontiguousarray(t_s, dtype=float),
+        np.ascontiguousarray(load_point_m, dtype=float),
+        np.ascontiguousarray(mu, dtype=float),
+        evolution, int(states), stiffness_per_m, bool(fit_mu0), bool(detrend), sigma,
+        None if segments is None else [(float(d), float(v)) for d, v in segments],
+        int(max_iters),
+    )
+    fit["mu_fitted"] = fitted
+    _warn(fit["warnings"])
+    return fit

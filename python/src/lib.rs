@@ -45,8 +45,12 @@ fn error_class(e: &Error) -> &'static str {
         Error::Setting { .. } | Error::Model(_) | Error::Condition(_) | Error::Signal { .. } => {
             "SettingError"
         }
-        Error::Simulation(_) | Error::Emulate(_) => "SimulationError",
-        Error::Chain(_) | Error::Fit(_) | Error::Identify(_) | Error::Driven(_) => "IdentifyError",
+        Error::Simulation(_) | Error::Emulate(_) | Error::RateState(_) => "SimulationError",
+        Error::Chain(_)
+        | Error::Fit(_)
+        | Error::Identify(_)
+        | Error::Driven(_)
+        | Error::RateStateInversion(_) => "IdentifyError",
         Error::ModelFile(_) => "ModelFileError",
         Error::Compare(_) | Error::Report(_) => "CompareError",
         Error::Analysis(_) | Error::Sweep(_) => "AnalysisError",
@@ -576,6 +580,152 @@ fn differentiate<'py>(
         d.map_err(|e| Error::from(frictionlab::condition::ConditionError::from(e)))
     })?;
     Ok(y.into_pyarray(py))
+}
+
+// ---------------------------------------------------------------------------
+// Rate-and-state friction
+
+/// A rate-and-state law from its keywords.
+#[allow(clippy::too_many_arguments)]
+fn rsf_law(
+    py: Python<'_>,
+    mu0: f64,
+    a: f64,
+    b: Vec<f64>,
+    dc_m: Vec<f64>,
+    v0_m_per_s: f64,
+    evolution: &str,
+    regularised: bool,
+) -> PyResult<frictionlab::model::rsf::RateState> {
+    use frictionlab::model::rsf::{Evolution, RateState, StateParams};
+    if b.len() != dc_m.len() {
+        return Err(setting_error(
+            py,
+            "dc_m",
+            format!("{} values", dc_m.len()),
+            &format!("as many values as b ({})", b.len()),
+        ));
+    }
+    Ok(RateState {
+        mu0,
+        a,
+        v0_m_per_s,
+        states: b
+            .iter()
+            .zip(&dc_m)
+            .map(|(&b, &dc_m)| StateParams { b, dc_m })
+            .collect(),
+        evolution: choice::<Evolution>(py, "evolution", evolution)?,
+        regularised,
+    })
+}
+
+/// A rate-and-state run on a spring–slider: the table of `rsf simulate`.
+#[pyfunction]
+#[pyo3(signature = (mu0, a, b, dc_m, v0_m_per_s, evolution, regularised, stiffness_per_m, mass_kg, stiffness_n_per_m, normal_force_n, segments, dt_out, rtol))]
+#[allow(clippy::too_many_arguments)]
+fn rsf_simulate<'py>(
+    py: Python<'py>,
+    mu0: f64,
+    a: f64,
+    b: Vec<f64>,
+    dc_m: Vec<f64>,
+    v0_m_per_s: f64,
+    evolution: &str,
+    regularised: bool,
+    stiffness_per_m: Option<f64>,
+    mass_kg: Option<f64>,
+    stiffness_n_per_m: Option<f64>,
+    normal_force_n: Option<f64>,
+    segments: Vec<(f64, f64)>,
+    dt_out: f64,
+    rtol: f64,
+) -> PyResult<Bound<'py, PyDict>> {
+    use frictionlab::simulate::rsf::{run, Protocol, RunSettings, Slider};
+    let law = rsf_law(py, mu0, a, b, dc_m, v0_m_per_s, evolution, regularised)?;
+    let slider = match (stiffness_per_m, mass_kg) {
+        (Some(k), None) => Slider::QuasiStatic { stiffness_per_m: k },
+        (None, Some(m)) => Slider::Inertial {
+            mass_kg: m,
+            stiffness_n_per_m: stiffness_n_per_m.unwrap_or(f64::NAN),
+            normal_force_n: normal_force_n.unwrap_or(f64::NAN),
+        },
+        _ => return Err(setting_error(
+            py,
+            "stiffness_per_m",
+            "absent",
+            "stiffness_per_m (quasi-static) or mass_kg with stiffness_n_per_m and normal_force_n",
+        )),
+    };
+    let protocol = Protocol { segments };
+    let settings = RunSettings {
+        rtol,
+        ..RunSettings::default()
+    };
+    let r = detached(py, |_| {
+        run(&law, &slider, &protocol, dt_out, &settings).map_err(Error::from)
+    })?;
+    let mut table = Table::new()
+        .with("t_s", Column::F64(r.t_s))
+        .with("load_point_m", Column::F64(r.load_point_m))
+        .with("slip_m", Column::F64(r.slip_m))
+        .with("mu", Column::F64(r.mu))
+        .with("v_m_per_s", Column::F64(r.v_m_per_s));
+    for (i, th) in r.theta_s.into_iter().enumerate() {
+        let name = if i == 0 {
+            "theta_s".to_string()
+        } else {
+            format!("theta{}_s", i + 1)
+        };
+        table = table.with(&name, Column::F64(th));
+    }
+    table_dict(py, table)
+}
+
+/// The inversion of a velocity step: (the fit as `rsf invert --json`
+/// writes it, the fitted friction).
+#[pyfunction]
+#[pyo3(signature = (t_s, load_point_m, mu, evolution, states, stiffness_per_m, fit_mu0, detrend, sigma, segments, max_iters))]
+#[allow(clippy::too_many_arguments)]
+fn rsf_invert<'py>(
+    py: Python<'py>,
+    t_s: PyReadonlyArray1<'py, f64>,
+    load_point_m: PyReadonlyArray1<'py, f64>,
+    mu: PyReadonlyArray1<'py, f64>,
+    evolution: &str,
+    states: usize,
+    stiffness_per_m: Option<f64>,
+    fit_mu0: bool,
+    detrend: bool,
+    sigma: Option<f64>,
+    segments: Option<Vec<(f64, f64)>>,
+    max_iters: u64,
+) -> PyResult<(Bound<'py, PyAny>, Bound<'py, PyArray1<f64>>)> {
+    use frictionlab::identify::rsf::{invert, InvertOptions, StepData};
+    use frictionlab::model::rsf::Evolution;
+    use frictionlab::simulate::rsf::Protocol;
+    let options = InvertOptions {
+        evolution: choice::<Evolution>(py, "evolution", evolution)?,
+        states,
+        stiffness_per_m,
+        fit_mu0,
+        detrend,
+        sigma,
+        max_iters,
+        ..InvertOptions::default()
+    };
+    let protocol = segments.map(|segments| Protocol { segments });
+    let (mut c1, mut c2, mut c3) = (Vec::new(), Vec::new(), Vec::new());
+    let data = StepData {
+        t_s: samples(&t_s, &mut c1),
+        load_point_m: samples(&load_point_m, &mut c2),
+        mu: samples(&mu, &mut c3),
+    };
+    let fit = detached(py, |_| {
+        invert(&data, protocol.as_ref(), &options).map_err(Error::from)
+    })?;
+    let predicted = fit.predicted.clone();
+    Ok((json_value(py, &fit)?, predicted.into_pyarray(py)))
 }
 
 // ---------------------------------------------------------------------------
@@ -1112,6 +1262,8 @@ fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(identify, m)?)?;
     m.add_function(wrap_pyfunction!(compare, m)?)?;
     m.add_function(wrap_pyfunction!(run, m)?)?;
+    m.add_function(wrap_pyfunction!(rsf_simulate, m)?)?;
+    m.add_function(wrap_pyfunction!(rsf_invert, m)?)?;
     m.add_class::<NativeModel>()?;
     Ok(())
 }
