@@ -135,6 +135,8 @@ pub enum RsfSimError {
     ClassicWithInertia,
     #[error("output interval {0} s: expected a finite interval > 0")]
     Interval(f64),
+    #[error("{samples:.3e} samples at an output interval of {dt_out} s: at most {MAX_SAMPLES} (use a longer interval)")]
+    TooManySamples { samples: f64, dt_out: f64 },
     #[error("the integration failed: {0}")]
     Integration(#[from] StiffError),
     #[error(
@@ -142,6 +144,10 @@ pub enum RsfSimError {
     )]
     Unstable { t: f64, k: f64, kc: f64 },
 }
+
+/// Most samples of a run's output (each costs about 50 bytes and at least
+/// one step).
+pub const MAX_SAMPLES: usize = 20_000_000;
 
 /// Settings of a run.
 #[derive(Debug, Clone, Copy)]
@@ -308,6 +314,12 @@ pub fn run(
         return Err(RsfSimError::Interval(dt_out));
     }
     let end = protocol.duration_s();
+    if end / dt_out > MAX_SAMPLES as f64 {
+        return Err(RsfSimError::TooManySamples {
+            samples: end / dt_out,
+            dt_out,
+        });
+    }
     let count = (end / dt_out).floor() as usize;
     let mut times: Vec<f64> = (0..=count).map(|i| i as f64 * dt_out).collect();
     if end - times[times.len() - 1] > 1e-9 * dt_out {
