@@ -291,6 +291,58 @@ pub fn compare_law(
     chain: &ChainSettings,
     settings: &CompareSettings,
 ) -> Result<Comparison, CompareError> {
+    let (i0, i1) = window(states, settings)?;
+    let dt = states.dt_s;
+    let n = i1 - i0;
+    let two_dof = rig.kind == RigKind::TwoDof;
+
+    let sc = rig.scales();
+    let (speed, length) = (sc.velocity_m_per_s, sc.length_m);
+    let model = nondimensional_model(rig, law)?;
+
+    let initial_state = initial_state(states, rig, i0, two_dof);
+    let x0 = [
+        initial_state[0] / length,
+        initial_state[1] / speed,
+        initial_state[2] / length,
+        initial_state[3] / speed,
+    ];
+
+    let w = sc.omega_rad_per_s;
+    let grid = Grid {
+        dt_tau: w * dt,
+        length,
+        speed,
+        rtol: settings.rtol,
+        atol: settings.atol,
+        dim: if two_dof { 4 } else { 2 },
+    };
+    let t: Vec<f64> = states.t[i0..i1].to_vec();
+    let free = grid.run(&model, &x0, n)?;
+    let counts = free.event_counts();
+    let simulated = free.trace(t[0], w, dt, two_dof);
+
+    let measured = trace_of(states, i0..i1, two_dof);
+    let read = read_by_chain(states, rig, chain, &simulated, t[0], n, two_dof)?;
+    let resync = grid.resync(&model, &x0, &measured, rig.belt_speed_m_per_s, n)?;
+
+    let metrics = metrics(&t, dt, &measured, &simulated, &read, &resync, counts);
+    Ok(Comparison {
+        t,
+        measured,
+        simulated,
+        read,
+        resync,
+        initial_state,
+        metrics,
+        warnings: Vec::new(),
+    })
+}
+
+/// The compared window's first sample and the sample after its last, from
+/// the settings' start and duration; refuses a recording too short, a
+/// window outside it, and tolerances that are not positive.
+fn window(states: &States, settings: &CompareSettings) -> Result<(usize, usize), CompareError> {
     let n_all = states.len();
     if n_all < 3 {
         return Err(invalid(
@@ -330,24 +382,28 @@ pub fn compare_law(
             return Err(invalid(field, v, "a positive tolerance"));
         }
     }
-    let n = i1 - i0;
-    let two_dof = rig.kind == RigKind::TwoDof;
+    Ok((i0, i1))
+}
 
-    // The model in nondimensional units.
+/// The model of `law` on `rig` in nondimensional units.
+fn nondimensional_model(rig: &PhysicalRig, law: &Asymmetric) -> Result<Model, CompareError> {
     let sc = rig.scales();
-    let (force, speed, length) = (sc.force_n, sc.velocity_m_per_s, sc.length_m);
+    let (force, speed) = (sc.force_n, sc.velocity_m_per_s);
     let nondim = law.scaled(force, speed);
     nondim.validate()?;
-    let model = Model::with_law(
+    Ok(Model::with_law(
         rig.params(),
         nondim,
         rig.kind,
         Conventions::Derived,
         Contact::Unilateral,
-    )?;
+    )?)
+}
 
-    // The measured state at the start; a sticking block moves with the
-    // belt exactly, so that the simulator starts in stick too.
+/// The measured state (x, v, y, vy) at sample `i0`, SI units; a sticking
+/// block moves with the belt exactly, so that the simulator starts in
+/// stick too.
+fn initial_state(states: &States, rig: &PhysicalRig, i0: usize, two_dof: bool) -> [f64; 4] {
     let sticking = states.segmentation.motion[i0] == Phase::Stick;
     let v0 = if sticking {
         rig.belt_speed_m_per_s
@@ -358,55 +414,23 @@ pub fn compare_law(
         (Some(y), Some(vy)) if two_dof => (y[i0], vy[i0]),
         _ => (0.0, 0.0),
     };
-    let initial_state = [states.x[i0], v0, y0, vy0];
-    let x0 = [
-        initial_state[0] / length,
-        initial_state[1] / speed,
-        initial_state[2] / length,
-        initial_state[3] / speed,
-    ];
+    [states.x[i0], v0, y0, vy0]
+}
 
-    let w = sc.omega_rad_per_s;
-    let grid = Grid {
-        dt_tau: w * dt,
-        length,
-        speed,
-        rtol: settings.rtol,
-        atol: settings.atol,
-        dim: if two_dof { 4 } else { 2 },
-    };
-    let t: Vec<f64> = states.t[i0..i1].to_vec();
-    let free = grid.run(&model, &x0, n)?;
-    let breakaways: Vec<f64> = free
-        .breakaways_tau
-        .iter()
-        .map(|&tau| t[0] + tau / w)
-        .collect();
-    let mut counts = BTreeMap::new();
-    for kind in EventKind::ALL {
-        counts.insert(kind.as_str(), 0);
-    }
-    for &(_, kind) in &free.events {
-        *counts.entry(kind.as_str()).or_insert(0) += 1;
-    }
-    let simulated = Trace {
-        a: gradient(&free.v, dt),
-        ay: two_dof.then(|| gradient(&free.vy, dt)),
-        y: two_dof.then(|| free.y.clone()),
-        vy: two_dof.then(|| free.vy.clone()),
-        x: free.x,
-        v: free.v,
-        stick: free.stick,
-        breakaways_s: breakaways,
-    };
-
-    let measured = trace_of(states, i0..i1, two_dof);
-
-    // The simulation read by the measurement's own chain (filter,
-    // differentiator, segmentation at the measured threshold), so that
-    // stick/slip statistics of both come from the same instrument: the
-    // exact simulator resolves sticks of a millisecond that a filtered,
-    // noisy measurement cannot.
+/// The `n` samples of the simulation (`simulated`, from `t0_s`) read by
+/// the measurement's own chain (filter, differentiator, segmentation at
+/// the measured threshold), so that stick/slip statistics of both come
+/// from the same instrument: the exact simulator resolves sticks of a
+/// millisecond that a filtered, noisy measurement cannot.
+fn read_by_chain(
+    states: &States,
+    rig: &PhysicalRig,
+    chain: &ChainSettings,
+    simulated: &Trace,
+    t0_s: f64,
+    n: usize,
+    two_dof: bool,
+) -> Result<Trace, CompareError> {
     let mut chain = chain.clone();
     chain.segment.threshold_m_per_s = Some(states.segmentation.threshold_m_per_s);
     // The staircase sees steps against the measurement's noise, not the
@@ -419,8 +443,8 @@ pub fn compare_law(
     }
     let cal = Calibrated {
         source: std::path::PathBuf::from("simulation"),
-        t0_s: t[0],
-        dt_s: dt,
+        t0_s,
+        dt_s: states.dt_s,
         x_m: simulated.x.clone(),
         phi_rad: None,
         y_m: simulated.y.clone(),
@@ -430,52 +454,7 @@ pub fn compare_law(
     };
     let read_states = crate::identify::chain::states(&cal, rig, &chain)
         .map_err(|e| invalid("simulation", e, "a simulated motion the chain can read"))?;
-    let read = trace_of(&read_states, 0..n, two_dof);
-
-    // The resynchronised run: restarted from the measured state at every
-    // measured stick onset, each leg one cycle long.
-    let onsets: Vec<usize> = (1..n)
-        .filter(|&k| !measured.stick[k - 1] && measured.stick[k])
-        .collect();
-    let mut starts = vec![0];
-    starts.extend(onsets.iter().copied().filter(|&k| k > 0));
-    let mut resync = Resync {
-        x: Vec::with_capacity(n),
-        v: Vec::with_capacity(n),
-        restarts: starts.len() - 1,
-    };
-    for (j, &k0) in starts.iter().enumerate() {
-        let k1 = starts.get(j + 1).copied().unwrap_or(n);
-        let state = if k0 == 0 {
-            x0
-        } else {
-            let (y, vy) = match (&measured.y, &measured.vy) {
-                (Some(y), Some(vy)) => (y[k0], vy[k0]),
-                _ => (0.0, 0.0),
-            };
-            [
-                measured.x[k0] / length,
-                rig.belt_speed_m_per_s / speed,
-                y / length,
-                vy / speed,
-            ]
-        };
-        let leg = grid.run(&model, &state, k1 - k0)?;
-        resync.x.extend_from_slice(&leg.x);
-        resync.v.extend_from_slice(&leg.v);
-    }
-
-    let metrics = metrics(&t, dt, &measured, &simulated, &read, &resync, counts);
-    Ok(Comparison {
-        t,
-        measured,
-        simulated,
-        read,
-        resync,
-        initial_state,
-        metrics,
-        warnings: Vec::new(),
-    })
+    Ok(trace_of(&read_states, 0..n, two_dof))
 }
 
 /// The samples `range` of `states` as a trace, with the breakaways its
@@ -531,7 +510,86 @@ struct Run {
     events: Vec<(f64, EventKind)>,
 }
 
+impl Run {
+    /// The simulator's event counts, every kind (zero or more).
+    fn event_counts(&self) -> BTreeMap<&'static str, u64> {
+        let mut counts = BTreeMap::new();
+        for kind in EventKind::ALL {
+            counts.insert(kind.as_str(), 0);
+        }
+        for &(_, kind) in &self.events {
+            *counts.entry(kind.as_str()).or_insert(0) += 1;
+        }
+        counts
+    }
+
+    /// The run as a trace on the recording's clock (from `t0_s`, at steps
+    /// of `dt`; `w` the rig's angular frequency), its accelerations by
+    /// [`gradient`].
+    fn trace(self, t0_s: f64, w: f64, dt: f64, two_dof: bool) -> Trace {
+        let breakaways: Vec<f64> = self
+            .breakaways_tau
+            .iter()
+            .map(|&tau| t0_s + tau / w)
+            .collect();
+        Trace {
+            a: gradient(&self.v, dt),
+            ay: two_dof.then(|| gradient(&self.vy, dt)),
+            y: two_dof.then(|| self.y.clone()),
+            vy: two_dof.then(|| self.vy.clone()),
+            x: self.x,
+            v: self.v,
+            stick: self.stick,
+            breakaways_s: breakaways,
+        }
+    }
+}
+
 impl Grid {
+    /// The resynchronised run: the `n` samples simulated from `x0` and
+    /// restarted from the `measured` state (the block sticking at the belt
+    /// speed `belt`) at every measured stick onset, each leg one cycle long.
+    fn resync(
+        &self,
+        model: &Model,
+        x0: &[f64; 4],
+        measured: &Trace,
+        belt: f64,
+        n: usize,
+    ) -> Result<Resync, CompareError> {
+        let onsets: Vec<usize> = (1..n)
+            .filter(|&k| !measured.stick[k - 1] && measured.stick[k])
+            .collect();
+        let mut starts = vec![0];
+        starts.extend(onsets.iter().copied().filter(|&k| k > 0));
+        let mut resync = Resync {
+            x: Vec::with_capacity(n),
+            v: Vec::with_capacity(n),
+            restarts: starts.len() - 1,
+        };
+        for (j, &k0) in starts.iter().enumerate() {
+            let k1 = starts.get(j + 1).copied().unwrap_or(n);
+            let state = if k0 == 0 {
+                *x0
+            } else {
+                let (y, vy) = match (&measured.y, &measured.vy) {
+                    (Some(y), Some(vy)) => (y[k0], vy[k0]),
+                    _ => (0.0, 0.0),
+                };
+                [
+                    measured.x[k0] / self.length,
+                    belt / self.speed,
+                    y / self.length,
+                    vy / self.speed,
+                ]
+            };
+            let leg = self.run(model, &state, k1 - k0)?;
+            resync.x.extend_from_slice(&leg.x);
+            resync.v.extend_from_slice(&leg.v);
+        }
+        Ok(resync)
+    }
+
     /// Simulates `n` samples from the nondimensional state `x0`.
     fn run(&self, model: &Model, x0: &[f64; 4], n: usize) -> Result<Run, CompareError> {
         let settings = Settings {

@@ -6,21 +6,21 @@
 
 use serde::Serialize;
 
-use super::conditioning::{
-    self, choose_filter, smear_warning, ConditioningError, FilterChoice, FilterSettings,
-};
+use super::conditioning::{ConditioningError, FilterChoice, FilterSettings};
 use super::model_file::Quantity;
 use super::segment::{classify, summarise, SegmentSettings, Segmentation, SlipRun};
 use super::slips::{
-    self, detect_slips, SlipDirection, SlipError, SlipEvent, SlipSettings, Slips, Verdict,
+    detect_slips, SlipDirection, SlipError, SlipEvent, SlipSettings, Slips, Verdict,
 };
 use crate::acquire::calibrate::Calibrated;
-use crate::condition::differentiate::{central_difference, real_derivative, Discretisation};
-use crate::condition::hampel::Hampel;
-use crate::condition::{ConditionError, EllipticSpec, PadLen, Sos};
+use crate::condition::ConditionError;
 use crate::model::rig::{Auto, Conditioning, Despike, Differentiator, FilterSpec, PhysicalRig};
 use crate::model::Phase;
 use crate::model::RigKind;
+
+mod filtering;
+
+use filtering::{despike, displacement, Conditioned, ConditionedLeg, Filtered};
 
 /// Errors of the identification chain.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -271,150 +271,6 @@ impl States {
     }
 }
 
-/// A conditioned signal and its first two derivatives.
-struct Conditioned {
-    x: Vec<f64>,
-    v: Vec<f64>,
-    a: Vec<f64>,
-}
-
-/// A conditioning failure of the displacement.
-fn angle(source: ConditionError) -> ChainError {
-    ChainError::Condition {
-        signal: "angle",
-        source,
-    }
-}
-
-fn displacement(source: ConditionError) -> ChainError {
-    ChainError::Condition {
-        signal: "displacement",
-        source,
-    }
-}
-
-/// A despiked signal and the samples replaced (increasing).
-type DespikedSignal = (Vec<f64>, Vec<usize>);
-
-/// Despikes one signal.
-fn despike(signal: &[f64], settings: &ChainSettings) -> Result<DespikedSignal, ConditionError> {
-    match &settings.despike {
-        Some(Despike::Hampel { window, threshold }) => {
-            let d = Hampel::new(*window, *threshold)?.apply(signal)?;
-            Ok((d.values, d.replaced))
-        }
-        None => Ok((signal.to_vec(), Vec::new())),
-    }
-}
-
-/// Filters (zero-phase, when a filter is designed) and differentiates.
-fn filter_and_differentiate(
-    mut x: Vec<f64>,
-    dt: f64,
-    sos: Option<&Sos>,
-    differentiator: &Differentiator,
-) -> Result<Conditioned, ConditionError> {
-    if let Some(sos) = sos {
-        x = sos.filtfilt(&x, PadLen::Decay)?;
-    }
-    let diff = |s: &[f64]| -> Result<Vec<f64>, ConditionError> {
-        Ok(match differentiator {
-            Differentiator::Central => central_difference(s, dt),
-            Differentiator::Real { time_constant_s } => {
-                real_derivative(s, dt, *time_constant_s, Discretisation::Bilinear)
-            }
-        }?)
-    };
-    let v = diff(&x)?;
-    let a = diff(&v)?;
-    Ok(Conditioned { x, v, a })
-}
-
-/// The designed filter, its smear and how it was chosen.
-struct Design {
-    sos: Option<Sos>,
-    choice: Option<FilterChoice>,
-    smear_samples: usize,
-    warning: Option<String>,
-}
-
-/// Designs the filter the settings ask for; an `auto` cutoff (or order)
-/// is chosen from the despiked displacement `x` and its slips.
-fn design(
-    x: &[f64],
-    dt: f64,
-    slips: Option<&Slips>,
-    settings: &ChainSettings,
-) -> Result<Design, ChainError> {
-    let fs = 1.0 / dt;
-    let Some(FilterSpec::Elliptic {
-        order,
-        ripple_db,
-        attenuation_db,
-        cutoff_hz,
-    }) = &settings.filter
-    else {
-        return Ok(Design {
-            sos: None,
-            choice: None,
-            smear_samples: settings.guard_samples(fs),
-            warning: None,
-        });
-    };
-    let filter_settings = FilterSettings {
-        ripple_db: *ripple_db,
-        attenuation_db: *attenuation_db,
-        order: order.value(),
-        ..FilterSettings::default()
-    };
-    match cutoff_hz {
-        Auto::Auto => {
-            let Some(slips) = slips else {
-                return Err(ChainError::TooShort {
-                    samples: x.len(),
-                    needed: slips::MIN_SAMPLES,
-                });
-            };
-            let choice = choose_filter(x, dt, slips, &filter_settings)?;
-            let sos = choice
-                .elliptic(fs)
-                .design()
-                .map_err(|e| displacement(e.into()))?
-                .sos
-                .with_unit_dc_gain();
-            Ok(Design {
-                sos: Some(sos),
-                smear_samples: choice.smear_samples.max(1),
-                choice: Some(choice),
-                warning: None,
-            })
-        }
-        Auto::Value(cutoff) => {
-            let order = match order {
-                Auto::Value(order) => *order,
-                Auto::Auto => conditioning::order_for(
-                    *cutoff,
-                    fs,
-                    slips.and_then(conditioning::slip_quartile),
-                    &filter_settings,
-                )
-                .map_err(|e| displacement(e.into()))?,
-            };
-            let sos = EllipticSpec::lowpass(order, *ripple_db, *attenuation_db, *cutoff, fs)
-                .design()
-                .map_err(|e| displacement(e.into()))?
-                .sos
-                .with_unit_dc_gain();
-            Ok(Design {
-                sos: Some(sos),
-                choice: None,
-                smear_samples: settings.guard_samples(fs),
-                warning: slips.and_then(|s| smear_warning(*cutoff, fs, s)),
-            })
-        }
-    }
-}
-
 fn rms(v: impl Iterator<Item = f64>) -> f64 {
     let (mut s, mut n) = (0.0, 0usize);
     for x in v {
@@ -544,10 +400,165 @@ fn back_solve(
     }
 }
 
+/// The despiker's work on both channels and the leg's motion (two-dof
+/// rigs).
+struct Despiked {
+    /// Samples replaced, per channel (x, then y).
+    counts: Vec<usize>,
+    /// The samples replaced in either channel, increasing.
+    replaced: Vec<usize>,
+    /// The leg's conditioned motion `[y, vy, ay]`.
+    angle: Option<[Vec<f64>; 3]>,
+    /// The leg despiked but neither filtered nor differentiated.
+    y_raw: Option<Vec<f64>>,
+}
+
+impl Despiked {
+    /// The displacement's replaced samples `dx` merged with the leg's.
+    fn of(dx: Vec<usize>, leg: Option<ConditionedLeg>) -> Despiked {
+        let mut counts = vec![dx.len()];
+        let mut replaced = dx;
+        let (angle, y_raw) = match leg {
+            Some((Conditioned { x: y, v: vy, a: ay }, dy, y_despiked)) => {
+                counts.push(dy.len());
+                replaced.extend(dy);
+                replaced.sort_unstable();
+                replaced.dedup();
+                (Some([y, vy, ay]), Some(y_despiked))
+            }
+            None => (None, None),
+        };
+        Despiked {
+            counts,
+            replaced,
+            angle,
+            y_raw,
+        }
+    }
+}
+
+/// What the chain runs on: a calibrated recording, its rig and the
+/// chain's settings.
+struct Chain<'a> {
+    cal: &'a Calibrated,
+    rig: &'a PhysicalRig,
+    settings: &'a ChainSettings,
+}
+
+impl Chain<'_> {
+    /// Refuses a recording too short to condition, or with a displacement
+    /// that is not finite or has outliers.
+    fn check_recording(&self) -> Result<(), ChainError> {
+        let (cal, dt) = (self.cal, self.cal.dt_s);
+        if cal.len() < MIN_SAMPLES {
+            return Err(ChainError::TooShort {
+                samples: cal.len(),
+                needed: MIN_SAMPLES,
+            });
+        }
+        check_finite("displacement", &cal.x_m, cal.t0_s, dt)?;
+        check_outliers("displacement", &cal.x_m, cal.t0_s, dt)?;
+        if let Some(y) = &cal.y_m {
+            check_finite("angle body's leg displacement", y, cal.t0_s, dt)?;
+            check_outliers("angle", y, cal.t0_s, dt)?;
+        }
+        Ok(())
+    }
+
+    /// The staircase's slips, `probe` (those of the first `probe_len`
+    /// samples) or, when its events are needed, the whole recording's
+    /// (`x_raw`), and the samples searched. They are needed on a block-only
+    /// rig (the breakaway forces) and where the velocity threshold's
+    /// classification `motion` misses most slips.
+    fn search_whole(
+        &self,
+        probe: Option<Slips>,
+        probe_len: usize,
+        motion: &[Phase],
+        x_raw: &[f64],
+        smear_samples: usize,
+    ) -> Result<(Option<Slips>, usize), ChainError> {
+        if let Some(found) = probe.as_ref() {
+            let missed = missed_by(&found.events, motion, smear_samples).len();
+            let needed = self.rig.kind == RigKind::BlockOnly || 2 * missed > found.events.len();
+            if needed && probe_len < x_raw.len() {
+                let whole = detect_slips(
+                    x_raw,
+                    self.cal.dt_s,
+                    self.rig.belt_speed_m_per_s,
+                    &self.settings.slips,
+                )?;
+                return Ok((Some(whole), x_raw.len()));
+            }
+        }
+        Ok((probe, probe_len))
+    }
+
+    /// The segmentation of the velocity threshold's classification `motion`
+    /// (its `threshold` and noise `floor`), with the staircase's slips in
+    /// the `whole` recording that it missed added, their onsets' stick
+    /// forces (block-only rigs), and the slip runs the staircase confirms.
+    fn segment(
+        &self,
+        mut motion: Vec<Phase>,
+        (threshold, floor): (f64, f64),
+        friction: &[f64],
+        segment_settings: &SegmentSettings,
+        whole: Option<&Slips>,
+        smear_samples: usize,
+    ) -> Segmentation {
+        let (rig, dt) = (self.rig, self.cal.dt_s);
+        let onsets = match whole.filter(|f| f.verdict == Verdict::StickSlip) {
+            Some(found) => staircase_onsets(found, rig, dt, smear_samples, &mut motion),
+            None => Vec::new(),
+        };
+        let mut segmentation = summarise(
+            motion,
+            friction,
+            self.cal.t0_s,
+            dt,
+            threshold,
+            floor,
+            segment_settings,
+            &onsets,
+        );
+        if let Some(found) = whole.filter(|f| f.verdict == Verdict::StickSlip) {
+            confirm(
+                &mut segmentation.events,
+                &found.events,
+                natural_slip(rig.belt_speed_m_per_s),
+            );
+        }
+        segmentation
+    }
+
+    /// The warnings for the user and the model file: the calibration's
+    /// readings out of range, the filter's `design_warning`, and the stick
+    /// velocity's disagreement with the belt speed in the `whole`
+    /// recording's slips.
+    fn warnings(&self, design_warning: Option<String>, whole: Option<&Slips>) -> Vec<String> {
+        let mut warnings: Vec<String> = self
+            .cal
+            .out_of_range
+            .iter()
+            .map(|r| r.to_string())
+            .collect();
+        warnings.extend(design_warning);
+        if let Some(f) = whole.filter(|f| f.verdict == Verdict::StickSlip) {
+            warnings.extend(stick_velocity_warning(
+                f.stick_velocity_m_per_s,
+                f.stick_velocity_sd_m_per_s,
+                self.rig.belt_speed_m_per_s,
+            ));
+        }
+        warnings
+    }
+}
+
 /// Runs the chain on a calibrated recording of `rig`.
 ///
 /// The displacement is despiked, then searched for slips as the steps of a
-/// staircase ([`slips::detect_slips`]: slips of a handful of samples that
+/// staircase ([`detect_slips`]: slips of a handful of samples that
 /// a differentiated velocity cannot show), then filtered (the cutoff
 /// chosen from the recording when it is `auto`) and differentiated. The
 /// stick/slip classification is the velocity threshold's, with every slip
@@ -563,19 +574,9 @@ pub fn states(
     rig: &PhysicalRig,
     settings: &ChainSettings,
 ) -> Result<States, ChainError> {
+    let chain = Chain { cal, rig, settings };
     let dt = cal.dt_s;
-    if cal.len() < MIN_SAMPLES {
-        return Err(ChainError::TooShort {
-            samples: cal.len(),
-            needed: MIN_SAMPLES,
-        });
-    }
-    check_finite("displacement", &cal.x_m, cal.t0_s, dt)?;
-    check_outliers("displacement", &cal.x_m, cal.t0_s, dt)?;
-    if let Some(y) = &cal.y_m {
-        check_finite("angle body's leg displacement", y, cal.t0_s, dt)?;
-        check_outliers("angle", y, cal.t0_s, dt)?;
-    }
+    chain.check_recording()?;
     let (x_despiked, dx) = despike(&cal.x_m, settings).map_err(displacement)?;
     let belt = rig.belt_speed_m_per_s;
     // The staircase is searched over a probe first (its first
@@ -584,101 +585,20 @@ pub fn states(
     // searched only when its events are needed: on a block-only rig (the
     // breakaway forces) or where the velocity threshold misses most slips.
     let probe_len = x_despiked.len().min(PROBE_SAMPLES);
-    let mut searched = probe_len;
-    let probe = || -> Result<Option<Slips>, ChainError> {
-        if x_despiked.len() < slips::MIN_SAMPLES {
-            return Ok(None);
-        }
-        Ok(Some(detect_slips(
-            &x_despiked[..probe_len],
-            dt,
-            belt,
-            &settings.slips,
-        )?))
-    };
-    // The angle body's leg, despiked (two-dof rigs).
-    let despike_y = || -> Result<Option<DespikedSignal>, ChainError> {
-        match (rig.kind, &cal.y_m) {
-            (RigKind::TwoDof, Some(y_in)) => Ok(Some(despike(y_in, settings).map_err(angle)?)),
-            (RigKind::TwoDof, None) => Err(ChainError::NoAngleChannel),
-            (RigKind::BlockOnly, _) => Ok(None),
-        }
-    };
-    let condition = |design: &Design, y: Option<DespikedSignal>| {
-        let sos = design.sos.as_ref();
-        rayon::join(
-            || {
-                filter_and_differentiate(x_despiked.clone(), dt, sos, &settings.differentiator)
-                    .map_err(displacement)
-            },
-            || -> Result<_, ChainError> {
-                y.map(|(y_despiked, dy)| {
-                    let y = filter_and_differentiate(
-                        y_despiked.clone(),
-                        dt,
-                        sos,
-                        &settings.differentiator,
-                    )
-                    .map_err(angle)?;
-                    Ok((y, dy, y_despiked))
-                })
-                .transpose()
-            },
-        )
-    };
-    // A filter of fixed cutoff and order does not depend on the slips (only
-    // its warning does): the probe is searched on one core while the
-    // signals are filtered on the other. The results are the same either
-    // way.
-    let fixed = match &settings.filter {
-        Some(FilterSpec::Elliptic {
-            order, cutoff_hz, ..
-        }) => matches!((order, cutoff_hz), (Auto::Value(_), Auto::Value(_))),
-        _ => true,
-    };
-    let (mut found, design, conditioned_x, conditioned_y) = if fixed {
-        let (found, rest) = rayon::join(probe, || -> Result<_, ChainError> {
-            let design = design(&x_despiked, dt, None, settings)?;
-            let y = despike_y()?;
-            let (cx, cy) = condition(&design, y);
-            Ok((design, cx, cy))
-        });
-        let found = found?;
-        let (mut design, cx, cy) = rest?;
-        if let (
-            Some(FilterSpec::Elliptic {
-                cutoff_hz: Auto::Value(cutoff),
-                ..
-            }),
-            Some(f),
-        ) = (&settings.filter, found.as_ref())
-        {
-            design.warning = smear_warning(*cutoff, 1.0 / dt, f);
-        }
-        (found, design, cx, cy)
-    } else {
-        let found = probe()?;
-        let design = design(&x_despiked, dt, found.as_ref(), settings)?;
-        let y = despike_y()?;
-        let (cx, cy) = condition(&design, y);
-        (found, design, cx, cy)
-    };
+    let Filtered {
+        found,
+        design,
+        x: Conditioned { x, v, a },
+        y: conditioned_y,
+    } = chain.probe_and_filter(&x_despiked, probe_len)?;
     let x_raw = x_despiked;
-    let Conditioned { x, v, a } = conditioned_x?;
-    let conditioned_y = conditioned_y?;
-    let mut despiked = vec![dx.len()];
-    let mut replaced = dx;
     let v_rel: Vec<f64> = v.iter().map(|&vi| belt - vi).collect();
-    let (angle, y_raw) = match conditioned_y {
-        Some((Conditioned { x: y, v: vy, a: ay }, dy, y_despiked)) => {
-            despiked.push(dy.len());
-            replaced.extend(dy);
-            replaced.sort_unstable();
-            replaced.dedup();
-            (Some([y, vy, ay]), Some(y_despiked))
-        }
-        None => (None, None),
-    };
+    let Despiked {
+        counts: despiked,
+        replaced,
+        angle,
+        y_raw,
+    } = Despiked::of(dx, conditioned_y);
     let BackSolved {
         friction,
         normal,
@@ -692,44 +612,20 @@ pub fn states(
     if segment_settings.peak_window == 0 {
         segment_settings.peak_window = design.smear_samples.max(2);
     }
-    let (mut motion, threshold, floor) = classify(&v_rel, dt, belt, &segment_settings);
-    if let Some(probe) = found.as_ref() {
-        let missed = missed_by(&probe.events, &motion, design.smear_samples).len();
-        let needed = rig.kind == RigKind::BlockOnly || 2 * missed > probe.events.len();
-        if needed && probe_len < x_raw.len() {
-            found = Some(detect_slips(&x_raw, dt, belt, &settings.slips)?);
-            searched = x_raw.len();
-        }
-    }
+    let (motion, threshold, floor) = classify(&v_rel, dt, belt, &segment_settings);
+    let (found, searched) =
+        chain.search_whole(found, probe_len, &motion, &x_raw, design.smear_samples)?;
     // Events that stand for the whole recording, when it was all searched.
     let whole = found.as_ref().filter(|_| searched == x_raw.len());
-
-    let onsets = match whole.filter(|f| f.verdict == Verdict::StickSlip) {
-        Some(found) => staircase_onsets(found, rig, dt, design.smear_samples, &mut motion),
-        None => Vec::new(),
-    };
-    let mut segmentation = summarise(
+    let segmentation = chain.segment(
         motion,
+        (threshold, floor),
         &friction,
-        cal.t0_s,
-        dt,
-        threshold,
-        floor,
         &segment_settings,
-        &onsets,
+        whole,
+        design.smear_samples,
     );
-    if let Some(found) = whole.filter(|f| f.verdict == Verdict::StickSlip) {
-        confirm(&mut segmentation.events, &found.events, natural_slip(belt));
-    }
-    let mut warnings: Vec<String> = cal.out_of_range.iter().map(|r| r.to_string()).collect();
-    warnings.extend(design.warning);
-    if let Some(f) = whole.filter(|f| f.verdict == Verdict::StickSlip) {
-        warnings.extend(stick_velocity_warning(
-            f.stick_velocity_m_per_s,
-            f.stick_velocity_sd_m_per_s,
-            belt,
-        ));
-    }
+    let warnings = chain.warnings(design.warning, whole);
     let states = States {
         t: cal.times(),
         x,

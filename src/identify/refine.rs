@@ -14,7 +14,7 @@ pub(super) fn refine_by_simulation(
     negative: Option<FittedBranch>,
     fit: &mut FitSummary,
 ) -> Result<(Option<FittedBranch>, Option<FittedBranch>), IdentifyError> {
-    use output_error::{fit_output_error_many, BranchRole, Cycle, Measurement, OeRecording};
+    use output_error::{fit_output_error_many, Measurement, OeRecording};
     if options.quantity == Quantity::Coefficient {
         return Err(IdentifyError::OutputErrorCoefficient);
     }
@@ -23,73 +23,9 @@ pub(super) fn refine_by_simulation(
     let reach = output_error::OutputErrorOptions::default()
         .static_scan
         .unwrap_or(1.0);
-    // The measured breakaway forces, by direction: the mean over every
-    // recording's sticks.
-    let breakaway = |positive: bool| measured_breakaways(segments, positive).map(|s| s.mean);
-    let role = |b: &Option<FittedBranch>, positive: bool| -> Result<BranchRole, IdentifyError> {
-        Ok(match b {
-            Some(b) => {
-                let law = b
-                    .branch()
-                    .map_err(|e| IdentifyError::Start(e.to_string()))?;
-                BranchRole::Free(match breakaway(positive) {
-                    Some(measured) => reachable_start(law, measured, reach),
-                    None => law,
-                })
-            }
-            None => BranchRole::Mirror,
-        })
-    };
-    let cycles: Vec<Vec<Cycle>> = recordings
-        .iter()
-        .map(|(s, _)| {
-            let restarts: Vec<(usize, [f64; 4])> = s
-                .segmentation
-                .intervals
-                .iter()
-                .filter(|i| i.motion == Phase::Stick && i.start > 0)
-                .map(|i| {
-                    let k = i.start;
-                    let y = s.y_raw.as_ref().map_or(0.0, |y| y[k]);
-                    let vy = s.vy.as_ref().map_or(0.0, |v| v[k]);
-                    (k, [s.x_raw[k], s.v[k], y, vy])
-                })
-                .collect();
-            let mut cycles = Cycle::between(&restarts);
-            // Each cycle's breakaway: that of the first slip starting in it
-            // (the events are in time order).
-            let events = &s.segmentation.events;
-            for c in &mut cycles {
-                let first = events.partition_point(|e| e.start < c.start);
-                c.breakaway_n = events
-                    .get(first)
-                    .filter(|e| e.start < c.end)
-                    .and_then(|e| e.breakaway);
-            }
-            cycles
-        })
-        .collect();
-    // The despiker's replaced samples are a window's median, not a
-    // measurement (and in a slip of a handful of samples, where the
-    // median lags, not even near one): left out of the cost. So are the
-    // spikes the staircase found (a sample beyond both neighbours, on the
-    // displacement less the belt's ramp), which a window's median misses
-    // where the sticks ramp by more than the noise per sample.
-    let counted: Vec<Option<Vec<bool>>> = recordings
-        .iter()
-        .map(|(s, _)| {
-            let spikes = s.slips.as_ref().map_or(&[][..], |f| &f.spike_samples[..]);
-            (!s.replaced.is_empty() || !spikes.is_empty()).then(|| {
-                let mut counted = vec![true; s.x_raw.len()];
-                for &k in s.replaced.iter().chain(spikes) {
-                    if let Some(c) = counted.get_mut(k) {
-                        *c = false;
-                    }
-                }
-                counted
-            })
-        })
-        .collect();
+    let cycles: Vec<Vec<output_error::Cycle>> =
+        recordings.iter().map(|(s, _)| cycles_of(s)).collect();
+    let counted: Vec<Option<Vec<bool>>> = recordings.iter().map(|(s, _)| counted_of(s)).collect();
     let oe: Vec<OeRecording<'_>> = recordings
         .iter()
         .zip(&cycles)
@@ -105,19 +41,15 @@ pub(super) fn refine_by_simulation(
             cycles,
         })
         .collect();
-    // Breakaway forces that spread from stick to stick (beyond 2 % of their
-    // mean) are not one static limit: each cycle then gets its own.
-    let spread = segments.values().any(|seg| {
-        [&seg.statics_positive, &seg.statics_negative]
-            .into_iter()
-            .flatten()
-            .any(|st| st.count > 2 && st.std > 0.02 * st.mean.abs())
-    });
+    let spread = breakaways_spread(segments);
     let oe_options = output_error::OutputErrorOptions {
         static_per_cycle: spread,
         ..output_error::OutputErrorOptions::default()
     };
-    let roles = [role(&positive, true)?, role(&negative, false)?];
+    let roles = [
+        role(&positive, true, segments, reach)?,
+        role(&negative, false, segments, reach)?,
+    ];
     let result = fit_output_error_many(&oe, roles[0], roles[1], &oe_options)?;
     let largest = recordings
         .iter()
@@ -126,8 +58,117 @@ pub(super) fn refine_by_simulation(
     let requested = [options.positive, options.negative];
     let (mut result, notes) =
         richer_by_simulation(&oe, roles, requested, result, &oe_options, largest);
-    // Output error puts every misfit on the friction law; a recording whose
-    // plateaus do not move with the belt says the rig or the gain is off.
+    result.warnings.extend(plateau_warnings(recordings));
+    summarise_fit(fit, &result, spread);
+    Ok((
+        refined(
+            result.positive.clone(),
+            positive,
+            &notes[0],
+            &result.warnings,
+        ),
+        refined(
+            result.negative.clone(),
+            negative,
+            &notes[1],
+            &result.warnings,
+        ),
+    ))
+}
+
+/// The role of the back-solved branch `b` of one direction in the
+/// output-error fit: free from its law, started where the static scan
+/// (`reach` from the start) can find the measured breakaway force (the
+/// mean over every recording's sticks), or mirrored when there is none.
+fn role(
+    b: &Option<FittedBranch>,
+    positive: bool,
+    segments: &BTreeMap<String, SegmentSummary>,
+    reach: f64,
+) -> Result<output_error::BranchRole, IdentifyError> {
+    use output_error::BranchRole;
+    Ok(match b {
+        Some(b) => {
+            let law = b
+                .branch()
+                .map_err(|e| IdentifyError::Start(e.to_string()))?;
+            BranchRole::Free(
+                match measured_breakaways(segments, positive).map(|s| s.mean) {
+                    Some(measured) => reachable_start(law, measured, reach),
+                    None => law,
+                },
+            )
+        }
+        None => BranchRole::Mirror,
+    })
+}
+
+/// A recording's cycles between its stick onsets after a slip, each with
+/// its breakaway: that of the first slip starting in it (the events are in
+/// time order).
+fn cycles_of(s: &States) -> Vec<output_error::Cycle> {
+    let restarts: Vec<(usize, [f64; 4])> = s
+        .segmentation
+        .intervals
+        .iter()
+        .filter(|i| i.motion == Phase::Stick && i.start > 0)
+        .map(|i| {
+            let k = i.start;
+            let y = s.y_raw.as_ref().map_or(0.0, |y| y[k]);
+            let vy = s.vy.as_ref().map_or(0.0, |v| v[k]);
+            (k, [s.x_raw[k], s.v[k], y, vy])
+        })
+        .collect();
+    let mut cycles = output_error::Cycle::between(&restarts);
+    let events = &s.segmentation.events;
+    for c in &mut cycles {
+        let first = events.partition_point(|e| e.start < c.start);
+        c.breakaway_n = events
+            .get(first)
+            .filter(|e| e.start < c.end)
+            .and_then(|e| e.breakaway);
+    }
+    cycles
+}
+
+/// The samples of a recording the cost counts; `None` for all of them.
+///
+/// The despiker's replaced samples are a window's median, not a
+/// measurement (and in a slip of a handful of samples, where the median
+/// lags, not even near one): left out of the cost. So are the spikes the
+/// staircase found (a sample beyond both neighbours, on the displacement
+/// less the belt's ramp), which a window's median misses where the sticks
+/// ramp by more than the noise per sample.
+fn counted_of(s: &States) -> Option<Vec<bool>> {
+    let spikes = s.slips.as_ref().map_or(&[][..], |f| &f.spike_samples[..]);
+    (!s.replaced.is_empty() || !spikes.is_empty()).then(|| {
+        let mut counted = vec![true; s.x_raw.len()];
+        for &k in s.replaced.iter().chain(spikes) {
+            if let Some(c) = counted.get_mut(k) {
+                *c = false;
+            }
+        }
+        counted
+    })
+}
+
+/// Whether the breakaway forces spread from stick to stick (beyond 2 % of
+/// their mean): they are then not one static limit, and each cycle gets
+/// its own.
+fn breakaways_spread(segments: &BTreeMap<String, SegmentSummary>) -> bool {
+    segments.values().any(|seg| {
+        [&seg.statics_positive, &seg.statics_negative]
+            .into_iter()
+            .flatten()
+            .any(|st| st.count > 2 && st.std > 0.02 * st.mean.abs())
+    })
+}
+
+/// Output error puts every misfit on the friction law: a warning for each
+/// recording whose plateaus do not move with the belt, which says the rig
+/// or the gain is off.
+fn plateau_warnings(recordings: &[(States, RecordingSetup)]) -> Vec<String> {
+    let mut warnings = Vec::new();
     for (s, setup) in recordings {
         let off = s
             .slips
@@ -141,43 +182,56 @@ pub(super) fn refine_by_simulation(
                 )
             });
         if let Some(ratio) = off {
-            result.warnings.push(format!(
+            warnings.push(format!(
                 "{}: the plateaus move at {ratio:.3} of the belt speed, but output error takes the rig and the displacement's gain as exact: a misfit is then the calibration's as much as the law's",
                 setup.name
             ));
         }
     }
-    let refined = |b: Option<BranchFit>, started: Option<FittedBranch>, notes: &[String]| {
-        b.map(|b| {
-            let mut record = FittedBranch::of(&b);
-            record.warnings.extend(result.warnings.iter().cloned());
-            // Output error changes a form only by keeping a richer one the
-            // back-solve fell back from (`richer_by_simulation`).
-            let by_motion = started.as_ref().is_some_and(|s| s.form != b.form);
-            record.selection = started.and_then(|s| s.selection);
-            if let Some(selection) = record.selection.as_mut() {
-                for note in notes {
-                    selection.reason = format!("{}; {note}", selection.reason);
-                }
-                // As the back-solve says a fallback (and now what output
-                // error made of it).
-                if selection.requested != "auto" {
-                    record.warnings.push(select::fallback_warning(
-                        selection,
-                        record.form,
-                        by_motion,
-                    ));
-                }
+    warnings
+}
+
+/// The refined branch `b` of one direction as a model file's record, with
+/// the fit's `warnings`, the selection of the back-solved branch it
+/// `started` from and output error's `notes` on it.
+fn refined(
+    b: Option<BranchFit>,
+    started: Option<FittedBranch>,
+    notes: &[String],
+    warnings: &[String],
+) -> Option<FittedBranch> {
+    b.map(|b| {
+        let mut record = FittedBranch::of(&b);
+        record.warnings.extend(warnings.iter().cloned());
+        // Output error changes a form only by keeping a richer one the
+        // back-solve fell back from (`richer_by_simulation`).
+        let by_motion = started.as_ref().is_some_and(|s| s.form != b.form);
+        record.selection = started.and_then(|s| s.selection);
+        if let Some(selection) = record.selection.as_mut() {
+            for note in notes {
+                selection.reason = format!("{}; {note}", selection.reason);
             }
-            record
-        })
-    };
+            // As the back-solve says a fallback (and now what output
+            // error made of it).
+            if selection.requested != "auto" {
+                record
+                    .warnings
+                    .push(select::fallback_warning(selection, record.form, by_motion));
+            }
+        }
+        record
+    })
+}
+
+/// The output-error fit `result` in the fit's summary; with a static limit
+/// per cycle (`spread`), the limits' spread by the direction each cycle
+/// slipped (the sign of its limit).
+fn summarise_fit(fit: &mut FitSummary, result: &output_error::OutputErrorFit, spread: bool) {
     fit.method = Some(Method::OutputError);
     fit.displacement_rmse_m = Some(result.displacement_rmse_m);
     fit.cycles = Some(result.cycles);
     fit.listed_cycles = result.listed_cycles.clone();
     if spread {
-        // By the direction each cycle slipped: the sign of its limit.
         let (into_positive, into_negative): (Vec<f64>, Vec<f64>) = result
             .cycle_reports
             .iter()
@@ -189,10 +243,6 @@ pub(super) fn refine_by_simulation(
             negative: statics::Spread::of(&into_negative),
         });
     }
-    Ok((
-        refined(result.positive.clone(), positive, &notes[0]),
-        refined(result.negative.clone(), negative, &notes[1]),
-    ))
 }
 
 /// The forms output error tries when the back-solve fell back from the

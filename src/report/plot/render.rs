@@ -5,6 +5,7 @@ use std::collections::HashSet;
 use std::fmt::Display;
 use std::sync::OnceLock;
 
+use plotters::coord::types::RangedCoordf64;
 use plotters::coord::Shift;
 use plotters::prelude::*;
 
@@ -117,12 +118,16 @@ fn draw_error<E: Display>(fig: &Figure) -> impl Fn(E) -> PlotError + '_ {
     }
 }
 
+/// The chart a figure is drawn on: data coordinates on both axes.
+type Chart<'a, DB> = ChartContext<'a, DB, Cartesian2d<RangedCoordf64, RangedCoordf64>>;
+
 fn draw_figure<DB: DrawingBackend>(
     root: &DrawingArea<DB, Shift>,
     fig: &Figure,
-    ((x0, x1), (y0, y1)): Ranges,
+    ranges: Ranges,
     opts: Opts,
 ) -> Result<(), PlotError> {
+    let ((x0, x1), (y0, y1)) = ranges;
     let e = draw_error::<DrawingAreaErrorKind<DB::ErrorType>>(fig);
     root.fill(&WHITE).map_err(&e)?;
     let (w, h) = root.dim_in_pixel();
@@ -142,61 +147,8 @@ fn draw_figure<DB: DrawingBackend>(
         w
     };
 
-    // Layout: margins, title, label areas; tick counts from the plot size.
-    let (m_top, m_bottom, m_left, m_right) = (10u32, 6u32, 8u32, 24u32);
-    let title_h = if fig.title.is_empty() {
-        0
-    } else {
-        TITLE_PX as u32 + 12
-    };
-    let x_area = (TICK_PX + DESC_PX) as u32 + 24;
-    let approx_plot_h = h.saturating_sub(m_top + m_bottom + title_h + x_area).max(1);
-    let nx = (w / 90).clamp(3, 10) as usize;
-    let ny = (approx_plot_h / 45).clamp(3, 10) as usize;
-    let xfmt = TickFormat::for_ticks(x0, x1, &ticks(x0, x1, nx));
-    let y_ticks = ticks(y0, y1, ny);
-    let yfmt = TickFormat::for_ticks(y0, y1, &y_ticks);
-    let widest = y_ticks
-        .iter()
-        .map(|v| text_width(&yfmt.format(*v), TICK_PX))
-        .max()
-        .unwrap_or(0);
-    let y_area = (widest + DESC_PX as u32 + 24).min(w * 2 / 5);
-
-    let mut builder = ChartBuilder::on(root);
-    builder
-        .margin_top(m_top)
-        .margin_bottom(m_bottom)
-        .margin_left(m_left)
-        .margin_right(m_right)
-        .x_label_area_size(x_area)
-        .y_label_area_size(y_area);
-    if !fig.title.is_empty() {
-        builder.caption(&fig.title, (FONT_FAMILY, TITLE_PX));
-    }
-    let mut chart = builder.build_cartesian_2d(x0..x1, y0..y1).map_err(&e)?;
-
-    let format_x = |v: &f64| xfmt.format(*v);
-    let format_y = |v: &f64| yfmt.format(*v);
-    {
-        let mut mesh = chart.configure_mesh();
-        mesh.x_labels(nx)
-            .y_labels(ny)
-            .x_label_formatter(&format_x)
-            .y_label_formatter(&format_y)
-            .max_light_lines(0)
-            .bold_line_style(GRID)
-            .axis_style(BLACK)
-            .label_style((FONT_FAMILY, TICK_PX))
-            .axis_desc_style((FONT_FAMILY, DESC_PX));
-        if !fig.x_label.is_empty() {
-            mesh.x_desc(fig.x_label.as_str());
-        }
-        if !fig.y_label.is_empty() {
-            mesh.y_desc(fig.y_label.as_str());
-        }
-        mesh.draw().map_err(&e)?;
-    }
+    let layout = Layout::of(fig, (w, h), ranges);
+    let mut chart = layout.chart(root, fig, ranges)?;
 
     let (pw, ph) = chart.plotting_area().dim_in_pixel();
     let rect = Rect { x0, x1, y0, y1 };
@@ -208,15 +160,167 @@ fn draw_figure<DB: DrawingBackend>(
     } else {
         0
     };
-    let pixels = Pixels { rect, w: pw, h: ph };
-    let mut occupancy = Occupancy::new();
+    let mut plot = Plot {
+        fig,
+        rect,
+        pixels: Pixels { rect, w: pw, h: ph },
+        buckets,
+        segments: opts.segments,
+        occupancy: Occupancy::new(),
+    };
 
     // Heat-map cells and bands first, so that lines and points stay on top
     // of them.
     for s in &fig.series {
-        let SeriesKind::Heat { z, cell, scale } = &s.kind else {
-            continue;
+        if let SeriesKind::Heat { z, cell, scale } = &s.kind {
+            plot.draw_heat(&mut chart, s, z, *cell, scale)?;
+        }
+    }
+    for s in &fig.series {
+        if let SeriesKind::Band { upper } = &s.kind {
+            plot.draw_band(&mut chart, s, upper)?;
+        }
+    }
+    for s in &fig.series {
+        match s.kind {
+            SeriesKind::Band { .. } | SeriesKind::Heat { .. } => {}
+            SeriesKind::Line => plot.draw_line(&mut chart, s)?,
+            SeriesKind::Points | SeriesKind::Dots => plot.draw_points(&mut chart, s)?,
+        }
+    }
+
+    draw_legend(&mut chart, fig, &plot.occupancy, (pw, ph))?;
+    if let (Some(strip), Some(scale)) = (&strip, scale) {
+        let (_, rows) = chart.plotting_area().get_pixel_range();
+        heat::draw_colour_bar(strip, fig, scale, (rows.start, rows.end))?;
+    }
+    Ok(())
+}
+
+/// A figure's layout: margins, title and label areas, and the ticks'
+/// counts and formats, chosen from the plot size.
+struct Layout {
+    /// The margins: top, bottom, left, right.
+    margins: (u32, u32, u32, u32),
+    /// The height of the x axis' label area.
+    x_area: u32,
+    /// The width of the y axis' label area.
+    y_area: u32,
+    /// The number of ticks on the x axis.
+    nx: usize,
+    /// The number of ticks on the y axis.
+    ny: usize,
+    /// The format of the x axis' ticks.
+    xfmt: TickFormat,
+    /// The format of the y axis' ticks.
+    yfmt: TickFormat,
+}
+
+impl Layout {
+    /// The layout of `fig` on an area of `w` x `h` pixels.
+    fn of(fig: &Figure, (w, h): (u32, u32), ((x0, x1), (y0, y1)): Ranges) -> Layout {
+        let (m_top, m_bottom, m_left, m_right) = (10u32, 6u32, 8u32, 24u32);
+        let title_h = if fig.title.is_empty() {
+            0
+        } else {
+            TITLE_PX as u32 + 12
         };
+        let x_area = (TICK_PX + DESC_PX) as u32 + 24;
+        let approx_plot_h = h.saturating_sub(m_top + m_bottom + title_h + x_area).max(1);
+        let nx = (w / 90).clamp(3, 10) as usize;
+        let ny = (approx_plot_h / 45).clamp(3, 10) as usize;
+        let xfmt = TickFormat::for_ticks(x0, x1, &ticks(x0, x1, nx));
+        let y_ticks = ticks(y0, y1, ny);
+        let yfmt = TickFormat::for_ticks(y0, y1, &y_ticks);
+        let widest = y_ticks
+            .iter()
+            .map(|v| text_width(&yfmt.format(*v), TICK_PX))
+            .max()
+            .unwrap_or(0);
+        let y_area = (widest + DESC_PX as u32 + 24).min(w * 2 / 5);
+        Layout {
+            margins: (m_top, m_bottom, m_left, m_right),
+            x_area,
+            y_area,
+            nx,
+            ny,
+            xfmt,
+            yfmt,
+        }
+    }
+
+    /// Builds the chart on `root` with this layout and draws its title,
+    /// grid, axes and their labels.
+    fn chart<'a, DB: DrawingBackend>(
+        &self,
+        root: &DrawingArea<DB, Shift>,
+        fig: &Figure,
+        ((x0, x1), (y0, y1)): Ranges,
+    ) -> Result<Chart<'a, DB>, PlotError> {
+        let e = draw_error::<DrawingAreaErrorKind<DB::ErrorType>>(fig);
+        let (m_top, m_bottom, m_left, m_right) = self.margins;
+        let mut builder = ChartBuilder::on(root);
+        builder
+            .margin_top(m_top)
+            .margin_bottom(m_bottom)
+            .margin_left(m_left)
+            .margin_right(m_right)
+            .x_label_area_size(self.x_area)
+            .y_label_area_size(self.y_area);
+        if !fig.title.is_empty() {
+            builder.caption(&fig.title, (FONT_FAMILY, TITLE_PX));
+        }
+        let mut chart = builder.build_cartesian_2d(x0..x1, y0..y1).map_err(&e)?;
+
+        let format_x = |v: &f64| self.xfmt.format(*v);
+        let format_y = |v: &f64| self.yfmt.format(*v);
+        {
+            let mut mesh = chart.configure_mesh();
+            mesh.x_labels(self.nx)
+                .y_labels(self.ny)
+                .x_label_formatter(&format_x)
+                .y_label_formatter(&format_y)
+                .max_light_lines(0)
+                .bold_line_style(GRID)
+                .axis_style(BLACK)
+                .label_style((FONT_FAMILY, TICK_PX))
+                .axis_desc_style((FONT_FAMILY, DESC_PX));
+            if !fig.x_label.is_empty() {
+                mesh.x_desc(fig.x_label.as_str());
+            }
+            if !fig.y_label.is_empty() {
+                mesh.y_desc(fig.y_label.as_str());
+            }
+            mesh.draw().map_err(&e)?;
+        }
+        Ok(chart)
+    }
+}
+
+/// The plot area series are drawn in: its data rectangle and pixels, the
+/// decimation's buckets, whether lines go segment by segment, and what the
+/// series drawn so far cover (for the legend's place).
+struct Plot<'f> {
+    fig: &'f Figure,
+    rect: Rect,
+    pixels: Pixels,
+    buckets: usize,
+    segments: bool,
+    occupancy: Occupancy,
+}
+
+impl Plot<'_> {
+    /// Draws a heat map's cells, a × on each NaN cell.
+    fn draw_heat<DB: DrawingBackend>(
+        &mut self,
+        chart: &mut Chart<'_, DB>,
+        s: &Series,
+        z: &[f64],
+        cell: (f64, f64),
+        scale: &heat::ColourScale,
+    ) -> Result<(), PlotError> {
+        let e = draw_error::<DrawingAreaErrorKind<DB::ErrorType>>(self.fig);
+        let rect = self.rect;
         let (hw, hh) = (0.5 * cell.0, 0.5 * cell.1);
         let clamp = |(x, y): (f64, f64)| (x.clamp(rect.x0, rect.x1), y.clamp(rect.y0, rect.y1));
         let mut cells = Vec::new();
@@ -236,7 +340,7 @@ fn draw_figure<DB: DrawingBackend>(
                 marks.push(vec![a, b]);
                 marks.push(vec![(a.0, b.1), (b.0, a.1)]);
             }
-            occupancy.mark(&rect, (x, y));
+            self.occupancy.mark(&rect, (x, y));
         }
         chart.draw_series(cells).map_err(&e)?;
         let (r, g, b) = heat::NAN_MARK;
@@ -244,11 +348,19 @@ fn draw_figure<DB: DrawingBackend>(
         chart
             .draw_series(marks.into_iter().map(|m| PathElement::new(m, mark)))
             .map_err(&e)?;
+        Ok(())
     }
-    for s in &fig.series {
-        let SeriesKind::Band { upper } = &s.kind else {
-            continue;
-        };
+
+    /// Draws a band between the series' `y` (lower) and `upper`, one
+    /// polygon per finite run.
+    fn draw_band<DB: DrawingBackend>(
+        &mut self,
+        chart: &mut Chart<'_, DB>,
+        s: &Series,
+        upper: &[f64],
+    ) -> Result<(), PlotError> {
+        let e = draw_error::<DrawingAreaErrorKind<DB::ErrorType>>(self.fig);
+        let (rect, pixels, buckets) = (self.rect, self.pixels, self.buckets);
         let style = s.colour.plotters().mix(BAND_ALPHA).filled();
         let triples = s.x.iter().zip(&s.y).zip(upper);
         let mut polygons = vec![];
@@ -278,115 +390,140 @@ fn draw_figure<DB: DrawingBackend>(
         }
         finish(&mut lower_run, &mut upper_run);
         for poly in &polygons {
-            occupancy.mark_path(&rect, poly);
+            self.occupancy.mark_path(&rect, poly);
         }
         chart
             .draw_series(polygons.into_iter().map(|p| Polygon::new(p, style)))
             .map_err(&e)?;
+        Ok(())
     }
 
-    for s in &fig.series {
+    /// Draws a line series: its finite runs, clipped to the plot and
+    /// decimated.
+    fn draw_line<DB: DrawingBackend>(
+        &mut self,
+        chart: &mut Chart<'_, DB>,
+        s: &Series,
+    ) -> Result<(), PlotError> {
+        let e = draw_error::<DrawingAreaErrorKind<DB::ErrorType>>(self.fig);
+        let rect = self.rect;
         let colour = s.colour.plotters();
         let pts = s.x.iter().copied().zip(s.y.iter().copied());
-        match s.kind {
-            SeriesKind::Band { .. } | SeriesKind::Heat { .. } => {}
-            SeriesKind::Line => {
-                let pieces: Vec<Vec<(f64, f64)>> = finite_runs(pts)
-                    .iter()
-                    .flat_map(|run| clip_polyline(run, &rect))
-                    .map(|piece| pixels.dedupe(decimate_piece(piece, &rect, buckets)))
-                    .collect();
-                for piece in &pieces {
-                    occupancy.mark_path(&rect, piece);
-                }
-                let style = colour.stroke_width(LINE_WIDTH);
-                if opts.segments {
-                    let segments = pieces.iter().flat_map(|p| p.windows(2));
-                    chart
-                        .draw_series(segments.map(|w| PathElement::new(w.to_vec(), style)))
-                        .map_err(&e)?;
-                } else {
-                    chart
-                        .draw_series(pieces.into_iter().map(|p| PathElement::new(p, style)))
-                        .map_err(&e)?;
-                }
-            }
-            SeriesKind::Points | SeriesKind::Dots => {
-                // One circle per 2 x 2 pixel cell: a dense cloud of 7 px
-                // dots looks the same (its edge moves by at most 1.4 px) at
-                // a fraction of the elements. Dots: one per pixel.
-                let (radius, cell) = if s.kind == SeriesKind::Dots {
-                    (DOT_RADIUS, 1)
-                } else {
-                    (POINT_RADIUS, POINT_CELL)
-                };
-                let mut seen = HashSet::new();
-                let kept: Vec<(f64, f64)> = pts
-                    .filter(|&(x, y)| x.is_finite() && y.is_finite() && rect.contains((x, y)))
-                    .filter(|&p| {
-                        let (c, r) = pixels.of(p);
-                        seen.insert((c.div_euclid(cell), r.div_euclid(cell)))
-                    })
-                    .collect();
-                for p in &kept {
-                    occupancy.mark(&rect, *p);
-                }
-                let style = colour.filled();
-                chart
-                    .draw_series(kept.into_iter().map(|p| Circle::new(p, radius, style)))
-                    .map_err(&e)?;
-            }
+        let pieces: Vec<Vec<(f64, f64)>> = finite_runs(pts)
+            .iter()
+            .flat_map(|run| clip_polyline(run, &rect))
+            .map(|piece| {
+                self.pixels
+                    .dedupe(decimate_piece(piece, &rect, self.buckets))
+            })
+            .collect();
+        for piece in &pieces {
+            self.occupancy.mark_path(&rect, piece);
         }
+        let style = colour.stroke_width(LINE_WIDTH);
+        if self.segments {
+            let segments = pieces.iter().flat_map(|p| p.windows(2));
+            chart
+                .draw_series(segments.map(|w| PathElement::new(w.to_vec(), style)))
+                .map_err(&e)?;
+        } else {
+            chart
+                .draw_series(pieces.into_iter().map(|p| PathElement::new(p, style)))
+                .map_err(&e)?;
+        }
+        Ok(())
     }
 
-    // The legend, in the figure's series order, when it tells series apart.
+    /// Draws a points or dots series: a circle per occupied pixel cell.
+    fn draw_points<DB: DrawingBackend>(
+        &mut self,
+        chart: &mut Chart<'_, DB>,
+        s: &Series,
+    ) -> Result<(), PlotError> {
+        let e = draw_error::<DrawingAreaErrorKind<DB::ErrorType>>(self.fig);
+        let rect = self.rect;
+        let colour = s.colour.plotters();
+        let pts = s.x.iter().copied().zip(s.y.iter().copied());
+        // One circle per 2 x 2 pixel cell: a dense cloud of 7 px
+        // dots looks the same (its edge moves by at most 1.4 px) at
+        // a fraction of the elements. Dots: one per pixel.
+        let (radius, cell) = if s.kind == SeriesKind::Dots {
+            (DOT_RADIUS, 1)
+        } else {
+            (POINT_RADIUS, POINT_CELL)
+        };
+        let mut seen = HashSet::new();
+        let kept: Vec<(f64, f64)> = pts
+            .filter(|&(x, y)| x.is_finite() && y.is_finite() && rect.contains((x, y)))
+            .filter(|&p| {
+                let (c, r) = self.pixels.of(p);
+                seen.insert((c.div_euclid(cell), r.div_euclid(cell)))
+            })
+            .collect();
+        for p in &kept {
+            self.occupancy.mark(&rect, *p);
+        }
+        let style = colour.filled();
+        chart
+            .draw_series(kept.into_iter().map(|p| Circle::new(p, radius, style)))
+            .map_err(&e)?;
+        Ok(())
+    }
+}
+
+/// Draws the legend, in the figure's series order, when it tells series
+/// apart, in the place of the plot the series cover least.
+fn draw_legend<'a, DB: DrawingBackend + 'a>(
+    chart: &mut Chart<'a, DB>,
+    fig: &Figure,
+    occupancy: &Occupancy,
+    (pw, ph): (u32, u32),
+) -> Result<(), PlotError> {
+    let e = draw_error::<DrawingAreaErrorKind<DB::ErrorType>>(fig);
     let labelled: Vec<&Series> = fig.series.iter().filter(|s| !s.label.is_empty()).collect();
-    if labelled.len() >= 2 {
-        // plotters' legend box: 30 px sample area, 10 px margins, lines of
-        // the label font.
-        let widest = labelled
-            .iter()
-            .map(|s| text_width(&s.label, LEGEND_PX))
-            .max()
-            .unwrap_or(0);
-        let legend = (
-            widest + 30 + 20,
-            labelled.len() as u32 * (LEGEND_PX as u32 + 4) + 20,
-        );
-        let place = occupancy.best_place(legend, (pw, ph));
-        for s in labelled {
-            let colour = s.colour.plotters();
-            let anno = chart
-                .draw_series(std::iter::empty::<PathElement<(f64, f64)>>())
-                .map_err(&e)?;
-            anno.label(s.label.as_str());
-            match s.kind {
-                SeriesKind::Line => {
-                    let style = colour.stroke_width(LINE_WIDTH);
-                    anno.legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], style));
-                }
-                SeriesKind::Points | SeriesKind::Dots => {
-                    let style = colour.filled();
-                    anno.legend(move |(x, y)| Circle::new((x + 10, y), POINT_RADIUS, style));
-                }
-                SeriesKind::Band { .. } | SeriesKind::Heat { .. } => {
-                    let style = colour.mix(BAND_ALPHA).filled();
-                    anno.legend(move |(x, y)| Rectangle::new([(x, y - 5), (x + 20, y + 5)], style));
-                }
+    if labelled.len() < 2 {
+        return Ok(());
+    }
+    // plotters' legend box: 30 px sample area, 10 px margins, lines of
+    // the label font.
+    let widest = labelled
+        .iter()
+        .map(|s| text_width(&s.label, LEGEND_PX))
+        .max()
+        .unwrap_or(0);
+    let legend = (
+        widest + 30 + 20,
+        labelled.len() as u32 * (LEGEND_PX as u32 + 4) + 20,
+    );
+    let place = occupancy.best_place(legend, (pw, ph));
+    for s in labelled {
+        let colour = s.colour.plotters();
+        let anno = chart
+            .draw_series(std::iter::empty::<PathElement<(f64, f64)>>())
+            .map_err(&e)?;
+        anno.label(s.label.as_str());
+        match s.kind {
+            SeriesKind::Line => {
+                let style = colour.stroke_width(LINE_WIDTH);
+                anno.legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], style));
+            }
+            SeriesKind::Points | SeriesKind::Dots => {
+                let style = colour.filled();
+                anno.legend(move |(x, y)| Circle::new((x + 10, y), POINT_RADIUS, style));
+            }
+            SeriesKind::Band { .. } | SeriesKind::Heat { .. } => {
+                let style = colour.mix(BAND_ALPHA).filled();
+                anno.legend(move |(x, y)| Rectangle::new([(x, y - 5), (x + 20, y + 5)], style));
             }
         }
-        chart
-            .configure_series_labels()
-            .position(place)
-            .background_style(WHITE.mix(0.85))
-            .border_style(BLACK.mix(0.4))
-            .label_font((FONT_FAMILY, LEGEND_PX))
-            .draw()
-            .map_err(&e)?;
     }
-    if let (Some(strip), Some(scale)) = (&strip, scale) {
-        let (_, rows) = chart.plotting_area().get_pixel_range();
-        heat::draw_colour_bar(strip, fig, scale, (rows.start, rows.end))?;
-    }
+    chart
+        .configure_series_labels()
+        .position(place)
+        .background_style(WHITE.mix(0.85))
+        .border_style(BLACK.mix(0.4))
+        .label_font((FONT_FAMILY, LEGEND_PX))
+        .draw()
+        .map_err(&e)?;
     Ok(())
 }
