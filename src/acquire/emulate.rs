@@ -529,25 +529,14 @@ fn sensed(
     }
 }
 
-/// Runs the virtual rig.
-///
-/// # Errors
-/// [`EmulateError`] for invalid settings, an unrealisable rig or law, or a
-/// failed simulation.
-pub fn emulate(spec: &EmulateSpec) -> Result<Emulated, EmulateError> {
-    check(spec)?;
-    let mut rig_file = spec.rig.clone();
-    if let Some(v) = spec.belt_speed_m_per_s {
-        if !v.is_finite() {
-            return Err(invalid("belt_speed_m_per_s", v, "a finite speed"));
-        }
-        rig_file.rig.belt_speed_m_per_s = v;
-    }
-    let rig = rig_file
-        .physical(&spec.rig_path)
-        .map_err(|e| invalid("rig", e, "a valid rig"))?;
-    let (displacement, angle) = sensor_channels(spec, &rig_file, rig.kind)?;
-    let scales = rig.scales();
+/// The emulated model on `rig` (scales `scales`) and its parameters: the
+/// coefficient law with the spec's constants, or the measured law in
+/// nondimensional units.
+fn model_of(
+    spec: &EmulateSpec,
+    rig: &PhysicalRig,
+    scales: &Scales,
+) -> Result<(Model, Params), EmulateError> {
     let mut params: Params = rig.params();
     let model = match &spec.law {
         EmulatedLaw::Coefficient {
@@ -570,13 +559,29 @@ pub fn emulate(spec: &EmulateSpec) -> Result<Emulated, EmulateError> {
         }
         measured => Model::with_law(
             params,
-            measured.law(&scales)?,
+            measured.law(scales)?,
             rig.kind,
             Conventions::Derived,
             Contact::Unilateral,
         )?,
     };
+    Ok((model, params))
+}
 
+/// The simulated motion: the states on the sample grid, the samples at
+/// rest first (nondimensional: x, ẋ, y, ẏ), the simulator's summary and
+/// the breakaways with their static limits.
+struct Simulated {
+    states: Vec<[f64; 4]>,
+    summary: Summary,
+    breakaways: Vec<TrueBreakaway>,
+}
+
+/// Simulates `model` over the spec's duration, sampled at its rate after
+/// the settling time; the static limit of each stick is the law's, scaled
+/// by a factor drawn at every stick onset (from its own generator, so that
+/// the sensor noise of a seed does not depend on the spread).
+fn simulate(spec: &EmulateSpec, model: Model, scales: &Scales) -> Result<Simulated, EmulateError> {
     let w = scales.omega_rad_per_s;
     let n = (spec.duration_s * spec.sample_rate_hz).floor() as usize + 1;
     // Samples at rest before the belt starts; the motion starts at the
@@ -595,9 +600,6 @@ pub fn emulate(spec: &EmulateSpec) -> Result<Emulated, EmulateError> {
     };
     let mut recorder = TrajectoryRecorder::uniform(tau_start, dt_tau);
     let mut summary = Summary::from(tau_start);
-    // The static limit of each stick: the law's, scaled by a factor drawn
-    // at every stick onset (from its own generator, so that the sensor
-    // noise of a seed does not depend on the spread).
     let mut grip = Noise::new(spec.seed ^ 0x5717_C0DE);
     let mut draw = || {
         if spec.static_spread > 0.0 {
@@ -649,6 +651,76 @@ pub fn emulate(spec: &EmulateSpec) -> Result<Emulated, EmulateError> {
     let states: Vec<[f64; 4]> = rest
         .chain(recorder.x.iter().take(motion).copied())
         .collect();
+    Ok(Simulated {
+        states,
+        summary,
+        breakaways,
+    })
+}
+
+/// The emulated recording: the displacement sensor's volts `laser` and,
+/// on a two-dof rig, the angle sensor's `hall` as channels, with the
+/// emulation's metadata.
+fn recording_of(
+    spec: &EmulateSpec,
+    displacement: &crate::model::rig::Channel,
+    angle: Option<&crate::model::rig::Channel>,
+    laser: Vec<f64>,
+    hall: Vec<f64>,
+) -> Recording {
+    let dt_s = 1.0 / spec.sample_rate_hz;
+    let volts = |name: &str, values| Channel {
+        name: name.to_string(),
+        unit: Some("V".to_string()),
+        t0_s: 0.0,
+        dt_s,
+        values,
+    };
+    let mut channels = vec![volts(&displacement.column, laser)];
+    if let Some(a) = angle {
+        channels.push(volts(&a.column, hall));
+    }
+    let mut metadata = BTreeMap::new();
+    metadata.insert(
+        "emulated_by".to_string(),
+        format!("frictionlab {}", env!("CARGO_PKG_VERSION")),
+    );
+    metadata.insert("seed".to_string(), spec.seed.to_string());
+    Recording {
+        source: PathBuf::new(),
+        format: SourceFormat::Csv,
+        segments: 1,
+        metadata,
+        channels,
+        origin: crate::acquire::Origin::Samples,
+    }
+}
+
+/// Runs the virtual rig.
+///
+/// # Errors
+/// [`EmulateError`] for invalid settings, an unrealisable rig or law, or a
+/// failed simulation.
+pub fn emulate(spec: &EmulateSpec) -> Result<Emulated, EmulateError> {
+    check(spec)?;
+    let mut rig_file = spec.rig.clone();
+    if let Some(v) = spec.belt_speed_m_per_s {
+        if !v.is_finite() {
+            return Err(invalid("belt_speed_m_per_s", v, "a finite speed"));
+        }
+        rig_file.rig.belt_speed_m_per_s = v;
+    }
+    let rig = rig_file
+        .physical(&spec.rig_path)
+        .map_err(|e| invalid("rig", e, "a valid rig"))?;
+    let (displacement, angle) = sensor_channels(spec, &rig_file, rig.kind)?;
+    let scales = rig.scales();
+    let (model, params) = model_of(spec, &rig, &scales)?;
+    let Simulated {
+        states,
+        summary,
+        breakaways,
+    } = simulate(spec, model, &scales)?;
 
     // Physical signals and sensor voltages.
     let length = scales.length_m;
@@ -664,32 +736,7 @@ pub fn emulate(spec: &EmulateSpec) -> Result<Emulated, EmulateError> {
         &displacement,
         angle.as_ref(),
     );
-    let dt_s = 1.0 / spec.sample_rate_hz;
-    let volts = |name: &str, values| Channel {
-        name: name.to_string(),
-        unit: Some("V".to_string()),
-        t0_s: 0.0,
-        dt_s,
-        values,
-    };
-    let mut channels = vec![volts(&displacement.column, laser)];
-    if let Some(a) = &angle {
-        channels.push(volts(&a.column, hall));
-    }
-    let mut metadata = BTreeMap::new();
-    metadata.insert(
-        "emulated_by".to_string(),
-        format!("frictionlab {}", env!("CARGO_PKG_VERSION")),
-    );
-    metadata.insert("seed".to_string(), spec.seed.to_string());
-    let recording = Recording {
-        source: PathBuf::new(),
-        format: SourceFormat::Csv,
-        segments: 1,
-        metadata,
-        channels,
-        origin: crate::acquire::Origin::Samples,
-    };
+    let recording = recording_of(spec, &displacement, angle.as_ref(), laser, hall);
 
     let first = states.first().copied().unwrap_or([0.0; 4]);
     let v = scales.velocity_m_per_s;

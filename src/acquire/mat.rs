@@ -279,13 +279,10 @@ fn variables(path: &Path, bytes: &[u8], big: bool) -> Result<Vec<Variable>, Acqu
     Ok(out)
 }
 
-/// Reads a level-5 `.mat` recording.
-///
-/// # Errors
-/// [`AcquireError`] naming the file and the variable at fault.
-pub fn read_mat(path: &Path, options: &ReadOptions) -> Result<Recording, AcquireError> {
-    let bytes =
-        std::fs::read(path).map_err(|e| AcquireError::file(path, format!("cannot read: {e}")))?;
+/// Whether the level-5 file `bytes` is big-endian, from its header's
+/// endian indicator; refuses a MATLAB 7.3 (HDF5) file and a file that is
+/// not a `.mat` file.
+fn big_endian(path: &Path, bytes: &[u8]) -> Result<bool, AcquireError> {
     let header = String::from_utf8_lossy(&bytes[..bytes.len().min(116)]).into_owned();
     if header.starts_with("MATLAB 7.3 MAT-file") {
         return Err(AcquireError::file(
@@ -300,134 +297,213 @@ pub fn read_mat(path: &Path, options: &ReadOptions) -> Result<Recording, Acquire
             "not a MATLAB .mat file (its header does not start with `MATLAB 5.0 MAT-file`)",
         ));
     }
-    let big =
-        match bytes.get(126..128) {
-            Some(b"IM") => false,
-            Some(b"MI") => true,
-            _ => return Err(AcquireError::file(
-                path,
-                "not a readable level-5 .mat file: no endian indicator (`IM` or `MI`) at byte 126",
-            )),
-        };
-    let mut metadata = BTreeMap::new();
-    let mut skipped = Vec::new();
-    // (name, values) of every vector, and of every column of a matrix.
-    let mut series: Vec<(String, Vec<f64>)> = Vec::new();
-    for a in variables(path, &bytes, big)? {
-        let size = &a.dims;
-        let Some(values) = a.real.filter(|_| !a.complex) else {
-            let why = if a.complex { "complex" } else { "not numeric" };
-            skipped.push(format!("{} ({why})", a.name));
-            continue;
-        };
-        let count: usize = size.iter().product();
-        let long = size.iter().copied().max().unwrap_or(0);
-        if count == 1 {
-            metadata.insert(a.name.clone(), values[0].to_string());
-        } else if size.len() == 2 && count == long {
-            series.push((a.name.clone(), values));
-        } else if size.len() == 2 && count > 0 && size[0].min(size[1]) <= MAX_COLUMNS {
-            // Column-major: an N×k matrix's column j is values[j·N..(j+1)·N];
-            // a k×N one's row j is every k-th value from j.
-            let (rows, cols) = (size[0], size[1]);
-            for j in 0..rows.min(cols) {
-                let column: Vec<f64> = if rows >= cols {
-                    values[j * rows..(j + 1) * rows].to_vec()
-                } else {
-                    (0..cols).map(|c| values[c * rows + j]).collect()
-                };
-                series.push((format!("{}_{}", a.name, j + 1), column));
+    match bytes.get(126..128) {
+        Some(b"IM") => Ok(false),
+        Some(b"MI") => Ok(true),
+        _ => Err(AcquireError::file(
+            path,
+            "not a readable level-5 .mat file: no endian indicator (`IM` or `MI`) at byte 126",
+        )),
+    }
+}
+
+/// A file's variables by what they are to a recording.
+struct Contents {
+    /// The scalars, as text.
+    metadata: BTreeMap<String, String>,
+    /// What is neither a scalar nor a series, and why.
+    skipped: Vec<String>,
+    /// (name, values) of every vector, and of every column of a matrix.
+    series: Vec<(String, Vec<f64>)>,
+}
+
+impl Contents {
+    /// Sorts the variables into scalars, series and the skipped.
+    fn of(variables: Vec<Variable>) -> Contents {
+        let mut metadata = BTreeMap::new();
+        let mut skipped = Vec::new();
+        let mut series: Vec<(String, Vec<f64>)> = Vec::new();
+        for a in variables {
+            let size = &a.dims;
+            let Some(values) = a.real.filter(|_| !a.complex) else {
+                let why = if a.complex { "complex" } else { "not numeric" };
+                skipped.push(format!("{} ({why})", a.name));
+                continue;
+            };
+            let count: usize = size.iter().product();
+            let long = size.iter().copied().max().unwrap_or(0);
+            if count == 1 {
+                metadata.insert(a.name.clone(), values[0].to_string());
+            } else if size.len() == 2 && count == long {
+                series.push((a.name.clone(), values));
+            } else if size.len() == 2 && count > 0 && size[0].min(size[1]) <= MAX_COLUMNS {
+                // Column-major: an N×k matrix's column j is values[j·N..(j+1)·N];
+                // a k×N one's row j is every k-th value from j.
+                let (rows, cols) = (size[0], size[1]);
+                for j in 0..rows.min(cols) {
+                    let column: Vec<f64> = if rows >= cols {
+                        values[j * rows..(j + 1) * rows].to_vec()
+                    } else {
+                        (0..cols).map(|c| values[c * rows + j]).collect()
+                    };
+                    series.push((format!("{}_{}", a.name, j + 1), column));
+                }
+            } else {
+                skipped.push(format!("{} ({size:?})", a.name));
             }
-        } else {
-            skipped.push(format!("{} ({size:?})", a.name));
+        }
+        Contents {
+            metadata,
+            skipped,
+            series,
         }
     }
-    let names: Vec<&str> = series.iter().map(|(n, _)| n.as_str()).collect();
-    let listed = || {
-        names
+
+    /// The series' names, quoted and listed for a message.
+    fn listed(&self) -> String {
+        self.series
             .iter()
-            .map(|n| format!("`{n}`"))
+            .map(|(n, _)| format!("`{n}`"))
             .collect::<Vec<_>>()
             .join(", ")
-    };
-    if series.is_empty() {
+    }
+
+    /// The time variable: the one the options name, none when they give
+    /// the sample rate, else the first series whose name says time.
+    fn time_name(
+        &self,
+        path: &Path,
+        options: &ReadOptions,
+    ) -> Result<Option<String>, AcquireError> {
+        let names: Vec<&str> = self.series.iter().map(|(n, _)| n.as_str()).collect();
+        Ok(match &options.time_column {
+            Some(name) if !names.contains(&name.as_str()) => {
+                return Err(AcquireError::MissingChannel {
+                    path: path.to_path_buf(),
+                    name: name.clone(),
+                    available: self.listed(),
+                })
+            }
+            Some(name) => Some(name.clone()),
+            None if options.sample_rate_hz.is_some() => None,
+            None => names
+                .iter()
+                .find(|n| time_column_scale(n).is_some())
+                .map(|n| n.to_string()),
+        })
+    }
+
+    /// The sample grid (t0, dt), s: the time variable's, or the options'
+    /// sample rate from t = 0.
+    fn grid(
+        &self,
+        path: &Path,
+        options: &ReadOptions,
+        time_name: Option<&String>,
+    ) -> Result<(f64, f64), AcquireError> {
+        Ok(match time_name {
+            Some(name) => {
+                let scale = time_column_scale(name).unwrap_or(1.0);
+                let t: Vec<f64> = self
+                    .series
+                    .iter()
+                    .find(|(n, _)| n == name)
+                    .map(|(_, v)| v.iter().map(|x| x * scale).collect())
+                    .unwrap_or_default();
+                time_spacing(&t).map_err(|(i, m)| match i {
+                    Some(i) => AcquireError::file(
+                        path,
+                        format!("variable `{name}`, sample {}: {m}", i + 1),
+                    ),
+                    None => AcquireError::file(path, format!("variable `{name}`: {m}")),
+                })?
+            }
+            None => match options.sample_rate_hz {
+                Some(fs) => (0.0, 1.0 / fs),
+                None => {
+                    return Err(AcquireError::file(
+                        path,
+                        format!(
+                            "no time variable (`t`, `time`, `t_s`, …) among its variables {}; name the \
+                             time variable (time_column) or give the sample rate (sample_rate_hz)",
+                            self.listed()
+                        ),
+                    ))
+                }
+            },
+        })
+    }
+
+    /// The channels: every series but the time of the time variable's
+    /// length (or the longest series' without one) on the grid
+    /// `(t0_s, dt_s)`; the series of another length are skipped.
+    fn channels(
+        &mut self,
+        time_name: Option<&String>,
+        (t0_s, dt_s): (f64, f64),
+    ) -> (Vec<Channel>, usize) {
+        let length = match time_name {
+            Some(name) => self
+                .series
+                .iter()
+                .find(|(n, _)| n == name)
+                .map_or(0, |(_, v)| v.len()),
+            None => self.series.iter().map(|(_, v)| v.len()).max().unwrap_or(0),
+        };
+        let mut channels = Vec::new();
+        for (name, values) in std::mem::take(&mut self.series) {
+            if Some(&name) == time_name {
+                continue;
+            }
+            if values.len() != length {
+                self.skipped
+                    .push(format!("{name} ({} samples, not {length})", values.len()));
+                continue;
+            }
+            channels.push(Channel {
+                name,
+                unit: None,
+                t0_s,
+                dt_s,
+                values,
+            });
+        }
+        (channels, length)
+    }
+}
+
+/// Reads a level-5 `.mat` recording.
+///
+/// # Errors
+/// [`AcquireError`] naming the file and the variable at fault.
+pub fn read_mat(path: &Path, options: &ReadOptions) -> Result<Recording, AcquireError> {
+    let bytes =
+        std::fs::read(path).map_err(|e| AcquireError::file(path, format!("cannot read: {e}")))?;
+    let big = big_endian(path, &bytes)?;
+    let mut contents = Contents::of(variables(path, &bytes, big)?);
+    if contents.series.is_empty() {
         return Err(AcquireError::file(
             path,
             format!(
                 "no numeric vector among its variables (scalars: {}; skipped: {})",
-                metadata.keys().cloned().collect::<Vec<_>>().join(", "),
-                skipped.join(", ")
+                contents
+                    .metadata
+                    .keys()
+                    .cloned()
+                    .collect::<Vec<_>>()
+                    .join(", "),
+                contents.skipped.join(", ")
             ),
         ));
     }
-    let time_name = match &options.time_column {
-        Some(name) if !names.contains(&name.as_str()) => {
-            return Err(AcquireError::MissingChannel {
-                path: path.to_path_buf(),
-                name: name.clone(),
-                available: listed(),
-            })
-        }
-        Some(name) => Some(name.clone()),
-        None if options.sample_rate_hz.is_some() => None,
-        None => names
-            .iter()
-            .find(|n| time_column_scale(n).is_some())
-            .map(|n| n.to_string()),
-    };
-    let (t0_s, dt_s) = match &time_name {
-        Some(name) => {
-            let scale = time_column_scale(name).unwrap_or(1.0);
-            let t: Vec<f64> = series
-                .iter()
-                .find(|(n, _)| n == name)
-                .map(|(_, v)| v.iter().map(|x| x * scale).collect())
-                .unwrap_or_default();
-            time_spacing(&t).map_err(|(i, m)| match i {
-                Some(i) => {
-                    AcquireError::file(path, format!("variable `{name}`, sample {}: {m}", i + 1))
-                }
-                None => AcquireError::file(path, format!("variable `{name}`: {m}")),
-            })?
-        }
-        None => match options.sample_rate_hz {
-            Some(fs) => (0.0, 1.0 / fs),
-            None => {
-                return Err(AcquireError::file(
-                    path,
-                    format!(
-                        "no time variable (`t`, `time`, `t_s`, …) among its variables {}; name the \
-                         time variable (time_column) or give the sample rate (sample_rate_hz)",
-                        listed()
-                    ),
-                ))
-            }
-        },
-    };
-    let length = match &time_name {
-        Some(name) => series
-            .iter()
-            .find(|(n, _)| n == name)
-            .map_or(0, |(_, v)| v.len()),
-        None => series.iter().map(|(_, v)| v.len()).max().unwrap_or(0),
-    };
-    let mut channels = Vec::new();
-    for (name, values) in series {
-        if Some(&name) == time_name.as_ref() {
-            continue;
-        }
-        if values.len() != length {
-            skipped.push(format!("{name} ({} samples, not {length})", values.len()));
-            continue;
-        }
-        channels.push(Channel {
-            name,
-            unit: None,
-            t0_s,
-            dt_s,
-            values,
-        });
-    }
+    let time_name = contents.time_name(path, options)?;
+    let grid = contents.grid(path, options, time_name.as_ref())?;
+    let (channels, length) = contents.channels(time_name.as_ref(), grid);
+    let Contents {
+        mut metadata,
+        skipped,
+        ..
+    } = contents;
     if channels.is_empty() {
         return Err(AcquireError::file(
             path,

@@ -125,25 +125,17 @@ fn solve_normal(m: &[[f64; 4]; 4], dim: usize) -> Option<[[f64; 4]; 4]> {
     Some(inv)
 }
 
-/// Estimates the spectrum from a uniformly sampled series `s` (spacing
-/// `dt`, `dim` coordinates).
-pub fn estimate(
-    s: &[[f64; 4]],
-    dim: usize,
-    dt: f64,
-    settings: &SeriesSettings,
-) -> (Vec<f64>, usize, usize) {
+/// The series `s` with its first `dim` coordinates in units of their
+/// standard deviations.
+fn standardised(s: &[[f64; 4]], dim: usize) -> Vec<[f64; 4]> {
     let n = s.len();
-    let e = ((settings.evolve / dt).round() as usize).max(1);
-    // Coordinates in units of their standard deviations.
     let mut scale = [1.0; 4];
     for (c, sc) in scale.iter_mut().enumerate().take(dim) {
         let mean = s.iter().map(|p| p[c]).sum::<f64>() / n as f64;
         let var = s.iter().map(|p| (p[c] - mean).powi(2)).sum::<f64>() / n as f64;
         *sc = if var > 0.0 { 1.0 / var.sqrt() } else { 1.0 };
     }
-    let z: Vec<[f64; 4]> = s
-        .iter()
+    s.iter()
         .map(|p| {
             let mut q = [0.0; 4];
             for c in 0..dim {
@@ -151,53 +143,68 @@ pub fn estimate(
             }
             q
         })
-        .collect();
-    let cell = settings.radius;
-    let key = |p: &[f64; 4], size: f64| -> [i64; 4] {
-        let mut k = [0; 4];
-        for c in 0..dim {
-            k[c] = (p[c] / size).floor() as i64;
+        .collect()
+}
+
+/// The samples of a standardised series on a grid of cubes, for the
+/// search of a sample's neighbours.
+struct Neighbours {
+    /// The cube's side: widening radii share one grid at the largest.
+    big: f64,
+    dim: usize,
+    /// Samples closer in time than this are the same pass of the orbit.
+    theiler: usize,
+    /// The samples in each cube.
+    grid: HashMap<[i64; 4], Vec<u32>>,
+    /// The offsets of a cube's neighbours and itself.
+    offsets: Vec<[i64; 4]>,
+}
+
+impl Neighbours {
+    /// The grid of the samples of `z` that have a sample `e` steps later,
+    /// of cubes eight times the radius `cell`.
+    fn new(z: &[[f64; 4]], e: usize, cell: f64, dim: usize) -> Neighbours {
+        let n = z.len();
+        let big = cell * 8.0;
+        let mut grid: HashMap<[i64; 4], Vec<u32>> = HashMap::new();
+        for (i, p) in z.iter().enumerate().take(n.saturating_sub(e)) {
+            grid.entry(key(p, big, dim)).or_default().push(i as u32);
         }
-        k
-    };
-    // Widening radii share one grid at the largest cell.
-    let big = cell * 8.0;
-    let mut grid: HashMap<[i64; 4], Vec<u32>> = HashMap::new();
-    for (i, p) in z.iter().enumerate().take(n.saturating_sub(e)) {
-        grid.entry(key(p, big)).or_default().push(i as u32);
+        let offsets: Vec<[i64; 4]> = (0..3usize.pow(dim as u32))
+            .map(|mut code| {
+                let mut o = [0; 4];
+                for c in o.iter_mut().take(dim) {
+                    *c = (code % 3) as i64 - 1;
+                    code /= 3;
+                }
+                o
+            })
+            .collect();
+        Neighbours {
+            big,
+            dim,
+            theiler: 4 * e,
+            grid,
+            offsets,
+        }
     }
-    // Samples closer in time than this are the same pass of the orbit.
-    let theiler = 4 * e;
-    let mut q = [[0.0; 4]; 4];
-    for (i, row) in q.iter_mut().enumerate().take(dim) {
-        row[i] = 1.0;
-    }
-    let mut logs = vec![0.0; dim];
-    let (mut fits, mut skipped) = (0, 0);
-    let mut k = 0;
-    let offsets: Vec<[i64; 4]> = (0..3usize.pow(dim as u32))
-        .map(|mut code| {
-            let mut o = [0; 4];
-            for c in o.iter_mut().take(dim) {
-                *c = (code % 3) as i64 - 1;
-                code /= 3;
-            }
-            o
-        })
-        .collect();
-    while k + e < n {
+
+    /// The samples of `z` within the cube's side of sample `k` (another
+    /// pass of the orbit), with their squared distances, nearest first.
+    fn of(&self, z: &[[f64; 4]], k: usize) -> Vec<(f64, usize)> {
+        let (dim, big) = (self.dim, self.big);
         let p = z[k];
-        let home = key(&p, big);
+        let home = key(&p, big, dim);
         let mut found: Vec<(f64, usize)> = Vec::new();
-        for o in &offsets {
+        for o in &self.offsets {
             let mut kk = home;
             for c in 0..dim {
                 kk[c] += o[c];
             }
-            if let Some(list) = grid.get(&kk) {
+            if let Some(list) = self.grid.get(&kk) {
                 for &m in list {
                     let m = m as usize;
-                    if m.abs_diff(k) <= theiler {
+                    if m.abs_diff(k) <= self.theiler {
                         continue;
                     }
                     let d2: f64 = (0..dim).map(|c| (z[m][c] - p[c]).powi(2)).sum();
@@ -208,80 +215,137 @@ pub fn estimate(
             }
         }
         found.sort_by(|a, b| a.0.total_cmp(&b.0));
-        // The nearest ones within the smallest radius that holds enough.
+        found
+    }
+
+    /// The nearest `count` of `found` within the smallest radius, from
+    /// `cell` doubling up to the cube's side, that holds enough.
+    fn nearest(&self, found: &[(f64, usize)], cell: f64, count: usize) -> Vec<usize> {
         let mut radius = cell;
-        let chosen: Vec<usize> = loop {
+        loop {
             let inside: Vec<usize> = found
                 .iter()
                 .take_while(|(d2, _)| *d2 <= radius * radius)
-                .take(settings.neighbours)
+                .take(count)
                 .map(|&(_, m)| m)
                 .collect();
-            if inside.len() >= settings.neighbours || radius >= big {
+            if inside.len() >= count || radius >= self.big {
                 break inside;
             }
             radius *= 2.0;
-        };
-        let a = if chosen.len() > dim {
-            // A = (Σ Δ'Δᵀ)(Σ ΔΔᵀ)⁻¹ in the scaled coordinates.
-            let mut xx = [[0.0; 4]; 4];
-            let mut yx = [[0.0; 4]; 4];
-            for &m in &chosen {
-                let mut d = [0.0; 4];
-                let mut d1 = [0.0; 4];
-                for c in 0..dim {
-                    d[c] = z[m][c] - z[k][c];
-                    d1[c] = z[m + e][c] - z[k + e][c];
-                }
-                for r in 0..dim {
-                    for c in 0..dim {
-                        xx[r][c] += d[r] * d[c];
-                        yx[r][c] += d1[r] * d[c];
-                    }
-                }
+        }
+    }
+}
+
+/// The cube of side `size` that holds `p`.
+fn key(p: &[f64; 4], size: f64, dim: usize) -> [i64; 4] {
+    let mut k = [0; 4];
+    for c in 0..dim {
+        k[c] = (p[c] / size).floor() as i64;
+    }
+    k
+}
+
+/// The linearised map over `e` steps at sample `k`, fitted to its
+/// neighbours `chosen` by ridge-regularised least squares: A = (Σ Δ'Δᵀ)(Σ
+/// ΔΔᵀ)⁻¹ in the scaled coordinates; `None` with too few neighbours or a
+/// singular fit.
+fn local_map(
+    z: &[[f64; 4]],
+    k: usize,
+    e: usize,
+    chosen: &[usize],
+    dim: usize,
+    ridge: f64,
+) -> Option<[[f64; 4]; 4]> {
+    if chosen.len() <= dim {
+        return None;
+    }
+    let mut xx = [[0.0; 4]; 4];
+    let mut yx = [[0.0; 4]; 4];
+    for &m in chosen {
+        let mut d = [0.0; 4];
+        let mut d1 = [0.0; 4];
+        for c in 0..dim {
+            d[c] = z[m][c] - z[k][c];
+            d1[c] = z[m + e][c] - z[k + e][c];
+        }
+        for r in 0..dim {
+            for c in 0..dim {
+                xx[r][c] += d[r] * d[c];
+                yx[r][c] += d1[r] * d[c];
             }
-            // Ridge regularisation: the neighbours of a limit cycle or a
-            // thin attractor span fewer directions than the state has, and
-            // an unregularised fit would amplify noise in the others.
-            let ridge = settings.ridge * (0..dim).map(|i| xx[i][i]).sum::<f64>() / dim as f64;
-            for (i, row) in xx.iter_mut().enumerate().take(dim) {
-                row[i] += ridge;
+        }
+    }
+    // Ridge regularisation: the neighbours of a limit cycle or a
+    // thin attractor span fewer directions than the state has, and
+    // an unregularised fit would amplify noise in the others.
+    let ridge = ridge * (0..dim).map(|i| xx[i][i]).sum::<f64>() / dim as f64;
+    for (i, row) in xx.iter_mut().enumerate().take(dim) {
+        row[i] += ridge;
+    }
+    solve_normal(&xx, dim).map(|inv| {
+        let mut a = [[0.0; 4]; 4];
+        for r in 0..dim {
+            for c in 0..dim {
+                a[r][c] = (0..dim).map(|j| yx[r][j] * inv[j][c]).sum();
             }
-            solve_normal(&xx, dim).map(|inv| {
-                let mut a = [[0.0; 4]; 4];
-                for r in 0..dim {
-                    for c in 0..dim {
-                        a[r][c] = (0..dim).map(|j| yx[r][j] * inv[j][c]).sum();
-                    }
-                }
-                a
-            })
-        } else {
-            None
-        };
-        match a {
+        }
+        a
+    })
+}
+
+/// Q ← A·Q, then Gram–Schmidt: `q` becomes the orthonormalised product
+/// and each `logs[c]` gains the log of its column's stretch.
+fn advance(a: &[[f64; 4]; 4], q: &mut [[f64; 4]; 4], logs: &mut [f64], dim: usize) {
+    let mut w = [[0.0; 4]; 4];
+    for r in 0..dim {
+        for c in 0..dim {
+            w[r][c] = (0..dim).map(|j| a[r][j] * q[j][c]).sum();
+        }
+    }
+    for c in 0..dim {
+        for p2 in 0..c {
+            let dot: f64 = (0..dim).map(|r| w[r][c] * w[r][p2]).sum();
+            for row in w.iter_mut().take(dim) {
+                row[c] -= dot * row[p2];
+            }
+        }
+        let norm = (0..dim).map(|r| w[r][c].powi(2)).sum::<f64>().sqrt();
+        logs[c] += norm.max(1e-300).ln();
+        for row in w.iter_mut().take(dim) {
+            row[c] /= norm.max(1e-300);
+        }
+    }
+    *q = w;
+}
+
+/// Estimates the spectrum from a uniformly sampled series `s` (spacing
+/// `dt`, `dim` coordinates).
+pub fn estimate(
+    s: &[[f64; 4]],
+    dim: usize,
+    dt: f64,
+    settings: &SeriesSettings,
+) -> (Vec<f64>, usize, usize) {
+    let n = s.len();
+    let e = ((settings.evolve / dt).round() as usize).max(1);
+    let z = standardised(s, dim);
+    let cell = settings.radius;
+    let neighbours = Neighbours::new(&z, e, cell, dim);
+    let mut q = [[0.0; 4]; 4];
+    for (i, row) in q.iter_mut().enumerate().take(dim) {
+        row[i] = 1.0;
+    }
+    let mut logs = vec![0.0; dim];
+    let (mut fits, mut skipped) = (0, 0);
+    let mut k = 0;
+    while k + e < n {
+        let found = neighbours.of(&z, k);
+        let chosen = neighbours.nearest(&found, cell, settings.neighbours);
+        match local_map(&z, k, e, &chosen, dim, settings.ridge) {
             Some(a) => {
-                // Q ← A·Q, then Gram–Schmidt.
-                let mut w = [[0.0; 4]; 4];
-                for r in 0..dim {
-                    for c in 0..dim {
-                        w[r][c] = (0..dim).map(|j| a[r][j] * q[j][c]).sum();
-                    }
-                }
-                for c in 0..dim {
-                    for p2 in 0..c {
-                        let dot: f64 = (0..dim).map(|r| w[r][c] * w[r][p2]).sum();
-                        for row in w.iter_mut().take(dim) {
-                            row[c] -= dot * row[p2];
-                        }
-                    }
-                    let norm = (0..dim).map(|r| w[r][c].powi(2)).sum::<f64>().sqrt();
-                    logs[c] += norm.max(1e-300).ln();
-                    for row in w.iter_mut().take(dim) {
-                        row[c] /= norm.max(1e-300);
-                    }
-                }
-                q = w;
+                advance(&a, &mut q, &mut logs, dim);
                 fits += 1;
             }
             None => skipped += 1,

@@ -393,18 +393,9 @@ fn round_down(f: f64) -> f64 {
     }
 }
 
-/// Picks the elliptic low-pass for `x` (m, spacing `dt_s`) whose slips are
-/// `slips`; see the module documentation for the rule.
-///
-/// # Errors
-/// [`ConditioningError`] for fewer than 64 samples, a non-finite sample
-/// (named), bad settings, or a design that fails.
-pub fn choose_filter(
-    x: &[f64],
-    dt_s: f64,
-    slips: &Slips,
-    settings: &FilterSettings,
-) -> Result<FilterChoice, ConditioningError> {
+/// Refuses fewer than 64 samples, a non-finite sample (named), a sample
+/// spacing that is not positive, and cutoff fractions outside (0, 1).
+fn check_input(x: &[f64], dt_s: f64, settings: &FilterSettings) -> Result<(), ConditioningError> {
     const MIN: usize = 64;
     if x.len() < MIN {
         return Err(ConditioningError::TooShort {
@@ -437,88 +428,171 @@ pub fn choose_filter(
             expected: "fractions of the Nyquist frequency strictly between 0 and 1",
         });
     }
-    let fs = 1.0 / dt_s;
-    let nyquist = 0.5 * fs;
-    let sigma = slips.sigma_m;
-    let white = 2.0 * sigma * sigma * dt_s;
+    Ok(())
+}
 
-    // The spikes the detector rejected, then despiking as the chain does;
-    // difference; Welch.
-    let mut marked = vec![false; x.len()];
-    for &i in slips.spike_samples.iter().filter(|&&i| i < x.len()) {
-        marked[i] = true;
-    }
-    let cleaned = interpolate_over(x, &marked);
-    let despiked = match Hampel::new(21, 4.0).and_then(|h| h.apply(&cleaned)) {
-        Ok(d) => d.values,
-        Err(_) => cleaned,
-    };
-    let d: Vec<f64> = despiked.windows(2).map(|w| w[1] - w[0]).collect();
-    let segment = settings.segment_samples.clamp(16, d.len());
-    let spectrum = welch_density(&d, fs, segment);
-    // The density of x itself: differencing multiplies by 4·sin²(πf·dt).
-    let density: Vec<f64> = spectrum
-        .iter()
-        .map(|&(f, p)| {
-            let gain = 4.0 * (PI * f * dt_s).sin().powi(2);
-            if gain > 0.0 {
-                p / gain
-            } else {
-                f64::INFINITY
-            }
-        })
-        .collect();
-    // The measured floor: the median density over 60–95 % of Nyquist, where
-    // a slip's spectrum has long fallen off. It exceeds 2σ²·dt when the
-    // noise has heavier tails than the clipped σ sees (impulses the
-    // despiker left) and then sets the floor.
-    let mut high: Vec<f64> = spectrum
-        .iter()
-        .zip(&density)
-        .filter(|((f, _), _)| *f >= 0.6 * nyquist && *f <= 0.95 * nyquist)
-        .map(|(_, &q)| q)
-        .collect();
-    high.sort_by(f64::total_cmp);
-    let measured = high.get(high.len() / 2).copied().unwrap_or(0.0);
-    let floor = white.max(measured);
-    let ratio: Vec<f64> = density
-        .iter()
-        .map(|&q| if floor > 0.0 { q / floor } else { 0.0 })
-        .collect();
-    let bins = ratio.len();
-    let mut crossover = None;
-    if floor > 0.0 {
-        for k in (2..bins).rev() {
-            let lo = k.saturating_sub(2).max(1);
-            let hi = (k + 3).min(bins);
-            let smooth = ratio[lo..hi].iter().sum::<f64>() / (hi - lo) as f64;
-            if smooth >= 2.0 {
-                crossover = Some(spectrum[k].0);
-                break;
-            }
+/// The displacement's spectrum: Welch's density of its differences, the
+/// density of `x` itself, and the Welch segment's samples.
+struct Spectrum {
+    /// (frequency, density) of the differences.
+    bins: Vec<(f64, f64)>,
+    /// The density of `x` at each bin.
+    density: Vec<f64>,
+    segment: usize,
+}
+
+impl Spectrum {
+    /// The spectrum of `x` without the spikes the detector rejected,
+    /// despiked as the chain does.
+    fn of(x: &[f64], dt_s: f64, slips: &Slips, settings: &FilterSettings) -> Spectrum {
+        let fs = 1.0 / dt_s;
+        // The spikes the detector rejected, then despiking as the chain does;
+        // difference; Welch.
+        let mut marked = vec![false; x.len()];
+        for &i in slips.spike_samples.iter().filter(|&&i| i < x.len()) {
+            marked[i] = true;
+        }
+        let cleaned = interpolate_over(x, &marked);
+        let despiked = match Hampel::new(21, 4.0).and_then(|h| h.apply(&cleaned)) {
+            Ok(d) => d.values,
+            Err(_) => cleaned,
+        };
+        let d: Vec<f64> = despiked.windows(2).map(|w| w[1] - w[0]).collect();
+        let segment = settings.segment_samples.clamp(16, d.len());
+        let spectrum = welch_density(&d, fs, segment);
+        // The density of x itself: differencing multiplies by 4·sin²(πf·dt).
+        let density: Vec<f64> = spectrum
+            .iter()
+            .map(|&(f, p)| {
+                let gain = 4.0 * (PI * f * dt_s).sin().powi(2);
+                if gain > 0.0 {
+                    p / gain
+                } else {
+                    f64::INFINITY
+                }
+            })
+            .collect();
+        Spectrum {
+            bins: spectrum,
+            density,
+            segment,
         }
     }
+}
 
-    let durations = slip_durations(slips);
-    let bandwidth = durations.map(|(q, _, _)| settings.slip_bandwidth_factor * fs / q as f64);
-    let cap = settings.max_cutoff_fraction * nyquist;
-    let base = crossover.unwrap_or(settings.fallback_cutoff_fraction * nyquist);
-    let wanted = bandwidth.map_or(base, |b| base.max(b));
-    let cutoff = round_down(wanted.min(cap));
-    let order = match settings.order {
-        Some(o) => o,
-        None => choose_order(cutoff, fs, durations.map(|d| d.0), settings)?,
-    };
-    let design = EllipticSpec::lowpass(
-        order,
-        settings.ripple_db,
-        settings.attenuation_db,
-        cutoff,
-        fs,
-    )
-    .design()?;
-    let smear = impulse_halfwidth(&design.sos.with_unit_dc_gain(), settings.smear_tolerance);
+/// The noise floor of a spectrum and where the signal meets it.
+struct NoiseFloor {
+    /// White noise of the staircase's σ: 2σ²·dt, m²/Hz.
+    white: f64,
+    /// The median density over 60–95 % of Nyquist, m²/Hz.
+    measured: f64,
+    /// The larger of the two, m²/Hz.
+    floor: f64,
+    /// The highest frequency at which the density, averaged over five
+    /// bins, is at least twice the floor.
+    crossover: Option<f64>,
+}
 
+impl NoiseFloor {
+    /// The floor of `spectrum`, sampled at `fs`, with white noise of
+    /// density `white`.
+    fn of(spectrum: &Spectrum, fs: f64, white: f64) -> NoiseFloor {
+        let nyquist = 0.5 * fs;
+        let (spectrum, density) = (&spectrum.bins, &spectrum.density);
+        // The measured floor: the median density over 60–95 % of Nyquist, where
+        // a slip's spectrum has long fallen off. It exceeds 2σ²·dt when the
+        // noise has heavier tails than the clipped σ sees (impulses the
+        // despiker left) and then sets the floor.
+        let mut high: Vec<f64> = spectrum
+            .iter()
+            .zip(density)
+            .filter(|((f, _), _)| *f >= 0.6 * nyquist && *f <= 0.95 * nyquist)
+            .map(|(_, &q)| q)
+            .collect();
+        high.sort_by(f64::total_cmp);
+        let measured = high.get(high.len() / 2).copied().unwrap_or(0.0);
+        let floor = white.max(measured);
+        let ratio: Vec<f64> = density
+            .iter()
+            .map(|&q| if floor > 0.0 { q / floor } else { 0.0 })
+            .collect();
+        let bins = ratio.len();
+        let mut crossover = None;
+        if floor > 0.0 {
+            for k in (2..bins).rev() {
+                let lo = k.saturating_sub(2).max(1);
+                let hi = (k + 3).min(bins);
+                let smooth = ratio[lo..hi].iter().sum::<f64>() / (hi - lo) as f64;
+                if smooth >= 2.0 {
+                    crossover = Some(spectrum[k].0);
+                    break;
+                }
+            }
+        }
+        NoiseFloor {
+            white,
+            measured,
+            floor,
+            crossover,
+        }
+    }
+}
+
+/// The cutoff and what set it.
+struct Cutoff {
+    /// The slips' lower-quartile, shortest and median durations, samples.
+    durations: Option<(usize, usize, usize)>,
+    /// The bandwidth the slips need, Hz.
+    bandwidth: Option<f64>,
+    /// The noise crossover, or the fallback without one, Hz.
+    base: f64,
+    /// The larger of the base and the slips' bandwidth, Hz.
+    wanted: f64,
+    /// The bound: the largest fraction of Nyquist allowed, Hz.
+    cap: f64,
+    /// The wanted cutoff, bounded and rounded down, Hz.
+    hz: f64,
+}
+
+impl Cutoff {
+    /// The cutoff from the noise `crossover` and the `slips`, sampled at
+    /// `fs`.
+    fn of(crossover: Option<f64>, slips: &Slips, fs: f64, settings: &FilterSettings) -> Cutoff {
+        let nyquist = 0.5 * fs;
+        let durations = slip_durations(slips);
+        let bandwidth = durations.map(|(q, _, _)| settings.slip_bandwidth_factor * fs / q as f64);
+        let cap = settings.max_cutoff_fraction * nyquist;
+        let base = crossover.unwrap_or(settings.fallback_cutoff_fraction * nyquist);
+        let wanted = bandwidth.map_or(base, |b| base.max(b));
+        Cutoff {
+            durations,
+            bandwidth,
+            base,
+            wanted,
+            cap,
+            hz: round_down(wanted.min(cap)),
+        }
+    }
+}
+
+/// Why the cutoff is where it is, one clause per consideration: the noise
+/// floor (from the staircase's noise `sigma`), where the spectrum meets it,
+/// the slips' bandwidth and the bound.
+fn why(
+    noise: &NoiseFloor,
+    sigma: f64,
+    cut: &Cutoff,
+    fs: f64,
+    segment: usize,
+    settings: &FilterSettings,
+) -> Vec<String> {
+    let nyquist = 0.5 * fs;
+    let NoiseFloor {
+        white,
+        measured,
+        floor,
+        crossover,
+    } = *noise;
     let mut why = Vec::new();
     why.push(format!(
         "noise floor {floor:.3e} m²/Hz (white noise of σ = {sigma:.3e} m gives {white:.3e}, the spectrum above 60 % of Nyquist {measured:.3e})"
@@ -536,20 +610,60 @@ pub fn choose_filter(
             settings.fallback_cutoff_fraction * nyquist
         )),
     }
-    match (durations, bandwidth) {
+    match (cut.durations, cut.bandwidth) {
         (Some((q, shortest, median)), Some(b)) => why.push(format!(
             "the slips (shortest {shortest}, lower quartile {q}, median {median} samples) need at least {b:.1} Hz ({} / {q} samples){}",
             settings.slip_bandwidth_factor,
-            if b > base { ", which sets the cutoff" } else { "" }
+            if b > cut.base { ", which sets the cutoff" } else { "" }
         )),
         _ => why.push("there are no slips to protect".to_string()),
     }
-    if wanted > cap {
+    if cut.wanted > cut.cap {
         why.push(format!(
-            "bounded at {:.0} % of Nyquist ({cap:.1} Hz)",
-            100.0 * settings.max_cutoff_fraction
+            "bounded at {:.0} % of Nyquist ({:.1} Hz)",
+            100.0 * settings.max_cutoff_fraction,
+            cut.cap
         ));
     }
+    why
+}
+
+/// Picks the elliptic low-pass for `x` (m, spacing `dt_s`) whose slips are
+/// `slips`; see the module documentation for the rule.
+///
+/// # Errors
+/// [`ConditioningError`] for fewer than 64 samples, a non-finite sample
+/// (named), bad settings, or a design that fails.
+pub fn choose_filter(
+    x: &[f64],
+    dt_s: f64,
+    slips: &Slips,
+    settings: &FilterSettings,
+) -> Result<FilterChoice, ConditioningError> {
+    check_input(x, dt_s, settings)?;
+    let fs = 1.0 / dt_s;
+    let sigma = slips.sigma_m;
+    let white = 2.0 * sigma * sigma * dt_s;
+    let spectrum = Spectrum::of(x, dt_s, slips, settings);
+    let noise = NoiseFloor::of(&spectrum, fs, white);
+
+    let cut = Cutoff::of(noise.crossover, slips, fs, settings);
+    let (durations, cutoff) = (cut.durations, cut.hz);
+    let order = match settings.order {
+        Some(o) => o,
+        None => choose_order(cutoff, fs, durations.map(|d| d.0), settings)?,
+    };
+    let design = EllipticSpec::lowpass(
+        order,
+        settings.ripple_db,
+        settings.attenuation_db,
+        cutoff,
+        fs,
+    )
+    .design()?;
+    let smear = impulse_halfwidth(&design.sos.with_unit_dc_gain(), settings.smear_tolerance);
+
+    let why = why(&noise, sigma, &cut, fs, spectrum.segment, settings);
     let reason = format!(
         "cutoff {cutoff} Hz (elliptic order {order}, {} dB ripple, {} dB attenuation; smears a step over ±{smear} samples): {}",
         settings.ripple_db,
@@ -563,9 +677,9 @@ pub fn choose_filter(
         cutoff_hz: cutoff,
         smear_samples: smear,
         noise_sigma_m: sigma,
-        noise_density_m2_per_hz: floor,
-        crossover_hz: crossover,
-        slip_bandwidth_hz: bandwidth,
+        noise_density_m2_per_hz: noise.floor,
+        crossover_hz: noise.crossover,
+        slip_bandwidth_hz: cut.bandwidth,
         slip_samples_quartile: durations.map(|d| d.0),
         shortest_slip_samples: durations.map(|d| d.1),
         median_slip_samples: durations.map(|d| d.2),

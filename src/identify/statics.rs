@@ -370,13 +370,11 @@ fn linear_at(t: &[f64], f: &[f64], t0: f64) -> (f64, f64, f64) {
     (line.rss, line.intercept, line.slope)
 }
 
-/// Fits Fs(t) = s0 + B·ln(1 + t/t0) to breakaway forces `force` after
-/// sticks of `stick_s` seconds.
-///
-/// # Errors
-/// [`StaticsError`]: fewer than 8 breakaways, a non-finite or non-positive
-/// duration, or durations spanning less than a factor 2.
-pub fn fit_ageing(stick_s: &[f64], force: &[f64]) -> Result<Ageing, StaticsError> {
+/// The number of breakaways fitted and the shortest and longest sticks;
+/// refuses fewer than [`MIN_AGEING`] breakaways, a non-finite or
+/// non-positive duration, and durations spanning less than
+/// [`MIN_DURATION_RATIO`].
+fn check_sticks(stick_s: &[f64], force: &[f64]) -> Result<(usize, f64, f64), StaticsError> {
     let n = stick_s.len().min(force.len());
     if n < MIN_AGEING {
         return Err(StaticsError::TooFew {
@@ -393,16 +391,18 @@ pub fn fit_ageing(stick_s: &[f64], force: &[f64]) -> Result<Ageing, StaticsError
             });
         }
     }
-    let (t, f) = (&stick_s[..n], &force[..n]);
+    let t = &stick_s[..n];
     let lo = t.iter().copied().fold(f64::INFINITY, f64::min);
     let hi = t.iter().copied().fold(0.0, f64::max);
     if hi < MIN_DURATION_RATIO * lo {
         return Err(StaticsError::NoRange { value: lo });
     }
-    // Profile ln t0 from 1e-3 of the shortest stick to 10 times the
-    // longest: below, ln(1 + t/t0) is ln t − ln t0 for every stick; above,
-    // it is t/t0, a straight line.
-    let (a, z) = ((1e-3 * lo).ln(), (10.0 * hi).ln());
+    Ok((n, lo, hi))
+}
+
+/// The ln t0 of least residual from `a` to `z`: the first least of a grid
+/// of 60 steps (its costs in parallel), refined by golden section about it.
+fn profile_ln_t0(t: &[f64], f: &[f64], a: f64, z: f64) -> f64 {
     let grid = 60;
     let cost = |u: f64| linear_at(t, f, u.exp()).0;
     // The grid's costs in parallel; the first least one, as in order.
@@ -439,12 +439,12 @@ pub fn fit_ageing(stick_s: &[f64], force: &[f64]) -> Result<Ageing, StaticsError
             c2 = cost(m2);
         }
     }
-    let u = 0.5 * (l + r);
-    let t0 = u.exp();
-    let (rss, s0, b) = linear_at(t, f, t0);
-    let dof = (n - 3).max(1) as f64;
-    let s2 = rss / dof;
-    // Jacobian in (s0, B, ln t0): 1, ln(1 + t/t0), −B·t/(t0 + t).
+    0.5 * (l + r)
+}
+
+/// JᵀJ of the fit at the sticks `t`, with J the Jacobian in (s0, B,
+/// ln t0): 1, ln(1 + t/t0), −B·t/(t0 + t).
+fn normal_matrix(t: &[f64], t0: f64, b: f64) -> [[f64; 3]; 3] {
     let mut jtj = [[0.0; 3]; 3];
     for &ti in t {
         let row = [1.0, (ti / t0).ln_1p(), -b * ti / (t0 + ti)];
@@ -454,7 +454,20 @@ pub fn fit_ageing(stick_s: &[f64], force: &[f64]) -> Result<Ageing, StaticsError
             }
         }
     }
-    let mut warnings = Vec::new();
+    jtj
+}
+
+/// The standard errors of s0, B and t0 and the correlation of s0 and B,
+/// from the normal matrix `jtj` and the residual variance `s2` at the
+/// fitted `t0`: the full covariance when the problem is well conditioned
+/// and ln t0 is known to better than a factor e, else (with a warning
+/// that t0 is not determined) those of the two-parameter problem at t0.
+fn standard_errors(
+    jtj: &[[f64; 3]; 3],
+    s2: f64,
+    t0: f64,
+    warnings: &mut Vec<String>,
+) -> (Option<f64>, Option<f64>, Option<f64>, Option<f64>) {
     let m = nalgebra::Matrix3::from_fn(|i, j| jtj[i][j]);
     // Equilibrate before judging the conditioning.
     let d = nalgebra::Vector3::from_fn(|i, _| 1.0 / m[(i, i)].max(f64::MIN_POSITIVE).sqrt());
@@ -464,8 +477,6 @@ pub fn fit_ageing(stick_s: &[f64], force: &[f64]) -> Result<Ageing, StaticsError
         .eigenvalues
         .iter()
         .fold((f64::INFINITY, 0.0f64), |(a, b), &e| (a.min(e), b.max(e)));
-    // The full covariance when the problem is well conditioned and ln t0
-    // is known to better than a factor e.
     let full = (emin > emax / MAX_CONDITION && emin > 0.0)
         .then(|| {
             me.try_inverse()
@@ -473,7 +484,7 @@ pub fn fit_ageing(stick_s: &[f64], force: &[f64]) -> Result<Ageing, StaticsError
         })
         .flatten()
         .filter(|c| s2 * c[(2, 2)] <= 1.0);
-    let (s0_se, b_se, t0_se, corr) = if let Some(c) = full {
+    if let Some(c) = full {
         let se = |i: usize| (s2 * c[(i, i)]).max(0.0).sqrt();
         (
             Some(se(0)),
@@ -499,7 +510,30 @@ pub fn fit_ageing(stick_s: &[f64], force: &[f64]) -> Result<Ageing, StaticsError
         } else {
             (None, None, None, None)
         }
-    };
+    }
+}
+
+/// Fits Fs(t) = s0 + B·ln(1 + t/t0) to breakaway forces `force` after
+/// sticks of `stick_s` seconds.
+///
+/// # Errors
+/// [`StaticsError`]: fewer than 8 breakaways, a non-finite or non-positive
+/// duration, or durations spanning less than a factor 2.
+pub fn fit_ageing(stick_s: &[f64], force: &[f64]) -> Result<Ageing, StaticsError> {
+    let (n, lo, hi) = check_sticks(stick_s, force)?;
+    let (t, f) = (&stick_s[..n], &force[..n]);
+    // Profile ln t0 from 1e-3 of the shortest stick to 10 times the
+    // longest: below, ln(1 + t/t0) is ln t − ln t0 for every stick; above,
+    // it is t/t0, a straight line.
+    let (a, z) = ((1e-3 * lo).ln(), (10.0 * hi).ln());
+    let u = profile_ln_t0(t, f, a, z);
+    let t0 = u.exp();
+    let (rss, s0, b) = linear_at(t, f, t0);
+    let dof = (n - 3).max(1) as f64;
+    let s2 = rss / dof;
+    let jtj = normal_matrix(t, t0, b);
+    let mut warnings = Vec::new();
+    let (s0_se, b_se, t0_se, corr) = standard_errors(&jtj, s2, t0, &mut warnings);
     if u <= a + 1e-9 || u >= z - 1e-9 {
         warnings.push(format!(
             "t0 = {t0:.3e} s lies at the end of the range searched ([{:.3e}, {:.3e}] s)",
