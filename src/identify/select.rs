@@ -501,6 +501,110 @@ pub fn choose_form(
     choose_form_among(data, groups, options, FormSet::default())
 }
 
+/// A candidate's fit to all the data, when it succeeded, and its
+/// cross-validated mean held-out squared residual and standard error.
+type Scored = (Option<BranchFit>, Option<(f64, f64)>);
+
+/// The number of folds and each point's cycle, the events of `groups`
+/// renumbered 0, 1, … in order so that folds interleave.
+fn folds_by_cycle(groups: &[usize]) -> (usize, Vec<usize>) {
+    let mut events: Vec<usize> = groups.to_vec();
+    events.sort_unstable();
+    events.dedup();
+    let folds = events.len().clamp(1, MAX_FOLDS);
+    let rank: std::collections::HashMap<usize, usize> =
+        events.iter().enumerate().map(|(k, &e)| (e, k)).collect();
+    let cycle: Vec<usize> = groups.iter().map(|g| rank[g]).collect();
+    (folds, cycle)
+}
+
+/// Scores the candidate `form`: its fit to all the data, whether that is
+/// meaningful (`fmax` the largest force), and its held-out residual over
+/// `folds` folds by `cycle` (two at least).
+fn score(
+    form: Form,
+    data: &BranchData<'_>,
+    cycle: &[usize],
+    folds: usize,
+    options: &FitOptions,
+    fmax: f64,
+) -> (FormScore, Scored) {
+    let full = fit_branch(form, data, options);
+    let (meaningful, mut note) = match &full {
+        Ok(fit) => match meaningless(fit, fmax) {
+            None => (true, None),
+            Some(why) => (false, Some(why)),
+        },
+        Err(e) => (false, Some(e.to_string())),
+    };
+    let cv = if folds >= 2 {
+        match cross_validate(form, data, cycle, folds, options) {
+            Ok(v) => Some(v),
+            Err(e) => {
+                note.get_or_insert(e.to_string());
+                None
+            }
+        }
+    } else {
+        None
+    };
+    let score = FormScore {
+        form,
+        cv_rmse: cv.map(|(mse, _)| mse.sqrt()),
+        cv_rmse_se: cv.map(|(mse, se)| (mse + se).sqrt() - mse.sqrt()),
+        meaningful,
+        note,
+    };
+    (score, (full.ok(), cv))
+}
+
+/// The best meaningful candidate by held-out residual, then the simplest
+/// within one standard error of it, and why; `None` when no meaningful
+/// candidate was cross-validated.
+fn pick_by_residual(
+    candidates: &[Form],
+    scores: &[FormScore],
+    fits: &[Scored],
+    folds: usize,
+) -> Option<(usize, String)> {
+    let usable: Vec<usize> = (0..candidates.len())
+        .filter(|&k| scores[k].meaningful && fits[k].1.is_some())
+        .collect();
+    let best = usable
+        .iter()
+        .copied()
+        .min_by(|&a, &b| fits[a].1.unwrap().0.total_cmp(&fits[b].1.unwrap().0))?;
+    let (best_mse, best_se) = fits[best].1.unwrap();
+    let pick = usable
+        .iter()
+        .copied()
+        .filter(|&k| fits[k].1.unwrap().0 <= best_mse + best_se)
+        .min_by(|&a, &b| {
+            candidates[a]
+                .fitted()
+                .len()
+                .cmp(&candidates[b].fitted().len())
+                .then(fits[a].1.unwrap().0.total_cmp(&fits[b].1.unwrap().0))
+        })
+        .unwrap_or(best);
+    let reason = if pick == best {
+        format!(
+            "{} has the least held-out residual ({:.4e}) over {folds} folds by cycle",
+            candidates[best],
+            best_mse.sqrt()
+        )
+    } else {
+        format!(
+            "{} is the simplest form within one standard error of the best, {} ({:.4e} against {:.4e} over {folds} folds by cycle)",
+            candidates[pick],
+            candidates[best],
+            fits[pick].1.unwrap().0.sqrt(),
+            best_mse.sqrt()
+        )
+    };
+    Some((pick, reason))
+}
+
 /// [`choose_form`] passing over the candidates in `refused`: they are
 /// scored as not meaningful, with the reason, and never chosen (nor the
 /// fallback's linear form when it is refused too).
@@ -514,14 +618,7 @@ pub fn choose_form_among(
     refused: FormSet,
 ) -> Result<(BranchFit, Selection), FitError> {
     let fmax = max_force(data);
-    let mut events: Vec<usize> = groups.to_vec();
-    events.sort_unstable();
-    events.dedup();
-    let folds = events.len().clamp(1, MAX_FOLDS);
-    // Renumber the events 0, 1, … in order so that folds interleave.
-    let rank: std::collections::HashMap<usize, usize> =
-        events.iter().enumerate().map(|(k, &e)| (e, k)).collect();
-    let cycle: Vec<usize> = groups.iter().map(|g| rank[g]).collect();
+    let (folds, cycle) = folds_by_cycle(groups);
     let mut scores = Vec::new();
     let mut fits = Vec::new();
     let candidates = candidates();
@@ -537,75 +634,12 @@ pub fn choose_form_among(
             fits.push((None, None));
             continue;
         }
-        let full = fit_branch(form, data, options);
-        let (meaningful, mut note) = match &full {
-            Ok(fit) => match meaningless(fit, fmax) {
-                None => (true, None),
-                Some(why) => (false, Some(why)),
-            },
-            Err(e) => (false, Some(e.to_string())),
-        };
-        let cv = if folds >= 2 {
-            match cross_validate(form, data, &cycle, folds, options) {
-                Ok(v) => Some(v),
-                Err(e) => {
-                    note.get_or_insert(e.to_string());
-                    None
-                }
-            }
-        } else {
-            None
-        };
-        scores.push(FormScore {
-            form,
-            cv_rmse: cv.map(|(mse, _)| mse.sqrt()),
-            cv_rmse_se: cv.map(|(mse, se)| (mse + se).sqrt() - mse.sqrt()),
-            meaningful,
-            note,
-        });
-        fits.push((full.ok(), cv));
+        let (score, fit) = score(form, data, &cycle, folds, options, fmax);
+        scores.push(score);
+        fits.push(fit);
     }
-    // The best meaningful candidate, then the simplest within one
-    // standard error of it.
-    let usable: Vec<usize> = (0..candidates.len())
-        .filter(|&k| scores[k].meaningful && fits[k].1.is_some())
-        .collect();
-    let (chosen, reason) = match usable
-        .iter()
-        .copied()
-        .min_by(|&a, &b| fits[a].1.unwrap().0.total_cmp(&fits[b].1.unwrap().0))
-    {
-        Some(best) => {
-            let (best_mse, best_se) = fits[best].1.unwrap();
-            let pick = usable
-                .iter()
-                .copied()
-                .filter(|&k| fits[k].1.unwrap().0 <= best_mse + best_se)
-                .min_by(|&a, &b| {
-                    candidates[a]
-                        .fitted()
-                        .len()
-                        .cmp(&candidates[b].fitted().len())
-                        .then(fits[a].1.unwrap().0.total_cmp(&fits[b].1.unwrap().0))
-                })
-                .unwrap_or(best);
-            let reason = if pick == best {
-                format!(
-                    "{} has the least held-out residual ({:.4e}) over {folds} folds by cycle",
-                    candidates[best],
-                    best_mse.sqrt()
-                )
-            } else {
-                format!(
-                    "{} is the simplest form within one standard error of the best, {} ({:.4e} against {:.4e} over {folds} folds by cycle)",
-                    candidates[pick],
-                    candidates[best],
-                    fits[pick].1.unwrap().0.sqrt(),
-                    best_mse.sqrt()
-                )
-            };
-            (pick, reason)
-        }
+    let (chosen, reason) = match pick_by_residual(&candidates, &scores, &fits, folds) {
+        Some(picked) => picked,
         None => {
             // No cross-validation possible (one event) or no meaningful
             // candidate: the simplest meaningful fit, else linear with its

@@ -3,7 +3,7 @@
 
 use std::fmt::Write as _;
 
-use crate::compare::{Comparison, Difference, Pair, DEFINITIONS};
+use crate::compare::{Comparison, Difference, Metrics, Pair, DEFINITIONS};
 use crate::identify::model_file::FrictionModel;
 
 /// Escapes text for HTML element content and attribute values.
@@ -182,11 +182,8 @@ fn parameters_section(out: &mut String, model: &FrictionModel) {
     }
 }
 
-/// The page as one HTML document.
-pub fn render(page: &Page<'_>) -> String {
-    let c = page.comparison;
-    let m = &c.metrics;
-    let mut out = String::with_capacity(1 << 20);
+/// The page's head and title, the verdict and the warnings.
+fn head(out: &mut String, page: &Page<'_>) {
     let _ = write!(
         out,
         "<!DOCTYPE html>\n<html lang=\"en\">\n<head>\n<meta charset=\"utf-8\">\n<title>{}</title>\n<style>{STYLE}{}</style>\n</head>\n<body>\n<h1>{}</h1>\n",
@@ -206,6 +203,12 @@ pub fn render(page: &Page<'_>) -> String {
         }
         out.push_str("</ul>\n");
     }
+}
+
+/// What was simulated from which state, and how it was sampled.
+fn introduction(out: &mut String, page: &Page<'_>) {
+    let c = page.comparison;
+    let m = &c.metrics;
     let _ = writeln!(
         out,
         "<p>Recording <code>{}</code>, model <code>{}</code>, rig <code>{}</code>. \
@@ -224,27 +227,31 @@ pub fn render(page: &Page<'_>) -> String {
         m.samples,
         m.window_s[1],
     );
+}
 
+/// The agreement's tables: the metrics of both motions, and the signals'
+/// differences.
+fn agreement_tables(out: &mut String, m: &Metrics) {
     out.push_str("<h2 id=\"metrics\">Agreement</h2>\n<table id=\"metrics-table\"><tr><th class=\"l\">quantity</th><th class=\"l\">unit</th><th>measured</th><th>simulated</th><th>error</th></tr>");
-    pair_row(&mut out, "stick-slip period", "s", &m.period_s);
-    pair_row(&mut out, "breakaway interval", "s", &m.breakaway_interval_s);
-    pair_row(&mut out, "stick fraction", "", &m.stick_fraction);
-    pair_row(&mut out, "stick velocity", "m/s", &m.stick_velocity_m_per_s);
-    pair_row(&mut out, "displacement amplitude", "m", &m.amplitude_m);
+    pair_row(out, "stick-slip period", "s", &m.period_s);
+    pair_row(out, "breakaway interval", "s", &m.breakaway_interval_s);
+    pair_row(out, "stick fraction", "", &m.stick_fraction);
+    pair_row(out, "stick velocity", "m/s", &m.stick_velocity_m_per_s);
+    pair_row(out, "displacement amplitude", "m", &m.amplitude_m);
     pair_row(
-        &mut out,
+        out,
         "velocity amplitude",
         "m/s",
         &m.velocity_amplitude_m_per_s,
     );
     out.push_str("</table>\n<table id=\"differences-table\"><tr><th class=\"l\">signal</th><th>RMSE</th><th>NRMSE</th><th>NRMSE aligned</th></tr>");
-    difference_row(&mut out, "block displacement x", "m", &m.displacement);
-    difference_row(&mut out, "block velocity v", "m/s", &m.velocity);
+    difference_row(out, "block displacement x", "m", &m.displacement);
+    difference_row(out, "block velocity v", "m/s", &m.velocity);
     if let Some(d) = &m.angle_displacement {
-        difference_row(&mut out, "angle body y", "m", d);
+        difference_row(out, "angle body y", "m", d);
     }
     if let Some(d) = &m.angle_velocity {
-        difference_row(&mut out, "angle body dy/dt", "m/s", d);
+        difference_row(out, "angle body dy/dt", "m/s", d);
     }
     let _ = write!(
         out,
@@ -257,6 +264,12 @@ pub fn render(page: &Page<'_>) -> String {
         percent(Some(m.velocity_resync.nrmse)),
     );
     out.push_str("</table>\n");
+}
+
+/// What the free run's difference says: a motion that settles into
+/// sliding, or how long the free run stays close.
+fn horizon(out: &mut String, c: &Comparison) {
+    let m = &c.metrics;
     let _ = writeln!(
         out,
         "<p>{}</p>",
@@ -270,6 +283,11 @@ pub fn render(page: &Page<'_>) -> String {
             (None, _, _) => "The free run stays within 5 % of the measured displacement range over the whole window.".to_string(),
         }
     );
+}
+
+/// The phase lag, the phase-plane distances, the simulated events and the
+/// metrics' definitions.
+fn lag_and_definitions(out: &mut String, m: &Metrics) {
     let _ = writeln!(
         out,
         "<p>Phase lag {} s ({} °); phase-plane distance, block {}{}. Simulated events: {}.</p>",
@@ -292,7 +310,10 @@ pub fn render(page: &Page<'_>) -> String {
         let _ = write!(out, "<dt>{}</dt><dd>{}</dd>", escape(name), escape(text));
     }
     out.push_str("</dl>\n");
+}
 
+/// The figures, section by section.
+fn figure_sections(out: &mut String, page: &Page<'_>) {
     for (heading, figs) in &page.sections {
         let _ = writeln!(out, "<h2>{}</h2>", escape(heading));
         for f in figs {
@@ -305,9 +326,10 @@ pub fn render(page: &Page<'_>) -> String {
             );
         }
     }
+}
 
-    parameters_section(&mut out, page.model);
-
+/// Where the model and the report come from, and their settings.
+fn provenance(out: &mut String, page: &Page<'_>) {
     out.push_str("<h2 id=\"provenance\">Provenance</h2>\n<table class=\"provenance\">");
     let p = &page.model.provenance;
     for (input, sha) in p.input.iter().zip(&p.sha256) {
@@ -333,6 +355,19 @@ pub fn render(page: &Page<'_>) -> String {
         escape(&pretty(&p.settings)),
         escape(&pretty(&page.settings))
     );
+}
+
+/// The page as one HTML document.
+pub fn render(page: &Page<'_>) -> String {
+    let mut out = String::with_capacity(1 << 20);
+    head(&mut out, page);
+    introduction(&mut out, page);
+    agreement_tables(&mut out, &page.comparison.metrics);
+    horizon(&mut out, page.comparison);
+    lag_and_definitions(&mut out, &page.comparison.metrics);
+    figure_sections(&mut out, page);
+    parameters_section(&mut out, page.model);
+    provenance(&mut out, page);
     out
 }
 

@@ -34,6 +34,7 @@
 
 mod dop853_tableau;
 mod equations;
+mod henon;
 pub mod rk;
 pub mod sink;
 use equations::*;
@@ -237,6 +238,110 @@ pub struct Simulator {
     finished: bool,
 }
 
+/// Refuses an initial state of the wrong length or not finite.
+fn check_initial_state(dim: usize, x0: &[f64]) -> Result<(), SimError> {
+    if x0.len() != dim {
+        return Err(SimError::InvalidInitialState {
+            expected: format!(
+                "{dim} values ({}), got {}",
+                if dim == 4 { "x1,x2,y1,y2" } else { "x1,x2" },
+                x0.len()
+            ),
+        });
+    }
+    if let Some(i) = x0.iter().position(|v| !v.is_finite()) {
+        return Err(SimError::InvalidInitialState {
+            expected: format!("finite numbers, component {} is {}", i + 1, x0[i]),
+        });
+    }
+    Ok(())
+}
+
+/// Refuses tolerances outside their ranges, an end time before the start
+/// `t0`, and step sizes that are not positive.
+fn check_settings(settings: &Settings, t0: f64) -> Result<(), SimError> {
+    let positive = |name: &'static str, v: f64| {
+        if v.is_finite() && v > 0.0 {
+            Ok(())
+        } else {
+            Err(SimError::InvalidSetting {
+                name,
+                expected: format!("a positive number, got {v}"),
+            })
+        }
+    };
+    positive("rtol", settings.rtol)?;
+    if !(settings.atol.is_finite() && settings.atol >= 0.0) {
+        return Err(SimError::InvalidSetting {
+            name: "atol",
+            expected: format!("a number ≥ 0, got {}", settings.atol),
+        });
+    }
+    if settings.rtol <= RTOL_RANGE.0 || settings.rtol >= RTOL_RANGE.1 {
+        return Err(SimError::InvalidSetting {
+            name: "rtol",
+            expected: format!(
+                "a relative tolerance between {:e} and {:e}, got {:e} (below, round-off \
+                 dominates; above, the error control no longer locates events and \
+                 the events change with the tolerance)",
+                RTOL_RANGE.0, RTOL_RANGE.1, settings.rtol
+            ),
+        });
+    }
+    if settings.atol >= RTOL_RANGE.1 {
+        return Err(SimError::InvalidSetting {
+            name: "atol",
+            expected: format!(
+                "an absolute tolerance below {:e} (or 0), got {:e}",
+                RTOL_RANGE.1, settings.atol
+            ),
+        });
+    }
+    if !(t0.is_finite() && settings.t_end.is_finite() && settings.t_end >= t0) {
+        return Err(SimError::InvalidSetting {
+            name: "t_end",
+            expected: format!("a finite end time ≥ the start time {t0}"),
+        });
+    }
+    if settings.max_step.is_nan() || settings.max_step <= 0.0 {
+        return Err(SimError::InvalidSetting {
+            name: "max_step",
+            expected: "a positive step".into(),
+        });
+    }
+    if let Some(h) = settings.fixed_step {
+        positive("fixed_step", h)?;
+    }
+    Ok(())
+}
+
+/// The step under way: its phase, the phase's guards, and their values and
+/// rates at the step's start.
+struct StepStart<'g> {
+    phase: Phase,
+    guards: &'g [Guard],
+    at_start: &'g [(f64, f64)],
+}
+
+/// A trial step that passed its error test: its size, its end time (the
+/// run's end when it reaches it) and the state and derivative there.
+struct Trial {
+    h: f64,
+    t1: f64,
+    y1: State,
+    f1: State,
+    reaches_end: bool,
+}
+
+/// The guards a trial step crossed: (index of the guard, θ by which it is
+/// negative), the first `n` of `crossed`; and every guard's value and rate
+/// at the step's end.
+struct Crossings {
+    crossed: [(usize, f64); 3],
+    n: usize,
+    at_end: [(f64, f64); 3],
+}
+
 impl Simulator {
     /// A simulator starting at time `t0` from `x0` = (x1, x2, y1, y2), or
     /// (x1, x2) for the block-only rig.
@@ -245,72 +350,8 @@ impl Simulator {
     /// [`SimError::InvalidSetting`] / [`SimError::InvalidInitialState`].
     pub fn new(model: Model, x0: &[f64], t0: f64, settings: Settings) -> Result<Self, SimError> {
         let dim = model.dim();
-        if x0.len() != dim {
-            return Err(SimError::InvalidInitialState {
-                expected: format!(
-                    "{dim} values ({}), got {}",
-                    if dim == 4 { "x1,x2,y1,y2" } else { "x1,x2" },
-                    x0.len()
-                ),
-            });
-        }
-        if let Some(i) = x0.iter().position(|v| !v.is_finite()) {
-            return Err(SimError::InvalidInitialState {
-                expected: format!("finite numbers, component {} is {}", i + 1, x0[i]),
-            });
-        }
-        let positive = |name: &'static str, v: f64| {
-            if v.is_finite() && v > 0.0 {
-                Ok(())
-            } else {
-                Err(SimError::InvalidSetting {
-                    name,
-                    expected: format!("a positive number, got {v}"),
-                })
-            }
-        };
-        positive("rtol", settings.rtol)?;
-        if !(settings.atol.is_finite() && settings.atol >= 0.0) {
-            return Err(SimError::InvalidSetting {
-                name: "atol",
-                expected: format!("a number ≥ 0, got {}", settings.atol),
-            });
-        }
-        if settings.rtol <= RTOL_RANGE.0 || settings.rtol >= RTOL_RANGE.1 {
-            return Err(SimError::InvalidSetting {
-                name: "rtol",
-                expected: format!(
-                    "a relative tolerance between {:e} and {:e}, got {:e} (below, round-off \
-                     dominates; above, the error control no longer locates events and \
-                     the events change with the tolerance)",
-                    RTOL_RANGE.0, RTOL_RANGE.1, settings.rtol
-                ),
-            });
-        }
-        if settings.atol >= RTOL_RANGE.1 {
-            return Err(SimError::InvalidSetting {
-                name: "atol",
-                expected: format!(
-                    "an absolute tolerance below {:e} (or 0), got {:e}",
-                    RTOL_RANGE.1, settings.atol
-                ),
-            });
-        }
-        if !(t0.is_finite() && settings.t_end.is_finite() && settings.t_end >= t0) {
-            return Err(SimError::InvalidSetting {
-                name: "t_end",
-                expected: format!("a finite end time ≥ the start time {t0}"),
-            });
-        }
-        if settings.max_step.is_nan() || settings.max_step <= 0.0 {
-            return Err(SimError::InvalidSetting {
-                name: "max_step",
-                expected: "a positive step".into(),
-            });
-        }
-        if let Some(h) = settings.fixed_step {
-            positive("fixed_step", h)?;
-        }
+        check_initial_state(dim, x0)?;
+        check_settings(&settings, t0)?;
         let mut s = [0.0; 4];
         s[..dim].copy_from_slice(x0);
         let mut sim = Simulator {
@@ -438,16 +479,7 @@ impl Simulator {
         let phase = self.phase;
         let (guards, n_guards) = self.guards(phase);
         let guards = &guards[..n_guards];
-        let at_start = match self.guards_here.take() {
-            Some(values) => values,
-            None => {
-                let mut values = [(0.0, 0.0); 3];
-                for (v, &g) in values.iter_mut().zip(guards) {
-                    *v = guard_value(&self.model, g, &self.s, &self.f);
-                }
-                values
-            }
-        };
+        let at_start = self.guards_at_start(guards);
         let at_start = &at_start[..n_guards];
 
         // 1. A guard heading for its surface within the coming step: try
@@ -470,26 +502,68 @@ impl Simulator {
         // 2. An accepted trial step inside the phase.
         let (h, y1) = self.accepted_trial(t_end)?;
         let reaches_end = t + h >= t_end;
-        let t1 = if reaches_end { t_end } else { t + h };
-        let f1 = self.rk.last_derivative();
+        let trial = Trial {
+            h,
+            t1: if reaches_end { t_end } else { t + h },
+            y1,
+            f1: self.rk.last_derivative(),
+            reaches_end,
+        };
 
-        // 3. Which guards crossed? Endpoint sign changes, plus dips found by
-        //    the cubic Hermite interpolant of g and confirmed on the dense output.
+        // 3. Which guards crossed?
+        let start = StepStart {
+            phase,
+            guards,
+            at_start,
+        };
         let mut dense: Option<DenseStep<4>> = None;
-        // (index of the guard, θ by which it is negative)
+        let crossings = self.crossings(&start, &trial, &mut dense);
+        if crossings.n == 0 {
+            return Ok(self.accept(sink, phase, &trial, crossings.at_end, &mut dense));
+        }
+
+        // 4. Land on the first crossing.
+        self.land_on_first(sink, &start, &trial, &crossings, failed_classic, &mut dense)
+    }
+
+    /// The guards' values and rates at the current state: those the last
+    /// step computed at its end, or computed here.
+    fn guards_at_start(&mut self, guards: &[Guard]) -> [(f64, f64); 3] {
+        match self.guards_here.take() {
+            Some(values) => values,
+            None => {
+                let mut values = [(0.0, 0.0); 3];
+                for (v, &g) in values.iter_mut().zip(guards) {
+                    *v = guard_value(&self.model, g, &self.s, &self.f);
+                }
+                values
+            }
+        }
+    }
+
+    /// The guards the trial step crossed: endpoint sign changes, plus dips
+    /// found by the cubic Hermite interpolant of g and confirmed on the
+    /// dense output (computed into `dense` when needed).
+    fn crossings(
+        &mut self,
+        start: &StepStart<'_>,
+        trial: &Trial,
+        dense: &mut Option<DenseStep<4>>,
+    ) -> Crossings {
+        let (h, y1, f1) = (trial.h, &trial.y1, &trial.f1);
         let mut crossed = [(0, 1.0); 3];
         let mut n_crossed = 0;
         let mut at_end = [(0.0, 0.0); 3];
-        for (i, &g) in guards.iter().enumerate() {
-            let (g0, gd0) = at_start[i];
-            let (g1, gd1) = guard_value(&self.model, g, &y1, &f1);
+        for (i, &g) in start.guards.iter().enumerate() {
+            let (g0, gd0) = start.at_start[i];
+            let (g1, gd1) = guard_value(&self.model, g, y1, f1);
             at_end[i] = (g1, gd1);
             let theta_hi = if g1 < 0.0 {
                 Some(1.0)
             } else {
                 match hermite_minimum(g0, h * gd0, g1, h * gd1) {
                     Some((theta, value)) if value < 0.0 => {
-                        let d = self.dense_for(phase, &y1, h, &mut dense);
+                        let d = self.dense_for(start.phase, y1, h, dense);
                         let gm = guard_level(&self.model, g, &d.at(theta));
                         (gm < 0.0).then_some(theta)
                     }
@@ -501,36 +575,68 @@ impl Simulator {
                 n_crossed += 1;
             }
         }
-
-        if n_crossed == 0 {
-            // No event: accept the step.
-            if sink.wants_dense(t, t1) {
-                self.dense_for(phase, &y1, h, &mut dense);
-            }
-            sink.segment(&Segment::new(
-                phase,
-                (t, &self.s),
-                (t1, &y1),
-                dense.as_ref(),
-                h,
-            ));
-            self.s = y1;
-            self.t = t1;
-            self.f = f1;
-            self.guards_here = Some(at_end);
-            self.stats.steps += 1;
-            if reaches_end {
-                self.finished = true;
-                return Ok(StepOutcome::End);
-            }
-            return Ok(StepOutcome::Continue);
+        Crossings {
+            crossed,
+            n: n_crossed,
+            at_end,
         }
+    }
 
-        // 4. Land on the first crossing with Hénon's step: straight from the
-        //    step's start when a single guard crossed by the step's end (the
-        //    classic method), otherwise — or when that step fails its error
-        //    test — from the dense-output state at the first root.
-        let (i, theta_hi) = crossed[0];
+    /// No event: accepts the trial step, reports its segment and keeps the
+    /// guards' values `at_end` for the next step.
+    fn accept(
+        &mut self,
+        sink: &mut impl Sink,
+        phase: Phase,
+        trial: &Trial,
+        at_end: [(f64, f64); 3],
+        dense: &mut Option<DenseStep<4>>,
+    ) -> StepOutcome {
+        let (t, t1, h) = (self.t, trial.t1, trial.h);
+        if sink.wants_dense(t, t1) {
+            self.dense_for(phase, &trial.y1, h, dense);
+        }
+        sink.segment(&Segment::new(
+            phase,
+            (t, &self.s),
+            (t1, &trial.y1),
+            dense.as_ref(),
+            h,
+        ));
+        self.s = trial.y1;
+        self.t = t1;
+        self.f = trial.f1;
+        self.guards_here = Some(at_end);
+        self.stats.steps += 1;
+        if trial.reaches_end {
+            self.finished = true;
+            return StepOutcome::End;
+        }
+        StepOutcome::Continue
+    }
+
+    /// Lands on the trial step's first crossing with Hénon's step: straight
+    /// from the step's start when a single guard crossed by the step's end
+    /// (the classic method, unless it `failed_classic` before the trial),
+    /// otherwise — or when that step fails its error test — from the
+    /// dense-output state at the first root.
+    fn land_on_first(
+        &mut self,
+        sink: &mut impl Sink,
+        start: &StepStart<'_>,
+        trial: &Trial,
+        crossings: &Crossings,
+        failed_classic: Option<Guard>,
+        dense: &mut Option<DenseStep<4>>,
+    ) -> Result<StepOutcome, SimError> {
+        let StepStart {
+            phase,
+            guards,
+            at_start,
+        } = *start;
+        let (t, h, y1) = (self.t, trial.h, &trial.y1);
+        let n_crossed = crossings.n;
+        let (i, theta_hi) = crossings.crossed[0];
         let classic = if n_crossed == 1 && theta_hi == 1.0 && failed_classic != Some(guards[i]) {
             self.henon_from_start(guards[i], at_start[i], phase, h)
         } else {
@@ -539,8 +645,8 @@ impl Simulator {
         let (guard, landing) = match classic {
             Some(landing) => (guards[i], landing),
             None => {
-                let d = self.dense_for(phase, &y1, h, &mut dense);
-                let (guard, theta) = crossed[..n_crossed]
+                let d = self.dense_for(phase, y1, h, dense);
+                let (guard, theta) = crossings.crossed[..n_crossed]
                     .iter()
                     .map(|&(i, hi)| {
                         let g = guards[i];
@@ -557,7 +663,7 @@ impl Simulator {
         };
         let (t_event, landed) = landing.0;
         if dense.is_none() && sink.wants_dense(t, t_event) {
-            self.dense_for(phase, &y1, h, &mut dense);
+            self.dense_for(phase, y1, h, dense);
         }
         sink.segment(&Segment::new(
             phase,
@@ -828,99 +934,6 @@ impl Simulator {
             }
         }
         b
-    }
-
-    /// Hénon's classic landing from the step's start, when the guard
-    /// approaches its surface there (value and rate `(g0, gd0)`); `None` if
-    /// the step fails its error test or leaves the span `h` of the step.
-    fn henon_from_start(
-        &mut self,
-        guard: Guard,
-        (g0, gd0): (f64, f64),
-        phase: Phase,
-        h: f64,
-    ) -> Option<Landing> {
-        if !(g0 > 0.0 && gd0 < 0.0) {
-            return None;
-        }
-        let start = self.s;
-        let (landed, err) = self.henon_land(guard, phase, (self.t, &start), -g0, h)?;
-        (self.settings.fixed_step.is_some() || err <= 1.0).then_some(landed)
-    }
-
-    /// Hénon's landing from `start`, a dense-output state next to the
-    /// surface (a step of size −g(start) in g, far below the tolerance's
-    /// scale, so its error estimate is not consulted).
-    fn henon_from(
-        &mut self,
-        guard: Guard,
-        phase: Phase,
-        start: (f64, &State),
-        h: f64,
-    ) -> Result<Landing, SimError> {
-        let gs = guard_level(&self.model, guard, start.1);
-        match self.henon_land(guard, phase, start, -gs, h) {
-            Some((landed, _err)) => Ok(landed),
-            None => Err(SimError::EventLocation {
-                t: self.t,
-                guard: guard.name(),
-            }),
-        }
-    }
-
-    /// A Hénon step of size `dg` from `start` that must end inside the trial
-    /// step `[t, t + h]`: the landed time and state with the guard's
-    /// residual there, and the step's error norm.
-    fn henon_land(
-        &mut self,
-        guard: Guard,
-        phase: Phase,
-        start: (f64, &State),
-        dg: f64,
-        h: f64,
-    ) -> Option<(Landing, f64)> {
-        let ((t, y), err) = self.henon_step(guard, phase, start, dg)?;
-        let t0 = self.t;
-        if !(t >= t0 - 1e-12 * h && t <= t0 + h * (1.0 + 1e-9)) {
-            return None;
-        }
-        let residual = guard_level(&self.model, guard, &y);
-        Some((((t, y), residual), err))
-    }
-
-    /// One Runge–Kutta step in the independent variable g, of size `dg`, on
-    /// the state with time appended: `d(s, t)/dg = (f(s), 1)/ġ(s)`.
-    fn henon_step(
-        &mut self,
-        guard: Guard,
-        phase: Phase,
-        start: (f64, &State),
-        dg: f64,
-    ) -> Option<((f64, State), f64)> {
-        let (t0, x0) = start;
-        if dg == 0.0 {
-            return Some(((t0, *x0), 0.0));
-        }
-        let y0: Timed = [x0[0], x0[1], x0[2], x0[3], t0];
-        let model = &self.model;
-        let a = with_rhs!(model, phase, |f| {
-            let mut fg = |y: &Timed| {
-                let x = [y[0], y[1], y[2], y[3]];
-                let fx = f(&x);
-                let gd = guard_rate(model, guard, &x, &fx);
-                let inv = 1.0 / gd;
-                [fx[0] * inv, fx[1] * inv, fx[2] * inv, fx[3] * inv, inv]
-            };
-            let f0 = fg(&y0);
-            if !f0.iter().all(|v| v.is_finite()) {
-                return None;
-            }
-            self.rk_event.attempt(&mut fg, &y0, &f0, dg, self.tol)
-        });
-        let y = a.y_new;
-        y.iter()
-            .all(|v| v.is_finite())
-            .then_some(((y[4], [y[0], y[1], y[2], y[3]]), a.error))
     }
 
     /// The phase after landing on `guard`, with the state projected onto the
