@@ -270,6 +270,63 @@ pub struct SweepRows {
     pub grid_len: usize,
 }
 
+/// The shard's range of the grid `all_values`, its warm-up and its values
+/// with the warm-up's first. A continued shard warms up on the values
+/// before its block (see README: its rows match a single run where the
+/// followed attractor is the same).
+fn shard_values(
+    req: &BifurcationRequest,
+    all_values: &[f64],
+) -> Result<(std::ops::Range<usize>, usize, Vec<f64>)> {
+    let (grid_range, warmup) = match req.shard {
+        None => (0..all_values.len(), 0),
+        Some(shard) => {
+            let r = shard.range(all_values.len());
+            let w = if req.mode == Mode::Continue {
+                r.start.min(20)
+            } else {
+                0
+            };
+            (r, w)
+        }
+    };
+    let values = all_values[grid_range.start - warmup..grid_range.end].to_vec();
+    if values.is_empty() {
+        return Err(Error::setting(
+            "shard",
+            "a shard with no grid values",
+            "at most as many shards as grid values",
+        ));
+    }
+    Ok((grid_range, warmup, values))
+}
+
+/// The model's dimension at the first of `values` where it is valid: a
+/// typo in a fixed parameter (every value fails alike) is an error, not a
+/// sweep of NaN rows.
+fn sweep_dim(spec: &SimulateSpec, parameter: &str, values: &[f64]) -> Result<usize> {
+    let mut first_error = None;
+    let mut dim = None;
+    for &v in values {
+        let mut probe = spec.clone();
+        probe.set_param(parameter, v)?;
+        match probe.model() {
+            Ok(m) => {
+                dim = Some(m.dim());
+                break;
+            }
+            Err(e) => {
+                first_error.get_or_insert(e);
+            }
+        }
+    }
+    match (dim, first_error) {
+        (Some(d), _) => Ok(d),
+        (None, Some(e)) => Err(e.into()),
+        (None, None) => unreachable!("the grid has values"),
+    }
+}
+
 /// `bifurcation`'s sweep without writing anything; `progress` is called
 /// once per value.
 ///
@@ -295,29 +352,7 @@ pub fn bifurcation_rows(
         ));
     }
     let mode = req.mode;
-    // A continued shard warms up on the values before its block (see
-    // README: its rows match a single run where the followed attractor is
-    // the same).
-    let (grid_range, warmup) = match req.shard {
-        None => (0..all_values.len(), 0),
-        Some(shard) => {
-            let r = shard.range(all_values.len());
-            let w = if mode == Mode::Continue {
-                r.start.min(20)
-            } else {
-                0
-            };
-            (r, w)
-        }
-    };
-    let values = all_values[grid_range.start - warmup..grid_range.end].to_vec();
-    if values.is_empty() {
-        return Err(Error::setting(
-            "shard",
-            "a shard with no grid values",
-            "at most as many shards as grid values",
-        ));
-    }
+    let (grid_range, warmup, values) = shard_values(req, &all_values)?;
     if !(req.transient.is_finite() && req.transient >= 0.0) {
         return Err(Error::setting(
             "transient",
@@ -333,28 +368,7 @@ pub fn bifurcation_rows(
         ));
     }
     let coordinate = req.coordinate.index();
-    // The model must be valid at some value: a typo in a fixed parameter
-    // (every value fails alike) is an error, not a sweep of NaN rows.
-    let mut first_error = None;
-    let mut dim = None;
-    for &v in &values {
-        let mut probe = spec.clone();
-        probe.set_param(&req.parameter, v)?;
-        match probe.model() {
-            Ok(m) => {
-                dim = Some(m.dim());
-                break;
-            }
-            Err(e) => {
-                first_error.get_or_insert(e);
-            }
-        }
-    }
-    let dim = match (dim, first_error) {
-        (Some(d), _) => d,
-        (None, Some(e)) => return Err(e.into()),
-        (None, None) => unreachable!("the grid has values"),
-    };
+    let dim = sweep_dim(spec, &req.parameter, &values)?;
     if coordinate >= dim {
         return Err(Error::setting(
             "coordinate",
@@ -626,6 +640,108 @@ pub fn map_figure(
     .with_y_range(yr.0, yr.1)
 }
 
+/// Checks the map's request before anything runs: the table's and the
+/// plot's formats (whether the plot is SVG), no plot of a shard, the time
+/// window and the grid's size.
+fn check_map_request(req: &MapRequest) -> Result<Option<bool>> {
+    Format::of(&req.out)?;
+    let svg_plot = req.plot.as_deref().map(plot_format).transpose()?;
+    if req.shard.is_some() && req.plot.is_some() {
+        return Err(Error::setting(
+            "plot",
+            "a plot of one shard",
+            "no plot with a shard: plot the merged table",
+        ));
+    }
+    window(req.transient, req.t_end)?;
+    check_rows(
+        (req.x.3 as f64 + 1.0) * (req.y.3 as f64 + 1.0),
+        req.max_samples,
+        "of the map's grid",
+    )?;
+    Ok(svg_plot)
+}
+
+/// The map of the request over the whole grid (no subset yet): both axes'
+/// values (each parameter checked at its first value), the initial state
+/// and the tolerances.
+fn map_spec(spec: &SimulateSpec, req: &MapRequest) -> Result<crate::analysis::map::MapSpec> {
+    let axis = |(name, from, to, steps): &(String, f64, f64, usize)| -> Result<Vec<f64>> {
+        let mut probe = spec.clone();
+        probe.set_param(name, *from)?;
+        Ok(bifurcation::grid(*from, *to, *steps)?)
+    };
+    let xs = axis(&req.x)?;
+    let ys = axis(&req.y)?;
+    let dim = spec.model().map(|m| m.dim()).unwrap_or(4);
+    let x0 = initial_state(spec, dim)?;
+    let (rtol, atol) = tolerances(spec)?;
+    Ok(crate::analysis::map::MapSpec {
+        x_parameter: req.x.0.clone(),
+        x_values: xs,
+        y_parameter: req.y.0.clone(),
+        y_values: ys,
+        quantity: req.quantity,
+        transient: req.transient,
+        t_end: req.t_end,
+        x0,
+        rtol,
+        atol,
+        repeat_tolerance: 1e-6,
+        subset: None,
+    })
+}
+
+/// The map's plot as SVG (`svg`) or PNG bytes, rendered before anything
+/// is written.
+fn render_map(
+    req: &MapRequest,
+    cells: &[crate::analysis::map::Cell],
+    map_spec: &crate::analysis::map::MapSpec,
+    svg: bool,
+) -> Result<Vec<u8>> {
+    let fig = map_figure(
+        cells,
+        (&req.x.0, &map_spec.x_values),
+        (&req.y.0, &map_spec.y_values),
+        req.quantity,
+    );
+    let plot_error = |source| crate::report::ReportError::Plot {
+        figure: fig.id.clone(),
+        source,
+    };
+    Ok(if svg {
+        plot::svg(&fig, (900, 700))
+            .map_err(plot_error)?
+            .into_bytes()
+    } else {
+        plot::png(&fig, (900, 700)).map_err(plot_error)?
+    })
+}
+
+/// The map's table: one row per cell (`x,y,value,status`).
+fn map_table(req: &MapRequest, cells: &[crate::analysis::map::Cell]) -> Table {
+    Table::new()
+        .with(&req.x.0, Column::F64(cells.iter().map(|c| c.x).collect()))
+        .with(&req.y.0, Column::F64(cells.iter().map(|c| c.y).collect()))
+        .with(
+            req.quantity.name(),
+            Column::F64(cells.iter().map(|c| c.value).collect()),
+        )
+        .with(
+            "status",
+            Column::Text(
+                cells
+                    .iter()
+                    .map(|c| match &c.failure {
+                        Some(f) => format!("failed: {f}"),
+                        None => "ok".into(),
+                    })
+                    .collect(),
+            ),
+        )
+}
+
 /// `map`: a two-parameter map of the largest exponent or the period; one
 /// row per cell (`x,y,value,status`).
 ///
@@ -638,46 +754,8 @@ pub fn map(
 ) -> Result<MapReport> {
     use crate::analysis::map::{self as pmap, MapSpec};
     let started = std::time::Instant::now();
-    Format::of(&req.out)?;
-    let svg_plot = req.plot.as_deref().map(plot_format).transpose()?;
-    if req.shard.is_some() && req.plot.is_some() {
-        return Err(Error::setting(
-            "plot",
-            "a plot of one shard",
-            "no plot with a shard: plot the merged table",
-        ));
-    }
-    let quantity = req.quantity;
-    window(req.transient, req.t_end)?;
-    check_rows(
-        (req.x.3 as f64 + 1.0) * (req.y.3 as f64 + 1.0),
-        req.max_samples,
-        "of the map's grid",
-    )?;
-    let axis = |(name, from, to, steps): &(String, f64, f64, usize)| -> Result<Vec<f64>> {
-        let mut probe = spec.clone();
-        probe.set_param(name, *from)?;
-        Ok(bifurcation::grid(*from, *to, *steps)?)
-    };
-    let xs = axis(&req.x)?;
-    let ys = axis(&req.y)?;
-    let dim = spec.model().map(|m| m.dim()).unwrap_or(4);
-    let x0 = initial_state(spec, dim)?;
-    let (rtol, atol) = tolerances(spec)?;
-    let map_spec = MapSpec {
-        x_parameter: req.x.0.clone(),
-        x_values: xs,
-        y_parameter: req.y.0.clone(),
-        y_values: ys,
-        quantity,
-        transient: req.transient,
-        t_end: req.t_end,
-        x0,
-        rtol,
-        atol,
-        repeat_tolerance: 1e-6,
-        subset: None,
-    };
+    let svg_plot = check_map_request(req)?;
+    let map_spec = map_spec(spec, req)?;
     let total = map_spec.x_values.len() * map_spec.y_values.len();
     let grid_range = req.shard.map_or(0..total, |sh| sh.range(total));
     if grid_range.is_empty() {
@@ -700,46 +778,10 @@ pub fn map(
     let cells = pmap::run(&map_spec, &model_at, progress);
     // Render before writing anything.
     let rendered = match (&req.plot, svg_plot) {
-        (Some(_), Some(svg)) => {
-            let fig = map_figure(
-                &cells,
-                (&req.x.0, &map_spec.x_values),
-                (&req.y.0, &map_spec.y_values),
-                quantity,
-            );
-            let plot_error = |source| crate::report::ReportError::Plot {
-                figure: fig.id.clone(),
-                source,
-            };
-            Some(if svg {
-                plot::svg(&fig, (900, 700))
-                    .map_err(plot_error)?
-                    .into_bytes()
-            } else {
-                plot::png(&fig, (900, 700)).map_err(plot_error)?
-            })
-        }
+        (Some(_), Some(svg)) => Some(render_map(req, &cells, &map_spec, svg)?),
         _ => None,
     };
-    let table = Table::new()
-        .with(&req.x.0, Column::F64(cells.iter().map(|c| c.x).collect()))
-        .with(&req.y.0, Column::F64(cells.iter().map(|c| c.y).collect()))
-        .with(
-            req.quantity.name(),
-            Column::F64(cells.iter().map(|c| c.value).collect()),
-        )
-        .with(
-            "status",
-            Column::Text(
-                cells
-                    .iter()
-                    .map(|c| match &c.failure {
-                        Some(f) => format!("failed: {f}"),
-                        None => "ok".into(),
-                    })
-                    .collect(),
-            ),
-        );
+    let table = map_table(req, &cells);
     table.write(&req.out)?;
     if let Some(shard) = req.shard {
         let definition = serde_json::json!({

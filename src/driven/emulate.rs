@@ -366,16 +366,27 @@ fn check(spec: &DrivenEmulateSpec) -> Result<(), DrivenError> {
     Ok(())
 }
 
-/// Runs the twin.
-///
-/// # Errors
-/// [`DrivenError::Setting`] naming the first bad setting.
-pub fn emulate(spec: &DrivenEmulateSpec) -> Result<DrivenEmulated, DrivenError> {
-    check(spec)?;
+/// What the emulated sensors recorded of the controlled motion, and what
+/// the motion did.
+struct Run {
+    /// The position sensor's volts, one per sample.
+    position_volts: Vec<f64>,
+    /// The force sensor's volts, one per sample.
+    force_volts: Vec<f64>,
+    /// The motion's transitions.
+    count: Transitions,
+    /// Samples in stick.
+    stuck: usize,
+}
+
+/// Runs the controlled motion for `n` samples: the body at rest on the
+/// guide under the holding force the offset needs, driven through a lagged
+/// actuator by a PD controller that reads the noisy position and follows
+/// the spec's moves; both sensors sampled with their noise.
+fn run(spec: &DrivenEmulateSpec, n: usize) -> Run {
     let ch = &spec.rig.channels;
     let fs = spec.sample_rate_hz;
     let dt = 1.0 / fs;
-    let n = (spec.duration_s * fs).round() as usize;
     let body = Body {
         mass_kg: spec.mass_kg,
         offset_n: spec.offset_n,
@@ -453,6 +464,23 @@ pub fn emulate(spec: &DrivenEmulateSpec) -> Result<DrivenEmulated, DrivenError> 
         let f_mid = drive(t + half);
         earlier = Some(command * half + (f_mid - command) * lag * (1.0 - (-half / lag).exp()));
     }
+    Run {
+        position_volts,
+        force_volts,
+        count,
+        stuck,
+    }
+}
+
+/// The emulated recording: the position and force sensors' volts as
+/// channels, with the emulation's metadata.
+fn recording_of(
+    spec: &DrivenEmulateSpec,
+    position_volts: Vec<f64>,
+    force_volts: Vec<f64>,
+) -> Recording {
+    let ch = &spec.rig.channels;
+    let dt = 1.0 / spec.sample_rate_hz;
     let volts = |name: &str, values| Channel {
         name: name.to_string(),
         unit: Some("V".to_string()),
@@ -470,7 +498,7 @@ pub fn emulate(spec: &DrivenEmulateSpec) -> Result<DrivenEmulated, DrivenError> 
         "rig_kind".to_string(),
         RigFileKind::Driven.name().to_string(),
     );
-    let recording = Recording {
+    Recording {
         source: PathBuf::new(),
         format: SourceFormat::Csv,
         segments: 1,
@@ -480,7 +508,24 @@ pub fn emulate(spec: &DrivenEmulateSpec) -> Result<DrivenEmulated, DrivenError> 
             volts(&ch.force.column, force_volts),
         ],
         origin: Origin::Samples,
-    };
+    }
+}
+
+/// Runs the twin.
+///
+/// # Errors
+/// [`DrivenError::Setting`] naming the first bad setting.
+pub fn emulate(spec: &DrivenEmulateSpec) -> Result<DrivenEmulated, DrivenError> {
+    check(spec)?;
+    let fs = spec.sample_rate_hz;
+    let n = (spec.duration_s * fs).round() as usize;
+    let Run {
+        position_volts,
+        force_volts,
+        count,
+        stuck,
+    } = run(spec, n);
+    let recording = recording_of(spec, position_volts, force_volts);
     let truth = DrivenTruth {
         schema: "frictionlab.emulate-truth.v1",
         kind: RigFileKind::Driven.name(),

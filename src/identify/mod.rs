@@ -286,106 +286,17 @@ pub fn fit_characteristics(
     options: &IdentifyOptions,
     guard_samples: usize,
 ) -> Result<Branches, IdentifyError> {
-    let forms = [
-        ("positive", options.positive, true),
-        ("negative", options.negative, false),
-    ];
     let mut weights = vec![1.0; points.len()];
     let mut fitted: [Option<FittedBranch>; 2] = [None, None];
     let mut total_sq = 0.0;
     let mut total_n = 0;
     for pass in 0..2 {
-        fitted = [None, None];
-        total_sq = 0.0;
-        total_n = 0;
-        let mut residual_sq = vec![0.0; points.len()];
-        let mut residual_n = vec![0usize; points.len()];
-        for (slot, (name, form, positive)) in forms.into_iter().enumerate() {
-            let (mut speed, mut force, mut weight, mut owner, mut event) =
-                (Vec::new(), Vec::new(), Vec::new(), Vec::new(), Vec::new());
-            // Events numbered across recordings, so that cross-validation
-            // holds out whole cycles of every recording.
-            let mut first_event = 0;
-            for (k, p) in points.iter().enumerate() {
-                let b = if positive { &p.positive } else { &p.negative };
-                speed.extend_from_slice(&b.speed);
-                force.extend_from_slice(&b.force);
-                weight.extend(std::iter::repeat_n(weights[k], b.len()));
-                owner.extend(std::iter::repeat_n(k, b.len()));
-                event.extend(b.event.iter().map(|e| first_event + e));
-                first_event += b.event.iter().max().map_or(0, |m| m + 1);
-            }
-            if speed.is_empty() {
-                continue;
-            }
-            let data = BranchData {
-                speed: &speed,
-                force: &force,
-                weight: (points.len() > 1).then_some(weight.as_slice()),
-            };
-            let fail = |source| IdentifyError::Branch {
-                branch: name,
-                source,
-            };
-            let (fit, selection) = match form {
-                FormChoice::Auto => {
-                    let (fit, sel) = select::choose_form_among(
-                        &data,
-                        &event,
-                        &options.fit,
-                        options.refused[slot],
-                    )
-                    .map_err(fail)?;
-                    (fit, Some(sel))
-                }
-                FormChoice::Form(form) => {
-                    let (fit, notes) =
-                        select::fit_meaningful(form, &data, &options.fit).map_err(fail)?;
-                    let selection = (!notes.is_empty()).then(|| select::Selection {
-                        requested: form.name().to_string(),
-                        folds: 0,
-                        scores: Vec::new(),
-                        reason: notes.join("; "),
-                    });
-                    (fit, selection)
-                }
-            };
-            for i in 0..speed.len() {
-                let r = force[i] - fit.eval(speed[i]);
-                residual_sq[owner[i]] += r * r;
-                residual_n[owner[i]] += 1;
-                total_sq += r * r;
-                total_n += 1;
-            }
-            let mut record = FittedBranch::of(&fit);
-            if let Some(sel) = &selection {
-                if sel.requested != "auto" {
-                    record
-                        .warnings
-                        .push(select::fallback_warning(sel, fit.form, false));
-                }
-            }
-            record.selection = selection;
-            fitted[slot] = Some(record);
-        }
+        let fit = fit_pass(points, options, &weights)?;
+        fitted = fit.fitted;
+        total_sq = fit.total_sq;
+        total_n = fit.total_n;
         if pass == 0 && points.len() > 1 {
-            let var: Vec<f64> = residual_sq
-                .iter()
-                .zip(&residual_n)
-                .map(|(s, &n)| if n > 0 { s / n as f64 } else { f64::NAN })
-                .collect();
-            let best = var
-                .iter()
-                .copied()
-                .filter(|v| v.is_finite() && *v > 0.0)
-                .fold(f64::INFINITY, f64::min);
-            for (w, v) in weights.iter_mut().zip(&var) {
-                *w = if v.is_finite() && *v > 0.0 {
-                    best / v
-                } else {
-                    1.0
-                };
-            }
+            reweight(&mut weights, &fit.residual_sq, &fit.residual_n);
         } else {
             break;
         }
@@ -421,6 +332,161 @@ pub fn fit_characteristics(
             listed_cycles: Default::default(),
         },
     ))
+}
+
+/// One pass of the fit of both branches: the branches, and their squared
+/// residuals and counts per recording and in all.
+struct Pass {
+    fitted: [Option<FittedBranch>; 2],
+    residual_sq: Vec<f64>,
+    residual_n: Vec<usize>,
+    total_sq: f64,
+    total_n: usize,
+}
+
+/// One branch's points of every recording, pooled: speeds, forces, each
+/// point's weight (its recording's), its recording and its slip event.
+struct Pooled {
+    speed: Vec<f64>,
+    force: Vec<f64>,
+    weight: Vec<f64>,
+    owner: Vec<usize>,
+    event: Vec<usize>,
+}
+
+impl Pooled {
+    /// The `positive` (or negative) branch's points of every recording,
+    /// with the recordings' `weights`; events numbered across recordings,
+    /// so that cross-validation holds out whole cycles of every recording.
+    fn of(points: &[Characteristic], weights: &[f64], positive: bool) -> Pooled {
+        let (mut speed, mut force, mut weight, mut owner, mut event) =
+            (Vec::new(), Vec::new(), Vec::new(), Vec::new(), Vec::new());
+        let mut first_event = 0;
+        for (k, p) in points.iter().enumerate() {
+            let b = if positive { &p.positive } else { &p.negative };
+            speed.extend_from_slice(&b.speed);
+            force.extend_from_slice(&b.force);
+            weight.extend(std::iter::repeat_n(weights[k], b.len()));
+            owner.extend(std::iter::repeat_n(k, b.len()));
+            event.extend(b.event.iter().map(|e| first_event + e));
+            first_event += b.event.iter().max().map_or(0, |m| m + 1);
+        }
+        Pooled {
+            speed,
+            force,
+            weight,
+            owner,
+            event,
+        }
+    }
+}
+
+/// Fits both branches to the points of every recording, weighted by
+/// `weights`.
+fn fit_pass(
+    points: &[Characteristic],
+    options: &IdentifyOptions,
+    weights: &[f64],
+) -> Result<Pass, IdentifyError> {
+    let forms = [
+        ("positive", options.positive, true),
+        ("negative", options.negative, false),
+    ];
+    let mut pass = Pass {
+        fitted: [None, None],
+        residual_sq: vec![0.0; points.len()],
+        residual_n: vec![0usize; points.len()],
+        total_sq: 0.0,
+        total_n: 0,
+    };
+    for (slot, (name, form, positive)) in forms.into_iter().enumerate() {
+        let pooled = Pooled::of(points, weights, positive);
+        let (speed, force, owner) = (&pooled.speed, &pooled.force, &pooled.owner);
+        if speed.is_empty() {
+            continue;
+        }
+        let data = BranchData {
+            speed,
+            force,
+            weight: (points.len() > 1).then_some(pooled.weight.as_slice()),
+        };
+        let (fit, selection) =
+            fit_branch_form(&data, &pooled.event, form, slot, options).map_err(|source| {
+                IdentifyError::Branch {
+                    branch: name,
+                    source,
+                }
+            })?;
+        for i in 0..speed.len() {
+            let r = force[i] - fit.eval(speed[i]);
+            pass.residual_sq[owner[i]] += r * r;
+            pass.residual_n[owner[i]] += 1;
+            pass.total_sq += r * r;
+            pass.total_n += 1;
+        }
+        let mut record = FittedBranch::of(&fit);
+        if let Some(sel) = &selection {
+            if sel.requested != "auto" {
+                record
+                    .warnings
+                    .push(select::fallback_warning(sel, fit.form, false));
+            }
+        }
+        record.selection = selection;
+        pass.fitted[slot] = Some(record);
+    }
+    Ok(pass)
+}
+
+/// The fit of one branch (`slot` 0 positive, 1 negative) to `data`: the
+/// form chosen by cross-validation over the slip events `event`, or the
+/// form asked for (with its fallbacks' notes as the selection).
+fn fit_branch_form(
+    data: &BranchData<'_>,
+    event: &[usize],
+    form: FormChoice,
+    slot: usize,
+    options: &IdentifyOptions,
+) -> Result<(BranchFit, Option<select::Selection>), FitError> {
+    Ok(match form {
+        FormChoice::Auto => {
+            let (fit, sel) =
+                select::choose_form_among(data, event, &options.fit, options.refused[slot])?;
+            (fit, Some(sel))
+        }
+        FormChoice::Form(form) => {
+            let (fit, notes) = select::fit_meaningful(form, data, &options.fit)?;
+            let selection = (!notes.is_empty()).then(|| select::Selection {
+                requested: form.name().to_string(),
+                folds: 0,
+                scores: Vec::new(),
+                reason: notes.join("; "),
+            });
+            (fit, selection)
+        }
+    })
+}
+
+/// Each recording's weight: 1/σ² relative to the least σ², σ² its mean
+/// squared residual (1 for a recording without residuals).
+fn reweight(weights: &mut [f64], residual_sq: &[f64], residual_n: &[usize]) {
+    let var: Vec<f64> = residual_sq
+        .iter()
+        .zip(residual_n)
+        .map(|(s, &n)| if n > 0 { s / n as f64 } else { f64::NAN })
+        .collect();
+    let best = var
+        .iter()
+        .copied()
+        .filter(|v| v.is_finite() && *v > 0.0)
+        .fold(f64::INFINITY, f64::min);
+    for (w, v) in weights.iter_mut().zip(&var) {
+        *w = if v.is_finite() && *v > 0.0 {
+            best / v
+        } else {
+            1.0
+        };
+    }
 }
 
 /// What segmentation found in `states`, as the model file keeps it, with

@@ -215,6 +215,165 @@ pub fn overlay_table(c: &Comparison) -> Table {
         .with("stick_simulated", flag(&s.stick))
 }
 
+/// A section of the page: its heading, its figures and their size.
+type FigureGroup = (&'static str, Vec<Figure>, (u32, u32));
+
+/// A section as the page shows it: its heading and its captioned figures.
+type Section = (String, Vec<PageFigure>);
+
+/// The characteristic's points of both branches, the negative branch's at
+/// negative speeds.
+fn signed_points(model: &FrictionModel, states: &States, guard: usize) -> SignedCharacteristic {
+    let signed = |(speed, force): (Vec<f64>, Vec<f64>), sign: f64| {
+        (speed.into_iter().map(|v| sign * v).collect(), force)
+    };
+    SignedCharacteristic {
+        positive: signed(
+            characteristic(states, Phase::SlipPositive, guard, model.quantity),
+            1.0,
+        ),
+        negative: signed(
+            characteristic(states, Phase::SlipNegative, guard, model.quantity),
+            -1.0,
+        ),
+    }
+}
+
+/// The page's figures, section by section.
+fn figure_groups(
+    model: &FrictionModel,
+    states: &States,
+    comparison: &Comparison,
+    guard: usize,
+) -> Result<Vec<FigureGroup>, ReportError> {
+    let points = signed_points(model, states, guard);
+    Ok(vec![
+        (
+            "Simulated over measured (Fig. 19)",
+            figures::overlays(comparison),
+            WIDE,
+        ),
+        (
+            "Measured time histories (Fig. 14)",
+            figures::time_histories(comparison),
+            WIDE,
+        ),
+        (
+            "Phase planes (Fig. 15)",
+            figures::phase_planes(comparison),
+            SQUARE,
+        ),
+        (
+            "Friction characteristic (Figs. 16–18)",
+            figures::characteristics(model, &points)?,
+            SQUARE,
+        ),
+        (
+            "Residuals of the fit",
+            figures::residuals(model, states, guard)?,
+            WIDE,
+        ),
+    ])
+}
+
+/// The page's sections as drawn: every figure rendered, and each section's
+/// heading with its figures captioned for the page.
+fn render_sections(
+    groups: &[FigureGroup],
+    comparison: &Comparison,
+) -> Result<(Vec<Rendered>, Vec<Section>), ReportError> {
+    let shown = figures::display_samples(comparison);
+    let n = comparison.t.len();
+    let (first, last) = (
+        shown_span(comparison, 0, shown),
+        shown_span(comparison, n - shown, n),
+    );
+    let mut rendered = Vec::new();
+    let mut sections = Vec::new();
+    for (heading, figs, size) in groups {
+        let mut page_figs = Vec::new();
+        for f in figs {
+            let r = Rendered::of(f, *size)?;
+            page_figs.push(PageFigure {
+                id: r.id.clone(),
+                caption: format!("{} {}", f.title, caption(&f.id, &first, &last)),
+                svg: r.svg.clone(),
+            });
+            rendered.push(r);
+        }
+        sections.push((heading.to_string(), page_figs));
+    }
+    Ok((rendered, sections))
+}
+
+/// The page's warnings: the comparison's, what conditioning this recording
+/// found (a cutoff that smears the slips, plateaus that do not move with
+/// the belt, breakaway forces that drift, ageing not determined), the
+/// model's own (they belong on every page that uses it), and the metrics
+/// without a value.
+fn page_warnings(
+    model: &FrictionModel,
+    states: &States,
+    comparison: &Comparison,
+    guard: usize,
+) -> Vec<String> {
+    let mut warnings = comparison.warnings.clone();
+    let segment = crate::identify::segment_summary(states, guard);
+    warnings.extend(segment.warnings.iter().map(|w| format!("recording: {w}")));
+    for st in [&segment.statics_positive, &segment.statics_negative]
+        .into_iter()
+        .flatten()
+    {
+        warnings.extend(st.warnings().iter().map(|w| format!("recording: {w}")));
+    }
+    for (branch, b) in model.branches() {
+        warnings.extend(
+            b.warnings
+                .iter()
+                .map(|w| format!("model, {branch} branch: {w}")),
+        );
+    }
+    let empty = null_fields(
+        &serde_json::to_value(&comparison.metrics).unwrap_or_default(),
+        "",
+    );
+    if !empty.is_empty() {
+        warnings.push(format!(
+            "{} metrics have no value (not finite, or not defined for this recording), \
+             written as null in metrics.json: {}",
+            empty.len(),
+            empty.join(", ")
+        ));
+    }
+    warnings
+}
+
+/// `metrics.json`: the comparison's metrics with its inputs, the verdict
+/// and its `criteria`, the `warnings` and the metrics' definitions.
+fn metrics_json(
+    context: &ReportContext,
+    comparison: &Comparison,
+    criteria: &[verdict::Criterion],
+    warnings: &[String],
+) -> serde_json::Value {
+    serde_json::json!({
+        "schema": "frictionlab.compare-metrics.v1",
+        "recording": context.recording,
+        "model": context.model,
+        "rig": context.rig,
+        "settings": context.settings,
+        "initial_state": comparison.initial_state,
+        "metrics": comparison.metrics,
+        "verdict": verdict::overall(criteria),
+        "criteria": criteria,
+        "warnings": warnings,
+        "definitions": DEFINITIONS
+            .iter()
+            .map(|(k, v)| (k.to_string(), serde_json::Value::from(*v)))
+            .collect::<serde_json::Map<_, _>>(),
+    })
+}
+
 impl Report {
     /// Builds the report of `comparison` (of `model` on the recording whose
     /// conditioned `states` it used; `guard` the samples skipped next to
@@ -231,99 +390,9 @@ impl Report {
         guard: usize,
         context: &ReportContext,
     ) -> Result<Report, ReportError> {
-        let signed = |(speed, force): (Vec<f64>, Vec<f64>), sign: f64| {
-            (speed.into_iter().map(|v| sign * v).collect(), force)
-        };
-        let points = SignedCharacteristic {
-            positive: signed(
-                characteristic(states, Phase::SlipPositive, guard, model.quantity),
-                1.0,
-            ),
-            negative: signed(
-                characteristic(states, Phase::SlipNegative, guard, model.quantity),
-                -1.0,
-            ),
-        };
-        let groups: Vec<(&str, Vec<Figure>, (u32, u32))> = vec![
-            (
-                "Simulated over measured (Fig. 19)",
-                figures::overlays(comparison),
-                WIDE,
-            ),
-            (
-                "Measured time histories (Fig. 14)",
-                figures::time_histories(comparison),
-                WIDE,
-            ),
-            (
-                "Phase planes (Fig. 15)",
-                figures::phase_planes(comparison),
-                SQUARE,
-            ),
-            (
-                "Friction characteristic (Figs. 16–18)",
-                figures::characteristics(model, &points)?,
-                SQUARE,
-            ),
-            (
-                "Residuals of the fit",
-                figures::residuals(model, states, guard)?,
-                WIDE,
-            ),
-        ];
-        let shown = figures::display_samples(comparison);
-        let n = comparison.t.len();
-        let (first, last) = (
-            shown_span(comparison, 0, shown),
-            shown_span(comparison, n - shown, n),
-        );
-        let mut rendered = Vec::new();
-        let mut sections = Vec::new();
-        for (heading, figs, size) in &groups {
-            let mut page_figs = Vec::new();
-            for f in figs {
-                let r = Rendered::of(f, *size)?;
-                page_figs.push(PageFigure {
-                    id: r.id.clone(),
-                    caption: format!("{} {}", f.title, caption(&f.id, &first, &last)),
-                    svg: r.svg.clone(),
-                });
-                rendered.push(r);
-            }
-            sections.push((heading.to_string(), page_figs));
-        }
-        let mut warnings = comparison.warnings.clone();
-        // What conditioning this recording found (a cutoff that smears the
-        // slips, plateaus that do not move with the belt, breakaway forces
-        // that drift, ageing not determined).
-        let segment = crate::identify::segment_summary(states, guard);
-        warnings.extend(segment.warnings.iter().map(|w| format!("recording: {w}")));
-        for st in [&segment.statics_positive, &segment.statics_negative]
-            .into_iter()
-            .flatten()
-        {
-            warnings.extend(st.warnings().iter().map(|w| format!("recording: {w}")));
-        }
-        // The model's own warnings belong on every page that uses it.
-        for (branch, b) in model.branches() {
-            warnings.extend(
-                b.warnings
-                    .iter()
-                    .map(|w| format!("model, {branch} branch: {w}")),
-            );
-        }
-        let empty = null_fields(
-            &serde_json::to_value(&comparison.metrics).unwrap_or_default(),
-            "",
-        );
-        if !empty.is_empty() {
-            warnings.push(format!(
-                "{} metrics have no value (not finite, or not defined for this recording), \
-                 written as null in metrics.json: {}",
-                empty.len(),
-                empty.join(", ")
-            ));
-        }
+        let groups = figure_groups(model, states, comparison, guard)?;
+        let (rendered, sections) = render_sections(&groups, comparison)?;
+        let warnings = page_warnings(model, states, comparison, guard);
         let criteria = verdict::belt(model, comparison);
         let recording_name = Path::new(&context.recording).file_name().map_or_else(
             || context.recording.clone(),
@@ -342,22 +411,7 @@ impl Report {
             criteria: criteria.clone(),
             truth: context.truth.as_ref(),
         };
-        let metrics = serde_json::json!({
-            "schema": "frictionlab.compare-metrics.v1",
-            "recording": context.recording,
-            "model": context.model,
-            "rig": context.rig,
-            "settings": context.settings,
-            "initial_state": comparison.initial_state,
-            "metrics": comparison.metrics,
-            "verdict": verdict::overall(&criteria),
-            "criteria": criteria,
-            "warnings": warnings,
-            "definitions": DEFINITIONS
-                .iter()
-                .map(|(k, v)| (k.to_string(), serde_json::Value::from(*v)))
-                .collect::<serde_json::Map<_, _>>(),
-        });
+        let metrics = metrics_json(context, comparison, &criteria, &warnings);
         Ok(Report {
             figures: rendered,
             overlay: overlay_table(comparison),
