@@ -142,6 +142,89 @@ fn show_volts(v: f64) -> String {
     }
 }
 
+/// The index of the recording's channel `column` (0 when it has none).
+fn channel_index(rec: &Recording, column: &str) -> usize {
+    rec.channels
+        .iter()
+        .position(|c| c.name == column)
+        .unwrap_or(0)
+}
+
+/// The channel's volts `data` within the rig channel's `range_volts`, when
+/// it has one: readings outside refused, clipped or interpolated over, as
+/// `repair` says, and reported in `reports`.
+fn within_range<'d>(
+    rec: &Recording,
+    role: &'static str,
+    ch: &RigChannel,
+    data: &'d super::Channel,
+    repair: Repair,
+    reports: &mut Vec<RangeReport>,
+) -> Result<std::borrow::Cow<'d, [f64]>, AcquireError> {
+    let mut volts = std::borrow::Cow::Borrowed(&data.values[..]);
+    let Some([lo, hi]) = ch.range_volts else {
+        return Ok(volts);
+    };
+    if !(lo.is_finite() && hi.is_finite() && lo < hi) {
+        return Err(AcquireError::file(
+            &rec.source,
+            format!(
+                "rig channel `{role}`: range_volts = [{lo}, {hi}]: expected two finite \
+                 limits, the lower first"
+            ),
+        ));
+    }
+    let outside = |v: f64| v < lo || v > hi;
+    let Some(first) = data.values.iter().position(|&v| outside(v)) else {
+        return Ok(volts);
+    };
+    let below = data.values.iter().filter(|&&v| v < lo).count();
+    let above = data.values.iter().filter(|&&v| v > hi).count();
+    match repair {
+        Repair::Refuse => {
+            return Err(rec.sample_error(
+                channel_index(rec, &ch.column),
+                first,
+                format!(
+                    "{} V is outside the rig's range_volts [{lo}, {hi}] for the \
+                     {role} channel ({} readings outside: {below} below, {above} \
+                     above); expected readings within the sensor's range, or a repair \
+                     (clip, or drop outliers) asked for",
+                    show_volts(data.values[first]),
+                    below + above
+                ),
+            ));
+        }
+        Repair::Clip => {
+            volts = data.values.iter().map(|v| v.clamp(lo, hi)).collect();
+        }
+        Repair::DropOutliers => {
+            let marked: Vec<bool> = data.values.iter().map(|&v| outside(v)).collect();
+            if marked.iter().all(|&m| m) {
+                return Err(AcquireError::file(
+                    &rec.source,
+                    format!(
+                        "channel `{}` ({role}): every reading is outside range_volts \
+                         [{lo}, {hi}]; nothing is left to interpolate from",
+                        ch.column
+                    ),
+                ));
+            }
+            volts = std::borrow::Cow::Owned(crate::util::interpolate_over(&data.values, &marked));
+        }
+    }
+    reports.push(RangeReport {
+        channel: role,
+        column: ch.column.clone(),
+        range_volts: [lo, hi],
+        below,
+        above,
+        first_time_s: data.time(first),
+        repair,
+    });
+    Ok(volts)
+}
+
 /// One channel's volts with its range report, offset and quantity.
 fn convert(
     rec: &Recording,
@@ -159,73 +242,7 @@ fn convert(
             format!("channel `{}` ({role}) has no samples", ch.column),
         ));
     }
-    let mut volts = std::borrow::Cow::Borrowed(&data.values[..]);
-    if let Some([lo, hi]) = ch.range_volts {
-        if !(lo.is_finite() && hi.is_finite() && lo < hi) {
-            return Err(AcquireError::file(
-                &rec.source,
-                format!(
-                    "rig channel `{role}`: range_volts = [{lo}, {hi}]: expected two finite \
-                     limits, the lower first"
-                ),
-            ));
-        }
-        let outside = |v: f64| v < lo || v > hi;
-        if let Some(first) = data.values.iter().position(|&v| outside(v)) {
-            let below = data.values.iter().filter(|&&v| v < lo).count();
-            let above = data.values.iter().filter(|&&v| v > hi).count();
-            match repair {
-                Repair::Refuse => {
-                    let k = rec
-                        .channels
-                        .iter()
-                        .position(|c| c.name == ch.column)
-                        .unwrap_or(0);
-                    return Err(rec.sample_error(
-                        k,
-                        first,
-                        format!(
-                            "{} V is outside the rig's range_volts [{lo}, {hi}] for the \
-                             {role} channel ({} readings outside: {below} below, {above} \
-                             above); expected readings within the sensor's range, or a repair \
-                             (clip, or drop outliers) asked for",
-                            show_volts(data.values[first]),
-                            below + above
-                        ),
-                    ));
-                }
-                Repair::Clip => {
-                    volts = data.values.iter().map(|v| v.clamp(lo, hi)).collect();
-                }
-                Repair::DropOutliers => {
-                    let marked: Vec<bool> = data.values.iter().map(|&v| outside(v)).collect();
-                    if marked.iter().all(|&m| m) {
-                        return Err(AcquireError::file(
-                            &rec.source,
-                            format!(
-                                "channel `{}` ({role}): every reading is outside range_volts \
-                                 [{lo}, {hi}]; nothing is left to interpolate from",
-                                ch.column
-                            ),
-                        ));
-                    }
-                    volts = std::borrow::Cow::Owned(crate::util::interpolate_over(
-                        &data.values,
-                        &marked,
-                    ));
-                }
-            }
-            reports.push(RangeReport {
-                channel: role,
-                column: ch.column.clone(),
-                range_volts: [lo, hi],
-                below,
-                above,
-                first_time_s: data.time(first),
-                repair,
-            });
-        }
-    }
+    let volts = within_range(rec, role, ch, data, repair, reports)?;
     let offset = match tare_samples {
         None => ch.offset_volts,
         Some(n) => {
@@ -247,13 +264,8 @@ fn convert(
         .map(|&v| (v - offset) / ch.volts_per_unit)
         .collect();
     if let Some(i) = q.iter().position(|v| !v.is_finite()) {
-        let k = rec
-            .channels
-            .iter()
-            .position(|c| c.name == ch.column)
-            .unwrap_or(0);
         return Err(rec.sample_error(
-            k,
+            channel_index(rec, &ch.column),
             i,
             format!(
                 "{} V calibrates to {} with volts_per_unit = {:e} and offset {offset} V; \

@@ -86,76 +86,9 @@ pub fn read_table(path: &Path, options: &ReadOptions) -> Result<Recording, Acqui
     if df.height() == 0 {
         return Err(AcquireError::file(path, "no data rows"));
     }
-    let time_name = match &options.time_column {
-        Some(name) => {
-            if !names.contains(name) {
-                return Err(AcquireError::MissingChannel {
-                    path: path.to_path_buf(),
-                    name: name.clone(),
-                    available: names
-                        .iter()
-                        .map(|n| format!("`{n}`"))
-                        .collect::<Vec<_>>()
-                        .join(", "),
-                });
-            }
-            Some(name.clone())
-        }
-        None if options.sample_rate_hz.is_some() => None,
-        None => names
-            .iter()
-            .find(|n| time_column_scale(n).is_some())
-            .cloned(),
-    };
-    let (t0_s, dt_s) =
-        match &time_name {
-            Some(name) => {
-                let scale = time_column_scale(name).unwrap_or(1.0);
-                let mut t =
-                    f64_column(&df, name, path).map_err(|e| from_table_error(path, e, &names))?;
-                if scale != 1.0 {
-                    t.iter_mut().for_each(|v| *v *= scale);
-                }
-                let column = names.iter().position(|n| n == name).map_or(0, |i| i + 1);
-                time_spacing(&t).map_err(|(i, m)| match i {
-                    Some(i) => AcquireError::field(path, i + 2, column, m),
-                    None => AcquireError::file(path, m),
-                })?
-            }
-            None => match options.sample_rate_hz {
-                Some(fs) => (0.0, 1.0 / fs),
-                None => {
-                    return Err(AcquireError::file(
-                        path,
-                        format!(
-                        "no time column (`t`, `time`, `t_s`, `Time (s)`, …) among its columns {}; \
-                         name the time column (time_column) or give the sample rate \
-                         (sample_rate_hz)",
-                        names.iter().map(|n| format!("`{n}`")).collect::<Vec<_>>().join(", ")
-                    ),
-                    ))
-                }
-            },
-        };
-
-    let mut channels = Vec::new();
-    let mut skipped = Vec::new();
-    for name in names.iter().filter(|n| Some(*n) != time_name.as_ref()) {
-        match f64_column(&df, name, path) {
-            Ok(values) => channels.push(Channel {
-                name: name.clone(),
-                unit: None,
-                t0_s,
-                dt_s,
-                values,
-            }),
-            Err(e) if is_text_column(&df, name) => {
-                let _ = e;
-                skipped.push(name.clone());
-            }
-            Err(e) => return Err(from_table_error(path, e, &names)),
-        }
-    }
+    let time_name = time_column(path, options, &names)?;
+    let grid = time_grid(path, options, &df, &names, time_name.as_ref())?;
+    let (channels, skipped) = numeric_columns(path, &df, &names, time_name.as_ref(), grid)?;
     if channels.is_empty() {
         return Err(AcquireError::file(path, "no numeric channel columns"));
     }
@@ -186,6 +119,110 @@ pub fn read_table(path: &Path, options: &ReadOptions) -> Result<Recording, Acqui
         channels,
         origin,
     })
+}
+
+/// The column names, quoted and listed for a message.
+fn listed(names: &[String]) -> String {
+    names
+        .iter()
+        .map(|n| format!("`{n}`"))
+        .collect::<Vec<_>>()
+        .join(", ")
+}
+
+/// The time column: the one the options name, none when they give the
+/// sample rate, else the first column whose name says time.
+fn time_column(
+    path: &Path,
+    options: &ReadOptions,
+    names: &[String],
+) -> Result<Option<String>, AcquireError> {
+    Ok(match &options.time_column {
+        Some(name) => {
+            if !names.contains(name) {
+                return Err(AcquireError::MissingChannel {
+                    path: path.to_path_buf(),
+                    name: name.clone(),
+                    available: listed(names),
+                });
+            }
+            Some(name.clone())
+        }
+        None if options.sample_rate_hz.is_some() => None,
+        None => names
+            .iter()
+            .find(|n| time_column_scale(n).is_some())
+            .cloned(),
+    })
+}
+
+/// The sample grid (t0, dt), s: the time column's, or the options' sample
+/// rate from t = 0.
+fn time_grid(
+    path: &Path,
+    options: &ReadOptions,
+    df: &polars::prelude::DataFrame,
+    names: &[String],
+    time_name: Option<&String>,
+) -> Result<(f64, f64), AcquireError> {
+    Ok(match time_name {
+        Some(name) => {
+            let scale = time_column_scale(name).unwrap_or(1.0);
+            let mut t = f64_column(df, name, path).map_err(|e| from_table_error(path, e, names))?;
+            if scale != 1.0 {
+                t.iter_mut().for_each(|v| *v *= scale);
+            }
+            let column = names.iter().position(|n| n == name).map_or(0, |i| i + 1);
+            time_spacing(&t).map_err(|(i, m)| match i {
+                Some(i) => AcquireError::field(path, i + 2, column, m),
+                None => AcquireError::file(path, m),
+            })?
+        }
+        None => match options.sample_rate_hz {
+            Some(fs) => (0.0, 1.0 / fs),
+            None => {
+                return Err(AcquireError::file(
+                    path,
+                    format!(
+                        "no time column (`t`, `time`, `t_s`, `Time (s)`, …) among its columns {}; \
+                         name the time column (time_column) or give the sample rate \
+                         (sample_rate_hz)",
+                        listed(names)
+                    ),
+                ))
+            }
+        },
+    })
+}
+
+/// Every column but the time as a channel on the grid `(t0_s, dt_s)`, and
+/// the text columns skipped.
+fn numeric_columns(
+    path: &Path,
+    df: &polars::prelude::DataFrame,
+    names: &[String],
+    time_name: Option<&String>,
+    (t0_s, dt_s): (f64, f64),
+) -> Result<(Vec<Channel>, Vec<String>), AcquireError> {
+    let mut channels = Vec::new();
+    let mut skipped = Vec::new();
+    for name in names.iter().filter(|n| Some(*n) != time_name) {
+        match f64_column(df, name, path) {
+            Ok(values) => channels.push(Channel {
+                name: name.clone(),
+                unit: None,
+                t0_s,
+                dt_s,
+                values,
+            }),
+            Err(e) if is_text_column(df, name) => {
+                let _ = e;
+                skipped.push(name.clone());
+            }
+            Err(e) => return Err(from_table_error(path, e, names)),
+        }
+    }
+    Ok((channels, skipped))
 }
 
 /// A column none of whose values reads as a number.

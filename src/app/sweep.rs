@@ -149,28 +149,57 @@ pub fn merge(parts: &[PathBuf], out: &Path) -> Result<MergeReport> {
     }
     let mut loaded = Vec::new();
     for p in parts {
-        let side = part_path(p);
-        let text = read_text(&side)?;
-        let part: PartFile = serde_json::from_str(&text).map_err(|e| Error::Syntax {
-            path: side.clone(),
-            message: e.to_string(),
-        })?;
-        if part.schema != PART_SCHEMA {
-            return Err(SweepError::Schema {
-                sidecar: side,
-                found: part.schema,
-            }
-            .into());
-        }
-        if definition_hash(&part.definition) != part.definition_sha256 {
-            return Err(SweepError::Edited { sidecar: side }.into());
-        }
-        loaded.push((p.clone(), part));
+        loaded.push((p.clone(), load_part(p)?));
     }
+    let first = &loaded[0].1;
+    let by_index = by_shard(&loaded)?;
+    let format = crate::table::Format::of(out)?;
+    for (p, _) in &loaded {
+        if crate::table::Format::of(p)? != format {
+            return Err(SweepError::Format { part: p.clone() }.into());
+        }
+    }
+    let rows = match format {
+        crate::table::Format::Csv => merge_csv(&by_index, out)?,
+        crate::table::Format::Parquet => merge_parquet(&by_index, out)?,
+    };
+    Ok(MergeReport {
+        parts: loaded.len(),
+        rows,
+        definition_sha256: first.definition_sha256.clone(),
+        output: out.to_path_buf(),
+    })
+}
+
+/// The sidecar of the part table `p`, read and checked: its schema, and
+/// its definition not edited since it was written.
+fn load_part(p: &Path) -> Result<PartFile> {
+    let side = part_path(p);
+    let text = read_text(&side)?;
+    let part: PartFile = serde_json::from_str(&text).map_err(|e| Error::Syntax {
+        path: side.clone(),
+        message: e.to_string(),
+    })?;
+    if part.schema != PART_SCHEMA {
+        return Err(SweepError::Schema {
+            sidecar: side,
+            found: part.schema,
+        }
+        .into());
+    }
+    if definition_hash(&part.definition) != part.definition_sha256 {
+        return Err(SweepError::Edited { sidecar: side }.into());
+    }
+    Ok(part)
+}
+
+/// The parts by shard index, checked to be shards of the first part's
+/// sweep and shard count, each shard once and none missing.
+fn by_shard(loaded: &[(PathBuf, PartFile)]) -> Result<BTreeMap<usize, &(PathBuf, PartFile)>> {
     let (first_path, first) = &loaded[0];
     let count = first.shard.count;
     let mut by_index: BTreeMap<usize, &(PathBuf, PartFile)> = BTreeMap::new();
-    for entry in &loaded {
+    for entry in loaded {
         let (p, part) = entry;
         if part.definition_sha256 != first.definition_sha256 {
             let short = |h: &str| h.chars().take(12).collect::<String>();
@@ -208,76 +237,72 @@ pub fn merge(parts: &[PathBuf], out: &Path) -> Result<MergeReport> {
     if !missing.is_empty() {
         return Err(SweepError::Missing { missing }.into());
     }
-    let format = crate::table::Format::of(out)?;
-    for (p, _) in &loaded {
-        if crate::table::Format::of(p)? != format {
-            return Err(SweepError::Format { part: p.clone() }.into());
-        }
-    }
+    Ok(by_index)
+}
+
+/// Joins CSV parts in shard order into `out` (one header, which every
+/// part must share); returns the rows written.
+fn merge_csv(by_index: &BTreeMap<usize, &(PathBuf, PartFile)>, out: &Path) -> Result<usize> {
     let mut rows = 0;
-    match format {
-        crate::table::Format::Csv => {
-            let mut merged = String::new();
-            let mut header: Option<String> = None;
-            for (p, part) in by_index.values() {
-                let text = read_text(p)?;
-                let mut lines = text.split_inclusive('\n');
-                let h = lines.next().unwrap_or_default().to_string();
-                match &header {
-                    None => {
-                        merged.push_str(&h);
-                        header = Some(h);
-                    }
-                    Some(first) if *first != h => {
-                        return Err(SweepError::Columns { part: p.clone() }.into());
-                    }
-                    Some(_) => {}
-                }
-                let body: Vec<&str> = lines.collect();
-                if body.len() != part.rows {
-                    return Err(SweepError::Rows {
-                        part: p.clone(),
-                        found: body.len(),
-                        expected: part.rows,
-                    }
-                    .into());
-                }
-                rows += body.len();
-                merged.extend(body);
+    let mut merged = String::new();
+    let mut header: Option<String> = None;
+    for (p, part) in by_index.values() {
+        let text = read_text(p)?;
+        let mut lines = text.split_inclusive('\n');
+        let h = lines.next().unwrap_or_default().to_string();
+        match &header {
+            None => {
+                merged.push_str(&h);
+                header = Some(h);
             }
-            write_bytes(out, merged.as_bytes())?;
-        }
-        crate::table::Format::Parquet => {
-            let mut frame: Option<polars::prelude::DataFrame> = None;
-            for (p, part) in by_index.values() {
-                let df = crate::table::read_frame(p)?;
-                if df.height() != part.rows {
-                    return Err(SweepError::Rows {
-                        part: p.clone(),
-                        found: df.height(),
-                        expected: part.rows,
-                    }
-                    .into());
-                }
-                rows += df.height();
-                frame = Some(match frame {
-                    None => df,
-                    Some(acc) => acc.vstack(&df).map_err(|e| SweepError::Join {
-                        part: p.clone(),
-                        message: e.to_string(),
-                    })?,
-                });
+            Some(first) if *first != h => {
+                return Err(SweepError::Columns { part: p.clone() }.into());
             }
-            let mut df = frame.expect("at least one part");
-            crate::table::write_frame(out, &mut df)?;
+            Some(_) => {}
         }
+        let body: Vec<&str> = lines.collect();
+        if body.len() != part.rows {
+            return Err(SweepError::Rows {
+                part: p.clone(),
+                found: body.len(),
+                expected: part.rows,
+            }
+            .into());
+        }
+        rows += body.len();
+        merged.extend(body);
     }
-    Ok(MergeReport {
-        parts: loaded.len(),
-        rows,
-        definition_sha256: first.definition_sha256.clone(),
-        output: out.to_path_buf(),
-    })
+    write_bytes(out, merged.as_bytes())?;
+    Ok(rows)
+}
+
+/// Stacks Parquet parts in shard order into `out`; returns the rows
+/// written.
+fn merge_parquet(by_index: &BTreeMap<usize, &(PathBuf, PartFile)>, out: &Path) -> Result<usize> {
+    let mut rows = 0;
+    let mut frame: Option<polars::prelude::DataFrame> = None;
+    for (p, part) in by_index.values() {
+        let df = crate::table::read_frame(p)?;
+        if df.height() != part.rows {
+            return Err(SweepError::Rows {
+                part: p.clone(),
+                found: df.height(),
+                expected: part.rows,
+            }
+            .into());
+        }
+        rows += df.height();
+        frame = Some(match frame {
+            None => df,
+            Some(acc) => acc.vstack(&df).map_err(|e| SweepError::Join {
+                part: p.clone(),
+                message: e.to_string(),
+            })?,
+        });
+    }
+    let mut df = frame.expect("at least one part");
+    crate::table::write_frame(out, &mut df)?;
+    Ok(rows)
 }
 
 /// What `sweep slurm` needs.

@@ -265,11 +265,6 @@ pub fn summarise(
             duration_s: (end - start) as f64 * dt_s,
         })
         .collect();
-    let mut breakaway_times = Vec::new();
-    let (mut positive, mut negative) = (Vec::new(), Vec::new());
-    let (mut stick_positive, mut stick_negative) = (Vec::new(), Vec::new());
-    let (mut t_positive, mut t_negative) = (Vec::new(), Vec::new());
-    let mut next_onset = 0;
     let mut events: Vec<SlipRun> = runs
         .iter()
         .filter(|r| r.0 != Phase::Stick)
@@ -282,6 +277,68 @@ pub fn summarise(
             confirmed: false,
         })
         .collect();
+    let b = breakaways(&runs, &mut events, friction, (t0_s, dt_s), settings, onsets);
+    let slip_events = runs
+        .windows(2)
+        .filter(|p| p[0].0 == Phase::Stick && p[1].0 != Phase::Stick)
+        .count();
+    let (period_s, period_std_s) = period(&b.times);
+    let stick = motion.iter().filter(|&&m| m == Phase::Stick).count();
+    Segmentation {
+        stick_fraction: stick as f64 / motion.len().max(1) as f64,
+        motion,
+        threshold_m_per_s: threshold,
+        noise_floor_m_per_s: floor,
+        intervals,
+        slip_events,
+        period_s,
+        period_std_s,
+        breakaway_positive: b.positive,
+        breakaway_negative: b.negative,
+        stick_before_positive_s: b.stick_positive,
+        stick_before_negative_s: b.stick_negative,
+        breakaway_positive_t_s: b.t_positive,
+        breakaway_negative_t_s: b.t_negative,
+        events,
+    }
+}
+
+/// The breakaways of whole stick intervals: their times, and by the
+/// direction of the slip that follows, their forces, the sticks'
+/// durations and the times.
+struct Breakaways {
+    times: Vec<f64>,
+    positive: Vec<f64>,
+    negative: Vec<f64>,
+    stick_positive: Vec<f64>,
+    stick_negative: Vec<f64>,
+    t_positive: Vec<f64>,
+    t_negative: Vec<f64>,
+}
+
+/// The breakaway at the end of every stick interval that starts after the
+/// recording does (so that it is a whole interval) and ends in slip, each
+/// also recorded on its slip run in `events`: the force extrapolated to
+/// the slip's onset in `onsets` when there is one, else the friction's peak
+/// next to it.
+fn breakaways(
+    runs: &[(Phase, usize, usize)],
+    events: &mut [SlipRun],
+    friction: &[f64],
+    (t0_s, dt_s): (f64, f64),
+    settings: &SegmentSettings,
+    onsets: &[(usize, usize, f64)],
+) -> Breakaways {
+    let mut b = Breakaways {
+        times: Vec::new(),
+        positive: Vec::new(),
+        negative: Vec::new(),
+        stick_positive: Vec::new(),
+        stick_negative: Vec::new(),
+        t_positive: Vec::new(),
+        t_negative: Vec::new(),
+    };
+    let mut next_onset = 0;
     // The slip runs in order: runs[r] is slip run number `slip` below.
     let mut slip = 0;
     for (r, pair) in runs.windows(2).enumerate() {
@@ -294,71 +351,58 @@ pub fn summarise(
         }
         let this = slip;
         slip += 1;
-        // A stick interval that starts after the recording does (so that
-        // it is a whole interval) and ends in slip.
         if m0 == Phase::Stick && s0 > 0 {
             let at = t0_s + e0 as f64 * dt_s;
-            breakaway_times.push(at);
+            b.times.push(at);
             while next_onset < onsets.len() && onsets[next_onset].1 <= e0 {
                 next_onset += 1;
             }
             let extrapolated = onsets.get(next_onset).filter(|o| o.0 < e1).map(|o| o.2);
-            let f = extrapolated.unwrap_or_else(|| {
-                let (lo, hi) = (
-                    e0.saturating_sub(settings.peak_window.max(1)),
-                    (e0 + settings.peak_window).min(friction.len()),
-                );
-                let window = &friction[lo..hi];
-                if m1 == Phase::SlipPositive {
-                    window.iter().copied().fold(f64::NEG_INFINITY, f64::max)
-                } else {
-                    window.iter().copied().fold(f64::INFINITY, f64::min)
-                }
-            });
+            let f =
+                extrapolated.unwrap_or_else(|| peak_force(friction, e0, m1, settings.peak_window));
             let stick_s = (e0 - s0) as f64 * dt_s;
             events[this].stick_before_s = Some(stick_s);
             events[this].breakaway = Some(f);
             if m1 == Phase::SlipPositive {
-                positive.push(f);
-                stick_positive.push(stick_s);
-                t_positive.push(at);
+                b.positive.push(f);
+                b.stick_positive.push(stick_s);
+                b.t_positive.push(at);
             } else {
-                negative.push(f);
-                stick_negative.push(stick_s);
-                t_negative.push(at);
+                b.negative.push(f);
+                b.stick_negative.push(stick_s);
+                b.t_negative.push(at);
             }
         }
     }
-    let slip_events = runs
-        .windows(2)
-        .filter(|p| p[0].0 == Phase::Stick && p[1].0 != Phase::Stick)
-        .count();
+    b
+}
+
+/// The friction's peak within `peak_window` samples of the stick's end
+/// `e0`, in the direction of the slip `m1` that follows.
+fn peak_force(friction: &[f64], e0: usize, m1: Phase, peak_window: usize) -> f64 {
+    let (lo, hi) = (
+        e0.saturating_sub(peak_window.max(1)),
+        (e0 + peak_window).min(friction.len()),
+    );
+    let window = &friction[lo..hi];
+    if m1 == Phase::SlipPositive {
+        window.iter().copied().fold(f64::NEG_INFINITY, f64::max)
+    } else {
+        window.iter().copied().fold(f64::INFINITY, f64::min)
+    }
+}
+
+/// The mean time between successive breakaways and its standard
+/// deviation; `None` for fewer than two.
+fn period(breakaway_times: &[f64]) -> (Option<f64>, Option<f64>) {
     let gaps: Vec<f64> = breakaway_times.windows(2).map(|w| w[1] - w[0]).collect();
-    let (period_s, period_std_s) = if gaps.is_empty() {
+    if gaps.is_empty() {
         (None, None)
     } else {
         let mean = gaps.iter().sum::<f64>() / gaps.len() as f64;
         let var = gaps.iter().map(|g| (g - mean).powi(2)).sum::<f64>()
             / gaps.len().max(2).saturating_sub(1) as f64;
         (Some(mean), Some(var.sqrt()))
-    };
-    let stick = motion.iter().filter(|&&m| m == Phase::Stick).count();
-    Segmentation {
-        stick_fraction: stick as f64 / motion.len().max(1) as f64,
-        motion,
-        threshold_m_per_s: threshold,
-        noise_floor_m_per_s: floor,
-        intervals,
-        slip_events,
-        period_s,
-        period_std_s,
-        breakaway_positive: positive,
-        breakaway_negative: negative,
-        stick_before_positive_s: stick_positive,
-        stick_before_negative_s: stick_negative,
-        breakaway_positive_t_s: t_positive,
-        breakaway_negative_t_s: t_negative,
-        events,
     }
 }
 

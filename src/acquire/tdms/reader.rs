@@ -269,40 +269,8 @@ impl<R: Read + Seek> Reader<'_, '_, R> {
         fallback_dt_s: Option<f64>,
     ) -> Result<Recording, AcquireError> {
         let path = self.path;
-        // Groups in npTDMS's order: those with a group object first.
-        let mut rank: HashMap<&str, usize> = HashMap::new();
-        for o in &self.objects {
-            if let Kind::Group(g) = &o.kind {
-                let next = rank.len();
-                rank.entry(g).or_insert(next);
-            }
-        }
-        for o in &self.objects {
-            if let Kind::Channel(g, _) = &o.kind {
-                let next = rank.len();
-                rank.entry(g).or_insert(next);
-            }
-        }
-        let mut channels: Vec<(&Object, &str, &str)> = self
-            .objects
-            .iter()
-            .filter_map(|o| match &o.kind {
-                Kind::Channel(g, c) => Some((o, g.as_str(), c.as_str())),
-                _ => None,
-            })
-            .collect();
-        channels.sort_by_key(|&(_, g, _)| rank[g]);
-
-        let mut metadata = BTreeMap::new();
-        let mut skipped = Vec::new();
-        let mut numeric = Vec::new();
-        for &(o, g, c) in &channels {
-            match o.data_type {
-                Some(DataType::Num(_)) => numeric.push((o, g, c)),
-                Some(ty) => skipped.push(format!("{g}/{c} ({})", ty.name())),
-                None => skipped.push(format!("{g}/{c} (no data)")),
-            }
-        }
+        let channels = channels_in_order(&self.objects);
+        let (numeric, skipped) = numeric_channels(&channels);
         let mut uses: HashMap<&str, usize> = HashMap::new();
         for &(_, _, c) in &numeric {
             *uses.entry(c).or_default() += 1;
@@ -314,69 +282,9 @@ impl<R: Read + Seek> Reader<'_, '_, R> {
             } else {
                 c.to_string()
             };
-            let number = |key: &str| -> Result<Option<f64>, AcquireError> {
-                match o.properties.get(key) {
-                    None => Ok(None),
-                    Some(p) => match p.number() {
-                        Some(v) if v.is_finite() => Ok(Some(v)),
-                        _ => Err(AcquireError::file(
-                            path,
-                            format!(
-                                "channel `{name}`: `{key}` is `{}`; expected a finite number",
-                                p.text()
-                            ),
-                        )),
-                    },
-                }
-            };
-            let dt_s = match (number("wf_increment")?, fallback_dt_s) {
-                (Some(dt), _) if dt > 0.0 => dt,
-                (Some(dt), _) => {
-                    return Err(AcquireError::file(
-                        path,
-                        format!(
-                            "channel `{name}`: `wf_increment` is {dt:?}; expected a sample \
-                             spacing > 0 s"
-                        ),
-                    ))
-                }
-                (None, Some(dt)) => dt,
-                (None, None) => {
-                    return Err(AcquireError::file(
-                        path,
-                        format!(
-                            "channel `{name}` has no `wf_increment` property (its sample \
-                             spacing); give a sample rate to read this file"
-                        ),
-                    ))
-                }
-            };
-            let t0_s = number("wf_start_offset")?.unwrap_or(0.0);
-            let unit = o.properties.get("unit_string").map(Property::text);
-            out.push(Channel {
-                name,
-                unit,
-                t0_s,
-                dt_s,
-                values: o.values.clone(),
-            });
+            out.push(channel_of(path, o, name, fallback_dt_s)?);
         }
-
-        for o in &self.objects {
-            match &o.kind {
-                Kind::File => {
-                    for (k, v) in &o.properties {
-                        metadata.insert(k.clone(), v.text());
-                    }
-                }
-                Kind::Group(g) => {
-                    for (k, v) in &o.properties {
-                        metadata.insert(format!("{g}/{k}"), v.text());
-                    }
-                }
-                Kind::Channel(..) => {}
-            }
-        }
+        let mut metadata = metadata_of(&self.objects);
         if !skipped.is_empty() {
             metadata.insert(SKIPPED_CHANNELS_KEY.to_string(), skipped.join(", "));
         }
@@ -392,4 +300,124 @@ impl<R: Read + Seek> Reader<'_, '_, R> {
             origin: crate::acquire::Origin::Samples,
         })
     }
+}
+
+/// The channel objects, (object, group, channel), with their groups in
+/// npTDMS's order: those with a group object first.
+fn channels_in_order(objects: &[Object]) -> Vec<(&Object, &str, &str)> {
+    let mut rank: HashMap<&str, usize> = HashMap::new();
+    for o in objects {
+        if let Kind::Group(g) = &o.kind {
+            let next = rank.len();
+            rank.entry(g).or_insert(next);
+        }
+    }
+    for o in objects {
+        if let Kind::Channel(g, _) = &o.kind {
+            let next = rank.len();
+            rank.entry(g).or_insert(next);
+        }
+    }
+    let mut channels: Vec<(&Object, &str, &str)> = objects
+        .iter()
+        .filter_map(|o| match &o.kind {
+            Kind::Channel(g, c) => Some((o, g.as_str(), c.as_str())),
+            _ => None,
+        })
+        .collect();
+    channels.sort_by_key(|&(_, g, _)| rank[g]);
+    channels
+}
+
+/// The numeric channels, and the others as `group/channel (why)`.
+fn numeric_channels<'o>(
+    channels: &[(&'o Object, &'o str, &'o str)],
+) -> (Vec<(&'o Object, &'o str, &'o str)>, Vec<String>) {
+    let mut skipped = Vec::new();
+    let mut numeric = Vec::new();
+    for &(o, g, c) in channels {
+        match o.data_type {
+            Some(DataType::Num(_)) => numeric.push((o, g, c)),
+            Some(ty) => skipped.push(format!("{g}/{c} ({})", ty.name())),
+            None => skipped.push(format!("{g}/{c} (no data)")),
+        }
+    }
+    (numeric, skipped)
+}
+
+/// The numeric channel object `o` as the channel `name`, on the time grid
+/// of its `wf_increment` (or `fallback_dt_s`) and `wf_start_offset`.
+fn channel_of(
+    path: &Path,
+    o: &Object,
+    name: String,
+    fallback_dt_s: Option<f64>,
+) -> Result<Channel, AcquireError> {
+    let number = |key: &str| -> Result<Option<f64>, AcquireError> {
+        match o.properties.get(key) {
+            None => Ok(None),
+            Some(p) => match p.number() {
+                Some(v) if v.is_finite() => Ok(Some(v)),
+                _ => Err(AcquireError::file(
+                    path,
+                    format!(
+                        "channel `{name}`: `{key}` is `{}`; expected a finite number",
+                        p.text()
+                    ),
+                )),
+            },
+        }
+    };
+    let dt_s = match (number("wf_increment")?, fallback_dt_s) {
+        (Some(dt), _) if dt > 0.0 => dt,
+        (Some(dt), _) => {
+            return Err(AcquireError::file(
+                path,
+                format!(
+                    "channel `{name}`: `wf_increment` is {dt:?}; expected a sample \
+                     spacing > 0 s"
+                ),
+            ))
+        }
+        (None, Some(dt)) => dt,
+        (None, None) => {
+            return Err(AcquireError::file(
+                path,
+                format!(
+                    "channel `{name}` has no `wf_increment` property (its sample \
+                     spacing); give a sample rate to read this file"
+                ),
+            ))
+        }
+    };
+    let t0_s = number("wf_start_offset")?.unwrap_or(0.0);
+    let unit = o.properties.get("unit_string").map(Property::text);
+    Ok(Channel {
+        name,
+        unit,
+        t0_s,
+        dt_s,
+        values: o.values.clone(),
+    })
+}
+
+/// The file's and the groups' properties (a group's as `group/key`).
+fn metadata_of(objects: &[Object]) -> BTreeMap<String, String> {
+    let mut metadata = BTreeMap::new();
+    for o in objects {
+        match &o.kind {
+            Kind::File => {
+                for (k, v) in &o.properties {
+                    metadata.insert(k.clone(), v.text());
+                }
+            }
+            Kind::Group(g) => {
+                for (k, v) in &o.properties {
+                    metadata.insert(format!("{g}/{k}"), v.text());
+                }
+            }
+            Kind::Channel(..) => {}
+        }
+    }
+    metadata
 }

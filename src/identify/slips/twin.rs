@@ -151,9 +151,10 @@ enum Phase {
     Slip { t_end: f64, t_begin: f64, e0: f64 },
 }
 
-/// Builds the twin. Times are in samples, speeds in m per sample.
-pub(crate) fn generate(spec: &TwinSpec) -> Twin {
-    let mut rng = Rng::new(spec.seed);
+/// The puller's motion, stick after slip over the spec's samples (each
+/// slip's threshold drawn log-uniformly from `rng`), and the true slips
+/// wholly inside the recording.
+fn phases(spec: &TwinSpec, rng: &mut Rng) -> (Vec<Phase>, Vec<TrueSlip>) {
     let n = spec.samples;
     let v = spec.puller_m_per_s * spec.dt_s;
     let omega = PI / spec.slip_samples;
@@ -163,10 +164,9 @@ pub(crate) fn generate(spec: &TwinSpec) -> Twin {
     let mut phases = Vec::new();
     let mut slips = Vec::new();
     let mut t = 0.0;
-    let first = draw(&mut rng);
+    let first = draw(rng);
     let mut e = first * (2.0 * rng.uniform() - 1.0);
     let mut e0 = first;
-    let offset = -5e-4;
     while t < n as f64 {
         let t_hit = t + (e0 - e) / v;
         phases.push(Phase::Stick {
@@ -194,9 +194,18 @@ pub(crate) fn generate(spec: &TwinSpec) -> Twin {
         }
         e = e_end;
         t = t_hit + tau;
-        e0 = draw(&mut rng);
+        e0 = draw(rng);
     }
+    (phases, slips)
+}
 
+/// The exact displacement x = offset − e of every sample through the
+/// `phases`.
+fn clean_signal(spec: &TwinSpec, phases: &[Phase]) -> Vec<f64> {
+    let n = spec.samples;
+    let v = spec.puller_m_per_s * spec.dt_s;
+    let omega = PI / spec.slip_samples;
+    let offset = -5e-4;
     let mut clean = Vec::with_capacity(n);
     let mut k = 0;
     for i in 0..n {
@@ -219,7 +228,13 @@ pub(crate) fn generate(spec: &TwinSpec) -> Twin {
         };
         clean.push(offset - ei);
     }
+    clean
+}
 
+/// The `clean` displacement with a slow drift of random phases and
+/// Gaussian noise added.
+fn with_noise(spec: &TwinSpec, clean: &[f64], rng: &mut Rng) -> Vec<f64> {
+    let n = spec.samples;
     let sigma = spec.sigma_m;
     let phi = 2.0 * PI * rng.uniform();
     let psi = 2.0 * PI * rng.uniform();
@@ -229,14 +244,19 @@ pub(crate) fn generate(spec: &TwinSpec) -> Twin {
             spec.drift_m * ((w + phi).sin() - phi.sin() + 0.5 * ((2.0 * w + psi).sin() - psi.sin()))
         })
         .collect();
-    let mut x: Vec<f64> = clean
+    clean
         .iter()
         .zip(&drift)
         .map(|(&c, &d)| c + d + sigma * rng.normal())
-        .collect();
+        .collect()
+}
 
-    // Spikes: 70 % anywhere, 30 % on the sample just before a slip or just
-    // after it; a third of them two samples wide.
+/// Adds spikes to `x`: 70 % anywhere, 30 % on the sample just before a
+/// slip or just after it; a third of them two samples wide. Returns the
+/// samples hit, increasing.
+fn add_spikes(spec: &TwinSpec, x: &mut [f64], slips: &[TrueSlip], rng: &mut Rng) -> Vec<usize> {
+    let n = spec.samples;
+    let sigma = spec.sigma_m;
     let count = (spec.spike_fraction * n as f64).round() as usize;
     let mut hit = vec![false; n];
     let mut spikes = Vec::new();
@@ -272,6 +292,16 @@ pub(crate) fn generate(spec: &TwinSpec) -> Twin {
         placed += 1;
     }
     spikes.sort_unstable();
+    spikes
+}
+
+/// Builds the twin. Times are in samples, speeds in m per sample.
+pub(crate) fn generate(spec: &TwinSpec) -> Twin {
+    let mut rng = Rng::new(spec.seed);
+    let (phases, slips) = phases(spec, &mut rng);
+    let clean = clean_signal(spec, &phases);
+    let mut x = with_noise(spec, &clean, &mut rng);
+    let spikes = add_spikes(spec, &mut x, &slips, &mut rng);
     if spec.quantum_m > 0.0 {
         for xi in &mut x {
             *xi = spec.quantum_m * (*xi / spec.quantum_m).round();
