@@ -7,7 +7,7 @@ use std::path::PathBuf;
 use serde::Serialize;
 
 use super::{AcquireError, Recording};
-use crate::model::rig::{Channel as RigChannel, RigFile, RigFileKind};
+use crate::model::rig::{Channel as RigChannel, RigFile};
 
 /// What to do with readings outside a channel's `range_volts` (a clipped
 /// or saturated sensor, a corrupt sample).
@@ -349,7 +349,7 @@ pub fn calibrate_with(
     let displacement = rig.channels.displacement.as_ref().ok_or_else(|| {
         AcquireError::file(&rec.source, "the rig file has no [channels.displacement]")
     })?;
-    let two_dof = rig.rig.kind == RigFileKind::TwoDof;
+    let two_dof = rig.rig.kind.has_angle_body();
     let angle = match (two_dof, rig.channels.angle.as_ref()) {
         (true, None) => {
             return Err(AcquireError::file(

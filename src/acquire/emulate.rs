@@ -10,7 +10,7 @@ use std::path::PathBuf;
 use serde::Serialize;
 
 use super::{Channel, Recording, SourceFormat};
-use crate::model::form::{double_exponential, linear};
+use crate::model::form;
 use crate::model::laws::{Asymmetric, Branch, Direction, FrictionLaw, Kinetic, StickBand};
 use crate::model::rig::{PhysicalRig, RigFile, Scales};
 use crate::model::{Contact, Conventions, Law, LawKind, Model, ModelError, Params, RigKind};
@@ -69,14 +69,17 @@ impl EmulatedLaw {
     pub fn paper() -> EmulatedLaw {
         let v_min: f64 = -0.28;
         EmulatedLaw::Measured {
-            positive: linear::branch(3.63, 0.86, 0.27),
-            negative: double_exponential::branch(
-                -5.94,
-                3.23453 * (v_min / 0.0342).exp(),
-                0.0342,
-                2.87362 * (v_min / 0.30529).exp(),
-                0.30529,
-                0.0,
+            positive: Branch::new(form::PAPER_POSITIVE, &[3.63, 0.86, 0.27]),
+            negative: Branch::new(
+                form::PAPER_NEGATIVE,
+                &[
+                    -5.94,
+                    3.23453 * (v_min / 0.0342).exp(),
+                    0.0342,
+                    2.87362 * (v_min / 0.30529).exp(),
+                    0.30529,
+                    0.0,
+                ],
             ),
         }
     }
@@ -459,15 +462,16 @@ fn sensor_channels(
             "a [channels.displacement] table",
         )
     })?;
-    let angle = match kind {
-        RigKind::TwoDof => Some(rig_file.channels.angle.clone().ok_or_else(|| {
+    let angle = if kind.has_angle_body() {
+        Some(rig_file.channels.angle.clone().ok_or_else(|| {
             invalid(
                 "rig",
                 spec.rig_path.display(),
                 "a [channels.angle] table for a two-dof rig",
             )
-        })?),
-        RigKind::BlockOnly => None,
+        })?)
+    } else {
+        None
     };
     Ok((displacement, angle))
 }

@@ -475,12 +475,7 @@ pub struct ParamsReport {
 pub fn params(rig_path: &Path) -> Result<ParamsReport> {
     let (_, rig) = load_rig(rig_path)?;
     let p = rig.params();
-    let names: &[&str] = match rig.kind {
-        RigKind::TwoDof => &[
-            "alpha1", "alpha2", "beta1", "beta2", "beta3", "eta1", "eta2", "eta12", "vb", "mu0",
-        ],
-        RigKind::BlockOnly => &["vb", "mu0"],
-    };
+    let names = rig.kind.param_names();
     let params = names
         .iter()
         .map(|&n| (n, p.get(n).expect("known parameter")))

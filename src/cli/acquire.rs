@@ -5,8 +5,8 @@ use std::path::PathBuf;
 use frictionlab::acquire::emulate::{EmulateSpec, EmulatedLaw, SensorModel};
 use frictionlab::app;
 use frictionlab::driven::emulate::DrivenEmulateSpec;
-use frictionlab::model::form::coulomb_viscous;
-use frictionlab::model::laws::Asymmetric;
+use frictionlab::model::form::DRIVEN_DEFAULT;
+use frictionlab::model::laws::{Asymmetric, Branch};
 use frictionlab::model::rig::RigFile;
 use frictionlab::{Error, Result};
 
@@ -197,14 +197,21 @@ impl EmulateArgs {
         if let Some(m) = d.mass_kg {
             spec.mass_kg = m;
         }
-        let (tc, cv) = coulomb_viscous::parts(&spec.law.positive).unwrap_or((25.0, 150.0));
+        let now = &spec.law.positive;
+        let (tc, cv) = match (now.form() == DRIVEN_DEFAULT, now.get("tc"), now.get("cv")) {
+            (true, Some(tc), Some(cv)) => (tc, cv),
+            _ => (25.0, 150.0),
+        };
         let tc = d.coulomb_n.unwrap_or(tc);
         let cv = d.viscous_n_s_per_m.unwrap_or(cv);
         spec.law = Asymmetric::new(
-            coulomb_viscous::branch(tc, cv),
-            coulomb_viscous::branch(
-                -d.negative_coulomb_n.unwrap_or(tc),
-                -d.negative_viscous_n_s_per_m.unwrap_or(cv),
+            Branch::new(DRIVEN_DEFAULT, &[tc, cv]),
+            Branch::new(
+                DRIVEN_DEFAULT,
+                &[
+                    -d.negative_coulomb_n.unwrap_or(tc),
+                    -d.negative_viscous_n_s_per_m.unwrap_or(cv),
+                ],
             ),
         );
         if let Some(o) = d.offset_n {

@@ -21,7 +21,7 @@ use crate::identify::chain::{ChainSettings, States};
 use crate::identify::FrictionModel;
 use crate::model::laws::Asymmetric;
 use crate::model::rig::PhysicalRig;
-use crate::model::{Contact, Conventions, Model, RigKind};
+use crate::model::{Contact, Conventions, Model};
 use crate::simulate::{EventKind, EventLog, Phase, Settings, Simulator, TrajectoryRecorder};
 
 /// Why a comparison could not be made.
@@ -294,7 +294,7 @@ pub fn compare_law(
     let (i0, i1) = window(states, settings)?;
     let dt = states.dt_s;
     let n = i1 - i0;
-    let two_dof = rig.kind == RigKind::TwoDof;
+    let two_dof = rig.kind.has_angle_body();
 
     let sc = rig.scales();
     let (speed, length) = (sc.velocity_m_per_s, sc.length_m);

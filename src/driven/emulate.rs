@@ -74,7 +74,8 @@ impl DrivenEmulateSpec {
     /// offset, speeds from 2 mm/s to 0.2 m/s in 8 levels, a 10 Hz
     /// controller and a 1 ms actuator, 1 µm and 0.5 N of sensor noise.
     pub fn new(rig: DrivenRigFile, rig_path: PathBuf) -> DrivenEmulateSpec {
-        let positive = crate::model::form::coulomb_viscous::branch(25.0, 150.0);
+        let positive =
+            crate::model::laws::Branch::new(crate::model::form::DRIVEN_DEFAULT, &[25.0, 150.0]);
         DrivenEmulateSpec {
             mass_kg: rig.rig.block_mass_kg.unwrap_or(95.0),
             guide_speed_m_per_s: rig.rig.belt_speed_m_per_s,

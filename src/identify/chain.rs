@@ -16,7 +16,6 @@ use crate::acquire::calibrate::Calibrated;
 use crate::condition::ConditionError;
 use crate::model::rig::{Auto, Conditioning, Despike, Differentiator, FilterSpec, PhysicalRig};
 use crate::model::Phase;
-use crate::model::RigKind;
 
 mod filtering;
 
@@ -336,7 +335,7 @@ fn staircase_onsets(
     }
     // Stick force at each onset, extrapolated along the stick's plateau
     // (block-only rigs: in stick a = 0 and v is the stick velocity).
-    if rig.kind != RigKind::BlockOnly {
+    if rig.kind.has_angle_body() {
         return Vec::new();
     }
     let vs = found.stick_velocity_m_per_s;
@@ -480,7 +479,7 @@ impl Chain<'_> {
     ) -> Result<(Option<Slips>, usize), ChainError> {
         if let Some(found) = probe.as_ref() {
             let missed = missed_by(&found.events, motion, smear_samples).len();
-            let needed = self.rig.kind == RigKind::BlockOnly || 2 * missed > found.events.len();
+            let needed = !self.rig.kind.has_angle_body() || 2 * missed > found.events.len();
             if needed && probe_len < x_raw.len() {
                 let whole = detect_slips(
                     x_raw,

@@ -33,7 +33,6 @@ use serde::Serialize;
 
 use super::lsq::{self, Coord};
 use crate::model::rsf::{Evolution, RateState, StateParams};
-use crate::model::Form;
 use crate::simulate::rsf::{run_at, Protocol, RsfSimError, RunSettings, Slider};
 
 /// What is fitted besides a, b and Dc.
@@ -502,31 +501,15 @@ fn before_the_change(data: &StepData<'_>, d1: f64, detrend: bool) -> (f64, f64) 
     (mean_mu - slope * mean_x, slope)
 }
 
-/// Inverts a velocity-step (or slide-hold-slide) record for rate-and-state
-/// parameters; `protocol` is found with [`find_step`] when not given.
-///
-/// # Errors
-/// [`InvertError`] for bad data or options, a record without a step, or a
-/// start that does not simulate.
-pub fn invert(
+/// The fitted parameters' names, internal coordinates and starting values.
+fn layout_and_start(
     data: &StepData<'_>,
-    protocol: Option<&Protocol>,
+    protocol: &Protocol,
+    mu0: f64,
+    trend: f64,
     options: &InvertOptions,
-) -> Result<RsfFit, InvertError> {
-    check(data, options)?;
-    let protocol = match protocol {
-        Some(p) => p.clone(),
-        None => find_step(data.t_s, data.load_point_m)?,
-    };
-    if protocol.segments.len() < 2 {
-        return Err(InvertError::NoStep(
-            "the protocol has one speed: nothing to invert".to_string(),
-        ));
-    }
-    let t0 = data.t_s[0];
-    let (d1, v0) = protocol.segments[0];
-    let (mu0, trend) = before_the_change(data, d1, options.detrend);
-    let [a, b, dc, k, _] = starts(data, &protocol, mu0);
+) -> (Layout, Vec<f64>) {
+    let [a, b, dc, k, _] = starts(data, protocol, mu0);
     let mut names = vec!["a", "b1", "dc1_m"];
     let mut coords = vec![Coord::log(a, 1e3), Coord::linear(a), Coord::log(dc, 1e4)];
     let mut start = vec![a, b, dc];
@@ -552,39 +535,18 @@ pub fn invert(
         coords.push(Coord::linear(a / span.max(f64::MIN_POSITIVE)));
         start.push(trend);
     }
-    let n = data.t_s.len();
-    let p = names.len();
-    if n < 2 * p + 2 {
-        return Err(InvertError::TooFew {
-            n,
-            p,
-            needed: 2 * p + 2,
-        });
-    }
-    let x0: Vec<f64> = coords
-        .iter()
-        .zip(&start)
-        .map(|(c, &v)| c.internal(v))
-        .collect();
-    let end = protocol.duration_s();
-    let times: Vec<f64> = data.t_s.iter().map(|t| (t - t0).min(end)).collect();
-    let mut problem = Inversion {
-        data: *data,
-        protocol,
-        times,
-        options: *options,
-        layout: Layout { names, coords },
-        mu0_fixed: mu0,
-        v0,
-        settings: RunSettings {
-            rtol: 1e-11,
-            ..RunSettings::default()
-        },
-    };
+    (Layout { names, coords }, start)
+}
+
+/// The start `x0`, or when it runs away (a stiffness below the critical
+/// one from the features) the first of stiffer springs, then smaller state
+/// effects, that simulates; with its evaluation.
+fn first_start_that_runs(
+    problem: &mut Inversion<'_>,
+    x0: Vec<f64>,
+) -> (Vec<f64>, (f64, Option<Vec<f64>>)) {
     let mut x0 = x0;
-    let mut start_eval = lsq::Problem::evaluate(&mut problem, &x0);
-    // A start that runs away (a stiffness below the critical one from the
-    // features): stiffer springs, then a smaller state effect.
+    let mut start_eval = lsq::Problem::evaluate(problem, &x0);
     if !start_eval.0.is_finite() {
         let k_at = problem
             .layout
@@ -608,13 +570,73 @@ pub fn invert(
             }
         }
         for x in tries {
-            let e = lsq::Problem::evaluate(&mut problem, &x);
+            let e = lsq::Problem::evaluate(problem, &x);
             if e.0.is_finite() {
                 (x0, start_eval) = (x, e);
                 break;
             }
         }
     }
+    (x0, start_eval)
+}
+
+/// Inverts a velocity-step (or slide-hold-slide) record for rate-and-state
+/// parameters; `protocol` is found with [`find_step`] when not given.
+///
+/// # Errors
+/// [`InvertError`] for bad data or options, a record without a step, or a
+/// start that does not simulate.
+pub fn invert(
+    data: &StepData<'_>,
+    protocol: Option<&Protocol>,
+    options: &InvertOptions,
+) -> Result<RsfFit, InvertError> {
+    check(data, options)?;
+    let protocol = match protocol {
+        Some(p) => p.clone(),
+        None => find_step(data.t_s, data.load_point_m)?,
+    };
+    if protocol.segments.len() < 2 {
+        return Err(InvertError::NoStep(
+            "the protocol has one speed: nothing to invert".to_string(),
+        ));
+    }
+    let t0 = data.t_s[0];
+    let (d1, v0) = protocol.segments[0];
+    let (mu0, trend) = before_the_change(data, d1, options.detrend);
+    let (layout, start) = layout_and_start(data, &protocol, mu0, trend, options);
+    let names = &layout.names;
+    let n = data.t_s.len();
+    let p = names.len();
+    if n < 2 * p + 2 {
+        return Err(InvertError::TooFew {
+            n,
+            p,
+            needed: 2 * p + 2,
+        });
+    }
+    let x0: Vec<f64> = layout
+        .coords
+        .iter()
+        .zip(&start)
+        .map(|(c, &v)| c.internal(v))
+        .collect();
+    let end = protocol.duration_s();
+    let times: Vec<f64> = data.t_s.iter().map(|t| (t - t0).min(end)).collect();
+    let mut problem = Inversion {
+        data: *data,
+        protocol,
+        times,
+        options: *options,
+        layout,
+        mu0_fixed: mu0,
+        v0,
+        settings: RunSettings {
+            rtol: 1e-11,
+            ..RunSettings::default()
+        },
+    };
+    let (x0, start_eval) = first_start_that_runs(&mut problem, x0);
     if !start_eval.0.is_finite() {
         let v = problem.values(&x0);
         let law = problem.law(&v);
@@ -673,18 +695,17 @@ fn lag1_correlation(r: &[f64]) -> f64 {
     r.windows(2).map(|w| (w[0] - m) * (w[1] - m)).sum::<f64>() / var
 }
 
-/// The fit's parameters, errors, correlations and warnings at the optimum.
-fn summarise(problem: &Inversion<'_>, solution: &lsq::Solution<Inversion<'_>>) -> RsfFit {
-    let x = &solution.x;
+/// The standard errors and correlations of the fitted parameters at x
+/// (with the warnings of the layer's information matrix).
+fn uncertainty(
+    problem: &Inversion<'_>,
+    x: &[f64],
+    s2: f64,
+    warnings: &mut Vec<String>,
+) -> (BTreeMap<String, f64>, BTreeMap<String, f64>) {
     let names = &problem.layout.names;
     let p = names.len();
-    let n = problem.times.len();
-    let dof = n - p;
-    let residuals = solution.eval.clone().unwrap_or_default();
-    let rss: f64 = residuals.iter().map(|r| r * r).sum();
-    let s2 = rss / dof as f64;
-    let mut warnings = Vec::new();
-    let (stderr, correlation) = match problem.jacobian(x) {
+    match problem.jacobian(x) {
         Some(jac) => {
             let info = lsq::Information::of_jacobian(&jac);
             let dtheta: Vec<f64> = (0..p)
@@ -693,7 +714,7 @@ fn summarise(problem: &Inversion<'_>, solution: &lsq::Solution<Inversion<'_>>) -
             let to_theta = info.to_theta(&dtheta);
             let values = problem.values(x);
             let block = lsq::Block {
-                form: Form::named("linear").expect("a built-in form"),
+                label: "rate-and-state",
                 names,
                 index: (0..p).collect(),
                 theta: names
@@ -705,10 +726,7 @@ fn summarise(problem: &Inversion<'_>, solution: &lsq::Solution<Inversion<'_>>) -
                     .collect(),
             };
             let u = info.block(s2, &to_theta, &block, &lsq::DATA);
-            warnings.extend(u.warnings.into_iter().map(|w| {
-                // The block names a form; here the law is rate-and-state.
-                w.replacen("linear: ", "rate-and-state: ", 1)
-            }));
+            warnings.extend(u.warnings);
             let correlation = u
                 .correlation
                 .into_iter()
@@ -728,7 +746,21 @@ fn summarise(problem: &Inversion<'_>, solution: &lsq::Solution<Inversion<'_>>) -
                 BTreeMap::new(),
             )
         }
-    };
+    }
+}
+
+/// The fit's parameters, errors, correlations and warnings at the optimum.
+fn summarise(problem: &Inversion<'_>, solution: &lsq::Solution<Inversion<'_>>) -> RsfFit {
+    let x = &solution.x;
+    let names = &problem.layout.names;
+    let p = names.len();
+    let n = problem.times.len();
+    let dof = n - p;
+    let residuals = solution.eval.clone().unwrap_or_default();
+    let rss: f64 = residuals.iter().map(|r| r * r).sum();
+    let s2 = rss / dof as f64;
+    let mut warnings = Vec::new();
+    let (stderr, correlation) = uncertainty(problem, x, s2, &mut warnings);
     if solution.stop == lsq::Stop::MaxIters {
         warnings.push(format!(
             "the solver stopped at max_iters = {} before converging; the parameters may not be at the optimum",

@@ -21,7 +21,10 @@
 //! 1e12, or ln t0 uncertain by more than 1, a factor e) with a warning that
 //! says so, s0 and B with their errors at the fitted t0.
 
+use nalgebra::DMatrix;
 use serde::{Deserialize, Serialize};
+
+use super::lsq;
 
 /// Why ageing cannot be fitted.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -46,10 +49,6 @@ const MIN_AGEING: usize = 8;
 /// fitted at all (a decade would be better; below a factor 2 the slope is
 /// a difference of nearly equal forces).
 const MIN_DURATION_RATIO: f64 = 2.0;
-
-/// The condition number of JᵀJ (equilibrated) above which a direction is
-/// not determined, as in the branch fits.
-const MAX_CONDITION: f64 = 1e12;
 
 /// A fitted ageing law Fs(t) = s0 + B·ln(1 + t/t0).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -468,21 +467,13 @@ fn standard_errors(
     t0: f64,
     warnings: &mut Vec<String>,
 ) -> (Option<f64>, Option<f64>, Option<f64>, Option<f64>) {
-    let m = nalgebra::Matrix3::from_fn(|i, j| jtj[i][j]);
-    // Equilibrate before judging the conditioning.
-    let d = nalgebra::Vector3::from_fn(|i, _| 1.0 / m[(i, i)].max(f64::MIN_POSITIVE).sqrt());
-    let me = m.component_mul(&(d * d.transpose()));
-    let eig = me.symmetric_eigen();
-    let (emin, emax) = eig
-        .eigenvalues
-        .iter()
-        .fold((f64::INFINITY, 0.0f64), |(a, b), &e| (a.min(e), b.max(e)));
-    let full = (emin > emax / MAX_CONDITION && emin > 0.0)
-        .then(|| {
-            me.try_inverse()
-                .map(|x| x.component_mul(&(d * d.transpose())))
-        })
-        .flatten()
+    // The one least-squares layer's information matrix: equilibrated, a
+    // direction undetermined beyond a condition number of 1e12, as in
+    // every fit.
+    let h = DMatrix::from_fn(3, 3, |i, j| jtj[i][j]);
+    let info = lsq::Information::of_normal(&h);
+    let full = (!info.failed && !info.undetermined().contains(&true))
+        .then(|| info.inverse())
         .filter(|c| s2 * c[(2, 2)] <= 1.0);
     if let Some(c) = full {
         let se = |i: usize| (s2 * c[(i, i)]).max(0.0).sqrt();
@@ -495,21 +486,20 @@ fn standard_errors(
     } else {
         // t0 is not determined: standard errors of (s0, B) at the fitted
         // t0 from the two-parameter problem.
-        let (a00, a01, a11) = (jtj[0][0], jtj[0][1], jtj[1][1]);
-        let det = a00 * a11 - a01 * a01;
         warnings.push(format!(
             "t0 is not determined: every stick is much longer than the fitted t0 = {t0:.3e} s, so the data show only B·ln(t); s0 is given at that t0"
         ));
-        if det > 0.0 {
-            (
-                Some((s2 * a11 / det).sqrt()),
-                Some((s2 * a00 / det).sqrt()),
-                None,
-                Some(-a01 / (a00 * a11).sqrt()),
-            )
-        } else {
-            (None, None, None, None)
+        let two = lsq::Information::of_normal(&h.view((0, 0), (2, 2)).into_owned());
+        if two.failed || two.undetermined().contains(&true) {
+            return (None, None, None, None);
         }
+        let c = two.inverse();
+        (
+            Some((s2 * c[(0, 0)]).max(0.0).sqrt()),
+            Some((s2 * c[(1, 1)]).max(0.0).sqrt()),
+            None,
+            Some(c[(0, 1)] / (c[(0, 0)] * c[(1, 1)]).sqrt()),
+        )
     }
 }
 

@@ -22,6 +22,7 @@ pub mod form;
 pub mod laws;
 pub mod paper;
 pub mod rig;
+mod rig_templates;
 pub mod rsf;
 
 use std::fmt;
@@ -303,6 +304,27 @@ option_enum!(
         BlockOnly => "block-only",
     }
 );
+
+impl RigKind {
+    /// Whether the rig has the angle body (a second degree of freedom and
+    /// an angle channel).
+    pub fn has_angle_body(self) -> bool {
+        match self {
+            RigKind::TwoDof => true,
+            RigKind::BlockOnly => false,
+        }
+    }
+
+    /// The nondimensional parameters that enter its equations.
+    pub fn param_names(self) -> &'static [&'static str] {
+        match self {
+            RigKind::TwoDof => &[
+                "alpha1", "alpha2", "beta1", "beta2", "beta3", "eta1", "eta2", "eta12", "vb", "mu0",
+            ],
+            RigKind::BlockOnly => &["vb", "mu0"],
+        }
+    }
+}
 
 option_enum!(
     /// The friction laws selectable by name.

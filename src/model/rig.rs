@@ -122,6 +122,20 @@ impl RigFileKind {
         }
     }
 
+    /// The commented rig file `init` writes for this kind.
+    pub fn template(self) -> &'static str {
+        match self {
+            RigFileKind::TwoDof => super::rig_templates::TWO_DOF,
+            RigFileKind::BlockOnly => super::rig_templates::BLOCK_ONLY,
+            RigFileKind::Driven => super::rig_templates::DRIVEN,
+        }
+    }
+
+    /// Whether its rig has the angle body (and so an angle channel).
+    pub fn has_angle_body(self) -> bool {
+        self.belt().is_some_and(RigKind::has_angle_body)
+    }
+
     /// Whether it is the driven kind.
     pub fn is_driven(self) -> bool {
         self.belt().is_none()

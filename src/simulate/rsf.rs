@@ -377,21 +377,22 @@ pub fn run_at(
     }
 }
 
-fn solve<const N: usize>(
+/// Steady sliding at the first segment's speed, and the absolute
+/// tolerances of the unknowns (the spring's stretch and the speed in their
+/// own scales).
+fn initial_state<const N: usize>(
     law: &RateState,
     slider: &Slider,
     protocol: &Protocol,
-    times: &[f64],
-    settings: &RunSettings,
-) -> Result<RsfRun, RsfSimError> {
+    rtol: f64,
+) -> (SVector<f64, N>, [f64; 8]) {
     let v_start = protocol.segments[0].1;
     let psi0 = law.steady_psi(v_start);
     let mu_start = law.steady_mu(v_start);
-    let k_per_m = slider.stiffness_per_m();
     let inertial = matches!(slider, Slider::Inertial { .. });
     let offset = if inertial { 2 } else { 1 };
     let mut y = SVector::<f64, N>::zeros();
-    let mut atol = [settings.rtol; 8];
+    let mut atol = [rtol; 8];
     let vmax = protocol.segments.iter().fold(0.0f64, |m, s| m.max(s.1));
     match *slider {
         Slider::QuasiStatic { .. } => y[0] = mu_start,
@@ -403,13 +404,68 @@ fn solve<const N: usize>(
             // The spring holds the steady friction.
             y[0] = mu_start * normal_force_n / stiffness_n_per_m;
             y[1] = v_start;
-            atol[0] = settings.rtol * y[0].abs().max(f64::MIN_POSITIVE);
-            atol[1] = settings.rtol * vmax;
+            atol[0] = rtol * y[0].abs().max(f64::MIN_POSITIVE);
+            atol[1] = rtol * vmax;
         }
     }
     for (i, p) in psi0.iter().enumerate() {
         y[offset + i] = *p;
     }
+    (y, atol)
+}
+
+/// One segment of the protocol at load-point speed `v_lp` from (t, y)
+/// through `targets`, each reported to `keep`.
+#[allow(clippy::too_many_arguments)]
+fn segment<const N: usize>(
+    law: &RateState,
+    slider: &Slider,
+    v_lp: f64,
+    (t, y): (f64, SVector<f64, N>),
+    targets: &[f64],
+    tol: &Tolerance,
+    progress: &mut Progress,
+    keep: impl FnMut(usize, f64, &SVector<f64, N>),
+) -> Result<SVector<f64, N>, StiffError> {
+    match *slider {
+        Slider::Inertial {
+            mass_kg,
+            stiffness_n_per_m,
+            normal_force_n,
+        } => {
+            let system = Inertial {
+                law,
+                mass: mass_kg,
+                k: stiffness_n_per_m,
+                normal: normal_force_n,
+                v_lp,
+            };
+            integrate(&system, t, y, targets, tol, progress, keep)
+        }
+        Slider::QuasiStatic { .. } => {
+            let system = QuasiStatic {
+                law,
+                k: slider.stiffness_per_m(),
+                v_lp,
+            };
+            integrate(&system, t, y, targets, tol, progress, keep)
+        }
+    }
+}
+
+fn solve<const N: usize>(
+    law: &RateState,
+    slider: &Slider,
+    protocol: &Protocol,
+    times: &[f64],
+    settings: &RunSettings,
+) -> Result<RsfRun, RsfSimError> {
+    let v_start = protocol.segments[0].1;
+    let mu_start = law.steady_mu(v_start);
+    let k_per_m = slider.stiffness_per_m();
+    let inertial = matches!(slider, Slider::Inertial { .. });
+    let offset = if inertial { 2 } else { 1 };
+    let (mut y, atol) = initial_state::<N>(law, slider, protocol, settings.rtol);
     let s_start = y[0];
     let tol = Tolerance {
         rtol: settings.rtol,
@@ -473,30 +529,16 @@ fn solve<const N: usize>(
                 samples.push((t, *y));
             }
         };
-        y = match *slider {
-            Slider::Inertial {
-                mass_kg,
-                stiffness_n_per_m,
-                normal_force_n,
-            } => {
-                let system = Inertial {
-                    law,
-                    mass: mass_kg,
-                    k: stiffness_n_per_m,
-                    normal: normal_force_n,
-                    v_lp,
-                };
-                integrate(&system, t, y, &targets, &tol, &mut progress, keep)?
-            }
-            Slider::QuasiStatic { .. } => {
-                let system = QuasiStatic {
-                    law,
-                    k: k_per_m,
-                    v_lp,
-                };
-                integrate(&system, t, y, &targets, &tol, &mut progress, keep)?
-            }
-        };
+        y = segment(
+            law,
+            slider,
+            v_lp,
+            (t, y),
+            &targets,
+            &tol,
+            &mut progress,
+            keep,
+        )?;
         for (ts, ys) in &samples {
             record(*ts, ys, &mut out);
         }

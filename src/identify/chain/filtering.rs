@@ -12,7 +12,6 @@ use crate::identify::conditioning::{
 };
 use crate::identify::slips::{self, detect_slips, Slips};
 use crate::model::rig::{Auto, Despike, Differentiator, FilterSpec};
-use crate::model::RigKind;
 
 /// A conditioned signal and its first two derivatives.
 pub(super) struct Conditioned {
@@ -191,10 +190,10 @@ impl Chain<'_> {
 
     /// The angle body's leg, despiked (two-dof rigs).
     fn despike_leg(&self) -> Result<Option<DespikedSignal>, ChainError> {
-        match (self.rig.kind, &self.cal.y_m) {
-            (RigKind::TwoDof, Some(y_in)) => Ok(Some(despike(y_in, self.settings).map_err(angle)?)),
-            (RigKind::TwoDof, None) => Err(ChainError::NoAngleChannel),
-            (RigKind::BlockOnly, _) => Ok(None),
+        match (self.rig.kind.has_angle_body(), &self.cal.y_m) {
+            (true, Some(y_in)) => Ok(Some(despike(y_in, self.settings).map_err(angle)?)),
+            (true, None) => Err(ChainError::NoAngleChannel),
+            (false, _) => Ok(None),
         }
     }
 

@@ -457,7 +457,7 @@ pub(super) fn summarise(
     let dtheta: Vec<f64> = (0..p).map(|j| lsq.coords[j].dtheta(x[j])).collect();
     let to_theta = info.to_theta(&dtheta);
     let block = lsq::Block {
-        form,
+        label: form.name(),
         names: &names,
         index: (0..p).collect(),
         theta: theta[..p].to_vec(),

@@ -37,8 +37,6 @@ mod coord;
 
 pub(crate) use coord::Coord;
 
-use crate::model::Form;
-
 /// Directions whose singular value (of the equilibrated Jacobian) is below
 /// this fraction of the largest are undetermined: the condition number of
 /// JᵀJ is then above 1e12, where double precision leaves fewer than four
@@ -562,7 +560,7 @@ impl Information {
         block: &Block<'_>,
         wording: &Wording,
     ) -> Vec<String> {
-        let (form, names) = (block.form, block.names);
+        let (form, names) = (block.label, block.names);
         let g = |a: usize| block.index[a];
         let mut warnings = Vec::new();
         if self.failed {
@@ -616,7 +614,7 @@ impl Information {
         wording: &Wording,
         warnings: &mut Vec<String>,
     ) -> Vec<(String, String, f64)> {
-        let (form, names) = (block.form, block.names);
+        let (form, names) = (block.label, block.names);
         let k = names.len();
         let g = |a: usize| block.index[a];
         let mut correlation = Vec::new();
@@ -646,10 +644,11 @@ impl Information {
     }
 }
 
-/// One branch's parameters among a fit's: their names, their columns
+/// One branch's (or law's) parameters among a fit's: their names, their columns
 /// (`index[a]` for the a-th name), values and bounds reached.
 pub(crate) struct Block<'a> {
-    pub(crate) form: Form,
+    /// What the warnings name: the branch's form, or the law.
+    pub(crate) label: &'a str,
     pub(crate) names: &'a [&'static str],
     pub(crate) index: Vec<usize>,
     pub(crate) theta: Vec<f64>,

@@ -1,5 +1,4 @@
 use super::*;
-use crate::model::form::linear;
 
 /// A least-squares problem given by its residuals and their Jacobian.
 struct Residuals<F: Fn(&[f64]) -> (Vec<f64>, DMatrix<f64>)> {
@@ -170,7 +169,7 @@ fn the_covariance_of_a_straight_line_is_the_textbook_one() {
     let s2 = 0.04;
     let jac = DMatrix::from_fn(x.len(), 2, |i, c| if c == 0 { 1.0 } else { x[i] });
     let block = Block {
-        form: linear::FORM,
+        label: "linear",
         names: &["a", "b"],
         index: vec![0, 1],
         theta: vec![1.0, 2.0],
@@ -200,7 +199,7 @@ fn an_undetermined_pair_is_named_with_infinite_errors() {
     // Two equal columns: only their sum is determined.
     let jac = DMatrix::from_fn(10, 3, |i, c| if c == 2 { i as f64 } else { 1.0 });
     let block = Block {
-        form: linear::FORM,
+        label: "linear",
         names: &["p", "q", "r"],
         index: vec![0, 1, 2],
         theta: vec![1.0, 1.0, 1.0],

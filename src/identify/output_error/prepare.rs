@@ -291,7 +291,7 @@ pub(super) fn check_recording(recording: &OeRecording<'_>) -> Result<(), OutputE
     if !(data.dt_s.is_finite() && data.dt_s > 0.0) {
         return Err(OutputErrorError::InvalidSpacing { dt_s: data.dt_s });
     }
-    let two_dof = recording.rig.kind == RigKind::TwoDof;
+    let two_dof = recording.rig.kind.has_angle_body();
     let y = if two_dof {
         Some(data.y_m.ok_or(OutputErrorError::MissingAngle)?)
     } else {
@@ -442,7 +442,7 @@ pub(super) fn setup<'a>(
     let p = check_roles(&roles)?;
 
     let kind = first.rig.kind;
-    let two_dof = kind == RigKind::TwoDof;
+    let two_dof = kind.has_angle_body();
     // The scales are the first rig's, and so are the nondimensional
     // parameters but for the belt speed (the rigs agree to 1e-9).
     let sc = first.rig.scales();

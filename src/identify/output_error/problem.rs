@@ -196,7 +196,7 @@ impl Problem<'_> {
     }
 
     pub(super) fn dim(&self) -> usize {
-        if self.kind == RigKind::TwoDof {
+        if self.kind.has_angle_body() {
             4
         } else {
             2

@@ -20,7 +20,7 @@ pub(super) fn summarise(
     given: &[OeRecording<'_>],
 ) -> Result<OutputErrorFit, OutputErrorError> {
     let pb = solver.pb;
-    let two_dof = pb.kind == RigKind::TwoDof;
+    let two_dof = pb.kind.has_angle_body();
     let law = pb.law(&solver.u);
     let tally = Tally::of(solver, base, given, &law);
     misfit_warnings(pb, solver, base, &tally.per_rec, &mut warnings);
@@ -104,7 +104,7 @@ impl Tally {
     /// Every cycle's report and the recordings' outputs before any cycle
     /// is counted.
     fn empty(pb: &Problem<'_>, given: &[OeRecording<'_>]) -> Tally {
-        let two_dof = pb.kind == RigKind::TwoDof;
+        let two_dof = pb.kind.has_angle_body();
         let cycle_reports = pb
             .cycles
             .iter()
@@ -168,7 +168,7 @@ impl Tally {
         law: &Asymmetric,
     ) -> Tally {
         let pb = solver.pb;
-        let two_dof = pb.kind == RigKind::TwoDof;
+        let two_dof = pb.kind.has_angle_body();
         let stride = if two_dof { 2 } else { 1 };
         let mut t = Tally::empty(pb, given);
         for (ci, &c) in solver.active.iter().enumerate() {
@@ -367,7 +367,7 @@ impl Uncertainty {
             params.insert(name.to_string(), *v);
         }
         let block = lsq::Block {
-            form: f.form,
+            label: f.form.name(),
             names: &names,
             theta: (0..k).map(|a| theta[order[a]]).collect(),
             at_bound: index
@@ -429,7 +429,7 @@ fn misfit_warnings(
     per_rec: &[RecordingFit],
     warnings: &mut Vec<String>,
 ) {
-    let stride = if pb.kind == RigKind::TwoDof { 2 } else { 1 };
+    let stride = if pb.kind.has_angle_body() { 2 } else { 1 };
     let named = |r: usize| {
         if pb.recs.len() > 1 {
             format!("recording {r}: ")
