@@ -121,55 +121,21 @@ pub fn compare(
         .collect();
     let edge = 3 * rec.filter.smear_samples.max(1);
     let inner: Vec<bool> = (0..n).map(|i| i >= edge && i + edge < n).collect();
-    let relative = |keep: &dyn Fn(usize) -> bool| {
-        let (mut num, mut den) = (0.0, 0.0);
-        for i in (0..n).filter(|&i| keep(i)) {
-            num += (rec.force[i] - force_predicted[i]).powi(2);
-            den += rec.force[i].powi(2);
-        }
-        100.0 * (num / den.max(f64::MIN_POSITIVE)).sqrt()
-    };
-    let all = relative(&|i| inner[i]);
-    let fitted = relative(&|i| rec.used[i]);
+    let all = relative_error(rec, &force_predicted, &|i| inner[i]);
+    let fitted = relative_error(rec, &force_predicted, &|i| rec.used[i]);
     let (mut ss, mut count) = (0.0, 0usize);
     for i in (0..n).filter(|&i| rec.used[i]) {
         ss += (rec.force[i] - force_predicted[i]).powi(2);
         count += 1;
     }
 
-    // Open loop under the recorded (filtered) force, restarted.
     let every = ((settings.restart_s / dt).round() as usize).max(2);
-    let (mut xs, mut vs) = (vec![0.0; n], vec![0.0; n]);
-    let mut transitions = Transitions::default();
-    let mut restarts = 0;
-    let mut k0 = edge.min(n);
-    while k0 < n.saturating_sub(edge) {
-        let k1 = (k0 + every).min(n - edge);
-        let mut s = State {
-            t: k0 as f64 * dt,
-            x: rec.x[k0],
-            v: rec.v[k0],
-            motion: body.motion_of(rec.v[k0], rec.force[k0]),
-        };
-        restarts += 1;
-        xs[k0] = s.x;
-        vs[k0] = s.v;
-        for k in k0..k1 - 1 {
-            let (f0, f1) = (rec.force[k], rec.force[k + 1]);
-            let t0 = k as f64 * dt;
-            let drive = move |t: f64| f0 + (f1 - f0) * (t - t0) / dt;
-            body.advance(
-                &mut s,
-                t0 + dt,
-                settings.steps_per_sample,
-                &drive,
-                &mut transitions,
-            );
-            xs[k + 1] = s.x;
-            vs[k + 1] = s.v;
-        }
-        k0 = k1;
-    }
+    let OpenLoop {
+        xs,
+        vs,
+        transitions,
+        restarts,
+    } = open_loop(rec, &body, edge, every, settings.steps_per_sample);
     let position = err2(&rec.x, &xs, &inner);
     let velocity = err2(&rec.v, &vs, &inner);
     let mut warnings = Vec::new();
@@ -201,4 +167,70 @@ pub fn compare(
         v_simulated: vs,
         warnings,
     })
+}
+
+/// The RMS of the predicted force's error over the RMS of the measured
+/// force, %, over the samples `keep` keeps.
+fn relative_error(rec: &Conditioned, force_predicted: &[f64], keep: &dyn Fn(usize) -> bool) -> f64 {
+    let n = rec.v.len();
+    let (mut num, mut den) = (0.0, 0.0);
+    for i in (0..n).filter(|&i| keep(i)) {
+        num += (rec.force[i] - force_predicted[i]).powi(2);
+        den += rec.force[i].powi(2);
+    }
+    100.0 * (num / den.max(f64::MIN_POSITIVE)).sqrt()
+}
+
+/// The open loop's motion, sample by sample (zero within `edge` of the
+/// ends), its transitions and its restarts.
+struct OpenLoop {
+    xs: Vec<f64>,
+    vs: Vec<f64>,
+    transitions: Transitions,
+    restarts: usize,
+}
+
+/// The body run open loop under the recorded (filtered) force, restarted
+/// from the measured state every `every` samples, `edge` samples away from
+/// both ends; `steps_per_sample` steps per sample.
+fn open_loop(
+    rec: &Conditioned,
+    body: &Body<'_>,
+    edge: usize,
+    every: usize,
+    steps_per_sample: usize,
+) -> OpenLoop {
+    let n = rec.v.len();
+    let dt = rec.dt_s;
+    let (mut xs, mut vs) = (vec![0.0; n], vec![0.0; n]);
+    let mut transitions = Transitions::default();
+    let mut restarts = 0;
+    let mut k0 = edge.min(n);
+    while k0 < n.saturating_sub(edge) {
+        let k1 = (k0 + every).min(n - edge);
+        let mut s = State {
+            t: k0 as f64 * dt,
+            x: rec.x[k0],
+            v: rec.v[k0],
+            motion: body.motion_of(rec.v[k0], rec.force[k0]),
+        };
+        restarts += 1;
+        xs[k0] = s.x;
+        vs[k0] = s.v;
+        for k in k0..k1 - 1 {
+            let (f0, f1) = (rec.force[k], rec.force[k + 1]);
+            let t0 = k as f64 * dt;
+            let drive = move |t: f64| f0 + (f1 - f0) * (t - t0) / dt;
+            body.advance(&mut s, t0 + dt, steps_per_sample, &drive, &mut transitions);
+            xs[k + 1] = s.x;
+            vs[k + 1] = s.v;
+        }
+        k0 = k1;
+    }
+    OpenLoop {
+        xs,
+        vs,
+        transitions,
+        restarts,
+    }
 }

@@ -389,14 +389,78 @@ pub fn detect_slips(
     let xc = interpolate_over(x, &spikes);
     let spike_samples: Vec<usize> = (0..n).filter(|&i| spikes[i]).collect();
 
-    let mut sigma = (robust_sd(&differences(&xc)) / 2f64.sqrt()).max(floor);
+    let Staircase {
+        events,
+        sigma,
+        kappa,
+        v,
+        v_sd,
+    } = staircase(&xc, &spikes, dt_s, belt_m_per_s, settings, floor);
+    // Levels and scores with the final stick velocity.
+    let s = relative(&xc, v, dt_s);
+    let noise = Noise { sigma, kappa };
+    let bounds: Vec<(usize, usize)> = events.iter().map(|e| (e.start, e.end)).collect();
+    let events = prune(&s, bounds, &noise, settings);
+    let fluctuation_ratio = hadamard_ratio(&s, sigma);
+
+    let verdict = verdict(
+        &events,
+        v,
+        v_sd,
+        belt_m_per_s,
+        sigma,
+        fluctuation_ratio,
+        settings,
+    );
+    let events = if verdict == Verdict::StickSlip {
+        events.iter().map(slip_event).collect()
+    } else {
+        Vec::new()
+    };
+    Ok(Slips {
+        events,
+        stick_velocity_m_per_s: v,
+        stick_velocity_sd_m_per_s: v_sd,
+        sigma_m: sigma,
+        spike_samples,
+        fluctuation_ratio,
+        verdict,
+        dt_s,
+    })
+}
+
+/// The staircase's events as last detected, with the noise (σ and the
+/// windows' inflation κ) and the stick velocity (and its standard error)
+/// they were found with and give.
+struct Staircase {
+    events: Vec<Scored>,
+    sigma: f64,
+    kappa: Vec<f64>,
+    v: f64,
+    v_sd: f64,
+}
+
+/// Detects the staircase's steps in the despiked displacement `xc` (its
+/// `spikes` marked) and fits the stick velocity to its plateaus, from the
+/// belt speed, until the velocity the events were found with is the one
+/// they give (at most [`MAX_ITERATIONS`] passes); `floor` bounds σ below.
+fn staircase(
+    xc: &[f64],
+    spikes: &[bool],
+    dt_s: f64,
+    belt_m_per_s: f64,
+    settings: &SlipSettings,
+    floor: f64,
+) -> Staircase {
+    let n = xc.len();
+    let mut sigma = (robust_sd(&differences(xc)) / 2f64.sqrt()).max(floor);
     let mut kappa = vec![1.0; log2_floor(settings.max_window_samples) + 1];
     let mut v = belt_m_per_s;
     let mut v_sd = f64::INFINITY;
     let mut events: Vec<Scored> = Vec::new();
     let mut typical = None;
     for iteration in 0..MAX_ITERATIONS {
-        let s = relative(&xc, v, dt_s);
+        let s = relative(xc, v, dt_s);
         let noise = Noise {
             sigma,
             kappa: kappa.clone(),
@@ -415,9 +479,9 @@ pub fn detect_slips(
         let bounds: Vec<(usize, usize)> = events.iter().map(|e| (e.start, e.end)).collect();
         let plateaus = plateaus(n, &bounds);
         let (v_new, sd_new) =
-            fit_stick_velocity(&xc, &events, &noise, settings.min_plateau_samples, dt_s, v);
-        sigma = plateau_sigma(&xc, &plateaus, &spikes).max(floor);
-        let s_new = relative(&xc, v_new, dt_s);
+            fit_stick_velocity(xc, &events, &noise, settings.min_plateau_samples, dt_s, v);
+        sigma = plateau_sigma(xc, &plateaus, spikes).max(floor);
+        let s_new = relative(xc, v_new, dt_s);
         kappa = inflation(&s_new, &plateaus, sigma, settings.max_window_samples);
         // Settled when the velocity the events were found with is the one
         // they give (to a tenth of its standard error): another detection
@@ -430,54 +494,33 @@ pub fn detect_slips(
             break;
         }
     }
-    // Levels and scores with the final stick velocity.
-    let s = relative(&xc, v, dt_s);
-    let noise = Noise { sigma, kappa };
-    let bounds: Vec<(usize, usize)> = events.iter().map(|e| (e.start, e.end)).collect();
-    let events = prune(&s, bounds, &noise, settings);
-    let fluctuation_ratio = hadamard_ratio(&s, sigma);
-
-    let verdict = verdict(
-        &events,
+    Staircase {
+        events,
+        sigma,
+        kappa,
         v,
         v_sd,
-        belt_m_per_s,
-        sigma,
-        fluctuation_ratio,
-        settings,
-    );
-    let events = if verdict == Verdict::StickSlip {
-        events
-            .iter()
-            .map(|e| SlipEvent {
-                start: e.start,
-                end: e.end,
-                direction: if e.jump > 0.0 {
-                    SlipDirection::Negative
-                } else {
-                    SlipDirection::Positive
-                },
-                jump_m: e.jump,
-                level_before_m: e.before,
-                level_after_m: e.after,
-                plateau_before: e.n_before,
-                plateau_after: e.n_after,
-                score: e.score,
-            })
-            .collect()
-    } else {
-        Vec::new()
-    };
-    Ok(Slips {
-        events,
-        stick_velocity_m_per_s: v,
-        stick_velocity_sd_m_per_s: v_sd,
-        sigma_m: sigma,
-        spike_samples,
-        fluctuation_ratio,
-        verdict,
-        dt_s,
-    })
+    }
+}
+
+/// A scored step of the staircase as a slip event (a step up is a slip
+/// in the negative direction).
+fn slip_event(e: &Scored) -> SlipEvent {
+    SlipEvent {
+        start: e.start,
+        end: e.end,
+        direction: if e.jump > 0.0 {
+            SlipDirection::Negative
+        } else {
+            SlipDirection::Positive
+        },
+        jump_m: e.jump,
+        level_before_m: e.before,
+        level_after_m: e.after,
+        plateau_before: e.n_before,
+        plateau_after: e.n_after,
+        score: e.score,
+    }
 }
 
 const MAX_ITERATIONS: usize = 8;
@@ -661,23 +704,22 @@ fn detect(
     typical: Option<usize>,
 ) -> Vec<(usize, usize)> {
     let n = s.len();
-    let prefix = Prefix::new(s);
-    let minp = settings.min_plateau_samples;
-    // Slips are fast compared with sticks and last about as long as each
-    // other: once the strong ones are known, a candidate longer than three
-    // of them is a slow drift, not a slip (a strong slow slip is still
-    // found at a short gap and located in full).
-    let longest_gap = typical.map_or(settings.max_slip_samples, |d| {
-        (3 * d).max(8).min(settings.max_slip_samples)
-    });
-    let gaps: Vec<usize> = GAPS.iter().copied().filter(|&g| g <= longest_gap).collect();
+    let detector = Detector {
+        s,
+        prefix: Prefix::new(s),
+        noise,
+        settings,
+        typical,
+    };
+    let gaps = gaps_to_try(settings, typical);
     let windows = window_scales(settings);
     let mut events: Vec<(usize, usize)> = Vec::new();
-    let mut core_mark = vec![0u32; n];
-    let mut span_mark = vec![0u32; n];
-    let mut stamp = 0u32;
-    let mut failed: std::collections::HashSet<(usize, usize, usize, usize)> =
-        std::collections::HashSet::new();
+    let mut taken = Taken {
+        core_mark: vec![0u32; n],
+        span_mark: vec![0u32; n],
+        stamp: 0,
+        failed: std::collections::HashSet::new(),
+    };
     for _sweep in 0..MAX_SWEEPS {
         let mut found_in_sweep = 0;
         for &g in &gaps {
@@ -685,66 +727,11 @@ fn detect(
                 let previous_w = if wi == 0 { 0 } else { windows[wi - 1] };
                 let mut dirty = segments(n, &events);
                 loop {
-                    let mut candidates = Vec::new();
-                    for &(lo, hi) in &dirty {
-                        scan(
-                            &prefix,
-                            lo,
-                            hi,
-                            g,
-                            w,
-                            previous_w,
-                            minp,
-                            noise,
-                            settings,
-                            &mut candidates,
-                        );
-                    }
+                    let candidates = detector.candidates(&dirty, g, w, previous_w);
                     if candidates.is_empty() {
                         break;
                     }
-                    candidates.sort_by(|a, b| b.z.abs().total_cmp(&a.z.abs()));
-                    stamp += 1;
-                    let mut new_events: Vec<(usize, usize)> = Vec::new();
-                    for c in &candidates {
-                        let core = c.a..c.a + g.max(1);
-                        let span = c.a - c.wl..c.a + g + c.wr;
-                        if core.clone().any(|i| span_mark[i] == stamp)
-                            || span.clone().any(|i| core_mark[i] == stamp)
-                        {
-                            continue;
-                        }
-                        let segment = segment_of(&events, n, c.a);
-                        let c = &narrowed(&prefix, c, segment, minp);
-                        // The fit may not reach into what this round has
-                        // already taken.
-                        let reach = 4 * settings.max_slip_samples + 512;
-                        let left = (segment.0.max(c.a.saturating_sub(reach))..c.a)
-                            .rev()
-                            .find(|&i| core_mark[i] == stamp)
-                            .map_or(segment.0, |i| i + 1);
-                        let right = (c.a + c.g..segment.1.min(c.a + c.g + reach))
-                            .find(|&i| core_mark[i] == stamp)
-                            .unwrap_or(segment.1);
-                        let segment = (left, right);
-                        // A candidate whose fit failed in this segment fails
-                        // again: do not pay for it twice.
-                        let key = (c.a, c.g, segment.0, segment.1);
-                        if failed.contains(&key) {
-                            continue;
-                        }
-                        let Some(ev) = localise(s, segment, c, noise.sigma, settings, typical)
-                        else {
-                            failed.insert(key);
-                            continue;
-                        };
-
-                        // The event and the windows that found it are
-                        // taken for this round.
-                        core_mark[core.start.min(ev.0)..core.end.max(ev.1)].fill(stamp);
-                        span_mark[span.start.min(ev.0)..span.end.max(ev.1)].fill(stamp);
-                        new_events.push(ev);
-                    }
+                    let new_events = detector.round(&mut taken, &events, &candidates, g);
                     if new_events.is_empty() {
                         break;
                     }
@@ -764,6 +751,125 @@ fn detect(
         }
     }
     events
+}
+
+/// The gaps tried, from [`GAPS`]. Slips are fast compared with sticks and
+/// last about as long as each other: once the strong ones are known (their
+/// `typical` duration), a candidate longer than three of them is a slow
+/// drift, not a slip (a strong slow slip is still found at a short gap and
+/// located in full).
+fn gaps_to_try(settings: &SlipSettings, typical: Option<usize>) -> Vec<usize> {
+    let longest_gap = typical.map_or(settings.max_slip_samples, |d| {
+        (3 * d).max(8).min(settings.max_slip_samples)
+    });
+    GAPS.iter().copied().filter(|&g| g <= longest_gap).collect()
+}
+
+/// A detection's inputs: the relative displacement `s` and its prefix
+/// sums, the noise, the settings and the slips' typical duration.
+struct Detector<'a> {
+    s: &'a [f64],
+    prefix: Prefix,
+    noise: &'a Noise,
+    settings: &'a SlipSettings,
+    typical: Option<usize>,
+}
+
+/// What a detection has taken: the samples of each round's events and
+/// their windows' cores (`core_mark`) and spans (`span_mark`), marked with
+/// the round's `stamp`; and the candidates whose fit failed in a segment.
+struct Taken {
+    core_mark: Vec<u32>,
+    span_mark: Vec<u32>,
+    stamp: u32,
+    failed: std::collections::HashSet<(usize, usize, usize, usize)>,
+}
+
+impl Detector<'_> {
+    /// The candidates of gap `g` and window `w` (the scale before it
+    /// `previous_w`) in the `dirty` segments, strongest first.
+    fn candidates(
+        &self,
+        dirty: &[(usize, usize)],
+        g: usize,
+        w: usize,
+        previous_w: usize,
+    ) -> Vec<Candidate> {
+        let mut candidates = Vec::new();
+        for &(lo, hi) in dirty {
+            scan(
+                &self.prefix,
+                lo,
+                hi,
+                g,
+                w,
+                previous_w,
+                self.settings.min_plateau_samples,
+                self.noise,
+                self.settings,
+                &mut candidates,
+            );
+        }
+        candidates.sort_by(|a, b| b.z.abs().total_cmp(&a.z.abs()));
+        candidates
+    }
+
+    /// One round over the `candidates` of gap `g`, strongest first: each
+    /// localised within its segment of `events`, unless the round has
+    /// already taken its place; returns the new events.
+    fn round(
+        &self,
+        taken: &mut Taken,
+        events: &[(usize, usize)],
+        candidates: &[Candidate],
+        g: usize,
+    ) -> Vec<(usize, usize)> {
+        let (s, settings) = (self.s, self.settings);
+        let n = s.len();
+        let minp = settings.min_plateau_samples;
+        taken.stamp += 1;
+        let stamp = taken.stamp;
+        let mut new_events: Vec<(usize, usize)> = Vec::new();
+        for c in candidates {
+            let core = c.a..c.a + g.max(1);
+            let span = c.a - c.wl..c.a + g + c.wr;
+            if core.clone().any(|i| taken.span_mark[i] == stamp)
+                || span.clone().any(|i| taken.core_mark[i] == stamp)
+            {
+                continue;
+            }
+            let segment = segment_of(events, n, c.a);
+            let c = &narrowed(&self.prefix, c, segment, minp);
+            // The fit may not reach into what this round has
+            // already taken.
+            let reach = 4 * settings.max_slip_samples + 512;
+            let left = (segment.0.max(c.a.saturating_sub(reach))..c.a)
+                .rev()
+                .find(|&i| taken.core_mark[i] == stamp)
+                .map_or(segment.0, |i| i + 1);
+            let right = (c.a + c.g..segment.1.min(c.a + c.g + reach))
+                .find(|&i| taken.core_mark[i] == stamp)
+                .unwrap_or(segment.1);
+            let segment = (left, right);
+            // A candidate whose fit failed in this segment fails
+            // again: do not pay for it twice.
+            let key = (c.a, c.g, segment.0, segment.1);
+            if taken.failed.contains(&key) {
+                continue;
+            }
+            let Some(ev) = localise(s, segment, c, self.noise.sigma, settings, self.typical) else {
+                taken.failed.insert(key);
+                continue;
+            };
+
+            // The event and the windows that found it are
+            // taken for this round.
+            taken.core_mark[core.start.min(ev.0)..core.end.max(ev.1)].fill(stamp);
+            taken.span_mark[span.start.min(ev.0)..span.end.max(ev.1)].fill(stamp);
+            new_events.push(ev);
+        }
+        new_events
+    }
 }
 
 /// The candidate moved to the CUSUM maximum of its span widened by its

@@ -200,6 +200,39 @@ pub fn build(
         warnings.extend(b.warnings.iter().cloned());
     }
     let grade = overall(&criteria);
+    let out = page(model, rec, c, context, &criteria, &warnings, &rendered);
+    let overlay = overlay(rec, c);
+    let metrics = serde_json::json!({
+        "kind": crate::model::rig::RigFileKind::Driven,
+        "verdict": grade,
+        "criteria": criteria,
+        "metrics": c.metrics,
+        "mass_kg": model.mass_kg,
+        "offset_n": model.offset_n,
+        "warnings": warnings,
+        "settings": context.settings,
+    });
+    Ok(Report {
+        figures: rendered.into_iter().map(|(r, _)| r).collect(),
+        overlay,
+        metrics,
+        html: out,
+        warnings,
+    })
+}
+
+/// The page: the verdict and its `criteria`, the `warnings`, what was
+/// compared and how well, the `rendered` figures with their captions, and
+/// the settings.
+fn page(
+    model: &FrictionModel,
+    rec: &Conditioned,
+    c: &DrivenComparison,
+    context: &ReportContext,
+    criteria: &[Criterion],
+    warnings: &[String],
+    rendered: &[(Rendered, String)],
+) -> String {
     let mut out = String::with_capacity(1 << 20);
     let title = format!("Driven rig: {}", context.recording);
     let _ = write!(
@@ -210,17 +243,37 @@ pub fn build(
         escape(&title)
     );
     out.push_str(&verdict::html(
-        &criteria,
+        criteria,
         &verdict::param_rows(model, None),
         false,
     ));
     if !warnings.is_empty() {
         out.push_str("<h2>Warnings</h2><ul id=\"warnings\">");
-        for w in &warnings {
+        for w in warnings {
             let _ = write!(out, "<li>{}</li>", escape(w));
         }
         out.push_str("</ul>\n");
     }
+    summary(&mut out, rec, c, context);
+    for (r, cap) in rendered {
+        let _ = writeln!(
+            out,
+            "<figure id=\"{}\">{}<figcaption>{}</figcaption></figure>",
+            escape(&r.id),
+            r.svg,
+            escape(cap)
+        );
+    }
+    let _ = write!(
+        out,
+        "<h2>Settings</h2><pre>{}</pre>\n</body>\n</html>\n",
+        escape(&serde_json::to_string_pretty(&context.settings).unwrap_or_default())
+    );
+    out
+}
+
+/// What was compared, the direct validation's errors and the open loop's.
+fn summary(out: &mut String, rec: &Conditioned, c: &DrivenComparison, context: &ReportContext) {
     let m = &c.metrics;
     let _ = writeln!(
         out,
@@ -245,22 +298,13 @@ pub fn build(
         number(Some(m.velocity.rmse)),
         100.0 * m.velocity.nrmse,
     );
-    for (r, cap) in &rendered {
-        let _ = writeln!(
-            out,
-            "<figure id=\"{}\">{}<figcaption>{}</figcaption></figure>",
-            escape(&r.id),
-            r.svg,
-            escape(cap)
-        );
-    }
-    let _ = write!(
-        out,
-        "<h2>Settings</h2><pre>{}</pre>\n</body>\n</html>\n",
-        escape(&serde_json::to_string_pretty(&context.settings).unwrap_or_default())
-    );
+}
+
+/// `overlay.csv`: measured and simulated motion, measured and predicted
+/// force, and which samples were fitted.
+fn overlay(rec: &Conditioned, c: &DrivenComparison) -> Table {
     let used: Vec<f64> = rec.used.iter().map(|&u| f64::from(u8::from(u))).collect();
-    let overlay = Table::new()
+    Table::new()
         .with("t", Column::F64(c.t.clone()))
         .with("x_measured", Column::F64(rec.x.clone()))
         .with("x_simulated", Column::F64(c.x_simulated.clone()))
@@ -268,22 +312,5 @@ pub fn build(
         .with("v_simulated", Column::F64(c.v_simulated.clone()))
         .with("force_measured", Column::F64(rec.force.clone()))
         .with("force_predicted", Column::F64(c.force_predicted.clone()))
-        .with("fitted", Column::F64(used));
-    let metrics = serde_json::json!({
-        "kind": crate::model::rig::RigFileKind::Driven,
-        "verdict": grade,
-        "criteria": criteria,
-        "metrics": c.metrics,
-        "mass_kg": model.mass_kg,
-        "offset_n": model.offset_n,
-        "warnings": warnings,
-        "settings": context.settings,
-    });
-    Ok(Report {
-        figures: rendered.into_iter().map(|(r, _)| r).collect(),
-        overlay,
-        metrics,
-        html: out,
-        warnings,
-    })
+        .with("fitted", Column::F64(used))
 }

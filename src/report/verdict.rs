@@ -167,6 +167,29 @@ pub fn belt(model: &FrictionModel, c: &Comparison) -> Vec<Criterion> {
         );
         out.push(free);
     }
+    let period = period_criterion(m);
+    if !both_slide {
+        out.push(period);
+    }
+    out.push(stick_criterion(m, measured_slides, simulated_slides));
+    if !both_slide {
+        out.push(criterion(
+            "displacement amplitude: relative error",
+            m.amplitude_m
+                .relative_error
+                .map_or(f64::NAN, |e| 100.0 * e.abs()),
+            "%",
+            10.0,
+            25.0,
+        ));
+    }
+    out.push(determination(model));
+    out
+}
+
+/// The dominant period's relative error, with why there is none when
+/// either motion has no dominant period.
+fn period_criterion(m: &crate::compare::Metrics) -> Criterion {
     let stick_slip = m.stick_fraction.measured.is_some_and(|f| f > 0.01)
         && m.stick_fraction.measured.is_some_and(|f| f < 0.99);
     let mut period = criterion(
@@ -189,9 +212,17 @@ pub fn belt(model: &FrictionModel, c: &Comparison) -> Vec<Criterion> {
             "the recording shows no stick-slip (steady sliding or no motion): no period".into()
         });
     }
-    if !both_slide {
-        out.push(period);
-    }
+    period
+}
+
+/// The stick fractions' difference, with both fractions, and failed when
+/// the recording has stick-slip cycles and the simulation none (either
+/// motion settling into sliding: `measured_slides`, `simulated_slides`).
+fn stick_criterion(
+    m: &crate::compare::Metrics,
+    measured_slides: bool,
+    simulated_slides: bool,
+) -> Criterion {
     let mut stick = criterion(
         "stick fraction: simulated − measured",
         match (m.stick_fraction.measured, m.stick_fraction.simulated) {
@@ -230,20 +261,7 @@ pub fn belt(model: &FrictionModel, c: &Comparison) -> Vec<Criterion> {
             ));
         }
     }
-    out.push(stick);
-    if !both_slide {
-        out.push(criterion(
-            "displacement amplitude: relative error",
-            m.amplitude_m
-                .relative_error
-                .map_or(f64::NAN, |e| 100.0 * e.abs()),
-            "%",
-            10.0,
-            25.0,
-        ));
-    }
-    out.push(determination(model));
-    out
+    stick
 }
 
 /// The CSS of the verdict block and of warnings.

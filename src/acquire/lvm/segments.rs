@@ -670,70 +670,101 @@ impl<'p> Parser<'p> {
         self.last_row_line = number;
         self.row_count += 1;
         let separator = self.separator;
-        let decimal_comma = self.decimal_comma;
         let mut fields = line.split(|&b| b == separator);
-        for (i, &role) in self.roles.iter().enumerate() {
+        for i in 0..self.roles.len() {
+            let role = self.roles[i];
             let Some(field) = fields.next() else {
                 return Err(self.truncated(number, i));
             };
             let field = field.trim_ascii();
             match role {
-                Role::X(k) => {
-                    if field.is_empty() {
-                        continue;
-                    }
-                    let Some(x) = parse_number(field, decimal_comma) else {
-                        return Err(self.not_a_number(number, i, field, "an X value"));
-                    };
-                    if !x.is_finite() {
-                        return Err(self.field_error(
-                            number,
-                            i + 1,
-                            format!("expected a finite X value, found `{}`", show(field)),
-                        ));
-                    }
-                    if let Some((previous, previous_line)) = self.rows.x_last[k] {
-                        if x < previous {
-                            return Err(self.field_error(
-                                number,
-                                i + 1,
-                                format!(
-                                    "X value {x} is less than {previous} on line {previous_line}; \
-                                     expected X values that never decrease"
-                                ),
-                            ));
-                        }
-                    }
-                    self.rows.x_last[k] = Some((x, number));
-                }
-                Role::Channel(j) => {
-                    if field.is_empty() {
-                        self.rows.ended[j].get_or_insert(number);
-                        continue;
-                    }
-                    if let Some(empty_line) = self.rows.ended[j] {
-                        return Err(self.field_error(
-                            number,
-                            i + 1,
-                            format!(
-                                "value `{}` of channel `{}` after its empty field on line \
-                                 {empty_line}; a gap in the data cannot be filled (a channel's \
-                                 values must be its leading non-empty fields)",
-                                show(field),
-                                self.channels[j].name
-                            ),
-                        ));
-                    }
-                    let Some(v) = parse_number(field, decimal_comma) else {
-                        let what = format!("a sample of channel `{}`", self.channels[j].name);
-                        return Err(self.not_a_number(number, i, field, &what));
-                    };
-                    self.values[j].push(v);
-                }
+                Role::X(k) => self.x_field(number, i, k, field)?,
+                Role::Channel(j) => self.channel_field(number, i, j, field)?,
             }
         }
-        // What follows the last channel is the Comment column's free text;
-        // a number there is a value the column-name row has no channel for.
+        self.check_comment(number, fields)
+    }
+
+    /// The row's field `i` (on line `number`), X column `k`'s: empty, or
+    /// a finite number no less than the column's last.
+    fn x_field(
+        &mut self,
+        number: usize,
+        i: usize,
+        k: usize,
+        field: &[u8],
+    ) -> Result<(), AcquireError> {
+        if field.is_empty() {
+            return Ok(());
+        }
+        let Some(x) = parse_number(field, self.decimal_comma) else {
+            return Err(self.not_a_number(number, i, field, "an X value"));
+        };
+        if !x.is_finite() {
+            return Err(self.field_error(
+                number,
+                i + 1,
+                format!("expected a finite X value, found `{}`", show(field)),
+            ));
+        }
+        if let Some((previous, previous_line)) = self.rows.x_last[k] {
+            if x < previous {
+                return Err(self.field_error(
+                    number,
+                    i + 1,
+                    format!(
+                        "X value {x} is less than {previous} on line {previous_line}; \
+                         expected X values that never decrease"
+                    ),
+                ));
+            }
+        }
+        self.rows.x_last[k] = Some((x, number));
+        Ok(())
+    }
+
+    /// The row's field `i` (on line `number`), channel `j`'s: a sample, or
+    /// empty for a channel that has ended (and stays so).
+    fn channel_field(
+        &mut self,
+        number: usize,
+        i: usize,
+        j: usize,
+        field: &[u8],
+    ) -> Result<(), AcquireError> {
+        if field.is_empty() {
+            self.rows.ended[j].get_or_insert(number);
+            return Ok(());
+        }
+        if let Some(empty_line) = self.rows.ended[j] {
+            return Err(self.field_error(
+                number,
+                i + 1,
+                format!(
+                    "value `{}` of channel `{}` after its empty field on line \
+                     {empty_line}; a gap in the data cannot be filled (a channel's \
+                     values must be its leading non-empty fields)",
+                    show(field),
+                    self.channels[j].name
+                ),
+            ));
+        }
+        let Some(v) = parse_number(field, self.decimal_comma) else {
+            let what = format!("a sample of channel `{}`", self.channels[j].name);
+            return Err(self.not_a_number(number, i, field, &what));
+        };
+        self.values[j].push(v);
+        Ok(())
+    }
+
+    /// What follows the last channel (on line `number`) is the Comment
+    /// column's free text; a number there is a value the column-name row
+    /// has no channel for.
+    fn check_comment<'l>(
+        &self,
+        number: usize,
+        fields: impl Iterator<Item = &'l [u8]>,
+    ) -> Result<(), AcquireError> {
         let decimal_comma = self.decimal_comma;
         for (k, field) in fields.enumerate() {
             let field = field.trim_ascii();
