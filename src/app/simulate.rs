@@ -306,49 +306,8 @@ pub fn simulate_in_memory(
     let dim = model.dim();
     let x0 = spec.x0.clone().unwrap_or_else(|| vec![0.0; dim]);
     let t_start = spec.t_start.unwrap_or(0.0);
-    let defaults = Settings::default();
-    let settings = Settings {
-        rtol: spec.rtol.unwrap_or(defaults.rtol),
-        atol: spec.atol.unwrap_or(defaults.atol),
-        t_end: spec.t_end.unwrap_or(defaults.t_end),
-        ..defaults
-    };
-    if !(t_start.is_finite() && t_start >= 0.0 && t_start <= settings.t_end) {
-        return Err(Error::setting(
-            "t_start",
-            t_start,
-            format!("0 ≤ t_start ≤ t_end = {}", settings.t_end),
-        ));
-    }
     let dt_out = spec.dt_out.unwrap_or(0.01);
-    if !(dt_out.is_finite() && dt_out > 0.0) {
-        return Err(Error::setting("dt_out", dt_out, "a positive step"));
-    }
-    let max_samples = record.max_samples.unwrap_or(MAX_SAMPLES);
-    if record.trajectory && !record.every_step {
-        let rows = ((settings.t_end - t_start) / dt_out).floor() + 2.0;
-        if rows > max_samples as f64 {
-            return Err(Error::setting(
-                "max_samples",
-                max_samples,
-                format!(
-                    "at least the {rows:.0} rows the trajectory would have from t_start = \
-                     {t_start} to t_end = {} at dt_out = {dt_out} (raise it to write them)",
-                    settings.t_end
-                ),
-            ));
-        }
-    }
-    let settings = Settings {
-        // Every step is a row: the step budget bounds the table.
-        max_steps: (record.trajectory && record.every_step).then_some(max_samples),
-        max_events: Some(
-            record
-                .max_events
-                .unwrap_or_else(|| default_max_events(settings.t_end)),
-        ),
-        ..settings
-    };
+    let settings = run_settings(spec, record, t_start, dt_out)?;
     let mut sim = Simulator::new(model.clone(), &x0, 0.0, settings)?;
     let mut traj = if record.every_step {
         TrajectoryRecorder::every_step(t_start)
@@ -398,6 +357,60 @@ pub fn simulate_in_memory(
         report,
         trajectory: record.trajectory.then(|| trajectory_table(&traj, dim)),
         events: record.events.then(|| events_table(&log, dim)),
+    })
+}
+
+/// The simulator's settings for the spec and what is recorded: the spec's
+/// tolerances and end time, a step budget when every step is a row, and
+/// an event budget; refuses a start outside [0, t_end], an output step
+/// that is not positive, and a trajectory of more rows than allowed.
+fn run_settings(
+    spec: &SimulateSpec,
+    record: &Record,
+    t_start: f64,
+    dt_out: f64,
+) -> Result<Settings> {
+    let defaults = Settings::default();
+    let settings = Settings {
+        rtol: spec.rtol.unwrap_or(defaults.rtol),
+        atol: spec.atol.unwrap_or(defaults.atol),
+        t_end: spec.t_end.unwrap_or(defaults.t_end),
+        ..defaults
+    };
+    if !(t_start.is_finite() && t_start >= 0.0 && t_start <= settings.t_end) {
+        return Err(Error::setting(
+            "t_start",
+            t_start,
+            format!("0 ≤ t_start ≤ t_end = {}", settings.t_end),
+        ));
+    }
+    if !(dt_out.is_finite() && dt_out > 0.0) {
+        return Err(Error::setting("dt_out", dt_out, "a positive step"));
+    }
+    let max_samples = record.max_samples.unwrap_or(MAX_SAMPLES);
+    if record.trajectory && !record.every_step {
+        let rows = ((settings.t_end - t_start) / dt_out).floor() + 2.0;
+        if rows > max_samples as f64 {
+            return Err(Error::setting(
+                "max_samples",
+                max_samples,
+                format!(
+                    "at least the {rows:.0} rows the trajectory would have from t_start = \
+                     {t_start} to t_end = {} at dt_out = {dt_out} (raise it to write them)",
+                    settings.t_end
+                ),
+            ));
+        }
+    }
+    Ok(Settings {
+        // Every step is a row: the step budget bounds the table.
+        max_steps: (record.trajectory && record.every_step).then_some(max_samples),
+        max_events: Some(
+            record
+                .max_events
+                .unwrap_or_else(|| default_max_events(settings.t_end)),
+        ),
+        ..settings
     })
 }
 

@@ -405,88 +405,23 @@ impl RigFile {
     /// [`RigError::Invalid`] naming the key at fault.
     pub fn physical(&self, path: &Path) -> Result<PhysicalRig, RigError> {
         let r = &self.rig;
-        let bad = |field: &str, expected: &str| RigError::Invalid {
-            path: path.to_path_buf(),
-            field: format!("rig.{field}"),
-            expected: expected.to_string(),
-        };
-        let positive = |field: &str, v: f64| {
-            if v.is_finite() && v > 0.0 {
-                Ok(v)
-            } else {
-                Err(bad(field, "a positive finite number"))
-            }
-        };
-        let non_negative = |field: &str, v: Option<f64>| match v {
-            None => Ok(0.0),
-            Some(v) if v.is_finite() && v >= 0.0 => Ok(v),
-            Some(_) => Err(bad(field, "a finite number ≥ 0")),
-        };
+        let check = RigCheck { path };
         let kind = r.kind.belt().ok_or_else(|| {
-            bad(
+            check.bad(
                 "kind",
                 "\"two-dof\" or \"block-only\" (a driven rig is read as a DrivenRigFile)",
             )
         })?;
-        positive("block_mass_kg", r.block_mass_kg)?;
-        positive("k1_n_per_m", r.k1_n_per_m)?;
-        positive("normal_force_n", r.normal_force_n)?;
-        positive("mu0", r.mu0)?;
+        check.positive("block_mass_kg", r.block_mass_kg)?;
+        check.positive("k1_n_per_m", r.k1_n_per_m)?;
+        check.positive("normal_force_n", r.normal_force_n)?;
+        check.positive("mu0", r.mu0)?;
         if !r.belt_speed_m_per_s.is_finite() {
-            return Err(bad("belt_speed_m_per_s", "a finite signed speed"));
+            return Err(check.bad("belt_speed_m_per_s", "a finite signed speed"));
         }
         let rig = match kind {
-            RigKind::TwoDof => {
-                let need = |field: &str, v: Option<f64>| match v {
-                    Some(v) => positive(field, v),
-                    None => Err(bad(field, "a positive number (required for a two-dof rig)")),
-                };
-                PhysicalRig {
-                    kind,
-                    block_mass_kg: r.block_mass_kg,
-                    angle_inertia_kg_m2: need("angle_inertia_kg_m2", r.angle_inertia_kg_m2)?,
-                    lever_arm_m: need("lever_arm_m", r.lever_arm_m)?,
-                    k1_n_per_m: r.k1_n_per_m,
-                    k2_n_per_m: need("k2_n_per_m", r.k2_n_per_m)?,
-                    k3_n_per_m: need("k3_n_per_m", r.k3_n_per_m)?,
-                    c1_n_s_per_m: non_negative("c1_n_s_per_m", r.c1_n_s_per_m)?,
-                    c2_n_s_per_m: non_negative("c2_n_s_per_m", r.c2_n_s_per_m)?,
-                    normal_force_n: r.normal_force_n,
-                    mu0: r.mu0,
-                    belt_speed_m_per_s: r.belt_speed_m_per_s,
-                }
-            }
-            RigKind::BlockOnly => {
-                for (field, v) in [
-                    ("angle_inertia_kg_m2", r.angle_inertia_kg_m2),
-                    ("lever_arm_m", r.lever_arm_m),
-                    ("k2_n_per_m", r.k2_n_per_m),
-                    ("k3_n_per_m", r.k3_n_per_m),
-                    ("c1_n_s_per_m", r.c1_n_s_per_m),
-                    ("c2_n_s_per_m", r.c2_n_s_per_m),
-                ] {
-                    if v.is_some() {
-                        return Err(bad(
-                            field,
-                            "nothing: a block-only rig has no angle body, so this key does not apply",
-                        ));
-                    }
-                }
-                PhysicalRig {
-                    kind,
-                    block_mass_kg: r.block_mass_kg,
-                    angle_inertia_kg_m2: 0.0,
-                    lever_arm_m: 0.0,
-                    k1_n_per_m: r.k1_n_per_m,
-                    k2_n_per_m: 0.0,
-                    k3_n_per_m: 0.0,
-                    c1_n_s_per_m: 0.0,
-                    c2_n_s_per_m: 0.0,
-                    normal_force_n: r.normal_force_n,
-                    mu0: r.mu0,
-                    belt_speed_m_per_s: r.belt_speed_m_per_s,
-                }
-            }
+            RigKind::TwoDof => check.two_dof(r)?,
+            RigKind::BlockOnly => check.block_only(r)?,
         };
         if rig.kind == RigKind::BlockOnly && self.channels.angle.is_some() {
             return Err(RigError::Invalid {
@@ -503,6 +438,96 @@ impl RigFile {
                 keys,
             })?;
         Ok(rig)
+    }
+}
+
+/// The checks of a rig file's `[rig]` keys; `path` is only used in
+/// messages.
+struct RigCheck<'p> {
+    path: &'p Path,
+}
+
+impl RigCheck<'_> {
+    /// The key `rig.{field}` is not what is `expected`.
+    fn bad(&self, field: &str, expected: &str) -> RigError {
+        RigError::Invalid {
+            path: self.path.to_path_buf(),
+            field: format!("rig.{field}"),
+            expected: expected.to_string(),
+        }
+    }
+
+    /// `v`, a positive finite number.
+    fn positive(&self, field: &str, v: f64) -> Result<f64, RigError> {
+        if v.is_finite() && v > 0.0 {
+            Ok(v)
+        } else {
+            Err(self.bad(field, "a positive finite number"))
+        }
+    }
+
+    /// `v`, a finite number ≥ 0 (0 when not given).
+    fn non_negative(&self, field: &str, v: Option<f64>) -> Result<f64, RigError> {
+        match v {
+            None => Ok(0.0),
+            Some(v) if v.is_finite() && v >= 0.0 => Ok(v),
+            Some(_) => Err(self.bad(field, "a finite number ≥ 0")),
+        }
+    }
+
+    /// The two-dof rig of `r`: the angle body's keys required.
+    fn two_dof(&self, r: &RigSection) -> Result<PhysicalRig, RigError> {
+        let need = |field: &str, v: Option<f64>| match v {
+            Some(v) => self.positive(field, v),
+            None => Err(self.bad(field, "a positive number (required for a two-dof rig)")),
+        };
+        Ok(PhysicalRig {
+            kind: RigKind::TwoDof,
+            block_mass_kg: r.block_mass_kg,
+            angle_inertia_kg_m2: need("angle_inertia_kg_m2", r.angle_inertia_kg_m2)?,
+            lever_arm_m: need("lever_arm_m", r.lever_arm_m)?,
+            k1_n_per_m: r.k1_n_per_m,
+            k2_n_per_m: need("k2_n_per_m", r.k2_n_per_m)?,
+            k3_n_per_m: need("k3_n_per_m", r.k3_n_per_m)?,
+            c1_n_s_per_m: self.non_negative("c1_n_s_per_m", r.c1_n_s_per_m)?,
+            c2_n_s_per_m: self.non_negative("c2_n_s_per_m", r.c2_n_s_per_m)?,
+            normal_force_n: r.normal_force_n,
+            mu0: r.mu0,
+            belt_speed_m_per_s: r.belt_speed_m_per_s,
+        })
+    }
+
+    /// The block-only rig of `r`: none of the angle body's keys given.
+    fn block_only(&self, r: &RigSection) -> Result<PhysicalRig, RigError> {
+        for (field, v) in [
+            ("angle_inertia_kg_m2", r.angle_inertia_kg_m2),
+            ("lever_arm_m", r.lever_arm_m),
+            ("k2_n_per_m", r.k2_n_per_m),
+            ("k3_n_per_m", r.k3_n_per_m),
+            ("c1_n_s_per_m", r.c1_n_s_per_m),
+            ("c2_n_s_per_m", r.c2_n_s_per_m),
+        ] {
+            if v.is_some() {
+                return Err(self.bad(
+                    field,
+                    "nothing: a block-only rig has no angle body, so this key does not apply",
+                ));
+            }
+        }
+        Ok(PhysicalRig {
+            kind: RigKind::BlockOnly,
+            block_mass_kg: r.block_mass_kg,
+            angle_inertia_kg_m2: 0.0,
+            lever_arm_m: 0.0,
+            k1_n_per_m: r.k1_n_per_m,
+            k2_n_per_m: 0.0,
+            k3_n_per_m: 0.0,
+            c1_n_s_per_m: 0.0,
+            c2_n_s_per_m: 0.0,
+            normal_force_n: r.normal_force_n,
+            mu0: r.mu0,
+            belt_speed_m_per_s: r.belt_speed_m_per_s,
+        })
     }
 }
 

@@ -153,59 +153,74 @@ impl<R: Read + Seek> Reader<'_, '_, R> {
                 return Err(self.daqmx(at, id));
             }
             _ => {
-                let ty_at = self.pos;
-                let code = self.meta_u32("a raw data type")?;
-                let Some(ty) = DataType::from_code(code) else {
-                    return Err(self.err(
-                        ty_at,
-                        format!(
-                            "unknown data type code 0x{code:X} for `{}`",
-                            self.objects[id].path
-                        ),
-                    ));
-                };
-                if ty == DataType::DaqmxRaw {
-                    return Err(self.daqmx(ty_at, id));
-                }
-                let dim_at = self.pos;
-                let dimension = self.meta_u32("an array dimension")?;
-                if dimension != 1 {
-                    return Err(self.err(
-                        dim_at,
-                        format!(
-                            "array dimension {dimension} for `{}`; TDMS allows only 1",
-                            self.objects[id].path
-                        ),
-                    ));
-                }
-                let count = self.meta_u64("a number of values")?;
-                let bytes = match ty {
-                    DataType::String => self.meta_u64("a total size of strings")?,
-                    DataType::Void if count == 0 => 0,
-                    _ => match ty.size() {
-                        Some(size) => count.checked_mul(size).ok_or_else(|| {
-                            self.err(
-                                dim_at + 4,
-                                format!("{count} values of {} do not fit in a file", ty.name()),
-                            )
-                        })?,
-                        None => {
-                            return Err(self.err(
-                                ty_at,
-                                format!(
-                                    "`{}` holds {} data, which cannot be read",
-                                    self.objects[id].path,
-                                    ty.name()
-                                ),
-                            ))
-                        }
-                    },
-                };
-                let index = RawIndex { ty, count, bytes };
+                let index = self.new_raw_index(id)?;
                 self.objects[id].last_index = Some(index);
                 index
             }
         };
+        self.check_raw_data(id, at, index)?;
+        Ok(Some(index))
+    }
+
+    /// A raw data index given in full for object `id`: its data type (one
+    /// that can be read), its dimension (1) and its number of values and
+    /// bytes.
+    fn new_raw_index(&mut self, id: usize) -> Result<RawIndex, AcquireError> {
+        let ty_at = self.pos;
+        let code = self.meta_u32("a raw data type")?;
+        let Some(ty) = DataType::from_code(code) else {
+            return Err(self.err(
+                ty_at,
+                format!(
+                    "unknown data type code 0x{code:X} for `{}`",
+                    self.objects[id].path
+                ),
+            ));
+        };
+        if ty == DataType::DaqmxRaw {
+            return Err(self.daqmx(ty_at, id));
+        }
+        let dim_at = self.pos;
+        let dimension = self.meta_u32("an array dimension")?;
+        if dimension != 1 {
+            return Err(self.err(
+                dim_at,
+                format!(
+                    "array dimension {dimension} for `{}`; TDMS allows only 1",
+                    self.objects[id].path
+                ),
+            ));
+        }
+        let count = self.meta_u64("a number of values")?;
+        let bytes = match ty {
+            DataType::String => self.meta_u64("a total size of strings")?,
+            DataType::Void if count == 0 => 0,
+            _ => match ty.size() {
+                Some(size) => count.checked_mul(size).ok_or_else(|| {
+                    self.err(
+                        dim_at + 4,
+                        format!("{count} values of {} do not fit in a file", ty.name()),
+                    )
+                })?,
+                None => {
+                    return Err(self.err(
+                        ty_at,
+                        format!(
+                            "`{}` holds {} data, which cannot be read",
+                            self.objects[id].path,
+                            ty.name()
+                        ),
+                    ))
+                }
+            },
+        };
+        Ok(RawIndex { ty, count, bytes })
+    }
+
+    /// Refuses raw data (its index at `at`) on an object `id` that is not
+    /// a channel, and a channel's change of data type; a channel's first
+    /// data give it its type.
+    fn check_raw_data(&mut self, id: usize, at: u64, index: RawIndex) -> Result<(), AcquireError> {
         let object = &self.objects[id];
         if !matches!(object.kind, Kind::Channel(..)) {
             return Err(self.err(
@@ -230,7 +245,7 @@ impl<R: Read + Seek> Reader<'_, '_, R> {
                 None => self.objects[id].data_type = Some(index.ty),
             }
         }
-        Ok(Some(index))
+        Ok(())
     }
 
     fn daqmx(&self, at: u64, id: usize) -> AcquireError {
