@@ -146,9 +146,11 @@ use serde::Serialize;
 use crate::condition::hampel::MAD_TO_SIGMA;
 use crate::model::{Direction, Phase};
 
+mod detection;
 mod locate;
 mod noise;
 pub(crate) use crate::util::interpolate_over;
+use detection::*;
 use locate::*;
 use noise::*;
 
@@ -389,14 +391,78 @@ pub fn detect_slips(
     let xc = interpolate_over(x, &spikes);
     let spike_samples: Vec<usize> = (0..n).filter(|&i| spikes[i]).collect();
 
-    let mut sigma = (robust_sd(&differences(&xc)) / 2f64.sqrt()).max(floor);
+    let Staircase {
+        events,
+        sigma,
+        kappa,
+        v,
+        v_sd,
+    } = staircase(&xc, &spikes, dt_s, belt_m_per_s, settings, floor);
+    // Levels and scores with the final stick velocity.
+    let s = relative(&xc, v, dt_s);
+    let noise = Noise { sigma, kappa };
+    let bounds: Vec<(usize, usize)> = events.iter().map(|e| (e.start, e.end)).collect();
+    let events = prune(&s, bounds, &noise, settings);
+    let fluctuation_ratio = hadamard_ratio(&s, sigma);
+
+    let verdict = verdict(
+        &events,
+        v,
+        v_sd,
+        belt_m_per_s,
+        sigma,
+        fluctuation_ratio,
+        settings,
+    );
+    let events = if verdict == Verdict::StickSlip {
+        events.iter().map(slip_event).collect()
+    } else {
+        Vec::new()
+    };
+    Ok(Slips {
+        events,
+        stick_velocity_m_per_s: v,
+        stick_velocity_sd_m_per_s: v_sd,
+        sigma_m: sigma,
+        spike_samples,
+        fluctuation_ratio,
+        verdict,
+        dt_s,
+    })
+}
+
+/// The staircase's events as last detected, with the noise (σ and the
+/// windows' inflation κ) and the stick velocity (and its standard error)
+/// they were found with and give.
+struct Staircase {
+    events: Vec<Scored>,
+    sigma: f64,
+    kappa: Vec<f64>,
+    v: f64,
+    v_sd: f64,
+}
+
+/// Detects the staircase's steps in the despiked displacement `xc` (its
+/// `spikes` marked) and fits the stick velocity to its plateaus, from the
+/// belt speed, until the velocity the events were found with is the one
+/// they give (at most [`MAX_ITERATIONS`] passes); `floor` bounds σ below.
+fn staircase(
+    xc: &[f64],
+    spikes: &[bool],
+    dt_s: f64,
+    belt_m_per_s: f64,
+    settings: &SlipSettings,
+    floor: f64,
+) -> Staircase {
+    let n = xc.len();
+    let mut sigma = (robust_sd(&differences(xc)) / 2f64.sqrt()).max(floor);
     let mut kappa = vec![1.0; log2_floor(settings.max_window_samples) + 1];
     let mut v = belt_m_per_s;
     let mut v_sd = f64::INFINITY;
     let mut events: Vec<Scored> = Vec::new();
     let mut typical = None;
     for iteration in 0..MAX_ITERATIONS {
-        let s = relative(&xc, v, dt_s);
+        let s = relative(xc, v, dt_s);
         let noise = Noise {
             sigma,
             kappa: kappa.clone(),
@@ -415,9 +481,9 @@ pub fn detect_slips(
         let bounds: Vec<(usize, usize)> = events.iter().map(|e| (e.start, e.end)).collect();
         let plateaus = plateaus(n, &bounds);
         let (v_new, sd_new) =
-            fit_stick_velocity(&xc, &events, &noise, settings.min_plateau_samples, dt_s, v);
-        sigma = plateau_sigma(&xc, &plateaus, &spikes).max(floor);
-        let s_new = relative(&xc, v_new, dt_s);
+            fit_stick_velocity(xc, &events, &noise, settings.min_plateau_samples, dt_s, v);
+        sigma = plateau_sigma(xc, &plateaus, spikes).max(floor);
+        let s_new = relative(xc, v_new, dt_s);
         kappa = inflation(&s_new, &plateaus, sigma, settings.max_window_samples);
         // Settled when the velocity the events were found with is the one
         // they give (to a tenth of its standard error): another detection
@@ -430,54 +496,33 @@ pub fn detect_slips(
             break;
         }
     }
-    // Levels and scores with the final stick velocity.
-    let s = relative(&xc, v, dt_s);
-    let noise = Noise { sigma, kappa };
-    let bounds: Vec<(usize, usize)> = events.iter().map(|e| (e.start, e.end)).collect();
-    let events = prune(&s, bounds, &noise, settings);
-    let fluctuation_ratio = hadamard_ratio(&s, sigma);
-
-    let verdict = verdict(
-        &events,
+    Staircase {
+        events,
+        sigma,
+        kappa,
         v,
         v_sd,
-        belt_m_per_s,
-        sigma,
-        fluctuation_ratio,
-        settings,
-    );
-    let events = if verdict == Verdict::StickSlip {
-        events
-            .iter()
-            .map(|e| SlipEvent {
-                start: e.start,
-                end: e.end,
-                direction: if e.jump > 0.0 {
-                    SlipDirection::Negative
-                } else {
-                    SlipDirection::Positive
-                },
-                jump_m: e.jump,
-                level_before_m: e.before,
-                level_after_m: e.after,
-                plateau_before: e.n_before,
-                plateau_after: e.n_after,
-                score: e.score,
-            })
-            .collect()
-    } else {
-        Vec::new()
-    };
-    Ok(Slips {
-        events,
-        stick_velocity_m_per_s: v,
-        stick_velocity_sd_m_per_s: v_sd,
-        sigma_m: sigma,
-        spike_samples,
-        fluctuation_ratio,
-        verdict,
-        dt_s,
-    })
+    }
+}
+
+/// A scored step of the staircase as a slip event (a step up is a slip
+/// in the negative direction).
+fn slip_event(e: &Scored) -> SlipEvent {
+    SlipEvent {
+        start: e.start,
+        end: e.end,
+        direction: if e.jump > 0.0 {
+            SlipDirection::Negative
+        } else {
+            SlipDirection::Positive
+        },
+        jump_m: e.jump,
+        level_before_m: e.before,
+        level_after_m: e.after,
+        plateau_before: e.n_before,
+        plateau_after: e.n_after,
+        score: e.score,
+    }
 }
 
 const MAX_ITERATIONS: usize = 8;
@@ -569,293 +614,6 @@ fn check(x: &[f64], dt_s: f64, belt: f64, settings: &SlipSettings) -> Result<(),
     }
     Ok(())
 }
-// ---------------------------------------------------------------------------
-// Detection
-
-#[derive(Debug, Clone, Copy)]
-struct Candidate {
-    z: f64,
-    a: usize,
-    g: usize,
-    wl: usize,
-    wr: usize,
-}
-
-/// The windows searched: 2, 4, … up to the cap, the cap included.
-fn window_scales(settings: &SlipSettings) -> Vec<usize> {
-    let cap = settings.max_window_samples;
-    let mut w = Vec::new();
-    let mut k = 2;
-    while k < cap {
-        if k >= settings.min_plateau_samples {
-            w.push(k);
-        }
-        k *= 2;
-    }
-    w.push(cap);
-    w
-}
-
-/// The share of positions at which s steps by the detection threshold
-/// between the adjacent windows of the shortest scale (no gap): near 1
-/// where s has no plateau at all, about (slip + two windows)/cycle on a
-/// staircase.
-fn step_density(s: &[f64], noise: &Noise, settings: &SlipSettings) -> f64 {
-    let w = window_scales(settings)[0];
-    let n = s.len();
-    if n < 2 * w + 1 {
-        return 0.0;
-    }
-    let prefix = Prefix::new(s);
-    let limit = settings.threshold * noise.se(w, w);
-    let stepping = (w..=n - w)
-        .filter(|&a| (prefix.mean(a, a + w) - prefix.mean(a - w, a)).abs() >= limit)
-        .count();
-    stepping as f64 / (n - 2 * w + 1) as f64
-}
-
-/// Segments of plateau between sorted events.
-fn segments(n: usize, events: &[(usize, usize)]) -> Vec<(usize, usize)> {
-    let mut out = Vec::with_capacity(events.len() + 1);
-    let mut lo = 0;
-    for &(s, e) in events {
-        out.push((lo, s));
-        lo = e;
-    }
-    out.push((lo, n));
-    out
-}
-
-/// Plateaus for slope and noise estimates: the segments, each shrunk by
-/// one sample next to an event (whose bounds are known to about a sample).
-fn plateaus(n: usize, events: &[(usize, usize)]) -> Vec<(usize, usize)> {
-    segments(n, events)
-        .into_iter()
-        .map(|(lo, hi)| {
-            let lo = if lo > 0 { lo + 1 } else { lo };
-            let hi = if hi < n { hi.saturating_sub(1) } else { hi };
-            (lo, hi.max(lo))
-        })
-        .collect()
-}
-
-/// The duration of the clear slips (|jump| ≥ [`CLEAR_SIGMAS`]·σ; at
-/// least three of them): their median, in samples.
-fn typical_duration(events: &[Scored], sigma: f64) -> Option<usize> {
-    let mut d: Vec<usize> = events
-        .iter()
-        .filter(|e| e.jump.abs() >= CLEAR_SIGMAS * sigma)
-        .map(|e| e.end - e.start)
-        .collect();
-    if d.len() < 3 {
-        return None;
-    }
-    let mid = d.len() / 2;
-    Some(*d.select_nth_unstable(mid).1)
-}
-
-fn detect(
-    s: &[f64],
-    noise: &Noise,
-    settings: &SlipSettings,
-    typical: Option<usize>,
-) -> Vec<(usize, usize)> {
-    let n = s.len();
-    let prefix = Prefix::new(s);
-    let minp = settings.min_plateau_samples;
-    // Slips are fast compared with sticks and last about as long as each
-    // other: once the strong ones are known, a candidate longer than three
-    // of them is a slow drift, not a slip (a strong slow slip is still
-    // found at a short gap and located in full).
-    let longest_gap = typical.map_or(settings.max_slip_samples, |d| {
-        (3 * d).max(8).min(settings.max_slip_samples)
-    });
-    let gaps: Vec<usize> = GAPS.iter().copied().filter(|&g| g <= longest_gap).collect();
-    let windows = window_scales(settings);
-    let mut events: Vec<(usize, usize)> = Vec::new();
-    let mut core_mark = vec![0u32; n];
-    let mut span_mark = vec![0u32; n];
-    let mut stamp = 0u32;
-    let mut failed: std::collections::HashSet<(usize, usize, usize, usize)> =
-        std::collections::HashSet::new();
-    for _sweep in 0..MAX_SWEEPS {
-        let mut found_in_sweep = 0;
-        for &g in &gaps {
-            for (wi, &w) in windows.iter().enumerate() {
-                let previous_w = if wi == 0 { 0 } else { windows[wi - 1] };
-                let mut dirty = segments(n, &events);
-                loop {
-                    let mut candidates = Vec::new();
-                    for &(lo, hi) in &dirty {
-                        scan(
-                            &prefix,
-                            lo,
-                            hi,
-                            g,
-                            w,
-                            previous_w,
-                            minp,
-                            noise,
-                            settings,
-                            &mut candidates,
-                        );
-                    }
-                    if candidates.is_empty() {
-                        break;
-                    }
-                    candidates.sort_by(|a, b| b.z.abs().total_cmp(&a.z.abs()));
-                    stamp += 1;
-                    let mut new_events: Vec<(usize, usize)> = Vec::new();
-                    for c in &candidates {
-                        let core = c.a..c.a + g.max(1);
-                        let span = c.a - c.wl..c.a + g + c.wr;
-                        if core.clone().any(|i| span_mark[i] == stamp)
-                            || span.clone().any(|i| core_mark[i] == stamp)
-                        {
-                            continue;
-                        }
-                        let segment = segment_of(&events, n, c.a);
-                        let c = &narrowed(&prefix, c, segment, minp);
-                        // The fit may not reach into what this round has
-                        // already taken.
-                        let reach = 4 * settings.max_slip_samples + 512;
-                        let left = (segment.0.max(c.a.saturating_sub(reach))..c.a)
-                            .rev()
-                            .find(|&i| core_mark[i] == stamp)
-                            .map_or(segment.0, |i| i + 1);
-                        let right = (c.a + c.g..segment.1.min(c.a + c.g + reach))
-                            .find(|&i| core_mark[i] == stamp)
-                            .unwrap_or(segment.1);
-                        let segment = (left, right);
-                        // A candidate whose fit failed in this segment fails
-                        // again: do not pay for it twice.
-                        let key = (c.a, c.g, segment.0, segment.1);
-                        if failed.contains(&key) {
-                            continue;
-                        }
-                        let Some(ev) = localise(s, segment, c, noise.sigma, settings, typical)
-                        else {
-                            failed.insert(key);
-                            continue;
-                        };
-
-                        // The event and the windows that found it are
-                        // taken for this round.
-                        core_mark[core.start.min(ev.0)..core.end.max(ev.1)].fill(stamp);
-                        span_mark[span.start.min(ev.0)..span.end.max(ev.1)].fill(stamp);
-                        new_events.push(ev);
-                    }
-                    if new_events.is_empty() {
-                        break;
-                    }
-                    found_in_sweep += new_events.len();
-                    events.extend(new_events.iter().copied());
-                    events.sort_unstable();
-                    // Only the segments next to new events changed.
-                    dirty = segments(n, &events)
-                        .into_iter()
-                        .filter(|&(lo, hi)| new_events.iter().any(|&(a, b)| hi == a || lo == b))
-                        .collect();
-                }
-            }
-        }
-        if found_in_sweep == 0 {
-            break;
-        }
-    }
-    events
-}
-
-/// The candidate moved to the CUSUM maximum of its span widened by its
-/// windows on either side: the two-sample statistic with every sample of
-/// that stretch on either side of the gap.
-/// With fixed windows the statistic can peak between two steps that both
-/// reach into the windows; the CUSUM maximum of a piecewise-constant signal
-/// lies at one of its steps (Venkatraman, 1992; the narrowest-over-threshold
-/// idea of Baranowski, Chen & Fryzlewicz, JRSS-B 2019).
-fn narrowed(
-    prefix: &Prefix,
-    c: &Candidate,
-    (seg_lo, seg_hi): (usize, usize),
-    minp: usize,
-) -> Candidate {
-    // The span and as much again on either side (within the segment): a
-    // weak step just outside the windows that found it is still caught.
-    let lo = seg_lo.max(c.a.saturating_sub(2 * c.wl));
-    let hi = seg_hi.min(c.a + c.g + 2 * c.wr);
-    let mut best = *c;
-    let mut best_z = 0.0;
-    for a in lo + minp..=hi - minp - c.g {
-        let (nl, nr) = ((a - lo) as f64, (hi - a - c.g) as f64);
-        let d = prefix.mean(a + c.g, hi) - prefix.mean(lo, a);
-        let z = d * c.z.signum() / (1.0 / nl + 1.0 / nr).sqrt();
-        if z > best_z {
-            best_z = z;
-            best = Candidate {
-                a,
-                wl: a - lo,
-                wr: hi - a - c.g,
-                ..*c
-            };
-        }
-    }
-    best
-}
-
-/// The segment of plateau holding sample `i`.
-fn segment_of(events: &[(usize, usize)], n: usize, i: usize) -> (usize, usize) {
-    let k = events.partition_point(|&(s, _)| s <= i);
-    let lo = if k == 0 { 0 } else { events[k - 1].1 };
-    let hi = if k < events.len() { events[k].0 } else { n };
-    (lo, hi)
-}
-
-/// Step statistics at gap `g` and window `w` for every position of the
-/// segment `lo..hi`; those at or above the threshold go to `out`. Positions
-/// whose windows the previous (shorter) window already covered whole are
-/// skipped: their statistic is the same.
-#[allow(clippy::too_many_arguments)]
-fn scan(
-    prefix: &Prefix,
-    lo: usize,
-    hi: usize,
-    g: usize,
-    w: usize,
-    previous_w: usize,
-    minp: usize,
-    noise: &Noise,
-    settings: &SlipSettings,
-    out: &mut Vec<Candidate>,
-) {
-    if hi < lo + 2 * minp + g {
-        return;
-    }
-    let p = &prefix.sum;
-    // Full windows on both sides: one standard error for all.
-    let full_limit = settings.threshold * noise.se(w, w) * w as f64;
-    for a in lo + minp..=hi - minp - g {
-        let (left, right) = (a - lo, hi - a - g);
-        if previous_w >= left && previous_w >= right {
-            continue;
-        }
-        let (wl, wr) = (w.min(left), w.min(right));
-        if wl == w && wr == w {
-            // (Σ right − Σ left) against threshold·se·w, no division.
-            let d = (p[a + g + w] - p[a + g]) - (p[a] - p[a - w]);
-            if d.abs() >= full_limit {
-                let z = d / (w as f64 * noise.se(w, w));
-                out.push(Candidate { z, a, g, wl, wr });
-            }
-            continue;
-        }
-        let d = prefix.mean(a + g, a + g + wr) - prefix.mean(a - wl, a);
-        let z = d / noise.se(wl, wr);
-        if z.abs() >= settings.threshold {
-            out.push(Candidate { z, a, g, wl, wr });
-        }
-    }
-}
-
 // ---------------------------------------------------------------------------
 // Verdict
 
