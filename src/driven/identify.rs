@@ -540,7 +540,8 @@ pub fn fit(
             .map_err(|e| err(e.to_string()))?;
         (rms, meat, blocks) = residuals_and_meat(&layout, recs, &design, &weights, &block);
     }
-    let (cov, warnings) = sandwich(&h, &meat, blocks).map_err(err)?;
+    let (cov, warnings) = sandwich(&h, &meat, blocks)
+        .ok_or_else(|| err("the normal equations are singular".into()))?;
     let se: Vec<f64> = (0..p).map(|j| cov[(j, j)].max(0.0).sqrt()).collect();
     let correlation = correlations(&layout, &se, &cov);
     let total_n: usize = rms.iter().map(|(_, n)| n).sum();
@@ -684,15 +685,15 @@ fn block_lengths(recs: &[Conditioned]) -> Vec<usize> {
 
 /// The sandwich covariance H⁻¹·M·H⁻¹ with the batch-means meat `meat` of
 /// `blocks` blocks (and the small-sample factor B/(B − 1)), with a warning
-/// when the blocks are too few; an error when H is singular.
+/// when the blocks are too few; `None` when H is singular.
 fn sandwich(
     h: &DMatrix<f64>,
     meat: &DMatrix<f64>,
     blocks: usize,
-) -> Result<(DMatrix<f64>, Vec<String>), String> {
+) -> Option<(DMatrix<f64>, Vec<String>)> {
     let information = lsq::Information::of_normal(h);
     if information.failed || information.undetermined().contains(&true) {
-        return Err("the normal equations are singular".into());
+        return None;
     }
     let hinv = information.inverse();
     let correction = if blocks > 1 {
@@ -708,7 +709,7 @@ fn sandwich(
              them to be reliable): record longer"
         ));
     }
-    Ok((cov, warnings))
+    Some((cov, warnings))
 }
 
 /// The RMS of the residuals over all recordings, each recording's samples
