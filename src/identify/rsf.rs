@@ -422,6 +422,54 @@ fn check(data: &StepData<'_>, options: &InvertOptions) -> Result<(), InvertError
     Ok(())
 }
 
+/// Starting values of a slide-hold-slide record from its first hold
+/// (segment `hold`): the stiffness from the reloading slope after it (the
+/// block still stuck, dμ/dx_lp ≈ k), Dc a twentieth of the slide before
+/// it, b from the peak's rise over the steady friction before the hold,
+/// Δμ ≈ b·ln(t_h·v/Dc) (ageing, stiff machine), and a = 0.8·b.
+fn starts_after_hold(data: &StepData<'_>, protocol: &Protocol, hold: usize, mu0: f64) -> [f64; 5] {
+    let t0 = data.t_s[0];
+    let n = data.t_s.len();
+    let start_of = |i: usize| protocol.segments[..i].iter().map(|s| s.0).sum::<f64>();
+    let (t_hold, v) = (
+        protocol.segments[hold].0,
+        protocol.segments[hold.saturating_sub(1)].1,
+    );
+    let slide = protocol.segments[hold.saturating_sub(1)].0 * v;
+    let reload = start_of(hold + 1);
+    let next_end = start_of(hold + 2);
+    let after: Vec<usize> = (0..n)
+        .filter(|&i| data.t_s[i] - t0 > reload && data.t_s[i] - t0 <= next_end)
+        .collect();
+    let peak = after
+        .iter()
+        .copied()
+        .max_by(|&i, &j| data.mu[i].total_cmp(&data.mu[j]));
+    let dc = (slide / 20.0).max(1e-9);
+    let (rise, k) = match (peak, after.first()) {
+        (Some(p), Some(&f)) => {
+            let rise = (data.mu[p] - mu0).max(1e-6);
+            // The first fifth of the climb to the peak.
+            let target = data.mu[f] + 0.2 * (data.mu[p] - data.mu[f]);
+            let q = after
+                .iter()
+                .copied()
+                .find(|&i| data.mu[i] >= target)
+                .unwrap_or(p);
+            let dx = data.load_point_m[q] - data.load_point_m[f];
+            let k = if dx > 0.0 {
+                (data.mu[q] - data.mu[f]) / dx
+            } else {
+                100.0 / dc
+            };
+            (rise, k.max(1e-3 / dc))
+        }
+        _ => (1e-3, 100.0 / dc),
+    };
+    let b = rise / (t_hold * v / dc).max(2.0).ln();
+    [0.8 * b, b, dc, k, mu0]
+}
+
 /// Starting values from the record's features: the direct effect (the
 /// peak after the first change of speed), the evolution (the friction at
 /// the end against before), the decay distance (the slip to 63 % of the
@@ -509,7 +557,11 @@ fn layout_and_start(
     trend: f64,
     options: &InvertOptions,
 ) -> (Layout, Vec<f64>) {
-    let [a, b, dc, k, _] = starts(data, protocol, mu0);
+    let hold = protocol.segments.iter().position(|s| s.1 == 0.0);
+    let [a, b, dc, k, _] = match hold {
+        Some(h) => starts_after_hold(data, protocol, h, mu0),
+        None => starts(data, protocol, mu0),
+    };
     let mut names = vec!["a", "b1", "dc1_m"];
     let mut coords = vec![Coord::log(a, 1e3), Coord::linear(a), Coord::log(dc, 1e4)];
     let mut start = vec![a, b, dc];

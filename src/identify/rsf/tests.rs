@@ -239,3 +239,44 @@ fn bad_records_are_named() {
         })
     ));
 }
+
+#[test]
+fn a_slide_hold_slide_series_is_inverted_with_its_protocol() {
+    // Holds of 10, 100 and 1000 s between slides of 100 µm at 1 µm/s: the
+    // healing on reloading carries b and Dc; the protocol is given.
+    let law = truth(Evolution::Ageing);
+    let k = 2e3;
+    let p = Protocol::slide_hold_slide(1e-6, 100e-6, &[10.0, 100.0, 1000.0]);
+    let r = run(
+        &law,
+        &Slider::QuasiStatic { stiffness_per_m: k },
+        &p,
+        0.5,
+        &RunSettings::default(),
+    )
+    .unwrap();
+    let e = noise(7, r.mu.len(), 1e-4);
+    let mu: Vec<f64> = r.mu.iter().zip(&e).map(|(m, e)| m + e).collect();
+    let data = StepData {
+        t_s: &r.t_s,
+        load_point_m: &r.load_point_m,
+        mu: &mu,
+    };
+    let fit = invert(&data, Some(&p), &InvertOptions::default()).unwrap();
+    assert!(fit.converged, "{:?}", fit.warnings);
+    for (name, want) in [
+        ("a", 0.008),
+        ("b1", 0.011),
+        ("dc1_m", 20e-6),
+        ("stiffness_per_m", k),
+    ] {
+        let f = fit.params[name];
+        // Within 3 standard errors and 3 % (σ = 1e-4 on ~2 900 samples).
+        assert!(
+            (f.value - want).abs() < 3.0 * f.stderr && (f.value / want - 1.0).abs() < 0.03,
+            "{name}: {} ± {} against {want}",
+            f.value,
+            f.stderr
+        );
+    }
+}
