@@ -665,20 +665,7 @@ fn rsf_simulate<'py>(
     let r = detached(py, |_| {
         run(&law, &slider, &protocol, dt_out, &settings).map_err(Error::from)
     })?;
-    let mut table = Table::new()
-        .with("t_s", Column::F64(r.t_s))
-        .with("load_point_m", Column::F64(r.load_point_m))
-        .with("slip_m", Column::F64(r.slip_m))
-        .with("mu", Column::F64(r.mu))
-        .with("v_m_per_s", Column::F64(r.v_m_per_s));
-    for (i, th) in r.theta_s.into_iter().enumerate() {
-        let name = if i == 0 {
-            "theta_s".to_string()
-        } else {
-            format!("theta{}_s", i + 1)
-        };
-        table = table.with(&name, Column::F64(th));
-    }
+    let table = r.into_table();
     table_dict(py, table)
 }
 

@@ -83,32 +83,19 @@ pub fn simulate(request: &SimulateRequest) -> Result<SimulateReport> {
         request.dt_out_s,
         &settings,
     )?;
-    let mut table = Table::new()
-        .with("t_s", Column::F64(r.t_s.clone()))
-        .with("load_point_m", Column::F64(r.load_point_m))
-        .with("slip_m", Column::F64(r.slip_m))
-        .with("mu", Column::F64(r.mu.clone()))
-        .with("v_m_per_s", Column::F64(r.v_m_per_s));
-    for (i, th) in r.theta_s.into_iter().enumerate() {
-        let name = if i == 0 {
-            "theta_s".to_string()
-        } else {
-            format!("theta{}_s", i + 1)
-        };
-        table = table.with(&name, Column::F64(th));
-    }
-    table.write(&request.out)?;
+    let (samples, work) = (r.t_s.len(), r.work);
     let (mu_min, mu_max) =
         r.mu.iter()
             .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &m| {
                 (a.min(m), b.max(m))
             });
+    r.into_table().write(&request.out)?;
     Ok(SimulateReport {
         out: request.out.clone(),
-        samples: r.t_s.len(),
+        samples,
         duration_s: request.protocol.duration_s(),
-        steps_accepted: r.work.accepted,
-        steps_rejected: r.work.rejected,
+        steps_accepted: work.accepted,
+        steps_rejected: work.rejected,
         mu_min,
         mu_max,
         stiffness_per_m: request.slider.stiffness_per_m(),

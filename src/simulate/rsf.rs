@@ -20,6 +20,7 @@ use nalgebra::{SMatrix, SVector};
 
 use super::rosenbrock::{integrate, Progress, Stiff, StiffError, Tolerance, Work};
 use crate::model::rsf::{RateState, RateStateError};
+use crate::table::{Column, Table};
 
 /// A load-point protocol: segments of constant speed.
 #[derive(Debug, Clone, PartialEq)]
@@ -179,6 +180,28 @@ pub struct RsfRun {
     /// θᵢ (s) per state variable.
     pub theta_s: Vec<Vec<f64>>,
     pub work: Work,
+}
+
+impl RsfRun {
+    /// The run as a table: `t_s`, `load_point_m`, `slip_m`, `mu`,
+    /// `v_m_per_s`, `theta_s`[, `theta2_s`].
+    pub fn into_table(self) -> Table {
+        let mut table = Table::new()
+            .with("t_s", Column::F64(self.t_s))
+            .with("load_point_m", Column::F64(self.load_point_m))
+            .with("slip_m", Column::F64(self.slip_m))
+            .with("mu", Column::F64(self.mu))
+            .with("v_m_per_s", Column::F64(self.v_m_per_s));
+        for (i, th) in self.theta_s.into_iter().enumerate() {
+            let name = if i == 0 {
+                "theta_s".to_string()
+            } else {
+                format!("theta{}_s", i + 1)
+            };
+            table = table.with(&name, Column::F64(th));
+        }
+        table
+    }
 }
 
 /// The quasi-static slider: y = (μ, ψ…), N = 1 + states.
