@@ -856,27 +856,6 @@ __all__ = [
 # Rate-and-state friction (docs/rsf.md)
 
 
-def _segments(segments=None, step=None, shs=None):
-    """The load-point protocol as (duration s, speed m/s) pairs."""
-    given = [x is not None for x in (segments, step, shs)]
-    if sum(given) != 1:
-        raise SettingError("protocol: give exactly one of segments, step or shs")
-    if step is not None:
-        if len(step) != 4:
-            raise SettingError(f"step: {len(step)} values: expected (v1, d1, v2, d2)")
-        v1, d1, v2, d2 = (float(x) for x in step)
-        return [(d1 / v1, v1), (d2 / v2, v2)]
-    if shs is not None:
-        if len(shs) < 3:
-            raise SettingError(f"shs: {len(shs)} values: expected (v, slide, hold1, ...)")
-        v, slide = float(shs[0]), float(shs[1])
-        out = [(slide / v, v)]
-        for h in shs[2:]:
-            out += [(float(h), 0.0), (slide / v, v)]
-        return out
-    return [(float(d), float(v)) for d, v in segments]
-
-
 def rsf_simulate(
     a: float,
     b,
@@ -916,7 +895,10 @@ def rsf_simulate(
     return _native.rsf_simulate(
         float(mu0), float(a), bs, dcs, float(v0_m_per_s), evolution, bool(regularised),
         stiffness_per_m, mass_kg, stiffness_n_per_m, normal_force_n,
-        _segments(segments, step, shs), float(dt_out), float(rtol),
+        None if step is None else [float(x) for x in step],
+        None if shs is None else [float(x) for x in shs],
+        None if segments is None else [(float(d), float(v)) for d, v in segments],
+        float(dt_out), float(rtol),
     )
 
 

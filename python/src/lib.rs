@@ -585,44 +585,9 @@ fn differentiate<'py>(
 // ---------------------------------------------------------------------------
 // Rate-and-state friction
 
-/// A rate-and-state law from its keywords.
-#[allow(clippy::too_many_arguments)]
-fn rsf_law(
-    py: Python<'_>,
-    mu0: f64,
-    a: f64,
-    b: Vec<f64>,
-    dc_m: Vec<f64>,
-    v0_m_per_s: f64,
-    evolution: &str,
-    regularised: bool,
-) -> PyResult<frictionlab::model::rsf::RateState> {
-    use frictionlab::model::rsf::{Evolution, RateState, StateParams};
-    if b.len() != dc_m.len() {
-        return Err(setting_error(
-            py,
-            "dc_m",
-            format!("{} values", dc_m.len()),
-            &format!("as many values as b ({})", b.len()),
-        ));
-    }
-    Ok(RateState {
-        mu0,
-        a,
-        v0_m_per_s,
-        states: b
-            .iter()
-            .zip(&dc_m)
-            .map(|(&b, &dc_m)| StateParams { b, dc_m })
-            .collect(),
-        evolution: choice::<Evolution>(py, "evolution", evolution)?,
-        regularised,
-    })
-}
-
 /// A rate-and-state run on a spring–slider: the table of `rsf simulate`.
 #[pyfunction]
-#[pyo3(signature = (mu0, a, b, dc_m, v0_m_per_s, evolution, regularised, stiffness_per_m, mass_kg, stiffness_n_per_m, normal_force_n, segments, dt_out, rtol))]
+#[pyo3(signature = (mu0, a, b, dc_m, v0_m_per_s, evolution, regularised, stiffness_per_m, mass_kg, stiffness_n_per_m, normal_force_n, step, shs, segments, dt_out, rtol))]
 #[allow(clippy::too_many_arguments)]
 fn rsf_simulate<'py>(
     py: Python<'py>,
@@ -637,27 +602,21 @@ fn rsf_simulate<'py>(
     mass_kg: Option<f64>,
     stiffness_n_per_m: Option<f64>,
     normal_force_n: Option<f64>,
-    segments: Vec<(f64, f64)>,
+    step: Option<Vec<f64>>,
+    shs: Option<Vec<f64>>,
+    segments: Option<Vec<(f64, f64)>>,
     dt_out: f64,
     rtol: f64,
 ) -> PyResult<Bound<'py, PyDict>> {
-    use frictionlab::simulate::rsf::{run, Protocol, RunSettings, Slider};
-    let law = rsf_law(py, mu0, a, b, dc_m, v0_m_per_s, evolution, regularised)?;
-    let slider = match (stiffness_per_m, mass_kg) {
-        (Some(k), None) => Slider::QuasiStatic { stiffness_per_m: k },
-        (None, Some(m)) => Slider::Inertial {
-            mass_kg: m,
-            stiffness_n_per_m: stiffness_n_per_m.unwrap_or(f64::NAN),
-            normal_force_n: normal_force_n.unwrap_or(f64::NAN),
-        },
-        _ => return Err(setting_error(
-            py,
-            "stiffness_per_m",
-            "absent",
-            "stiffness_per_m (quasi-static) or mass_kg with stiffness_n_per_m and normal_force_n",
-        )),
-    };
-    let protocol = Protocol { segments };
+    use frictionlab::app::rsf as app;
+    use frictionlab::model::rsf::Evolution;
+    use frictionlab::simulate::rsf::{run, RunSettings};
+    let raised = |e: Error| raise(py, &e);
+    let evolution = choice::<Evolution>(py, "evolution", evolution)?;
+    let law = app::law(mu0, a, &b, &dc_m, v0_m_per_s, evolution, regularised).map_err(raised)?;
+    let slider =
+        app::slider(stiffness_per_m, mass_kg, stiffness_n_per_m, normal_force_n).map_err(raised)?;
+    let protocol = app::protocol(step.as_deref(), shs.as_deref(), segments).map_err(raised)?;
     let settings = RunSettings {
         rtol,
         ..RunSettings::default()

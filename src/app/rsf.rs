@@ -8,9 +8,114 @@ use serde::Serialize;
 
 use crate::error::{Error, Result};
 use crate::identify::rsf::{invert as invert_step, InvertOptions, RsfFit, StepData};
-use crate::model::rsf::RateState;
+use crate::model::rsf::{Evolution, RateState, StateParams};
 use crate::simulate::rsf::{run, Protocol, RunSettings, Slider};
 use crate::table::{Column, Table};
+
+/// A rate-and-state law from the front ends' keywords: one or two state
+/// variables, `b` and `dc_m` of equal length.
+///
+/// # Errors
+/// [`Error::Setting`] naming `dc_m` when the lengths differ (the law's own
+/// checks run with the simulation).
+pub fn law(
+    mu0: f64,
+    a: f64,
+    b: &[f64],
+    dc_m: &[f64],
+    v0_m_per_s: f64,
+    evolution: Evolution,
+    regularised: bool,
+) -> Result<RateState> {
+    if b.len() != dc_m.len() {
+        return Err(Error::setting(
+            "dc_m",
+            format!("{} values", dc_m.len()),
+            format!("as many values as b, the state effects ({})", b.len()),
+        ));
+    }
+    Ok(RateState {
+        mu0,
+        a,
+        v0_m_per_s,
+        states: b
+            .iter()
+            .zip(dc_m)
+            .map(|(&b, &dc_m)| StateParams { b, dc_m })
+            .collect(),
+        evolution,
+        regularised,
+    })
+}
+
+/// The slider of the front ends' keywords: quasi-static with
+/// `stiffness_per_m`, or with `mass_kg` (and `stiffness_n_per_m`,
+/// `normal_force_n`, whose absence the run then names).
+///
+/// # Errors
+/// [`Error::Setting`] when neither or both kinds are given.
+pub fn slider(
+    stiffness_per_m: Option<f64>,
+    mass_kg: Option<f64>,
+    stiffness_n_per_m: Option<f64>,
+    normal_force_n: Option<f64>,
+) -> Result<Slider> {
+    match (stiffness_per_m, mass_kg) {
+        (Some(k), None) => Ok(Slider::QuasiStatic { stiffness_per_m: k }),
+        (None, Some(m)) => Ok(Slider::Inertial {
+            mass_kg: m,
+            stiffness_n_per_m: stiffness_n_per_m.unwrap_or(f64::NAN),
+            normal_force_n: normal_force_n.unwrap_or(f64::NAN),
+        }),
+        _ => Err(Error::setting(
+            "stiffness_per_m",
+            "absent",
+            "a slider: stiffness_per_m (quasi-static) or mass_kg with stiffness_n_per_m and normal_force_n",
+        )),
+    }
+}
+
+/// The load-point protocol of the front ends' keywords, exactly one of a
+/// velocity step (v1, d1, v2, d2), a slide-hold-slide series (v, slide,
+/// hold1, …) or segments (duration s, speed m/s).
+///
+/// # Errors
+/// [`Error::Setting`] for none or several, or a step or series of the
+/// wrong length.
+pub fn protocol(
+    step: Option<&[f64]>,
+    shs: Option<&[f64]>,
+    segments: Option<Vec<(f64, f64)>>,
+) -> Result<Protocol> {
+    match (step, shs, segments) {
+        (Some(s), None, None) => {
+            if s.len() != 4 {
+                return Err(Error::setting(
+                    "step",
+                    format!("{} values", s.len()),
+                    "v1, d1, v2, d2",
+                ));
+            }
+            Ok(Protocol::velocity_step(s[0], s[1], s[2], s[3]))
+        }
+        (None, Some(s), None) => {
+            if s.len() < 3 {
+                return Err(Error::setting(
+                    "shs",
+                    format!("{} values", s.len()),
+                    "v, slide, hold1[, hold2 …]",
+                ));
+            }
+            Ok(Protocol::slide_hold_slide(s[0], s[1], &s[2..]))
+        }
+        (None, None, Some(segments)) => Ok(Protocol { segments }),
+        _ => Err(Error::setting(
+            "step",
+            "absent or with shs or segments",
+            "exactly one protocol: step, shs or segments",
+        )),
+    }
+}
 
 /// A run to simulate.
 #[derive(Debug, Clone)]

@@ -5,7 +5,7 @@ use std::path::PathBuf;
 use clap::Subcommand;
 use frictionlab::app::rsf::{self as app, InvertRequest, SimulateRequest, StepColumns};
 use frictionlab::identify::rsf::InvertOptions;
-use frictionlab::model::rsf::{Evolution, RateState, StateParams};
+use frictionlab::model::rsf::{Evolution, RateState};
 use frictionlab::simulate::rsf::{Protocol, Slider};
 use frictionlab::{Error, Result};
 
@@ -141,31 +141,20 @@ pub struct InvertArgs {
 }
 
 fn law(a: &LawArgs) -> Result<RateState> {
-    if a.b.len() != a.dc_m.len() {
-        return Err(Error::setting(
-            "dc_m",
-            format!("{} values", a.dc_m.len()),
-            format!("as many values as --b ({})", a.b.len()),
-        ));
-    }
-    Ok(RateState {
-        mu0: a.mu0,
-        a: a.a,
-        v0_m_per_s: a.v0_m_per_s,
-        states: a
-            .b
-            .iter()
-            .zip(&a.dc_m)
-            .map(|(&b, &dc_m)| StateParams { b, dc_m })
-            .collect(),
-        evolution: a.evolution,
-        regularised: a.regularised,
-    })
+    app::law(
+        a.mu0,
+        a.a,
+        &a.b,
+        &a.dc_m,
+        a.v0_m_per_s,
+        a.evolution,
+        a.regularised,
+    )
 }
 
-fn segments(list: &[String]) -> Result<Protocol> {
-    let segments = list
-        .iter()
+/// Segments DURATION:SPEED as (s, m/s) pairs.
+fn segments(list: &[String]) -> Result<Vec<(f64, f64)>> {
+    list.iter()
         .map(|s| {
             let parse = |x: &str| x.trim().parse::<f64>().ok();
             match s.split_once(':') {
@@ -174,55 +163,21 @@ fn segments(list: &[String]) -> Result<Protocol> {
             }
             .ok_or_else(|| Error::setting("segments", s, "DURATION:SPEED in s and m/s"))
         })
-        .collect::<Result<_>>()?;
-    Ok(Protocol { segments })
+        .collect()
 }
 
 fn protocol(a: &SimulateArgs) -> Result<Protocol> {
-    if let Some(s) = &a.step {
-        if s.len() != 4 {
-            return Err(Error::setting(
-                "step",
-                format!("{} values", s.len()),
-                "V1,D1,V2,D2",
-            ));
-        }
-        return Ok(Protocol::velocity_step(s[0], s[1], s[2], s[3]));
-    }
-    if let Some(s) = &a.shs {
-        if s.len() < 3 {
-            return Err(Error::setting(
-                "shs",
-                format!("{} values", s.len()),
-                "V,SLIDE,HOLD1[,HOLD2…]",
-            ));
-        }
-        return Ok(Protocol::slide_hold_slide(s[0], s[1], &s[2..]));
-    }
-    match &a.segments {
-        Some(list) => segments(list),
-        None => Err(Error::setting(
-            "step",
-            "absent",
-            "a protocol: --step, --shs or --segments",
-        )),
-    }
+    let segments = a.segments.as_deref().map(segments).transpose()?;
+    app::protocol(a.step.as_deref(), a.shs.as_deref(), segments)
 }
 
 fn slider(a: &SimulateArgs) -> Result<Slider> {
-    match (a.stiffness_per_m, a.mass_kg) {
-        (Some(k), None) => Ok(Slider::QuasiStatic { stiffness_per_m: k }),
-        (None, Some(m)) => Ok(Slider::Inertial {
-            mass_kg: m,
-            stiffness_n_per_m: a.stiffness_n_per_m.unwrap_or(f64::NAN),
-            normal_force_n: a.normal_force_n.unwrap_or(f64::NAN),
-        }),
-        _ => Err(Error::setting(
-            "stiffness_per_m",
-            "absent",
-            "a slider: --stiffness-per-m (quasi-static) or --mass-kg with --stiffness-n-per-m and --normal-force-n",
-        )),
-    }
+    app::slider(
+        a.stiffness_per_m,
+        a.mass_kg,
+        a.stiffness_n_per_m,
+        a.normal_force_n,
+    )
 }
 
 pub fn rsf(command: RsfCommand) -> Result<()> {
@@ -247,7 +202,12 @@ pub fn rsf(command: RsfCommand) -> Result<()> {
                     friction: a.friction_column.clone(),
                     displacement_scale: a.displacement_scale,
                 },
-                protocol: a.segments.as_deref().map(segments).transpose()?,
+                protocol: a
+                    .segments
+                    .as_deref()
+                    .map(segments)
+                    .transpose()?
+                    .map(|segments| Protocol { segments }),
                 options: InvertOptions {
                     evolution: a.evolution,
                     states: a.states,
