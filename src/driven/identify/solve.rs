@@ -1,27 +1,27 @@
 //! The driven fit's least squares: the normal equations (with the
-//! errors-in-variables correction of the mass), Levenberg–Marquardt steps,
-//! and the residuals' batch-means meat for the standard errors.
+//! errors-in-variables correction of the mass) for the shared
+//! Levenberg–Marquardt, and the residuals' batch-means meat for the
+//! standard errors.
 
 use super::*;
 use crate::identify::lsq;
 
-/// The normal equations at `theta`: JᵀWJ, JᵀW·r and Σw·r².
+/// The normal equations at `theta`: JᵀWJ and JᵀW·r (r = measured −
+/// predicted).
 pub(super) fn normal(
     layout: &Layout,
     recs: &[Conditioned],
     designs: &[Design],
     weights: &[f64],
     theta: &[f64],
-) -> (DMatrix<f64>, DVector<f64>, f64) {
+) -> (DMatrix<f64>, DVector<f64>) {
     let p = layout.p;
     let mut h = vec![0.0; p * p];
     let mut g = vec![0.0; p];
-    let mut cost = 0.0;
     let mut jac = [0.0; MAX_P];
     for ((rec, d), &w) in recs.iter().zip(designs).zip(weights) {
         for i in (0..rec.v.len()).filter(|&i| rec.used[i]) {
             let r = rec.force_slip[i] - d.pred[i];
-            cost += w * r * r;
             for (jj, col) in jac.iter_mut().zip(&d.cols) {
                 *jj = col[i];
             }
@@ -51,11 +51,7 @@ pub(super) fn normal(
         h[j * p + j] -= energy;
         g[j] += energy * theta[j];
     }
-    (
-        DMatrix::from_row_slice(p, p, &h),
-        DVector::from_vec(g),
-        cost,
-    )
+    (DMatrix::from_row_slice(p, p, &h), DVector::from_vec(g))
 }
 
 /// The design of every recording at θ.
@@ -187,7 +183,7 @@ fn dense(
     weights: &[f64],
     theta: &[f64],
 ) -> Result<lsq::Dense, SolveError> {
-    let (h, g, _) = normal(layout, recs, designs, weights, theta);
+    let (h, g) = normal(layout, recs, designs, weights, theta);
     if rcond(&h) < 1e-13 {
         return Err(SolveError::Singular);
     }
