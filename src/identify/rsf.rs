@@ -281,26 +281,25 @@ impl Inversion<'_> {
         }
     }
 
-    /// The model at the data's times, or `None` where it does not simulate.
-    fn predict(&self, x: &[f64]) -> Option<Vec<f64>> {
+    /// The model at the data's times, or why it does not simulate.
+    fn predict(&self, x: &[f64]) -> Result<Vec<f64>, RsfSimError> {
         let v = self.values(x);
         let law = self.law(&v);
         let slider = Slider::QuasiStatic {
             stiffness_per_m: v[6],
         };
-        let run = run_at(&law, &slider, &self.protocol, &self.times, &self.settings).ok()?;
+        let run = run_at(&law, &slider, &self.protocol, &self.times, &self.settings)?;
         let x0 = self.data.load_point_m[0];
-        Some(
-            run.mu
-                .iter()
-                .zip(self.data.load_point_m)
-                .map(|(m, xl)| m + v[7] * (xl - x0))
-                .collect(),
-        )
+        Ok(run
+            .mu
+            .iter()
+            .zip(self.data.load_point_m)
+            .map(|(m, xl)| m + v[7] * (xl - x0))
+            .collect())
     }
 
     fn residuals(&self, x: &[f64]) -> Option<Vec<f64>> {
-        let p = self.predict(x)?;
+        let p = self.predict(x).ok()?;
         Some(p.iter().zip(self.data.mu).map(|(a, b)| a - b).collect())
     }
 
@@ -316,7 +315,7 @@ impl Inversion<'_> {
                 let mut xm = x.to_vec();
                 xp[j] += h;
                 xm[j] -= h;
-                let (rp, rm) = (self.predict(&xp)?, self.predict(&xm)?);
+                let (rp, rm) = (self.predict(&xp).ok()?, self.predict(&xm).ok()?);
                 Some(
                     rp.iter()
                         .zip(&rm)
@@ -690,20 +689,10 @@ pub fn invert(
     };
     let (x0, start_eval) = first_start_that_runs(&mut problem, x0);
     if !start_eval.0.is_finite() {
-        let v = problem.values(&x0);
-        let law = problem.law(&v);
-        let slider = Slider::QuasiStatic {
-            stiffness_per_m: v[6],
-        };
-        let e = run_at(
-            &law,
-            &slider,
-            &problem.protocol,
-            &problem.times,
-            &problem.settings,
-        )
-        .err()
-        .unwrap_or(RsfSimError::Protocol("a non-finite friction".to_string()));
+        let e = problem
+            .predict(&x0)
+            .err()
+            .unwrap_or(RsfSimError::Protocol("a non-finite friction".to_string()));
         return Err(InvertError::Start(e));
     }
     // The simulations' accuracy (rtol 1e-11 of μ) bounds what can be
