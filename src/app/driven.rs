@@ -160,6 +160,8 @@ fn model_of(
         cycles: None,
         cycle_static_limits: None,
         listed_cycles: Default::default(),
+        steady_points: Vec::new(),
+        notes: Vec::new(),
     };
     Ok(FrictionModel {
         quantity: request.settings.quantity,

@@ -227,7 +227,7 @@ pub fn ingest(
     Ok(IngestReport {
         recording: recording.to_path_buf(),
         output: out.to_path_buf(),
-        segments: identify::segment_summary(&s, request.options.guard_for(&s)),
+        segments: identify::recording_summary(&s, &setup, request.options.guard_for(&s)),
         intervals: s.segmentation.intervals.clone(),
     })
 }

@@ -146,6 +146,42 @@ impl fmt::Display for IngestReport {
 /// The verdict, the staircase's slips, the samples per event, the statics
 /// and the conditioning's warnings of one recording, one line each.
 fn segment_details(f: &mut fmt::Formatter<'_>, s: &SegmentSummary) -> fmt::Result {
+    if let (Some(r), Some(e)) = (s.regime, &s.regime_evidence) {
+        write!(f, "\n    regime {r}: {}", e.reason)?;
+        if let Some(o) = e.oscillation.filter(|o| o.beyond_noise) {
+            let freq = o
+                .frequency_hz
+                .map_or_else(|| "no dominant frequency".into(), |h| format!("{h:.4} Hz"));
+            write!(
+                f,
+                "; it oscillates: {freq}, amplitude {:.3e} m, friction {:.3e} N rms",
+                o.amplitude_m, o.rms_n
+            )?;
+        }
+    }
+    if let (Some(fr), Some(v)) = (s.sliding_friction_n, s.sliding_speed_m_per_s) {
+        let se = fr
+            .stderr
+            .map_or_else(String::new, |e| format!(" ± {e:.2e}"));
+        write!(
+            f,
+            "\n    sliding friction {:.5}{se} N at {v:.4e} m/s",
+            fr.value
+        )?;
+        if let Some(mu) = s.sliding_coefficient {
+            let se = mu
+                .stderr
+                .map_or_else(String::new, |e| format!(" ± {e:.2e}"));
+            write!(f, " (F/N {:.5}{se})", mu.value)?;
+        }
+        if let Some(a) = s.sliding_averaging {
+            write!(
+                f,
+                "; {} samples worth {:.0} independent ones (blocks of {})",
+                a.samples, a.effective_samples, a.block_samples
+            )?;
+        }
+    }
     if let Some(v) = s.verdict.as_deref().filter(|v| *v != "stick-slip") {
         write!(f, "\n    {v}")?;
     }
@@ -270,6 +306,23 @@ impl fmt::Display for ModelSummary<'_> {
             for w in &b.warnings {
                 write!(f, "\n    warning: {w}")?;
             }
+        }
+        if model.positive.is_none() && model.negative.is_none() {
+            write!(
+                f,
+                "\n  no branch: the model holds the recordings' steady points only"
+            )?;
+        }
+        for p in &model.fit.steady_points {
+            let se = p.stderr.map_or_else(String::new, |e| format!(" ± {e:.2e}"));
+            write!(
+                f,
+                "\n  steady point {}: {:.5}{se} at {:.4e} m/s",
+                p.input, p.friction, p.speed_m_per_s
+            )?;
+        }
+        for n in &model.fit.notes {
+            write!(f, "\n  note: {n}")?;
         }
         for (input, s) in &model.segments {
             write!(

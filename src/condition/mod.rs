@@ -15,6 +15,7 @@ pub mod differentiate;
 pub mod elliptic;
 pub mod hampel;
 pub mod sos;
+pub mod spectrum;
 
 pub use complex::{Complex, ComplexExt};
 pub use design::{Band, Design, DesignError, EllipticSpec, MinimumOrder, OrderSpec};

@@ -48,9 +48,11 @@ pub mod chain;
 pub mod conditioning;
 pub mod fit;
 pub(crate) mod lsq;
+pub mod map;
 pub mod model_file;
 pub mod output_error;
 mod refine;
+pub mod regime;
 pub mod rsf;
 use refine::*;
 pub mod segment;
@@ -270,6 +272,15 @@ impl Characteristic {
             negative,
         }
     }
+
+    /// No points: a recording that gives none.
+    pub fn empty(input: &str) -> Characteristic {
+        Characteristic {
+            input: input.to_string(),
+            positive: BranchPoints::default(),
+            negative: BranchPoints::default(),
+        }
+    }
 }
 
 /// Both fitted branches and the fit's statistics.
@@ -331,6 +342,8 @@ pub fn fit_characteristics(
             cycles: None,
             cycle_static_limits: None,
             listed_cycles: Default::default(),
+            steady_points: Vec::new(),
+            notes: Vec::new(),
         },
     ))
 }
@@ -442,7 +455,7 @@ fn fit_pass(
 /// The fit of one branch (`slot` 0 positive, 1 negative) to `data`: the
 /// form chosen by cross-validation over the slip events `event`, or the
 /// form asked for (with its fallbacks' notes as the selection).
-fn fit_branch_form(
+pub(super) fn fit_branch_form(
     data: &BranchData<'_>,
     event: &[usize],
     form: FormChoice,
@@ -566,7 +579,37 @@ pub fn segment_summary(states: &States, guard: usize) -> SegmentSummary {
             &s.breakaway_negative_t_s,
         ),
         warnings: states.warnings.clone(),
+        regime: None,
+        regime_evidence: None,
+        sliding_friction_n: None,
+        sliding_speed_m_per_s: None,
+        sliding_coefficient: None,
+        sliding_averaging: None,
     }
+}
+
+/// [`segment_summary`] with the recording's regime and, when it slides,
+/// its sliding friction ([`regime::assess`]; the tare's samples left out).
+pub fn recording_summary(states: &States, setup: &RecordingSetup, guard: usize) -> SegmentSummary {
+    let mut summary = segment_summary(states, guard);
+    let start = states.t.first().copied().unwrap_or(0.0);
+    let skip = setup.tare_s.map_or(0, |tare| {
+        states.t.iter().take_while(|&&t| t < start + tare).count()
+    });
+    let a = regime::assess(states, setup.rig.belt_speed_m_per_s, skip);
+    summary.regime = Some(a.regime);
+    summary.regime_evidence = Some(a.evidence);
+    if let Some(s) = a.sliding {
+        summary.sliding_friction_n = Some(s.force_n);
+        summary.sliding_speed_m_per_s = Some(s.speed_m_per_s);
+        summary.sliding_coefficient = s.coefficient;
+        summary.sliding_averaging = Some(model_file::Averaging {
+            samples: s.samples,
+            effective_samples: s.effective_samples,
+            block_samples: s.block_samples,
+        });
+    }
+    summary
 }
 
 /// A verdict as the model file and the terminal say it.
@@ -657,37 +700,44 @@ fn fit_recordings_once(
     for (states, setup) in recordings {
         let guard = options.guard_for(states);
         guard_used = guard;
-        points.push(Characteristic::of(
-            states,
-            &setup.name,
-            guard,
-            options.quantity,
-        ));
-        segments.insert(setup.name.clone(), segment_summary(states, guard));
+        let summary = recording_summary(states, setup, guard);
+        // A recording that slides (or creeps, or sticks) gives its steady
+        // point, not slip points: its samples all "slip" at one speed.
+        points.push(if summary.regime.is_some_and(|r| r.sticks_and_slips()) {
+            Characteristic::of(states, &setup.name, guard, options.quantity)
+        } else {
+            Characteristic::empty(&setup.name)
+        });
+        segments.insert(setup.name.clone(), summary);
         if let Some(choice) = &states.filter {
             conditioning.insert(setup.name.clone(), choice.clone());
         }
     }
     let (positive, negative, mut fit) = match fit_characteristics(&points, options, guard_used) {
         Err(IdentifyError::NothingToFit) => {
-            let verdicts: Vec<String> = recordings
-                .iter()
-                .filter_map(|(states, setup)| {
-                    let v = &states.slips.as_ref()?.verdict;
-                    v.reason()
-                        .map(|_| format!("{}: {}", setup.name, verdict_text(v)))
-                })
-                .collect();
-            return Err(if verdicts.is_empty() {
-                IdentifyError::NothingToFit
-            } else {
-                IdentifyError::NoStickSlip {
-                    verdicts: verdicts.join("; "),
-                }
-            });
+            let steady = map::steady_points(&segments, options.quantity);
+            if steady.is_empty() {
+                return Err(no_stick_slip(recordings));
+            }
+            return sliding_model(
+                recordings,
+                &steady,
+                segments,
+                conditioning,
+                options,
+                guard_used,
+            );
         }
         other => other?,
     };
+    let steady = map::steady_points(&segments, options.quantity);
+    if !steady.is_empty() {
+        fit.notes.push(format!(
+            "{} recording(s) slide without sticking: their friction at their speed is a steady point (segments.<recording>.sliding_friction_n), and the branches are fitted to the slips of the others",
+            steady.len()
+        ));
+        fit.steady_points = steady;
+    }
     for (r, (_, setup)) in fit.recordings.iter_mut().zip(recordings) {
         r.tare_s = setup.tare_s;
         r.belt_speed_m_per_s = Some(setup.rig.belt_speed_m_per_s);
@@ -718,7 +768,98 @@ fn fit_recordings_once(
                 source,
             })?;
     }
-    Ok(FrictionModel {
+    Ok(assemble(
+        recordings,
+        options,
+        [positive, negative],
+        fit,
+        segments,
+        conditioning,
+    ))
+}
+
+/// Why recordings without slips or steady points give no model: each
+/// recording's verdict.
+fn no_stick_slip(recordings: &[(States, RecordingSetup)]) -> IdentifyError {
+    let verdicts: Vec<String> = recordings
+        .iter()
+        .filter_map(|(states, setup)| {
+            let v = &states.slips.as_ref()?.verdict;
+            v.reason()
+                .map(|_| format!("{}: {}", setup.name, verdict_text(v)))
+        })
+        .collect();
+    if verdicts.is_empty() {
+        IdentifyError::NothingToFit
+    } else {
+        IdentifyError::NoStickSlip {
+            verdicts: verdicts.join("; "),
+        }
+    }
+}
+
+/// The model of recordings that slide without sticking: their steady
+/// points in the segments and, with enough speeds, the friction map's
+/// branches fitted to them ([`map::fit`]); a model without branches
+/// otherwise, which says why.
+fn sliding_model(
+    recordings: &[(States, RecordingSetup)],
+    steady: &[map::SteadyPoint],
+    segments: BTreeMap<String, SegmentSummary>,
+    conditioning: BTreeMap<String, conditioning::FilterChoice>,
+    options: &IdentifyOptions,
+    guard: usize,
+) -> Result<FrictionModel, IdentifyError> {
+    let (positive, negative, notes) = map::fit(steady, options)?;
+    let (mut sq, mut n) = (0.0, 0usize);
+    for b in [&positive, &negative].into_iter().flatten() {
+        sq += b.rmse * b.rmse * b.n as f64;
+        n += b.n;
+    }
+    let fit = FitSummary {
+        // No point, no residual: 0 with n = 0 (a model file holds numbers).
+        rmse: if n > 0 { (sq / n as f64).sqrt() } else { 0.0 },
+        n,
+        guard_samples: guard,
+        recordings: recordings
+            .iter()
+            .map(|(_, setup)| RecordingFit {
+                input: setup.name.clone(),
+                weight: 1.0,
+                positive_points: 0,
+                negative_points: 0,
+                tare_s: setup.tare_s,
+                belt_speed_m_per_s: Some(setup.rig.belt_speed_m_per_s),
+            })
+            .collect(),
+        method: None,
+        displacement_rmse_m: None,
+        cycles: None,
+        cycle_static_limits: None,
+        listed_cycles: Default::default(),
+        steady_points: steady.to_vec(),
+        notes,
+    };
+    Ok(assemble(
+        recordings,
+        options,
+        [positive, negative],
+        fit,
+        segments,
+        conditioning,
+    ))
+}
+
+/// The model of `recordings` from its parts, with its provenance.
+fn assemble(
+    recordings: &[(States, RecordingSetup)],
+    options: &IdentifyOptions,
+    [positive, negative]: [Option<FittedBranch>; 2],
+    fit: FitSummary,
+    segments: BTreeMap<String, SegmentSummary>,
+    conditioning: BTreeMap<String, conditioning::FilterChoice>,
+) -> FrictionModel {
+    FrictionModel {
         quantity: options.quantity,
         positive,
         negative,
@@ -736,7 +877,7 @@ fn fit_recordings_once(
         mass_kg: None,
         offset_n: None,
         driven: None,
-    })
+    }
 }
 
 /// The breakaways of one direction over every recording's sticks.

@@ -555,7 +555,7 @@ const FOLLOW_TOLERANCE: f64 = 0.3;
 /// so only sticks shorter than a tenth of the cycle come near it.
 const NO_PLATEAU_DENSITY: f64 = 0.9;
 /// The fluctuation ratio above which x is taken to move.
-const FLUCTUATION_LIMIT: f64 = 4.0;
+pub(crate) const FLUCTUATION_LIMIT: f64 = 4.0;
 
 fn check(x: &[f64], dt_s: f64, belt: f64, settings: &SlipSettings) -> Result<(), SlipError> {
     if x.len() < MIN_SAMPLES {

@@ -17,6 +17,7 @@ mod fuzz;
 mod guards;
 mod identify;
 mod real_data;
+mod regimes;
 mod reproduction;
 mod rsf;
 mod short_slips;

@@ -374,6 +374,13 @@ pub struct FitSummary {
     /// of them, by what the warning says (`never_slip`, `limit_unseen`).
     #[serde(default, skip_serializing_if = "BTreeMap::is_empty")]
     pub listed_cycles: BTreeMap<String, Vec<String>>,
+    /// The steady points (sliding friction at each speed) a friction map
+    /// was fitted to, or that a model without branches holds.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub steady_points: Vec<super::map::SteadyPoint>,
+    /// What the fit could not do (a direction with too few speeds, …).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub notes: Vec<String>,
 }
 
 /// The static limits an output-error fit gave its cycles, by direction.
@@ -423,6 +430,35 @@ pub struct SegmentSummary {
     /// What conditioning found doubtful.
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub warnings: Vec<String>,
+    /// The recording's regime (`stick-slip`, `intermittent`,
+    /// `steady-sliding`, `creep`, `stuck`) and why.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub regime: Option<crate::identify::regime::Regime>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub regime_evidence: Option<crate::identify::regime::RegimeEvidence>,
+    /// A sliding recording's friction at its speed (the force balance's
+    /// mean, N, signed as v_rel, with its block-averaging error), the
+    /// speed (m/s, signed), the coefficient F/N where the normal force is
+    /// known, and what the average is worth.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub sliding_friction_n: Option<driven::Estimate>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub sliding_speed_m_per_s: Option<f64>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub sliding_coefficient: Option<driven::Estimate>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub sliding_averaging: Option<Averaging>,
+}
+
+/// What a block average is worth: samples averaged, how many independent
+/// ones they are worth ((σ/stderr)²), and the block length, samples, at
+/// which the standard error levelled off.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Averaging {
+    pub samples: usize,
+    pub effective_samples: f64,
+    pub block_samples: usize,
 }
 
 /// The staircase detector's findings ([`super::slips`]).

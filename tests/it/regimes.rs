@@ -1,0 +1,235 @@
+//! Every recording gets an answer: twins of sliding, oscillating and
+//! stick–slip recordings on a light spring–slider, their regimes, the
+//! sliding friction of those that slide (against the emulator's law, over
+//! 20 seeds), and the friction map of sliding recordings at eight speeds.
+
+use frictionlab::acquire::emulate::{emulate, EmulateSpec, Emulated, EmulatedLaw, SensorModel};
+use frictionlab::identify::regime::Regime;
+use frictionlab::identify::{self, FormChoice, IdentifyOptions, SegmentSummary};
+use frictionlab::model::form::{coulomb_viscous, double_exponential};
+use frictionlab::model::rig::RigFile;
+
+use crate::common::rig_path;
+use crate::twin_checks;
+
+/// Coulomb level, N: the static limit at zero slip, the kinetic force's
+/// intercept.
+const TC: f64 = 0.06;
+const FS: f64 = 2000.0;
+/// Displacement sensor gain, V/m.
+const GAIN: f64 = 1e4;
+const MASS: f64 = 0.0125;
+const K: f64 = 3000.0;
+
+fn rig(belt: f64) -> RigFile {
+    let mut rig = RigFile::read(&rig_path()).unwrap().block_only();
+    rig.rig.block_mass_kg = MASS;
+    rig.rig.k1_n_per_m = K;
+    rig.rig.normal_force_n = MASS * 9.81;
+    rig.rig.mu0 = 0.5;
+    rig.rig.belt_speed_m_per_s = belt;
+    let d = rig.channels.displacement.as_mut().unwrap();
+    d.volts_per_unit = GAIN;
+    d.offset_volts = 0.0;
+    d.range_volts = None;
+    rig.conditioning = None;
+    rig
+}
+
+/// The twins' settings on a surface moving at `belt` m/s: T(v) = TC + v
+/// (both directions), 2 s recorded after a settle of 1 s, displacement
+/// noise 0.4 µm rms (as the short-slip twins).
+fn spec(belt: f64, seed: u64) -> EmulateSpec {
+    let branch = |sign: f64| coulomb_viscous::branch(sign * TC, sign);
+    EmulateSpec {
+        rig: rig(belt),
+        rig_path: rig_path(),
+        law: EmulatedLaw::Measured {
+            positive: branch(1.0),
+            negative: branch(-1.0),
+        },
+        duration_s: 2.0,
+        sample_rate_hz: FS,
+        settle_s: 1.0,
+        rest_s: 0.0,
+        seed,
+        sensor: SensorModel {
+            noise_volts: 0.4e-6 * GAIN,
+            ..SensorModel::ideal()
+        },
+        belt_speed_m_per_s: Some(belt),
+        static_spread: 0.0,
+    }
+}
+
+/// A twin with T(v) = TC + cv·v recorded for `duration_s` after
+/// `settle_s`.
+fn twin(belt: f64, cv: f64, settle_s: f64, duration_s: f64, seed: u64) -> Emulated {
+    let branch = |sign: f64| coulomb_viscous::branch(sign * TC, sign * cv);
+    emulate(&EmulateSpec {
+        law: EmulatedLaw::Measured {
+            positive: branch(1.0),
+            negative: branch(-1.0),
+        },
+        settle_s,
+        duration_s,
+        ..spec(belt, seed)
+    })
+    .unwrap()
+}
+
+fn summary(
+    e: &Emulated,
+    belt: f64,
+) -> (identify::States, identify::RecordingSetup, SegmentSummary) {
+    let (s, setup) = twin_checks::ingest_auto(e, &rig(belt), &rig_path());
+    let summary = identify::recording_summary(&s, &setup, 0);
+    (s, setup, summary)
+}
+
+#[test]
+fn a_damped_slider_slides_steadily_and_gives_its_friction() {
+    // cv = 2 N·s/m: damping ratio cv/(2√(k·m)) = 0.16, the start's
+    // oscillation gone within the 1 s settle. On a surface moving at
+    // +5 mm/s the block is still and v_rel = vb − ẋ = +5 mm/s: the positive
+    // branch, T = TC + cv·0.005 = 0.07 N.
+    let belt = 0.005;
+    let (_, _, s) = summary(&twin(belt, 2.0, 1.0, 5.0, 1), belt);
+    let ev = s.regime_evidence.as_ref().unwrap();
+    assert_eq!(s.regime, Some(Regime::SteadySliding), "{}", ev.reason);
+    let truth = TC + 2.0 * belt;
+    let f = s.sliding_friction_n.unwrap();
+    assert!(
+        (f.value - truth).abs() < 0.01 * truth.abs(),
+        "{f:?} vs {truth}"
+    );
+    assert!((s.sliding_speed_m_per_s.unwrap() - belt).abs() < 0.01 * belt);
+    let mu = s.sliding_coefficient.unwrap();
+    assert!((mu.value - truth / (MASS * 9.81)).abs() < 0.01 * mu.value.abs());
+    assert_eq!(ev.sticks, 0);
+}
+
+#[test]
+fn a_lightly_damped_slider_oscillates_at_its_natural_frequency() {
+    // ζ = 0.0025: the oscillation after the first slip decays as
+    // exp(−ζω t) (ω = √(k/m) = 490 rad/s, 78.0 Hz), to ~30 % of the
+    // surface's speed after the 1 s settle: it never sticks again and is
+    // far beyond the sensor's noise over the 2 s recorded.
+    let belt = 0.005;
+    let cv = 2.0 * 0.0025 * (K * MASS).sqrt();
+    let (_, _, s) = summary(&twin(belt, cv, 1.0, 2.0, 2), belt);
+    let ev = s.regime_evidence.as_ref().unwrap();
+    assert_eq!(s.regime, Some(Regime::SteadySliding), "{}", ev.reason);
+    let o = ev.oscillation.unwrap();
+    assert!(o.beyond_noise, "{o:?}");
+    let natural = (K / MASS).sqrt() / (2.0 * std::f64::consts::PI);
+    let f = o.frequency_hz.unwrap();
+    assert!((f - natural).abs() < 0.02 * natural, "{f} vs {natural}");
+    // The mean friction of a linear law is the law at the mean speed.
+    let truth = TC + cv * belt;
+    let fr = s.sliding_friction_n.unwrap();
+    assert!(
+        (fr.value - truth).abs() < 0.01 * truth.abs(),
+        "{fr:?} vs {truth}"
+    );
+}
+
+#[test]
+fn sliding_friction_errors_cover_the_truth_in_most_seeds() {
+    // 20 seeds of the damped slider: the friction within 1 % of the law
+    // in every seed and within 2 of its standard errors in at least 17
+    // (a 2σ interval covers 95 %).
+    let belt = 0.005;
+    let truth = TC + 2.0 * belt;
+    let mut inside = 0;
+    for seed in 0..20 {
+        let (_, _, s) = summary(&twin(belt, 2.0, 1.0, 2.0, 300 + seed), belt);
+        let f = s.sliding_friction_n.unwrap();
+        assert!(
+            (f.value - truth).abs() < 0.01 * truth.abs(),
+            "seed {seed}: {f:?}"
+        );
+        if (f.value - truth).abs() <= 2.0 * f.stderr.unwrap() {
+            inside += 1;
+        }
+    }
+    assert!(inside >= 17, "{inside} of 20");
+}
+
+#[test]
+fn sliding_recordings_at_eight_speeds_give_the_friction_map() {
+    // T = TC + cv·v at 1–30 mm/s: the map's coulomb-viscous fit within
+    // 2 % of the true curve over the speeds tested; a model with a branch,
+    // never an error.
+    let cv = 2.0;
+    let speeds = [1e-3, 2e-3, 3e-3, 5e-3, 8e-3, 0.012, 0.02, 0.03];
+    let recordings: Vec<_> = speeds
+        .iter()
+        .enumerate()
+        .map(|(k, &belt)| {
+            let (s, mut setup, _) = summary(&twin(belt, cv, 1.0, 2.0, 40 + k as u64), belt);
+            setup.name = format!("v{belt}");
+            (s, setup)
+        })
+        .collect();
+    let options = IdentifyOptions {
+        positive: FormChoice::Form(coulomb_viscous::FORM),
+        ..IdentifyOptions::default()
+    };
+    let model = identify::fit_recordings(&recordings, &options).unwrap();
+    assert!(model.negative.is_none());
+    let b = model.positive.as_ref().unwrap();
+    assert_eq!(model.fit.steady_points.len(), 8);
+    let curve = b.branch().unwrap();
+    for &v in &speeds {
+        let truth = TC + cv * v;
+        let got = curve.eval(v).0;
+        assert!(
+            (got - truth).abs() < 0.02 * truth.abs(),
+            "{v}: {got} vs {truth}"
+        );
+    }
+    for (name, seg) in &model.segments {
+        assert_eq!(seg.regime, Some(Regime::SteadySliding), "{name}");
+    }
+}
+
+#[test]
+fn one_sliding_recording_is_a_model_without_branches_not_an_error() {
+    let belt = 0.005;
+    let (s, setup, _) = summary(&twin(belt, 2.0, 1.0, 2.0, 5), belt);
+    let model = identify::fit_recordings(&[(s, setup)], &IdentifyOptions::default()).unwrap();
+    assert!(model.positive.is_none() && model.negative.is_none());
+    assert_eq!(model.fit.steady_points.len(), 1);
+    assert!(
+        model.fit.notes[0].contains("1 speed(s)"),
+        "{:?}",
+        model.fit.notes
+    );
+}
+
+#[test]
+fn the_short_slip_twin_sticks_and_slips() {
+    // The short-slip twins' weakening law (short_slips.rs: the kinetic
+    // force 20 % below the static limit at zero slip, 20 % lower still
+    // with speed), pulled at 0.1 mm/s: sticks far longer than its slips.
+    let belt = 1e-4;
+    let branch = |sign: f64| {
+        double_exponential::branch(sign * TC, sign * -0.022, 1.0, sign * 0.010, 0.002, 0.0)
+    };
+    let e = emulate(&EmulateSpec {
+        law: EmulatedLaw::Measured {
+            positive: branch(1.0),
+            negative: branch(-1.0),
+        },
+        duration_s: 10.0,
+        ..spec(belt, 3)
+    })
+    .unwrap();
+    let (_, _, s) = summary(&e, belt);
+    let ev = s.regime_evidence.as_ref().unwrap();
+    assert_eq!(s.regime, Some(Regime::StickSlip), "{}", ev.reason);
+    assert!(ev.median_stick_s.unwrap() > ev.median_motion_s.unwrap());
+    assert!(ev.sticks >= 5, "{ev:?}");
+    assert!(s.sliding_friction_n.is_none());
+}
