@@ -62,6 +62,22 @@ impl<M> CompareReport<M> {
     }
 }
 
+/// The recording's regime and why, with its sliding friction when it
+/// slides, as the report's first line says it.
+fn regime_line(states: &States, setup: &RecordingSetup, guard: usize) -> Option<String> {
+    let s = crate::identify::recording_summary(states, setup, guard);
+    let (regime, evidence) = (s.regime?, s.regime_evidence?);
+    let sliding = match (s.sliding_friction_n, s.sliding_speed_m_per_s) {
+        (Some(f), Some(v)) => format!(
+            "; sliding friction {:.5}{} N at {v:.4e} m/s",
+            f.value,
+            f.stderr.map_or_else(String::new, |e| format!(" ± {e:.2e}"))
+        ),
+        _ => String::new(),
+    };
+    Some(format!("{regime}: {}{sliding}", evidence.reason))
+}
+
 /// A comparison of one conditioned recording, compared and reported in
 /// memory.
 fn report_of(
@@ -94,6 +110,7 @@ fn report_of(
             "guard_samples": guard,
         }),
         truth: truth_law(Path::new(&setup.name)),
+        regime: regime_line(states, setup, guard),
     };
     let report = Report::build(model, states, &comparison, guard, &context)?;
     Ok((report, comparison.metrics))

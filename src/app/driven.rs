@@ -361,6 +361,7 @@ fn build_report(
             "guide_speed_m_per_s": c.guide_speed_m_per_s,
         }),
         truth: None,
+        regime: None,
     };
     let report = page::build(model, c, &comparison, &context, q)?;
     Ok((report, comparison.metrics))

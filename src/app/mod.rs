@@ -14,6 +14,7 @@ pub mod compare;
 pub mod driven;
 pub mod dynamics;
 pub mod filter;
+pub mod friction_map;
 pub mod identify;
 pub mod init;
 pub mod print;

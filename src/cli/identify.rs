@@ -218,3 +218,43 @@ pub fn identify(a: &IdentifyCommandArgs) -> Result<()> {
     };
     print_model(&model, &a.out, a.identify.condition.json)
 }
+
+#[derive(clap::Args)]
+pub struct FrictionMapArgs {
+    /// A table of steady points (.csv with a header row, or .parquet):
+    /// `speed_m_per_s` and `friction_n` (signed as the speed), optionally
+    /// `stderr_n` and `normal_n`.
+    table: PathBuf,
+    /// Form of the positive branch, or auto (chosen by leaving out one
+    /// point at a time) [default: auto].
+    #[arg(long, value_enum, default_value = "auto")]
+    positive: FormChoice,
+    /// Form of the negative branch, or auto [default: auto].
+    #[arg(long, value_enum, default_value = "auto")]
+    negative: FormChoice,
+    /// Fit the coefficient F/N (the table needs `normal_n`).
+    #[arg(long)]
+    coefficient: bool,
+    /// The model file to write (models/NAME.json).
+    #[arg(long)]
+    out: PathBuf,
+    /// Print the result as JSON.
+    #[arg(long)]
+    json: bool,
+}
+
+pub fn friction_map(a: &FrictionMapArgs) -> Result<()> {
+    frictionlab::app::recordings_exist(std::slice::from_ref(&a.table))?;
+    let options = frictionlab::identify::IdentifyOptions {
+        positive: a.positive,
+        negative: a.negative,
+        quantity: if a.coefficient {
+            frictionlab::identify::Quantity::Coefficient
+        } else {
+            frictionlab::identify::Quantity::Force
+        },
+        ..Default::default()
+    };
+    let model = frictionlab::app::friction_map::friction_map(&a.table, &options, &a.out)?;
+    print_model(&model, &a.out, a.json)
+}

@@ -53,6 +53,10 @@ enum Command {
     /// Ingest and fit in one go: one or more recordings of one rig (for
     /// example at several belt speeds) into one friction model.
     Identify(identify::IdentifyCommandArgs),
+    /// A friction map from a table of steady points (the friction at each
+    /// sliding speed of constant-speed tests): the branch forms fitted to
+    /// them, weighted by their errors, into a model file.
+    FrictionMap(identify::FrictionMapArgs),
     /// Elliptic (Cauer) filters: design, minimum order, and applying one to
     /// a column of a table.
     #[command(subcommand)]
@@ -132,6 +136,7 @@ pub fn run(cli: Cli) -> Result<()> {
         Command::Ingest(a) => identify::ingest(&a),
         Command::Fit(a) => identify::fit(&a),
         Command::Identify(a) => identify::identify(&a),
+        Command::FrictionMap(a) => identify::friction_map(&a),
         Command::Filter(c) => filter::filter(c),
         Command::Compare(a) => compare::compare(&a),
         Command::Poincare(a) => simulate::poincare(&a),

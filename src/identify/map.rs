@@ -71,10 +71,7 @@ pub type MapFit = (Option<FittedBranch>, Option<FittedBranch>, Vec<String>);
 ///
 /// # Errors
 /// [`IdentifyError::Branch`] when the form cannot be fitted to the points.
-pub fn fit(
-    points: &[SteadyPoint],
-    options: &IdentifyOptions,
-) -> Result<MapFit, IdentifyError> {
+pub fn fit(points: &[SteadyPoint], options: &IdentifyOptions) -> Result<MapFit, IdentifyError> {
     let mut fitted = [None, None];
     let mut notes = Vec::new();
     for (slot, (name, positive)) in [("positive", true), ("negative", false)]
@@ -119,11 +116,18 @@ pub fn fit(
         } else {
             options.negative
         };
-        let (fit, selection) = super::fit_branch_form(&data, &groups, choice, slot, options)
-            .map_err(|source| IdentifyError::Branch {
-                branch: name,
-                source,
-            })?;
+        let (fit, selection) = super::fit_branch_form(
+            &data,
+            &groups,
+            choice,
+            slot,
+            options,
+            &super::select::map_candidates(),
+        )
+        .map_err(|source| IdentifyError::Branch {
+            branch: name,
+            source,
+        })?;
         let mut record = FittedBranch::of(&fit);
         if let Some(w) = &weight {
             stated_errors(&mut record, &speed, &force, w, &fit);

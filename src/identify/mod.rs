@@ -95,6 +95,9 @@ pub enum IdentifyError {
         /// Each recording's verdict, `name: verdict`, joined by `; `.
         verdicts: String,
     },
+    /// A table of steady points too small for a friction map.
+    #[error("no friction map: {notes}")]
+    NoMap { notes: String },
     /// The output-error fit failed.
     #[error("output error: {0}")]
     OutputError(#[from] output_error::OutputErrorError),
@@ -424,13 +427,18 @@ fn fit_pass(
             force,
             weight: (points.len() > 1).then_some(pooled.weight.as_slice()),
         };
-        let (fit, selection) =
-            fit_branch_form(&data, &pooled.event, form, slot, options).map_err(|source| {
-                IdentifyError::Branch {
-                    branch: name,
-                    source,
-                }
-            })?;
+        let (fit, selection) = fit_branch_form(
+            &data,
+            &pooled.event,
+            form,
+            slot,
+            options,
+            &select::candidates(),
+        )
+        .map_err(|source| IdentifyError::Branch {
+            branch: name,
+            source,
+        })?;
         for i in 0..speed.len() {
             let r = force[i] - fit.eval(speed[i]);
             pass.residual_sq[owner[i]] += r * r;
@@ -461,11 +469,17 @@ pub(super) fn fit_branch_form(
     form: FormChoice,
     slot: usize,
     options: &IdentifyOptions,
+    candidates: &[Form],
 ) -> Result<(BranchFit, Option<select::Selection>), FitError> {
     Ok(match form {
         FormChoice::Auto => {
-            let (fit, sel) =
-                select::choose_form_among(data, event, &options.fit, options.refused[slot])?;
+            let (fit, sel) = select::choose_form_from(
+                data,
+                event,
+                &options.fit,
+                options.refused[slot],
+                candidates,
+            )?;
             (fit, Some(sel))
         }
         FormChoice::Form(form) => {
@@ -848,6 +862,26 @@ fn sliding_model(
         segments,
         conditioning,
     ))
+}
+
+/// A friction map from a table of steady points (no recordings): the
+/// branches fitted to `points` as [`map::fit`] does, the points kept in
+/// the model's fit summary. The caller fills in the provenance's input.
+///
+/// # Errors
+/// [`IdentifyError::NothingToFit`] when no direction has enough speeds;
+/// [`IdentifyError::Branch`] when a form cannot be fitted.
+pub fn fit_steady_points(
+    points: &[map::SteadyPoint],
+    options: &IdentifyOptions,
+) -> Result<FrictionModel, IdentifyError> {
+    let model = sliding_model(&[], points, BTreeMap::new(), BTreeMap::new(), options, 0)?;
+    if model.positive.is_none() && model.negative.is_none() {
+        return Err(IdentifyError::NoMap {
+            notes: model.fit.notes.join("; "),
+        });
+    }
+    Ok(model)
 }
 
 /// The model of `recordings` from its parts, with its provenance.

@@ -93,6 +93,14 @@ pub fn candidates() -> Vec<Form> {
         .collect()
 }
 
+/// The forms `auto` chooses among for a friction map, simplest first.
+pub fn map_candidates() -> Vec<Form> {
+    Form::all()
+        .into_iter()
+        .filter(|f| f.def().map_candidate())
+        .collect()
+}
+
 /// A set of forms: those a later stage (output error, the domain check)
 /// refused, which `auto` then passes over.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
@@ -617,11 +625,25 @@ pub fn choose_form_among(
     options: &FitOptions,
     refused: FormSet,
 ) -> Result<(BranchFit, Selection), FitError> {
+    choose_form_from(data, groups, options, refused, &candidates())
+}
+
+/// [`choose_form_among`] over the forms `candidates` (simplest first).
+///
+/// # Errors
+/// [`FitError`] when no candidate that is not refused can be fitted.
+pub fn choose_form_from(
+    data: &BranchData<'_>,
+    groups: &[usize],
+    options: &FitOptions,
+    refused: FormSet,
+    candidates: &[Form],
+) -> Result<(BranchFit, Selection), FitError> {
     let fmax = max_force(data);
     let (folds, cycle) = folds_by_cycle(groups);
     let mut scores = Vec::new();
     let mut fits = Vec::new();
-    let candidates = candidates();
+    let candidates = candidates.to_vec();
     for &form in &candidates {
         if refused.contains(form) {
             scores.push(FormScore {

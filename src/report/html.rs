@@ -49,6 +49,8 @@ pub struct Page<'a> {
     pub criteria: Vec<super::verdict::Criterion>,
     /// The law the recording was made with, if it ships one.
     pub truth: Option<&'a serde_json::Value>,
+    /// The recording's regime and why.
+    pub regime: Option<&'a str>,
 }
 
 pub(crate) const STYLE: &str = "body{font-family:DejaVu Sans,Helvetica,Arial,sans-serif;max-width:1100px;margin:2em auto;padding:0 1em;color:#222;line-height:1.4}\
@@ -191,6 +193,15 @@ fn head(out: &mut String, page: &Page<'_>) {
         super::verdict::STYLE,
         escape(&page.title)
     );
+    if let Some(r) = page.regime {
+        let (name, why) = r.split_once(": ").unwrap_or((r, ""));
+        let _ = writeln!(
+            out,
+            "<p id=\"regime\"><strong>Regime: {}.</strong> {}</p>",
+            escape(name),
+            escape(why)
+        );
+    }
     out.push_str(&super::verdict::html(
         &page.criteria,
         &super::verdict::param_rows(page.model, page.truth),

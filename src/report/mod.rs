@@ -89,6 +89,8 @@ pub struct ReportContext {
     /// The friction law the recording was made with, when it ships one (a
     /// twin's truth file's `law`): shown beside the fitted parameters.
     pub truth: Option<serde_json::Value>,
+    /// What the recording shows (its regime and why), shown at the top.
+    pub regime: Option<String>,
 }
 
 /// One recording's comparison report, in memory: every figure drawn, the
@@ -410,6 +412,7 @@ impl Report {
             warnings: warnings.clone(),
             criteria: criteria.clone(),
             truth: context.truth.as_ref(),
+            regime: context.regime.as_deref(),
         };
         let metrics = metrics_json(context, comparison, &criteria, &warnings);
         Ok(Report {

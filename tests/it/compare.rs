@@ -249,6 +249,12 @@ fn the_identified_model_closes_the_loop_on_a_noisy_recording() {
     // Every figure on the page has its SVG and PNG beside it; no temporary
     // files are left.
     let html = std::fs::read_to_string(out.join("report.html")).unwrap();
+    // What the recording shows comes first, before the verdict.
+    let regime = html
+        .find("<p id=\"regime\"><strong>Regime: ")
+        .expect("a regime line");
+    assert!(regime < html.find("<section id=\"verdict\"").unwrap());
+    assert!(html[regime..].contains("stick fraction"));
     let ids: Vec<&str> = html
         .match_indices("<figure id=\"")
         .map(|(i, _)| {

@@ -5,6 +5,7 @@
 //! independent route: a running median and force drops, no filter, no
 //! differentiation.
 
+use frictionlab::identify::regime::Regime;
 use frictionlab::model::form::stribeck;
 use std::path::{Path, PathBuf};
 
@@ -245,7 +246,11 @@ pub(crate) fn raw_reading(force_over_weight: &[f64]) -> RawReading {
 /// chosen from the data and the negative branch's form chosen by
 /// cross-validation: the stick velocity, the breakaway coefficient and the
 /// kinetic curve against the raw reading.
-fn whole_recording(file: &str, v_um_per_s: f64) {
+/// `regime`: the regimes the recording may be given; `stick_fraction`:
+/// the range its stick fraction must lie in (the slider sticks less the
+/// faster it is pulled: nearly always at 42 µm/s, three quarters of the
+/// time at 1100, about a third at 4300, near the transition to sliding).
+fn whole_recording(file: &str, v_um_per_s: f64, regime: &[Regime], stick_fraction: [f64; 2]) {
     use frictionlab::identify::{self, RecordingSetup};
     use frictionlab::model::rig::Auto;
     let rig_path = fixture("rig.toml");
@@ -272,6 +277,20 @@ fn whole_recording(file: &str, v_um_per_s: f64) {
     let b = &s.segmentation.breakaway_negative;
     let mu_s = b.iter().map(|f| f.abs()).sum::<f64>() / b.len() as f64 / weight;
     let choice = s.filter.as_ref().unwrap();
+    let summary = identify::recording_summary(&s, &setup, 0);
+    let ev = summary.regime_evidence.as_ref().unwrap();
+    eprintln!(
+        "{file}: regime {:?}: {} sticks, {} motions (raw drops {}), stick fraction {:.3}, median stick {:?} s, motion {:?} s",
+        summary.regime, ev.sticks, ev.motions, raw.drops, ev.stick_fraction, ev.median_stick_s, ev.median_motion_s
+    );
+    assert!(regime.contains(&summary.regime.unwrap()), "{}", ev.reason);
+    assert!(
+        ev.stick_fraction >= stick_fraction[0] && ev.stick_fraction <= stick_fraction[1],
+        "{}",
+        ev.stick_fraction
+    );
+    // Every whole stick ends in a motion.
+    assert!(ev.motions.abs_diff(ev.sticks) <= 1);
     let model =
         identify::fit_recordings(&[(s.clone(), setup)], &crate::twin_checks::auto_forms()).unwrap();
     let negative = model
@@ -360,17 +379,26 @@ fn whole_recording(file: &str, v_um_per_s: f64) {
 
 #[test]
 fn the_whole_recording_at_42_um_per_s_holds() {
-    whole_recording("k168Nm_v42.csv", 42.0);
+    whole_recording("k168Nm_v42.csv", 42.0, &[Regime::StickSlip], [0.95, 1.0]);
 }
 
 #[test]
 fn the_recording_at_1100_um_per_s_holds() {
-    whole_recording("k168Nm_v1100.csv", 1100.0);
+    whole_recording("k168Nm_v1100.csv", 1100.0, &[Regime::StickSlip], [0.6, 0.9]);
 }
 
 #[test]
 fn the_recording_at_4300_um_per_s_holds() {
-    whole_recording("k168Nm_v4300.csv", 4300.0);
+    // Near the transition: sticks about as long as the motions, either
+    // side of the boundary by the filter chosen (the auto cutoff here gives
+    // sticks of 21 ms against motions of 41 ms, the rig file's 50 Hz 33 and
+    // 33 ms).
+    whole_recording(
+        "k168Nm_v4300.csv",
+        4300.0,
+        &[Regime::StickSlip, Regime::Intermittent],
+        [0.2, 0.6],
+    );
 }
 
 /// Identifies the first 60 s of the 42 µm/s recording with the default

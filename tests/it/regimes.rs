@@ -6,7 +6,7 @@
 use frictionlab::acquire::emulate::{emulate, EmulateSpec, Emulated, EmulatedLaw, SensorModel};
 use frictionlab::identify::regime::Regime;
 use frictionlab::identify::{self, FormChoice, IdentifyOptions, SegmentSummary};
-use frictionlab::model::form::{coulomb_viscous, double_exponential};
+use frictionlab::model::form::{coulomb_viscous, double_exponential, stribeck_viscous};
 use frictionlab::model::rig::RigFile;
 
 use crate::common::rig_path;
@@ -232,4 +232,92 @@ fn the_short_slip_twin_sticks_and_slips() {
     assert!(ev.median_stick_s.unwrap() > ev.median_motion_s.unwrap());
     assert!(ev.sticks >= 5, "{ev:?}");
     assert!(s.sliding_friction_n.is_none());
+}
+
+/// A table of steady points on T = 0.05 + 0.03·exp(−v/0.004) + 1.5·v (a
+/// Stribeck curve with a viscous rise, as constant-speed tests of a
+/// lubricated contact give), each with a 0.3 % error drawn from a fixed
+/// sequence.
+fn stribeck_table(dir: &std::path::Path) -> std::path::PathBuf {
+    let truth = |v: f64| 0.05 + 0.03 * (-v / 0.004).exp() + 1.5 * v;
+    let wobble = [0.7, -1.1, 0.4, 1.6, -0.3, -0.9, 1.2, -0.5, 0.2, -1.4];
+    let mut text = String::from("speed_m_per_s,friction_n,stderr_n,normal_n\n");
+    for (k, w) in wobble.iter().enumerate() {
+        let v = 5e-4 * 1.6f64.powi(k as i32);
+        let f = truth(v);
+        let se = 0.003 * f;
+        text.push_str(&format!("{v},{},{se},0.5\n", f + w * se));
+    }
+    let path = dir.join("steady.csv");
+    std::fs::write(&path, text).unwrap();
+    path
+}
+
+#[test]
+fn a_table_of_steady_points_gives_a_friction_map_and_its_model_file() {
+    use frictionlab::app::friction_map::friction_map;
+    let dir = crate::common::scratch("regimes-table");
+    let table = stribeck_table(&dir);
+    let out = dir.join("map.json");
+    let options = IdentifyOptions {
+        positive: FormChoice::Auto,
+        ..IdentifyOptions::default()
+    };
+    let model = friction_map(&table, &options, &out).unwrap();
+    let b = model.positive.as_ref().unwrap();
+    // The map follows the table's points within 3 of their errors (the
+    // chosen form need not be the truth's, only describe it).
+    let curve = b.branch().unwrap();
+    for p in &model.fit.steady_points {
+        let r = (curve.eval(p.speed_m_per_s).0 - p.friction) / p.stderr.unwrap();
+        assert!(r.abs() < 3.0, "{}: {r} errors off ({})", p.input, b.form);
+    }
+    assert_eq!(b.form, stribeck_viscous::FORM, "{:?}", b.selection);
+    // The truth's parameters within 3 standard errors.
+    for (name, truth) in [("ts", 0.08), ("td", 0.05), ("vs", 0.004), ("cv", 1.5)] {
+        let (p, se) = (b.params[name], b.stderr[name].unwrap());
+        assert!(
+            (p - truth).abs() < 3.0 * se,
+            "{name} {p} ± {se}, truth {truth}"
+        );
+    }
+    // A form that cannot follow the rise misfits the points beyond their
+    // errors, and says so.
+    let wrong = IdentifyOptions {
+        positive: FormChoice::Form(frictionlab::model::form::stribeck::FORM),
+        ..IdentifyOptions::default()
+    };
+    let m = friction_map(&table, &wrong, &dir.join("wrong.json")).unwrap();
+    let w = &m.positive.as_ref().unwrap().warnings;
+    assert!(
+        w.iter().any(|w| w.contains("misfits the steady points")),
+        "{w:?}"
+    );
+    let back = frictionlab::identify::FrictionModel::parse(&std::fs::read_to_string(&out).unwrap())
+        .unwrap();
+    assert_eq!(back.fit.steady_points.len(), 10);
+    assert_eq!(back.provenance.input, vec![table.display().to_string()]);
+}
+
+#[test]
+fn a_bad_steady_point_is_named_and_nothing_is_written() {
+    use frictionlab::app::friction_map::friction_map;
+    let dir = crate::common::scratch("regimes-bad-table");
+    let table = dir.join("bad.csv");
+    std::fs::write(&table, "speed_m_per_s,friction_n\n0.001,0.1\n0,0.2\n").unwrap();
+    let out = dir.join("map.json");
+    let e = friction_map(&table, &IdentifyOptions::default(), &out).unwrap_err();
+    let text = e.to_string();
+    assert!(
+        text.contains("bad.csv") && text.contains("speed_m_per_s") && text.contains("row 2"),
+        "{text}"
+    );
+    assert!(!out.exists());
+    // Too few speeds: said, nothing written.
+    std::fs::write(&table, "speed_m_per_s,friction_n\n0.001,0.1\n0.002,0.2\n").unwrap();
+    let text = friction_map(&table, &IdentifyOptions::default(), &out)
+        .unwrap_err()
+        .to_string();
+    assert!(text.contains("fewer than the 4"), "{text}");
+    assert!(!out.exists());
 }

@@ -719,11 +719,13 @@ fn check_fields(fit: &FitSummary, p: &Provenance) -> Result<(), ModelFileError> 
             ));
         }
     }
-    if !is_hash(&p.rig_sha256) {
+    // A friction map of a table of steady points has no rig: both empty.
+    let no_rig = p.rig.is_empty() && p.rig_sha256.is_empty();
+    if !no_rig && !is_hash(&p.rig_sha256) {
         return Err(field(
             "provenance.rig_sha256".into(),
             format!("`{}`", p.rig_sha256),
-            "64 hexadecimal digits",
+            "64 hexadecimal digits (or empty with an empty `rig`: a map of steady points)",
         ));
     }
     let settings = &p.settings;

@@ -25,6 +25,7 @@ pub mod double_exponential;
 pub mod linear;
 pub mod negative_slope;
 pub mod stribeck;
+pub mod stribeck_viscous;
 
 /// The most parameters (fitted and fixed) of any form.
 pub const MAX_PARAMS: usize = 8;
@@ -34,11 +35,12 @@ pub const MAX_FITTED: usize = 6;
 
 /// The built-in forms, simplest first: the order in which `auto` prefers
 /// them when their held-out errors are within one standard error.
-pub const BUILT_IN: [Form; 5] = [
+pub const BUILT_IN: [Form; 6] = [
     linear::FORM,
     coulomb_viscous::FORM,
     negative_slope::FORM,
     stribeck::FORM,
+    stribeck_viscous::FORM,
     double_exponential::FORM,
 ];
 
@@ -350,9 +352,14 @@ pub trait FormDef: Send + Sync + 'static {
         let fitted = p.len() - fixed.len();
         p[..fitted].iter().chain(fixed).copied().collect()
     }
-    /// Whether `auto` chooses among it.
+    /// Whether `auto` chooses among it for slips.
     fn auto_candidate(&self) -> bool {
         true
+    }
+    /// Whether `auto` chooses among it for friction maps (steady points
+    /// over a wide range of speeds); by default as for slips.
+    fn map_candidate(&self) -> bool {
+        self.auto_candidate()
     }
 }
 
