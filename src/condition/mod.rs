@@ -1,6 +1,6 @@
 //! Signal conditioning: elliptic (Cauer) filter design at SciPy parity,
-//! second-order-section cascades and zero-phase filtering, despiking, and
-//! differentiation.
+//! second-order-section cascades and zero-phase filtering, despiking,
+//! differentiation and total-variation denoising.
 //!
 //! - [`elliptic`]: Jacobi elliptic functions and the analog prototype.
 //! - [`design`]: digital designs of every band type, second-order
@@ -8,6 +8,7 @@
 //! - [`sos`]: running cascades, causal and zero-phase.
 //! - [`hampel`]: running-median despiking.
 //! - [`differentiate`]: the real differentiator and central differences.
+//! - [`tv`]: second-order total-variation denoising into straight pieces.
 
 pub mod complex;
 pub mod design;
@@ -15,6 +16,7 @@ pub mod differentiate;
 pub mod elliptic;
 pub mod hampel;
 pub mod sos;
+pub mod tv;
 
 pub use complex::{Complex, ComplexExt};
 pub use design::{Band, Design, DesignError, EllipticSpec, MinimumOrder, OrderSpec};
@@ -33,4 +35,6 @@ pub enum ConditionError {
     Filter(#[from] FilterError),
     #[error("differentiate: {0}")]
     Differentiate(#[from] differentiate::DifferentiateError),
+    #[error(transparent)]
+    TotalVariation(#[from] tv::TvError),
 }
