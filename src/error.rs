@@ -19,6 +19,7 @@ use crate::driven::DrivenError;
 use crate::identify::chain::ChainError;
 use crate::identify::fit::FitError;
 use crate::identify::model_file::ModelFileError;
+use crate::identify::motions::MotionError;
 use crate::identify::rsf::InvertError;
 use crate::identify::IdentifyError;
 use crate::model::rig::RigError;
@@ -128,6 +129,9 @@ pub enum Error {
     /// Identification.
     #[error(transparent)]
     Identify(#[from] IdentifyError),
+    /// Finding a slider's motions.
+    #[error(transparent)]
+    Motions(#[from] MotionError),
     /// A model file.
     #[error(transparent)]
     ModelFile(#[from] ModelFileError),

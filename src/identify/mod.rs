@@ -49,6 +49,7 @@ pub mod conditioning;
 pub mod fit;
 pub(crate) mod lsq;
 pub mod model_file;
+pub mod motions;
 pub mod output_error;
 mod refine;
 pub mod rsf;
