@@ -1,4 +1,5 @@
-//! `frictionlab filter design | order | apply`.
+//! `frictionlab filter design | order | apply` (elliptic, or total
+//! variation with the slider's motions).
 
 use std::path::PathBuf;
 
@@ -7,9 +8,13 @@ use serde::Serialize;
 
 use crate::condition::differentiate::{central_difference, real_derivative, Discretisation};
 use crate::condition::hampel::Hampel;
+use crate::condition::tv::{denoise, TvDenoised, TvSettings};
 use crate::condition::ConditionError;
 use crate::condition::{Design, EllipticSpec, MinimumOrder, OrderSpec, PadLen};
 use crate::error::{Error, Result};
+use crate::identify::motions::{
+    motions_from_force, MotionError, Motions, SpringSlider, Thresholds,
+};
 use crate::table::{f64_column, read_frame, write_frame, TableError};
 
 /// `filter design --json`: the sections, gain, zeros and poles.
@@ -68,13 +73,32 @@ pub fn order(spec: &OrderSpec) -> Result<MinimumOrder> {
     Ok(spec.minimum_order()?)
 }
 
-/// What `filter apply` computes.
+/// What `filter apply` computes: one column of `input`, through
+/// `method`, written with the new columns beside the input's to `output`.
 #[derive(Debug, Clone, PartialEq)]
 pub struct ApplySpec {
     pub input: PathBuf,
     pub column: String,
+    pub method: Method,
+    pub output: PathBuf,
+}
+
+/// How `filter apply` conditions the column.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Method {
+    /// Despiking, an elliptic filter and a derivative: `NAME_despiked`,
+    /// `NAME_filtered`, `NAME_derivative`.
+    Elliptic(EllipticApply),
+    /// Total-variation denoising (`NAME_tv`), and the slider's motions
+    /// from it (`NAME_tv_velocity`, `NAME_tv_moving`).
+    TotalVariation(TvApply),
+}
+
+/// The elliptic chain of `filter apply`.
+#[derive(Debug, Clone, PartialEq)]
+pub struct EllipticApply {
     /// The filter; its `sample_rate_hz` is replaced by the rate resolved
-    /// from [`ApplySpec::sample_rate_hz`] and the table's time column.
+    /// from [`EllipticApply::sample_rate_hz`] and the table's time column.
     pub filter: EllipticSpec,
     /// The rate asked for, Hz; by default the rate of the table's time
     /// column (`t`, `time`, `t_s`, `Time (s)`, …), which a rate given must
@@ -86,7 +110,24 @@ pub struct ApplySpec {
     pub unit_dc_gain: bool,
     pub despike: Option<Hampel>,
     pub derivative: Option<Derivative>,
-    pub output: PathBuf,
+}
+
+/// Total-variation denoising in `filter apply`.
+#[derive(Debug, Clone, PartialEq)]
+pub struct TvApply {
+    pub settings: TvSettings,
+    /// The slider's motions from the denoised force, if asked for.
+    pub motions: Option<MotionSpec>,
+    /// The rate asked for, Hz (only the motions need one), checked as
+    /// [`EllipticApply::sample_rate_hz`].
+    pub sample_rate_hz: Option<f64>,
+}
+
+/// The spring–slider and thresholds of the motions (docs/denoise.md).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct MotionSpec {
+    pub rig: SpringSlider,
+    pub thresholds: Thresholds,
 }
 
 /// How `filter apply` differentiates the filtered column.
@@ -108,6 +149,34 @@ pub struct ApplyReport {
     pub columns_added: Vec<String>,
     pub despiked: Option<usize>,
     pub padlen: Option<usize>,
+    /// The total-variation solve, with `--kind tv`.
+    pub total_variation: Option<TvSummary>,
+    /// The slider's motions, when asked for.
+    pub motions: Option<Motions>,
+}
+
+/// A total-variation solve's certificate.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct TvSummary {
+    pub lambda: f64,
+    pub duality_gap: f64,
+    pub relative_gap: f64,
+    pub iterations: usize,
+    pub objective: f64,
+    pub polished: bool,
+}
+
+impl TvSummary {
+    fn of(lambda: f64, r: &TvDenoised) -> TvSummary {
+        TvSummary {
+            lambda,
+            duality_gap: r.duality_gap,
+            relative_gap: r.relative_gap,
+            iterations: r.iterations,
+            objective: r.objective,
+            polished: r.polished,
+        }
+    }
 }
 
 /// The sample rate of a table: `given`, checked against the table's time
@@ -153,10 +222,36 @@ fn table_rate(
     }
 }
 
-/// `filter apply`: reads the column, despikes, filters (causal or zero
-/// phase) and differentiates it, and writes the input with the new
-/// columns `NAME_despiked`, `NAME_filtered`, `NAME_derivative` beside the
-/// original.
+/// The time of a table's first row, s (0 without a time column).
+fn table_start(df: &polars::prelude::DataFrame, input: &std::path::Path) -> Result<f64> {
+    use crate::acquire::tabular::time_column_scale;
+    let time = df
+        .get_column_names()
+        .iter()
+        .map(|n| n.to_string())
+        .find_map(|n| time_column_scale(&n).map(|scale| (n, scale)));
+    match time {
+        Some((name, scale)) => Ok(f64_column(df, &name, input)?
+            .first()
+            .map_or(0.0, |t| t * scale)),
+        None => Ok(0.0),
+    }
+}
+
+/// The columns `filter apply` adds, and what it says of them.
+#[derive(Default)]
+struct Added {
+    columns: Vec<(String, Vec<f64>)>,
+    despiked: Option<usize>,
+    padlen: Option<usize>,
+    total_variation: Option<TvSummary>,
+    motions: Option<Motions>,
+}
+
+/// `filter apply`: reads the column, conditions it by `spec.method` and
+/// writes the input with the new columns beside the original (elliptic:
+/// `NAME_despiked`, `NAME_filtered`, `NAME_derivative`; total variation:
+/// `NAME_tv`, with motions `NAME_tv_velocity` and `NAME_tv_moving`).
 ///
 /// # Errors
 /// [`Error`] naming the file, column, row or setting at fault; the output
@@ -164,66 +259,13 @@ fn table_rate(
 pub fn apply(spec: &ApplySpec) -> Result<ApplyReport> {
     let input = spec.input.as_path();
     let mut df = read_frame(input)?;
-    let mut filter = spec.filter.clone();
-    filter.sample_rate_hz = table_rate(&df, input, spec.sample_rate_hz)?;
-    let mut design = filter.design()?;
-    if spec.unit_dc_gain {
-        if spec.filter.band != crate::condition::Band::Lowpass {
-            return Err(Error::setting(
-                "unit_dc_gain",
-                spec.filter.band.as_str(),
-                "a low-pass filter: only it has a pass band at DC",
-            ));
-        }
-        design.sos = design.sos.with_unit_dc_gain();
-    }
     let x = f64_column(&df, &spec.column, input)?;
-    let at = |e: ConditionError| Error::Signal {
-        path: input.to_path_buf(),
-        column: spec.column.clone(),
-        source: e,
+    let added = match &spec.method {
+        Method::Elliptic(e) => elliptic(spec, e, &df, x)?,
+        Method::TotalVariation(tv) => total_variation(spec, tv, &df, x)?,
     };
-
-    let mut added: Vec<(String, Vec<f64>)> = Vec::new();
-    let mut despiked = None;
-    let mut signal = x;
-    if let Some(hampel) = &spec.despike {
-        let d = hampel
-            .apply(&signal)
-            .map_err(|e| at(ConditionError::from(e)))?;
-        despiked = Some(d.replaced_count());
-        signal = d.values;
-        added.push((format!("{}_despiked", spec.column), signal.clone()));
-    }
-    let (filtered, padlen) = if spec.zero_phase {
-        let n = design.sos.padlen(spec.padlen, signal.len());
-        let y = design
-            .sos
-            .filtfilt(&signal, spec.padlen)
-            .map_err(|e| at(e.into()))?;
-        (y, Some(n))
-    } else {
-        let y = design.sos.filter(&signal).map_err(|e| at(e.into()))?;
-        (y, None)
-    };
-    let dt = 1.0 / spec.filter.sample_rate_hz;
-    if let Some(derivative) = spec.derivative {
-        let d = match derivative {
-            Derivative::Central => central_difference(&filtered, dt),
-            Derivative::Real {
-                time_constant_s,
-                method,
-            } => real_derivative(&filtered, dt, time_constant_s, method),
-        }
-        .map_err(|e| at(e.into()))?;
-        added.push((format!("{}_filtered", spec.column), filtered));
-        added.push((format!("{}_derivative", spec.column), d));
-    } else {
-        added.push((format!("{}_filtered", spec.column), filtered));
-    }
-
-    let names: Vec<String> = added.iter().map(|(n, _)| n.clone()).collect();
-    for (name, values) in added {
+    let names: Vec<String> = added.columns.iter().map(|(n, _)| n.clone()).collect();
+    for (name, values) in added.columns {
         if df.column(&name).is_ok() {
             return Err(TableError::Exists {
                 path: input.to_path_buf(),
@@ -244,7 +286,122 @@ pub fn apply(spec: &ApplySpec) -> Result<ApplyReport> {
         output: spec.output.clone(),
         samples: df.height(),
         columns_added: names,
-        despiked,
-        padlen,
+        despiked: added.despiked,
+        padlen: added.padlen,
+        total_variation: added.total_variation,
+        motions: added.motions,
     })
+}
+
+/// The condition layer's error, said to be of the column of the file.
+fn signal_error(spec: &ApplySpec) -> impl Fn(ConditionError) -> Error + '_ {
+    |e| Error::Signal {
+        path: spec.input.clone(),
+        column: spec.column.clone(),
+        source: e,
+    }
+}
+
+/// Despiking, the elliptic filter (causal or zero phase), the derivative.
+fn elliptic(
+    spec: &ApplySpec,
+    e: &EllipticApply,
+    df: &polars::prelude::DataFrame,
+    x: Vec<f64>,
+) -> Result<Added> {
+    let input = spec.input.as_path();
+    let mut filter = e.filter.clone();
+    filter.sample_rate_hz = table_rate(df, input, e.sample_rate_hz)?;
+    let mut design = filter.design()?;
+    if e.unit_dc_gain {
+        if e.filter.band != crate::condition::Band::Lowpass {
+            return Err(Error::setting(
+                "unit_dc_gain",
+                e.filter.band.as_str(),
+                "a low-pass filter: only it has a pass band at DC",
+            ));
+        }
+        design.sos = design.sos.with_unit_dc_gain();
+    }
+    let at = signal_error(spec);
+    let mut added = Added::default();
+    let mut signal = x;
+    if let Some(hampel) = &e.despike {
+        let d = hampel
+            .apply(&signal)
+            .map_err(|err| at(ConditionError::from(err)))?;
+        added.despiked = Some(d.replaced_count());
+        signal = d.values;
+        added
+            .columns
+            .push((format!("{}_despiked", spec.column), signal.clone()));
+    }
+    let filtered = if e.zero_phase {
+        added.padlen = Some(design.sos.padlen(e.padlen, signal.len()));
+        design
+            .sos
+            .filtfilt(&signal, e.padlen)
+            .map_err(|err| at(err.into()))?
+    } else {
+        design.sos.filter(&signal).map_err(|err| at(err.into()))?
+    };
+    let dt = 1.0 / filter.sample_rate_hz;
+    let derivative = match e.derivative {
+        None => None,
+        Some(Derivative::Central) => Some(central_difference(&filtered, dt)),
+        Some(Derivative::Real {
+            time_constant_s,
+            method,
+        }) => Some(real_derivative(&filtered, dt, time_constant_s, method)),
+    };
+    let derivative = derivative.transpose().map_err(|err| at(err.into()))?;
+    added
+        .columns
+        .push((format!("{}_filtered", spec.column), filtered));
+    if let Some(d) = derivative {
+        added
+            .columns
+            .push((format!("{}_derivative", spec.column), d));
+    }
+    Ok(added)
+}
+
+/// Total-variation denoising, and the motions from the denoised force.
+fn total_variation(
+    spec: &ApplySpec,
+    tv: &TvApply,
+    df: &polars::prelude::DataFrame,
+    x: Vec<f64>,
+) -> Result<Added> {
+    let input = spec.input.as_path();
+    let mut added = Added::default();
+    let name = format!("{}_tv", spec.column);
+    let Some(m) = &tv.motions else {
+        let r = denoise(&x, &tv.settings).map_err(|e| signal_error(spec)(e.into()))?;
+        added.total_variation = Some(TvSummary::of(tv.settings.lambda, &r));
+        added.columns.push((name, r.x));
+        return Ok(added);
+    };
+    let dt = 1.0 / table_rate(df, input, tv.sample_rate_hz)?;
+    let t0 = table_start(df, input)?;
+    let found = motions_from_force(&x, t0, dt, &m.rig, &tv.settings, &m.thresholds).map_err(
+        |e| match e {
+            MotionError::Condition(c) => signal_error(spec)(c),
+            other => Error::from(other),
+        },
+    )?;
+    added.total_variation = Some(TvSummary::of(tv.settings.lambda, &found.denoised));
+    // The velocity over interval i at row i; the last row repeats the last
+    // interval's.
+    let mut v = found.velocity_m_per_s;
+    v.push(v.last().copied().unwrap_or(m.rig.puller_speed_m_per_s));
+    let mut moving = vec![0.0; v.len()];
+    for motion in &found.motions.motions {
+        moving[motion.start..motion.stop].fill(1.0);
+    }
+    added.columns.push((name.clone(), found.denoised.x));
+    added.columns.push((format!("{name}_velocity"), v));
+    added.columns.push((format!("{name}_moving"), moving));
+    added.motions = Some(found.motions);
+    Ok(added)
 }

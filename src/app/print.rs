@@ -515,6 +515,37 @@ impl fmt::Display for ApplyReport {
         if let Some(n) = self.despiked {
             write!(f, "\n  despiking replaced {n} samples")?;
         }
+        if let Some(tv) = &self.total_variation {
+            write!(
+                f,
+                "\n  total variation λ {}: duality gap {:.3e} ({:.3e} of the objective {:.6e}), \
+                 {} iterations{}",
+                tv.lambda,
+                tv.duality_gap,
+                tv.relative_gap,
+                tv.objective,
+                tv.iterations,
+                if tv.polished {
+                    ", exact on its active set"
+                } else {
+                    ""
+                }
+            )?;
+        }
+        if let Some(m) = &self.motions {
+            let ms = |v: Option<f64>| v.map_or("-".to_string(), |s| format!("{:.4} s", s));
+            write!(
+                f,
+                "\n  motions (noise {:e} m/s, event {:e} m/s): {}, median motion {}, median \
+                 stick {}, stick fraction {:.4}",
+                m.thresholds.noise_m_per_s,
+                m.thresholds.event_m_per_s,
+                m.motions.len(),
+                ms(m.median_motion_s),
+                ms(m.median_stick_s),
+                m.stick_fraction
+            )?;
+        }
         Ok(())
     }
 }

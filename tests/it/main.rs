@@ -9,6 +9,7 @@ mod cli;
 mod closed_form;
 mod compare;
 mod condition;
+mod denoise;
 mod docs;
 mod driven;
 mod dynamics;
