@@ -355,6 +355,27 @@ def differentiate(x, dt=None, *, fs=None, method="central", time_constant_s=None
     return back(np.stack([_native.differentiate(r, step, method, time_constant_s) for r in flat]))
 
 
+def tv_denoise(data, lam, *, gap_tolerance=1e-9, max_iters=100):
+    """Second-order total-variation denoising (docs/denoise.md):
+    ``x = argmin ½‖x − d‖² + lam·‖L x‖₁`` with ``(L x)_i = x_i/4 − x_{i+1}/2 +
+    x_{i+2}/4``, a piecewise-linear fit of ``data`` (1-D). Solved until the
+    duality gap is at most ``gap_tolerance`` of the objective (an error,
+    never an unconverged result, after ``max_iters`` iterations).
+
+    Returns ``(x, info)``: the denoised array and a dict with
+    ``duality_gap``, ``relative_gap``, ``iterations``, ``objective`` and
+    ``polished`` (whether the exact active-set solve finished the run).
+
+    >>> x, info = tv_denoise([0.0, 1.0, 2.0, 3.0, 4.0], 1.0)
+    >>> bool(np.allclose(x, [0, 1, 2, 3, 4])) and info["relative_gap"] <= 1e-9
+    True
+    """
+    d = _signal(data)
+    if d.ndim != 1:
+        raise SettingError(f"data: an array of shape {d.shape}: expected a 1-D array")
+    return _native.tv_denoise(np.ascontiguousarray(d), float(lam), float(gap_tolerance), int(max_iters))
+
+
 # ---------------------------------------------------------------------------
 # The model's dynamics
 
@@ -849,6 +870,7 @@ __all__ = [
     "simulate",
     "sosfilt",
     "sosfiltfilt",
+    "tv_denoise",
 ]
 
 

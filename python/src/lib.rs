@@ -31,6 +31,8 @@ use frictionlab::model::rig::Auto;
 use frictionlab::table::{Column, Table};
 use frictionlab::Error;
 
+mod denoise;
+
 // ---------------------------------------------------------------------------
 // Errors, the GIL and Ctrl-C
 
@@ -42,9 +44,11 @@ fn error_class(e: &Error) -> &'static str {
         }
         Error::Rig(_) => "RigError",
         Error::Design(_) => "DesignError",
-        Error::Setting { .. } | Error::Model(_) | Error::Condition(_) | Error::Signal { .. } => {
-            "SettingError"
-        }
+        Error::Setting { .. }
+        | Error::Model(_)
+        | Error::Condition(_)
+        | Error::Signal { .. }
+        | Error::Motions(_) => "SettingError",
         Error::Simulation(_) | Error::Emulate(_) | Error::RateState(_) => "SimulationError",
         Error::Chain(_)
         | Error::Fit(_)
@@ -1200,6 +1204,7 @@ fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(sosfilt, m)?)?;
     m.add_function(wrap_pyfunction!(sosfiltfilt, m)?)?;
     m.add_function(wrap_pyfunction!(differentiate, m)?)?;
+    m.add_function(wrap_pyfunction!(denoise::tv_denoise, m)?)?;
     m.add_function(wrap_pyfunction!(simulate, m)?)?;
     m.add_function(wrap_pyfunction!(poincare, m)?)?;
     m.add_function(wrap_pyfunction!(bifurcation, m)?)?;
