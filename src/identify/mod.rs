@@ -50,6 +50,7 @@ pub mod fit;
 pub(crate) mod lsq;
 pub mod map;
 pub mod model_file;
+pub mod motions;
 pub mod output_error;
 mod refine;
 pub mod regime;
