@@ -683,6 +683,35 @@ class FrictionModel:
         return self.data.get("quantity", "force")
 
     @property
+    def regimes(self) -> Dict[str, Optional[str]]:
+        """Each recording's regime: ``stick-slip``, ``intermittent``,
+        ``steady-sliding``, ``creep`` or ``stuck`` (docs/regimes.md); its
+        evidence is in ``data["segments"][name]["regime_evidence"]``."""
+        return {k: s.get("regime") for k, s in self.data.get("segments", {}).items()}
+
+    @property
+    def sliding_friction(self) -> Dict[str, Dict[str, Any]]:
+        """The recordings that slide: their friction ``value`` and
+        ``stderr`` (N, signed as v_rel), ``speed_m_per_s`` and, where the
+        normal force is known, ``coefficient``."""
+        out = {}
+        for k, s in self.data.get("segments", {}).items():
+            f = s.get("sliding_friction_n")
+            if f is not None:
+                out[k] = {
+                    **f,
+                    "speed_m_per_s": s.get("sliding_speed_m_per_s"),
+                    "coefficient": s.get("sliding_coefficient"),
+                }
+        return out
+
+    @property
+    def steady_points(self) -> List[Dict[str, Any]]:
+        """The steady points a friction map was fitted to (``input``,
+        ``speed_m_per_s``, ``friction``, ``stderr``)."""
+        return list(self.data.get("fit", {}).get("steady_points", []))
+
+    @property
     def warnings(self) -> List[str]:
         out = list(self._extra)
         for b in self.branches:

@@ -173,3 +173,17 @@ def test_a_static_limit_apart_from_the_curve_is_read_and_simulated(model, positi
     path.write_text(json.dumps(data))
     with pytest.raises(fl.ModelFileError, match="static_limit"):
         fl.load(path)
+
+
+def test_each_recording_has_its_regime(model):
+    # The shipped recording sticks and slips: a regime with sticks, and no
+    # sliding friction (that is for recordings that slide).
+    regimes = model.regimes
+    assert len(regimes) == 1
+    (name, regime), = regimes.items()
+    assert regime in ("stick-slip", "intermittent"), regime
+    evidence = model.data["segments"][name]["regime_evidence"]
+    assert 0.0 < evidence["stick_fraction"] < 1.0
+    assert evidence["sticks"] >= 3
+    assert model.sliding_friction == {}
+    assert model.steady_points == []

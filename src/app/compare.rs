@@ -446,7 +446,56 @@ pub(crate) fn report_dir_name(recording: &Path, taken: &[String]) -> String {
     name
 }
 
-fn index_html(plan: &RunPlan, reports: &[(String, CompareReport)]) -> String {
+/// The friction map's size on the index page, pixels.
+const MAP_SIZE: (u32, u32) = (900, 500);
+
+/// The index's rows of recordings without a comparison (the model has no
+/// branch to simulate), and the friction map when the model has steady
+/// points.
+fn steady_sections(model: &FrictionModel, map_svg: Option<&str>) -> String {
+    use std::fmt::Write as _;
+    let e = html::escape;
+    let mut out = String::new();
+    if model.positive.is_none() && model.negative.is_none() {
+        out.push_str("<h2 id=\"not-compared\">Recordings without a comparison</h2><p>The model has no branch to simulate: the recordings slide without sticking, at too few speeds for a friction map (four at least in a direction).</p><table id=\"regimes\"><tr><th class=\"l\">recording</th><th class=\"l\">regime</th><th>sliding friction</th><th>speed (m/s)</th><th class=\"l\">why</th></tr>");
+        for (name, seg) in &model.segments {
+            let friction = seg.sliding_friction_n.map_or("—".into(), |f| {
+                format!(
+                    "{:.5}{}",
+                    f.value,
+                    f.stderr.map_or_else(String::new, |s| format!(" ± {s:.2e}"))
+                )
+            });
+            let _ = write!(
+                out,
+                "<tr><td class=\"l\">{}</td><td class=\"l\">{}</td><td>{friction}</td><td>{}</td><td class=\"l\">{}</td></tr>",
+                e(name),
+                seg.regime.map_or("—".into(), |r| r.to_string()),
+                seg.sliding_speed_m_per_s.map_or("—".into(), |v| format!("{v:.4e}")),
+                e(seg.regime_evidence.as_ref().map_or("", |r| r.reason.as_str())),
+            );
+        }
+        out.push_str("</table>\n");
+        for n in &model.fit.notes {
+            let _ = write!(out, "<p class=\"note\">{}</p>", e(n));
+        }
+    }
+    if let Some(svg) = map_svg {
+        let _ = writeln!(
+            out,
+            "<h2 id=\"friction-map\">Friction map</h2><p>{} steady point(s): the friction at each sliding speed (the force balance's mean, its error by block averaging), and the branches fitted to them where there are enough speeds (<a href=\"friction_map.svg\">SVG</a>, <a href=\"friction_map.png\">PNG</a>).</p><figure id=\"friction_map\">{svg}</figure>",
+            model.fit.steady_points.len()
+        );
+    }
+    out
+}
+
+fn index_html(
+    plan: &RunPlan,
+    reports: &[(String, CompareReport)],
+    model: &FrictionModel,
+    map_svg: Option<&str>,
+) -> String {
     use std::fmt::Write as _;
     let e = html::escape;
     let mut out = String::new();
@@ -514,7 +563,9 @@ fn index_html(plan: &RunPlan, reports: &[(String, CompareReport)]) -> String {
             num(m.stick_fraction.simulated),
         );
     }
-    out.push_str("</table>\n</body>\n</html>\n");
+    out.push_str("</table>\n");
+    out.push_str(&steady_sections(model, map_svg));
+    out.push_str("</body>\n</html>\n");
     out
 }
 
@@ -541,7 +592,11 @@ pub fn run(plan: &RunPlan, observer: &mut dyn Observer) -> Result<RunReport> {
     let rig_name = plan.rig.display().to_string();
     let mut built = Vec::new();
     let mut taken: Vec<String> = Vec::new();
-    for (states, setup) in &identified.recordings {
+    // A model without branches (recordings that slide, at too few speeds
+    // for a map) has nothing to simulate: the index gives each recording's
+    // regime and sliding friction instead of a comparison.
+    let simulable = identified.model.positive.is_some() || identified.model.negative.is_some();
+    for (states, setup) in identified.recordings.iter().filter(|_| simulable) {
         let recording = PathBuf::from(&setup.name);
         let dir = report_dir_name(&recording, &taken);
         taken.push(dir.clone());
@@ -585,9 +640,18 @@ pub fn run(plan: &RunPlan, observer: &mut dyn Observer) -> Result<RunReport> {
                 CompareReport::of(recording, out_dir, files, report, metrics),
             ));
         }
+        let map = crate::report::figures::friction_map(&identified.model)
+            .map_err(crate::report::ReportError::from)?;
+        let map = map
+            .map(|fig| crate::report::Rendered::of(&fig, MAP_SIZE))
+            .transpose()?;
+        if let Some(r) = &map {
+            r.write(tmp)?;
+        }
+        let map_svg = map.as_ref().map(|r| r.svg.as_str());
         write_bytes(
             &tmp.join("index.html"),
-            index_html(plan, &reports).as_bytes(),
+            index_html(plan, &reports, &identified.model, map_svg).as_bytes(),
         )?;
         write_identified(&plan.model_out, &identified, &plan.request.options)?;
         model_written.set(true);

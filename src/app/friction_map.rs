@@ -94,6 +94,18 @@ pub fn friction_map(path: &Path, options: &IdentifyOptions, out: &Path) -> Resul
     model.provenance.input = vec![path.display().to_string()];
     model.provenance.sha256 =
         vec![crate::util::sha256::file_sha256(path).map_err(|e| Error::io(path, "read", e))?];
+    if let Some(dir) = out.parent().filter(|d| !d.as_os_str().is_empty()) {
+        std::fs::create_dir_all(dir).map_err(|e| Error::io(dir, "create", e))?;
+    }
+    // The map's figure beside the model (NAME.map.svg, NAME.map.png),
+    // written before the model so that a model file always has its figure.
+    if let Some(fig) =
+        crate::report::figures::friction_map(&model).map_err(crate::report::ReportError::from)?
+    {
+        let r = crate::report::Rendered::of(&fig, (900, 500))?;
+        crate::table::write_bytes(&out.with_extension("map.svg"), r.svg.as_bytes())?;
+        crate::table::write_bytes(&out.with_extension("map.png"), &r.png)?;
+    }
     super::identify::write_model(out, &model)?;
     Ok(model)
 }

@@ -131,6 +131,11 @@ pub fn fit(points: &[SteadyPoint], options: &IdentifyOptions) -> Result<MapFit, 
         let mut record = FittedBranch::of(&fit);
         if let Some(w) = &weight {
             stated_errors(&mut record, &speed, &force, w, &fit);
+            // The errors are the points' own now, not the residuals' scatter
+            // of a few degrees of freedom.
+            record
+                .warnings
+                .retain(|w| !w.contains("every stderr, is uncertain by about"));
         }
         record.warnings.insert(
             0,

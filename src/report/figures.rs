@@ -477,3 +477,87 @@ pub fn residuals(
         ),
     ])
 }
+
+/// The friction map: every steady point (the friction at a sliding speed)
+/// with its standard error as a bar, and each fitted branch's curve over
+/// its points' speeds, |friction| against log₁₀ |v| (both directions on one
+/// plot). `None` when the model holds no steady point.
+///
+/// # Errors
+/// A branch whose form or parameters cannot be evaluated.
+pub fn friction_map(model: &FrictionModel) -> Result<Option<Figure>, ModelFileError> {
+    let points = &model.fit.steady_points;
+    if points.is_empty() {
+        return Ok(None);
+    }
+    let unit = match model.quantity {
+        crate::identify::Quantity::Force => "|F| (N)",
+        crate::identify::Quantity::Coefficient => "|F/N|",
+    };
+    let mut fig = Figure::new(
+        "friction_map",
+        "Friction map: steady points (bars: one standard error) and the fitted branches",
+        "log10 |v_rel| (m/s)",
+        unit,
+    );
+    for (k, (name, positive)) in [("positive", true), ("negative", false)]
+        .into_iter()
+        .enumerate()
+    {
+        let mine: Vec<_> = points
+            .iter()
+            .filter(|p| (p.speed_m_per_s > 0.0) == positive)
+            .collect();
+        if mine.is_empty() {
+            continue;
+        }
+        let colour = if positive {
+            Colour::Measured
+        } else {
+            Colour::Other(k)
+        };
+        let x: Vec<f64> = mine.iter().map(|p| p.speed_m_per_s.abs().log10()).collect();
+        let y: Vec<f64> = mine.iter().map(|p| p.friction.abs()).collect();
+        let (mut bx, mut by) = (Vec::new(), Vec::new());
+        for (p, &xi) in mine.iter().zip(&x) {
+            if let Some(se) = p.stderr {
+                let f = p.friction.abs();
+                bx.extend([xi, xi, f64::NAN]);
+                by.extend([f - se, f + se, f64::NAN]);
+            }
+        }
+        fig = fig.points(
+            format!(
+                "steady points, v_rel {}",
+                if positive { "> 0" } else { "< 0" }
+            ),
+            colour,
+            x.clone(),
+            y,
+        );
+        if !bx.is_empty() {
+            fig = fig.line("", colour, bx, by);
+        }
+        let branch = if positive {
+            &model.positive
+        } else {
+            &model.negative
+        };
+        if let Some(b) = branch {
+            let lo = x.iter().copied().fold(f64::INFINITY, f64::min);
+            let hi = x.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+            let grid: Vec<f64> = (0..=100)
+                .map(|i| lo + (hi - lo) * i as f64 / 100.0)
+                .collect();
+            let speeds: Vec<f64> = grid.iter().map(|l| 10f64.powf(*l)).collect();
+            let (curve, _) = b.curve_with_band(&speeds)?;
+            fig = fig.line(
+                format!("{name} branch ({})", b.form),
+                Colour::Fit,
+                grid,
+                curve.iter().map(|f| f.abs()).collect::<Vec<_>>(),
+            );
+        }
+    }
+    Ok(Some(fig))
+}

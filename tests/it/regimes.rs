@@ -296,6 +296,7 @@ fn a_table_of_steady_points_gives_a_friction_map_and_its_model_file() {
     let back = frictionlab::identify::FrictionModel::parse(&std::fs::read_to_string(&out).unwrap())
         .unwrap();
     assert_eq!(back.fit.steady_points.len(), 10);
+    assert!(dir.join("map.map.svg").exists() && dir.join("map.map.png").exists());
     assert_eq!(back.provenance.input, vec![table.display().to_string()]);
 }
 
@@ -320,4 +321,53 @@ fn a_bad_steady_point_is_named_and_nothing_is_written() {
         .to_string();
     assert!(text.contains("fewer than the 4"), "{text}");
     assert!(!out.exists());
+}
+
+/// `run` on sliding twins at `speeds` written as LVM files with their rig
+/// file: the run's index page.
+fn run_sliding(name: &str, speeds: &[f64]) -> (String, std::path::PathBuf) {
+    use frictionlab::app::compare::{run, RunPlan};
+    let dir = crate::common::scratch(name);
+    let rig_file = dir.join("rig.toml");
+    std::fs::write(&rig_file, toml::to_string(&rig(speeds[0])).unwrap()).unwrap();
+    let mut recordings = Vec::new();
+    for (k, &belt) in speeds.iter().enumerate() {
+        let e = twin(belt, 2.0, 1.0, 2.0, 70 + k as u64);
+        let path = dir.join(format!("v{k}.lvm"));
+        let file = std::fs::File::create(&path).unwrap();
+        frictionlab::acquire::lvm::write_lvm(std::io::BufWriter::new(file), &e.recording).unwrap();
+        recordings.push(path);
+    }
+    let out = dir.join("report");
+    let plan = RunPlan::of(
+        &recordings,
+        Some(&rig_file),
+        (&dir.join("run.toml"), &dir.join("models"), &out),
+        None,
+        speeds,
+    )
+    .unwrap();
+    run(&plan, &mut frictionlab::app::Quiet).unwrap();
+    (
+        std::fs::read_to_string(out.join("index.html")).unwrap(),
+        out,
+    )
+}
+
+#[test]
+fn run_on_one_sliding_recording_reports_its_regime_and_friction() {
+    let (html, _) = run_sliding("run-one", &[0.005]);
+    assert!(html.contains("id=\"not-compared\""), "{html}");
+    assert!(html.contains("steady-sliding"));
+    // T = TC + 2·0.005 = 0.07 N.
+    assert!(html.contains("0.0700"), "{html}");
+}
+
+#[test]
+fn run_on_sliding_recordings_at_four_speeds_draws_their_map() {
+    let (html, out) = run_sliding("run-four", &[0.002, 0.004, 0.008, 0.016]);
+    assert!(html.contains("id=\"friction-map\""), "{html}");
+    assert!(out.join("friction_map.svg").exists() && out.join("friction_map.png").exists());
+    // Four steady points, each drawn with its bar.
+    assert!(html.contains("4 steady point(s)"));
 }
