@@ -122,7 +122,7 @@ fn model_of(
     inputs: &[PathBuf],
     rig_path: &Path,
     request: &DrivenRequest,
-    mut warnings: Vec<String>,
+    (mut warnings, normal_force_n): (Vec<String>, Option<f64>),
 ) -> Result<FrictionModel> {
     let hash = |p: &Path| file_sha256(p).map_err(|e| Error::io(p, "read", e));
     warnings.extend(f.warnings.iter().cloned());
@@ -160,7 +160,15 @@ fn model_of(
         cycles: None,
         cycle_static_limits: None,
         listed_cycles: Default::default(),
-        steady_points: Vec::new(),
+        steady_points: crate::driven::segments::steady_points(
+            recs,
+            f.mass_kg.map_or(f.summary.mass_kg, |m| m.value),
+            f.offset_n,
+            match request.settings.quantity {
+                crate::identify::Quantity::Force => 1.0,
+                crate::identify::Quantity::Coefficient => normal_force_n.unwrap_or(1.0),
+            },
+        ),
         notes: Vec::new(),
     };
     Ok(FrictionModel {
@@ -214,7 +222,14 @@ pub fn identify_files(
     for w in &warnings {
         observer.warning(w);
     }
-    let model = model_of(f, &recs, recordings, rig_path, request, warnings)?;
+    let model = model_of(
+        f,
+        &recs,
+        recordings,
+        rig_path,
+        request,
+        (warnings, rig.normal_force_n),
+    )?;
     Ok(DrivenIdentified {
         model,
         recordings: recs,

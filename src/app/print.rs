@@ -313,12 +313,21 @@ impl fmt::Display for ModelSummary<'_> {
                 "\n  no branch: the model holds the recordings' steady points only"
             )?;
         }
-        for p in &model.fit.steady_points {
-            let se = p.stderr.map_or_else(String::new, |e| format!(" ± {e:.2e}"));
+        let points: Vec<String> = model
+            .fit
+            .steady_points
+            .iter()
+            .map(|p| {
+                let se = p.stderr.map_or_else(String::new, |e| format!(" ± {e:.2e}"));
+                format!("{:.5}{se} at {:.4e} m/s", p.friction, p.speed_m_per_s)
+            })
+            .collect();
+        if !points.is_empty() {
             write!(
                 f,
-                "\n  steady point {}: {:.5}{se} at {:.4e} m/s",
-                p.input, p.friction, p.speed_m_per_s
+                "\n  {} steady point(s): {}",
+                points.len(),
+                crate::util::first_few(&points, "the model file's fit.steady_points")
             )?;
         }
         for n in &model.fit.notes {

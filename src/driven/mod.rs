@@ -19,6 +19,7 @@ pub mod compare;
 pub mod emulate;
 pub mod identify;
 pub mod motion;
+pub mod segments;
 pub use crate::model::driven_rig as rig;
 
 pub use identify::{DrivenSettings, DrivenSummary, Estimate};

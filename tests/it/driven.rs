@@ -392,3 +392,74 @@ fn flags_of_the_other_rig_kind_are_refused() {
     );
     assert!(e.contains("rig.kind") && e.contains("driven"), "{e}");
 }
+
+/// The twin's reference without its speed ripple: constant-speed moves at
+/// 8 speeds from 2 mm/s to 0.2 m/s, both ways, as constant-speed friction
+/// tests are run.
+#[test]
+fn a_twin_stepping_through_eight_constant_speeds_gives_its_friction_map() {
+    use frictionlab::identify::{map, FormChoice, IdentifyOptions};
+    let mut spec = twin(21);
+    spec.ripple = 0.0;
+    let settings = symmetric();
+    let c = conditioned(&spec, &settings);
+    let f = fit(std::slice::from_ref(&c), &settings, None, None).unwrap();
+    let mass = f.mass_kg.unwrap().value;
+    let points = frictionlab::driven::segments::steady_points(&[c], mass, f.offset_n, 1.0);
+    // T(v_rel) = ±(25 + 150·|v_rel|): the emulator's law.
+    let truth = |v: f64| v.signum() * (25.0 + 150.0 * v.abs());
+    let mut speeds: Vec<f64> = points.iter().map(|p| p.speed_m_per_s).collect();
+    speeds.sort_by(f64::total_cmp);
+    eprintln!("{} cruises at {speeds:?}", points.len());
+    // Every level in both directions: 16 speeds at least (each move's
+    // cruise is one point).
+    let levels = |sign: f64| {
+        let mut l: Vec<f64> = speeds
+            .iter()
+            .filter(|v| v.signum() == sign)
+            .map(|v| v.abs())
+            .collect();
+        l.dedup_by(|a, b| (*a / *b - 1.0).abs() < 0.1);
+        l.len()
+    };
+    assert!(levels(1.0) >= 8 && levels(-1.0) >= 8, "{speeds:?}");
+    let mut inside = 0;
+    for p in &points {
+        let t = truth(p.speed_m_per_s);
+        assert!(
+            (p.friction - t).abs() < 0.01 * t.abs(),
+            "{}: {} vs {t}",
+            p.input,
+            p.friction
+        );
+        if (p.friction - t).abs() <= 2.0 * p.stderr.unwrap() {
+            inside += 1;
+        }
+    }
+    // The errors cover the truth as 2σ intervals should (95 %; at least
+    // 85 % of the points, a margin for the points' count).
+    assert!(
+        inside as f64 >= 0.85 * points.len() as f64,
+        "{inside} of {}",
+        points.len()
+    );
+    // The map of those points: within 2 % of the true curve over the
+    // speeds tested.
+    let options = IdentifyOptions {
+        positive: FormChoice::Form(coulomb_viscous::FORM),
+        negative: FormChoice::Form(coulomb_viscous::FORM),
+        ..IdentifyOptions::default()
+    };
+    let (positive, negative, notes) = map::fit(&points, &options).unwrap();
+    assert!(notes.is_empty(), "{notes:?}");
+    for (b, sign) in [(positive.unwrap(), 1.0), (negative.unwrap(), -1.0)] {
+        let curve = b.branch().unwrap();
+        for &v in &[2e-3, 0.02, 0.2] {
+            let (got, want) = (curve.eval(v).0, truth(sign * v));
+            assert!(
+                (got - want).abs() < 0.02 * want.abs(),
+                "{sign}·{v}: {got} vs {want}"
+            );
+        }
+    }
+}
