@@ -371,3 +371,44 @@ fn run_on_sliding_recordings_at_four_speeds_draws_their_map() {
     // Four steady points, each drawn with its bar.
     assert!(html.contains("4 steady point(s)"));
 }
+
+/// The speed target, measured (not asserted: a timed unit test
+/// would fail on a loaded machine): a friction map from 20 sliding
+/// recordings of 10⁵ samples each (50 s at 2 kHz), conditioning
+/// included. Run with `cargo test --release --test it -- --ignored
+/// a_map_of_twenty --nocapture`.
+#[test]
+#[ignore]
+fn a_map_of_twenty_recordings_of_1e5_samples_timed() {
+    let speeds: Vec<f64> = (0..20).map(|k| 1e-3 * 1.2f64.powi(k)).collect();
+    let twins: Vec<_> = speeds
+        .iter()
+        .enumerate()
+        .map(|(k, &belt)| (belt, twin(belt, 2.0, 1.0, 50.0, 900 + k as u64)))
+        .collect();
+    let start = std::time::Instant::now();
+    let recordings: Vec<_> = twins
+        .iter()
+        .map(|(belt, e)| {
+            let (s, mut setup) = twin_checks::ingest_auto(e, &rig(*belt), &rig_path());
+            setup.name = format!("v{belt}");
+            (s, setup)
+        })
+        .collect();
+    let conditioned = start.elapsed();
+    let options = IdentifyOptions {
+        positive: FormChoice::Auto,
+        ..IdentifyOptions::default()
+    };
+    let model = identify::fit_recordings(&recordings, &options).unwrap();
+    let total = start.elapsed();
+    eprintln!(
+        "20 recordings of {} samples: conditioned in {:.2} s, map ({}) in {:.3} s more, {:.2} s in all",
+        recordings[0].0.len(),
+        conditioned.as_secs_f64(),
+        model.positive.as_ref().unwrap().form,
+        (total - conditioned).as_secs_f64(),
+        total.as_secs_f64()
+    );
+    assert_eq!(model.fit.steady_points.len(), 20);
+}
