@@ -347,25 +347,55 @@ pub fn identify_files(
         let request = request.clone();
         std::thread::spawn(move || provenance(&inputs, &rig_path, &request))
     };
+    let setups = recordings
+        .iter()
+        .enumerate()
+        .map(|(k, path)| {
+            request.setup(
+                &path.display().to_string(),
+                &rig_file,
+                &rig,
+                k,
+                recordings.len(),
+            )
+        })
+        .collect::<Result<Vec<_>>>()?;
     let mut ingested = Vec::with_capacity(recordings.len());
-    for (k, path) in recordings.iter().enumerate() {
-        let setup = request.setup(
-            &path.display().to_string(),
-            &rig_file,
-            &rig,
-            k,
-            recordings.len(),
-        )?;
+    if recordings.len() == 1 {
+        // One recording: read with its progress bar.
         super::go_on(observer)?;
-        let mut bar = observer.reading(path);
+        let mut bar = observer.reading(&recordings[0]);
         let states = ingest_file(
-            path,
+            &recordings[0],
             (rig_path, &rig_file),
-            &setup,
+            &setups[0],
             &request.read,
             bar.as_mut().map(|b| b.as_mut() as &mut dyn FnMut(u64)),
         )?;
-        ingested.push((states, setup));
+        if let Some(setup) = setups.into_iter().next() {
+            ingested.push((states, setup));
+        }
+    } else {
+        // Several: conditioned in parallel (each recording's chain is its
+        // own; the results are the same as one after the other), the first
+        // error in input order reported.
+        use rayon::prelude::*;
+        super::go_on(observer)?;
+        observer.stage(&format!(
+            "conditioning {} recordings in parallel",
+            recordings.len()
+        ));
+        let states = recordings
+            .par_iter()
+            .zip(&setups)
+            .map(|(path, setup)| {
+                ingest_file(path, (rig_path, &rig_file), setup, &request.read, None)
+            })
+            .collect::<Vec<Result<States>>>();
+        for (s, setup) in states.into_iter().zip(setups) {
+            ingested.push((s?, setup));
+        }
+        super::go_on(observer)?;
     }
     let mut model = identify::fit_recordings(&ingested, &request.options)?;
     let conditioning = std::mem::take(&mut model.provenance.conditioning);

@@ -163,13 +163,14 @@ pub fn block_mean(x: &[f64]) -> Option<(f64, f64, usize)> {
 /// its sliding friction when it slides.
 pub fn assess(states: &States, belt: f64, skip: usize) -> Assessment {
     let seg = &states.segmentation;
-    let (sticks, motions) = whole_runs(&seg.intervals, states.len());
+    let runs = whole_runs(&seg.intervals, states.len());
+    let (mut sticks, mut motions) = (durations(&runs, true), durations(&runs, false));
     let median = |v: &mut Vec<f64>| {
         v.sort_by(f64::total_cmp);
         (!v.is_empty()).then(|| v[v.len() / 2])
     };
     let (n_sticks, n_motions) = (sticks.len(), motions.len());
-    let (mut sticks, mut motions) = (sticks, motions);
+    let follows = sticks_follow(&runs, &states.x_raw, states.dt_s, belt);
     let median_stick_s = median(&mut sticks);
     let median_motion_s = median(&mut motions);
     let follow_ratio = follow_ratio(states, belt);
@@ -183,6 +184,7 @@ pub fn assess(states: &States, belt: f64, skip: usize) -> Assessment {
         Runs {
             stick_fraction: seg.stick_fraction,
             sticks: n_sticks,
+            sticks_follow: follows,
             median_stick_s,
             median_motion_s,
         },
@@ -218,11 +220,14 @@ pub fn assess(states: &States, belt: f64, skip: usize) -> Assessment {
     }
 }
 
-/// The durations, s, of the stick runs and of the motion runs (slips of
-/// either direction, consecutive ones joined) that start after the
-/// recording's first sample and end before its last.
-fn whole_runs(intervals: &[super::segment::Interval], len: usize) -> (Vec<f64>, Vec<f64>) {
-    let mut runs: Vec<(bool, usize, usize, f64)> = Vec::new();
+/// A run of one motion: whether it sticks, its samples and duration, s.
+type Run = (bool, usize, usize, f64);
+
+/// The stick runs and the motion runs (slips of either direction,
+/// consecutive ones joined) that start after the recording's first sample
+/// and end before its last.
+fn whole_runs(intervals: &[super::segment::Interval], len: usize) -> Vec<Run> {
+    let mut runs: Vec<Run> = Vec::new();
     for iv in intervals {
         let stick = iv.motion == Phase::Stick;
         match runs.last_mut() {
@@ -233,11 +238,38 @@ fn whole_runs(intervals: &[super::segment::Interval], len: usize) -> (Vec<f64>, 
             _ => runs.push((stick, iv.start, iv.end, iv.duration_s)),
         }
     }
-    let whole = |r: &&(bool, usize, usize, f64)| r.1 > 0 && r.2 < len;
-    let sticks = runs.iter().filter(whole).filter(|r| r.0).map(|r| r.3);
-    let motions = runs.iter().filter(whole).filter(|r| !r.0).map(|r| r.3);
-    (sticks.collect(), motions.collect())
+    runs.retain(|r| r.1 > 0 && r.2 < len);
+    runs
 }
+
+/// The durations of the runs that stick (`stick`) or move.
+fn durations(runs: &[Run], stick: bool) -> Vec<f64> {
+    runs.iter().filter(|r| r.0 == stick).map(|r| r.3).collect()
+}
+
+/// How far the raw displacement moves with the surface over the whole
+/// sticks: Σ Δx / (belt · Σ Δt) over them, ≈ 1 for real sticks (the block
+/// rides on the surface), ≈ 0 for a still block whose filtered velocity's
+/// noise dips below the threshold. `None` when the sticks hold fewer than
+/// [`MIN_STICK_SAMPLES`] samples or the surface is still.
+fn sticks_follow(runs: &[Run], x_raw: &[f64], dt_s: f64, belt: f64) -> Option<f64> {
+    let (mut dx, mut n) = (0.0, 0usize);
+    for &(stick, start, end, _) in runs {
+        if stick && end > start + 1 && end <= x_raw.len() {
+            dx += x_raw[end - 1] - x_raw[start];
+            n += end - 1 - start;
+        }
+    }
+    (n >= MIN_STICK_SAMPLES && belt != 0.0).then(|| dx / (belt * n as f64 * dt_s))
+}
+
+/// The fewest samples of whole sticks whose motion tells real sticks from
+/// noise.
+const MIN_STICK_SAMPLES: usize = 20;
+
+/// Above this share of the surface's motion over the sticks, the
+/// threshold's sticks are real.
+const STICKS_FOLLOW: f64 = 0.5;
 
 /// The block's mean speed over the surface's, from the staircase's plateau
 /// velocity (the whole recording's slope without plateaus).
@@ -255,6 +287,9 @@ struct Runs {
     stick_fraction: f64,
     /// Whole sticks (that start and end inside the recording).
     sticks: usize,
+    /// How far the raw displacement moves with the surface over them
+    /// ([`sticks_follow`]).
+    sticks_follow: Option<f64>,
     median_stick_s: Option<f64>,
     median_motion_s: Option<f64>,
 }
@@ -268,6 +303,7 @@ fn classify(verdict: Option<&Verdict>, runs: Runs, follow_ratio: Option<f64>) ->
     let Runs {
         stick_fraction,
         sticks,
+        sticks_follow,
         median_stick_s,
         median_motion_s,
     } = runs;
@@ -298,10 +334,16 @@ fn classify(verdict: Option<&Verdict>, runs: Runs, follow_ratio: Option<f64>) ->
             format!("{why}; stick fraction {stick_fraction:.3}, {times}: {which}{close}"),
         )
     };
-    if sticks > 0 && !matches!(verdict, Some(Verdict::StickSlip)) {
-        return sticks_and_slips(&format!(
-            "{sticks} whole stick(s) below the velocity threshold, between slips"
-        ));
+    // The threshold's sticks count where the raw displacement rides on the
+    // surface over them; a still block's velocity noise dips below the
+    // threshold too, and those dips are not sticks.
+    let real = sticks_follow.filter(|f| *f > STICKS_FOLLOW);
+    if let (true, Some(f)) = (sticks > 0, real) {
+        if !matches!(verdict, Some(Verdict::StickSlip)) {
+            return sticks_and_slips(&format!(
+                "{sticks} whole stick(s) below the velocity threshold, between slips, over which the block moves with the surface ({f:.2} of its motion)"
+            ));
+        }
     }
     let ratio = follow_ratio.map_or(String::new(), |r| {
         format!(" (the block moves at {r:.3} of the surface's speed)")

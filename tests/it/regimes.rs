@@ -374,41 +374,45 @@ fn run_on_sliding_recordings_at_four_speeds_draws_their_map() {
 
 /// The speed target, measured (not asserted: a timed unit test
 /// would fail on a loaded machine): a friction map from 20 sliding
-/// recordings of 10⁵ samples each (50 s at 2 kHz), conditioning
-/// included. Run with `cargo test --release --test it -- --ignored
-/// a_map_of_twenty --nocapture`.
+/// recordings of 10⁵ samples each (50 s at 2 kHz), read and conditioned
+/// from LVM files by `identify` as the command line does it. Run with
+/// `cargo test --release --test it -- --ignored a_map_of_twenty
+/// --nocapture`.
 #[test]
 #[ignore]
 fn a_map_of_twenty_recordings_of_1e5_samples_timed() {
+    use frictionlab::app::identify::identify_files;
+    let dir = crate::common::scratch("map-twenty");
+    let rig_file = dir.join("rig.toml");
     let speeds: Vec<f64> = (0..20).map(|k| 1e-3 * 1.2f64.powi(k)).collect();
-    let twins: Vec<_> = speeds
-        .iter()
-        .enumerate()
-        .map(|(k, &belt)| (belt, twin(belt, 2.0, 1.0, 50.0, 900 + k as u64)))
-        .collect();
-    let start = std::time::Instant::now();
-    let recordings: Vec<_> = twins
-        .iter()
-        .map(|(belt, e)| {
-            let (s, mut setup) = twin_checks::ingest_auto(e, &rig(*belt), &rig_path());
-            setup.name = format!("v{belt}");
-            (s, setup)
-        })
-        .collect();
-    let conditioned = start.elapsed();
-    let options = IdentifyOptions {
-        positive: FormChoice::Auto,
-        ..IdentifyOptions::default()
+    std::fs::write(&rig_file, toml::to_string(&rig(speeds[0])).unwrap()).unwrap();
+    let mut paths = Vec::new();
+    for (k, &belt) in speeds.iter().enumerate() {
+        let e = twin(belt, 2.0, 1.0, 50.0, 900 + k as u64);
+        let path = dir.join(format!("v{k:02}.lvm"));
+        let file = std::fs::File::create(&path).unwrap();
+        frictionlab::acquire::lvm::write_lvm(std::io::BufWriter::new(file), &e.recording).unwrap();
+        paths.push(path);
+    }
+    let frictionlab::app::settings::KindRequest::Belt(request) =
+        frictionlab::app::settings::IdentifySettings {
+            positive: Some(FormChoice::Auto),
+            belt_speeds_m_per_s: speeds.clone(),
+            ..Default::default()
+        }
+        .for_rig(&rig_file)
+        .unwrap()
+    else {
+        panic!("a belt rig")
     };
-    let model = identify::fit_recordings(&recordings, &options).unwrap();
+    let start = std::time::Instant::now();
+    let id = identify_files(&paths, &rig_file, &request, &mut frictionlab::app::Quiet).unwrap();
     let total = start.elapsed();
     eprintln!(
-        "20 recordings of {} samples: conditioned in {:.2} s, map ({}) in {:.3} s more, {:.2} s in all",
-        recordings[0].0.len(),
-        conditioned.as_secs_f64(),
-        model.positive.as_ref().unwrap().form,
-        (total - conditioned).as_secs_f64(),
+        "20 recordings of {} samples: read, conditioned and mapped ({}) in {:.2} s",
+        id.recordings[0].0.len(),
+        id.model.positive.as_ref().unwrap().form,
         total.as_secs_f64()
     );
-    assert_eq!(model.fit.steady_points.len(), 20);
+    assert_eq!(id.model.fit.steady_points.len(), 20);
 }

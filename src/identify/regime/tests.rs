@@ -93,6 +93,7 @@ fn runs(stick_fraction: f64, sticks: usize, stick_s: f64, motion_s: f64) -> Runs
     Runs {
         stick_fraction,
         sticks,
+        sticks_follow: Some(1.0),
         median_stick_s: Some(stick_s),
         median_motion_s: Some(motion_s),
     }
@@ -102,6 +103,7 @@ fn none() -> Runs {
     Runs {
         stick_fraction: 0.0,
         sticks: 0,
+        sticks_follow: None,
         median_stick_s: None,
         median_motion_s: None,
     }
@@ -128,6 +130,19 @@ fn sticks_shorter_than_motions_are_intermittent() {
     };
     let (r, _) = classify(Some(&sliding), runs(0.6, 3, 0.05, 0.01), Some(0.2));
     assert_eq!(r, Regime::StickSlip);
+    // … but not where the block stays still over them: the velocity's
+    // noise dipping below the threshold.
+    let noise = Runs {
+        sticks_follow: Some(0.03),
+        ..runs(0.7, 1600, 0.015, 0.0075)
+    };
+    let still = Verdict::NoMotion {
+        reason: "still".into(),
+    };
+    assert_eq!(
+        classify(Some(&still), noise, Some(0.0)).0,
+        Regime::SteadySliding
+    );
 }
 
 #[test]
@@ -167,7 +182,23 @@ fn runs_at_the_ends_are_not_timed_and_slips_in_a_row_are_one_motion() {
         iv(Phase::Stick, 15, 30),
         iv(Phase::SlipPositive, 30, 40),
     ];
-    let (sticks, motions) = whole_runs(&intervals, 40);
-    assert_eq!(sticks, vec![15.0]);
-    assert_eq!(motions, vec![5.0]);
+    let runs = whole_runs(&intervals, 40);
+    assert_eq!(durations(&runs, true), vec![15.0]);
+    assert_eq!(durations(&runs, false), vec![5.0]);
+    // x rides on a surface at 2 per sample over the stick (samples 15–29):
+    // it follows; a still x does not.
+    let riding: Vec<f64> = (0..40).map(|i| 2.0 * i as f64).collect();
+    assert_eq!(
+        sticks_follow(&runs, &riding, 1.0, 2.0),
+        None,
+        "14 samples: too few"
+    );
+    let long = [
+        iv(Phase::SlipPositive, 0, 5),
+        iv(Phase::Stick, 5, 35),
+        iv(Phase::SlipPositive, 35, 40),
+    ];
+    let runs = whole_runs(&long, 40);
+    assert!((sticks_follow(&runs, &riding, 1.0, 2.0).unwrap() - 1.0).abs() < 1e-12);
+    assert_eq!(sticks_follow(&runs, &[0.0; 40], 1.0, 2.0), Some(0.0));
 }
