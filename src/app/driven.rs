@@ -162,6 +162,7 @@ fn model_of(
         listed_cycles: Default::default(),
         steady_points: Vec::new(),
         notes: Vec::new(),
+        stderr_kind: Some(crate::identify::StderrKind::Statistical),
     };
     Ok(FrictionModel {
         quantity: request.settings.quantity,

@@ -69,7 +69,7 @@ pub use chain::{BranchPoints, ChainError, ChainSettings, States};
 pub use fit::{FitError, FitOptions, Form};
 pub use model_file::{
     FitSummary, FittedBranch, FrictionModel, ModelFile, Provenance, Quantity, RecordingFit,
-    SegmentSummary, StaticLimit,
+    SegmentSummary, StaticLimit, StderrKind,
 };
 pub use select::{FormChoice, Selection};
 
@@ -348,6 +348,7 @@ pub fn fit_characteristics(
             listed_cycles: Default::default(),
             steady_points: Vec::new(),
             notes: Vec::new(),
+            stderr_kind: Some(StderrKind::Statistical),
         },
     ))
 }
@@ -854,6 +855,7 @@ fn sliding_model(
         listed_cycles: Default::default(),
         steady_points: steady.to_vec(),
         notes,
+        stderr_kind: Some(StderrKind::Statistical),
     };
     Ok(assemble(
         recordings,

@@ -432,5 +432,14 @@ pub fn param_rows(model: &FrictionModel, truth: Option<&serde_json::Value>) -> S
             );
         }
     }
+    // What the errors hold, under the rows they qualify.
+    if let Some(kind) = model.fit.stderr_kind {
+        let _ = write!(
+            out,
+            "<tr class=\"stderr-kind\"><td class=\"l\" colspan=\"{}\">standard errors: {}</td></tr>",
+            5 + usize::from(truth.is_some()),
+            escape(kind.describe())
+        );
+    }
     out
 }

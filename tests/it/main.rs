@@ -9,6 +9,7 @@ mod cli;
 mod closed_form;
 mod compare;
 mod condition;
+mod coverage;
 mod denoise;
 mod docs;
 mod driven;

@@ -345,6 +345,36 @@ pub struct RecordingFit {
     pub belt_speed_m_per_s: Option<f64>,
 }
 
+/// What a model's standard errors hold (`fit.stderr_kind`): today always
+/// statistical only. A method that adds a systematic term to them (a bias
+/// of the chain, an output-error refinement's) is to say so with a kind of
+/// its own.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum StderrKind {
+    /// The scatter of the fitted data about the fit: s²·(JᵀWJ)⁻¹ from the
+    /// residuals (back-solve, output error), a batch-means sandwich
+    /// (driven), the points' stated errors widened by the Birge ratio
+    /// (friction map). Not in them: the chain's bias (the filter's smear
+    /// near stick/slip transitions) and the misfit of a form that is not
+    /// the law's (a fallback); `docs/laws.md`, "Standard errors", gives the
+    /// coverage measured on twins.
+    Statistical,
+}
+
+impl StderrKind {
+    /// The sentence the report and `identify` print.
+    pub fn describe(self) -> &'static str {
+        match self {
+            StderrKind::Statistical => {
+                "statistical only: the scatter of the data about the fit; the chain's bias \
+                 (the filter's smear near stick/slip transitions) and the misfit of a form \
+                 that is not the law's (a fallback) are not in them"
+            }
+        }
+    }
+}
+
 /// Fit statistics.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -381,6 +411,10 @@ pub struct FitSummary {
     /// What the fit could not do (a direction with too few speeds, …).
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub notes: Vec<String>,
+    /// What the standard errors hold (absent in files written before it
+    /// was recorded).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub stderr_kind: Option<StderrKind>,
 }
 
 /// The static limits an output-error fit gave its cycles, by direction.
