@@ -170,6 +170,7 @@ fn model_of(
             },
         ),
         notes: Vec::new(),
+        stderr_kind: Some(crate::identify::StderrKind::Statistical),
     };
     Ok(FrictionModel {
         quantity: request.settings.quantity,
