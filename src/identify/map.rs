@@ -12,8 +12,10 @@ use std::collections::BTreeMap;
 use serde::{Deserialize, Serialize};
 
 use super::fit::BranchData;
-use super::model_file::{FittedBranch, Quantity, SegmentSummary};
-use super::{IdentifyError, IdentifyOptions};
+use super::model_file::{
+    FitSummary, FittedBranch, FrictionModel, Quantity, RecordingFit, SegmentSummary,
+};
+use super::{verdict_text, IdentifyError, IdentifyOptions, RecordingSetup, States, StderrKind};
 
 /// The friction at one sliding speed.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -202,6 +204,99 @@ fn stated_errors(
             reduced.sqrt()
         ));
     }
+}
+
+/// Why recordings without slips or steady points give no model: each
+/// recording's verdict.
+pub(super) fn no_stick_slip(recordings: &[(States, RecordingSetup)]) -> IdentifyError {
+    let verdicts: Vec<String> = recordings
+        .iter()
+        .filter_map(|(states, setup)| {
+            let v = &states.slips.as_ref()?.verdict;
+            v.reason()
+                .map(|_| format!("{}: {}", setup.name, verdict_text(v)))
+        })
+        .collect();
+    if verdicts.is_empty() {
+        IdentifyError::NothingToFit
+    } else {
+        IdentifyError::NoStickSlip {
+            verdicts: verdicts.join("; "),
+        }
+    }
+}
+
+/// The model of recordings that slide without sticking: their steady
+/// points in the segments and, with enough speeds, the friction map's
+/// branches fitted to them ([`fit`]); a model without branches
+/// otherwise, which says why.
+pub(super) fn sliding_model(
+    recordings: &[(States, RecordingSetup)],
+    steady: &[SteadyPoint],
+    segments: BTreeMap<String, SegmentSummary>,
+    conditioning: BTreeMap<String, super::conditioning::FilterChoice>,
+    options: &IdentifyOptions,
+    guard: usize,
+) -> Result<FrictionModel, IdentifyError> {
+    let (positive, negative, notes) = fit(steady, options)?;
+    let (mut sq, mut n) = (0.0, 0usize);
+    for b in [&positive, &negative].into_iter().flatten() {
+        sq += b.rmse * b.rmse * b.n as f64;
+        n += b.n;
+    }
+    let fit = FitSummary {
+        // No point, no residual: 0 with n = 0 (a model file holds numbers).
+        rmse: if n > 0 { (sq / n as f64).sqrt() } else { 0.0 },
+        n,
+        guard_samples: guard,
+        recordings: recordings
+            .iter()
+            .map(|(_, setup)| RecordingFit {
+                input: setup.name.clone(),
+                weight: 1.0,
+                positive_points: 0,
+                negative_points: 0,
+                tare_s: setup.tare_s,
+                belt_speed_m_per_s: Some(setup.rig.belt_speed_m_per_s),
+            })
+            .collect(),
+        method: None,
+        displacement_rmse_m: None,
+        cycles: None,
+        cycle_static_limits: None,
+        listed_cycles: Default::default(),
+        steady_points: steady.to_vec(),
+        notes,
+        stderr_kind: Some(StderrKind::Statistical),
+    };
+    Ok(super::assemble(
+        recordings,
+        options,
+        [positive, negative],
+        fit,
+        segments,
+        conditioning,
+    ))
+}
+
+/// A friction map from a table of steady points (no recordings): the
+/// branches fitted to `points` as [`fit`] does, the points kept in
+/// the model's fit summary. The caller fills in the provenance's input.
+///
+/// # Errors
+/// [`IdentifyError::NothingToFit`] when no direction has enough speeds;
+/// [`IdentifyError::Branch`] when a form cannot be fitted.
+pub fn fit_steady_points(
+    points: &[SteadyPoint],
+    options: &IdentifyOptions,
+) -> Result<FrictionModel, IdentifyError> {
+    let model = sliding_model(&[], points, BTreeMap::new(), BTreeMap::new(), options, 0)?;
+    if model.positive.is_none() && model.negative.is_none() {
+        return Err(IdentifyError::NoMap {
+            notes: model.fit.notes.join("; "),
+        });
+    }
+    Ok(model)
 }
 
 #[cfg(test)]

@@ -67,6 +67,7 @@ use serde::Serialize;
 
 pub use chain::{BranchPoints, ChainError, ChainSettings, States};
 pub use fit::{FitError, FitOptions, Form};
+pub use map::fit_steady_points;
 pub use model_file::{
     FitSummary, FittedBranch, FrictionModel, ModelFile, Provenance, Quantity, RecordingFit,
     SegmentSummary, StaticLimit, StderrKind,
@@ -733,9 +734,9 @@ fn fit_recordings_once(
         Err(IdentifyError::NothingToFit) => {
             let steady = map::steady_points(&segments, options.quantity);
             if steady.is_empty() {
-                return Err(no_stick_slip(recordings));
+                return Err(map::no_stick_slip(recordings));
             }
-            return sliding_model(
+            return map::sliding_model(
                 recordings,
                 &steady,
                 segments,
@@ -794,101 +795,8 @@ fn fit_recordings_once(
     ))
 }
 
-/// Why recordings without slips or steady points give no model: each
-/// recording's verdict.
-fn no_stick_slip(recordings: &[(States, RecordingSetup)]) -> IdentifyError {
-    let verdicts: Vec<String> = recordings
-        .iter()
-        .filter_map(|(states, setup)| {
-            let v = &states.slips.as_ref()?.verdict;
-            v.reason()
-                .map(|_| format!("{}: {}", setup.name, verdict_text(v)))
-        })
-        .collect();
-    if verdicts.is_empty() {
-        IdentifyError::NothingToFit
-    } else {
-        IdentifyError::NoStickSlip {
-            verdicts: verdicts.join("; "),
-        }
-    }
-}
-
-/// The model of recordings that slide without sticking: their steady
-/// points in the segments and, with enough speeds, the friction map's
-/// branches fitted to them ([`map::fit`]); a model without branches
-/// otherwise, which says why.
-fn sliding_model(
-    recordings: &[(States, RecordingSetup)],
-    steady: &[map::SteadyPoint],
-    segments: BTreeMap<String, SegmentSummary>,
-    conditioning: BTreeMap<String, conditioning::FilterChoice>,
-    options: &IdentifyOptions,
-    guard: usize,
-) -> Result<FrictionModel, IdentifyError> {
-    let (positive, negative, notes) = map::fit(steady, options)?;
-    let (mut sq, mut n) = (0.0, 0usize);
-    for b in [&positive, &negative].into_iter().flatten() {
-        sq += b.rmse * b.rmse * b.n as f64;
-        n += b.n;
-    }
-    let fit = FitSummary {
-        // No point, no residual: 0 with n = 0 (a model file holds numbers).
-        rmse: if n > 0 { (sq / n as f64).sqrt() } else { 0.0 },
-        n,
-        guard_samples: guard,
-        recordings: recordings
-            .iter()
-            .map(|(_, setup)| RecordingFit {
-                input: setup.name.clone(),
-                weight: 1.0,
-                positive_points: 0,
-                negative_points: 0,
-                tare_s: setup.tare_s,
-                belt_speed_m_per_s: Some(setup.rig.belt_speed_m_per_s),
-            })
-            .collect(),
-        method: None,
-        displacement_rmse_m: None,
-        cycles: None,
-        cycle_static_limits: None,
-        listed_cycles: Default::default(),
-        steady_points: steady.to_vec(),
-        notes,
-        stderr_kind: Some(StderrKind::Statistical),
-    };
-    Ok(assemble(
-        recordings,
-        options,
-        [positive, negative],
-        fit,
-        segments,
-        conditioning,
-    ))
-}
-
-/// A friction map from a table of steady points (no recordings): the
-/// branches fitted to `points` as [`map::fit`] does, the points kept in
-/// the model's fit summary. The caller fills in the provenance's input.
-///
-/// # Errors
-/// [`IdentifyError::NothingToFit`] when no direction has enough speeds;
-/// [`IdentifyError::Branch`] when a form cannot be fitted.
-pub fn fit_steady_points(
-    points: &[map::SteadyPoint],
-    options: &IdentifyOptions,
-) -> Result<FrictionModel, IdentifyError> {
-    let model = sliding_model(&[], points, BTreeMap::new(), BTreeMap::new(), options, 0)?;
-    if model.positive.is_none() && model.negative.is_none() {
-        return Err(IdentifyError::NoMap {
-            notes: model.fit.notes.join("; "),
-        });
-    }
-    Ok(model)
-}
-
 /// The model of `recordings` from its parts, with its provenance.
-fn assemble(
+pub(super) fn assemble(
     recordings: &[(States, RecordingSetup)],
     options: &IdentifyOptions,
     [positive, negative]: [Option<FittedBranch>; 2],
