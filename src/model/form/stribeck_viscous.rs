@@ -80,14 +80,8 @@ impl FormDef for StribeckViscous {
         (td + (ts - td) * e + cv * v, -(ts - td) * e / vs + cv)
     }
     fn seeds(&self, s: &SeedData) -> Vec<Vec<Seed>> {
-        let mut out = Vec::new();
-        if let Some(v63) = s.v63.filter(|v| *v > 0.0) {
-            out.push(vec![Seed::Value(v63)]);
-        }
-        for r in [1e-3, 3e-3, 0.01, 0.03, 0.1, 0.3, 1.0, 3.0] {
-            out.push(vec![Seed::Value(r * s.vmax)]);
-        }
-        out
+        // The decay speed is the only nonlinear parameter, as Stribeck's.
+        super::stribeck::Stribeck.seeds(s)
     }
     fn simpler(&self) -> Option<Form> {
         Some(super::stribeck::FORM)
