@@ -153,6 +153,13 @@ pub fn belt(model: &FrictionModel, c: &Comparison) -> Vec<Criterion> {
     let measured_slides = c.measured.settles_into_sliding(&c.t);
     let simulated_slides = c.read.settles_into_sliding(&c.t);
     let both_slide = measured_slides && simulated_slides;
+    if both_slide && !c.measured.stick.iter().any(|&s| s) {
+        // A recording that slides throughout (no stick at all): its
+        // displacement's fluctuation about the steady deflection is the
+        // sensor's noise, which an NRMSE would grade; the steady deflection
+        // (the steady friction over the spring) is the comparison.
+        return vec![steady_deflection(c), determination(model)];
+    }
     if both_slide {
         let mut free = criterion(
             "displacement, free run from the window's start: NRMSE",
@@ -184,6 +191,27 @@ pub fn belt(model: &FrictionModel, c: &Comparison) -> Vec<Criterion> {
         ));
     }
     out.push(determination(model));
+    out
+}
+
+/// The steady deflection's relative error over the window's second half:
+/// the simulated mean displacement against the measured (both slide
+/// steadily there, so the mean is the steady friction over the spring).
+fn steady_deflection(c: &Comparison) -> Criterion {
+    let n = c.t.len().min(c.measured.x.len()).min(c.read.x.len());
+    let half = n / 2;
+    let mean = |x: &[f64]| x[half..n].iter().sum::<f64>() / (n - half).max(1) as f64;
+    let (measured, simulated) = (mean(&c.measured.x), mean(&c.read.x));
+    let mut out = criterion(
+        "steady deflection (the steady friction over the spring), second half of the window: relative error",
+        100.0 * ((simulated - measured) / measured).abs(),
+        "%",
+        2.0,
+        5.0,
+    );
+    out.note = Some(format!(
+        "the recording slides throughout: measured {measured:.4e} m, simulated {simulated:.4e} m; the displacement's fluctuation is the sensor's noise, so its NRMSE is not graded"
+    ));
     out
 }
 

@@ -347,7 +347,19 @@ fn run_sliding(name: &str, speeds: &[f64]) -> (String, std::path::PathBuf) {
         speeds,
     )
     .unwrap();
-    run(&plan, &mut frictionlab::app::Quiet).unwrap();
+    let report = run(&plan, &mut frictionlab::app::Quiet).unwrap();
+    // A sliding recording compared with its map is graded on its steady
+    // deflection (the map reproduces the friction within its errors), not
+    // on the sensor's noise about it.
+    for r in &report.reports {
+        assert_eq!(
+            r.verdict.as_str(),
+            Some("pass"),
+            "{}: {:?}",
+            r.recording.display(),
+            r.warnings
+        );
+    }
     (
         std::fs::read_to_string(out.join("index.html")).unwrap(),
         out,
