@@ -793,6 +793,25 @@ def identify(paths: Union[PathLike, Sequence[PathLike]], rig: PathLike, **settin
 identify.__doc__ = identify.__doc__.format(settings=_IDENTIFY_DOC)
 
 
+def friction_map(
+    table: PathLike,
+    out: PathLike,
+    *,
+    positive: str = "auto",
+    negative: str = "auto",
+    coefficient: bool = False,
+) -> FrictionModel:
+    """A friction map from a table of steady points (constant-speed
+    tests: ``speed_m_per_s``, ``friction_n``, optionally ``stderr_n`` and
+    ``normal_n``; docs/regimes.md), written to ``out`` with its figure
+    beside it (``NAME.map.svg``, ``.png``), as ``frictionlab friction-map``
+    does. ``positive``/``negative``: ``"auto"`` or a form's name."""
+    native = _native.friction_map(_path(table), _path(out), positive, negative, coefficient)
+    model = FrictionModel(native)
+    _warn(model.warnings)
+    return model
+
+
 def compare(
     model: Union[FrictionModel, PathLike],
     recording: PathLike,

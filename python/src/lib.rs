@@ -32,6 +32,7 @@ use frictionlab::table::{Column, Table};
 use frictionlab::Error;
 
 mod denoise;
+mod friction_map;
 
 // ---------------------------------------------------------------------------
 // Errors, the GIL and Ctrl-C
@@ -1205,6 +1206,7 @@ fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(sosfiltfilt, m)?)?;
     m.add_function(wrap_pyfunction!(differentiate, m)?)?;
     m.add_function(wrap_pyfunction!(denoise::tv_denoise, m)?)?;
+    m.add_function(wrap_pyfunction!(friction_map::friction_map, m)?)?;
     m.add_function(wrap_pyfunction!(simulate, m)?)?;
     m.add_function(wrap_pyfunction!(poincare, m)?)?;
     m.add_function(wrap_pyfunction!(bifurcation, m)?)?;

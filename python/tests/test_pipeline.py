@@ -187,3 +187,26 @@ def test_each_recording_has_its_regime(model):
     assert evidence["sticks"] >= 3
     assert model.sliding_friction == {}
     assert model.steady_points == []
+
+
+def test_a_table_of_steady_points_gives_a_friction_map(tmp_path):
+    # Steady points on T = 0.05 + 0.6·v (coulomb-viscous) with 0.2 % errors
+    # of a fixed sign pattern: the map gives back tc and cv within 3 of
+    # their standard errors, and its figure is written beside the model.
+    speeds = 1e-3 * 1.7 ** np.arange(8)
+    truth = 0.05 + 0.6 * speeds
+    se = 0.002 * truth
+    wobble = np.array([0.5, -1.0, 0.3, 1.2, -0.4, -0.8, 0.9, -0.2])
+    table = tmp_path / "steady.csv"
+    rows = ["speed_m_per_s,friction_n,stderr_n"]
+    rows += [f"{v},{f + w * e},{e}" for v, f, w, e in zip(speeds, truth, wobble, se)]
+    table.write_text("\n".join(rows) + "\n")
+    out = tmp_path / "map.json"
+    m = fl.friction_map(table, out, positive="coulomb-viscous")
+    assert m.forms["positive"] == "coulomb-viscous"
+    for name, value in [("tc", 0.05), ("cv", 0.6)]:
+        assert abs(m.params["positive"][name] - value) < 3 * m.stderr["positive"][name]
+    assert len(m.steady_points) == 8
+    assert (tmp_path / "map.map.svg").exists()
+    with pytest.raises(fl.Error, match="positive"):
+        fl.friction_map(table, tmp_path / "bad.json", positive="no-such-form")
