@@ -64,18 +64,17 @@ impl<M> CompareReport<M> {
 
 /// The recording's regime and why, with its sliding friction when it
 /// slides, as the report's first line says it.
-fn regime_line(states: &States, setup: &RecordingSetup, guard: usize) -> Option<String> {
-    let s = crate::identify::recording_summary(states, setup, guard);
-    let (regime, evidence) = (s.regime?, s.regime_evidence?);
-    let sliding = match (s.sliding_friction_n, s.sliding_speed_m_per_s) {
-        (Some(f), Some(v)) => format!(
-            "; sliding friction {:.5}{} N at {v:.4e} m/s",
-            f.value,
-            f.stderr.map_or_else(String::new, |e| format!(" ± {e:.2e}"))
-        ),
-        _ => String::new(),
-    };
-    Some(format!("{regime}: {}{sliding}", evidence.reason))
+fn regime_line(states: &States, setup: &RecordingSetup) -> String {
+    let a = crate::identify::assess_recording(states, setup);
+    let sliding = a.sliding.map_or_else(String::new, |s| {
+        format!(
+            "; sliding friction {:.5}{} N at {:.4e} m/s",
+            s.force_n.value,
+            super::print::plus_minus(s.force_n.stderr),
+            s.speed_m_per_s
+        )
+    });
+    format!("{}: {}{sliding}", a.regime, a.evidence.reason)
 }
 
 /// A comparison of one conditioned recording, compared and reported in
@@ -110,7 +109,7 @@ fn report_of(
             "guard_samples": guard,
         }),
         truth: truth_law(Path::new(&setup.name)),
-        regime: regime_line(states, setup, guard),
+        regime: Some(regime_line(states, setup)),
     };
     let report = Report::build(model, states, &comparison, guard, &context)?;
     Ok((report, comparison.metrics))
@@ -460,11 +459,7 @@ fn steady_sections(model: &FrictionModel, map_svg: Option<&str>) -> String {
         out.push_str("<h2 id=\"not-compared\">Recordings without a comparison</h2><p>The model has no branch to simulate: the recordings slide without sticking, at too few speeds for a friction map (four at least in a direction).</p><table id=\"regimes\"><tr><th class=\"l\">recording</th><th class=\"l\">regime</th><th>sliding friction</th><th>speed (m/s)</th><th class=\"l\">why</th></tr>");
         for (name, seg) in &model.segments {
             let friction = seg.sliding_friction_n.map_or("—".into(), |f| {
-                format!(
-                    "{:.5}{}",
-                    f.value,
-                    f.stderr.map_or_else(String::new, |s| format!(" ± {s:.2e}"))
-                )
+                format!("{:.5}{}", f.value, super::print::plus_minus(f.stderr))
             });
             let _ = write!(
                 out,

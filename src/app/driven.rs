@@ -128,49 +128,45 @@ fn model_of(
     warnings.extend(f.warnings.iter().cloned());
     let mut positive = f.positive;
     positive.warnings.extend(warnings);
+    let recordings_fit = recs
+        .iter()
+        .zip(&f.summary.recordings)
+        .map(|(r, s)| {
+            let (mut pos, mut neg) = (0, 0);
+            for i in (0..r.v.len()).filter(|&i| r.used[i]) {
+                if r.v_rel(i) > 0.0 {
+                    pos += 1;
+                } else {
+                    neg += 1;
+                }
+            }
+            RecordingFit {
+                input: r.name.clone(),
+                weight: s.weight,
+                positive_points: pos,
+                negative_points: neg,
+                tare_s: request.tare_s,
+                belt_speed_m_per_s: (r.guide_speed_m_per_s != 0.0).then_some(r.guide_speed_m_per_s),
+            }
+        })
+        .collect();
+    let steady_points = crate::driven::segments::steady_points(
+        recs,
+        f.mass_kg.map_or(f.summary.mass_kg, |m| m.value),
+        f.offset_n,
+        match request.settings.quantity {
+            crate::identify::Quantity::Force => 1.0,
+            crate::identify::Quantity::Coefficient => normal_force_n.unwrap_or(1.0),
+        },
+    );
     let fit = FitSummary {
-        rmse: f.rmse,
-        n: f.n,
-        guard_samples: recs.first().map_or(0, |r| r.filter.smear_samples),
-        recordings: recs
-            .iter()
-            .zip(&f.summary.recordings)
-            .map(|(r, s)| {
-                let (mut pos, mut neg) = (0, 0);
-                for i in (0..r.v.len()).filter(|&i| r.used[i]) {
-                    if r.v_rel(i) > 0.0 {
-                        pos += 1;
-                    } else {
-                        neg += 1;
-                    }
-                }
-                RecordingFit {
-                    input: r.name.clone(),
-                    weight: s.weight,
-                    positive_points: pos,
-                    negative_points: neg,
-                    tare_s: request.tare_s,
-                    belt_speed_m_per_s: (r.guide_speed_m_per_s != 0.0)
-                        .then_some(r.guide_speed_m_per_s),
-                }
-            })
-            .collect(),
-        method: None,
-        displacement_rmse_m: None,
-        cycles: None,
-        cycle_static_limits: None,
-        listed_cycles: Default::default(),
-        steady_points: crate::driven::segments::steady_points(
-            recs,
-            f.mass_kg.map_or(f.summary.mass_kg, |m| m.value),
-            f.offset_n,
-            match request.settings.quantity {
-                crate::identify::Quantity::Force => 1.0,
-                crate::identify::Quantity::Coefficient => normal_force_n.unwrap_or(1.0),
-            },
-        ),
-        notes: Vec::new(),
-        stderr_kind: Some(crate::identify::StderrKind::Statistical),
+        steady_points,
+        ..FitSummary::new(
+            f.rmse,
+            f.n,
+            recs.first().map_or(0, |r| r.filter.smear_samples),
+            recordings_fit,
+        )
     };
     Ok(FrictionModel {
         quantity: request.settings.quantity,

@@ -20,6 +20,11 @@ use crate::condition::MinimumOrder;
 use crate::identify::FrictionModel;
 use crate::identify::SegmentSummary;
 
+/// " ± e" for a standard error, nothing without one.
+pub(crate) fn plus_minus(stderr: Option<f64>) -> String {
+    stderr.map_or_else(String::new, |e| format!(" ± {e:.2e}"))
+}
+
 fn period(p: Option<f64>) -> String {
     p.map_or("-".to_string(), |p| format!("{p:.4} s"))
 }
@@ -160,18 +165,14 @@ fn segment_details(f: &mut fmt::Formatter<'_>, s: &SegmentSummary) -> fmt::Resul
         }
     }
     if let (Some(fr), Some(v)) = (s.sliding_friction_n, s.sliding_speed_m_per_s) {
-        let se = fr
-            .stderr
-            .map_or_else(String::new, |e| format!(" ± {e:.2e}"));
+        let se = plus_minus(fr.stderr);
         write!(
             f,
             "\n    sliding friction {:.5}{se} N at {v:.4e} m/s",
             fr.value
         )?;
         if let Some(mu) = s.sliding_coefficient {
-            let se = mu
-                .stderr
-                .map_or_else(String::new, |e| format!(" ± {e:.2e}"));
+            let se = plus_minus(mu.stderr);
             write!(f, " (F/N {:.5}{se})", mu.value)?;
         }
         if let Some(a) = s.sliding_averaging {
@@ -318,7 +319,7 @@ impl fmt::Display for ModelSummary<'_> {
             .steady_points
             .iter()
             .map(|p| {
-                let se = p.stderr.map_or_else(String::new, |e| format!(" ± {e:.2e}"));
+                let se = plus_minus(p.stderr);
                 format!("{:.5}{se} at {:.4e} m/s", p.friction, p.speed_m_per_s)
             })
             .collect();

@@ -15,7 +15,7 @@ use super::fit::BranchData;
 use super::model_file::{
     FitSummary, FittedBranch, FrictionModel, Quantity, RecordingFit, SegmentSummary,
 };
-use super::{verdict_text, IdentifyError, IdentifyOptions, RecordingSetup, States, StderrKind};
+use super::{verdict_text, IdentifyError, IdentifyOptions, RecordingSetup, States};
 
 /// The friction at one sliding speed.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -244,30 +244,23 @@ pub(super) fn sliding_model(
         sq += b.rmse * b.rmse * b.n as f64;
         n += b.n;
     }
+    let recordings_fit = recordings
+        .iter()
+        .map(|(_, setup)| RecordingFit {
+            input: setup.name.clone(),
+            weight: 1.0,
+            positive_points: 0,
+            negative_points: 0,
+            tare_s: setup.tare_s,
+            belt_speed_m_per_s: Some(setup.rig.belt_speed_m_per_s),
+        })
+        .collect();
+    // No point, no residual: 0 with n = 0 (a model file holds numbers).
+    let rmse = if n > 0 { (sq / n as f64).sqrt() } else { 0.0 };
     let fit = FitSummary {
-        // No point, no residual: 0 with n = 0 (a model file holds numbers).
-        rmse: if n > 0 { (sq / n as f64).sqrt() } else { 0.0 },
-        n,
-        guard_samples: guard,
-        recordings: recordings
-            .iter()
-            .map(|(_, setup)| RecordingFit {
-                input: setup.name.clone(),
-                weight: 1.0,
-                positive_points: 0,
-                negative_points: 0,
-                tare_s: setup.tare_s,
-                belt_speed_m_per_s: Some(setup.rig.belt_speed_m_per_s),
-            })
-            .collect(),
-        method: None,
-        displacement_rmse_m: None,
-        cycles: None,
-        cycle_static_limits: None,
-        listed_cycles: Default::default(),
         steady_points: steady.to_vec(),
         notes,
-        stderr_kind: Some(StderrKind::Statistical),
+        ..FitSummary::new(rmse, n, guard, recordings_fit)
     };
     Ok(super::assemble(
         recordings,

@@ -337,20 +337,12 @@ pub fn fit_characteristics(
     Ok((
         positive,
         negative,
-        FitSummary {
-            rmse: (total_sq / total_n.max(1) as f64).sqrt(),
-            n: total_n,
+        FitSummary::new(
+            (total_sq / total_n.max(1) as f64).sqrt(),
+            total_n,
             guard_samples,
             recordings,
-            method: None,
-            displacement_rmse_m: None,
-            cycles: None,
-            cycle_static_limits: None,
-            listed_cycles: Default::default(),
-            steady_points: Vec::new(),
-            notes: Vec::new(),
-            stderr_kind: Some(StderrKind::Statistical),
-        },
+        ),
     ))
 }
 
@@ -605,15 +597,21 @@ pub fn segment_summary(states: &States, guard: usize) -> SegmentSummary {
     }
 }
 
-/// [`segment_summary`] with the recording's regime and, when it slides,
-/// its sliding friction ([`regime::assess`]; the tare's samples left out).
-pub fn recording_summary(states: &States, setup: &RecordingSetup, guard: usize) -> SegmentSummary {
-    let mut summary = segment_summary(states, guard);
+/// The regime of a recording made as `setup` says ([`regime::assess`] at
+/// its surface's speed, the tare's samples left out).
+pub fn assess_recording(states: &States, setup: &RecordingSetup) -> regime::Assessment {
     let start = states.t.first().copied().unwrap_or(0.0);
     let skip = setup.tare_s.map_or(0, |tare| {
         states.t.iter().take_while(|&&t| t < start + tare).count()
     });
-    let a = regime::assess(states, setup.rig.belt_speed_m_per_s, skip);
+    regime::assess(states, setup.rig.belt_speed_m_per_s, skip)
+}
+
+/// [`segment_summary`] with the recording's regime and, when it slides,
+/// its sliding friction ([`assess_recording`]).
+pub fn recording_summary(states: &States, setup: &RecordingSetup, guard: usize) -> SegmentSummary {
+    let mut summary = segment_summary(states, guard);
+    let a = assess_recording(states, setup);
     summary.regime = Some(a.regime);
     summary.regime_evidence = Some(a.evidence);
     if let Some(s) = a.sliding {

@@ -417,6 +417,27 @@ pub struct FitSummary {
     pub stderr_kind: Option<StderrKind>,
 }
 
+impl FitSummary {
+    /// A fit's summary with statistical errors and nothing else of the
+    /// refinements' (method, cycles, steady points, notes) filled in.
+    pub fn new(rmse: f64, n: usize, guard_samples: usize, recordings: Vec<RecordingFit>) -> Self {
+        FitSummary {
+            rmse,
+            n,
+            guard_samples,
+            recordings,
+            method: None,
+            displacement_rmse_m: None,
+            cycles: None,
+            cycle_static_limits: None,
+            listed_cycles: BTreeMap::new(),
+            steady_points: Vec::new(),
+            notes: Vec::new(),
+            stderr_kind: Some(StderrKind::Statistical),
+        }
+    }
+}
+
 /// The static limits an output-error fit gave its cycles, by direction.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
