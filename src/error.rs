@@ -99,6 +99,10 @@ pub enum Error {
     /// A driven rig's data or settings.
     #[error(transparent)]
     Driven(#[from] DrivenError),
+    #[error(transparent)]
+    Dynamic(#[from] crate::identify::dynamic::DynamicError),
+    #[error(transparent)]
+    DynamicSim(#[from] crate::simulate::dynamic::DynamicSimError),
     /// Model parameters and options.
     #[error(transparent)]
     Model(#[from] ModelError),

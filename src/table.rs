@@ -225,7 +225,8 @@ impl Table {
     }
 }
 
-/// Reads a whole CSV (header row, comma separated) or Parquet file.
+/// Reads a whole CSV (header row, comma separated; tab separated for `.tsv`
+/// and `.txt`) or Parquet file.
 ///
 /// # Errors
 /// [`TableError`] naming the file.
@@ -235,6 +236,20 @@ pub fn read_frame(path: &Path) -> Result<polars::prelude::DataFrame, TableError>
         path: path.to_path_buf(),
         message: e.to_string(),
     };
+    let ext = path
+        .extension()
+        .and_then(|e| e.to_str())
+        .map(str::to_ascii_lowercase);
+    if matches!(ext.as_deref(), Some("tsv" | "txt")) {
+        // Tab-separated text (a DAQ's or LabVIEW's export, say).
+        return CsvReadOptions::default()
+            .with_has_header(true)
+            .with_infer_schema_length(None)
+            .map_parse_options(|o| o.with_separator(b'\t'))
+            .try_into_reader_with_file_path(Some(path.to_path_buf()))
+            .and_then(|r| r.finish())
+            .map_err(|e| err(&e));
+    }
     match Format::of(path)? {
         Format::Csv => CsvReadOptions::default()
             .with_has_header(true)

@@ -593,8 +593,11 @@ _IDENTIFY_DOC = """Settings (as the command line's flags): ``tare_s``,
     (fit F/N), ``guard_samples``, ``cutoff_hz`` (Hz or ``"auto"``),
     ``stick_threshold_m_per_s``, ``belt_speed_m_per_s`` (one for all) or
     ``belt_speeds_m_per_s`` (one per recording); driven rigs:
-    ``identify_mass``, ``symmetric``; reading: ``sample_rate_hz``,
-    ``time_column``, ``repair``."""
+    ``identify_mass``, ``symmetric``; tribometers: ``law``
+    (``"auto"``, ``"dahl"``, ``"lugre"``, ``"gms"``), ``elements``,
+    ``free`` (a list of parameters to fit that the law fixes); reading:
+    ``sample_rate_hz``, ``time_column``, ``repair``, ``from_s`` (tables:
+    the rows from this time on)."""
 
 
 def _settings(settings: Dict[str, Any]) -> Dict[str, Any]:
@@ -710,6 +713,41 @@ class FrictionModel:
         """The steady points a friction map was fitted to (``input``,
         ``speed_m_per_s``, ``friction``, ``stderr``)."""
         return list(self.data.get("fit", {}).get("steady_points", []))
+
+    @property
+    def dynamic(self) -> Optional[Dict[str, Any]]:
+        """A tribometer's dynamic law (docs/laws.md, "Dynamic laws"):
+        ``law``, ``elements``, ``params``, ``stderr`` (cluster-robust by
+        stroke), ``statistical_stderr``, ``nrmse`` over the moving samples
+        and the static curve's ``static_nrmse``, the presliding measured
+        and the law's, every candidate's held-out error and why the choice;
+        None for a memoryless model."""
+        d = self.data.get("dynamic")
+        if d is None:
+            return None
+        fit = d.get("fit") or {}
+        return {
+            "law": fit.get("law"),
+            "elements": fit.get("elements"),
+            "params": dict(fit.get("params", {})),
+            "stderr": dict(fit.get("stderr", {})),
+            "statistical_stderr": dict(fit.get("statistical_stderr", {})),
+            "nrmse": d.get("nrmse_moving"),
+            "static_nrmse": d.get("static_nrmse"),
+            "measured_presliding": d.get("measured_presliding"),
+            "simulated_presliding": d.get("simulated_presliding"),
+            "candidates": list(d.get("candidates", [])),
+            "reason": d.get("reason"),
+        }
+
+    def force_along(self, t, x, force0: float = 0.0):
+        """The dynamic law's friction force along the motion ``x`` (m)
+        sampled at ``t`` (s), from rest with the force ``force0``, and its
+        state variables by name (``z_m`` for LuGre, ``f_n`` for Dahl,
+        ``f1_n``, ``slip1``, … for GMS)."""
+        t = np.ascontiguousarray(t, dtype=float)
+        x = np.ascontiguousarray(x, dtype=float)
+        return self._native.force_along(t, x, float(force0))
 
     @property
     def warnings(self) -> List[str]:

@@ -266,6 +266,7 @@ fn read_options(
         sample_rate_hz,
         time_column,
         repair: repair(py, repair_text)?,
+        from_s: None,
     })
 }
 
@@ -913,7 +914,7 @@ fn lyapunov<'py>(
 // Identification, comparison, run
 
 /// The identification keywords (the CLI's flags, by the library's names).
-const IDENTIFY_KEYS: [&str; 15] = [
+const IDENTIFY_KEYS: [&str; 19] = [
     "tare_s",
     "positive",
     "negative",
@@ -929,6 +930,10 @@ const IDENTIFY_KEYS: [&str; 15] = [
     "sample_rate_hz",
     "time_column",
     "repair",
+    "law",
+    "elements",
+    "free",
+    "from_s",
 ];
 
 fn settings_of(
@@ -988,12 +993,25 @@ fn settings_of(
         cutoff_hz,
         stick_threshold_m_per_s: get(kw, "stick_threshold_m_per_s")?,
         belt_speeds_m_per_s: speeds,
-        read: read_options(
-            py,
-            get(kw, "sample_rate_hz")?,
-            get(kw, "time_column")?,
-            &repair_text,
-        )?,
+        read: ReadOptions {
+            from_s: get(kw, "from_s")?,
+            ..read_options(
+                py,
+                get(kw, "sample_rate_hz")?,
+                get(kw, "time_column")?,
+                &repair_text,
+            )?
+        },
+        law: match get::<String>(kw, "law")? {
+            Some(text) => {
+                Some(text.parse().map_err(|_| {
+                    setting_error(py, "law", &text, "one of auto, dahl, lugre, gms")
+                })?)
+            }
+            None => None,
+        },
+        elements: get(kw, "elements")?,
+        free: get::<Vec<String>>(kw, "free")?.unwrap_or_default(),
     })
 }
 
@@ -1081,6 +1099,51 @@ impl NativeModel {
             values.into_pyarray(py),
             band.map(|(lo, hi)| (lo.into_pyarray(py), hi.into_pyarray(py))),
         ))
+    }
+
+    /// The model's dynamic law along the motion `x` (m) sampled at `t`
+    /// (s), from rest with the force `force0`: (force, states by name).
+    fn force_along<'py>(
+        &self,
+        py: Python<'py>,
+        t: PyReadonlyArray1<'py, f64>,
+        x: PyReadonlyArray1<'py, f64>,
+        force0: f64,
+    ) -> PyResult<(Bound<'py, PyArray1<f64>>, Bound<'py, PyDict>)> {
+        let law = self
+            .inner
+            .dynamic_law()
+            .map_err(|e| raise(py, &Error::from(e)))?
+            .ok_or_else(|| {
+                setting_error(
+                    py,
+                    "model",
+                    "memoryless",
+                    "a model with a dynamic law (a tribometer's, identified with law=)",
+                )
+            })?;
+        let (mut ct, mut cx) = (Vec::new(), Vec::new());
+        let (t, x) = (samples(&t, &mut ct), samples(&x, &mut cx));
+        if t.len() != x.len() {
+            return Err(setting_error(
+                py,
+                "x",
+                x.len(),
+                &format!("as many positions as times ({})", t.len()),
+            ));
+        }
+        let along = law.along(t, x, force0);
+        let states = PyDict::new(py);
+        for (name, values) in law
+            .law
+            .def()
+            .state_names(law.elements)
+            .into_iter()
+            .zip(along.states)
+        {
+            states.set_item(name, values.into_pyarray(py))?;
+        }
+        Ok((along.force.into_pyarray(py), states))
     }
 }
 

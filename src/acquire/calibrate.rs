@@ -400,6 +400,82 @@ pub fn calibrate_with(
     })
 }
 
+/// A position channel (tared over `tare_s`) and a force channel on one
+/// time base: (x, force, t0, dt).
+fn position_and_force(
+    rec: &Recording,
+    displacement: &RigChannel,
+    (role, force): (&'static str, &RigChannel),
+    tare_s: Option<f64>,
+    repair: Repair,
+    reports: &mut Vec<RangeReport>,
+) -> Result<(Vec<f64>, Vec<f64>, f64, f64), AcquireError> {
+    let tare = tare_samples(rec, &displacement.column, tare_s)?;
+    let (x, _, t0_s, dt_s) = convert(rec, "displacement", displacement, tare, repair, reports)?;
+    let (f, _, t0, dt) = convert(rec, role, force, None, repair, reports)?;
+    check_together(
+        rec,
+        (&displacement.column, x.len(), t0_s, dt_s),
+        (&force.column, f.len(), t0, dt),
+    )?;
+    Ok((x, f, t0_s, dt_s))
+}
+
+/// A tribometer's recording calibrated: position (m), friction force (N)
+/// and, where a channel measures it, normal force (N), on one time base.
+#[derive(Debug, Clone, PartialEq)]
+pub struct CalibratedTribometer {
+    pub t0_s: f64,
+    pub dt_s: f64,
+    pub x_m: Vec<f64>,
+    pub friction_n: Vec<f64>,
+    pub normal_n: Option<Vec<f64>>,
+    pub out_of_range: Vec<RangeReport>,
+}
+
+/// Calibrates a tribometer's recording. The tare (`tare_s`) zeroes the
+/// position only.
+///
+/// # Errors
+/// As [`calibrate_with`].
+pub fn calibrate_tribometer(
+    rec: &Recording,
+    rig: &crate::model::tribometer_rig::TribometerRigFile,
+    tare_s: Option<f64>,
+    repair: Repair,
+) -> Result<CalibratedTribometer, AcquireError> {
+    let ch = &rig.channels;
+    let mut reports = Vec::new();
+    let (x_m, friction_n, t0_s, dt_s) = position_and_force(
+        rec,
+        &ch.displacement,
+        ("friction", &ch.friction),
+        tare_s,
+        repair,
+        &mut reports,
+    )?;
+    let normal_n = match &ch.normal {
+        None => None,
+        Some(n) => {
+            let (v, _, t0, dt) = convert(rec, "normal", n, None, repair, &mut reports)?;
+            check_together(
+                rec,
+                (&ch.displacement.column, x_m.len(), t0_s, dt_s),
+                (&n.column, v.len(), t0, dt),
+            )?;
+            Some(v)
+        }
+    };
+    Ok(CalibratedTribometer {
+        t0_s,
+        dt_s,
+        x_m,
+        friction_n,
+        normal_n,
+        out_of_range: reports,
+    })
+}
+
 /// A driven rig's recording calibrated: position (m) and drive force (N)
 /// on one time base.
 #[derive(Debug, Clone, PartialEq)]
@@ -424,21 +500,14 @@ pub fn calibrate_driven(
     repair: Repair,
 ) -> Result<CalibratedDriven, AcquireError> {
     let ch = &rig.channels;
-    let tare_samples = tare_samples(rec, &ch.displacement.column, tare_s)?;
     let mut reports = Vec::new();
-    let (x_m, _, t0_s, dt_s) = convert(
+    let (x_m, force_n, t0_s, dt_s) = position_and_force(
         rec,
-        "displacement",
         &ch.displacement,
-        tare_samples,
+        ("force", &ch.force),
+        tare_s,
         repair,
         &mut reports,
-    )?;
-    let (force_n, _, t0, dt) = convert(rec, "force", &ch.force, None, repair, &mut reports)?;
-    check_together(
-        rec,
-        (&ch.displacement.column, x_m.len(), t0_s, dt_s),
-        (&ch.force.column, force_n.len(), t0, dt),
     )?;
     Ok(CalibratedDriven {
         t0_s,

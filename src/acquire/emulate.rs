@@ -774,6 +774,46 @@ pub fn emulate(spec: &EmulateSpec) -> Result<Emulated, EmulateError> {
     Ok(Emulated { recording, truth })
 }
 
+/// The motion of a reciprocating tribometer, for its twins: from rest at
+/// 0, strokes to `stroke_m` and back at `speed_m_per_s`, each followed by
+/// a dwell of `dwell_s`, sampled at `fs_hz` for `duration_s`, the
+/// position rounded to the encoder's `resolution_m` (0: exact). Returns
+/// (t, x).
+pub fn reciprocating_motion(
+    stroke_m: f64,
+    speed_m_per_s: f64,
+    dwell_s: f64,
+    fs_hz: f64,
+    duration_s: f64,
+    resolution_m: f64,
+) -> (Vec<f64>, Vec<f64>) {
+    let ramp = stroke_m / speed_m_per_s;
+    let period = 2.0 * (ramp + dwell_s);
+    let n = (duration_s * fs_hz).max(0.0) as usize;
+    let t: Vec<f64> = (0..n).map(|i| i as f64 / fs_hz).collect();
+    let x = t
+        .iter()
+        .map(|&t| {
+            let u = t % period;
+            let x = if u < ramp {
+                stroke_m * u / ramp
+            } else if u < ramp + dwell_s {
+                stroke_m
+            } else if u < 2.0 * ramp + dwell_s {
+                stroke_m * (1.0 - (u - ramp - dwell_s) / ramp)
+            } else {
+                0.0
+            };
+            if resolution_m > 0.0 {
+                (x / resolution_m).round() * resolution_m
+            } else {
+                x
+            }
+        })
+        .collect();
+    (t, x)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

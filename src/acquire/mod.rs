@@ -37,6 +37,9 @@ pub struct ReadOptions {
     /// What calibration does with readings outside a channel's
     /// `range_volts`.
     pub repair: calibrate::Repair,
+    /// Tables: read the rows from this time on, s (the time column's), for
+    /// a recording whose start is not uniformly sampled or not wanted.
+    pub from_s: Option<f64>,
 }
 
 /// Reads a recording, choosing the reader by the file's extension
@@ -71,6 +74,23 @@ pub fn read(
             ));
         }
     }
+    if options.from_s.is_some()
+        && !matches!(
+            SourceFormat::of(path),
+            Some(SourceFormat::Csv | SourceFormat::Parquet)
+        )
+    {
+        return Err(AcquireError::file(
+            path,
+            "from_s applies to tables (.csv, .tsv, .txt, .parquet) with a time column",
+        ));
+    }
+    if let Some(from) = options.from_s.filter(|f| !f.is_finite()) {
+        return Err(AcquireError::file(
+            path,
+            format!("from_s = {from}: expected a finite time in s"),
+        ));
+    }
     let (recording, spacing) = match SourceFormat::of(path) {
         Some(SourceFormat::Csv | SourceFormat::Parquet) => (
             tabular::read_table(path, options)?,
@@ -96,7 +116,7 @@ pub fn read(
         None => {
             return Err(AcquireError::file(
                 path,
-                "unsupported extension; expected .lvm, .tdms, .csv, .parquet or .mat",
+                "unsupported extension; expected .lvm, .tdms, .csv (or tab-separated .tsv, .txt), .parquet or .mat",
             ))
         }
     };

@@ -90,7 +90,8 @@ impl SourceFormat {
         match ext.as_str() {
             "lvm" => Some(SourceFormat::Lvm),
             "tdms" => Some(SourceFormat::Tdms),
-            "csv" => Some(SourceFormat::Csv),
+            // Delimited text: a comma, or a tab in `.tsv` and `.txt` files.
+            "csv" | "tsv" | "txt" => Some(SourceFormat::Csv),
             "parquet" => Some(SourceFormat::Parquet),
             "mat" => Some(SourceFormat::Mat),
             _ => None,

@@ -87,6 +87,26 @@ pub fn read_table(path: &Path, options: &ReadOptions) -> Result<Recording, Acqui
         return Err(AcquireError::file(path, "no data rows"));
     }
     let time_name = time_column(path, options, &names)?;
+    let (df, first_row) = match options.from_s {
+        None => (df, 0),
+        Some(from) => {
+            let Some(name) = &time_name else {
+                return Err(AcquireError::file(
+                    path,
+                    "from_s: a time column is needed to read from a time on",
+                ));
+            };
+            let scale = time_column_scale(name).unwrap_or(1.0);
+            let t = f64_column(&df, name, path).map_err(|e| from_table_error(path, e, &names))?;
+            let Some(a) = t.iter().position(|v| v * scale >= from) else {
+                return Err(AcquireError::file(
+                    path,
+                    format!("from_s = {from} s: the recording ends before it"),
+                ));
+            };
+            (df.slice(a as i64, df.height() - a), a)
+        }
+    };
     let grid = time_grid(path, options, &df, &names, time_name.as_ref())?;
     let (channels, skipped) = numeric_columns(path, &df, &names, time_name.as_ref(), grid)?;
     if channels.is_empty() {
@@ -103,7 +123,7 @@ pub fn read_table(path: &Path, options: &ReadOptions) -> Result<Recording, Acqui
     // Parquet file has no lines, so its samples are named by index.
     let origin = match format {
         SourceFormat::Csv => Origin::Rows {
-            runs: vec![(0, 2)],
+            runs: vec![(0, first_row + 2)],
             columns: channels
                 .iter()
                 .map(|c| names.iter().position(|n| *n == c.name).map_or(0, |i| i + 1))
@@ -244,6 +264,27 @@ fn is_text_column(df: &polars::prelude::DataFrame, name: &str) -> bool {
 /// t0 and the mean spacing of a time column, checked strictly increasing
 /// and uniform (every step within 2 % of the first); the error names the
 /// 0-based sample at fault, if one is.
+/// Where the steps of `t` are uniform from some row to the end (over at
+/// least half the rows), a hint to read from there.
+fn uniform_tail_hint(t: &[f64]) -> String {
+    let n = t.len();
+    let last = t[n - 1] - t[n - 2];
+    let mut start = n - 2;
+    while start > 0 && ((t[start] - t[start - 1]) - last).abs() <= SPACING_TOLERANCE * last {
+        start -= 1;
+    }
+    if start > 0 && n - start >= n / 2 {
+        format!(
+            "; from t = {} s on the steps are uniform ({} of the {n} rows): read from there with `from_s` (`--from-s {}`)",
+            t[start],
+            n - start,
+            t[start]
+        )
+    } else {
+        String::new()
+    }
+}
+
 pub(crate) fn time_spacing(t: &[f64]) -> Result<(f64, f64), (Option<usize>, String)> {
     if t.len() < 2 {
         return Err((None, "a time column needs at least two rows".into()));
@@ -262,7 +303,10 @@ pub(crate) fn time_spacing(t: &[f64]) -> Result<(f64, f64), (Option<usize>, Stri
         if (step - first).abs() > SPACING_TOLERANCE * first {
             return Err((
                 Some(i),
-                format!("time step {step} s differs from the first step {first} s: not uniformly sampled"),
+                format!(
+                    "time step {step} s differs from the first step {first} s: not uniformly sampled{}",
+                    uniform_tail_hint(t)
+                ),
             ));
         }
     }

@@ -186,6 +186,7 @@ fn model_of(
         mass_kg: f.mass_kg,
         offset_n: f.offset_n,
         driven: Some(f.summary),
+        dynamic: None,
     })
 }
 

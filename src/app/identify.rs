@@ -521,6 +521,7 @@ pub fn fit(
         mass_kg: None,
         offset_n: None,
         driven: None,
+        dynamic: None,
     };
     write_model(out, &model)?;
     Ok(model)

@@ -86,6 +86,8 @@ mod tests {
             assert_eq!(RigFileKind::of_file(&rig).unwrap(), kind);
             if kind.is_driven() {
                 crate::driven::DrivenRigFile::read(&rig).unwrap();
+            } else if kind.is_tribometer() {
+                crate::model::tribometer_rig::TribometerRigFile::read(&rig).unwrap();
             } else {
                 crate::model::rig::RigFile::read(&rig).unwrap();
             }

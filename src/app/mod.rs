@@ -23,6 +23,7 @@ pub mod rsf;
 pub mod settings;
 pub mod simulate;
 pub mod sweep;
+pub mod tribometer;
 
 pub use simulate::{params, simulate, Outputs, ParamsReport, SimulateReport, SimulateSpec};
 

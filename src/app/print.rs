@@ -314,6 +314,9 @@ impl fmt::Display for ModelSummary<'_> {
                 "\n  no branch: the model holds the recordings' steady points only"
             )?;
         }
+        if let Some(d) = &model.dynamic {
+            dynamic_lines(f, d)?;
+        }
         let points: Vec<String> = model
             .fit
             .steady_points
@@ -613,6 +616,109 @@ impl fmt::Display for ApplyReport {
     }
 }
 
+/// A dynamic law's lines: the law and its parameters, the presliding
+/// measured and simulated, the candidates' held-out errors.
+fn dynamic_lines(
+    f: &mut fmt::Formatter<'_>,
+    d: &crate::identify::dynamic::DynamicSummary,
+) -> fmt::Result {
+    match &d.fit {
+        Some(fit) => {
+            let params: Vec<String> = fit
+                .law
+                .def()
+                .params(fit.elements)
+                .iter()
+                .map(|spec| {
+                    let k = &spec.name;
+                    let v = fit
+                        .params
+                        .get(k)
+                        .copied()
+                        .or(spec.fixed_at)
+                        .unwrap_or(f64::NAN);
+                    match fit.stderr.get(k) {
+                        Some(Some(e)) => format!("{k} {v:.5e} ± {e:.2e}"),
+                        Some(None) => format!("{k} {v:.5e} (not identifiable)"),
+                        None => format!("{k} {v:.5e} (fixed)"),
+                    }
+                })
+                .collect();
+            let elements = if fit.law.def().has_elements() {
+                format!(", {} elements", fit.elements)
+            } else {
+                String::new()
+            };
+            write!(
+                f,
+                "\n  dynamic law {}{elements}: {}; force NRMSE {:.2} % over the moving samples (static curve alone: {:.2} %)",
+                fit.law,
+                params.join(", "),
+                100.0 * d.nrmse_moving,
+                100.0 * d.static_nrmse
+            )?;
+            for w in &fit.warnings {
+                write!(f, "\n    warning: {w}")?;
+            }
+        }
+        None => write!(f, "\n  no dynamic law: the static curve alone (memoryless)")?,
+    }
+    let p = &d.measured_presliding;
+    write!(
+        f,
+        "\n  presliding measured over {} reversals: stiffness {:.4e} N/m, break-away displacement {:.4e} m",
+        p.reversals, p.stiffness_n_per_m, p.breakaway_m
+    )?;
+    if let Some(s) = &d.simulated_presliding {
+        write!(
+            f,
+            "; the law's: {:.4e} N/m, {:.4e} m",
+            s.stiffness_n_per_m, s.breakaway_m
+        )?;
+    }
+    let scores: Vec<String> = d
+        .candidates
+        .iter()
+        .map(|c| {
+            let name = if c.elements > 1 {
+                format!("{}({})", c.name, c.elements)
+            } else {
+                c.name.clone()
+            };
+            match (c.heldout_rmse, c.heldout_rmse_se) {
+                (Some(r), Some(se)) => format!("{name} {r:.4e} ± {se:.1e}"),
+                _ => format!("{name} —"),
+            }
+        })
+        .collect();
+    write!(
+        f,
+        "\n  held-out strokes (RMS over moving samples): {}\n  chosen: {}",
+        scores.join(", "),
+        d.reason
+    )
+}
+
+impl fmt::Display for crate::app::tribometer::TribometerIngestReport {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(
+            f,
+            "wrote {} ({} samples from t = {:.4} s to {:.4} s; {} strokes, position resolution {:.3e} m, top speed {:.4e} m/s)",
+            self.out.display(),
+            self.samples,
+            self.window_s[0],
+            self.window_s[1],
+            self.strokes,
+            self.resolution_m,
+            self.top_speed_m_per_s
+        )?;
+        for w in &self.warnings {
+            write!(f, "\n  warning: {w}")?;
+        }
+        Ok(())
+    }
+}
+
 impl fmt::Display for crate::app::driven::DrivenIngestReport {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         write!(
@@ -627,6 +733,33 @@ impl fmt::Display for crate::app::driven::DrivenIngestReport {
             self.noise_position_m,
             self.reversal_band_m_per_s
         )?;
+        for w in &self.warnings {
+            write!(f, "\n  warning: {w}")?;
+        }
+        Ok(())
+    }
+}
+
+impl fmt::Display
+    for crate::app::compare::CompareReport<crate::compare::tribometer::TribometerMetrics>
+{
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        let m = &self.metrics;
+        write!(
+            f,
+            "{}: verdict {}; friction force along the measured motion: NRMSE {:.2} % over the moving samples (static curve alone {:.2} %); report {}",
+            self.recording.display(),
+            self.verdict.as_str().unwrap_or("—"),
+            100.0 * m.force_nrmse,
+            100.0 * m.static_nrmse,
+            self.report.display()
+        )?;
+        if let (Some(a), Some(b)) = (m.stiffness_error_percent, m.breakaway_error_percent) {
+            write!(
+                f,
+                "\n  presliding stiffness within {a:.1} %, break-away displacement within {b:.1} % of the measured"
+            )?;
+        }
         for w in &self.warnings {
             write!(f, "\n  warning: {w}")?;
         }

@@ -8,6 +8,7 @@ use std::path::{Path, PathBuf};
 
 use super::driven::DrivenRequest;
 use super::identify::IdentifyRequest;
+use super::tribometer::TribometerRequest;
 use super::Observer;
 use crate::acquire::ReadOptions;
 use crate::driven::DrivenSettings;
@@ -48,6 +49,12 @@ pub struct IdentifySettings {
     /// recordings, or one per recording in order; empty: the rig file's.
     pub belt_speeds_m_per_s: Vec<f64>,
     pub read: ReadOptions,
+    /// Tribometers: the dynamic law (`auto`: chosen by held-out strokes).
+    pub law: Option<crate::identify::dynamic::LawChoice>,
+    /// Tribometers: a GMS law's elements.
+    pub elements: Option<usize>,
+    /// Tribometers: parameters fixed by default to fit (`sigma2`, `c`).
+    pub free: Vec<String>,
 }
 
 /// The request for the rig's kind.
@@ -55,6 +62,7 @@ pub struct IdentifySettings {
 pub enum KindRequest {
     Belt(IdentifyRequest),
     Driven(DrivenRequest),
+    Tribometer(TribometerRequest),
 }
 
 impl IdentifySettings {
@@ -66,11 +74,71 @@ impl IdentifySettings {
         }
     }
 
+    /// Refuses a tribometer's dynamic-law settings on another kind.
+    fn refuse_dynamic(&self) -> Result<()> {
+        for (name, given) in [
+            ("law", self.law.is_some()),
+            ("elements", self.elements.is_some()),
+            ("free", !self.free.is_empty()),
+        ] {
+            if given {
+                return Err(Error::setting(
+                    name,
+                    "given",
+                    "a rig file with kind = \"tribometer\" (a dynamic law is identified from a measured motion and friction force)",
+                ));
+            }
+        }
+        Ok(())
+    }
+
+    /// The request of a tribometer.
+    ///
+    /// # Errors
+    /// [`Error::Setting`] for a setting of the other kinds.
+    pub fn tribometer(&self) -> Result<TribometerRequest> {
+        for (name, given) in [
+            ("identify_mass", self.identify_mass),
+            ("symmetric", self.symmetric),
+            ("method", self.method != Method::default()),
+            ("guard_samples", self.guard_samples.is_some()),
+            (
+                "stick_threshold_m_per_s",
+                self.stick_threshold_m_per_s.is_some(),
+            ),
+            ("cutoff_hz", self.cutoff_hz.is_some()),
+            ("belt_speeds_m_per_s", !self.belt_speeds_m_per_s.is_empty()),
+        ] {
+            if given {
+                return Err(Error::setting(
+                    name,
+                    "given",
+                    "nothing on a tribometer (its motion is not filtered: a dynamic law is fitted to the force along the measured motion)",
+                ));
+            }
+        }
+        let defaults = crate::identify::dynamic::DynamicSettings::default();
+        Ok(TribometerRequest {
+            settings: crate::identify::dynamic::DynamicSettings {
+                law: self.law.unwrap_or(defaults.law),
+                elements: self.elements,
+                positive: self.positive.unwrap_or(defaults.positive),
+                negative: self.negative.unwrap_or(defaults.negative),
+                free: self.free.clone(),
+                ..defaults
+            },
+            coefficient: self.coefficient,
+            tare_s: self.tare_s,
+            read: self.read.clone(),
+        })
+    }
+
     /// The request of a belt rig (block-only or two-dof).
     ///
     /// # Errors
     /// [`Error::Setting`] for a driven rig's setting.
     pub fn belt(&self) -> Result<IdentifyRequest> {
+        self.refuse_dynamic()?;
         if self.identify_mass || self.symmetric {
             return Err(Error::setting(
                 "identify_mass",
@@ -116,6 +184,7 @@ impl IdentifySettings {
                 Ok(())
             }
         };
+        self.refuse_dynamic()?;
         refuse("method", self.method != Method::default())?;
         refuse("guard_samples", self.guard_samples.is_some())?;
         refuse(
@@ -166,8 +235,11 @@ impl IdentifySettings {
     /// [`Error::Rig`] for a rig file that cannot be read, or as
     /// [`IdentifySettings::belt`] and [`IdentifySettings::driven`].
     pub fn for_rig(&self, rig: &Path) -> Result<KindRequest> {
-        if crate::driven::is_driven(rig)? {
+        let kind = crate::model::rig::RigFileKind::of_file(rig)?;
+        if kind.is_driven() {
             Ok(KindRequest::Driven(self.driven()?))
+        } else if kind.is_tribometer() {
+            Ok(KindRequest::Tribometer(self.tribometer()?))
         } else {
             Ok(KindRequest::Belt(self.belt()?))
         }
@@ -192,6 +264,9 @@ pub fn identify_model(
         }
         KindRequest::Driven(r) => {
             super::driven::identify_files(recordings, rig, &r, observer)?.model
+        }
+        KindRequest::Tribometer(r) => {
+            super::tribometer::identify_files(recordings, rig, &r, observer)?.model
         }
     })
 }
@@ -222,6 +297,11 @@ pub fn ingest_table(
                 super::driven::condition_file(recording, (rig, &file), guide, &r, progress)?;
             Ok(super::driven::conditioned_table(&c))
         }
+        KindRequest::Tribometer(r) => {
+            let file = super::tribometer::load(rig)?;
+            let m = super::tribometer::measure(recording, (rig, &file), &r, progress)?;
+            Ok(super::tribometer::measured_table(&m))
+        }
     }
 }
 
@@ -231,6 +311,7 @@ pub fn ingest_table(
 pub enum RunOutcome {
     Belt(super::compare::RunReport),
     Driven(super::driven::DrivenRunReport),
+    Tribometer(Box<super::tribometer::TribometerRunReport>),
 }
 
 /// `run` for the rig file's kind: identify one model from the plan's
@@ -275,6 +356,22 @@ pub fn run_any(
             "a rig file with kind = \"driven\" for these flags",
         ));
     }
+    if crate::model::rig::RigFileKind::of_file(&plan.rig).is_ok_and(|k| k.is_tribometer()) {
+        let request = IdentifySettings {
+            tare_s: plan.request.tare_s,
+            ..IdentifySettings::default()
+        }
+        .tribometer()?;
+        let report = super::tribometer::run(
+            &plan.recordings,
+            &plan.rig,
+            &plan.model_out,
+            &plan.out_dir,
+            &request,
+            observer,
+        )?;
+        return Ok(RunOutcome::Tribometer(Box::new(report)));
+    }
     Ok(RunOutcome::Belt(super::compare::run(plan, observer)?))
 }
 
@@ -304,6 +401,7 @@ impl Default for CompareWindow {
 pub enum Compared {
     Belt(Box<super::compare::CompareReport>),
     Driven(Box<super::driven::DrivenCompareReport>),
+    Tribometer(Box<super::tribometer::TribometerCompareReport>),
 }
 
 impl std::fmt::Display for Compared {
@@ -311,6 +409,7 @@ impl std::fmt::Display for Compared {
         match self {
             Compared::Belt(r) => r.fmt(f),
             Compared::Driven(r) => r.fmt(f),
+            Compared::Tribometer(r) => r.fmt(f),
         }
     }
 }
@@ -321,6 +420,7 @@ impl Compared {
         match self {
             Compared::Belt(r) => &r.warnings,
             Compared::Driven(r) => &r.warnings,
+            Compared::Tribometer(r) => &r.warnings,
         }
     }
 }
@@ -343,6 +443,7 @@ fn one_speed(speeds: &[f64]) -> Result<Option<f64>> {
 enum CompareRequests {
     Belt(super::compare::CompareRequest),
     Driven(DrivenRequest, crate::driven::compare::DrivenCompareSettings),
+    Tribometer(TribometerRequest),
 }
 
 impl CompareRequests {
@@ -362,6 +463,7 @@ impl CompareRequests {
                 };
                 CompareRequests::Driven(r, s)
             }
+            KindRequest::Tribometer(r) => CompareRequests::Tribometer(r),
         })
     }
 }
@@ -394,6 +496,11 @@ pub fn compare_model(
                 super::driven::compare_model(model, model_name, recording, rig, &r, &s, progress)?;
             (report, json(&m))
         }
+        CompareRequests::Tribometer(r) => {
+            let (report, m) =
+                super::tribometer::compare_model(model, model_name, recording, rig, &r, progress)?;
+            (report, json(&m))
+        }
     })
 }
 
@@ -419,6 +526,9 @@ pub fn compare(
         CompareRequests::Driven(r, s) => Compared::Driven(Box::new(super::driven::compare(
             model_path, recording, rig, out_dir, &r, &s, progress,
         )?)),
+        CompareRequests::Tribometer(r) => Compared::Tribometer(Box::new(
+            super::tribometer::compare(model_path, recording, rig, out_dir, &r, progress)?,
+        )),
     })
 }
 

@@ -98,6 +98,10 @@ pub struct ReadArgs {
     /// and reported).
     #[arg(long)]
     pub drop_outliers: bool,
+    /// Tables: read the rows from this time on, s (a start that is not
+    /// uniformly sampled, or not wanted).
+    #[arg(long)]
+    pub from_s: Option<f64>,
 }
 
 impl ReadArgs {
@@ -111,6 +115,7 @@ impl ReadArgs {
                 (false, true) => Repair::DropOutliers,
                 (false, false) => Repair::Refuse,
             },
+            from_s: self.from_s,
         }
     }
 }

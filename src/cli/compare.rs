@@ -157,6 +157,12 @@ pub fn run(a: &RunArgs) -> Result<()> {
             "{report} ({:.1} s)",
             started.elapsed().as_secs_f64()
         )),
+        RunOutcome::Tribometer(r) => out(format!(
+            "wrote {}\n{} ({:.1} s)",
+            r.model.display(),
+            r.report,
+            started.elapsed().as_secs_f64()
+        )),
         RunOutcome::Belt(report) => out(RunSummary {
             run: &report,
             wall_time_s: started.elapsed().as_secs_f64(),

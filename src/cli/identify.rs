@@ -73,6 +73,24 @@ pub struct FitFlags {
     /// Fit the normalised coefficient F/N instead of the force.
     #[arg(long)]
     coefficient: bool,
+    /// Tribometers: the dynamic law, dahl, lugre or gms, or auto (chosen by
+    /// held-out strokes, the static curve alone among the candidates)
+    /// [default: auto].
+    #[arg(long, value_parser = parse_law)]
+    law: Option<frictionlab::identify::dynamic::LawChoice>,
+    /// Tribometers: the elements of a gms law (1 to 8) [default: 1 to 3, by
+    /// held-out error].
+    #[arg(long)]
+    elements: Option<usize>,
+    /// Tribometers: fit a parameter the law fixes by default (sigma2 of
+    /// lugre and gms, c of gms); repeatable.
+    #[arg(long = "free")]
+    free: Vec<String>,
+}
+
+fn parse_law(s: &str) -> std::result::Result<frictionlab::identify::dynamic::LawChoice, String> {
+    s.parse()
+        .map_err(|e: frictionlab::model::ModelError| e.to_string())
 }
 
 impl ConditionArgs {
@@ -115,6 +133,9 @@ impl IdentifyArgs {
             symmetric: f.symmetric,
             method: f.method,
             coefficient: f.coefficient,
+            law: f.law,
+            elements: f.elements,
+            free: f.free.clone(),
             ..self.condition.settings()
         }
         .for_rig(&self.condition.rig)
@@ -150,6 +171,12 @@ pub fn ingest(a: &IngestArgs) -> Result<()> {
                 "conditioning (filtering, differentiating, segmenting)",
                 |p| id::ingest(recording, rig, &r, &a.out, p),
             )?;
+            emit(&report, a.identify.json)
+        }
+        KindRequest::Tribometer(r) => {
+            let report = with_progress(recording, "calibrating, cutting into strokes", |p| {
+                frictionlab::app::tribometer::ingest(recording, rig, &r, &a.out, p)
+            })?;
             emit(&report, a.identify.json)
         }
     }
@@ -215,6 +242,9 @@ pub fn identify(a: &IdentifyCommandArgs) -> Result<()> {
             frictionlab::app::driven::identify(recordings, rig, &r, &a.out, &mut terminal)?
         }
         KindRequest::Belt(r) => id::identify(recordings, rig, &r, &a.out, &mut terminal)?,
+        KindRequest::Tribometer(r) => {
+            frictionlab::app::tribometer::identify(recordings, rig, &r, &a.out, &mut terminal)?
+        }
     };
     print_model(&model, &a.out, a.identify.condition.json)
 }

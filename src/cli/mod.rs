@@ -86,6 +86,10 @@ enum Command {
     /// steps and slide-hold-slide, and invert velocity-step records.
     #[command(subcommand)]
     Rsf(rsf::RsfCommand),
+    /// A model's dynamic law (LuGre) on a spring–slider of a given mass
+    /// and stiffness, driven through a load-point protocol (constant
+    /// speed, velocity steps, slide-hold-slide), from rest.
+    Slider(Box<rsf::SliderArgs>),
     /// Sharded sweeps: join parts, or write Slurm batch scripts.
     #[command(subcommand)]
     Sweep(sweep::SweepCommand),
@@ -146,6 +150,7 @@ pub fn run(cli: Cli) -> Result<()> {
         Command::Map(a) => simulate::map(&a),
         Command::Sweep(c) => sweep::sweep(c),
         Command::Rsf(c) => rsf::rsf(c),
+        Command::Slider(a) => rsf::slider_command(&a),
         Command::Run(a) => compare::run(&a),
         Command::Init(a) => emit(&frictionlab::app::init::init(&a.dir, a.kind)?, a.json),
         Command::Completions(a) => {

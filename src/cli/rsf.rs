@@ -65,15 +65,8 @@ pub struct SimulateArgs {
     /// Normal force (N), with --mass-kg.
     #[arg(long)]
     normal_force_n: Option<f64>,
-    /// A velocity step: V1,D1,V2,D2 (m/s, m of load-point displacement).
-    #[arg(long, value_delimiter = ',', group = "protocol")]
-    step: Option<Vec<f64>>,
-    /// Slide-hold-slide: V,SLIDE,HOLD1[,HOLD2…] (m/s, m, s).
-    #[arg(long, value_delimiter = ',', group = "protocol")]
-    shs: Option<Vec<f64>>,
-    /// Segments DURATION:SPEED (s, m/s), comma separated.
-    #[arg(long, value_delimiter = ',', group = "protocol")]
-    segments: Option<Vec<String>>,
+    #[command(flatten)]
+    protocol: ProtocolArgs,
     /// Output interval (s).
     #[arg(long)]
     dt_out: f64,
@@ -86,6 +79,70 @@ pub struct SimulateArgs {
     /// Print the result as JSON.
     #[arg(long)]
     json: bool,
+}
+
+/// A load-point protocol: one of a velocity step, slide-hold-slide or
+/// segments.
+#[derive(clap::Args)]
+pub struct ProtocolArgs {
+    /// A velocity step: V1,D1,V2,D2 (m/s, m of load-point displacement).
+    #[arg(long, value_delimiter = ',', group = "protocol")]
+    step: Option<Vec<f64>>,
+    /// Slide-hold-slide: V,SLIDE,HOLD1[,HOLD2…] (m/s, m, s).
+    #[arg(long, value_delimiter = ',', group = "protocol")]
+    shs: Option<Vec<f64>>,
+    /// Segments DURATION:SPEED (s, m/s), comma separated.
+    #[arg(long, value_delimiter = ',', group = "protocol")]
+    segments: Option<Vec<String>>,
+}
+
+impl ProtocolArgs {
+    fn protocol(&self) -> Result<Protocol> {
+        let segments = self.segments.as_deref().map(segments).transpose()?;
+        app::protocol(self.step.as_deref(), self.shs.as_deref(), segments)
+    }
+}
+
+/// A model's dynamic law (LuGre) on a spring–slider.
+#[derive(clap::Args)]
+pub struct SliderArgs {
+    /// The model file (a tribometer's, with a dynamic law).
+    #[arg(long)]
+    model: PathBuf,
+    /// The block's mass, kg.
+    #[arg(long)]
+    mass_kg: f64,
+    /// The spring's stiffness, N/m.
+    #[arg(long)]
+    stiffness_n_per_m: f64,
+    #[command(flatten)]
+    protocol: ProtocolArgs,
+    /// Output interval (s).
+    #[arg(long)]
+    dt_out: f64,
+    /// Relative tolerance of the integration.
+    #[arg(long, default_value_t = 1e-8)]
+    rtol: f64,
+    /// Output table (.csv or .parquet).
+    #[arg(long)]
+    out: PathBuf,
+    /// Print the result as JSON.
+    #[arg(long)]
+    json: bool,
+}
+
+pub fn slider_command(a: &SliderArgs) -> Result<()> {
+    let protocol = a.protocol.protocol()?;
+    let slider = frictionlab::simulate::dynamic::SpringSlider {
+        mass_kg: a.mass_kg,
+        stiffness_n_per_m: a.stiffness_n_per_m,
+    };
+    emit(
+        &frictionlab::app::tribometer::simulate_slider(
+            &a.model, &slider, &protocol, a.dt_out, a.rtol, &a.out,
+        )?,
+        a.json,
+    )
 }
 
 #[derive(clap::Args)]
@@ -166,11 +223,6 @@ fn segments(list: &[String]) -> Result<Vec<(f64, f64)>> {
         .collect()
 }
 
-fn protocol(a: &SimulateArgs) -> Result<Protocol> {
-    let segments = a.segments.as_deref().map(segments).transpose()?;
-    app::protocol(a.step.as_deref(), a.shs.as_deref(), segments)
-}
-
 fn slider(a: &SimulateArgs) -> Result<Slider> {
     app::slider(
         a.stiffness_per_m,
@@ -186,7 +238,7 @@ pub fn rsf(command: RsfCommand) -> Result<()> {
             let request = SimulateRequest {
                 law: law(&a.law)?,
                 slider: slider(&a)?,
-                protocol: protocol(&a)?,
+                protocol: a.protocol.protocol()?,
                 dt_out_s: a.dt_out,
                 rtol: a.rtol,
                 out: a.out.clone(),

@@ -12,6 +12,8 @@
 //! (the phase lag), and period, amplitude and phase-plane measures that do
 //! not depend on phase at all.
 
+pub mod tribometer;
+
 use std::collections::BTreeMap;
 
 use serde::Serialize;

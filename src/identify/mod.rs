@@ -46,6 +46,7 @@
 
 pub mod chain;
 pub mod conditioning;
+pub mod dynamic;
 pub mod fit;
 pub(crate) mod lsq;
 pub mod map;
@@ -820,6 +821,7 @@ pub(super) fn assemble(
         mass_kg: None,
         offset_n: None,
         driven: None,
+        dynamic: None,
     }
 }
 

@@ -18,12 +18,14 @@
 //! `ẋ2 = −x1 + T` with N = 1.
 
 pub mod driven_rig;
+pub mod dynamic;
 pub mod form;
 pub mod laws;
 pub mod paper;
 pub mod rig;
 mod rig_templates;
 pub mod rsf;
+pub mod tribometer_rig;
 
 use std::fmt;
 use std::str::FromStr;

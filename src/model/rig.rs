@@ -93,14 +93,18 @@ pub enum RigFileKind {
     BlockOnly,
     /// A body moved by a measured drive force (a linear axis).
     Driven,
+    /// A measured motion and the friction force measured directly (a
+    /// tribometer's force sensor), with or without a normal-force channel.
+    Tribometer,
 }
 
 impl RigFileKind {
     /// Every kind, in the order `init` and the docs list them.
-    pub const ALL: [RigFileKind; 3] = [
+    pub const ALL: [RigFileKind; 4] = [
         RigFileKind::TwoDof,
         RigFileKind::BlockOnly,
         RigFileKind::Driven,
+        RigFileKind::Tribometer,
     ];
 
     /// The name a rig file gives it.
@@ -109,16 +113,18 @@ impl RigFileKind {
             RigFileKind::TwoDof => "two-dof",
             RigFileKind::BlockOnly => "block-only",
             RigFileKind::Driven => "driven",
+            RigFileKind::Tribometer => "tribometer",
         }
     }
 
-    /// The simulated belt rig of this kind; `None` for a driven rig (no
-    /// belt: its motion is measured, not simulated from the springs).
+    /// The simulated belt rig of this kind; `None` for a driven rig or a
+    /// tribometer (no belt: the motion is measured, not simulated from the
+    /// springs).
     pub fn belt(self) -> Option<RigKind> {
         match self {
             RigFileKind::TwoDof => Some(RigKind::TwoDof),
             RigFileKind::BlockOnly => Some(RigKind::BlockOnly),
-            RigFileKind::Driven => None,
+            RigFileKind::Driven | RigFileKind::Tribometer => None,
         }
     }
 
@@ -128,6 +134,7 @@ impl RigFileKind {
             RigFileKind::TwoDof => super::rig_templates::TWO_DOF,
             RigFileKind::BlockOnly => super::rig_templates::BLOCK_ONLY,
             RigFileKind::Driven => super::rig_templates::DRIVEN,
+            RigFileKind::Tribometer => super::rig_templates::TRIBOMETER,
         }
     }
 
@@ -138,7 +145,12 @@ impl RigFileKind {
 
     /// Whether it is the driven kind.
     pub fn is_driven(self) -> bool {
-        self.belt().is_none()
+        self == RigFileKind::Driven
+    }
+
+    /// Whether it is the tribometer kind (friction measured directly).
+    pub fn is_tribometer(self) -> bool {
+        self == RigFileKind::Tribometer
     }
 
     /// The kind `text` (the rig file at `path`) declares, read before the
@@ -802,15 +814,16 @@ differentiator = { kind = "central" }
         for kind in RigFileKind::ALL {
             let text = format!("[rig]\nkind = \"{kind}\"\n");
             assert_eq!(RigFileKind::declared(path, &text).unwrap(), kind);
-            // The belt kinds are the simulator's; the driven one has none.
+            // The belt kinds are the simulator's; the driven kind and the
+            // tribometer have none.
             assert_eq!(
                 kind.belt().map(RigFileKind::from),
-                (!kind.is_driven()).then_some(kind)
+                (!kind.is_driven() && !kind.is_tribometer()).then_some(kind)
             );
         }
         for (text, found) in [
             ("[rig]\nk1_n_per_m = 1.0\n", "not nothing"),
-            ("[rig]\nkind = \"tribometer\"\n", "not \"tribometer\""),
+            ("[rig]\nkind = \"pin-on-disc\"\n", "not \"pin-on-disc\""),
             ("[rig]\nkind = 3\n", "not 3"),
         ] {
             let e = RigFileKind::declared(path, text).unwrap_err().to_string();

@@ -83,3 +83,24 @@ volts_per_unit = 1.0
 column = "force_v"
 volts_per_unit = 0.01
 "#;
+
+pub(super) const TRIBOMETER: &str = r#"# A tribometer: the position of the moving body and the friction force
+# measured directly (a force sensor on the contact), with the normal force
+# measured or given. Every key is in docs/rig-file.md ("Tribometers").
+# Replace the values with yours.
+[rig]
+kind = "tribometer"
+# normal_force_n = 4.8         # a constant normal force, or [channels.normal]
+
+[channels.displacement]        # volts = volts_per_unit·metres + offset_volts
+column = "position_m"
+volts_per_unit = 1.0
+
+[channels.friction]            # volts = volts_per_unit·newtons + offset_volts
+column = "friction_n"
+volts_per_unit = 1.0           # negative when the sensor is signed against the motion
+
+# [channels.normal]            # the coefficient F/N sample by sample
+# column = "normal_n"
+# volts_per_unit = 1.0
+"#;

@@ -7,7 +7,7 @@
 
 use std::fmt::Write as _;
 
-use super::html::{escape, number, STYLE};
+use super::html::{escape, number};
 use super::plot::{decimate, Colour, Figure};
 use super::verdict::{self, criterion, determination, overall, Criterion};
 use super::{Rendered, Report, ReportContext, ReportError, SQUARE, WIDE};
@@ -233,42 +233,17 @@ fn page(
     warnings: &[String],
     rendered: &[(Rendered, String)],
 ) -> String {
-    let mut out = String::with_capacity(1 << 20);
     let title = format!("Driven rig: {}", context.recording);
-    let _ = write!(
-        out,
-        "<!DOCTYPE html>\n<html lang=\"en\">\n<head>\n<meta charset=\"utf-8\">\n<title>{}</title>\n<style>{STYLE}{}</style>\n</head>\n<body>\n<h1>{}</h1>\n",
-        escape(&title),
-        verdict::STYLE,
-        escape(&title)
-    );
-    out.push_str(&verdict::html(
+    let mut out = super::html::opening(
+        &title,
+        None,
         criteria,
-        &verdict::param_rows(model, None),
-        false,
-    ));
-    if !warnings.is_empty() {
-        out.push_str("<h2>Warnings</h2><ul id=\"warnings\">");
-        for w in warnings {
-            let _ = write!(out, "<li>{}</li>", escape(w));
-        }
-        out.push_str("</ul>\n");
-    }
-    summary(&mut out, rec, c, context);
-    for (r, cap) in rendered {
-        let _ = writeln!(
-            out,
-            "<figure id=\"{}\">{}<figcaption>{}</figcaption></figure>",
-            escape(&r.id),
-            r.svg,
-            escape(cap)
-        );
-    }
-    let _ = write!(
-        out,
-        "<h2>Settings</h2><pre>{}</pre>\n</body>\n</html>\n",
-        escape(&serde_json::to_string_pretty(&context.settings).unwrap_or_default())
+        (&verdict::param_rows(model, None), false),
+        warnings,
     );
+    summary(&mut out, rec, c, context);
+    super::html::figures_inline(&mut out, rendered);
+    super::html::closing(&mut out, &context.settings);
     out
 }
 

@@ -184,16 +184,25 @@ fn parameters_section(out: &mut String, model: &FrictionModel) {
     }
 }
 
-/// The page's head and title, the verdict and the warnings.
-fn head(out: &mut String, page: &Page<'_>) {
+/// The opening of every report page: its head and title, the regime
+/// line (where there is one), the verdict with `criteria` and the
+/// parameter rows `params`, and the warnings.
+pub(crate) fn opening(
+    title: &str,
+    regime: Option<&str>,
+    criteria: &[super::verdict::Criterion],
+    (params, with_truth): (&str, bool),
+    warnings: &[String],
+) -> String {
+    let mut out = String::with_capacity(1 << 20);
     let _ = write!(
         out,
         "<!DOCTYPE html>\n<html lang=\"en\">\n<head>\n<meta charset=\"utf-8\">\n<title>{}</title>\n<style>{STYLE}{}</style>\n</head>\n<body>\n<h1>{}</h1>\n",
-        escape(&page.title),
+        escape(title),
         super::verdict::STYLE,
-        escape(&page.title)
+        escape(title)
     );
-    if let Some(r) = page.regime {
+    if let Some(r) = regime {
         let (name, why) = r.split_once(": ").unwrap_or((r, ""));
         let _ = writeln!(
             out,
@@ -202,18 +211,51 @@ fn head(out: &mut String, page: &Page<'_>) {
             escape(why)
         );
     }
-    out.push_str(&super::verdict::html(
-        &page.criteria,
-        &super::verdict::param_rows(page.model, page.truth),
-        page.truth.is_some(),
-    ));
-    if !page.warnings.is_empty() {
+    out.push_str(&super::verdict::html(criteria, params, with_truth));
+    if !warnings.is_empty() {
         out.push_str("<h2>Warnings</h2><ul id=\"warnings\">");
-        for w in &page.warnings {
+        for w in warnings {
             let _ = write!(out, "<li>{}</li>", escape(w));
         }
         out.push_str("</ul>\n");
     }
+    out
+}
+
+/// Figures inline with their captions.
+pub(crate) fn figures_inline(out: &mut String, rendered: &[(super::Rendered, String)]) {
+    for (r, cap) in rendered {
+        let _ = writeln!(
+            out,
+            "<figure id=\"{}\">{}<figcaption>{}</figcaption></figure>",
+            escape(&r.id),
+            r.svg,
+            escape(cap)
+        );
+    }
+}
+
+/// The settings and the page's end.
+pub(crate) fn closing(out: &mut String, settings: &serde_json::Value) {
+    let _ = write!(
+        out,
+        "<h2>Settings</h2><pre>{}</pre>\n</body>\n</html>\n",
+        escape(&serde_json::to_string_pretty(settings).unwrap_or_default())
+    );
+}
+
+/// The page's head and title, the verdict and the warnings.
+fn head(out: &mut String, page: &Page<'_>) {
+    out.push_str(&opening(
+        &page.title,
+        page.regime,
+        &page.criteria,
+        (
+            &super::verdict::param_rows(page.model, page.truth),
+            page.truth.is_some(),
+        ),
+        &page.warnings,
+    ));
 }
 
 /// What was simulated from which state, and how it was sampled.

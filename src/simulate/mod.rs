@@ -33,6 +33,7 @@
 //! a [`Sink`] (see [`sink`]).
 
 mod dop853_tableau;
+pub mod dynamic;
 mod equations;
 mod henon;
 pub mod rk;

@@ -249,3 +249,19 @@ fn layers_point_one_way() {
         upward.join("\n")
     );
 }
+
+#[test]
+fn docs_laws_holds_every_dynamic_law_as_its_definition_gives_it() {
+    let page = std::fs::read_to_string(root().join("docs/laws.md")).unwrap();
+    for law in frictionlab::model::dynamic::BUILT_IN {
+        let heading = format!("## Dynamic law `{}`", law.name());
+        let at = page
+            .find(&heading)
+            .unwrap_or_else(|| panic!("docs/laws.md has no section {heading}"));
+        let entry = law.doc_entry();
+        assert!(
+            page[at..].contains(&entry),
+            "docs/laws.md, section {heading}, should hold:\n{entry}"
+        );
+    }
+}

@@ -13,6 +13,7 @@ mod coverage;
 mod denoise;
 mod docs;
 mod driven;
+mod dynamic;
 mod dynamics;
 mod form_plugin;
 mod fuzz;

@@ -304,7 +304,7 @@ impl BranchFit {
         (value, if var < 0.0 { 0.0 } else { var.sqrt() })
     }
 
-    pub(super) fn curve(&self) -> Option<crate::model::laws::Branch> {
+    pub(crate) fn curve(&self) -> Option<crate::model::laws::Branch> {
         crate::model::laws::Branch::from_params(self.form, &self.params).ok()
     }
 }

@@ -360,6 +360,11 @@ pub enum StderrKind {
     /// the law's (a fallback); `docs/laws.md`, "Standard errors", gives the
     /// coverage measured on twins.
     Statistical,
+    /// A cluster-robust sandwich with the strokes of a reciprocating
+    /// motion as clusters (a dynamic law's fit to a tribometer): residuals
+    /// correlated within a stroke (the misfit of a law that is not the
+    /// contact's) widen them; the bias of that misfit is still not in them.
+    ClusterRobust,
 }
 
 impl StderrKind {
@@ -370,6 +375,9 @@ impl StderrKind {
                 "statistical only: the scatter of the data about the fit; the chain's bias \
                  (the filter's smear near stick/slip transitions) and the misfit of a form \
                  that is not the law's (a fallback) are not in them"
+            }
+            StderrKind::ClusterRobust => {
+                "cluster-robust by stroke: the residuals' scatter and their correlation within                  each stroke (a law's misfit) are in them; the misfit's bias is not"
             }
         }
     }
@@ -590,6 +598,10 @@ pub struct ModelFile {
     /// What a driven rig's identification found (absent for belt rigs).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub driven: Option<driven::DrivenSummary>,
+    /// A dynamic law (Dahl, LuGre, GMS) on the branches' static curve, and
+    /// how it was chosen (absent for memoryless models).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub dynamic: Option<crate::identify::dynamic::DynamicSummary>,
 }
 
 impl ModelFile {
@@ -631,6 +643,8 @@ pub struct FrictionModel {
     pub mass_kg: Option<driven::Estimate>,
     pub offset_n: Option<driven::Estimate>,
     pub driven: Option<driven::DrivenSummary>,
+    /// A tribometer's dynamic law and its choice.
+    pub dynamic: Option<crate::identify::dynamic::DynamicSummary>,
 }
 
 impl From<&FrictionModel> for ModelFile {
@@ -649,6 +663,7 @@ impl From<&FrictionModel> for ModelFile {
             mass_kg: m.mass_kg,
             offset_n: m.offset_n,
             driven: m.driven.clone(),
+            dynamic: m.dynamic.clone(),
         }
     }
 }
@@ -691,7 +706,7 @@ impl TryFrom<ModelFile> for FrictionModel {
             }
         }
         check_fields(&f.fit, &f.provenance)?;
-        Ok(FrictionModel {
+        let model = FrictionModel {
             quantity: f.quantity,
             positive,
             negative,
@@ -701,7 +716,50 @@ impl TryFrom<ModelFile> for FrictionModel {
             mass_kg: f.mass_kg,
             offset_n: f.offset_n,
             driven: f.driven,
-        })
+            dynamic: f.dynamic,
+        };
+        if model.dynamic.as_ref().is_some_and(|d| d.fit.is_some()) {
+            model.dynamic_law().map_err(|e| ModelFileError::Json {
+                message: format!("`dynamic`: {e}"),
+            })?;
+        }
+        Ok(model)
+    }
+}
+
+impl FrictionModel {
+    /// The model's dynamic law (its presliding part on the branches' static
+    /// curve), `None` for a memoryless model.
+    ///
+    /// # Errors
+    /// [`crate::identify::dynamic::DynamicError::Invalid`] for a dynamic part
+    /// that does not make a law (a parameter missing or out of its domain,
+    /// a branch missing).
+    pub fn dynamic_law(
+        &self,
+    ) -> Result<Option<crate::model::dynamic::DynamicLaw>, crate::identify::dynamic::DynamicError>
+    {
+        let Some(fit) = self.dynamic.as_ref().and_then(|d| d.fit.as_ref()) else {
+            return Ok(None);
+        };
+        let branch = |b: &Option<FittedBranch>, name: &str| {
+            b.as_ref().and_then(|b| b.branch().ok()).ok_or_else(|| {
+                crate::identify::dynamic::DynamicError::Invalid {
+                    field: format!("branches.{name}"),
+                    expected: "the static curve of the dynamic law".into(),
+                }
+            })
+        };
+        let part = crate::identify::dynamic::DynamicPart {
+            law: fit.law,
+            elements: fit.elements,
+            params: fit.params.clone(),
+        };
+        part.law(
+            branch(&self.positive, "positive")?,
+            branch(&self.negative, "negative")?,
+        )
+        .map(Some)
     }
 }
 

@@ -20,6 +20,7 @@ use serde::{Deserialize, Deserializer, Serialize, Serializer};
 
 use super::ModelError;
 
+pub mod coulomb;
 pub mod coulomb_viscous;
 pub mod double_exponential;
 pub mod linear;
@@ -35,7 +36,8 @@ pub const MAX_FITTED: usize = 6;
 
 /// The built-in forms, simplest first: the order in which `auto` prefers
 /// them when their held-out errors are within one standard error.
-pub const BUILT_IN: [Form; 6] = [
+pub const BUILT_IN: [Form; 7] = [
+    coulomb::FORM,
     linear::FORM,
     coulomb_viscous::FORM,
     negative_slope::FORM,

@@ -14,9 +14,9 @@ fn every_built_in_form_keeps_the_rules_and_round_trips_its_name() {
         assert!(form.fitted_specs().iter().all(|p| !p.is_fixed()));
         assert!(form.fixed_specs().iter().all(Param::is_fixed));
     }
-    let e = "coulomb".parse::<Form>().unwrap_err().to_string();
+    let e = "colomb".parse::<Form>().unwrap_err().to_string();
     assert!(
-        e.contains("`coulomb`") && e.contains("double-exponential"),
+        e.contains("`colomb`") && e.contains("double-exponential"),
         "{e}"
     );
 }

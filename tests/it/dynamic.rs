@@ -1,0 +1,319 @@
+//! Dynamic friction laws end to end: the real reciprocating tribometer
+//! recording (FrictionModels.jl's example data, `fixtures/tribometer/`),
+//! a LuGre twin through `run`, and the commands' refusals.
+
+use std::path::{Path, PathBuf};
+
+use frictionlab::app::settings::IdentifySettings;
+use frictionlab::app::tribometer::{identify_files, TribometerRequest};
+use frictionlab::model::dynamic::{lugre, DynamicLaw};
+use frictionlab::model::form::coulomb;
+
+use crate::common::{bin, repo, scratch, stdout_of};
+
+fn recording() -> PathBuf {
+    repo("fixtures/tribometer/test_data_2.txt")
+}
+
+fn rig() -> PathBuf {
+    repo("fixtures/tribometer/tribometer.toml")
+}
+
+/// The real recording from t = 3.789 s (its first seconds are sampled at
+/// 100 Hz, the rest at 200 Hz).
+fn request() -> TribometerRequest {
+    IdentifySettings {
+        read: frictionlab::acquire::ReadOptions {
+            from_s: Some(3.789),
+            ..Default::default()
+        },
+        ..IdentifySettings::default()
+    }
+    .tribometer()
+    .unwrap()
+}
+
+#[test]
+fn the_real_tribometer_is_far_better_fitted_by_a_dynamic_law() {
+    let r = identify_files(
+        &[recording()],
+        &rig(),
+        &request(),
+        &mut frictionlab::app::Quiet,
+    )
+    .unwrap();
+    let d = r.model.dynamic.as_ref().unwrap();
+    let fit = d.fit.as_ref().expect("a dynamic law is chosen");
+    // The static curve alone misses every presliding climb (41 % NRMSE);
+    // the chosen law is within 5 % of the force's range.
+    assert!(d.static_nrmse > 0.3, "{}", d.static_nrmse);
+    assert!(d.nrmse_moving < 0.05, "{}", d.nrmse_moving);
+    let score = |name: &str, e: usize| {
+        d.candidates
+            .iter()
+            .find(|c| c.name == name && (c.elements == e || name != "gms"))
+            .and_then(|c| c.heldout_rmse.zip(c.heldout_rmse_se))
+            .unwrap()
+    };
+    let (st, _) = score("static", 0);
+    let (lg, lg_se) = score("lugre", 1);
+    let (dh, _) = score("dahl", 1);
+    let (g2, g2_se) = score("gms", 2);
+    assert!(dh < st / 10.0 && g2 < st / 10.0, "{st} {dh} {g2}");
+    // The climb is straight with a corner: LuGre's exponential approach
+    // is more than twice as far off, by many standard errors.
+    assert!(
+        lg > 2.0 * g2 && lg - g2 > 20.0 * (lg_se + g2_se),
+        "{lg} {g2}"
+    );
+    assert_eq!(
+        fit.law,
+        frictionlab::model::dynamic::gms::LAW,
+        "{}",
+        d.reason
+    );
+    // The law's presliding against the measured: stiffness within 15 %,
+    // break-away displacement within 10 %.
+    let (m, s) = (d.measured_presliding, d.simulated_presliding.unwrap());
+    assert!((s.stiffness_n_per_m / m.stiffness_n_per_m - 1.0).abs() < 0.15);
+    assert!((s.breakaway_m / m.breakaway_m - 1.0).abs() < 0.10);
+    assert!(m.reversals >= 95, "{}", m.reversals);
+    // The window where the contact is loaded, and the sliding levels
+    // (about 2.4 N each way, under a 4.8 N load).
+    assert!(
+        d.window_s[0] > 6.0 && d.window_s[1] < 211.0,
+        "{:?}",
+        d.window_s
+    );
+    let tc = |b: &Option<frictionlab::identify::model_file::FittedBranch>| {
+        b.as_ref().unwrap().params["tc"]
+    };
+    assert!((2.2..2.7).contains(&tc(&r.model.positive)));
+    assert!((-2.5..-2.0).contains(&tc(&r.model.negative)));
+}
+
+#[test]
+fn identify_and_compare_write_a_model_and_a_report_from_the_command_line() {
+    let dir = scratch("cli");
+    let model = dir.join("tribo.json");
+    let text = stdout_of(
+        bin()
+            .args(["identify"])
+            .arg(recording())
+            .arg("--rig")
+            .arg(rig())
+            .args(["--from-s", "3.789", "--law", "lugre", "--out"])
+            .arg(&model),
+    );
+    assert!(
+        text.contains("dynamic law lugre") && text.contains("sigma0"),
+        "{text}"
+    );
+    let m = frictionlab::identify::FrictionModel::read(&model).unwrap();
+    let law = m.dynamic_law().unwrap().unwrap();
+    assert_eq!(law.law, lugre::LAW);
+    let report = dir.join("report");
+    let text = stdout_of(
+        bin()
+            .args(["compare", "--model"])
+            .arg(&model)
+            .arg("--recording")
+            .arg(recording())
+            .arg("--rig")
+            .arg(rig())
+            .args(["--from-s", "3.789", "--out-dir"])
+            .arg(&report),
+    );
+    assert!(text.contains("NRMSE"), "{text}");
+    let html = std::fs::read_to_string(report.join("report.html")).unwrap();
+    for id in [
+        "tribometer_force",
+        "tribometer_hysteresis",
+        "tribometer_presliding",
+        "tribometer_speed",
+        "candidates",
+        "dynamic-params",
+    ] {
+        assert!(html.contains(&format!("id=\"{id}\"")), "no {id}");
+    }
+    let metrics: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(report.join("metrics.json")).unwrap())
+            .unwrap();
+    assert_eq!(metrics["kind"], "tribometer");
+    assert!(metrics["metrics"]["force_nrmse"].as_f64().unwrap() < 0.1);
+    // ingest: the calibrated recording with its strokes.
+    let table = dir.join("ingested.csv");
+    stdout_of(
+        bin()
+            .args(["ingest"])
+            .arg(recording())
+            .arg("--rig")
+            .arg(rig())
+            .args(["--from-s", "3.789", "--out"])
+            .arg(&table),
+    );
+    let head = std::fs::read_to_string(&table).unwrap();
+    assert!(
+        head.starts_with("t,x,v,friction_n,normal_n,fitted,direction,stroke,travel_m"),
+        "{}",
+        &head[..80]
+    );
+}
+
+/// `identify` of `recording` with `rig` and `flags`, expected to fail
+/// without writing `out`: its error message.
+fn refused(recording: &Path, rig: &Path, flags: &[&str], out: &Path) -> String {
+    let run = bin()
+        .arg("identify")
+        .arg(recording)
+        .arg("--rig")
+        .arg(rig)
+        .args(flags)
+        .arg("--out")
+        .arg(out)
+        .output()
+        .unwrap();
+    assert!(!run.status.success() && !out.exists());
+    String::from_utf8_lossy(&run.stderr).into_owned()
+}
+
+#[test]
+fn bad_settings_and_files_are_refused_by_name() {
+    let out = scratch("refusals").join("m.json");
+    let (rec, rig) = (recording(), rig());
+    // The recording's start is not uniformly sampled: the error says from
+    // where it is.
+    let e = refused(&rec, &rig, &[], &out);
+    assert!(
+        e.contains("--from-s 3.789") && e.contains("line 403"),
+        "{e}"
+    );
+    // A belt rig's setting on a tribometer, a tribometer's on a belt rig.
+    let e = refused(
+        &rec,
+        &rig,
+        &["--from-s", "3.789", "--method", "output-error"],
+        &out,
+    );
+    assert!(e.contains("method") && e.contains("tribometer"), "{e}");
+    let belt = (
+        repo("recordings/belt_positive.lvm"),
+        repo("recordings/rig.toml"),
+    );
+    let e = refused(&belt.0, &belt.1, &["--law", "lugre"], &out);
+    assert!(e.contains("law") && e.contains("tribometer"), "{e}");
+    let e = refused(&rec, &rig, &["--from-s", "3.789", "--law", "lugree"], &out);
+    assert!(e.contains("lugre") && e.contains("gms"), "{e}");
+}
+
+/// A LuGre twin of a tribometer written as a CSV recording: strokes of
+/// 230 µm at 0.26 mm/s with dwells, the position quantised to 0.1 µm.
+fn write_twin(dir: &Path) -> PathBuf {
+    let truth = DynamicLaw {
+        law: lugre::LAW,
+        elements: 1,
+        params: vec![6e4, 300.0, 0.0],
+        positive: coulomb::branch(2.3),
+        negative: coulomb::branch(-2.25),
+    };
+    // Twenty periods of 2·(0.885 s + 1 s) at 200 Hz.
+    let (t, x) =
+        frictionlab::acquire::emulate::reciprocating_motion(230e-6, 260e-6, 1.0, 200.0, 75.4, 1e-7);
+    let n = t.len();
+    let f = truth.force_along(&t, &x, 0.0);
+    let mut csv = String::from("t_s,position_m,friction_n\n");
+    let mut state = 7u64;
+    for i in 0..n {
+        state ^= state << 13;
+        state ^= state >> 7;
+        state ^= state << 17;
+        let noise = ((state >> 11) as f64 / (1u64 << 53) as f64 - 0.5) * 0.02;
+        csv.push_str(&format!("{},{},{}\n", t[i], x[i], f[i] + noise));
+    }
+    let path = dir.join("twin.csv");
+    std::fs::write(&path, csv).unwrap();
+    std::fs::write(
+        dir.join("rig.toml"),
+        "[rig]\nkind = \"tribometer\"\n\n[channels.displacement]\ncolumn = \"position_m\"\nvolts_per_unit = 1.0\n\n[channels.friction]\ncolumn = \"friction_n\"\nvolts_per_unit = 1.0\n",
+    )
+    .unwrap();
+    path
+}
+
+#[test]
+fn run_on_a_lugre_twin_picks_lugre_and_reports_it() {
+    let dir = scratch("run");
+    let twin = write_twin(&dir);
+    let text = stdout_of(bin().current_dir(&dir).args(["run"]).arg(&twin).args([
+        "--models-dir",
+        "models",
+        "--out-dir",
+        "report",
+    ]));
+    assert!(text.contains("verdict pass"), "{text}");
+    let model = frictionlab::identify::FrictionModel::read(&dir.join("models/model.json")).unwrap();
+    let law = model.dynamic_law().unwrap().unwrap();
+    assert_eq!(
+        law.law,
+        lugre::LAW,
+        "{}",
+        model.dynamic.as_ref().unwrap().reason
+    );
+    assert!(
+        (law.params[0] / 6e4 - 1.0).abs() < 0.05,
+        "{}",
+        law.params[0]
+    );
+    assert!(dir.join("report/report.html").is_file());
+    // The law on a spring–slider: from rest to steady sliding at the
+    // positive static level (a constant curve: stable sliding).
+    let table = dir.join("slider.csv");
+    let text = stdout_of(
+        bin()
+            .args(["slider", "--model"])
+            .arg(dir.join("models/model.json"))
+            .args([
+                "--mass-kg",
+                "0.5",
+                "--stiffness-n-per-m",
+                "2000",
+                "--segments",
+                "10:0.001",
+                "--dt-out",
+                "0.01",
+                "--out",
+            ])
+            .arg(&table),
+    );
+    assert!(text.contains("1001 samples"), "{text}");
+    let csv = std::fs::read_to_string(&table).unwrap();
+    assert!(csv.starts_with("t_s,load_point_m,slip_m,v_m_per_s,friction_n,z_m"));
+    let last: Vec<f64> = csv
+        .lines()
+        .last()
+        .unwrap()
+        .split(',')
+        .map(|v| v.parse().unwrap())
+        .collect();
+    let tc = model.positive.as_ref().unwrap().params["tc"];
+    assert!((last[4] - tc).abs() < 1e-4 * tc, "{} vs {tc}", last[4]);
+    // A memoryless model is refused by name.
+    let run = bin()
+        .args(["slider", "--model"])
+        .arg(&twin)
+        .args([
+            "--mass-kg",
+            "1",
+            "--stiffness-n-per-m",
+            "1",
+            "--segments",
+            "1:0.001",
+            "--dt-out",
+            "0.1",
+            "--out",
+        ])
+        .arg(dir.join("no.csv"))
+        .output()
+        .unwrap();
+    assert!(!run.status.success() && !dir.join("no.csv").exists());
+}
