@@ -1056,3 +1056,42 @@ fn bad_inputs_give_named_errors() {
         "{e}"
     );
 }
+
+#[test]
+fn the_cycle_robust_covariance_is_the_sandwich_of_profiled_scores() {
+    // One global parameter and one nuisance per cycle, two cycles, by
+    // hand: cycle c has residuals r_c and Jacobian columns (jg_c, jn_c).
+    // Its profiled score is jg_cᵀr_c − (jg_cᵀjn_c)(jn_cᵀr_c)/(jn_cᵀjn_c),
+    // the Schur complement S = Σ jg_cᵀjg_c − (jg_cᵀjn_c)²/(jn_cᵀjn_c), and
+    // the covariance S⁻¹·Σ s_c²·S⁻¹·C/(C − 1).
+    use nalgebra::{DMatrix, DVector};
+    let cycles = [
+        ([1.0, 2.0, 0.5], [1.0, 0.0, 1.0], [0.1, -0.2, 0.3]),
+        ([0.5, -1.0, 2.0], [0.0, 1.0, 1.0], [-0.05, 0.2, 0.1]),
+    ];
+    let dot = |a: &[f64; 3], b: &[f64; 3]| a.iter().zip(b).map(|(x, y)| x * y).sum::<f64>();
+    let mut normal = solve::Normal {
+        a: DMatrix::zeros(1, 1),
+        g: DVector::zeros(1),
+        b: Vec::new(),
+        d: Vec::new(),
+        h: Vec::new(),
+        gc: Vec::new(),
+    };
+    let (mut schur, mut meat) = (0.0, 0.0);
+    for (jg, jn, r) in &cycles {
+        normal.a[(0, 0)] += dot(jg, jg);
+        normal.g[0] += dot(jg, r);
+        normal.b.push(DMatrix::from_element(1, 1, dot(jg, jn)));
+        normal.d.push(DMatrix::from_element(1, 1, dot(jn, jn)));
+        normal.h.push(DVector::from_element(1, dot(jn, r)));
+        normal.gc.push(DVector::from_element(1, dot(jg, r)));
+        schur += dot(jg, jg) - dot(jg, jn).powi(2) / dot(jn, jn);
+        meat += (dot(jg, r) - dot(jg, jn) * dot(jn, r) / dot(jn, jn)).powi(2);
+    }
+    assert!((normal.schur()[(0, 0)] - schur).abs() < 1e-12);
+    let sinv = DMatrix::from_element(1, 1, 1.0 / schur);
+    let cov = normal.robust_covariance(&sinv)[(0, 0)];
+    let expected = meat / (schur * schur) * 2.0;
+    assert!((cov / expected - 1.0).abs() < 1e-12, "{cov} vs {expected}");
+}
