@@ -316,5 +316,8 @@ fn output_error_says_its_errors_are_cycle_robust() {
         Some(identify::StderrKind::CycleRobust)
     );
     let rows = frictionlab::report::verdict::param_rows(&model, None);
-    assert!(rows.contains("cluster-robust one by stick-slip cycle"), "{rows}");
+    assert!(
+        rows.contains("cluster-robust one by stick-slip cycle"),
+        "{rows}"
+    );
 }
