@@ -228,7 +228,6 @@ fn refined(
 /// slipped (the sign of its limit).
 fn summarise_fit(fit: &mut FitSummary, result: &output_error::OutputErrorFit, spread: bool) {
     fit.method = Some(Method::OutputError);
-    fit.stderr_kind = Some(crate::identify::model_file::StderrKind::CycleRobust);
     fit.displacement_rmse_m = Some(result.displacement_rmse_m);
     fit.cycles = Some(result.cycles);
     fit.listed_cycles = result.listed_cycles.clone();

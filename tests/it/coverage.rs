@@ -303,21 +303,3 @@ fn the_model_and_report_say_the_errors_are_statistical_only() {
         "{rows}"
     );
 }
-
-#[test]
-fn output_error_says_its_errors_are_cycle_robust() {
-    let options = IdentifyOptions {
-        method: identify::Method::OutputError,
-        ..IdentifyOptions::default()
-    };
-    let model = identify_twin(2, BELT, 10.0, &options);
-    assert_eq!(
-        model.fit.stderr_kind,
-        Some(identify::StderrKind::CycleRobust)
-    );
-    let rows = frictionlab::report::verdict::param_rows(&model, None);
-    assert!(
-        rows.contains("cluster-robust one by stick-slip cycle"),
-        "{rows}"
-    );
-}

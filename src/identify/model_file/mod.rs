@@ -365,10 +365,6 @@ pub enum StderrKind {
     /// correlated within a stroke (the misfit of a law that is not the
     /// contact's) widen them; the bias of that misfit is still not in them.
     ClusterRobust,
-    /// Output error through the simulator: per parameter the larger of the
-    /// statistical error and a cluster-robust sandwich with the stick–slip
-    /// cycles as clusters (the per-cycle nuisances profiled out).
-    CycleRobust,
 }
 
 impl StderrKind {
@@ -379,11 +375,6 @@ impl StderrKind {
                 "statistical only: the scatter of the data about the fit; the chain's bias \
                  (the filter's smear near stick/slip transitions) and the misfit of a form \
                  that is not the law's (a fallback) are not in them"
-            }
-            StderrKind::CycleRobust => {
-                "the larger of the statistical error and a cluster-robust one by stick-slip cycle: \
-                 residuals correlated within a cycle (a law's misfit) widen them; the chain's bias \
-                 and the misfit's bias are not in them"
             }
             StderrKind::ClusterRobust => {
                 "cluster-robust by stroke: the residuals' scatter and their correlation within                  each stroke (a law's misfit) are in them; the misfit's bias is not"

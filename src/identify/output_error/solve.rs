@@ -52,9 +52,6 @@ pub(super) struct Normal {
     pub(super) b: Vec<DMatrix<f64>>,
     pub(super) d: Vec<DMatrix<f64>>,
     pub(super) h: Vec<DVector<f64>>,
-    /// Per cycle its part of g (Jᵀr over the cycle's residuals): the
-    /// cycles' scores of the cluster-robust covariance.
-    pub(super) gc: Vec<DVector<f64>>,
 }
 
 /// A step: global part and per-cycle nuisance parts.
@@ -118,22 +115,6 @@ impl Normal {
         }
         s
     }
-
-    /// The cluster-robust covariance of the global parameters (their
-    /// internal coordinates), the cycles as clusters, with `sinv` the
-    /// Schur complement's pseudo-inverse: S⁺·(Σ_c s_c·s_cᵀ)·S⁺·C/(C − 1),
-    /// s_c = g_c − B_c·D_c⁺·h_c the cycle's score with its own nuisances
-    /// profiled out.
-    pub(super) fn robust_covariance(&self, sinv: &DMatrix<f64>) -> DMatrix<f64> {
-        let p = self.a.nrows();
-        let mut meat = DMatrix::zeros(p, p);
-        for (((gc, b), d), h) in self.gc.iter().zip(&self.b).zip(&self.d).zip(&self.h) {
-            let score = gc - b * (pinv_symmetric(d, 1e-14) * h);
-            meat += &score * score.transpose();
-        }
-        let c = self.gc.len() as f64;
-        sinv * meat * sinv * (c / (c - 1.0).max(1.0))
-    }
 }
 
 // ---------------------------------------------------------------------------
@@ -187,7 +168,6 @@ impl Solver<'_, '_> {
             b: Vec::new(),
             d: Vec::new(),
             h: Vec::new(),
-            gc: Vec::new(),
         };
         for (jac, sim) in jacobians.iter().zip(base) {
             let r0 = &sim.as_ref().expect("active cycles simulate").residuals;
@@ -195,9 +175,7 @@ impl Solver<'_, '_> {
             let jg = jac.columns(0, p);
             let jn = jac.columns(p, q);
             normal.a += jg.transpose() * jg;
-            let gc = jg.transpose() * &r;
-            normal.g += &gc;
-            normal.gc.push(gc);
+            normal.g += jg.transpose() * &r;
             normal.b.push(jg.transpose() * jn);
             normal.d.push(jn.transpose() * jn);
             normal.h.push(jn.transpose() * &r);

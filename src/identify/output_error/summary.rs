@@ -325,9 +325,6 @@ struct Uncertainty {
     info: lsq::Information,
     to_theta: Vec<f64>,
     s2: f64,
-    /// Per global parameter, its cluster-robust standard error (cycles as
-    /// clusters), in its reported units.
-    robust: Vec<f64>,
 }
 
 impl Uncertainty {
@@ -337,16 +334,7 @@ impl Uncertainty {
             .map(|j| solver.pb.coord(j).dtheta(solver.u[j]))
             .collect();
         let to_theta = info.to_theta(&dtheta);
-        let cov = normal.robust_covariance(&info.inverse());
-        let robust = (0..solver.pb.p)
-            .map(|j| dtheta[j].abs() * cov[(j, j)].max(0.0).sqrt())
-            .collect();
-        Uncertainty {
-            info,
-            to_theta,
-            s2,
-            robust,
-        }
+        Uncertainty { info, to_theta, s2 }
     }
 
     /// The fit of free branch `f`, whose cycles' sums are `sums`.
@@ -388,29 +376,9 @@ impl Uncertainty {
                 .collect(),
             index,
         };
-        let mut u = self
+        let u = self
             .info
             .block(self.s2, &self.to_theta, &block, &lsq::MOTION);
-        // The larger of the statistical and the cluster-robust error: the
-        // residuals of one cycle are correlated (a law's misfit follows the
-        // cycle), which widens the robust one; with few cycles it is rough,
-        // so it never narrows the statistical one.
-        let mut widen = vec![1.0; names.len()];
-        for (a, name) in names.iter().enumerate() {
-            let robust = self.robust[block.index[a]];
-            if let Some(se) = u.stderr.get_mut(*name) {
-                if se.is_finite() && *se > 0.0 && robust.is_finite() && robust > *se {
-                    widen[a] = robust / *se;
-                    *se = robust;
-                }
-            }
-        }
-        // The covariance widened alike (its correlations kept).
-        for (a, row) in u.covariance.iter_mut().enumerate() {
-            for (b, c) in row.iter_mut().enumerate() {
-                *c *= widen[a] * widen[b];
-            }
-        }
         let p_b = k as f64 + (pb.q * sums.cycles) as f64;
         BranchFit {
             form: f.form,
