@@ -30,9 +30,9 @@ def test_a_lugre_law_from_the_real_tribometer(lugre):
 
 
 def test_force_along_a_motion_reaches_the_sliding_level(lugre):
-    # A ramp of 1 mm at 0.26 mm/s from rest: the force climbs with
+    # A ramp of 2 mm at 0.26 mm/s from rest: the force climbs with
     # initial slope sigma0 and settles at the positive static level.
-    t = np.arange(0, 4.0, 0.005)
+    t = np.arange(0, 8.0, 0.005)
     x = 0.26e-3 * t
     f, states = lugre.force_along(t, x)
     tc = lugre.params["positive"]["tc"]

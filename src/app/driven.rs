@@ -33,6 +33,9 @@ pub struct DrivenRequest {
     /// empty: the rig file's).
     pub guide_speeds_m_per_s: Vec<f64>,
     pub read: ReadOptions,
+    /// A dynamic law fitted to the friction the driven fit leaves,
+    /// F + offset − m·a along the motion relative to the guide (`--law`).
+    pub dynamic: Option<crate::identify::dynamic::DynamicSettings>,
 }
 
 impl DrivenRequest {
@@ -220,7 +223,7 @@ pub fn identify_files(
     for w in &warnings {
         observer.warning(w);
     }
-    let model = model_of(
+    let mut model = model_of(
         f,
         &recs,
         recordings,
@@ -228,10 +231,75 @@ pub fn identify_files(
         request,
         (warnings, rig.normal_force_n),
     )?;
+    if let Some(settings) = &request.dynamic {
+        // The coefficient F/N: the friction over the rig's normal force.
+        let q = match request.settings.quantity {
+            Quantity::Coefficient => rig.normal_force_n.unwrap_or(1.0),
+            Quantity::Force => 1.0,
+        };
+        model.dynamic = Some(dynamic_of(&model, &recs, (settings, q), observer)?);
+    }
     Ok(DrivenIdentified {
         model,
         recordings: recs,
     })
+}
+
+/// The dynamic law of the one recording `recs` holds, fitted to the
+/// friction the driven model leaves: F + offset − m·a (filtered, the
+/// filter's smear cut at both ends), positive when it resists a positive
+/// motion, along the motion relative to the guide.
+///
+/// # Errors
+/// [`Error::Setting`] for several recordings; as
+/// [`crate::identify::dynamic::identify`].
+fn dynamic_of(
+    model: &FrictionModel,
+    recs: &[Conditioned],
+    (settings, q): (&crate::identify::dynamic::DynamicSettings, f64),
+    observer: &mut dyn Observer,
+) -> Result<crate::identify::dynamic::DynamicSummary> {
+    let [c] = recs else {
+        return Err(Error::setting(
+            "law",
+            format!("{} recordings", recs.len()),
+            "one recording: a dynamic law is fitted to one driven recording at a time",
+        ));
+    };
+    let d = model.driven.as_ref().ok_or_else(|| {
+        Error::setting("law", "a model", "a driven model with its mass and offset")
+    })?;
+    let n = c.v.len();
+    let edge = c.filter.smear_samples.min(n / 4);
+    let range = edge..n - edge;
+    let t: Vec<f64> = range.clone().map(|i| c.t0_s + i as f64 * c.dt_s).collect();
+    let x: Vec<f64> = range
+        .clone()
+        .zip(&t)
+        .map(|(i, t)| c.x[i] - c.guide_speed_m_per_s * t)
+        .collect();
+    let friction: Vec<f64> = range
+        .map(|i| (c.force[i] + d.offset_n - d.mass_kg * c.a[i]) / q)
+        .collect();
+    observer.stage("identifying the dynamic law (held-out strokes)");
+    let r = crate::identify::dynamic::identify(&t, &x, &friction, settings)
+        .map_err(|e| Error::from(e).at(&c.name))?;
+    for w in &r.warnings {
+        observer.warning(&format!("{}: {w}", c.name));
+    }
+    let curve = crate::identify::dynamic::StaticCurve {
+        positive: super::tribometer::branch_of(&r.positive, "positive", &r),
+        negative: super::tribometer::branch_of(&r.negative, "negative", &r),
+    };
+    let window = [t[0], t[t.len() - 1]];
+    let note = "the friction the driven fit leaves, F + offset − m·a, positive when it resists a positive motion; the law's static curve is `dynamic.static_curve` (the branches are in v_rel)".to_string();
+    Ok(super::tribometer::summary_of(
+        &r,
+        (&t, &x, &friction),
+        window,
+        &[note],
+        Some(curve),
+    ))
 }
 
 /// `identify` on a driven rig: writes the model file.

@@ -184,7 +184,13 @@ impl IdentifySettings {
                 Ok(())
             }
         };
-        self.refuse_dynamic()?;
+        if self.law.is_none() && (self.elements.is_some() || !self.free.is_empty()) {
+            return Err(Error::setting(
+                "law",
+                "absent",
+                "a dynamic law (--law) for --elements and --free",
+            ));
+        }
         refuse("method", self.method != Method::default())?;
         refuse("guard_samples", self.guard_samples.is_some())?;
         refuse(
@@ -226,6 +232,14 @@ impl IdentifySettings {
             tare_s: self.tare_s,
             guide_speeds_m_per_s: self.belt_speeds_m_per_s.clone(),
             read: self.read.clone(),
+            dynamic: self
+                .law
+                .map(|law| crate::identify::dynamic::DynamicSettings {
+                    law,
+                    elements: self.elements,
+                    free: self.free.clone(),
+                    ..Default::default()
+                }),
         })
     }
 

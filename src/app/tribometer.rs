@@ -184,7 +184,7 @@ pub struct TribometerIdentified {
 /// A static branch for the model file: the fit to the sliding samples, its
 /// parameters and errors replaced by the joint fit's where a dynamic law
 /// refined them (`positive.tc` …).
-fn branch_of(fit: &BranchFit, which: &str, r: &DynamicIdentified) -> FittedBranch {
+pub(crate) fn branch_of(fit: &BranchFit, which: &str, r: &DynamicIdentified) -> FittedBranch {
     let mut b = FittedBranch::of(fit);
     let (Some(law), Some(dynfit)) = (&r.law, &r.fit) else {
         return b;
@@ -207,6 +207,47 @@ fn branch_of(fit: &BranchFit, which: &str, r: &DynamicIdentified) -> FittedBranc
     b
 }
 
+/// What a model file holds of the identification `r` of the force
+/// `fitted` along the motion `x` at `t`: the law, its choice, the
+/// presliding, the NRMSE over the moving samples, with `warnings` first;
+/// `static_curve` where the model's branches are not the law's.
+pub(crate) fn summary_of(
+    r: &DynamicIdentified,
+    (t, x, fitted): (&[f64], &[f64], &[f64]),
+    window_s: [f64; 2],
+    warnings: &[String],
+    static_curve: Option<crate::identify::dynamic::StaticCurve>,
+) -> DynamicSummary {
+    let range = crate::identify::dynamic::strokes::percentile(fitted, 0.99)
+        - crate::identify::dynamic::strokes::percentile(fitted, 0.01);
+    let moving_rmse = {
+        let st = crate::identify::dynamic::strokes::strokes(t, x);
+        let (ss, k) = (0..t.len())
+            .filter(|&i| st.direction[i] != 0 && r.simulated[i].is_finite())
+            .map(|i| (r.simulated[i] - fitted[i]).powi(2))
+            .fold((0.0, 0usize), |(a, k), v| (a + v, k + 1));
+        (ss / k.max(1) as f64).sqrt()
+    };
+    let mut all = warnings.to_vec();
+    all.extend(r.warnings.iter().cloned());
+    DynamicSummary {
+        fit: r.fit.clone(),
+        measured_presliding: r.measured,
+        simulated_presliding: r.simulated_presliding,
+        candidates: r.candidates.clone(),
+        reason: r.reason.clone(),
+        window_s,
+        strokes: r.strokes,
+        moving_samples: r.moving_samples,
+        sliding_samples: r.sliding_samples,
+        static_rmse: r.static_rmse,
+        nrmse_moving: moving_rmse / range,
+        static_nrmse: r.static_rmse / range,
+        warnings: all,
+        static_curve,
+    }
+}
+
 /// The model of an identification.
 fn model_of(
     r: &DynamicIdentified,
@@ -216,33 +257,7 @@ fn model_of(
     request: &TribometerRequest,
 ) -> Result<FrictionModel> {
     let hash = |p: &Path| file_sha256(p).map_err(|e| Error::io(p, "read", e));
-    let range = crate::identify::dynamic::strokes::percentile(&m.fitted, 0.99)
-        - crate::identify::dynamic::strokes::percentile(&m.fitted, 0.01);
-    let moving_rmse = {
-        let st = crate::identify::dynamic::strokes::strokes(&m.t, &m.x);
-        let (ss, k) = (0..m.t.len())
-            .filter(|&i| st.direction[i] != 0 && r.simulated[i].is_finite())
-            .map(|i| (r.simulated[i] - m.fitted[i]).powi(2))
-            .fold((0.0, 0usize), |(a, k), v| (a + v, k + 1));
-        (ss / k.max(1) as f64).sqrt()
-    };
-    let mut warnings = m.warnings.clone();
-    warnings.extend(r.warnings.iter().cloned());
-    let summary = DynamicSummary {
-        fit: r.fit.clone(),
-        measured_presliding: r.measured,
-        simulated_presliding: r.simulated_presliding,
-        candidates: r.candidates.clone(),
-        reason: r.reason.clone(),
-        window_s: m.window_s,
-        strokes: r.strokes,
-        moving_samples: r.moving_samples,
-        sliding_samples: r.sliding_samples,
-        static_rmse: r.static_rmse,
-        nrmse_moving: moving_rmse / range,
-        static_nrmse: r.static_rmse / range,
-        warnings,
-    };
+    let summary = summary_of(r, (&m.t, &m.x, &m.fitted), m.window_s, &m.warnings, None);
     let (rmse, n) = match &r.fit {
         Some(f) => (f.rmse, f.n),
         None => (r.static_rmse, r.moving_samples),

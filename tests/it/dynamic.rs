@@ -317,3 +317,90 @@ fn run_on_a_lugre_twin_picks_lugre_and_reports_it() {
         .unwrap();
     assert!(!run.status.success() && !dir.join("no.csv").exists());
 }
+
+/// A servo axis's twin: a 2 kg body driven along a sine of 1 mm at 0.5 Hz
+/// (reversals every second) against a LuGre contact with damping (σ1 ≠ 0:
+/// without it LuGre on a Coulomb curve is Dahl with α = 1), the drive force
+/// m·a + F recorded with 10 mN of noise and the position at 0.1 µm, 1 kHz.
+fn write_servo_twin(dir: &Path) -> PathBuf {
+    let truth = DynamicLaw {
+        law: lugre::LAW,
+        elements: 1,
+        params: vec![1e5, 100.0, 0.0],
+        positive: coulomb::branch(2.0),
+        negative: coulomb::branch(-1.8),
+    };
+    let (fs, mass, amp, w) = (1000.0, 2.0, 1e-3, std::f64::consts::PI);
+    let t: Vec<f64> = (0..20_000).map(|i| i as f64 / fs).collect();
+    let x: Vec<f64> = t.iter().map(|t| amp * (w * t).sin()).collect();
+    let friction = truth.force_along(&t, &x, 0.0);
+    let mut csv = String::from("t_s,position_m,force_n\n");
+    let mut state = 11u64;
+    for i in 0..t.len() {
+        state ^= state << 13;
+        state ^= state >> 7;
+        state ^= state << 17;
+        let noise = ((state >> 11) as f64 / (1u64 << 53) as f64 - 0.5) * 0.035;
+        let a = -amp * w * w * (w * t[i]).sin();
+        let xq = (x[i] / 1e-7).round() * 1e-7;
+        csv.push_str(&format!(
+            "{},{},{}\n",
+            t[i],
+            xq,
+            mass * a + friction[i] + noise
+        ));
+    }
+    let path = dir.join("servo.csv");
+    std::fs::write(&path, csv).unwrap();
+    std::fs::write(
+        dir.join("rig.toml"),
+        "[rig]\nkind = \"driven\"\nblock_mass_kg = 2.0\n\n[channels.displacement]\ncolumn = \"position_m\"\nvolts_per_unit = 1.0\n\n[channels.force]\ncolumn = \"force_n\"\nvolts_per_unit = 1.0\n",
+    )
+    .unwrap();
+    path
+}
+
+#[test]
+fn a_servo_axis_twin_gives_back_its_lugre_law_through_the_driven_rig() {
+    let dir = scratch("servo");
+    let twin = write_servo_twin(&dir);
+    let model_path = dir.join("servo.json");
+    let text = stdout_of(
+        bin()
+            .arg("identify")
+            .arg(&twin)
+            .arg("--rig")
+            .arg(dir.join("rig.toml"))
+            .args(["--law", "auto", "--cutoff-hz", "400", "--out"])
+            .arg(&model_path),
+    );
+    assert!(text.contains("dynamic law lugre"), "{text}");
+    let model = frictionlab::identify::FrictionModel::read(&model_path).unwrap();
+    let law = model.dynamic_law().unwrap().unwrap();
+    assert_eq!(law.law, lugre::LAW);
+    // σ0 and σ1 within 10 %, the static levels within 2 %. σ1 acts
+    // through dz/dt, the fastest part of the force: the driven chain's
+    // low-pass smears it, so the cutoff is set well above the presliding's
+    // bandwidth (at the default 40 Hz σ1 comes out at half, 49 N·s/m).
+    assert!(
+        (law.params[0] / 1e5 - 1.0).abs() < 0.10,
+        "{}",
+        law.params[0]
+    );
+    assert!(
+        (law.params[1] / 100.0 - 1.0).abs() < 0.10,
+        "{}",
+        law.params[1]
+    );
+    assert!((law.positive.value(0.0) / 2.0 - 1.0).abs() < 0.02);
+    assert!((law.negative.value(0.0) / -1.8 - 1.0).abs() < 0.02);
+    // The static curve alone misses the presliding by far.
+    let d = model.dynamic.as_ref().unwrap();
+    assert!(
+        d.static_nrmse > 3.0 * d.nrmse_moving,
+        "{} {}",
+        d.static_nrmse,
+        d.nrmse_moving
+    );
+    assert!(d.static_curve.is_some());
+}

@@ -190,6 +190,19 @@ pub struct DynamicSummary {
     pub static_nrmse: f64,
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub warnings: Vec<String>,
+    /// The law's own static curve (positive when it resists a positive
+    /// motion) when the model's branches are in another convention: a
+    /// driven rig's, whose branches are in v_rel. Absent: the branches.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub static_curve: Option<StaticCurve>,
+}
+
+/// A dynamic law's static curve in each direction of the motion.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct StaticCurve {
+    pub positive: crate::identify::model_file::FittedBranch,
+    pub negative: crate::identify::model_file::FittedBranch,
 }
 
 /// What [`identify`] found.

@@ -742,6 +742,11 @@ impl FrictionModel {
         let Some(fit) = self.dynamic.as_ref().and_then(|d| d.fit.as_ref()) else {
             return Ok(None);
         };
+        let own = self.dynamic.as_ref().and_then(|d| d.static_curve.as_ref());
+        let (positive, negative) = match own {
+            Some(c) => (Some(c.positive.clone()), Some(c.negative.clone())),
+            None => (self.positive.clone(), self.negative.clone()),
+        };
         let branch = |b: &Option<FittedBranch>, name: &str| {
             b.as_ref().and_then(|b| b.branch().ok()).ok_or_else(|| {
                 crate::identify::dynamic::DynamicError::Invalid {
@@ -756,8 +761,8 @@ impl FrictionModel {
             params: fit.params.clone(),
         };
         part.law(
-            branch(&self.positive, "positive")?,
-            branch(&self.negative, "negative")?,
+            branch(&positive, "positive")?,
+            branch(&negative, "negative")?,
         )
         .map(Some)
     }
