@@ -472,7 +472,9 @@ pub fn identify(
     };
     let results: Vec<Result<Fitted, DynamicError>> =
         wanted.par_iter().map(|&(l, e)| ctx.fit_law(l, e)).collect();
-    let mut fitted = Vec::new();
+    // `fitted[k]` is the fit of `wanted[k]`, candidate k + 1 (the static
+    // curve is candidate 0), `None` where it failed.
+    let mut fitted: Vec<Option<Fitted>> = Vec::new();
     let mut failures = Vec::new();
     for ((l, e), r) in wanted.iter().zip(results) {
         match r {
@@ -485,7 +487,7 @@ pub fn identify(
                     heldout_rmse_se: f.heldout.map(|h| h.1),
                     note: None,
                 });
-                fitted.push(f);
+                fitted.push(Some(f));
             }
             Err(err) => {
                 candidates.push(Candidate {
@@ -496,6 +498,7 @@ pub fn identify(
                     heldout_rmse_se: None,
                     note: Some(err.to_string()),
                 });
+                fitted.push(None);
                 failures.push(err);
             }
         }
@@ -504,8 +507,12 @@ pub fn identify(
         return Err(err);
     }
     let (chosen, reason) = choose(&candidates, settings.law);
-    let (law, fit, simulated) = match chosen.and_then(|c| fitted.get(c.saturating_sub(1))) {
-        Some(f) if chosen != Some(0) => {
+    let chosen_fit = chosen
+        .and_then(|c| c.checked_sub(1))
+        .and_then(|k| fitted.get(k))
+        .and_then(Option::as_ref);
+    let (law, fit, simulated) = match chosen_fit {
+        Some(f) => {
             let sim = f.law.force_along(t, x, force[0]);
             (Some(f.law.clone()), Some(f.fit.clone()), sim)
         }

@@ -200,3 +200,26 @@ fn data_that_cannot_give_a_law_are_refused_with_the_reason() {
     let e = identify(&t, &x, &f, &bad).unwrap_err().to_string();
     assert!(e.contains("sigma9") && e.contains("sigma2"), "{e}");
 }
+
+#[test]
+fn a_candidate_that_fails_does_not_shift_the_choice_onto_another_law() {
+    // `choose` indexes the candidates (the static curve first); a failed
+    // fit still takes its place, so the chosen candidate's fit is its own.
+    let truth = truth(lugre::LAW, 1, &[6e4, 300.0, 0.0]);
+    let (t, x, f) = twin(&truth, 8, 0.01);
+    // An unknown free parameter fails every candidate but lugre's, which
+    // has sigma2; auto then has lugre only, after a failed dahl.
+    let settings = DynamicSettings {
+        free: vec!["sigma2".into()],
+        ..DynamicSettings::default()
+    };
+    let r = identify(&t, &x, &f, &settings).unwrap();
+    let names: Vec<(&str, bool)> = r
+        .candidates
+        .iter()
+        .map(|c| (c.name.as_str(), c.heldout_rmse.is_some()))
+        .collect();
+    assert_eq!(names[1], ("dahl", false), "{names:?}");
+    assert_eq!(r.law.as_ref().unwrap().law, lugre::LAW, "{}", r.reason);
+    assert_eq!(r.fit.as_ref().unwrap().law, lugre::LAW);
+}
