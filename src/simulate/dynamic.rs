@@ -1,8 +1,8 @@
 //! A dynamic friction law on a spring–slider, in physical units: a block
 //! of mass m pulled through a spring of stiffness k by a load point moving
 //! at a piecewise-constant speed ([`Protocol`]: constant speed, velocity
-//! steps, slide-hold-slide), with the LuGre law (its bristle equation is
-//! a smooth ODE):
+//! steps, slide-hold-slide), with a law whose equations are a smooth ODE
+//! ([`DynamicLaw::rates`]: LuGre):
 //!
 //! ```text
 //! ds/dt = v_lp − v                     (s: the spring's stretch)
@@ -24,7 +24,7 @@ use nalgebra::{SMatrix, SVector};
 
 use super::rosenbrock::{integrate, Progress, Stiff, Tolerance, Work};
 use super::rsf::Protocol;
-use crate::model::dynamic::{lugre, DynamicLaw};
+use crate::model::dynamic::DynamicLaw;
 use crate::table::{Column, Table};
 
 /// Why a run could not be made.
@@ -86,68 +86,38 @@ struct System<'a> {
     v_lp: f64,
 }
 
-impl System<'_> {
-    /// g(v) and dg/dv (the static level in the direction of v).
-    fn level(&self, v: f64) -> (f64, f64) {
-        if v < 0.0 {
-            let (t, dt) = self.law.negative.eval(-v);
-            (-t, dt)
-        } else {
-            self.law.positive.eval(v)
-        }
-    }
-
-    /// dz/dt and the friction force at (v, z).
-    fn bristles(&self, v: f64, z: f64) -> Option<(f64, f64)> {
-        let p = &self.law.params;
-        let (g, _) = self.level(v);
-        if g.is_nan() || g <= 0.0 {
-            return None;
-        }
-        let zdot = v - p[0] * v.abs() * z / g;
-        Some((zdot, p[0] * z + p[1] * zdot + p[2] * v))
-    }
-}
-
 impl Stiff<3> for System<'_> {
     fn rhs(&self, y: &SVector<f64, 3>) -> Option<SVector<f64, 3>> {
         let (s, v, z) = (y[0], y[1], y[2]);
-        let (zdot, f) = self.bristles(v, z)?;
+        let r = self.law.rates(v, z)?;
         let out = SVector::<f64, 3>::new(
             self.v_lp - v,
-            (self.slider.stiffness_n_per_m * s - f) / self.slider.mass_kg,
-            zdot,
+            (self.slider.stiffness_n_per_m * s - r.force) / self.slider.mass_kg,
+            r.rate,
         );
         out.iter().all(|x| x.is_finite()).then_some(out)
     }
 
     fn jacobian(&self, y: &SVector<f64, 3>) -> SMatrix<f64, 3, 3> {
-        let p = &self.law.params;
-        let (v, z) = (y[1], y[2]);
-        let (g, dg) = self.level(v);
-        let sg = if v > 0.0 {
-            1.0
-        } else if v < 0.0 {
-            -1.0
-        } else {
-            0.0
-        };
-        // w = dz/dt = v − σ0·|v|·z/g(v).
-        let dw_dz = -p[0] * v.abs() / g;
-        let dw_dv = 1.0 - p[0] * z * (sg / g - v.abs() * dg / (g * g));
-        let df_dz = p[0] + p[1] * dw_dz;
-        let df_dv = p[1] * dw_dv + p[2];
         let (m, k) = (self.slider.mass_kg, self.slider.stiffness_n_per_m);
+        // Where the rates are not defined the step is rejected by `rhs`;
+        // a NaN Jacobian says the same.
+        let (fv, fz, rv, rz) = self
+            .law
+            .rates(y[1], y[2])
+            .map_or((f64::NAN, f64::NAN, f64::NAN, f64::NAN), |r| {
+                (r.force_dv, r.force_dz, r.rate_dv, r.rate_dz)
+            });
         SMatrix::<f64, 3, 3>::new(
             0.0,
             -1.0,
             0.0, //
             k / m,
-            -df_dv / m,
-            -df_dz / m, //
+            -fv / m,
+            -fz / m, //
             0.0,
-            dw_dv,
-            dw_dz,
+            rv,
+            rz,
         )
     }
 }
@@ -165,14 +135,14 @@ pub fn run(
     dt_out: f64,
     rtol: f64,
 ) -> Result<DynamicRun, DynamicSimError> {
-    if law.law != lugre::LAW {
+    law.validate()
+        .map_err(|e| DynamicSimError::Law(e.to_string()))?;
+    if !law.is_smooth() {
         return Err(DynamicSimError::Law(format!(
-            "`{}` on a spring–slider: only `lugre` is simulated on a rig (its bristle equation is smooth); Dahl and GMS are rate-independent hysteresis with corners, simulated along a measured motion",
+            "`{}` on a spring–slider: only a law whose equations are a smooth ODE (`lugre`) is simulated on a rig; Dahl and GMS are rate-independent hysteresis with corners, simulated along a measured motion",
             law.law
         )));
     }
-    law.validate()
-        .map_err(|e| DynamicSimError::Law(e.to_string()))?;
     for (name, value, expected) in [
         ("mass_kg", slider.mass_kg, "a positive finite mass"),
         (
@@ -235,7 +205,7 @@ pub fn run(
     };
     let mut out = DynamicRun::default();
     let mut keep = |t: f64, y: &SVector<f64, 3>, x_lp: f64, sys: &System<'_>| {
-        let f = sys.bristles(y[1], y[2]).map_or(f64::NAN, |b| b.1);
+        let f = sys.law.rates(y[1], y[2]).map_or(f64::NAN, |r| r.force);
         out.t_s.push(t);
         out.load_point_m.push(x_lp);
         // x = x_lp − s: the block's position from its start.
@@ -286,6 +256,7 @@ pub fn run(
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::model::dynamic::lugre;
     use crate::model::form::{coulomb, stribeck};
 
     fn lugre_law(params: [f64; 3]) -> DynamicLaw {

@@ -7,7 +7,7 @@
 //! coefficients: z relaxes to z∞ = sgn(v)·g/σ0 at the rate σ0·|v|/g, which
 //! [`LuGre::step`] solves exactly.
 
-use super::{DynParam, Dynamic, DynamicDef, Kind};
+use super::{DynParam, Dynamic, DynamicDef, Kind, Rates};
 
 /// The definition.
 pub struct LuGre;
@@ -68,6 +68,22 @@ impl DynamicDef for LuGre {
         state[0] = z1;
         let zdot = v - rate * z1;
         s0 * z1 + s1 * zdot + s2 * v
+    }
+    fn rates(&self, p: &[f64], g: f64, dg: f64, v: f64, z: f64) -> Option<Rates> {
+        let (s0, s1, s2) = (p[0], p[1], p[2]);
+        // dz/dt = v − σ0·|v|·z/g(v), F = σ0·z + σ1·dz/dt + σ2·v.
+        let rate = v - s0 * v.abs() * z / g;
+        let sign = if v == 0.0 { 0.0 } else { v.signum() };
+        let rate_dz = -s0 * v.abs() / g;
+        let rate_dv = 1.0 - s0 * z * (sign / g - v.abs() * dg / (g * g));
+        Some(Rates {
+            rate,
+            force: s0 * z + s1 * rate + s2 * v,
+            rate_dv,
+            rate_dz,
+            force_dv: s1 * rate_dv + s2,
+            force_dz: s0 + s1 * rate_dz,
+        })
     }
     fn start_values(&self, _elements: usize, k: f64, _s: f64) -> Vec<f64> {
         // After a reversal from sliding the bristles are deflected the

@@ -140,10 +140,31 @@ pub trait DynamicDef: Send + Sync + 'static {
     /// level `s` = |s(v)| > 0 in the direction of `v`, and returns the
     /// friction force at the end of the interval.
     fn step(&self, p: &[f64], s: f64, v: f64, dt: f64, state: &mut [f64]) -> f64;
+    /// The law as a smooth ODE in time of its one state z, at the speed
+    /// `v` with the static level `g` = |s(v)| > 0 and its slope `dg` =
+    /// dg/dv: the state's rate and the force with their derivatives, for
+    /// rigs integrated implicitly. `None` (the default) for a law with
+    /// corners (element switches, |u|^α), simulated along a measured
+    /// motion only.
+    fn rates(&self, _p: &[f64], _g: f64, _dg: f64, _v: f64, _z: f64) -> Option<Rates> {
+        None
+    }
     /// Starting values of the parameters from the presliding stiffness
     /// `k` (N/m: the initial slope of the force against the displacement
     /// after a reversal) and the static level `s`.
     fn start_values(&self, elements: usize, k: f64, s: f64) -> Vec<f64>;
+}
+
+/// A smooth law's state rate dz/dt and force F at (v, z), with their
+/// partial derivatives ([`DynamicDef::rates`]).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Rates {
+    pub rate: f64,
+    pub force: f64,
+    pub rate_dv: f64,
+    pub rate_dz: f64,
+    pub force_dv: f64,
+    pub force_dz: f64,
 }
 
 /// A dynamic law: a handle on its [`DynamicDef`], compared by name.
@@ -366,6 +387,33 @@ impl DynamicLaw {
         } else {
             self.positive.value(v)
         }
+    }
+
+    /// The static level |s(v)| in the direction of `v` and its slope
+    /// d|s|/dv.
+    fn level_and_slope(&self, v: f64) -> (f64, f64) {
+        if v < 0.0 {
+            let (t, dt) = self.negative.eval(-v);
+            (-t, dt)
+        } else {
+            self.positive.eval(v)
+        }
+    }
+
+    /// The law's rates at (v, z) ([`DynamicDef::rates`]); `None` for a law
+    /// with corners or where the static level is not positive.
+    pub fn rates(&self, v: f64, z: f64) -> Option<Rates> {
+        let (g, dg) = self.level_and_slope(v);
+        if g.is_nan() || g <= 0.0 {
+            return None;
+        }
+        self.law.def().rates(&self.params, g, dg, v, z)
+    }
+
+    /// Whether the law is a smooth ODE ([`DynamicDef::rates`]): what a
+    /// rig integrated implicitly can take.
+    pub fn is_smooth(&self) -> bool {
+        self.rates(0.0, 0.0).is_some()
     }
 
     /// The steady sliding force at speed `v` ≠ 0: the signed static curve

@@ -277,3 +277,38 @@ fn right_after_a_reversal_from_sliding_the_slope_is_twice_sigma0() {
         assert!((slope / 4e5 - 1.0).abs() < 2e-4, "{kind}: {slope}");
     }
 }
+
+#[test]
+fn lugre_rates_have_their_derivatives_and_the_others_are_not_smooth() {
+    // ∂/∂v and ∂/∂z of dz/dt and F against central differences, on a
+    // Stribeck curve (dg/dv ≠ 0), in both directions.
+    let mut l = law(lugre::LAW, 1, &[1e5, 50.0, 3.0], 1.0);
+    l.positive = stribeck::branch(1.5, 1.0, 0.01);
+    l.negative = stribeck::branch(-1.4, -0.9, 0.02);
+    for (v, z) in [(0.004, 3e-6), (-0.007, -1e-5), (0.02, -8e-6)] {
+        let r = l.rates(v, z).unwrap();
+        let (hv, hz) = (1e-7, 1e-11);
+        let d = |a: Rates, b: Rates, h: f64| {
+            (
+                (b.rate - a.rate) / (2.0 * h),
+                (b.force - a.force) / (2.0 * h),
+            )
+        };
+        let (rv, fv) = d(l.rates(v - hv, z).unwrap(), l.rates(v + hv, z).unwrap(), hv);
+        let (rz, fz) = d(l.rates(v, z - hz).unwrap(), l.rates(v, z + hz).unwrap(), hz);
+        for (exact, fd) in [
+            (r.rate_dv, rv),
+            (r.force_dv, fv),
+            (r.rate_dz, rz),
+            (r.force_dz, fz),
+        ] {
+            assert!(
+                (exact - fd).abs() <= 1e-6 * exact.abs().max(1.0),
+                "{exact} vs {fd}"
+            );
+        }
+    }
+    assert!(l.is_smooth());
+    assert!(!law(dahl::LAW, 1, &[1e5, 1.0], 1.0).is_smooth());
+    assert!(!law(gms::LAW, 1, &[1e5, f64::INFINITY, 0.0], 1.0).is_smooth());
+}
