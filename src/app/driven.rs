@@ -295,7 +295,6 @@ fn dynamic_of(
     let note = "the friction the driven fit leaves, F + offset − m·a, positive when it resists a positive motion; the law's static curve is `dynamic.static_curve` (the branches are in v_rel)".to_string();
     Ok(super::tribometer::summary_of(
         &r,
-        (&t, &x, &friction),
         window,
         &[note],
         Some(curve),

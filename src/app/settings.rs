@@ -314,7 +314,8 @@ pub fn ingest_table(
         KindRequest::Tribometer(r) => {
             let file = super::tribometer::load(rig)?;
             let m = super::tribometer::measure(recording, (rig, &file), &r, progress)?;
-            Ok(super::tribometer::measured_table(&m))
+            let st = crate::identify::dynamic::strokes::strokes(&m.t, &m.x);
+            Ok(super::tribometer::measured_table(&m, &st))
         }
     }
 }

@@ -18,7 +18,6 @@ use crate::identify::model_file::{
     FitSummary, FittedBranch, Provenance, Quantity, RecordingFit, StderrKind,
 };
 use crate::identify::FrictionModel;
-use crate::model::dynamic::DynamicLaw;
 use crate::model::rig::RigFileKind;
 use crate::model::tribometer_rig::TribometerRigFile;
 use crate::table::{Column, Table};
@@ -207,27 +206,16 @@ pub(crate) fn branch_of(fit: &BranchFit, which: &str, r: &DynamicIdentified) -> 
     b
 }
 
-/// What a model file holds of the identification `r` of the force
-/// `fitted` along the motion `x` at `t`: the law, its choice, the
-/// presliding, the NRMSE over the moving samples, with `warnings` first;
-/// `static_curve` where the model's branches are not the law's.
+/// What a model file holds of the identification `r`: the law, its
+/// choice, the presliding, the NRMSE over the moving samples, with
+/// `warnings` first; `static_curve` where the model's branches are not
+/// the law's.
 pub(crate) fn summary_of(
     r: &DynamicIdentified,
-    (t, x, fitted): (&[f64], &[f64], &[f64]),
     window_s: [f64; 2],
     warnings: &[String],
     static_curve: Option<crate::identify::dynamic::StaticCurve>,
 ) -> DynamicSummary {
-    let range = crate::identify::dynamic::strokes::percentile(fitted, 0.99)
-        - crate::identify::dynamic::strokes::percentile(fitted, 0.01);
-    let moving_rmse = {
-        let st = crate::identify::dynamic::strokes::strokes(t, x);
-        let (ss, k) = (0..t.len())
-            .filter(|&i| st.direction[i] != 0 && r.simulated[i].is_finite())
-            .map(|i| (r.simulated[i] - fitted[i]).powi(2))
-            .fold((0.0, 0usize), |(a, k), v| (a + v, k + 1));
-        (ss / k.max(1) as f64).sqrt()
-    };
     let mut all = warnings.to_vec();
     all.extend(r.warnings.iter().cloned());
     DynamicSummary {
@@ -241,8 +229,8 @@ pub(crate) fn summary_of(
         moving_samples: r.moving_samples,
         sliding_samples: r.sliding_samples,
         static_rmse: r.static_rmse,
-        nrmse_moving: moving_rmse / range,
-        static_nrmse: r.static_rmse / range,
+        nrmse_moving: r.moving_rmse / r.force_range,
+        static_nrmse: r.static_rmse / r.force_range,
         warnings: all,
         static_curve,
     }
@@ -257,7 +245,7 @@ fn model_of(
     request: &TribometerRequest,
 ) -> Result<FrictionModel> {
     let hash = |p: &Path| file_sha256(p).map_err(|e| Error::io(p, "read", e));
-    let summary = summary_of(r, (&m.t, &m.x, &m.fitted), m.window_s, &m.warnings, None);
+    let summary = summary_of(r, m.window_s, &m.warnings, None);
     let (rmse, n) = match &r.fit {
         Some(f) => (f.rmse, f.n),
         None => (r.static_rmse, r.moving_samples),
@@ -367,10 +355,10 @@ pub fn identify(
 }
 
 /// The measured recording as `ingest` writes it:
-/// `t,x,v,friction_n[,normal_n],fitted,direction,stroke,travel_m`, the
-/// speed and strokes as the identification cuts them.
-pub fn measured_table(m: &Measured) -> Table {
-    let st = crate::identify::dynamic::strokes::strokes(&m.t, &m.x);
+/// `t,x,v,friction_n[,normal_n],fitted,direction,stroke,travel_m`, with
+/// its strokes `st` (the speed and strokes as the identification cuts
+/// them).
+pub fn measured_table(m: &Measured, st: &crate::identify::dynamic::Strokes) -> Table {
     let mut table = Table::new()
         .with("t", Column::F64(m.t.clone()))
         .with("x", Column::F64(m.x.clone()))
@@ -420,7 +408,7 @@ pub fn ingest(
     let file = load(rig_path)?;
     let m = measure(recording, (rig_path, &file), request, progress)?;
     let st = crate::identify::dynamic::strokes::strokes(&m.t, &m.x);
-    measured_table(&m).write(out)?;
+    measured_table(&m, &st).write(out)?;
     Ok(TribometerIngestReport {
         recording: recording.to_path_buf(),
         out: out.to_path_buf(),
@@ -431,12 +419,6 @@ pub fn ingest(
         top_speed_m_per_s: st.top_speed,
         warnings: m.warnings,
     })
-}
-
-/// A model's law along a measured motion, as `compare` and the report use
-/// it: the dynamic law, or the static curve alone.
-pub fn law_of(model: &FrictionModel) -> Result<Option<DynamicLaw>> {
-    Ok(model.dynamic_law()?)
 }
 
 /// What `compare` wrote for a tribometer recording.
@@ -454,7 +436,9 @@ fn build_report(
     crate::report::Report,
     crate::compare::tribometer::TribometerMetrics,
 )> {
-    let law = law_of(model).map_err(|e| e.at(model_name))?;
+    let law = model
+        .dynamic_law()
+        .map_err(|e| Error::from(e).at(model_name))?;
     let (Some(p), Some(n)) = (&model.positive, &model.negative) else {
         return Err(Error::setting(
             "model",
@@ -666,8 +650,9 @@ pub fn simulate_slider(
             "a model of the force (N): a coefficient model needs the normal force to act on a slider",
         ));
     }
-    let law = law_of(&model)
-        .map_err(|e| e.at(model_path))?
+    let law = model
+        .dynamic_law()
+        .map_err(|e| Error::from(e).at(model_path))?
         .ok_or_else(|| {
             Error::setting(
                 "model",

@@ -6,7 +6,8 @@
 
 use serde::Serialize;
 
-use crate::identify::dynamic::strokes::{percentile, strokes, Presliding};
+use crate::identify::dynamic::strokes::{strokes, Presliding};
+use crate::identify::dynamic::{force_range, static_force};
 use crate::model::dynamic::DynamicLaw;
 use crate::model::Branch;
 
@@ -83,17 +84,13 @@ pub fn compare(
     let st = strokes(t, x);
     let n = t.len();
     let static_force: Vec<f64> = (0..n)
-        .map(|i| match st.direction[i] {
-            1 => positive.value(st.speed[i].abs()),
-            -1 => negative.value(st.speed[i].abs()),
-            _ => f64::NAN,
-        })
+        .map(|i| static_force(&st, positive, negative, i))
         .collect();
     let simulated = match law {
         Some(l) => l.force_along(t, x, measured.first().copied().unwrap_or(0.0)),
         None => static_force.clone(),
     };
-    let range = percentile(measured, 0.99) - percentile(measured, 0.01);
+    let range = force_range(measured);
     let moving = |i: usize| st.direction[i] != 0;
     let force_rmse = rms_over(measured, &simulated, moving);
     let measured_presliding = st.presliding(measured);

@@ -232,6 +232,11 @@ pub struct DynamicIdentified {
     pub moving_samples: usize,
     /// The static curve's RMS over the moving samples (fitted to all).
     pub static_rmse: f64,
+    /// The chosen law's (or the static curve's) RMS over the moving
+    /// samples.
+    pub moving_rmse: f64,
+    /// The measured force's range ([`force_range`]).
+    pub force_range: f64,
     pub warnings: Vec<String>,
 }
 
@@ -243,15 +248,16 @@ fn static_candidates() -> Vec<Form> {
     out
 }
 
-/// The measured force's range, 1st to 99th percentile.
-fn force_range(force: &[f64]) -> f64 {
+/// The measured force's range, 1st to 99th percentile: the scale of
+/// every NRMSE of a dynamic law.
+pub fn force_range(force: &[f64]) -> f64 {
     strokes::percentile(force, 0.99) - strokes::percentile(force, 0.01)
 }
 
 /// A law's force along the motion as the static curve alone gives it: the
 /// signed static level where the motion moves, NaN where it stands (a
 /// memoryless law does not say what a standing contact carries).
-fn static_force(st: &Strokes, positive: &Branch, negative: &Branch, i: usize) -> f64 {
+pub fn static_force(st: &Strokes, positive: &Branch, negative: &Branch, i: usize) -> f64 {
     match st.direction[i] {
         1 => positive.value(st.speed[i].abs()),
         -1 => negative.value(st.speed[i].abs()),
@@ -526,7 +532,13 @@ pub fn identify(
             (None, None, sim)
         }
     };
-    let _ = range;
+    let moving_rmse = {
+        let (ss, k) = (0..n)
+            .filter(|&i| moving[i] && simulated[i].is_finite())
+            .map(|i| (simulated[i] - force[i]).powi(2))
+            .fold((0.0, 0usize), |(a, k), v| (a + v, k + 1));
+        (ss / k.max(1) as f64).sqrt()
+    };
     let simulated_presliding = law.as_ref().and_then(|_| st.presliding(&simulated));
     Ok(DynamicIdentified {
         law,
@@ -544,6 +556,8 @@ pub fn identify(
         sliding_samples: sliding.iter().filter(|s| **s).count(),
         moving_samples: moving.iter().filter(|s| **s).count(),
         static_rmse,
+        moving_rmse,
+        force_range: range,
         warnings,
     })
 }
