@@ -57,6 +57,15 @@ pub struct IdentifySettings {
     pub free: Vec<String>,
 }
 
+/// [`Error::Setting`] for the first of the `given` settings that is set:
+/// on this rig's kind it should be `expected`.
+fn refuse_given(given: &[(&'static str, bool)], expected: &str) -> Result<()> {
+    match given.iter().find(|(_, set)| *set) {
+        Some((name, _)) => Err(Error::setting(name, "given", expected)),
+        None => Ok(()),
+    }
+}
+
 /// The request for the rig's kind.
 #[derive(Debug, Clone)]
 pub enum KindRequest {
@@ -74,49 +83,26 @@ impl IdentifySettings {
         }
     }
 
-    /// Refuses a tribometer's dynamic-law settings on another kind.
-    fn refuse_dynamic(&self) -> Result<()> {
-        for (name, given) in [
-            ("law", self.law.is_some()),
-            ("elements", self.elements.is_some()),
-            ("free", !self.free.is_empty()),
-        ] {
-            if given {
-                return Err(Error::setting(
-                    name,
-                    "given",
-                    "a rig file with kind = \"tribometer\" (a dynamic law is identified from a measured motion and friction force)",
-                ));
-            }
-        }
-        Ok(())
-    }
-
     /// The request of a tribometer.
     ///
     /// # Errors
     /// [`Error::Setting`] for a setting of the other kinds.
     pub fn tribometer(&self) -> Result<TribometerRequest> {
-        for (name, given) in [
-            ("identify_mass", self.identify_mass),
-            ("symmetric", self.symmetric),
-            ("method", self.method != Method::default()),
-            ("guard_samples", self.guard_samples.is_some()),
-            (
-                "stick_threshold_m_per_s",
-                self.stick_threshold_m_per_s.is_some(),
-            ),
-            ("cutoff_hz", self.cutoff_hz.is_some()),
-            ("belt_speeds_m_per_s", !self.belt_speeds_m_per_s.is_empty()),
-        ] {
-            if given {
-                return Err(Error::setting(
-                    name,
-                    "given",
-                    "nothing on a tribometer (its motion is not filtered: a dynamic law is fitted to the force along the measured motion)",
-                ));
-            }
-        }
+        refuse_given(
+            &[
+                ("identify_mass", self.identify_mass),
+                ("symmetric", self.symmetric),
+                ("method", self.method != Method::default()),
+                ("guard_samples", self.guard_samples.is_some()),
+                (
+                    "stick_threshold_m_per_s",
+                    self.stick_threshold_m_per_s.is_some(),
+                ),
+                ("cutoff_hz", self.cutoff_hz.is_some()),
+                ("belt_speeds_m_per_s", !self.belt_speeds_m_per_s.is_empty()),
+            ],
+            "nothing on a tribometer (its motion is not filtered: a dynamic law is fitted to the force along the measured motion)",
+        )?;
         let defaults = crate::identify::dynamic::DynamicSettings::default();
         Ok(TribometerRequest {
             settings: crate::identify::dynamic::DynamicSettings {
@@ -138,7 +124,14 @@ impl IdentifySettings {
     /// # Errors
     /// [`Error::Setting`] for a driven rig's setting.
     pub fn belt(&self) -> Result<IdentifyRequest> {
-        self.refuse_dynamic()?;
+        refuse_given(
+            &[
+                ("law", self.law.is_some()),
+                ("elements", self.elements.is_some()),
+                ("free", !self.free.is_empty()),
+            ],
+            "a rig file with kind = \"tribometer\" or \"driven\" (a dynamic law is identified from a measured motion and friction force)",
+        )?;
         if self.identify_mass || self.symmetric {
             return Err(Error::setting(
                 "identify_mass",
@@ -173,17 +166,6 @@ impl IdentifySettings {
     /// [`Error::Setting`] for a belt rig's setting or an `auto` the driven
     /// identification has no use for.
     pub fn driven(&self) -> Result<DrivenRequest> {
-        let refuse = |name: &'static str, given: bool| {
-            if given {
-                Err(Error::setting(
-                    name,
-                    "given",
-                    "nothing on a driven rig (a flag of belt rigs' stick-slip identification)",
-                ))
-            } else {
-                Ok(())
-            }
-        };
         if self.law.is_none() && (self.elements.is_some() || !self.free.is_empty()) {
             return Err(Error::setting(
                 "law",
@@ -191,11 +173,16 @@ impl IdentifySettings {
                 "a dynamic law (--law) for --elements and --free",
             ));
         }
-        refuse("method", self.method != Method::default())?;
-        refuse("guard_samples", self.guard_samples.is_some())?;
-        refuse(
-            "stick_threshold_m_per_s",
-            self.stick_threshold_m_per_s.is_some(),
+        refuse_given(
+            &[
+                ("method", self.method != Method::default()),
+                ("guard_samples", self.guard_samples.is_some()),
+                (
+                    "stick_threshold_m_per_s",
+                    self.stick_threshold_m_per_s.is_some(),
+                ),
+            ],
+            "nothing on a driven rig (a flag of belt rigs' stick-slip identification)",
         )?;
         let form = |choice: Option<FormChoice>, which: &'static str| match choice {
             None => Ok(form::DRIVEN_DEFAULT),
