@@ -68,3 +68,29 @@ pub fn shipped_rig_with_cutoff(cutoff_hz: f64) -> frictionlab::model::rig::RigFi
     });
     rig
 }
+
+/// The shipped rig made a light spring–slider (block-only): a block of
+/// `mass_kg` on a spring of `k_n_per_m` (N = m·g, μ0 = 0.5) over a surface
+/// at `belt` m/s, its displacement sensor at `gain` V/m without offset or
+/// range, no conditioning in the file (chosen from each recording).
+pub fn spring_slider_rig(
+    mass_kg: f64,
+    k_n_per_m: f64,
+    belt: f64,
+    gain: f64,
+) -> frictionlab::model::rig::RigFile {
+    let mut rig = frictionlab::model::rig::RigFile::read(&rig_path())
+        .unwrap()
+        .block_only();
+    rig.rig.block_mass_kg = mass_kg;
+    rig.rig.k1_n_per_m = k_n_per_m;
+    rig.rig.normal_force_n = mass_kg * 9.81;
+    rig.rig.mu0 = 0.5;
+    rig.rig.belt_speed_m_per_s = belt;
+    let d = rig.channels.displacement.as_mut().unwrap();
+    d.volts_per_unit = gain;
+    d.offset_volts = 0.0;
+    d.range_volts = None;
+    rig.conditioning = None;
+    rig
+}

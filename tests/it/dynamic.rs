@@ -206,6 +206,18 @@ fn bad_settings_and_files_are_refused_by_name() {
     assert!(e.contains("lugre") && e.contains("gms"), "{e}");
 }
 
+/// Uniform noise of width `width` (xorshift from `seed`): a twin's
+/// sensor noise, the same on every run.
+fn uniform_noise(seed: u64, width: f64) -> impl FnMut() -> f64 {
+    let mut state = seed;
+    move || {
+        state ^= state << 13;
+        state ^= state >> 7;
+        state ^= state << 17;
+        ((state >> 11) as f64 / (1u64 << 53) as f64 - 0.5) * width
+    }
+}
+
 /// A LuGre twin of a tribometer written as a CSV recording: strokes of
 /// 230 µm at 0.26 mm/s with dwells, the position quantised to 0.1 µm.
 fn write_twin(dir: &Path) -> PathBuf {
@@ -222,13 +234,9 @@ fn write_twin(dir: &Path) -> PathBuf {
     let n = t.len();
     let f = truth.force_along(&t, &x, 0.0);
     let mut csv = String::from("t_s,position_m,friction_n\n");
-    let mut state = 7u64;
+    let mut noise = uniform_noise(7, 0.02);
     for i in 0..n {
-        state ^= state << 13;
-        state ^= state >> 7;
-        state ^= state << 17;
-        let noise = ((state >> 11) as f64 / (1u64 << 53) as f64 - 0.5) * 0.02;
-        csv.push_str(&format!("{},{},{}\n", t[i], x[i], f[i] + noise));
+        csv.push_str(&format!("{},{},{}\n", t[i], x[i], f[i] + noise()));
     }
     let path = dir.join("twin.csv");
     std::fs::write(&path, csv).unwrap();
@@ -335,20 +343,12 @@ fn write_servo_twin(dir: &Path) -> PathBuf {
     let x: Vec<f64> = t.iter().map(|t| amp * (w * t).sin()).collect();
     let friction = truth.force_along(&t, &x, 0.0);
     let mut csv = String::from("t_s,position_m,force_n\n");
-    let mut state = 11u64;
+    let mut noise = uniform_noise(11, 0.035);
     for i in 0..t.len() {
-        state ^= state << 13;
-        state ^= state >> 7;
-        state ^= state << 17;
-        let noise = ((state >> 11) as f64 / (1u64 << 53) as f64 - 0.5) * 0.035;
+        let e = noise();
         let a = -amp * w * w * (w * t[i]).sin();
         let xq = (x[i] / 1e-7).round() * 1e-7;
-        csv.push_str(&format!(
-            "{},{},{}\n",
-            t[i],
-            xq,
-            mass * a + friction[i] + noise
-        ));
+        csv.push_str(&format!("{},{},{}\n", t[i], xq, mass * a + friction[i] + e));
     }
     let path = dir.join("servo.csv");
     std::fs::write(&path, csv).unwrap();

@@ -9,7 +9,7 @@ use frictionlab::identify::{self, FormChoice, IdentifyOptions, SegmentSummary};
 use frictionlab::model::form::{coulomb_viscous, double_exponential, stribeck_viscous};
 use frictionlab::model::rig::RigFile;
 
-use crate::common::rig_path;
+use crate::common::{rig_path, spring_slider_rig};
 use crate::twin_checks;
 
 /// Coulomb level, N: the static limit at zero slip, the kinetic force's
@@ -22,18 +22,7 @@ const MASS: f64 = 0.0125;
 const K: f64 = 3000.0;
 
 fn rig(belt: f64) -> RigFile {
-    let mut rig = RigFile::read(&rig_path()).unwrap().block_only();
-    rig.rig.block_mass_kg = MASS;
-    rig.rig.k1_n_per_m = K;
-    rig.rig.normal_force_n = MASS * 9.81;
-    rig.rig.mu0 = 0.5;
-    rig.rig.belt_speed_m_per_s = belt;
-    let d = rig.channels.displacement.as_mut().unwrap();
-    d.volts_per_unit = GAIN;
-    d.offset_volts = 0.0;
-    d.range_volts = None;
-    rig.conditioning = None;
-    rig
+    spring_slider_rig(MASS, K, belt, GAIN)
 }
 
 /// The twins' settings on a surface moving at `belt` m/s: T(v) = TC + v

@@ -10,7 +10,7 @@ use frictionlab::identify::{self, FormChoice, IdentifyOptions};
 use frictionlab::model::form::double_exponential;
 use frictionlab::model::rig::RigFile;
 
-use crate::common::rig_path;
+use crate::common::{rig_path, spring_slider_rig};
 use crate::twin_checks;
 
 /// Ts, A1, t1, A2, t2 of the twin's positive branch (N, N, m/s, N,
@@ -31,18 +31,7 @@ const FS: f64 = 2000.0;
 const GAIN: f64 = 1e4;
 
 fn twin_rig() -> RigFile {
-    let mut rig = RigFile::read(&rig_path()).unwrap().block_only();
-    rig.rig.block_mass_kg = 0.0125;
-    rig.rig.k1_n_per_m = 3000.0;
-    rig.rig.normal_force_n = 0.0125 * 9.81;
-    rig.rig.mu0 = 0.5;
-    rig.rig.belt_speed_m_per_s = BELT;
-    let d = rig.channels.displacement.as_mut().unwrap();
-    d.volts_per_unit = GAIN;
-    d.offset_volts = 0.0;
-    d.range_volts = None;
-    rig.conditioning = None;
-    rig
+    spring_slider_rig(0.0125, 3000.0, BELT, GAIN)
 }
 
 /// The twin at `seed`: 20 s at 2 kHz, noise σx = 0.4 µm (velocity noise

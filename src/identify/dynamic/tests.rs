@@ -5,22 +5,6 @@ use super::*;
 use crate::model::dynamic::{dahl, gms, lugre};
 use crate::model::form::coulomb;
 
-/// A small deterministic generator (xorshift) with Gaussian draws.
-pub(crate) struct Rng(pub(crate) u64);
-
-impl Rng {
-    fn uniform(&mut self) -> f64 {
-        self.0 ^= self.0 << 13;
-        self.0 ^= self.0 >> 7;
-        self.0 ^= self.0 << 17;
-        (self.0 >> 11) as f64 / (1u64 << 53) as f64
-    }
-    pub(crate) fn gauss(&mut self) -> f64 {
-        let (u, v) = (self.uniform().max(1e-300), self.uniform());
-        (-2.0 * u.ln()).sqrt() * (std::f64::consts::TAU * v).cos()
-    }
-}
-
 /// A twin of the tribometer: `truth` along a reciprocating motion, the
 /// position quantised to 0.1 µm, force noise of `noise` N.
 pub(crate) fn twin(truth: &DynamicLaw, seed: u64, noise: f64) -> (Vec<f64>, Vec<f64>, Vec<f64>) {
@@ -28,8 +12,8 @@ pub(crate) fn twin(truth: &DynamicLaw, seed: u64, noise: f64) -> (Vec<f64>, Vec<
     let (t, x) =
         crate::acquire::emulate::reciprocating_motion(230e-6, 260e-6, 1.0, 200.0, 76.4, 1e-7);
     let force = truth.force_along(&t, &x, 0.0);
-    let mut rng = Rng(seed.wrapping_mul(0x9E37_79B9_7F4A_7C15) | 1);
-    let f: Vec<f64> = force.iter().map(|f| f + noise * rng.gauss()).collect();
+    let mut rng = crate::identify::slips::twin::Rng::new(seed);
+    let f: Vec<f64> = force.iter().map(|f| f + noise * rng.normal()).collect();
     (t, x, f)
 }
 
