@@ -243,7 +243,7 @@ pub struct DynamicIdentified {
 /// The forms the static curve chooses among (`auto`): a constant, then
 /// those of friction maps.
 fn static_candidates() -> Vec<Form> {
-    let mut out = vec![form::coulomb::FORM];
+    let mut out = vec![form::CONSTANT];
     out.extend(select::map_candidates());
     out
 }
@@ -407,9 +407,10 @@ pub fn identify(
         if *c == FormChoice::Auto
             && hi.partial_cmp(&(3.0 * lo)) != Some(std::cmp::Ordering::Greater)
         {
-            *c = FormChoice::Form(form::coulomb::FORM);
+            *c = FormChoice::Form(form::CONSTANT);
             warnings.push(format!(
-                "the {dir} direction slides at one speed ({lo:.3e} to {hi:.3e} m/s, 10th to 90th percentile): its static curve is a constant (`coulomb`); recordings at several speeds give its speed dependence"
+                "the {dir} direction slides at one speed ({lo:.3e} to {hi:.3e} m/s, 10th to 90th percentile): its static curve is a constant (`{}`); recordings at several speeds give its speed dependence",
+                form::CONSTANT.name()
             ));
         }
     }

@@ -52,6 +52,10 @@ pub const PAPER_POSITIVE: Form = linear::FORM;
 /// The form of the paper's negative branch (Eq. 7): the default T−.
 pub const PAPER_NEGATIVE: Form = double_exponential::FORM;
 
+/// The form of a curve the same at every speed: a dynamic law's static
+/// curve when its recording slides at one speed.
+pub const CONSTANT: Form = coulomb::FORM;
+
 /// The default form of a driven rig's branches: Coulomb plus viscous.
 pub const DRIVEN_DEFAULT: Form = coulomb_viscous::FORM;
 
