@@ -130,6 +130,9 @@ pub enum Error {
     /// A rate-and-state inversion.
     #[error(transparent)]
     RateStateInversion(#[from] InvertError),
+    /// A rate-and-state law fitted to stick–slip.
+    #[error(transparent)]
+    StateLaw(#[from] crate::identify::state_law::StateLawError),
     /// Identification.
     #[error(transparent)]
     Identify(#[from] IdentifyError),

@@ -396,3 +396,121 @@ pub fn invert(request: &InvertRequest) -> Result<InvertReport> {
         fit,
     })
 }
+
+/// `rsf stick-slip RECORDING --rig rig.toml`: a rate-and-state law fitted
+/// to a block-only rig's stick–slip recording by output error through the
+/// simulator ([`crate::identify::state_law`]).
+#[derive(Debug, Clone)]
+pub struct StickSlipRequest {
+    pub recording: PathBuf,
+    pub rig: PathBuf,
+    /// How the recording is read and conditioned (belt speed, cutoff,
+    /// time column), as `identify` takes them.
+    pub identify: super::identify::IdentifyRequest,
+    pub options: crate::identify::state_law::StateLawOptions,
+    /// The fit (JSON).
+    pub out: PathBuf,
+}
+
+/// What `rsf stick-slip` did.
+#[derive(Debug, Clone, Serialize)]
+pub struct StickSlipReport {
+    pub recording: PathBuf,
+    pub out: PathBuf,
+    pub fit: crate::identify::state_law::StateLawFit,
+}
+
+impl fmt::Display for StickSlipReport {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        let fit = &self.fit;
+        writeln!(
+            f,
+            "{}: {} law on {} stick–slip cycles ({} samples), {} after {} iterations",
+            self.recording.display(),
+            fit.law.evolution.name(),
+            fit.legs,
+            fit.samples,
+            fit.stop,
+            fit.iterations
+        )?;
+        let value = |name: &str| match name {
+            "mu0" => fit.law.mu0,
+            "a" => fit.law.a,
+            "b1" => fit.law.states[0].b,
+            "dc1_m" => fit.law.states[0].dc_m,
+            "b2" => fit.law.states.get(1).map_or(f64::NAN, |s| s.b),
+            "dc2_m" => fit.law.states.get(1).map_or(f64::NAN, |s| s.dc_m),
+            _ => f64::NAN,
+        };
+        for (name, se) in &fit.stderr {
+            if name != "psi_start" {
+                writeln!(
+                    f,
+                    "  {name:<10} {:>13.5e} ± {se:.2e} (statistical)",
+                    value(name)
+                )?;
+            }
+        }
+        writeln!(
+            f,
+            "  displacement restarted at every large stick onset: NRMSE {:.2} % (RMSE {:.3e} m) with a μ0 offset per cycle (their SD {:.2e}); {:.2} % predicted (one μ0, the state carried from cycle to cycle)",
+            100.0 * fit.nrmse,
+            fit.rmse_m,
+            fit.cycle_offset_sd,
+            100.0 * fit.nrmse_predicted
+        )?;
+        writeln!(
+            f,
+            "  median drop {:.4} measured, {:.4} simulated; median stick {:.4} s measured, {:.4} s simulated",
+            fit.drop.measured, fit.drop.simulated, fit.stick_s.measured, fit.stick_s.simulated
+        )?;
+        writeln!(
+            f,
+            "  k/N = {:.4e} /m against the law's critical (b − a)/Dc = {:.4e} /m: stick–slip {}",
+            fit.stiffness_per_m,
+            fit.critical_stiffness_per_m,
+            if fit.stiffness_per_m < fit.critical_stiffness_per_m {
+                "expected"
+            } else {
+                "not expected (the spring is stiffer than critical)"
+            }
+        )?;
+        for w in &fit.warnings {
+            writeln!(f, "  warning: {w}")?;
+        }
+        write!(f, "  fit written to {}", self.out.display())
+    }
+}
+
+/// Runs `rsf stick-slip`.
+///
+/// # Errors
+/// [`Error`] naming the recording, the rig file or the fit at fault;
+/// nothing is written then.
+pub fn stick_slip(request: &StickSlipRequest) -> Result<StickSlipReport> {
+    let (rig_file, rig) = super::load_rig(&request.rig)?;
+    let name = request.recording.display().to_string();
+    let setup = request.identify.setup(&name, &rig_file, &rig, 0, 1)?;
+    let states = super::identify::ingest_file(
+        &request.recording,
+        (&request.rig, &rig_file),
+        &setup,
+        &request.identify.read,
+        None,
+    )?;
+    let fit = crate::identify::state_law::fit_states(&states, &setup.rig, &request.options)
+        .map_err(|e| Error::from(e).at(&request.recording))?;
+    let json = serde_json::to_string_pretty(&fit).map_err(|e| {
+        Error::setting(
+            "out",
+            request.out.display(),
+            format!("a serialisable fit ({e})"),
+        )
+    })?;
+    crate::table::write_bytes(&request.out, json.as_bytes())?;
+    Ok(StickSlipReport {
+        recording: request.recording.clone(),
+        out: request.out.clone(),
+        fit,
+    })
+}

@@ -21,6 +21,41 @@ pub enum RsfCommand {
     /// (and b2, Dc2), with the stiffness, μ0 and a detrend optionally
     /// fitted; writes the fit as JSON.
     Invert(Box<InvertArgs>),
+    /// Fit a rate-and-state law (regularised, with inertia) to a
+    /// block-only rig's stick–slip recording by output error through the
+    /// simulator, restarted at every measured stick onset; writes the fit
+    /// as JSON.
+    StickSlip(Box<StickSlipArgs>),
+}
+
+#[derive(clap::Args)]
+pub struct StickSlipArgs {
+    /// The recording.
+    recording: PathBuf,
+    /// The rig file (kind = "block-only").
+    #[arg(long)]
+    rig: PathBuf,
+    /// The time column of a CSV recording.
+    #[arg(long)]
+    time_column: Option<String>,
+    /// The belt speed, m/s, instead of the rig file's.
+    #[arg(long = "belt-speed-m-per-s", allow_negative_numbers = true)]
+    belt_speed_m_per_s: Option<f64>,
+    /// State evolution.
+    #[arg(long, value_enum, default_value = "ageing")]
+    evolution: Evolution,
+    /// State variables: 1 or 2.
+    #[arg(long, default_value_t = 1)]
+    states: usize,
+    /// Most iterations.
+    #[arg(long, default_value_t = 60)]
+    max_iters: u64,
+    /// The fit (JSON).
+    #[arg(long)]
+    out: PathBuf,
+    /// Print the result as JSON.
+    #[arg(long)]
+    json: bool,
 }
 
 #[derive(clap::Args)]
@@ -274,6 +309,28 @@ pub fn rsf(command: RsfCommand) -> Result<()> {
                 overlay: a.overlay.clone(),
             };
             emit(&app::invert(&request)?, a.json)
+        }
+        RsfCommand::StickSlip(a) => {
+            let request = app::StickSlipRequest {
+                recording: a.recording.clone(),
+                rig: a.rig.clone(),
+                identify: frictionlab::app::identify::IdentifyRequest {
+                    belt_speeds_m_per_s: a.belt_speed_m_per_s.into_iter().collect(),
+                    read: frictionlab::acquire::ReadOptions {
+                        time_column: a.time_column.clone(),
+                        ..Default::default()
+                    },
+                    ..Default::default()
+                },
+                options: frictionlab::identify::state_law::StateLawOptions {
+                    evolution: a.evolution,
+                    states: a.states,
+                    max_iters: a.max_iters,
+                    ..Default::default()
+                },
+                out: a.out.clone(),
+            };
+            emit(&app::stick_slip(&request)?, a.json)
         }
     }
 }

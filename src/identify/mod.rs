@@ -60,6 +60,7 @@ use refine::*;
 pub mod segment;
 pub mod select;
 pub mod slips;
+pub mod state_law;
 pub mod statics;
 
 use std::collections::BTreeMap;

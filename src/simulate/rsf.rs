@@ -285,6 +285,112 @@ impl<const N: usize> Stiff<N> for Inertial<'_> {
     }
 }
 
+/// The state of an inertial slider: the spring's stretch s (m), the
+/// block's slip rate v (m/s) and ψᵢ of each state variable.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SliderState {
+    pub stretch_m: f64,
+    pub v_m_per_s: f64,
+    pub psi: [f64; crate::model::rsf::MAX_STATES],
+}
+
+/// One leg of an inertial `slider` (`Slider::Inertial`) at the constant
+/// load-point speed `v_lp` from `start` at t = 0: the state at each of
+/// `times` (increasing, ≥ 0), every one a step's end.
+///
+/// # Errors
+/// [`RsfSimError`] for a law or slider that is not one, times that are not
+/// increasing from 0, or an integration that fails.
+pub fn leg(
+    law: &RateState,
+    slider: &Slider,
+    v_lp: f64,
+    start: &SliderState,
+    times: &[f64],
+    settings: &RunSettings,
+) -> Result<Vec<SliderState>, RsfSimError> {
+    law.validate()?;
+    check_slider(slider, law)?;
+    if !matches!(slider, Slider::Inertial { .. }) {
+        return Err(RsfSimError::Protocol(
+            "a leg from a given state needs a slider with inertia".to_string(),
+        ));
+    }
+    if times.first().is_some_and(|&t| t < 0.0) || !times.windows(2).all(|w| w[1] > w[0]) {
+        return Err(RsfSimError::Protocol(format!(
+            "{} output times: expected increasing times from 0",
+            times.len()
+        )));
+    }
+    match law.states.len() {
+        1 => leg_n::<3>(law, slider, v_lp, start, times, settings),
+        _ => leg_n::<4>(law, slider, v_lp, start, times, settings),
+    }
+}
+
+fn leg_n<const N: usize>(
+    law: &RateState,
+    slider: &Slider,
+    v_lp: f64,
+    start: &SliderState,
+    times: &[f64],
+    settings: &RunSettings,
+) -> Result<Vec<SliderState>, RsfSimError> {
+    let states = N - 2;
+    let mut y = SVector::<f64, N>::zeros();
+    y[0] = start.stretch_m;
+    y[1] = start.v_m_per_s;
+    for i in 0..states {
+        y[2 + i] = start.psi[i];
+    }
+    let mut atol = [settings.rtol; 8];
+    atol[0] = settings.rtol * start.stretch_m.abs().max(1e-3 * v_lp.abs()).max(1e-300);
+    atol[1] = settings.rtol * v_lp.abs().max(1e-300);
+    let tol = Tolerance {
+        rtol: settings.rtol,
+        atol,
+        max_steps: settings.max_steps,
+    };
+    let mut progress = Progress {
+        h: times
+            .iter()
+            .copied()
+            .find(|&t| t > 0.0)
+            .map_or(1e-6, |t| 0.1 * t),
+        work: Work::default(),
+    };
+    let mut out = Vec::with_capacity(times.len());
+    let state_of = |y: &SVector<f64, N>| {
+        let mut psi = [0.0; crate::model::rsf::MAX_STATES];
+        for (i, p) in psi.iter_mut().enumerate().take(states) {
+            *p = y[2 + i];
+        }
+        SliderState {
+            stretch_m: y[0],
+            v_m_per_s: y[1],
+            psi,
+        }
+    };
+    let targets: Vec<f64> = times.iter().copied().filter(|&t| t > 0.0).collect();
+    if times.len() > targets.len() {
+        out.push(state_of(&y));
+    }
+    if targets.is_empty() {
+        return Ok(out);
+    }
+    segment(
+        law,
+        slider,
+        v_lp,
+        (0.0, y),
+        &targets,
+        &tol,
+        &mut progress,
+        |_, _, y: &SVector<f64, N>| out.push(state_of(y)),
+    )?;
+    Ok(out)
+}
+
 fn check_slider(slider: &Slider, law: &RateState) -> Result<(), RsfSimError> {
     let positive = |name, value: f64| {
         if value.is_finite() && value > 0.0 {

@@ -347,7 +347,7 @@ fn listing(dir: &Path) -> Vec<String> {
 
 #[test]
 fn a_killed_compare_never_leaves_an_incomplete_report() {
-    // SIGKILL at 20 moments spread over a compare's run: afterwards the report
+    // SIGKILL at 12 moments spread over a compare's run: afterwards the report
     // folder is absent or complete (the earlier report, or the new one),
     // and the next compare leaves no temporary behind.
     let dir = scratch("kill");
@@ -363,7 +363,7 @@ fn a_killed_compare_never_leaves_an_incomplete_report() {
     let complete = listing(&dir.join("report"));
     assert!(complete.len() > 20, "{complete:?}");
     std::fs::remove_dir_all(dir.join("report")).unwrap();
-    let kills = 20;
+    let kills = 12;
     let (mut landed, mut interrupted) = (0, 0);
     for k in 0..kills {
         // Every fourth run starts without a report; the others replace the

@@ -145,3 +145,24 @@ fn a_missing_column_is_named_with_the_columns_there_are() {
         "{err}"
     );
 }
+
+#[test]
+fn stick_slip_fits_are_refused_on_a_rig_with_an_angle_body_and_write_nothing() {
+    // The shipped belt rig is a two-dof rig: a state law's fit through the
+    // spring–slider simulator is for block-only rigs, and the refusal
+    // names the recording and why, before any fit and without output.
+    let dir = scratch("rsf-stick-slip-two-dof");
+    let out = dir.join("fit.json");
+    let run = bin()
+        .current_dir(repo(""))
+        .args(["rsf", "stick-slip", "recordings/belt_positive.lvm"])
+        .args(["--rig", "recordings/rig.toml", "--out"])
+        .arg(&out)
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&run.stderr);
+    assert!(!run.status.success(), "{err}");
+    assert!(err.contains("belt_positive.lvm"), "{err}");
+    assert!(err.contains("block-only"), "{err}");
+    assert!(!out.exists());
+}

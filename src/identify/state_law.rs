@@ -1,0 +1,694 @@
+//! Rate-and-state friction fitted to a stick–slip recording by output
+//! error through the simulator (a spring–slider with inertia).
+//!
+//! The recording is cut at its measured stick onsets into legs, one
+//! stick–slip cycle each, as the comparison's resynchronised run is, but
+//! only at the large slips ([`major_legs`]: a real stick–slip has events
+//! of many sizes, and a leg runs on through the small ones). A leg starts
+//! the filter's smear after its onset ([`Measured::settle`]), from the
+//! measured spring stretch, with the slip rate of the quasi-static balance
+//! μ(v, ψ) = k·s/N, and is run on through the first half of the next leg
+//! (its overhang, scored too: a leg ends right after its slip, so without
+//! it a law that never slips would miss only the slip's few samples).
+//!
+//! Each leg has its own offset of μ0, a per-cycle nuisance as output
+//! error's per-cycle static limit is for the velocity-only laws: a real
+//! surface's strength differs from cycle to cycle, and no homogeneous law
+//! times every slip. The state at each onset is that of a run with the
+//! state carried from leg to leg at the start, and is held: it moves the
+//! slip's timing little (θ grows with the stick's age), while the offset
+//! shifts the breakaway directly.
+//! The law's μ0, a, b, Dc (and b2, Dc2 with two state variables), with v0
+//! the pulling speed (μ0 is then the steady friction there), and the
+//! offsets minimise the displacement's squared error through the project's
+//! one least-squares layer: the law's columns by central differences of
+//! every leg, each offset's from its own leg, the normal equations built
+//! leg by leg; the starts are a grid on the law's scales with μ0 tuned to
+//! the stick time and each leg's offset searched for alone
+//! ([`Fit::best_offset`]). Standard errors from its information matrix,
+//! statistical only (the residuals of one cycle are correlated).
+//!
+//! The reported metric is the comparison's: the displacement's NRMSE over
+//! the legs (RMSE over their measured range), beside the cycles' median
+//! force drop and stick time, measured and simulated.
+
+use std::collections::BTreeMap;
+
+use nalgebra::{DMatrix, DVector};
+use serde::{Deserialize, Serialize};
+
+use super::lsq::{self, Coord};
+use crate::model::rsf::{Evolution, RateState, StateParams, MAX_STATES};
+use crate::simulate::rsf::{leg, RsfSimError, RunSettings, Slider, SliderState};
+
+/// The spring–slider the recording was made on, in SI units; the belt's
+/// speed is the surface's speed relative to the spring's far end (the
+/// block-only rig's convention: the block sticks at x' = belt speed).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SpringSlider {
+    pub mass_kg: f64,
+    pub stiffness_n_per_m: f64,
+    pub normal_force_n: f64,
+    pub belt_speed_m_per_s: f64,
+}
+
+impl SpringSlider {
+    /// The direction the spring's far end moves relative to the surface.
+    fn direction(&self) -> f64 {
+        -self.belt_speed_m_per_s.signum()
+    }
+
+    /// The pulling speed, > 0.
+    pub fn pulling_speed(&self) -> f64 {
+        self.belt_speed_m_per_s.abs()
+    }
+
+    fn slider(&self) -> Slider {
+        Slider::Inertial {
+            mass_kg: self.mass_kg,
+            stiffness_n_per_m: self.stiffness_n_per_m,
+            normal_force_n: self.normal_force_n,
+        }
+    }
+
+    /// The spring's stretch at block displacement x (m).
+    fn stretch(&self, x: f64) -> f64 {
+        -self.direction() * x
+    }
+
+    /// The slip rate along the pull of a block moving at v (rig frame).
+    fn slip_rate(&self, v: f64) -> f64 {
+        self.direction() * (v - self.belt_speed_m_per_s)
+    }
+
+    /// The block's displacement at stretch s, and its velocity at slip
+    /// rate w (in the rig's frame, where a sticking block moves at the
+    /// belt's speed).
+    fn block(&self, s: f64, w: f64) -> (f64, f64) {
+        let e = self.direction();
+        (-e * s, self.belt_speed_m_per_s + e * w)
+    }
+}
+
+/// A measured motion: the block's displacement and velocity (rig frame),
+/// which samples stick, the sampling interval and the velocity threshold
+/// that told them apart.
+#[derive(Debug, Clone, Copy)]
+pub struct Measured<'a> {
+    pub x: &'a [f64],
+    pub v: &'a [f64],
+    pub stick: &'a [bool],
+    pub dt_s: f64,
+    pub threshold_m_per_s: f64,
+    /// Samples after each stick onset at which a leg starts: the filter's
+    /// smear, so that the displacement there is the stuck block's and not
+    /// the smeared end of the slip.
+    pub settle: usize,
+    /// Start each leg at the measured slip rate (a velocity clean enough to
+    /// be the block's, as a simulated record's), rather than at the rate
+    /// that balances the spring (a stuck block's measured rate is noise).
+    pub measured_rate: bool,
+}
+
+impl Measured<'_> {
+    /// The legs: from each measured stick onset to the next (the last to
+    /// the end), as sample ranges.
+    pub fn legs(&self) -> Vec<(usize, usize)> {
+        let n = self.x.len().min(self.stick.len());
+        let onsets: Vec<usize> = (1..n)
+            .filter(|&k| !self.stick[k - 1] && self.stick[k])
+            .collect();
+        let starts: Vec<usize> = onsets
+            .iter()
+            .map(|&k| k + self.settle)
+            .filter(|&k| k < n)
+            .collect();
+        starts
+            .iter()
+            .enumerate()
+            .map(|(j, &k0)| (k0, starts.get(j + 1).copied().unwrap_or(n)))
+            .filter(|(k0, k1)| k1 > k0)
+            .collect()
+    }
+}
+
+/// How the fit runs.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct StateLawOptions {
+    pub evolution: Evolution,
+    /// State variables, 1 or 2.
+    pub states: usize,
+    /// Relative tolerance of the simulations.
+    pub rtol: f64,
+    pub max_iters: u64,
+    /// Stop when the Gauss–Newton step would gain at most this × cost/dof.
+    pub tolerance: f64,
+}
+
+impl Default for StateLawOptions {
+    fn default() -> Self {
+        StateLawOptions {
+            evolution: Evolution::Ageing,
+            states: 1,
+            rtol: 1e-10,
+            max_iters: 60,
+            tolerance: 1e-8,
+        }
+    }
+}
+
+/// Why no state law was fitted.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum StateLawError {
+    #[error("the rig: {0}")]
+    Rig(String),
+    #[error("{legs} stick–slip cycles: a state law's fit needs at least {needed}")]
+    TooFewCycles { legs: usize, needed: usize },
+    #[error("no starting point simulates: {0}")]
+    Start(RsfSimError),
+    #[error("option `{name}` = {value}: expected {expected}")]
+    Option {
+        name: &'static str,
+        value: String,
+        expected: &'static str,
+    },
+}
+
+/// A median measured and simulated.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct Medians {
+    pub measured: f64,
+    pub simulated: f64,
+}
+
+/// The fitted law and what it reproduces.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct StateLawFit {
+    pub law: RateState,
+    /// Standard errors by parameter name (statistical only).
+    pub stderr: BTreeMap<String, f64>,
+    pub correlation: BTreeMap<String, f64>,
+    pub iterations: u64,
+    pub converged: bool,
+    pub stop: String,
+    /// Legs simulated, and the samples scored (the legs').
+    pub legs: usize,
+    pub samples: usize,
+    /// The resynchronised displacement's RMSE (m) and NRMSE (RMSE over the
+    /// measured range of the scored samples).
+    pub rmse_m: f64,
+    pub nrmse: f64,
+    /// k/N of the rig and the law's critical k_c/N = (b − a)/Dc (1/m):
+    /// below k_c steady sliding is unstable and stick–slip is expected.
+    pub stiffness_per_m: f64,
+    pub critical_stiffness_per_m: f64,
+    /// The median force drop (in units of μ, k·Δs/N) and stick time (s) per
+    /// cycle, measured and simulated.
+    pub drop: Medians,
+    pub stick_s: Medians,
+    /// The cycles' offsets of μ0 (their mean is in `law.mu0`): their
+    /// standard deviation, the spread of the contact's strength from cycle
+    /// to cycle that the law does not explain.
+    pub cycle_offset_sd: f64,
+    /// The NRMSE of a prediction: the fitted law with one μ0 for every
+    /// cycle and the state carried from leg to leg (no per-cycle
+    /// nuisance), the comparison's resynchronised run for a state law.
+    pub nrmse_predicted: f64,
+    pub warnings: Vec<String>,
+}
+
+/// A resynchronised run of a state law.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Resync {
+    /// Displacement and velocity (rig frame), θ of the first state (s),
+    /// and μ, per sample; NaN before the first onset.
+    pub x: Vec<f64>,
+    pub v: Vec<f64>,
+    pub theta_s: Vec<f64>,
+    pub mu: Vec<f64>,
+    /// Samples scored: those of the legs (from the first onset on).
+    pub scored: Vec<bool>,
+    pub legs: Vec<(usize, usize)>,
+    /// Each leg run on past the next onset, through the first half of the
+    /// next leg: (sample, displacement) of those overhangs. A leg ends
+    /// right after its slip, so a law that never slipped would miss only
+    /// the slip's few samples at the leg's end; the overhang holds the
+    /// prediction to where the block went after the slip.
+    pub overhang: Vec<(usize, f64)>,
+    /// ψ₁ at each leg's onset.
+    pub psi_onsets: Vec<f64>,
+}
+
+/// How each leg's state at its onset is set.
+#[derive(Debug, Clone, Copy)]
+pub enum Onset<'a> {
+    /// Carried over from the previous leg's simulation (the model's own
+    /// memory), from this ψ at the first onset.
+    Chained(f64),
+    /// Given per leg: a per-cycle nuisance, as output error's per-cycle
+    /// static limit is for the velocity-only laws.
+    PerLeg(&'a [f64]),
+}
+
+/// Where leg `j` of `legs` ends its run: through the first half of the
+/// next leg (the last leg at its own end).
+fn leg_end(legs: &[(usize, usize)], j: usize) -> usize {
+    legs.get(j + 1).map_or(legs[j].1, |&(a, b)| a + (b - a) / 2)
+}
+
+/// One leg's run from its onset to [`leg_end`]: the block's displacement,
+/// velocity, θ₁ and μ per sample, and the state at the next onset.
+struct LegRun {
+    x: Vec<f64>,
+    v: Vec<f64>,
+    theta_s: Vec<f64>,
+    mu: Vec<f64>,
+    psi_next: [f64; MAX_STATES],
+}
+
+/// Leg `j` of `legs` from the measured stretch and slip rate at its onset
+/// and the state `psi` there.
+fn run_leg(
+    law: &RateState,
+    rig: &SpringSlider,
+    measured: &Measured<'_>,
+    legs: &[(usize, usize)],
+    j: usize,
+    psi: [f64; MAX_STATES],
+    rtol: f64,
+) -> Result<LegRun, RsfSimError> {
+    let (k0, k1) = legs[j];
+    let end = leg_end(legs, j).max(k1);
+    // A leg of a sound law takes a few steps per sample and a few hundred
+    // per slip; far more is a law whose slips the samples cannot follow.
+    let settings = RunSettings {
+        rtol,
+        max_steps: 500_000,
+    };
+    let k_over_n = rig.stiffness_n_per_m / rig.normal_force_n;
+    let s0 = rig.stretch(measured.x[k0]);
+    // The slip rate as measured (where asked and forward), else the
+    // quasi-static balance's.
+    let w_measured = rig.slip_rate(measured.v[k0]);
+    let w0 = if measured.measured_rate && w_measured > 0.0 {
+        w_measured
+    } else {
+        law.speed(k_over_n * s0, &psi[..law.states.len()]).0
+    };
+    let start = SliderState {
+        stretch_m: s0,
+        v_m_per_s: w0,
+        psi,
+    };
+    let times: Vec<f64> = (0..(end - k0).max(k1 - k0 + 1))
+        .map(|i| i as f64 * measured.dt_s)
+        .collect();
+    let states = leg(
+        law,
+        &rig.slider(),
+        rig.pulling_speed(),
+        &start,
+        &times,
+        &settings,
+    )?;
+    let mut out = LegRun {
+        x: Vec::with_capacity(states.len()),
+        v: Vec::with_capacity(states.len()),
+        theta_s: Vec::with_capacity(states.len()),
+        mu: Vec::with_capacity(states.len()),
+        psi_next: states[(k1 - k0).min(states.len() - 1)].psi,
+    };
+    for st in states.iter().take(end - k0) {
+        let (x, v) = rig.block(st.stretch_m, st.v_m_per_s);
+        out.x.push(x);
+        out.v.push(v);
+        out.theta_s.push(law.theta_of_psi(0, st.psi[0]));
+        out.mu
+            .push(law.mu(st.v_m_per_s, &st.psi[..law.states.len()]));
+    }
+    Ok(out)
+}
+
+/// `law` on `rig` restarted at every large stick onset of `measured`
+/// ([`major_legs`]), the state at each onset set by `onset` (see the
+/// module's text).
+///
+/// # Errors
+/// [`RsfSimError`] where a leg does not simulate.
+pub fn resync(
+    law: &RateState,
+    rig: &SpringSlider,
+    measured: &Measured<'_>,
+    onset: Onset<'_>,
+    rtol: f64,
+) -> Result<Resync, RsfSimError> {
+    let legs = major_legs(rig, measured, &measured.legs());
+    resync_legs(law, rig, measured, &legs, onset, rtol)
+}
+
+fn resync_legs(
+    law: &RateState,
+    rig: &SpringSlider,
+    measured: &Measured<'_>,
+    legs: &[(usize, usize)],
+    onset: Onset<'_>,
+    rtol: f64,
+) -> Result<Resync, RsfSimError> {
+    use rayon::prelude::*;
+    let runs: Vec<LegRun> = match onset {
+        Onset::Chained(first) => {
+            let mut psi = [first; MAX_STATES];
+            let mut runs = Vec::with_capacity(legs.len());
+            for j in 0..legs.len() {
+                let run = run_leg(law, rig, measured, legs, j, psi, rtol)?;
+                psi = run.psi_next;
+                runs.push(run);
+            }
+            runs
+        }
+        Onset::PerLeg(psi) => (0..legs.len())
+            .into_par_iter()
+            .map(|j| run_leg(law, rig, measured, legs, j, [psi[j]; MAX_STATES], rtol))
+            .collect::<Result<Vec<_>, _>>()?,
+    };
+    let psi_onsets: Vec<f64> = match onset {
+        Onset::Chained(first) => std::iter::once(first)
+            .chain(runs.iter().map(|r| r.psi_next[0]))
+            .take(legs.len())
+            .collect(),
+        Onset::PerLeg(psi) => psi.to_vec(),
+    };
+    Ok(assemble(measured.x.len(), legs, &runs, psi_onsets))
+}
+
+/// The legs' runs as one resynchronised run of `n` samples.
+fn assemble(n: usize, legs: &[(usize, usize)], runs: &[LegRun], psi_onsets: Vec<f64>) -> Resync {
+    let mut out = Resync {
+        x: vec![f64::NAN; n],
+        v: vec![f64::NAN; n],
+        theta_s: vec![f64::NAN; n],
+        mu: vec![f64::NAN; n],
+        scored: vec![false; n],
+        legs: legs.to_vec(),
+        overhang: Vec::new(),
+        psi_onsets,
+    };
+    for (run, &(k0, k1)) in runs.iter().zip(legs) {
+        for (i, &x) in run.x.iter().enumerate() {
+            let k = k0 + i;
+            if k >= k1 {
+                out.overhang.push((k, x));
+                continue;
+            }
+            out.x[k] = x;
+            out.v[k] = run.v[i];
+            out.theta_s[k] = run.theta_s[i];
+            out.mu[k] = run.mu[i];
+            out.scored[k] = true;
+        }
+    }
+    out
+}
+
+/// The RMSE and NRMSE of `x` against the measurement over `scored`.
+pub fn nrmse(measured: &[f64], x: &[f64], scored: &[bool]) -> (f64, f64) {
+    let (mut ss, mut n) = (0.0, 0usize);
+    let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
+    for ((m, s), &k) in measured.iter().zip(x).zip(scored) {
+        if k {
+            ss += (m - s).powi(2);
+            n += 1;
+            lo = lo.min(*m);
+            hi = hi.max(*m);
+        }
+    }
+    let rmse = (ss / n.max(1) as f64).sqrt();
+    (rmse, if hi > lo { rmse / (hi - lo) } else { f64::NAN })
+}
+
+/// Per leg, the spring's force drop (in μ: k·Δs/N, the largest stretch
+/// less the smallest after it) and the time to that largest stretch (s:
+/// the stick's length up to the leg's large slip, through any small ones).
+fn cycle_features(
+    rig: &SpringSlider,
+    x: &[f64],
+    legs: &[(usize, usize)],
+    dt: f64,
+) -> (Vec<f64>, Vec<f64>) {
+    let k_over_n = rig.stiffness_n_per_m / rig.normal_force_n;
+    let mut drops = Vec::new();
+    let mut sticks = Vec::new();
+    for &(k0, k1) in legs {
+        let s: Vec<f64> = (k0..k1).map(|k| rig.stretch(x[k])).collect();
+        let (peak, top) =
+            s.iter().enumerate().fold(
+                (0, f64::NEG_INFINITY),
+                |m, (i, &v)| if v > m.1 { (i, v) } else { m },
+            );
+        let low = s[peak..].iter().copied().fold(f64::INFINITY, f64::min);
+        drops.push(k_over_n * (top - low));
+        sticks.push(peak as f64 * dt);
+    }
+    (drops, sticks)
+}
+
+fn median(mut v: Vec<f64>) -> f64 {
+    v.retain(|x| x.is_finite());
+    if v.is_empty() {
+        return f64::NAN;
+    }
+    v.sort_by(f64::total_cmp);
+    let n = v.len();
+    if n % 2 == 1 {
+        v[n / 2]
+    } else {
+        0.5 * (v[n / 2 - 1] + v[n / 2])
+    }
+}
+
+/// The measured and the law's median drop and stick time over the scored
+/// legs of `run`.
+fn medians(rig: &SpringSlider, measured: &Measured<'_>, run: &Resync) -> (Medians, Medians) {
+    let dt = measured.dt_s;
+    let (drop_m, stick_m) = cycle_features(rig, measured.x, &run.legs, dt);
+    let (drop_s, stick_s) = cycle_features(rig, &run.x, &run.legs, dt);
+    (
+        Medians {
+            measured: median(drop_m),
+            simulated: median(drop_s),
+        },
+        Medians {
+            measured: median(stick_m),
+            simulated: median(stick_s),
+        },
+    )
+}
+
+/// A slip whose drop is below this fraction of the recording's large drops
+/// (their 90th percentile) does not end a leg: the leg runs on through it
+/// to the next large slip. A real stick–slip has events of many sizes; a
+/// homogeneous law predicts the large cycle, and the small slips within it
+/// are part of what it must reproduce (as creep or as small slips).
+pub const MINOR_SLIP: f64 = 0.25;
+
+/// The legs of `legs` merged across minor slips ([`MINOR_SLIP`]).
+pub fn major_legs(
+    rig: &SpringSlider,
+    measured: &Measured<'_>,
+    legs: &[(usize, usize)],
+) -> Vec<(usize, usize)> {
+    let (drops, _) = cycle_features(rig, measured.x, legs, measured.dt_s);
+    let mut sorted: Vec<f64> = drops.iter().copied().filter(|d| d.is_finite()).collect();
+    sorted.sort_by(f64::total_cmp);
+    let Some(&large) =
+        sorted.get(((sorted.len() as f64 * 0.9) as usize).min(sorted.len().saturating_sub(1)))
+    else {
+        return legs.to_vec();
+    };
+    let mut out: Vec<(usize, usize)> = Vec::new();
+    let mut start = None;
+    for (&(k0, k1), &d) in legs.iter().zip(&drops) {
+        let s = *start.get_or_insert(k0);
+        if d >= MINOR_SLIP * large || k1 == legs[legs.len() - 1].1 {
+            out.push((s, k1));
+            start = None;
+        }
+    }
+    out
+}
+
+/// Dc's range, in units of the median slip distance.
+pub const DC_RANGE: [f64; 2] = [1e-3, 10.0];
+
+/// A cycle's offset of μ0 at most, in median drops.
+const OFFSET_RANGE: f64 = 10.0;
+
+/// The fewest cycles a fit takes.
+pub const MIN_LEGS: usize = 3;
+
+/// Fits a rate-and-state law to `measured` on `rig` (see the module's
+/// text).
+///
+/// # Errors
+/// [`StateLawError`] for a rig or options that are not one, too few
+/// cycles, or no starting point that simulates.
+pub fn fit(
+    rig: &SpringSlider,
+    measured: &Measured<'_>,
+    options: &StateLawOptions,
+) -> Result<StateLawFit, StateLawError> {
+    check(rig, options)?;
+    let legs = major_legs(rig, measured, &measured.legs());
+    if legs.len() < MIN_LEGS {
+        return Err(StateLawError::TooFewCycles {
+            legs: legs.len(),
+            needed: MIN_LEGS,
+        });
+    }
+    let scored: Vec<usize> = legs.iter().flat_map(|&(a, b)| a..b).collect();
+    let (lo, hi) = scored
+        .iter()
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |m, &k| {
+            (m.0.min(measured.x[k]), m.1.max(measured.x[k]))
+        });
+    let k_over_n = rig.stiffness_n_per_m / rig.normal_force_n;
+    let mu_mean = scored
+        .iter()
+        .map(|&k| k_over_n * rig.stretch(measured.x[k]))
+        .sum::<f64>()
+        / scored.len() as f64;
+    let (drops, _) = cycle_features(rig, measured.x, &legs, measured.dt_s);
+    let drop = median(drops).max(1e-6);
+    // The slip distance of a median drop.
+    let slip = drop / k_over_n;
+    // Dc between a thousandth of the median slip and ten slips: below, the
+    // state follows the slip within a fraction of a sample (the law is
+    // velocity-only there, and its simulation needlessly stiff); above,
+    // the state does not change within a cycle.
+    let dc = Coord::time_constant(slip, [DC_RANGE[0], DC_RANGE[1]]);
+    let mut coords = vec![
+        Coord::linear(mu_mean.abs().max(1e-3)),
+        Coord::log(drop, 1e4),
+        Coord::bounded(drop, -100.0, 100.0),
+        dc,
+    ];
+    if options.states == 2 {
+        coords.push(Coord::bounded(drop, -100.0, 100.0));
+        coords.push(dc);
+    }
+    let mut problem = Fit {
+        rig: *rig,
+        measured: *measured,
+        legs,
+        options: *options,
+        coords,
+        offset: Coord::bounded(drop, -OFFSET_RANGE, OFFSET_RANGE),
+        psi0: Vec::new(),
+        range: (hi - lo).max(f64::MIN_POSITIVE),
+    };
+    let (x0, start) = starting_point(&mut problem, mu_mean, drop, slip)?;
+    // The residuals: the legs' samples and their overhangs.
+    let n = start
+        .1
+        .as_ref()
+        .map_or(scored.len(), |b| b.iter().map(Vec::len).sum());
+    let p = x0.len();
+    let settings = lsq::Options {
+        max_iters: options.max_iters,
+        tolerance: options.tolerance,
+        dof: (n.saturating_sub(p)).max(1) as f64,
+        lambda: 1e-3,
+        max_rejected: 30,
+        cost_floor: 0.5 * n as f64 * (10.0 * options.rtol).powi(2),
+        settled: None,
+    };
+    let solution = lsq::solve(&mut problem, x0, start, &settings).map_err(|()| {
+        StateLawError::Start(RsfSimError::Protocol(
+            "the normal equations could not be built at the start".to_string(),
+        ))
+    })?;
+    Ok(summarise(&problem, &solution, n))
+}
+
+fn check(rig: &SpringSlider, options: &StateLawOptions) -> Result<(), StateLawError> {
+    for (name, v) in [
+        ("block_mass_kg", rig.mass_kg),
+        ("k1_n_per_m", rig.stiffness_n_per_m),
+        ("normal_force_n", rig.normal_force_n),
+        ("|belt_speed_m_per_s|", rig.belt_speed_m_per_s.abs()),
+    ] {
+        if !(v.is_finite() && v > 0.0) {
+            return Err(StateLawError::Rig(format!(
+                "`{name}` = {v}: a state law's simulation needs a finite value > 0"
+            )));
+        }
+    }
+    if !(1..=MAX_STATES).contains(&options.states) {
+        return Err(StateLawError::Option {
+            name: "states",
+            value: options.states.to_string(),
+            expected: "1 or 2 state variables",
+        });
+    }
+    if !(options.rtol > 0.0 && options.rtol < 1e-3) {
+        return Err(StateLawError::Option {
+            name: "rtol",
+            value: options.rtol.to_string(),
+            expected: "a relative tolerance in (0, 1e-3)",
+        });
+    }
+    Ok(())
+}
+
+/// [`fit`] on a conditioned recording of a block-only rig: the chain's
+/// displacement, velocity, stick samples and threshold, the rig's mass,
+/// spring, normal force and belt speed.
+///
+/// # Errors
+/// [`StateLawError::Rig`] for a rig with an angle body, and as [`fit`].
+pub fn fit_states(
+    states: &super::chain::States,
+    rig: &crate::model::rig::PhysicalRig,
+    options: &StateLawOptions,
+) -> Result<StateLawFit, StateLawError> {
+    if rig.kind.has_angle_body() {
+        return Err(StateLawError::Rig(
+            "a state law is fitted on a block-only rig (the spring–slider); this rig has an angle body"
+                .to_string(),
+        ));
+    }
+    // The slips found as steps of the unfiltered displacement where the
+    // chain searched for them (a filtered velocity's threshold splits a
+    // noisy stick into many), else the velocity's segmentation.
+    let phases = match &states.slips {
+        Some(slips) if states.slips_searched >= states.x.len() => slips.phases(states.x.len()),
+        _ => states.segmentation.motion.clone(),
+    };
+    let stick: Vec<bool> = phases
+        .iter()
+        .map(|&m| m == crate::model::Phase::Stick)
+        .collect();
+    let measured = Measured {
+        x: &states.x,
+        v: &states.v,
+        stick: &stick,
+        dt_s: states.dt_s,
+        threshold_m_per_s: states.segmentation.threshold_m_per_s,
+        settle: states.smear_samples,
+        measured_rate: false,
+    };
+    let slider = SpringSlider {
+        mass_kg: rig.block_mass_kg,
+        stiffness_n_per_m: rig.k1_n_per_m,
+        normal_force_n: rig.normal_force_n,
+        belt_speed_m_per_s: rig.belt_speed_m_per_s,
+    };
+    fit(&slider, &measured, options)
+}
+
+mod solve;
+
+use solve::{starting_point, summarise, Fit};
+
+#[cfg(test)]
+mod tests;

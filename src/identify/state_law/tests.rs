@@ -1,0 +1,256 @@
+//! Twins: stick–slip recordings simulated with a known rate-and-state law
+//! on an inertial spring–slider (the paper-on-paper rig's mass, spring and
+//! pulling speed), fitted back.
+
+use super::*;
+use crate::simulate::rsf::{run, Protocol};
+
+const RIG: SpringSlider = SpringSlider {
+    mass_kg: 0.0307,
+    stiffness_n_per_m: 168.0,
+    normal_force_n: 0.301167,
+    belt_speed_m_per_s: -42e-6,
+};
+
+fn truth(evolution: Evolution) -> RateState {
+    RateState {
+        mu0: 0.35,
+        a: 0.006,
+        v0_m_per_s: 42e-6,
+        states: vec![StateParams {
+            b: 0.012,
+            dc_m: 2e-6,
+        }],
+        evolution,
+        regularised: true,
+    }
+}
+
+/// A twin: `seconds` of stick–slip sampled at `rate_hz` after a transient,
+/// the displacement x = −s (the spring's stretch; the belt moves at −V),
+/// with the stick mask from the true slip rate.
+struct Twin {
+    x: Vec<f64>,
+    v: Vec<f64>,
+    stick: Vec<bool>,
+    dt: f64,
+    threshold: f64,
+    /// The true ψ at the first stick onset.
+    psi_onset: f64,
+}
+
+fn twin(law: &RateState, seconds: f64, rate_hz: f64) -> Twin {
+    let v = RIG.pulling_speed();
+    let warm = 20.0;
+    // A small kick from steady sliding: the instability grows into
+    // stick–slip within the warm-up.
+    let protocol = Protocol {
+        segments: vec![(0.05, 1.2 * v), (warm + seconds, v)],
+    };
+    let out = run(
+        law,
+        &RIG.slider(),
+        &protocol,
+        1.0 / rate_hz,
+        &RunSettings {
+            rtol: 1e-10,
+            ..RunSettings::default()
+        },
+    )
+    .expect("the twin simulates");
+    let s0 = law.steady_mu(1.2 * v) * RIG.normal_force_n / RIG.stiffness_n_per_m;
+    let skip = out.t_s.iter().position(|&t| t >= warm).unwrap();
+    let x: Vec<f64> = (skip..out.t_s.len())
+        .map(|k| -(s0 + out.load_point_m[k] - out.slip_m[k]))
+        .collect();
+    let threshold = 20.0 * v;
+    let velocity = out.v_m_per_s[skip..]
+        .iter()
+        .map(|w| RIG.belt_speed_m_per_s + w)
+        .collect();
+    let stick: Vec<bool> = out.v_m_per_s[skip..]
+        .iter()
+        .map(|&w| w.abs() < threshold)
+        .collect();
+    let onset = (1..stick.len())
+        .find(|&k| !stick[k - 1] && stick[k])
+        .unwrap_or(0);
+    let psi_onset = law.psi_of_theta(0, out.theta_s[0][skip + onset]);
+    Twin {
+        psi_onset,
+        x,
+        v: velocity,
+        stick,
+        dt: 1.0 / rate_hz,
+        threshold,
+    }
+}
+
+impl Twin {
+    fn measured(&self) -> Measured<'_> {
+        Measured {
+            x: &self.x,
+            v: &self.v,
+            stick: &self.stick,
+            dt_s: self.dt,
+            threshold_m_per_s: self.threshold,
+            settle: 0,
+            measured_rate: true,
+        }
+    }
+}
+
+fn twin_law() -> RateState {
+    let mut law = truth(Evolution::Ageing);
+    law.a = 0.005;
+    law.states[0].b = 0.008;
+    law.states[0].dc_m = 0.5e-6;
+    law
+}
+
+#[test]
+fn the_law_restarted_at_each_onset_retraces_its_own_twin() {
+    // The twin is one continuous run from steady sliding (`simulate::rsf::
+    // run`, rtol 1e-10); the resynchronised run restarts a leg at every
+    // stick onset from the twin's stretch and slip rate there, with the
+    // state carried over from its own previous leg (`leg`, rtol 1e-10).
+    // With the true law and the true state at the first onset the two are
+    // one trajectory: they agree to the integrations' tolerance (the
+    // restarts add nothing), and so do the cycles' drops and stick times.
+    let law = twin_law();
+    let t = twin(&law, 20.0, 2000.0);
+    let m = t.measured();
+    let r = resync(&law, &RIG, &m, Onset::Chained(t.psi_onset), 1e-10).unwrap();
+    assert!(r.legs.len() >= 5, "{} legs", r.legs.len());
+    let (rmse, nr) = nrmse(&t.x, &r.x, &r.scored);
+    assert!(nr < 1e-7, "NRMSE {nr:e} (RMSE {rmse:e} m)");
+    let (drop, stick) = medians(&RIG, &m, &r);
+    assert!(
+        (drop.simulated / drop.measured - 1.0).abs() < 1e-6,
+        "{drop:?}"
+    );
+    assert!(
+        (stick.simulated - stick.measured).abs() <= t.dt,
+        "{stick:?}"
+    );
+    // The state is carried from leg to leg: a wrong state at the first
+    // onset shows in the run (a chain that ignored it would not).
+    let wrong = resync(&law, &RIG, &m, Onset::Chained(t.psi_onset + 2.0), 1e-10).unwrap();
+    let (_, off) = nrmse(&t.x, &wrong.x, &wrong.scored);
+    assert!(off > 1e-4, "a wrong state shows: {off:e}");
+}
+
+#[test]
+fn minor_slips_do_not_end_a_leg() {
+    // A sawtooth of loading at the pulling speed: every 1 s a large slip
+    // (drop 0.04 in μ), and half-way through each stick a small one
+    // (0.004): six onsets of each, legs only at the large ones.
+    let k_over_n = RIG.stiffness_n_per_m / RIG.normal_force_n;
+    let dt = 1e-3;
+    let n = 6000;
+    let (mut x, mut stick) = (Vec::with_capacity(n), Vec::with_capacity(n));
+    let mut s = 0.3 / k_over_n;
+    for i in 0..n {
+        let phase = i % 1000;
+        if phase == 0 && i > 0 {
+            s -= 0.04 / k_over_n;
+        } else if phase == 500 {
+            s -= 0.004 / k_over_n;
+        } else {
+            s += RIG.pulling_speed() * dt;
+        }
+        x.push(-s);
+        stick.push(i == 0 || (phase != 0 && phase != 500));
+    }
+    let v = vec![RIG.belt_speed_m_per_s; n];
+    let m = Measured {
+        x: &x,
+        v: &v,
+        stick: &stick,
+        dt_s: dt,
+        threshold_m_per_s: 1e-3,
+        settle: 0,
+        measured_rate: false,
+    };
+    let all = m.legs();
+    assert_eq!(all.len(), 11, "{all:?}");
+    let major = major_legs(&RIG, &m, &all);
+    let starts: Vec<usize> = major.iter().map(|l| l.0).collect();
+    assert_eq!(starts, vec![501, 1001, 2001, 3001, 4001, 5001], "{major:?}");
+    // The first leg starts at the first onset (after a small slip) and
+    // runs to the first large one; each later leg is one large cycle.
+    assert_eq!(major[1], (1001, 2001));
+    assert_eq!(major.last().unwrap().1, n);
+}
+
+#[test]
+fn the_fit_reproduces_a_stick_slip_twin() {
+    // 20 s of the twin (5 cycles of 3.6 s at 2 kHz, noise-free, the
+    // strength the same every cycle): the fit starts from the grid (μ0
+    // tuned to the stick time, each cycle's offset searched) and must
+    // reproduce the motion, its drops and stick times and the stick–slip
+    // criterion. a, b and Dc are not asserted: on earlier versions of this
+    // fit they traded off along a valley (a–Dc correlation −0.98) that the
+    // cycles hardly resolve (a = 0.0088 and Dc = 0.30 µm against the
+    // truth's 0.005 and 0.5 µm at an NRMSE of 0.05 %).
+    let law = twin_law();
+    let t = twin(&law, 20.0, 2000.0);
+    let options = StateLawOptions {
+        max_iters: 30,
+        ..StateLawOptions::default()
+    };
+    let f = fit(&RIG, &t.measured(), &options).unwrap();
+    assert!(f.nrmse < 5e-3, "NRMSE {:e}: {f:?}", f.nrmse);
+    assert!(
+        (f.drop.simulated / f.drop.measured - 1.0).abs() < 0.05,
+        "{:?}",
+        f.drop
+    );
+    assert!(
+        (f.stick_s.simulated / f.stick_s.measured - 1.0).abs() < 0.02,
+        "{:?}",
+        f.stick_s
+    );
+    // The spring is below the fitted law's critical stiffness, as the
+    // truth's: the fit says stick–slip is expected.
+    assert!(f.stiffness_per_m < f.critical_stiffness_per_m, "{f:?}");
+    assert!(law.critical_stiffness_per_m() > f.stiffness_per_m);
+    assert_eq!(f.legs, t.measured().legs().len());
+    // μ0, the steady friction at the pulling speed, is pinned by the
+    // cycles' mean level.
+    assert!(
+        (f.law.mu0 - law.mu0).abs() < 0.01,
+        "μ0 {} vs {}",
+        f.law.mu0,
+        law.mu0
+    );
+}
+
+#[test]
+fn too_few_cycles_and_bad_options_are_refused() {
+    let law = twin_law();
+    let t = twin(&law, 6.0, 1000.0);
+    let e = fit(&RIG, &t.measured(), &StateLawOptions::default()).unwrap_err();
+    assert!(
+        matches!(
+            e,
+            StateLawError::TooFewCycles {
+                needed: MIN_LEGS,
+                ..
+            }
+        ),
+        "{e}"
+    );
+    let bad = StateLawOptions {
+        states: 3,
+        ..StateLawOptions::default()
+    };
+    let e = fit(&RIG, &t.measured(), &bad).unwrap_err();
+    assert!(e.to_string().contains("`states` = 3"), "{e}");
+    let massless = SpringSlider {
+        mass_kg: 0.0,
+        ..RIG
+    };
+    let e = fit(&massless, &t.measured(), &StateLawOptions::default()).unwrap_err();
+    assert!(e.to_string().contains("block_mass_kg"), "{e}");
+}
