@@ -445,7 +445,7 @@ fn tune_mu0(fit: &Fit<'_>, theta: &[f64], drop: f64, legs: usize) -> Option<(f64
     };
     let (mut lo, mut hi) = (theta[0] - 2.0 * drop, theta[0] + 2.0 * drop);
     let mut best: Option<(f64, f64, f64)> = None;
-    for _ in 0..12 {
+    for _ in 0..10 {
         let mid = 0.5 * (lo + hi);
         let Some(r) = run(mid) else {
             hi = mid;
@@ -458,6 +458,11 @@ fn tune_mu0(fit: &Fit<'_>, theta: &[f64], drop: f64, legs: usize) -> Option<(f64
             if best.is_none_or(|b| score < b.0) {
                 best = Some((score, mid, cost));
             }
+        }
+        // Within 2 % of the measured stick time is as close as a start
+        // needs.
+        if d.simulated > 0.2 * d.measured && (s.simulated / s.measured - 1.0).abs() < 0.02 {
+            break;
         }
         if s.simulated < s.measured {
             lo = mid;

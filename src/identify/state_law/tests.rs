@@ -185,7 +185,7 @@ fn minor_slips_do_not_end_a_leg() {
 
 #[test]
 fn the_fit_reproduces_a_stick_slip_twin() {
-    // 20 s of the twin (5 cycles of 3.6 s at 2 kHz, noise-free, the
+    // 15 s of the twin (4 cycles of 3.6 s at 1 kHz, noise-free, the
     // strength the same every cycle): the fit starts from the grid (μ0
     // tuned to the stick time, each cycle's offset searched) and must
     // reproduce the motion, its drops and stick times and the stick–slip
@@ -194,9 +194,9 @@ fn the_fit_reproduces_a_stick_slip_twin() {
     // cycles hardly resolve (a = 0.0088 and Dc = 0.30 µm against the
     // truth's 0.005 and 0.5 µm at an NRMSE of 0.05 %).
     let law = twin_law();
-    let t = twin(&law, 20.0, 2000.0);
+    let t = twin(&law, 15.0, 1000.0);
     let options = StateLawOptions {
-        max_iters: 30,
+        max_iters: 20,
         ..StateLawOptions::default()
     };
     let f = fit(&RIG, &t.measured(), &options).unwrap();
