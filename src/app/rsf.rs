@@ -367,14 +367,7 @@ pub fn invert(request: &InvertRequest) -> Result<InvertReport> {
     };
     let fit = invert_step(&data, request.protocol.as_ref(), &request.options)
         .map_err(|e| Error::from(e).at(&request.input))?;
-    let json = serde_json::to_string_pretty(&fit).map_err(|e| {
-        Error::setting(
-            "out",
-            request.out.display(),
-            format!("a serialisable fit ({e})"),
-        )
-    })?;
-    crate::table::write_bytes(&request.out, json.as_bytes())?;
+    write_fit(&request.out, &fit)?;
     if let Some(path) = &request.overlay {
         let residual = fit
             .predicted
@@ -500,17 +493,22 @@ pub fn stick_slip(request: &StickSlipRequest) -> Result<StickSlipReport> {
     )?;
     let fit = crate::identify::state_law::fit_states(&states, &setup.rig, &request.options)
         .map_err(|e| Error::from(e).at(&request.recording))?;
-    let json = serde_json::to_string_pretty(&fit).map_err(|e| {
-        Error::setting(
-            "out",
-            request.out.display(),
-            format!("a serialisable fit ({e})"),
-        )
-    })?;
-    crate::table::write_bytes(&request.out, json.as_bytes())?;
+    write_fit(&request.out, &fit)?;
     Ok(StickSlipReport {
         recording: request.recording.clone(),
         out: request.out.clone(),
         fit,
     })
+}
+
+/// Writes a fit as pretty JSON to `out`, atomically.
+///
+/// # Errors
+/// [`Error`] naming `out` where the fit does not serialise or the file
+/// cannot be written.
+fn write_fit(out: &Path, fit: &impl Serialize) -> Result<()> {
+    let json = serde_json::to_string_pretty(fit)
+        .map_err(|e| Error::setting("out", out.display(), format!("a serialisable fit ({e})")))?;
+    crate::table::write_bytes(out, json.as_bytes())?;
+    Ok(())
 }

@@ -72,21 +72,8 @@ pub struct DrivenComparison {
 }
 
 fn err2(measured: &[f64], simulated: &[f64], keep: &[bool]) -> Error2 {
-    let (mut ss, mut n) = (0.0, 0usize);
-    let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
-    for ((m, s), &k) in measured.iter().zip(simulated).zip(keep) {
-        if k {
-            ss += (m - s).powi(2);
-            n += 1;
-            lo = lo.min(*m);
-            hi = hi.max(*m);
-        }
-    }
-    let rmse = (ss / n.max(1) as f64).sqrt();
-    Error2 {
-        rmse,
-        nrmse: if hi > lo { rmse / (hi - lo) } else { f64::NAN },
-    }
+    let (rmse, nrmse) = crate::util::rmse_nrmse(measured, simulated, keep);
+    Error2 { rmse, nrmse }
 }
 
 /// Compares the model (`law` in N against m/s, its mass and offset) with a

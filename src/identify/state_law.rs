@@ -412,18 +412,7 @@ fn assemble(n: usize, legs: &[(usize, usize)], runs: &[LegRun], psi_onsets: Vec<
 
 /// The RMSE and NRMSE of `x` against the measurement over `scored`.
 pub fn nrmse(measured: &[f64], x: &[f64], scored: &[bool]) -> (f64, f64) {
-    let (mut ss, mut n) = (0.0, 0usize);
-    let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
-    for ((m, s), &k) in measured.iter().zip(x).zip(scored) {
-        if k {
-            ss += (m - s).powi(2);
-            n += 1;
-            lo = lo.min(*m);
-            hi = hi.max(*m);
-        }
-    }
-    let rmse = (ss / n.max(1) as f64).sqrt();
-    (rmse, if hi > lo { rmse / (hi - lo) } else { f64::NAN })
+    crate::util::rmse_nrmse(measured, x, scored)
 }
 
 /// Per leg, the spring's force drop (in μ: k·Δs/N, the largest stretch

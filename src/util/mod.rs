@@ -6,6 +6,8 @@
 //! - [`interpolate_over`]: a signal with marked samples bridged by straight
 //!   lines (despiked spikes, readings outside a sensor's range).
 //! - [`first_few`]: a long list shortened for a one-line message.
+//! - [`rmse_nrmse`]: a simulation's RMSE against a measurement and its
+//!   NRMSE (over the measured range) on chosen samples.
 
 pub mod sha256;
 pub mod staged;
@@ -58,9 +60,43 @@ pub fn interpolate_over(x: &[f64], marked: &[bool]) -> Vec<f64> {
     out
 }
 
+/// The RMSE of `simulated` against `measured` over the samples `keep`
+/// keeps, and the NRMSE: the RMSE over the measured range there (NaN for a
+/// flat measurement).
+pub fn rmse_nrmse(measured: &[f64], simulated: &[f64], keep: &[bool]) -> (f64, f64) {
+    let (mut ss, mut n) = (0.0, 0usize);
+    let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
+    for ((m, s), &k) in measured.iter().zip(simulated).zip(keep) {
+        if k {
+            ss += (m - s).powi(2);
+            n += 1;
+            lo = lo.min(*m);
+            hi = hi.max(*m);
+        }
+    }
+    let rmse = (ss / n.max(1) as f64).sqrt();
+    (rmse, if hi > lo { rmse / (hi - lo) } else { f64::NAN })
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn rmse_nrmse_counts_only_the_kept_samples() {
+        // One sample off by 2 among four: RMSE √(4/4) = 1 over a measured
+        // range of 3; without that sample, nothing is off.
+        let measured = [0.0, 1.0, 2.0, 3.0];
+        let simulated = [0.0, 1.0, 2.0, 5.0];
+        let (rmse, nrmse) = rmse_nrmse(&measured, &simulated, &[true; 4]);
+        assert_eq!(rmse, 1.0);
+        assert!((nrmse - 1.0 / 3.0).abs() < 1e-15);
+        let (rmse, nrmse) = rmse_nrmse(&measured, &simulated, &[true, true, true, false]);
+        assert_eq!((rmse, nrmse), (0.0, 0.0));
+        assert!(rmse_nrmse(&[1.0, 1.0], &[1.0, 2.0], &[true, true])
+            .1
+            .is_nan());
+    }
 
     #[test]
     fn first_few_names_a_short_list_whole_and_a_long_one_by_count() {
