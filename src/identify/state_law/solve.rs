@@ -245,29 +245,11 @@ impl Fit<'_> {
         if !costs[best].is_finite() {
             return 0.0;
         }
-        let (mut lo, mut hi) = (
+        let (lo, hi) = (
             grid[best.saturating_sub(1)],
             grid[(best + 1).min(grid.len() - 1)],
         );
-        let r = 0.5 * (5f64.sqrt() - 1.0);
-        let (mut c, mut d) = (hi - r * (hi - lo), lo + r * (hi - lo));
-        let (mut fc, mut fd) = (cost(c), cost(d));
-        for _ in 0..16 {
-            if fc < fd {
-                hi = d;
-                d = c;
-                fd = fc;
-                c = hi - r * (hi - lo);
-                fc = cost(c);
-            } else {
-                lo = c;
-                c = d;
-                fc = fd;
-                d = lo + r * (hi - lo);
-                fd = cost(d);
-            }
-        }
-        let mid = 0.5 * (lo + hi);
+        let mid = crate::condition::elliptic::minimise_bounded(cost, lo, hi, 1e-3 * (hi - lo));
         if cost(mid) <= costs[best] {
             mid
         } else {
