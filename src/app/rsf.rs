@@ -436,13 +436,11 @@ impl fmt::Display for StickSlipReport {
             _ => f64::NAN,
         };
         for (name, se) in &fit.stderr {
-            if name != "psi_start" {
-                writeln!(
-                    f,
-                    "  {name:<10} {:>13.5e} ± {se:.2e} (statistical)",
-                    value(name)
-                )?;
-            }
+            writeln!(
+                f,
+                "  {name:<10} {:>13.5e} ± {se:.2e} (statistical)",
+                value(name)
+            )?;
         }
         writeln!(
             f,

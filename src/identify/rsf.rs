@@ -767,12 +767,8 @@ fn uncertainty(
                     .collect(),
             };
             let u = info.block(s2, &to_theta, &block, &lsq::DATA);
+            let correlation = u.correlation_by_pair();
             warnings.extend(u.warnings);
-            let correlation = u
-                .correlation
-                .into_iter()
-                .map(|(a, b, r)| (format!("{a}:{b}"), r))
-                .collect();
             (u.stderr, correlation)
         }
         None => {

@@ -40,6 +40,7 @@ use serde::{Deserialize, Serialize};
 use super::lsq::{self, Coord};
 use crate::model::rsf::{Evolution, RateState, StateParams, MAX_STATES};
 use crate::simulate::rsf::{leg, RsfSimError, RunSettings, Slider, SliderState};
+use crate::util::rmse_nrmse;
 
 /// The spring–slider the recording was made on, in SI units; the belt's
 /// speed is the surface's speed relative to the spring's far end (the
@@ -239,17 +240,6 @@ pub struct Resync {
     pub psi_onsets: Vec<f64>,
 }
 
-/// How each leg's state at its onset is set.
-#[derive(Debug, Clone, Copy)]
-pub enum Onset<'a> {
-    /// Carried over from the previous leg's simulation (the model's own
-    /// memory), from this ψ at the first onset.
-    Chained(f64),
-    /// Given per leg: a per-cycle nuisance, as output error's per-cycle
-    /// static limit is for the velocity-only laws.
-    PerLeg(&'a [f64]),
-}
-
 /// Where leg `j` of `legs` ends its run: through the first half of the
 /// next leg (the last leg at its own end).
 fn leg_end(legs: &[(usize, usize)], j: usize) -> usize {
@@ -330,8 +320,9 @@ fn run_leg(
 }
 
 /// `law` on `rig` restarted at every large stick onset of `measured`
-/// ([`major_legs`]), the state at each onset set by `onset` (see the
-/// module's text).
+/// ([`major_legs`]), the state carried over from the previous leg's
+/// simulation (the model's own memory), from `psi_start` at the first
+/// onset (see the module's text).
 ///
 /// # Errors
 /// [`RsfSimError`] where a leg does not simulate.
@@ -339,11 +330,11 @@ pub fn resync(
     law: &RateState,
     rig: &SpringSlider,
     measured: &Measured<'_>,
-    onset: Onset<'_>,
+    psi_start: f64,
     rtol: f64,
 ) -> Result<Resync, RsfSimError> {
     let legs = major_legs(rig, measured, &measured.legs());
-    resync_legs(law, rig, measured, &legs, onset, rtol)
+    resync_legs(law, rig, measured, &legs, psi_start, rtol)
 }
 
 fn resync_legs(
@@ -351,33 +342,18 @@ fn resync_legs(
     rig: &SpringSlider,
     measured: &Measured<'_>,
     legs: &[(usize, usize)],
-    onset: Onset<'_>,
+    psi_start: f64,
     rtol: f64,
 ) -> Result<Resync, RsfSimError> {
-    use rayon::prelude::*;
-    let runs: Vec<LegRun> = match onset {
-        Onset::Chained(first) => {
-            let mut psi = [first; MAX_STATES];
-            let mut runs = Vec::with_capacity(legs.len());
-            for j in 0..legs.len() {
-                let run = run_leg(law, rig, measured, legs, j, psi, rtol)?;
-                psi = run.psi_next;
-                runs.push(run);
-            }
-            runs
-        }
-        Onset::PerLeg(psi) => (0..legs.len())
-            .into_par_iter()
-            .map(|j| run_leg(law, rig, measured, legs, j, [psi[j]; MAX_STATES], rtol))
-            .collect::<Result<Vec<_>, _>>()?,
-    };
-    let psi_onsets: Vec<f64> = match onset {
-        Onset::Chained(first) => std::iter::once(first)
-            .chain(runs.iter().map(|r| r.psi_next[0]))
-            .take(legs.len())
-            .collect(),
-        Onset::PerLeg(psi) => psi.to_vec(),
-    };
+    let mut psi = [psi_start; MAX_STATES];
+    let mut runs = Vec::with_capacity(legs.len());
+    let mut psi_onsets = Vec::with_capacity(legs.len());
+    for j in 0..legs.len() {
+        psi_onsets.push(psi[0]);
+        let run = run_leg(law, rig, measured, legs, j, psi, rtol)?;
+        psi = run.psi_next;
+        runs.push(run);
+    }
     Ok(assemble(measured.x.len(), legs, &runs, psi_onsets))
 }
 
@@ -408,11 +384,6 @@ fn assemble(n: usize, legs: &[(usize, usize)], runs: &[LegRun], psi_onsets: Vec<
         }
     }
     out
-}
-
-/// The RMSE and NRMSE of `x` against the measurement over `scored`.
-pub fn nrmse(measured: &[f64], x: &[f64], scored: &[bool]) -> (f64, f64) {
-    crate::util::rmse_nrmse(measured, x, scored)
 }
 
 /// Per leg, the spring's force drop (in μ: k·Δs/N, the largest stretch

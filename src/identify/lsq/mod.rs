@@ -692,5 +692,15 @@ pub(crate) struct BlockUncertainty {
     pub(crate) warnings: Vec<String>,
 }
 
+impl BlockUncertainty {
+    /// The correlations keyed `a:b` by their parameters' names.
+    pub(crate) fn correlation_by_pair(&self) -> BTreeMap<String, f64> {
+        self.correlation
+            .iter()
+            .map(|(a, b, r)| (format!("{a}:{b}"), *r))
+            .collect()
+    }
+}
+
 #[cfg(test)]
 mod tests;

@@ -4,7 +4,7 @@
 use super::*;
 
 /// The law's parameters' names in the order of the fit's vector (each
-/// leg's ψ at its onset follows them).
+/// leg's offset of μ0 follows them).
 fn names(states: usize) -> &'static [&'static str] {
     if states == 2 {
         &["mu0", "a", "b1", "dc1_m", "b2", "dc2_m"]
@@ -143,8 +143,8 @@ impl Fit<'_> {
     }
 
     /// The normal equations at x from the residual blocks `base`: the
-    /// law's columns by central differences of every leg, each leg's ψ
-    /// column from its own leg (one-sided where a side does not simulate,
+    /// law's columns by central differences of every leg, each leg's
+    /// offset column from its own leg (one-sided where a side does not simulate,
     /// zero where neither does: the parameter is held this step).
     fn normal_equations(&self, x: &[f64], base: &[Vec<f64>]) -> lsq::Dense {
         use rayon::prelude::*;
@@ -177,7 +177,7 @@ impl Fit<'_> {
                 diff(self.residuals(&xp), self.residuals(&xm), &flat)
             })
             .collect();
-        // Each leg's own ψ column.
+        // Each leg's own offset column.
         let law = self.law(x);
         let local: Vec<Option<Vec<f64>>> = (0..legs)
             .into_par_iter()
@@ -257,17 +257,16 @@ impl Fit<'_> {
         }
     }
 
+    /// The coordinate of parameter `j`: the law's, or a leg's offset.
+    fn coord(&self, j: usize) -> &Coord {
+        self.coords.get(j).unwrap_or(&self.offset)
+    }
+
     /// The internal coordinate's dθ/dx of every parameter at x.
     fn dtheta(&self, x: &[f64]) -> Vec<f64> {
-        let g = self.globals();
-        (0..x.len())
-            .map(|j| {
-                if j < g {
-                    self.coords[j].dtheta(x[j])
-                } else {
-                    self.offset.dtheta(x[j])
-                }
-            })
+        x.iter()
+            .enumerate()
+            .map(|(j, &u)| self.coord(j).dtheta(u))
             .collect()
     }
 }
@@ -294,12 +293,11 @@ impl lsq::Problem for Fit<'_> {
     }
 
     fn apply(&self, x: &Vec<f64>, step: &DVector<f64>) -> Vec<f64> {
-        let g = self.globals();
         x.iter()
             .zip(step.iter())
             .enumerate()
             .map(|(j, (u, d))| {
-                let c = if j < g { &self.coords[j] } else { &self.offset };
+                let c = self.coord(j);
                 (u + d).clamp(c.lo, c.hi)
             })
             .collect()
@@ -355,7 +353,7 @@ pub(super) fn starting_point(
             &problem.rig,
             &problem.measured,
             &problem.legs,
-            Onset::Chained(START_PSI),
+            START_PSI,
             problem.options.rtol,
         );
         let run = match chained {
@@ -399,9 +397,9 @@ const START_LEGS: usize = 8;
 const START_PSI: f64 = -3.0;
 
 /// The start `theta` (the law's parameters) with μ0 bisected, within two
-/// median drops `drop`, to the measured median stick time over `fit`'s first `legs` legs, the state
-/// chained: (its rank, the law's internal coordinates), or `None` where no
-/// μ0 within two drops of the start simulates a slip.
+/// median drops `drop`, to the measured median stick time over `fit`'s
+/// first `legs` legs, the state chained: (its rank, the law's internal
+/// coordinates), or `None` where no μ0 there simulates a slip.
 fn tune_mu0(fit: &Fit<'_>, theta: &[f64], drop: f64, legs: usize) -> Option<(f64, Vec<f64>)> {
     let internal = |mu0: f64| -> Vec<f64> {
         let mut t = theta.to_vec();
@@ -420,7 +418,7 @@ fn tune_mu0(fit: &Fit<'_>, theta: &[f64], drop: f64, legs: usize) -> Option<(f64
             &fit.rig,
             &fit.measured,
             &fit.legs[..legs],
-            Onset::Chained(START_PSI),
+            START_PSI,
             fit.options.rtol,
         )
         .ok()
@@ -434,16 +432,17 @@ fn tune_mu0(fit: &Fit<'_>, theta: &[f64], drop: f64, legs: usize) -> Option<(f64
             continue;
         };
         let (d, s) = medians(&fit.rig, &fit.measured, &r);
-        if d.simulated > 0.2 * d.measured {
+        let slips = d.simulated > 0.2 * d.measured;
+        if slips {
             let score = (d.simulated / d.measured).ln().abs();
-            let (_, cost) = nrmse(fit.measured.x, &r.x, &r.scored);
+            let (_, cost) = rmse_nrmse(fit.measured.x, &r.x, &r.scored);
             if best.is_none_or(|b| score < b.0) {
                 best = Some((score, mid, cost));
             }
         }
         // Within 2 % of the measured stick time is as close as a start
         // needs.
-        if d.simulated > 0.2 * d.measured && (s.simulated / s.measured - 1.0).abs() < 0.02 {
+        if slips && (s.simulated / s.measured - 1.0).abs() < 0.02 {
             break;
         }
         if s.simulated < s.measured {
@@ -481,7 +480,12 @@ pub(super) fn summarise(fit: &Fit<'_>, solution: &lsq::Solution<Fit<'_>>, n: usi
     let s2 = 2.0 * solution.cost / (n.saturating_sub(total)).max(1) as f64;
     let (stderr, correlation) = match &solution.eval {
         Some(base) => {
-            let normal = fit.normal_equations(x, base);
+            // The solver's last normal equations where they were built at
+            // the optimum (it converged or stalled there), else anew.
+            let normal = solution
+                .normal
+                .clone()
+                .unwrap_or_else(|| fit.normal_equations(x, base));
             let info = lsq::Information::of_normal(&normal.h);
             let to_theta = info.to_theta(&fit.dtheta(x));
             let block = lsq::Block {
@@ -492,12 +496,8 @@ pub(super) fn summarise(fit: &Fit<'_>, solution: &lsq::Solution<Fit<'_>>, n: usi
                 at_bound: (0..p).map(|j| fit.coords[j].at_bound(x[j])).collect(),
             };
             let u = info.block(s2, &to_theta, &block, &lsq::MOTION);
+            let correlation = u.correlation_by_pair();
             warnings.extend(u.warnings);
-            let correlation = u
-                .correlation
-                .into_iter()
-                .map(|(a, b, r)| (format!("{a}:{b}"), r))
-                .collect();
             (u.stderr, correlation)
         }
         None => {
@@ -528,7 +528,7 @@ pub(super) fn summarise(fit: &Fit<'_>, solution: &lsq::Solution<Fit<'_>>, n: usi
     }
     let run = fit.run(x).ok();
     let (rmse_m, nrmse_v) = run.as_ref().map_or((f64::NAN, f64::NAN), |r| {
-        nrmse(fit.measured.x, &r.x, &r.scored)
+        rmse_nrmse(fit.measured.x, &r.x, &r.scored)
     });
     let (drop, stick_s) = run.as_ref().map_or(
         (
@@ -558,10 +558,10 @@ pub(super) fn summarise(fit: &Fit<'_>, solution: &lsq::Solution<Fit<'_>>, n: usi
         &fit.rig,
         &fit.measured,
         &fit.legs,
-        Onset::Chained(fit.psi0.first().copied().unwrap_or(START_PSI)),
+        fit.psi0.first().copied().unwrap_or(START_PSI),
         fit.options.rtol,
     )
-    .map_or(f64::NAN, |r| nrmse(fit.measured.x, &r.x, &r.scored).1);
+    .map_or(f64::NAN, |r| rmse_nrmse(fit.measured.x, &r.x, &r.scored).1);
     StateLawFit {
         nrmse_predicted,
         cycle_offset_sd,

@@ -120,9 +120,9 @@ fn the_law_restarted_at_each_onset_retraces_its_own_twin() {
     let law = twin_law();
     let t = twin(&law, 20.0, 2000.0);
     let m = t.measured();
-    let r = resync(&law, &RIG, &m, Onset::Chained(t.psi_onset), 1e-10).unwrap();
+    let r = resync(&law, &RIG, &m, t.psi_onset, 1e-10).unwrap();
     assert!(r.legs.len() >= 5, "{} legs", r.legs.len());
-    let (rmse, nr) = nrmse(&t.x, &r.x, &r.scored);
+    let (rmse, nr) = rmse_nrmse(&t.x, &r.x, &r.scored);
     assert!(nr < 1e-7, "NRMSE {nr:e} (RMSE {rmse:e} m)");
     let (drop, stick) = medians(&RIG, &m, &r);
     assert!(
@@ -135,8 +135,8 @@ fn the_law_restarted_at_each_onset_retraces_its_own_twin() {
     );
     // The state is carried from leg to leg: a wrong state at the first
     // onset shows in the run (a chain that ignored it would not).
-    let wrong = resync(&law, &RIG, &m, Onset::Chained(t.psi_onset + 2.0), 1e-10).unwrap();
-    let (_, off) = nrmse(&t.x, &wrong.x, &wrong.scored);
+    let wrong = resync(&law, &RIG, &m, t.psi_onset + 2.0, 1e-10).unwrap();
+    let (_, off) = rmse_nrmse(&t.x, &wrong.x, &wrong.scored);
     assert!(off > 1e-4, "a wrong state shows: {off:e}");
 }
 
