@@ -5,7 +5,7 @@ use std::collections::BTreeMap;
 use std::path::Path;
 
 use super::{AcquireError, Channel, Origin, ReadOptions, Recording, SourceFormat};
-use crate::table::{f64_column, read_frame, TableError};
+use crate::table::{f64_column, TableError};
 
 /// Relative tolerance on the sample spacing of a time column: timestamps
 /// written with 6 decimals at 10 kHz vary by about 1e−6 s around 1e−4 s.
@@ -77,13 +77,9 @@ pub fn time_column_scale(name: &str) -> Option<f64> {
 /// [`AcquireError`] naming the file, line and column.
 pub fn read_table(path: &Path, options: &ReadOptions) -> Result<Recording, AcquireError> {
     let format = SourceFormat::of(path).unwrap_or(SourceFormat::Csv);
-    let df = read_frame(path).map_err(|e| AcquireError::file(path, e.to_string()))?;
-    let names: Vec<String> = df
-        .get_column_names()
-        .iter()
-        .map(|n| n.to_string())
-        .collect();
-    if df.height() == 0 {
+    let df = crate::table::read(path).map_err(|e| AcquireError::file(path, e.to_string()))?;
+    let names: Vec<String> = df.names().into_iter().map(str::to_string).collect();
+    if df.rows() == 0 {
         return Err(AcquireError::file(path, "no data rows"));
     }
     let time_name = time_column(path, options, &names)?;
@@ -104,7 +100,7 @@ pub fn read_table(path: &Path, options: &ReadOptions) -> Result<Recording, Acqui
                     format!("from_s = {from} s: the recording ends before it"),
                 ));
             };
-            (df.slice(a as i64, df.height() - a), a)
+            (df.rows_from(a), a)
         }
     };
     let grid = time_grid(path, options, &df, &names, time_name.as_ref())?;
@@ -181,7 +177,7 @@ fn time_column(
 fn time_grid(
     path: &Path,
     options: &ReadOptions,
-    df: &polars::prelude::DataFrame,
+    df: &crate::table::Table,
     names: &[String],
     time_name: Option<&String>,
 ) -> Result<(f64, f64), AcquireError> {
@@ -219,7 +215,7 @@ fn time_grid(
 /// the text columns skipped.
 fn numeric_columns(
     path: &Path,
-    df: &polars::prelude::DataFrame,
+    df: &crate::table::Table,
     names: &[String],
     time_name: Option<&String>,
     (t0_s, dt_s): (f64, f64),
@@ -235,30 +231,13 @@ fn numeric_columns(
                 dt_s,
                 values,
             }),
-            Err(e) if is_text_column(df, name) => {
-                let _ = e;
+            Err(_) if df.column(name).is_some_and(crate::table::Column::is_text) => {
                 skipped.push(name.clone());
             }
             Err(e) => return Err(from_table_error(path, e, names)),
         }
     }
     Ok((channels, skipped))
-}
-
-/// A column none of whose values reads as a number.
-fn is_text_column(df: &polars::prelude::DataFrame, name: &str) -> bool {
-    use polars::prelude::DataType;
-    let Ok(column) = df.column(name) else {
-        return false;
-    };
-    let series = column.as_materialized_series();
-    if series.dtype() != &DataType::String {
-        return false;
-    }
-    series
-        .cast(&DataType::Float64)
-        .map(|s| s.null_count() == s.len())
-        .unwrap_or(true)
 }
 
 /// t0 and the mean spacing of a time column, checked strictly increasing

@@ -3,7 +3,6 @@
 
 use std::path::PathBuf;
 
-use polars::prelude::{Column as PColumn, NamedFrom, Series};
 use serde::Serialize;
 
 use crate::condition::differentiate::{central_difference, real_derivative, Discretisation};
@@ -15,7 +14,7 @@ use crate::error::{Error, Result};
 use crate::identify::motions::{
     motions_from_force, MotionError, Motions, SpringSlider, Thresholds,
 };
-use crate::table::{f64_column, read_frame, write_frame, TableError};
+use crate::table::{f64_column, Column, TableError};
 
 /// `filter design --json`: the sections, gain, zeros and poles.
 #[derive(Debug, Clone, PartialEq, Serialize)]
@@ -182,16 +181,15 @@ impl TvSummary {
 /// The sample rate of a table: `given`, checked against the table's time
 /// column when it has one, or the time column's.
 fn table_rate(
-    df: &polars::prelude::DataFrame,
+    df: &crate::table::Table,
     input: &std::path::Path,
     given: Option<f64>,
 ) -> Result<f64> {
     use crate::acquire::tabular::time_column_scale;
     let time = df
-        .get_column_names()
-        .iter()
-        .map(|n| n.to_string())
-        .find_map(|n| time_column_scale(&n).map(|scale| (n, scale)));
+        .names()
+        .into_iter()
+        .find_map(|n| time_column_scale(n).map(|scale| (n.to_string(), scale)));
     let measured = match &time {
         Some((name, scale)) => {
             let t = f64_column(df, name, input)?;
@@ -223,13 +221,12 @@ fn table_rate(
 }
 
 /// The time of a table's first row, s (0 without a time column).
-fn table_start(df: &polars::prelude::DataFrame, input: &std::path::Path) -> Result<f64> {
+fn table_start(df: &crate::table::Table, input: &std::path::Path) -> Result<f64> {
     use crate::acquire::tabular::time_column_scale;
     let time = df
-        .get_column_names()
-        .iter()
-        .map(|n| n.to_string())
-        .find_map(|n| time_column_scale(&n).map(|scale| (n, scale)));
+        .names()
+        .into_iter()
+        .find_map(|n| time_column_scale(n).map(|scale| (n.to_string(), scale)));
     match time {
         Some((name, scale)) => Ok(f64_column(df, &name, input)?
             .first()
@@ -258,7 +255,7 @@ struct Added {
 /// is not touched on error.
 pub fn apply(spec: &ApplySpec) -> Result<ApplyReport> {
     let input = spec.input.as_path();
-    let mut df = read_frame(input)?;
+    let mut df = crate::table::read(input)?;
     let x = f64_column(&df, &spec.column, input)?;
     let added = match &spec.method {
         Method::Elliptic(e) => elliptic(spec, e, &df, x)?,
@@ -266,25 +263,20 @@ pub fn apply(spec: &ApplySpec) -> Result<ApplyReport> {
     };
     let names: Vec<String> = added.columns.iter().map(|(n, _)| n.clone()).collect();
     for (name, values) in added.columns {
-        if df.column(&name).is_ok() {
+        if df.column(&name).is_some() {
             return Err(TableError::Exists {
                 path: input.to_path_buf(),
                 name,
             }
             .into());
         }
-        let series = Series::new(name.as_str().into(), values);
-        df.with_column(PColumn::from(series))
-            .map_err(|e| TableError::Write {
-                path: spec.output.clone(),
-                message: format!("adding column `{name}`: {e}"),
-            })?;
+        df.columns.push((name, Column::F64(values)));
     }
-    write_frame(&spec.output, &mut df)?;
+    df.write(&spec.output)?;
     Ok(ApplyReport {
         input: input.to_path_buf(),
         output: spec.output.clone(),
-        samples: df.height(),
+        samples: df.rows(),
         columns_added: names,
         despiked: added.despiked,
         padlen: added.padlen,
@@ -306,7 +298,7 @@ fn signal_error(spec: &ApplySpec) -> impl Fn(ConditionError) -> Error + '_ {
 fn elliptic(
     spec: &ApplySpec,
     e: &EllipticApply,
-    df: &polars::prelude::DataFrame,
+    df: &crate::table::Table,
     x: Vec<f64>,
 ) -> Result<Added> {
     let input = spec.input.as_path();
@@ -370,7 +362,7 @@ fn elliptic(
 fn total_variation(
     spec: &ApplySpec,
     tv: &TvApply,
-    df: &polars::prelude::DataFrame,
+    df: &crate::table::Table,
     x: Vec<f64>,
 ) -> Result<Added> {
     let input = spec.input.as_path();

@@ -7,7 +7,7 @@ use std::path::Path;
 use crate::error::{Error, Result};
 use crate::identify::map::SteadyPoint;
 use crate::identify::{self, FrictionModel, IdentifyOptions, Quantity};
-use crate::table::{f64_column, read_frame, TableError};
+use crate::table::{f64_column, TableError};
 
 /// The columns a table of steady points has: `speed_m_per_s` and
 /// `friction_n` (signed as the speed), optionally `stderr_n` (the friction's
@@ -21,8 +21,8 @@ pub const COLUMNS: [&str; 4] = ["speed_m_per_s", "friction_n", "stderr_n", "norm
 /// [`Error::Table`] naming the file, column and row of a missing column or
 /// a bad value (a speed of 0, an error ≤ 0, a normal force ≤ 0).
 pub fn read_points(path: &Path, quantity: Quantity) -> Result<Vec<SteadyPoint>> {
-    let df = read_frame(path)?;
-    let has = |name: &str| df.get_column_names().iter().any(|n| n.as_str() == name);
+    let df = crate::table::read(path)?;
+    let has = |name: &str| df.column(name).is_some();
     let speed = f64_column(&df, COLUMNS[0], path)?;
     let friction = f64_column(&df, COLUMNS[1], path)?;
     let stderr = if has(COLUMNS[2]) {

@@ -19,7 +19,7 @@ use crate::identify::{
 use crate::model::rig::Auto;
 use crate::model::rig::{PhysicalRig, RigFile};
 use crate::model::Phase;
-use crate::table::{f64_column, read_frame, Column, Table};
+use crate::table::{f64_column, Column, Table};
 use crate::util::sha256::file_sha256;
 
 /// How `ingest`, `fit` and `identify` read and condition recordings, and
@@ -437,7 +437,7 @@ pub fn fit(
     out: &Path,
 ) -> Result<FrictionModel> {
     let (file, rig) = load_rig(rig_path)?;
-    let df = read_frame(states_path)?;
+    let df = crate::table::read(states_path)?;
     let col = |name: &str| f64_column(&df, name, states_path);
     let t = col("t")?;
     let friction = col("friction")?;
@@ -449,29 +449,17 @@ pub fn fit(
         row,
         message: format!("{found}: expected stick, slip+ or slip-"),
     };
-    let phase_col = df
-        .column("phase")
-        .map_err(|_| crate::table::TableError::MissingColumn {
-            path: states_path.to_path_buf(),
-            name: "phase".into(),
-            available: df
-                .get_column_names()
-                .iter()
-                .map(|c| format!("`{c}`"))
-                .collect::<Vec<_>>()
-                .join(", "),
-        })?
-        .as_materialized_series()
-        .clone();
-    let phase_str = phase_col
-        .str()
-        .map_err(|_| bad_phase(1, "a column that is not text".into()))?;
+    let phases: Vec<&str> = match df.column("phase") {
+        None => return Err(df.missing("phase", states_path).into()),
+        Some(Column::Text(v)) => v.iter().map(String::as_str).collect(),
+        Some(Column::Str(v)) => v.clone(),
+        Some(Column::F64(_)) => return Err(bad_phase(1, "a column that is not text".into()).into()),
+    };
     let mut motion = Vec::with_capacity(t.len());
-    for (i, p) in phase_str.iter().enumerate() {
-        let m = p
-            .and_then(Phase::parse)
+    for (i, p) in phases.into_iter().enumerate() {
+        let m = Phase::parse(p)
             .filter(|m| *m != Phase::Open)
-            .ok_or_else(|| bad_phase(i + 1, format!("{:?}", p.unwrap_or(""))))?;
+            .ok_or_else(|| bad_phase(i + 1, format!("{p:?}")))?;
         motion.push(m);
     }
     if t.len() < 2 {

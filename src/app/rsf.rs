@@ -278,66 +278,14 @@ impl fmt::Display for InvertReport {
     }
 }
 
-/// Reads the named columns of a delimited text table (comma, tab or
-/// semicolon, from its header line).
+/// Reads the named columns of a table (CSV, tab or semicolon separated
+/// text, or Parquet) as finite numbers.
 fn read_columns(path: &Path, names: &[&str]) -> Result<Vec<Vec<f64>>> {
-    let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, "read", e))?;
-    let header = text.lines().next().unwrap_or("");
-    let delimiter = [b'\t', b',', b';']
-        .into_iter()
-        .max_by_key(|&d| header.bytes().filter(|&b| b == d).count())
-        .unwrap_or(b',');
-    let mut reader = csv::ReaderBuilder::new()
-        .delimiter(delimiter)
-        .trim(csv::Trim::All)
-        .from_reader(text.as_bytes());
-    let bad = |message: String| Error::In {
-        path: path.to_path_buf(),
-        source: Box::new(Error::setting("columns", "", message)),
-    };
-    let headers: Vec<String> = reader
-        .headers()
-        .map_err(|e| bad(format!("a header line ({e})")))?
+    let table = crate::table::read(path)?;
+    Ok(names
         .iter()
-        .map(str::to_string)
-        .collect();
-    let index: Vec<usize> = names
-        .iter()
-        .map(|n| {
-            headers.iter().position(|h| h == n).ok_or_else(|| {
-                bad(format!(
-                    "a column `{n}`; the file has {}",
-                    headers
-                        .iter()
-                        .map(|h| format!("`{h}`"))
-                        .collect::<Vec<_>>()
-                        .join(", ")
-                ))
-            })
-        })
-        .collect::<Result<_>>()?;
-    let mut columns = vec![Vec::new(); names.len()];
-    for (row, record) in reader.records().enumerate() {
-        let line = row + 2;
-        let record = record.map_err(|e| bad(format!("a readable line {line} ({e})")))?;
-        for (c, &i) in index.iter().enumerate() {
-            let field = record.get(i).unwrap_or("");
-            let value: f64 = field.parse().map_err(|_| {
-                bad(format!(
-                    "a number at line {line}, column `{}` (found `{field}`)",
-                    names[c]
-                ))
-            })?;
-            if !value.is_finite() {
-                return Err(bad(format!(
-                    "a finite number at line {line}, column `{}` (found {value})",
-                    names[c]
-                )));
-            }
-            columns[c].push(value);
-        }
-    }
-    Ok(columns)
+        .map(|n| crate::table::f64_column(&table, n, path))
+        .collect::<std::result::Result<_, _>>()?)
 }
 
 /// `rsf invert`: the fit written as JSON, and the overlay when asked.

@@ -138,7 +138,7 @@ pub struct MergeReport {
 /// `sweep merge PARTS… --out FILE`: checks that the parts are the shards
 /// 1…N of one sweep, each once, and joins their tables in shard order.
 /// CSV parts are joined line by line (the merged file is byte for byte
-/// what one process writes); Parquet parts through polars.
+/// what one process writes); Parquet parts read and stacked.
 ///
 /// # Errors
 /// [`Error`] naming the part at fault: another sweep, a missing or
@@ -280,28 +280,30 @@ fn merge_csv(by_index: &BTreeMap<usize, &(PathBuf, PartFile)>, out: &Path) -> Re
 /// written.
 fn merge_parquet(by_index: &BTreeMap<usize, &(PathBuf, PartFile)>, out: &Path) -> Result<usize> {
     let mut rows = 0;
-    let mut frame: Option<polars::prelude::DataFrame> = None;
+    let mut frame: Option<crate::table::Table> = None;
     for (p, part) in by_index.values() {
-        let df = crate::table::read_frame(p)?;
-        if df.height() != part.rows {
+        let df = crate::table::read(p)?;
+        if df.rows() != part.rows {
             return Err(SweepError::Rows {
                 part: p.clone(),
-                found: df.height(),
+                found: df.rows(),
                 expected: part.rows,
             }
             .into());
         }
-        rows += df.height();
+        rows += df.rows();
         frame = Some(match frame {
             None => df,
-            Some(acc) => acc.vstack(&df).map_err(|e| SweepError::Join {
-                part: p.clone(),
-                message: e.to_string(),
-            })?,
+            Some(mut acc) => {
+                acc.append(df).map_err(|message| SweepError::Join {
+                    part: p.clone(),
+                    message,
+                })?;
+                acc
+            }
         });
     }
-    let mut df = frame.expect("at least one part");
-    crate::table::write_frame(out, &mut df)?;
+    frame.expect("at least one part").write(out)?;
     Ok(rows)
 }
 

@@ -182,7 +182,8 @@ pub fn slider_command(a: &SliderArgs) -> Result<()> {
 
 #[derive(clap::Args)]
 pub struct InvertArgs {
-    /// The record: a delimited text table with a header line.
+    /// The record: a table with a header line (.csv, .tsv or .txt, comma,
+    /// tab or semicolon separated; or .parquet).
     input: PathBuf,
     /// The time column (s).
     #[arg(long, default_value = "Time(s)")]

@@ -266,12 +266,8 @@ fn filter_apply_zero_phase_matches_sosfiltfilt_and_adds_columns() {
                 .arg("--output")
                 .arg(&output),
         );
-        let df = frictionlab::table::read_frame(&output).unwrap();
-        let names: Vec<String> = df
-            .get_column_names()
-            .iter()
-            .map(|n| n.to_string())
-            .collect();
+        let df = frictionlab::table::read(&output).unwrap();
+        let names = df.names();
         assert_eq!(names, ["t", "laser", "laser_filtered", "laser_derivative"]);
         let y = frictionlab::table::f64_column(&df, "laser_filtered", &output).unwrap();
         let worst = y
@@ -410,12 +406,8 @@ fn emulate_inspect_and_calibrate_end_to_end() {
     );
     let report: serde_json::Value = serde_json::from_slice(&run.stdout).unwrap();
     assert!((report["displacement_offset_volts"].as_f64().unwrap() - 5.0).abs() < 1e-3);
-    let df = frictionlab::table::read_frame(&cal).unwrap();
-    let cols: Vec<String> = df
-        .get_column_names()
-        .iter()
-        .map(|c| c.to_string())
-        .collect();
+    let df = frictionlab::table::read(&cal).unwrap();
+    let cols = df.names();
     assert_eq!(cols, ["t", "x", "phi", "y"]);
 
     // Bad settings: a named error and no files.

@@ -58,7 +58,7 @@ fn tv_writes_the_denoised_column_and_its_gap() {
     assert!(tv["relative_gap"].as_f64().expect("gap") <= 1e-9, "{tv}");
     assert!(tv["iterations"].as_u64().expect("iterations") >= 1);
     // The column is the library's solution, bit for bit (CSV round trips).
-    let df = frictionlab::table::read_frame(&output).expect("reads");
+    let df = frictionlab::table::read(&output).expect("reads");
     let x = frictionlab::table::f64_column(&df, "force_over_weight_tv", &output).expect("column");
     let want = denoise(&d, &TvSettings::new(0.5)).expect("converges");
     assert_eq!(x, want.x);
@@ -91,7 +91,7 @@ fn tv_finds_the_motions_of_a_real_recording() {
             .args(["--force-scale-n", "0.301167"]),
     );
     let report: serde_json::Value = serde_json::from_slice(&run.stdout).expect("JSON");
-    let df = frictionlab::table::read_frame(&input).expect("reads");
+    let df = frictionlab::table::read(&input).expect("reads");
     let f = frictionlab::table::f64_column(&df, "force_over_weight", &input).expect("column");
     let t = frictionlab::table::f64_column(&df, "t_s", &input).expect("time");
     let rig = SpringSlider {
@@ -116,7 +116,7 @@ fn tv_finds_the_motions_of_a_real_recording() {
         motions[0]["start"].as_u64(),
         Some(want.motions.motions[0].start as u64)
     );
-    let out = frictionlab::table::read_frame(&output).expect("reads");
+    let out = frictionlab::table::read(&output).expect("reads");
     let moving = frictionlab::table::f64_column(&out, "force_over_weight_tv_moving", &output)
         .expect("column");
     let counted = moving.iter().filter(|&&m| m == 1.0).count();

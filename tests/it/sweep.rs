@@ -137,7 +137,7 @@ fn parquet_parts_merge_to_the_single_table() {
             .arg(&merged),
     );
     // Read back through the library and compare values bit for bit.
-    let df = frictionlab::table::read_frame(&merged).unwrap();
+    let df = frictionlab::table::read(&merged).unwrap();
     let x1 = frictionlab::table::f64_column(&df, "x1", &merged).unwrap();
     let text = std::fs::read_to_string(&single).unwrap();
     let expect: Vec<f64> = text

@@ -377,7 +377,8 @@ impl StderrKind {
                  that is not the law's (a fallback) are not in them"
             }
             StderrKind::ClusterRobust => {
-                "cluster-robust by stroke: the residuals' scatter and their correlation within                  each stroke (a law's misfit) are in them; the misfit's bias is not"
+                "cluster-robust by stroke: the residuals' scatter and their correlation within \
+                 each stroke (a law's misfit) are in them; the misfit's bias is not"
             }
         }
     }
