@@ -428,7 +428,13 @@ fn build_report(
 ) -> Result<(crate::report::Report, DrivenMetrics)> {
     let (law, mass, offset, q) =
         simulated_law(model, normal_force_n).map_err(|e| e.at(model_name))?;
-    let mut comparison = compare_motion(c, &law, mass, offset, settings)?;
+    let dynamic = model
+        .dynamic_law()
+        .map_err(|e| Error::from(e).at(model_name))?;
+    let dynamic = dynamic
+        .as_ref()
+        .map(|law| crate::driven::compare::DynamicFriction { law, scale: q });
+    let mut comparison = compare_motion(c, &law, (mass, offset), dynamic, settings)?;
     caveats.append(&mut comparison.warnings);
     comparison.warnings = caveats;
     let context = ReportContext {

@@ -91,6 +91,65 @@ impl SpringSlider {
     }
 }
 
+/// A stick–slip twin: the slider run with a known law, in the rig's frame.
+#[derive(Debug, Clone, PartialEq)]
+pub struct TwinRun {
+    pub t_s: Vec<f64>,
+    /// The block's displacement and velocity (rig frame: a sticking block
+    /// moves at the belt's speed).
+    pub x_m: Vec<f64>,
+    pub v_m_per_s: Vec<f64>,
+    /// The slip rate (relative to the surface, along the pull).
+    pub slip_rate_m_per_s: Vec<f64>,
+    /// ψ of each state variable at each sample.
+    pub psi: Vec<Vec<f64>>,
+}
+
+impl SpringSlider {
+    /// `seconds` of the slider with `law` at its pulling speed, sampled at
+    /// `rate_hz`, after `warm_s` of transient (not returned): from steady
+    /// sliding at 1.2 times the pulling speed for 50 ms, a kick that an
+    /// unstable slider grows into stick–slip. Time starts at 0 after the
+    /// transient; x is measured from the spring's unstretched length.
+    ///
+    /// # Errors
+    /// [`RsfSimError`] for a law or settings the simulator refuses.
+    pub fn twin(
+        &self,
+        law: &RateState,
+        (seconds, rate_hz, warm_s): (f64, f64, f64),
+        settings: &RunSettings,
+    ) -> Result<TwinRun, RsfSimError> {
+        let v = self.pulling_speed();
+        let protocol = crate::simulate::rsf::Protocol {
+            segments: vec![(0.05, 1.2 * v), (warm_s - 0.05 + seconds, v)],
+        };
+        let out =
+            crate::simulate::rsf::run(law, &self.slider(), &protocol, 1.0 / rate_hz, settings)?;
+        let s0 = law.steady_mu(1.2 * v) * self.normal_force_n / self.stiffness_n_per_m;
+        let skip = out.t_s.partition_point(|&t| t < warm_s - 1e-9 / rate_hz);
+        let mut run = TwinRun {
+            t_s: Vec::new(),
+            x_m: Vec::new(),
+            v_m_per_s: Vec::new(),
+            slip_rate_m_per_s: Vec::new(),
+            psi: vec![Vec::new(); law.states.len()],
+        };
+        for k in skip..out.t_s.len() {
+            let w = out.v_m_per_s[k];
+            let (x, vb) = self.block(s0 + out.load_point_m[k] - out.slip_m[k], w);
+            run.t_s.push(out.t_s[k] - out.t_s[skip]);
+            run.x_m.push(x);
+            run.v_m_per_s.push(vb);
+            run.slip_rate_m_per_s.push(w);
+            for (i, p) in run.psi.iter_mut().enumerate() {
+                p.push(law.psi_of_theta(i, out.theta_s[i][k]));
+            }
+        }
+        Ok(run)
+    }
+}
+
 /// A measured motion: the block's displacement and velocity (rig frame),
 /// which samples stick, the sampling interval and the velocity threshold
 /// that told them apart.

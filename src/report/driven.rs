@@ -22,7 +22,15 @@ pub fn verdict(model: &FrictionModel, c: &DrivenComparison) -> Vec<Criterion> {
     let m = &c.metrics;
     let mut out = vec![
         criterion(
-            "drive force predicted from the motion: relative error (fitted samples)",
+            &if m.friction == "branches" {
+                "drive force predicted from the motion: relative error (fitted samples)".to_string()
+            } else {
+                format!(
+                    "drive force predicted from the motion with the dynamic law {}: relative \
+                     error (fitted samples)",
+                    m.friction
+                )
+            },
             m.force_relative_error_fitted_percent,
             "%",
             5.0,
@@ -90,19 +98,37 @@ fn figures(
     let end = t.partition_point(|&s| s <= window_end);
     let (tf, ff) = decimate(&t[..end], &rec.force[..end], 2000);
     let (tp, fp) = decimate(&t[..end], &c.force_predicted[..end], 2000);
-    let force = Figure::new(
+    let mut force = Figure::new(
         "driven_force",
         "Drive force, measured and predicted from the motion",
         "t (s)",
         "F (N)",
     )
-    .line("measured (filtered)", Colour::Measured, tf, ff)
-    .line(
-        "predicted: m·a − offset − T(v_rel)",
-        Colour::Simulated,
-        tp,
-        fp,
-    );
+    .line("measured (filtered)", Colour::Measured, tf, ff);
+    force = match &c.force_predicted_branches {
+        None => force.line(
+            "predicted: m·a − offset − T(v_rel)",
+            Colour::Simulated,
+            tp,
+            fp,
+        ),
+        Some(branches) => {
+            let (tb, fb) = decimate(&t[..end], &branches[..end], 2000);
+            force
+                .line(
+                    format!("predicted: m·a − offset + {}(x_rel)", c.metrics.friction),
+                    Colour::Simulated,
+                    tp,
+                    fp,
+                )
+                .line(
+                    "predicted by the memoryless branches: m·a − offset − T(v_rel)",
+                    Colour::Fit,
+                    tb,
+                    fb,
+                )
+        }
+    };
 
     let mass = model.driven.as_ref().map_or(0.0, |d| d.mass_kg);
     let offset = model.driven.as_ref().map_or(0.0, |d| d.offset_n);
@@ -273,19 +299,40 @@ fn summary(out: &mut String, rec: &Conditioned, c: &DrivenComparison, context: &
         number(Some(m.velocity.rmse)),
         100.0 * m.velocity.nrmse,
     );
+    if let Some(b) = m.force_relative_error_branches_percent {
+        let _ = writeln!(
+            out,
+            "<p>The force is predicted with the dynamic law <code>{}</code> run along the measured motion relative \
+             to the guide: {:.3} % over every sample away from the ends, where the memoryless branches alone give \
+             {:.3} %. The open loop runs {}.</p>",
+            escape(&m.friction),
+            m.force_relative_error_percent,
+            b,
+            if m.open_loop_friction == "branches" {
+                "the memoryless branches (a law with corners is simulated along a measured motion only)".to_string()
+            } else {
+                "the body with the law's state, integrated together (Rosenbrock), restarted with the state the law has along the measured motion".to_string()
+            }
+        );
+    }
 }
 
 /// `overlay.csv`: measured and simulated motion, measured and predicted
 /// force, and which samples were fitted.
 fn overlay(rec: &Conditioned, c: &DrivenComparison) -> Table {
     let used: Vec<f64> = rec.used.iter().map(|&u| f64::from(u8::from(u))).collect();
-    Table::new()
+    let table = Table::new()
         .with("t", Column::F64(c.t.clone()))
         .with("x_measured", Column::F64(rec.x.clone()))
         .with("x_simulated", Column::F64(c.x_simulated.clone()))
         .with("v_measured", Column::F64(rec.v.clone()))
         .with("v_simulated", Column::F64(c.v_simulated.clone()))
         .with("force_measured", Column::F64(rec.force.clone()))
-        .with("force_predicted", Column::F64(c.force_predicted.clone()))
-        .with("fitted", Column::F64(used))
+        .with("force_predicted", Column::F64(c.force_predicted.clone()));
+    match &c.force_predicted_branches {
+        // With a dynamic law, the memoryless branches' prediction beside.
+        Some(b) => table.with("force_predicted_branches", Column::F64(b.clone())),
+        None => table,
+    }
+    .with("fitted", Column::F64(used))
 }

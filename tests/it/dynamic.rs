@@ -403,4 +403,44 @@ fn a_servo_axis_twin_gives_back_its_lugre_law_through_the_driven_rig() {
         d.nrmse_moving
     );
     assert!(d.static_curve.is_some());
+    // compare predicts the drive force with the law along the measured
+    // motion: near the reversals the memoryless branches jump between
+    // ±Coulomb where the contact's presliding force turns smoothly, so the
+    // law's error is well below theirs (both stated), and the overlay has
+    // both predictions.
+    let report = dir.join("report");
+    stdout_of(
+        bin()
+            .args(["compare", "--model"])
+            .arg(&model_path)
+            .arg("--recording")
+            .arg(&twin)
+            .arg("--rig")
+            .arg(dir.join("rig.toml"))
+            .arg("--out-dir")
+            .arg(&report),
+    );
+    let metrics: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(report.join("metrics.json")).unwrap())
+            .unwrap();
+    let m = &metrics["metrics"];
+    assert_eq!(m["friction"], "lugre", "{m}");
+    assert_eq!(m["open_loop_friction"], "lugre", "{m}");
+    // The open loop integrates the body with the law's state under the
+    // recorded force: it tracks the 1 mm sine within 3 % (the memoryless
+    // branches' loop, which the model also has, was measured at 12 %).
+    assert!(m["position"]["nrmse"].as_f64().unwrap() < 0.03, "{m}");
+    let law_error = m["force_relative_error_percent"].as_f64().unwrap();
+    let branches_error = m["force_relative_error_branches_percent"].as_f64().unwrap();
+    assert!(
+        law_error < 0.5 * branches_error,
+        "{law_error} vs {branches_error}"
+    );
+    let overlay = frictionlab::table::read(&report.join("overlay.csv")).unwrap();
+    assert!(overlay.column("force_predicted_branches").is_some());
+    let html = std::fs::read_to_string(report.join("report.html")).unwrap();
+    assert!(
+        html.contains("with the dynamic law lugre"),
+        "no dynamic-law criterion"
+    );
 }

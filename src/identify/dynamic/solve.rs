@@ -68,10 +68,12 @@ fn presliding_coord(kind: Kind, value: f64, s: f64, vmax: f64, stiffness: f64) -
 fn static_coord(dim: Dim, role: Role, value: f64, s: f64, vmax: f64) -> Coord {
     match (dim, role) {
         (_, Role::DecaySpeed) => Coord::log(value.abs().max(1e-3 * vmax), 1e3),
+        (_, Role::Shape) => Coord::time_constant(1.0, crate::model::form::SHAPE_RANGE),
         (Dim::Force, _) => Coord::linear(s),
         (Dim::Speed, _) => Coord::linear(vmax),
         (Dim::InverseSpeed, _) => Coord::linear(1.0 / vmax),
         (Dim::ForcePerSpeed, _) => Coord::linear(s / vmax),
+        (Dim::Dimensionless, _) => Coord::linear(1.0),
     }
 }
 

@@ -1,7 +1,7 @@
 //! Fitting: validation, the exact linear solve, starting values, the least squares, the summary with standard errors and warnings.
 
 use super::*;
-use crate::model::form::{Role, Seed, SeedData};
+use crate::model::form::{Role, Seed, SeedData, SHAPE_RANGE};
 
 /// What validation learns about the data.
 pub(super) struct DataSummary {
@@ -91,6 +91,7 @@ pub(super) fn coords(form: Form, f: f64, v: f64, r: f64, decay: [f64; 2]) -> Vec
                 ..Coord::linear(1.0 / v)
             },
             Role::DecaySpeed => Coord::time_constant(decay_scale, decay),
+            Role::Shape => Coord::time_constant(1.0, SHAPE_RANGE),
             Role::Static | Role::Level | Role::Amplitude | Role::Fixed(_) => Coord::linear(f),
         })
         .collect()

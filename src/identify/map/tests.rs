@@ -89,3 +89,56 @@ fn too_few_speeds_give_no_branch_and_say_why() {
     assert_eq!(notes.len(), 1);
     assert!(notes[0].contains("3 speed(s)"), "{notes:?}");
 }
+
+/// Steady points on the shaped Stribeck curve (ts, td, vs) = (2, 1.2,
+/// 0.01) with exponent `delta` at `speeds`, noise and stated error `se`.
+fn shaped_points(speeds: &[f64], delta: f64, se: f64, seed: u64) -> Vec<SteadyPoint> {
+    let truth = crate::model::form::stribeck_shape::branch(2.0, 1.2, 0.01, delta);
+    let mut noise = Noise::new(seed);
+    speeds
+        .iter()
+        .map(|&v| SteadyPoint {
+            input: format!("v{v}"),
+            speed_m_per_s: v,
+            friction: truth.eval(v).0 + se * noise.gaussian(),
+            stderr: Some(se),
+        })
+        .collect()
+}
+
+/// Twelve speeds from 1 to 100 mm/s, log-spaced.
+fn wide_speeds() -> Vec<f64> {
+    (0..12).map(|k| 1e-3 * 10f64.powf(k as f64 / 5.5)).collect()
+}
+
+#[test]
+fn a_shaped_stribeck_map_gives_back_its_exponent_and_auto_keeps_it() {
+    use crate::model::form::stribeck_shape;
+    let shaped = IdentifyOptions {
+        positive: FormChoice::Form(stribeck_shape::FORM),
+        ..IdentifyOptions::default()
+    };
+    // A Gaussian fall (δ = 2) and an exponential one (δ = 1): the exponent
+    // within 3 standard errors of its truth, and those errors under 10 %.
+    for delta in [2.0, 1.0] {
+        let (b, _, _) = fit(&shaped_points(&wide_speeds(), delta, 0.004, 7), &shaped).unwrap();
+        let b = b.unwrap();
+        assert_eq!(b.form, stribeck_shape::FORM);
+        for (name, truth) in [("ts", 2.0), ("td", 1.2), ("vs", 0.01), ("delta", delta)] {
+            let (p, se) = (b.params[name], b.stderr[name].unwrap());
+            assert!(
+                (p - truth).abs() <= 3.0 * se && se < 0.1 * truth,
+                "δ = {delta}: {name} {p} ± {se}, truth {truth}"
+            );
+        }
+    }
+    // auto on the Gaussian map: the exponent is needed (stribeck's
+    // exponential cannot bend so), so it is kept.
+    let auto = IdentifyOptions {
+        positive: FormChoice::Auto,
+        ..IdentifyOptions::default()
+    };
+    let (b, _, _) = fit(&shaped_points(&wide_speeds(), 2.0, 0.004, 7), &auto).unwrap();
+    let b = b.unwrap();
+    assert_eq!(b.form, stribeck_shape::FORM, "{:?}", b.selection);
+}

@@ -26,6 +26,7 @@ pub(super) fn coords(form: Form, ts: f64, v: f64) -> Vec<Coord> {
             Role::Level => level,
             Role::Amplitude => amplitude,
             Role::DecaySpeed => speed,
+            Role::Shape => Coord::time_constant(1.0, crate::model::form::SHAPE_RANGE),
             Role::PoleRate => Coord::bounded(1.0 / v, MIN_GAMMA_VMAX, TIME_CONSTANT_RANGE),
             Role::Slope => Coord::bounded(f / v, -TIME_CONSTANT_RANGE, TIME_CONSTANT_RANGE),
             Role::Fixed(_) => Coord::bounded(f, -FORCE_RANGE, FORCE_RANGE),

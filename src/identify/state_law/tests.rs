@@ -3,7 +3,6 @@
 //! pulling speed), fitted back.
 
 use super::*;
-use crate::simulate::rsf::{run, Protocol};
 
 const RIG: SpringSlider = SpringSlider {
     mass_kg: 0.0307,
@@ -41,45 +40,29 @@ struct Twin {
 
 fn twin(law: &RateState, seconds: f64, rate_hz: f64) -> Twin {
     let v = RIG.pulling_speed();
-    let warm = 20.0;
-    // A small kick from steady sliding: the instability grows into
-    // stick–slip within the warm-up.
-    let protocol = Protocol {
-        segments: vec![(0.05, 1.2 * v), (warm + seconds, v)],
-    };
-    let out = run(
-        law,
-        &RIG.slider(),
-        &protocol,
-        1.0 / rate_hz,
-        &RunSettings {
-            rtol: 1e-10,
-            ..RunSettings::default()
-        },
-    )
-    .expect("the twin simulates");
-    let s0 = law.steady_mu(1.2 * v) * RIG.normal_force_n / RIG.stiffness_n_per_m;
-    let skip = out.t_s.iter().position(|&t| t >= warm).unwrap();
-    let x: Vec<f64> = (skip..out.t_s.len())
-        .map(|k| -(s0 + out.load_point_m[k] - out.slip_m[k]))
-        .collect();
+    let run = RIG
+        .twin(
+            law,
+            (seconds, rate_hz, 20.0),
+            &RunSettings {
+                rtol: 1e-10,
+                ..RunSettings::default()
+            },
+        )
+        .expect("the twin simulates");
     let threshold = 20.0 * v;
-    let velocity = out.v_m_per_s[skip..]
-        .iter()
-        .map(|w| RIG.belt_speed_m_per_s + w)
-        .collect();
-    let stick: Vec<bool> = out.v_m_per_s[skip..]
+    let stick: Vec<bool> = run
+        .slip_rate_m_per_s
         .iter()
         .map(|&w| w.abs() < threshold)
         .collect();
     let onset = (1..stick.len())
         .find(|&k| !stick[k - 1] && stick[k])
         .unwrap_or(0);
-    let psi_onset = law.psi_of_theta(0, out.theta_s[0][skip + onset]);
     Twin {
-        psi_onset,
-        x,
-        v: velocity,
+        psi_onset: run.psi[0][onset],
+        x: run.x_m,
+        v: run.v_m_per_s,
         stick,
         dt: 1.0 / rate_hz,
         threshold,

@@ -26,6 +26,7 @@ pub mod double_exponential;
 pub mod linear;
 pub mod negative_slope;
 pub mod stribeck;
+pub mod stribeck_shape;
 pub mod stribeck_viscous;
 
 /// The most parameters (fitted and fixed) of any form.
@@ -36,13 +37,14 @@ pub const MAX_FITTED: usize = 6;
 
 /// The built-in forms, simplest first: the order in which `auto` prefers
 /// them when their held-out errors are within one standard error.
-pub const BUILT_IN: [Form; 7] = [
+pub const BUILT_IN: [Form; 8] = [
     coulomb::FORM,
     linear::FORM,
     coulomb_viscous::FORM,
     negative_slope::FORM,
     stribeck::FORM,
     stribeck_viscous::FORM,
+    stribeck_shape::FORM,
     double_exponential::FORM,
 ];
 
@@ -58,6 +60,11 @@ pub const CONSTANT: Form = coulomb::FORM;
 
 /// The default form of a driven rig's branches: Coulomb plus viscous.
 pub const DRIVEN_DEFAULT: Form = coulomb_viscous::FORM;
+
+/// The values a fit gives a [`Role::Shape`] exponent: 0.5 (a fall steeper
+/// than any exponential at low speed) to 5 (a plateau, then a nearly sudden
+/// fall).
+pub const SHAPE_RANGE: [f64; 2] = [0.5, 5.0];
 
 /// x·exp(−x) given e = exp(−x), without 0·∞ when the exponential
 /// underflows.
@@ -89,6 +96,8 @@ pub enum Dim {
     InverseSpeed,
     /// A force per speed (a damping).
     ForcePerSpeed,
+    /// A pure number (an exponent).
+    Dimensionless,
 }
 
 impl Dim {
@@ -96,7 +105,7 @@ impl Dim {
     pub fn mirrored(self, x: f64) -> f64 {
         match self {
             Dim::Force | Dim::ForcePerSpeed => -x,
-            Dim::Speed | Dim::InverseSpeed => x,
+            Dim::Speed | Dim::InverseSpeed | Dim::Dimensionless => x,
         }
     }
 
@@ -107,6 +116,7 @@ impl Dim {
             Dim::Speed => x / velocity,
             Dim::InverseSpeed => x * velocity,
             Dim::ForcePerSpeed => x * velocity / force,
+            Dim::Dimensionless => x,
         }
     }
 
@@ -120,6 +130,7 @@ impl Dim {
             (Dim::InverseSpeed, _) => "s/m",
             (Dim::ForcePerSpeed, true) => "N·s/m",
             (Dim::ForcePerSpeed, false) => "s/m",
+            (Dim::Dimensionless, _) => "",
         }
     }
 
@@ -131,6 +142,7 @@ impl Dim {
             Dim::Speed => "m/s",
             Dim::InverseSpeed => "s/m",
             Dim::ForcePerSpeed => "N·s/m (or s/m)",
+            Dim::Dimensionless => "1",
         }
     }
 }
@@ -155,6 +167,9 @@ pub enum Role {
     /// An inverse speed whose negative values put a pole at v = −1/p
     /// (`gamma`): p·vmax is kept above −0.999 over the data.
     PoleRate,
+    /// A shape exponent (> 0, `delta`): fitted through its logarithm
+    /// within [`SHAPE_RANGE`].
+    Shape,
     /// A speed fixed by the data rather than fitted.
     Fixed(FixedBy),
 }
@@ -269,7 +284,13 @@ impl Param {
     /// Whether it enters the curve nonlinearly (the back-solve fit seeds
     /// it on a grid and eliminates the others exactly).
     pub fn is_nonlinear(&self) -> bool {
-        matches!(self.role, Role::DecaySpeed | Role::PoleRate)
+        matches!(self.role, Role::DecaySpeed | Role::PoleRate | Role::Shape)
+    }
+
+    /// Whether the fits move it through its logarithm, so that
+    /// [`FormDef::value_log_grad`] gives ∂T/∂ln θ for it.
+    pub fn is_log(&self) -> bool {
+        matches!(self.role, Role::DecaySpeed | Role::Shape)
     }
 
     /// Whether it is a force (bounded by ten times the largest force).
@@ -324,8 +345,8 @@ pub trait FormDef: Send + Sync + 'static {
     fn value(&self, p: &[f64], v: f64) -> f64;
     /// T(v) by the same expression as [`FormDef::value`], and ∂T/∂p for the
     /// fitted parameters written into `g`: ∂T/∂θ, but θ·∂T/∂θ = ∂T/∂ln θ
-    /// for a [`Role::DecaySpeed`], which stays in range whatever the speed
-    /// scale.
+    /// for a [`Role::DecaySpeed`] or [`Role::Shape`] ([`Param::is_log`]),
+    /// which stays in range whatever the speed scale.
     fn value_log_grad(&self, p: &[f64], v: f64, g: &mut [f64]) -> f64;
     /// T(v) and dT/dv as the simulator computes them.
     fn eval(&self, p: &[f64], v: f64) -> (f64, f64);

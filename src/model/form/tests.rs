@@ -108,11 +108,14 @@ fn each_form_value_gradient_and_slope_agree_with_differences() {
     // each fitted parameter (∂/∂ln θ for decay speeds), and eval's slope a
     // central difference in v. h = 1e-6 relative leaves truncation ~1e-12
     // and round-off ~1e-10 of the scale: 1e-7 relative.
-    let cases: [(Form, &[f64]); 5] = [
+    let cases: [(Form, &[f64]); 8] = [
         (linear::FORM, &[3.6, 0.9, 0.27]),
         (coulomb_viscous::FORM, &[1.0, 0.3]),
         (negative_slope::FORM, &[1.2, 2.5]),
         (stribeck::FORM, &[1.2, 0.7, 0.05]),
+        (stribeck_shape::FORM, &[1.2, 0.7, 0.05, 2.0]),
+        (stribeck_shape::FORM, &[1.2, 0.7, 0.05, 0.6]),
+        (stribeck_viscous::FORM, &[1.2, 0.7, 0.05, 0.4]),
         (double_exponential::FORM, &[-5.9, 0.4, 0.03, 1.1, 0.3, 0.01]),
     ];
     for (form, p) in cases {
@@ -123,7 +126,7 @@ fn each_form_value_gradient_and_slope_agree_with_differences() {
             let t = def.value_log_grad(p, v, &mut g);
             assert_eq!(t, def.value(p, v), "{form}");
             for j in 0..k {
-                let log = form.fitted_specs()[j].role == Role::DecaySpeed;
+                let log = form.fitted_specs()[j].is_log();
                 let h = 1e-6 * p[j].abs().max(1e-3);
                 let at = |d: f64| {
                     let mut q = p.to_vec();
@@ -190,4 +193,26 @@ fn the_docs_entry_names_every_parameter_with_its_unit() {
         e.contains("| `vmax` | m/s | fixed | the largest slip speed in the branch's data |"),
         "{e}"
     );
+}
+
+#[test]
+fn the_shaped_stribeck_at_exponent_one_is_stribeck() {
+    // (v/vs)^1 = v/vs: the same curve and slope, to rounding, at zero slip
+    // and across four decades of speed; δ = 2 falls as a Gaussian.
+    for v in [0.0, 1e-4, 3e-3, 0.05, 0.4, 2.0] {
+        let (a, da) = stribeck_shape::branch(1.2, 0.7, 0.05, 1.0).eval(v);
+        let (b, db) = stribeck::branch(1.2, 0.7, 0.05).eval(v);
+        assert!(
+            (a - b).abs() <= 1e-15 && (da - db).abs() <= 1e-12 * db.abs(),
+            "{v}"
+        );
+        let (g, _) = stribeck_shape::branch(1.2, 0.7, 0.05, 2.0).eval(v);
+        let want = 0.7 + 0.5 * (-(v / 0.05_f64).powi(2)).exp();
+        assert!((g - want).abs() <= 1e-15, "{v}: {g} vs {want}");
+    }
+    // The slope at zero slip stays finite below δ = 1.
+    assert!(stribeck_shape::branch(1.2, 0.7, 0.05, 0.6)
+        .eval(0.0)
+        .1
+        .is_finite());
 }
