@@ -349,8 +349,31 @@ pub struct StickSlipRequest {
     /// time column), as `identify` takes them.
     pub identify: super::identify::IdentifyRequest,
     pub options: crate::identify::state_law::StateLawOptions,
+    /// A law to start from instead of the grid of starts: a JSON file
+    /// holding a law (`mu0`, `a`, `v0_m_per_s`, `states`, `evolution`), or
+    /// an object with one under `law` (a fit, a twin's truth).
+    pub start: Option<PathBuf>,
     /// The fit (JSON).
     pub out: PathBuf,
+}
+
+/// The law a start file holds (see [`StickSlipRequest::start`]).
+///
+/// # Errors
+/// [`Error::Setting`] naming `start` and the file when it is not JSON or
+/// holds no law.
+fn start_law(path: &Path) -> Result<RateState> {
+    let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, "read", e))?;
+    let bad = |why: String| {
+        Error::setting(
+            "start",
+            path.display(),
+            format!("a JSON law (mu0, a, v0_m_per_s, states, evolution), or an object with one under `law`: {why}"),
+        )
+    };
+    let value: serde_json::Value = serde_json::from_str(&text).map_err(|e| bad(e.to_string()))?;
+    let law = value.get("law").cloned().unwrap_or(value);
+    serde_json::from_value(law).map_err(|e| bad(e.to_string()))
 }
 
 /// What `rsf stick-slip` did.
@@ -427,6 +450,8 @@ impl fmt::Display for StickSlipReport {
 /// [`Error`] naming the recording, the rig file or the fit at fault;
 /// nothing is written then.
 pub fn stick_slip(request: &StickSlipRequest) -> Result<StickSlipReport> {
+    // A bad start file is named before the recording is read.
+    let start = request.start.as_deref().map(start_law).transpose()?;
     let (rig_file, rig) = super::load_rig(&request.rig)?;
     let name = request.recording.display().to_string();
     let setup = request.identify.setup(&name, &rig_file, &rig, 0, 1)?;
@@ -437,7 +462,14 @@ pub fn stick_slip(request: &StickSlipRequest) -> Result<StickSlipReport> {
         &request.identify.read,
         None,
     )?;
-    let fit = crate::identify::state_law::fit_states(&states, &setup.rig, &request.options)
+    let options = match (&start, &request.start) {
+        (Some(law), Some(path)) => request
+            .options
+            .start_at(law, setup.rig.belt_speed_m_per_s.abs())
+            .map_err(|e| Error::from(e).at(path.display().to_string()))?,
+        _ => request.options,
+    };
+    let fit = crate::identify::state_law::fit_states(&states, &setup.rig, &options)
         .map_err(|e| Error::from(e).at(&request.recording))?;
     write_fit(&request.out, &fit)?;
     Ok(StickSlipReport {
@@ -457,4 +489,192 @@ fn write_fit(out: &Path, fit: &impl Serialize) -> Result<()> {
         .map_err(|e| Error::setting("out", out.display(), format!("a serialisable fit ({e})")))?;
     crate::table::write_bytes(out, json.as_bytes())?;
     Ok(())
+}
+
+/// What `rsf emulate` simulates and writes.
+#[derive(Debug, Clone, PartialEq)]
+pub struct EmulateRequest {
+    /// A block-only rig file: the slider (mass, spring, normal force, belt
+    /// speed) and the displacement channel the recording holds.
+    pub rig: PathBuf,
+    /// The law (regularised: the slider has a mass).
+    pub law: RateState,
+    /// The belt speed, m/s, instead of the rig file's.
+    pub belt_speed_m_per_s: Option<f64>,
+    pub duration_s: f64,
+    pub sample_rate_hz: f64,
+    /// Transient simulated before the recording starts, s.
+    pub warm_s: f64,
+    /// Gaussian noise on the channel, volts (standard deviation).
+    pub noise_volts: f64,
+    pub seed: u64,
+    /// The recording (.csv or .parquet: `t_s` and the displacement
+    /// channel's column, in volts); its truth beside it, FILE.truth.json.
+    pub out: PathBuf,
+}
+
+/// The truth of an emulated recording: what made it.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct EmulateTruth {
+    pub law: RateState,
+    pub mass_kg: f64,
+    pub stiffness_n_per_m: f64,
+    pub normal_force_n: f64,
+    pub belt_speed_m_per_s: f64,
+    pub duration_s: f64,
+    pub sample_rate_hz: f64,
+    pub warm_s: f64,
+    pub noise_volts: f64,
+    pub seed: u64,
+    /// (v0·θ/Dc of each state) at the first sample.
+    pub psi_start: Vec<f64>,
+    /// The stick onsets of the noise-free motion (slip rate falling below
+    /// 1 % of the pulling speed), s.
+    pub stick_onsets_s: Vec<f64>,
+}
+
+/// What `rsf emulate` wrote.
+#[derive(Debug, Clone, Serialize)]
+pub struct EmulateReport {
+    pub out: PathBuf,
+    pub truth_file: PathBuf,
+    pub samples: usize,
+    pub truth: EmulateTruth,
+}
+
+impl fmt::Display for EmulateReport {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(
+            f,
+            "{} samples at {} Hz, {} stick onsets; wrote {} and {}",
+            self.samples,
+            self.truth.sample_rate_hz,
+            self.truth.stick_onsets_s.len(),
+            self.out.display(),
+            self.truth_file.display()
+        )
+    }
+}
+
+/// `rsf emulate`: a block-only rig's stick–slip recording made by a
+/// rate-and-state law on the inertial spring–slider (from steady sliding
+/// kicked to 1.2 times the pulling speed, after a transient), written as
+/// the rig's displacement channel in volts with Gaussian noise, and the
+/// truth beside it.
+///
+/// # Errors
+/// [`Error`] naming the rig key, setting or law parameter at fault, or the
+/// file that cannot be written; nothing is written then.
+pub fn emulate(request: &EmulateRequest) -> Result<EmulateReport> {
+    let (rig_file, rig) = super::load_rig(&request.rig)?;
+    let mut slider = crate::identify::state_law::SpringSlider::of(&rig)
+        .map_err(|e| Error::from(e).at(request.rig.display().to_string()))?;
+    if let Some(v) = request.belt_speed_m_per_s {
+        if !(v.is_finite() && v != 0.0) {
+            return Err(Error::setting(
+                "belt_speed_m_per_s",
+                v,
+                "a finite, non-zero speed",
+            ));
+        }
+        slider.belt_speed_m_per_s = v;
+    }
+    for (name, value, ok, expected) in [
+        (
+            "duration_s",
+            request.duration_s,
+            request.duration_s > 0.0,
+            "a duration > 0 s",
+        ),
+        (
+            "sample_rate_hz",
+            request.sample_rate_hz,
+            request.sample_rate_hz > 0.0,
+            "a rate > 0 Hz",
+        ),
+        (
+            "warm_s",
+            request.warm_s,
+            request.warm_s >= 0.05,
+            "a transient of at least 0.05 s (the kick)",
+        ),
+        (
+            "noise_volts",
+            request.noise_volts,
+            request.noise_volts >= 0.0,
+            "a standard deviation ≥ 0 V",
+        ),
+    ] {
+        if !(value.is_finite() && ok) {
+            return Err(Error::setting(name, value, expected));
+        }
+    }
+    if request.duration_s * request.sample_rate_hz > crate::simulate::rsf::MAX_SAMPLES as f64 {
+        return Err(Error::setting(
+            "duration_s",
+            request.duration_s,
+            "a recording of at most 2·10⁷ samples",
+        ));
+    }
+    let channel = rig_file.channels.displacement.as_ref().ok_or_else(|| {
+        Error::setting(
+            "channels.displacement",
+            "absent",
+            "the displacement channel the recording holds",
+        )
+    })?;
+    let run = slider.twin(
+        &request.law,
+        (request.duration_s, request.sample_rate_hz, request.warm_s),
+        &RunSettings::default(),
+    )?;
+    let mut noise = crate::acquire::emulate::Noise::new(request.seed);
+    let volts: Vec<f64> = run
+        .x_m
+        .iter()
+        .map(|x| {
+            channel.volts_per_unit * x
+                + channel.offset_volts
+                + request.noise_volts * noise.gaussian()
+        })
+        .collect();
+    let threshold = 0.01 * slider.pulling_speed();
+    let stick_onsets_s = (1..run.t_s.len())
+        .filter(|&k| {
+            run.slip_rate_m_per_s[k - 1].abs() >= threshold
+                && run.slip_rate_m_per_s[k].abs() < threshold
+        })
+        .map(|k| run.t_s[k])
+        .collect();
+    let truth = EmulateTruth {
+        law: request.law.clone(),
+        mass_kg: slider.mass_kg,
+        stiffness_n_per_m: slider.stiffness_n_per_m,
+        normal_force_n: slider.normal_force_n,
+        belt_speed_m_per_s: slider.belt_speed_m_per_s,
+        duration_s: request.duration_s,
+        sample_rate_hz: request.sample_rate_hz,
+        warm_s: request.warm_s,
+        noise_volts: request.noise_volts,
+        seed: request.seed,
+        psi_start: run.psi.iter().map(|p| p[0]).collect(),
+        stick_onsets_s,
+    };
+    let samples = run.t_s.len();
+    let table = Table::new()
+        .with("t_s", Column::F64(run.t_s))
+        .with(&channel.column, Column::F64(volts));
+    let truth_file = PathBuf::from(format!("{}.truth.json", request.out.display()));
+    table.write(&request.out)?;
+    if let Err(e) = write_fit(&truth_file, &truth) {
+        // Not one without the other.
+        let _ = std::fs::remove_file(&request.out);
+        return Err(e);
+    }
+    Ok(EmulateReport {
+        out: request.out.clone(),
+        truth_file,
+        samples,
+        truth,
+    })
 }

@@ -1,4 +1,4 @@
-//! `rsf simulate | invert`.
+//! `rsf simulate | invert | stick-slip | emulate`.
 
 use std::path::PathBuf;
 
@@ -26,6 +26,43 @@ pub enum RsfCommand {
     /// simulator, restarted at every measured stick onset; writes the fit
     /// as JSON.
     StickSlip(Box<StickSlipArgs>),
+    /// A block-only rig's stick–slip recording made by a rate-and-state
+    /// law on its spring–slider (with the mass; the law regularised): the
+    /// rig's displacement channel in volts with noise, `t_s` beside it,
+    /// and the truth in FILE.truth.json.
+    Emulate(Box<EmulateArgs>),
+}
+
+#[derive(clap::Args)]
+pub struct EmulateArgs {
+    #[command(flatten)]
+    law: LawArgs,
+    /// The rig file (kind = "block-only").
+    #[arg(long)]
+    rig: PathBuf,
+    /// The belt speed, m/s, instead of the rig file's.
+    #[arg(long = "belt-speed-m-per-s", allow_negative_numbers = true)]
+    belt_speed_m_per_s: Option<f64>,
+    /// Recorded duration, s (after the transient).
+    #[arg(long, default_value_t = 60.0)]
+    duration_s: f64,
+    #[arg(long, default_value_t = 1000.0)]
+    sample_rate_hz: f64,
+    /// Transient simulated first and not recorded, s (stick–slip grows
+    /// from a kick out of steady sliding).
+    #[arg(long, default_value_t = 20.0)]
+    warm_s: f64,
+    /// Gaussian noise on the channel, volts (standard deviation).
+    #[arg(long, default_value_t = 0.0)]
+    noise_volts: f64,
+    #[arg(long, default_value_t = 1)]
+    seed: u64,
+    /// The recording (.csv or .parquet).
+    #[arg(long)]
+    out: PathBuf,
+    /// Print the result as JSON.
+    #[arg(long)]
+    json: bool,
 }
 
 #[derive(clap::Args)]
@@ -50,6 +87,11 @@ pub struct StickSlipArgs {
     /// Most iterations.
     #[arg(long, default_value_t = 60)]
     max_iters: u64,
+    /// Start from the law in this JSON file (a law, or an object with one
+    /// under `law`: an `rsf invert` fit, a twin's truth) instead of the
+    /// grid of starts.
+    #[arg(long, value_name = "FILE")]
+    start: Option<PathBuf>,
     /// The fit (JSON).
     #[arg(long)]
     out: PathBuf,
@@ -329,9 +371,27 @@ pub fn rsf(command: RsfCommand) -> Result<()> {
                     max_iters: a.max_iters,
                     ..Default::default()
                 },
+                start: a.start.clone(),
                 out: a.out.clone(),
             };
             emit(&app::stick_slip(&request)?, a.json)
+        }
+        RsfCommand::Emulate(a) => {
+            let mut rate_state = law(&a.law)?;
+            // The slider has a mass: the law must be defined at v = 0.
+            rate_state.regularised = true;
+            let request = app::EmulateRequest {
+                rig: a.rig.clone(),
+                law: rate_state,
+                belt_speed_m_per_s: a.belt_speed_m_per_s,
+                duration_s: a.duration_s,
+                sample_rate_hz: a.sample_rate_hz,
+                warm_s: a.warm_s,
+                noise_volts: a.noise_volts,
+                seed: a.seed,
+                out: a.out.clone(),
+            };
+            emit(&app::emulate(&request)?, a.json)
         }
     }
 }

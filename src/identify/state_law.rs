@@ -106,6 +106,26 @@ pub struct TwinRun {
 }
 
 impl SpringSlider {
+    /// The spring–slider of a physical rig.
+    ///
+    /// # Errors
+    /// [`StateLawError::Rig`] for a rig with an angle body (a state law is
+    /// fitted and simulated on the block-only rig).
+    pub fn of(rig: &crate::model::rig::PhysicalRig) -> Result<SpringSlider, StateLawError> {
+        if rig.kind.has_angle_body() {
+            return Err(StateLawError::Rig(
+                "a state law is fitted on a block-only rig (the spring–slider); this rig has an angle body"
+                    .to_string(),
+            ));
+        }
+        Ok(SpringSlider {
+            mass_kg: rig.block_mass_kg,
+            stiffness_n_per_m: rig.k1_n_per_m,
+            normal_force_n: rig.normal_force_n,
+            belt_speed_m_per_s: rig.belt_speed_m_per_s,
+        })
+    }
+
     /// `seconds` of the slider with `law` at its pulling speed, sampled at
     /// `rate_hz`, after `warm_s` of transient (not returned): from steady
     /// sliding at 1.2 times the pulling speed for 50 ms, a kick that an
@@ -138,7 +158,7 @@ impl SpringSlider {
         for k in skip..out.t_s.len() {
             let w = out.v_m_per_s[k];
             let (x, vb) = self.block(s0 + out.load_point_m[k] - out.slip_m[k], w);
-            run.t_s.push(out.t_s[k] - out.t_s[skip]);
+            run.t_s.push((k - skip) as f64 / rate_hz);
             run.x_m.push(x);
             run.v_m_per_s.push(vb);
             run.slip_rate_m_per_s.push(w);
@@ -203,6 +223,44 @@ pub struct StateLawOptions {
     pub max_iters: u64,
     /// Stop when the Gauss–Newton step would gain at most this × cost/dof.
     pub tolerance: f64,
+    /// Start from this law instead of the grid of starts: its parameters
+    /// in the fit's order, μ0 at the pulling speed, a, b1, Dc1 (and b2,
+    /// Dc2); see [`StateLawOptions::start_at`].
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub start: Option<[f64; 6]>,
+}
+
+impl StateLawOptions {
+    /// These options starting from `law` (from a velocity-step inversion,
+    /// say), its μ0 re-expressed at the pulling speed `v_pull`:
+    /// μ0' = μ0 + (a − Σb)·ln(v_pull/v0), the same law.
+    ///
+    /// # Errors
+    /// [`StateLawError::Option`] naming `start` when the law's evolution or
+    /// number of states is not the fit's.
+    pub fn start_at(mut self, law: &RateState, v_pull: f64) -> Result<Self, StateLawError> {
+        if law.evolution != self.evolution || law.states.len() != self.states {
+            return Err(StateLawError::Option {
+                name: "start",
+                value: format!(
+                    "a law of {} evolution with {} state(s)",
+                    law.evolution.name(),
+                    law.states.len()
+                ),
+                expected: "a law of the fit's evolution and number of states",
+            });
+        }
+        let b: f64 = law.states.iter().map(|s| s.b).sum();
+        let mut start = [0.0; 6];
+        start[0] = law.mu0 + (law.a - b) * (v_pull / law.v0_m_per_s).ln();
+        start[1] = law.a;
+        for (i, s) in law.states.iter().enumerate() {
+            start[2 + 2 * i] = s.b;
+            start[3 + 2 * i] = s.dc_m;
+        }
+        self.start = Some(start);
+        Ok(self)
+    }
 }
 
 impl Default for StateLawOptions {
@@ -213,6 +271,7 @@ impl Default for StateLawOptions {
             rtol: 1e-10,
             max_iters: 60,
             tolerance: 1e-8,
+            start: None,
         }
     }
 }
@@ -670,12 +729,7 @@ pub fn fit_states(
     rig: &crate::model::rig::PhysicalRig,
     options: &StateLawOptions,
 ) -> Result<StateLawFit, StateLawError> {
-    if rig.kind.has_angle_body() {
-        return Err(StateLawError::Rig(
-            "a state law is fitted on a block-only rig (the spring–slider); this rig has an angle body"
-                .to_string(),
-        ));
-    }
+    let slider = SpringSlider::of(rig)?;
     // The slips found as steps of the unfiltered displacement where the
     // chain searched for them (a filtered velocity's threshold splits a
     // noisy stick into many), else the velocity's segmentation.
@@ -695,12 +749,6 @@ pub fn fit_states(
         threshold_m_per_s: states.segmentation.threshold_m_per_s,
         settle: states.smear_samples,
         measured_rate: false,
-    };
-    let slider = SpringSlider {
-        mass_kg: rig.block_mass_kg,
-        stiffness_n_per_m: rig.k1_n_per_m,
-        normal_force_n: rig.normal_force_n,
-        belt_speed_m_per_s: rig.belt_speed_m_per_s,
     };
     fit(&slider, &measured, options)
 }

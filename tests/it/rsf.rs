@@ -166,3 +166,143 @@ fn stick_slip_fits_are_refused_on_a_rig_with_an_angle_body_and_write_nothing() {
     assert!(err.contains("block-only"), "{err}");
     assert!(!out.exists());
 }
+
+/// `rsf emulate` on the paper-on-paper rig (fixtures/colas2019/rig.toml):
+/// the twin's files, against what the physics says of them.
+fn emulate(dir: &std::path::Path, name: &str, extra: &[&str]) -> std::path::PathBuf {
+    let out = dir.join(name);
+    run_ok(
+        bin()
+            .args(["rsf", "emulate", "--rig"])
+            .arg(repo("fixtures/colas2019/rig.toml"))
+            .args([
+                "--mu0", "0.35", "--a", "0.005", "--b", "0.008", "--dc-m", "0.5e-6",
+            ])
+            .args(["--v0-m-per-s", "42e-6", "--duration-s", "12"])
+            .args(extra)
+            .arg("--out")
+            .arg(&out),
+    );
+    out
+}
+
+#[test]
+fn emulated_stick_slip_loads_the_spring_at_the_pulling_speed_and_states_its_truth() {
+    let dir = scratch("rsf-emulate");
+    let clean = emulate(&dir, "clean.csv", &[]);
+    let t = frictionlab::table::read(&clean).unwrap();
+    assert_eq!(t.names(), ["t_s", "force_over_weight"]);
+    let time = frictionlab::table::f64_column(&t, "t_s", &clean).unwrap();
+    let mu = frictionlab::table::f64_column(&t, "force_over_weight", &clean).unwrap();
+    assert_eq!(time.len(), 12_001);
+    assert_eq!(time[1000], 1.0);
+    let truth: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("clean.csv.truth.json")).unwrap())
+            .unwrap();
+    assert_eq!(truth["law"]["a"], 0.005);
+    let onsets: Vec<f64> = truth["stick_onsets_s"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|v| v.as_f64().unwrap())
+        .collect();
+    // A limit cycle: stick onsets evenly spaced (to the sampling).
+    assert!(onsets.len() >= 3, "{onsets:?}");
+    let gaps: Vec<f64> = onsets.windows(2).map(|w| w[1] - w[0]).collect();
+    assert!(gaps.iter().all(|g| (g - gaps[0]).abs() <= 2e-3), "{gaps:?}");
+    // While the block sticks, the spring's far end moves at the pulling
+    // speed: the channel (force over weight, −k/(m·g) per metre of x)
+    // rises at k·V/(m·g) = 168·42e-6/0.301167 = 0.023429 /s, less the
+    // regularised law's creep (under 2 %) — the rig frame and the gain
+    // through an independent closed form.
+    let want = 168.0 * 42e-6 / 0.301167;
+    let k0 = ((onsets[0] + 0.5 * gaps[0] * 0.25) * 1000.0) as usize;
+    let k1 = ((onsets[0] + 0.5 * gaps[0]) * 1000.0) as usize;
+    let slope = (mu[k1] - mu[k0]) / (time[k1] - time[k0]);
+    assert!(
+        slope < want && slope > 0.98 * want,
+        "{slope} against {want}"
+    );
+    // Noise: the seed's, reproducible, of the standard deviation asked for.
+    let a = emulate(&dir, "a.csv", &["--noise-volts", "0.001", "--seed", "4"]);
+    let b = emulate(&dir, "b.csv", &["--noise-volts", "0.001", "--seed", "4"]);
+    assert_eq!(std::fs::read(&a).unwrap(), std::fs::read(&b).unwrap());
+    let noisy = frictionlab::table::f64_column(
+        &frictionlab::table::read(&a).unwrap(),
+        "force_over_weight",
+        &a,
+    )
+    .unwrap();
+    let n = noisy.len() as f64;
+    let sd = (noisy
+        .iter()
+        .zip(&mu)
+        .map(|(x, y)| (x - y).powi(2))
+        .sum::<f64>()
+        / n)
+        .sqrt();
+    // 12 001 samples: the SD within 3 % (≈ 5 of its standard errors).
+    assert!((sd / 0.001 - 1.0).abs() < 0.03, "{sd}");
+}
+
+#[test]
+fn emulation_is_refused_on_a_rig_with_an_angle_body_and_for_bad_settings() {
+    let dir = scratch("rsf-emulate-refused");
+    for (rig, extra, says) in [
+        ("recordings/rig.toml", vec![], "block-only"),
+        (
+            "fixtures/colas2019/rig.toml",
+            vec!["--duration-s=-1"],
+            "duration-s",
+        ),
+        (
+            "fixtures/colas2019/rig.toml",
+            vec!["--noise-volts=-0.1"],
+            "noise-volts",
+        ),
+    ] {
+        let out = dir.join("twin.csv");
+        let run = bin()
+            .args(["rsf", "emulate", "--rig"])
+            .arg(repo(rig))
+            .args(["--a", "0.005", "--b", "0.008", "--dc-m", "0.5e-6"])
+            .args(&extra)
+            .arg("--out")
+            .arg(&out)
+            .output()
+            .unwrap();
+        let err = String::from_utf8_lossy(&run.stderr);
+        assert!(
+            !run.status.success() && err.contains(says),
+            "{rig} {extra:?}: {err}"
+        );
+        assert!(!out.exists() && !dir.join("twin.csv.truth.json").exists());
+    }
+}
+
+#[test]
+fn a_start_file_without_a_law_is_refused_by_name_and_nothing_is_written() {
+    let dir = scratch("rsf-start-bad");
+    let twin = emulate(&dir, "twin.csv", &["--noise-volts", "0.0005"]);
+    let start = dir.join("start.json");
+    std::fs::write(&start, "{\"law\": {\"a\": 0.005}}").unwrap();
+    let out = dir.join("fit.json");
+    let run = bin()
+        .args(["rsf", "stick-slip"])
+        .arg(&twin)
+        .arg("--rig")
+        .arg(repo("fixtures/colas2019/rig.toml"))
+        .arg("--start")
+        .arg(&start)
+        .arg("--out")
+        .arg(&out)
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&run.stderr);
+    assert!(!run.status.success(), "{err}");
+    assert!(
+        err.contains("start") && err.contains("start.json") && err.contains("mu0"),
+        "{err}"
+    );
+    assert!(!out.exists());
+}

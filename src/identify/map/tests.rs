@@ -4,19 +4,10 @@ use crate::identify::FormChoice;
 use crate::model::form::stribeck;
 
 /// Steady points on T(v) = td + (ts − td)·exp(−v/vs) at `speeds`, each
-/// with Gaussian noise of standard deviation `se` (its stated error).
+/// with Gaussian noise of standard deviation `se` (its stated error): the
+/// shaped curve at δ = 1.
 fn points(speeds: &[f64], se: f64, seed: u64) -> Vec<SteadyPoint> {
-    let (ts, td, vs) = (2.0, 1.2, 0.01);
-    let mut noise = Noise::new(seed);
-    speeds
-        .iter()
-        .map(|&v| SteadyPoint {
-            input: format!("v{v}"),
-            speed_m_per_s: v,
-            friction: td + (ts - td) * (-v / vs).exp() + se * noise.gaussian(),
-            stderr: Some(se),
-        })
-        .collect()
+    shaped_points(speeds, 1.0, se, seed)
 }
 
 fn stribeck_options() -> IdentifyOptions {

@@ -323,7 +323,17 @@ pub(super) fn starting_point(
     use lsq::Problem;
     use rayon::prelude::*;
     let mut candidates = Vec::new();
-    for a in [0.03, 0.1, 0.3] {
+    // A start given (a law from velocity steps, say) instead of the grid.
+    let given = problem.options.start;
+    if let Some(start) = given {
+        candidates.push(start[..2 + 2 * problem.options.states].to_vec());
+    }
+    let grid: &[f64] = if given.is_some() {
+        &[]
+    } else {
+        &[0.03, 0.1, 0.3]
+    };
+    for &a in grid {
         for weakening in [0.03, 0.1, 0.3] {
             for dc in [1e-3, 1e-2, 0.1] {
                 let mut theta = vec![mu0, a * drop, (a + weakening) * drop, dc * slip];
@@ -342,6 +352,20 @@ pub(super) fn starting_point(
             .par_iter()
             .filter_map(|theta| tune_mu0(p, theta, drop, first))
             .collect()
+    };
+    // A given start whose μ0 the stick time does not tune is taken as it
+    // is.
+    let tuned = match (given, tuned.is_empty()) {
+        (Some(_), true) => vec![(
+            f64::INFINITY,
+            problem
+                .coords
+                .iter()
+                .zip(&candidates[0])
+                .map(|(c, &v)| c.internal(v))
+                .collect(),
+        )],
+        _ => tuned,
     };
     let mut first_error = None;
     let mut ranked = tuned;

@@ -237,3 +237,44 @@ fn too_few_cycles_and_bad_options_are_refused() {
     let e = fit(&massless, &t.measured(), &StateLawOptions::default()).unwrap_err();
     assert!(e.to_string().contains("block_mass_kg"), "{e}");
 }
+
+#[test]
+fn a_fit_started_at_the_truth_stays_there_and_a_start_of_another_law_is_refused() {
+    // The twin's own law as the start (μ0 given at v0 = the pulling speed
+    // and re-expressed there: the same number): the grid is skipped, and
+    // the fit stays at the truth (a, b, Dc within 2 %, the motion to
+    // 1e-3), where the grid's start lands elsewhere in the valley.
+    let law = twin_law();
+    let t = twin(&law, 15.0, 1000.0);
+    let options = StateLawOptions {
+        max_iters: 5,
+        ..StateLawOptions::default()
+    }
+    .start_at(&law, RIG.pulling_speed())
+    .unwrap();
+    assert_eq!(options.start.unwrap()[..4], [law.mu0, 0.005, 0.008, 0.5e-6]);
+    let f = fit(&RIG, &t.measured(), &options).unwrap();
+    assert!(f.nrmse < 1e-3, "NRMSE {:e}", f.nrmse);
+    for (fitted, truth) in [
+        (f.law.a, law.a),
+        (f.law.states[0].b, law.states[0].b),
+        (f.law.states[0].dc_m, law.states[0].dc_m),
+    ] {
+        assert!((fitted / truth - 1.0).abs() < 0.02, "{fitted} vs {truth}");
+    }
+    // μ0 given at another reference speed is the same law at the pull.
+    let mut at_1um = law.clone();
+    at_1um.v0_m_per_s = 1e-6;
+    at_1um.mu0 = law.mu0 - (law.a - law.states[0].b) * (42.0f64).ln();
+    let moved = StateLawOptions::default()
+        .start_at(&at_1um, RIG.pulling_speed())
+        .unwrap();
+    assert!((moved.start.unwrap()[0] - law.mu0).abs() < 1e-12);
+    let mut slip = law.clone();
+    slip.evolution = Evolution::Slip;
+    let e = StateLawOptions::default()
+        .start_at(&slip, RIG.pulling_speed())
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("start") && e.contains("slip evolution"), "{e}");
+}

@@ -9,7 +9,8 @@ pub struct Stribeck;
 /// The form.
 pub const FORM: Form = Form::of(&Stribeck);
 
-const PARAMS: [Param; 3] = [
+/// The parameters (`ts` and `td` are also `stribeck-shape`'s).
+pub(super) const PARAMS: [Param; 3] = [
     Param::free(
         "ts",
         Dim::Force,

@@ -12,18 +12,8 @@ pub struct StribeckShape;
 pub const FORM: Form = Form::of(&StribeckShape);
 
 const PARAMS: [Param; 4] = [
-    Param::free(
-        "ts",
-        Dim::Force,
-        Role::Static,
-        "the force at v = 0; the static value",
-    ),
-    Param::free(
-        "td",
-        Dim::Force,
-        Role::Level,
-        "the dynamic force, the limit as v grows",
-    ),
+    super::stribeck::PARAMS[0],
+    super::stribeck::PARAMS[1],
     Param::bounded(
         "vs",
         Dim::Speed,
