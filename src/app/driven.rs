@@ -272,12 +272,7 @@ fn dynamic_of(
     let n = c.v.len();
     let edge = c.filter.smear_samples.min(n / 4);
     let range = edge..n - edge;
-    let t: Vec<f64> = range.clone().map(|i| c.t0_s + i as f64 * c.dt_s).collect();
-    let x: Vec<f64> = range
-        .clone()
-        .zip(&t)
-        .map(|(i, t)| c.x[i] - c.guide_speed_m_per_s * t)
-        .collect();
+    let (t, x) = c.motion_relative_to_guide(range.clone());
     let friction: Vec<f64> = range
         .map(|i| (c.force[i] + d.offset_n - d.mass_kg * c.a[i]) / q)
         .collect();

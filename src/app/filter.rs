@@ -178,6 +178,15 @@ impl TvSummary {
     }
 }
 
+/// A table's time column, the first whose name says it is one, and the
+/// scale of its unit to seconds.
+fn time_column(df: &crate::table::Table) -> Option<(String, f64)> {
+    use crate::acquire::tabular::time_column_scale;
+    df.names()
+        .into_iter()
+        .find_map(|n| time_column_scale(n).map(|scale| (n.to_string(), scale)))
+}
+
 /// The sample rate of a table: `given`, checked against the table's time
 /// column when it has one, or the time column's.
 fn table_rate(
@@ -185,11 +194,7 @@ fn table_rate(
     input: &std::path::Path,
     given: Option<f64>,
 ) -> Result<f64> {
-    use crate::acquire::tabular::time_column_scale;
-    let time = df
-        .names()
-        .into_iter()
-        .find_map(|n| time_column_scale(n).map(|scale| (n.to_string(), scale)));
+    let time = time_column(df);
     let measured = match &time {
         Some((name, scale)) => {
             let t = f64_column(df, name, input)?;
@@ -222,12 +227,7 @@ fn table_rate(
 
 /// The time of a table's first row, s (0 without a time column).
 fn table_start(df: &crate::table::Table, input: &std::path::Path) -> Result<f64> {
-    use crate::acquire::tabular::time_column_scale;
-    let time = df
-        .names()
-        .into_iter()
-        .find_map(|n| time_column_scale(n).map(|scale| (n.to_string(), scale)));
-    match time {
+    match time_column(df) {
         Some((name, scale)) => Ok(f64_column(df, &name, input)?
             .first()
             .map_or(0.0, |t| t * scale)),

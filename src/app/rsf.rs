@@ -451,7 +451,10 @@ impl fmt::Display for StickSlipReport {
 /// nothing is written then.
 pub fn stick_slip(request: &StickSlipRequest) -> Result<StickSlipReport> {
     // A bad start file is named before the recording is read.
-    let start = request.start.as_deref().map(start_law).transpose()?;
+    let start = match request.start.as_deref() {
+        Some(path) => Some((start_law(path)?, path)),
+        None => None,
+    };
     let (rig_file, rig) = super::load_rig(&request.rig)?;
     let name = request.recording.display().to_string();
     let setup = request.identify.setup(&name, &rig_file, &rig, 0, 1)?;
@@ -462,12 +465,12 @@ pub fn stick_slip(request: &StickSlipRequest) -> Result<StickSlipReport> {
         &request.identify.read,
         None,
     )?;
-    let options = match (&start, &request.start) {
-        (Some(law), Some(path)) => request
+    let options = match &start {
+        Some((law, path)) => request
             .options
             .start_at(law, setup.rig.belt_speed_m_per_s.abs())
             .map_err(|e| Error::from(e).at(path.display().to_string()))?,
-        _ => request.options,
+        None => request.options,
     };
     let fit = crate::identify::state_law::fit_states(&states, &setup.rig, &options)
         .map_err(|e| Error::from(e).at(&request.recording))?;
@@ -608,13 +611,6 @@ pub fn emulate(request: &EmulateRequest) -> Result<EmulateReport> {
         if !(value.is_finite() && ok) {
             return Err(Error::setting(name, value, expected));
         }
-    }
-    if request.duration_s * request.sample_rate_hz > crate::simulate::rsf::MAX_SAMPLES as f64 {
-        return Err(Error::setting(
-            "duration_s",
-            request.duration_s,
-            "a recording of at most 2·10⁷ samples",
-        ));
     }
     let channel = rig_file.channels.displacement.as_ref().ok_or_else(|| {
         Error::setting(

@@ -114,11 +114,7 @@ impl DynamicFriction<'_> {
     /// relative to the guide, N, from the measured leftover at the first
     /// sample, and the law's state after each sample.
     fn along(&self, rec: &Conditioned, mass_kg: f64, offset_n: f64) -> Along {
-        let n = rec.v.len();
-        let t: Vec<f64> = (0..n).map(|i| rec.t0_s + i as f64 * rec.dt_s).collect();
-        let x: Vec<f64> = (0..n)
-            .map(|i| rec.x[i] - rec.guide_speed_m_per_s * t[i])
-            .collect();
+        let (t, x) = rec.motion_relative_to_guide(0..rec.v.len());
         let first = (rec.force[0] + offset_n - mass_kg * rec.a[0]) / self.scale;
         let mut along = self.law.along(&t, &x, first);
         along.force.iter_mut().for_each(|f| *f *= self.scale);
@@ -222,13 +218,10 @@ fn open_loop_dynamic(
         h: dt / 4.0,
         work: Default::default(),
     };
-    let mut restarts = 0;
-    let mut k0 = edge.min(n);
-    while k0 < n.saturating_sub(edge) {
-        let k1 = (k0 + every).min(n - edge);
-        let t_at = |k: usize| rec.t0_s + k as f64 * dt;
+    let t_at = |k: usize| rec.t0_s + k as f64 * dt;
+    let schedule = restarts(n, edge, every);
+    for &(k0, k1) in &schedule {
         let mut y = SVector::<f64, 4>::new(rec.x[k0], rec.v[k0], along.states[0][k0], t_at(k0));
-        restarts += 1;
         xs[k0] = y[0];
         vs[k0] = y[1];
         for k in k0..k1 - 1 {
@@ -256,13 +249,12 @@ fn open_loop_dynamic(
             xs[k + 1] = y[0];
             vs[k + 1] = y[1];
         }
-        k0 = k1;
     }
     Ok(OpenLoop {
         xs,
         vs,
         transitions: Transitions::default(),
-        restarts,
+        restarts: schedule.len(),
     })
 }
 
@@ -399,6 +391,17 @@ struct OpenLoop {
     restarts: usize,
 }
 
+/// The open loop's runs over `n` samples: [k0, k1) of `every` samples
+/// (the last shorter), `edge` samples away from both ends; each restarts
+/// from the measured state at k0.
+fn restarts(n: usize, edge: usize, every: usize) -> Vec<(usize, usize)> {
+    let end = n.saturating_sub(edge);
+    (edge.min(n)..end)
+        .step_by(every)
+        .map(|k0| (k0, (k0 + every).min(end)))
+        .collect()
+}
+
 /// The body run open loop under the recorded (filtered) force, restarted
 /// from the measured state every `every` samples, `edge` samples away from
 /// both ends; `steps_per_sample` steps per sample.
@@ -413,17 +416,14 @@ fn open_loop(
     let dt = rec.dt_s;
     let (mut xs, mut vs) = (vec![0.0; n], vec![0.0; n]);
     let mut transitions = Transitions::default();
-    let mut restarts = 0;
-    let mut k0 = edge.min(n);
-    while k0 < n.saturating_sub(edge) {
-        let k1 = (k0 + every).min(n - edge);
+    let schedule = restarts(n, edge, every);
+    for &(k0, k1) in &schedule {
         let mut s = State {
             t: k0 as f64 * dt,
             x: rec.x[k0],
             v: rec.v[k0],
             motion: body.motion_of(rec.v[k0], rec.force[k0]),
         };
-        restarts += 1;
         xs[k0] = s.x;
         vs[k0] = s.v;
         for k in k0..k1 - 1 {
@@ -434,12 +434,11 @@ fn open_loop(
             xs[k + 1] = s.x;
             vs[k + 1] = s.v;
         }
-        k0 = k1;
     }
     OpenLoop {
         xs,
         vs,
         transitions,
-        restarts,
+        restarts: schedule.len(),
     }
 }

@@ -53,6 +53,18 @@ impl Conditioned {
         self.guide_speed_m_per_s - self.v[i]
     }
 
+    /// The times of the samples in `range` and the body's position there
+    /// relative to the guide, x − v_guide·t: the motion a dynamic law runs
+    /// along.
+    pub fn motion_relative_to_guide(&self, range: std::ops::Range<usize>) -> (Vec<f64>, Vec<f64>) {
+        range
+            .map(|i| {
+                let t = self.t0_s + i as f64 * self.dt_s;
+                (t, self.x[i] - self.guide_speed_m_per_s * t)
+            })
+            .unzip()
+    }
+
     /// The samples the fit may use.
     pub fn used_count(&self) -> usize {
         self.used.iter().filter(|&&u| u).count()
