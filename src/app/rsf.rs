@@ -415,11 +415,15 @@ impl fmt::Display for StickSlipReport {
         }
         writeln!(
             f,
-            "  displacement restarted at every large stick onset: NRMSE {:.2} % (RMSE {:.3e} m) with a μ0 offset per cycle (their SD {:.2e}); {:.2} % predicted (one μ0, the state carried from cycle to cycle)",
+            "  displacement restarted at every large stick onset: NRMSE {:.2} % (RMSE {:.3e} m) with a μ0 offset per cycle (their SD {:.2e}); {} (one μ0, the state carried from cycle to cycle)",
             100.0 * fit.nrmse,
             fit.rmse_m,
             fit.cycle_offset_sd,
-            100.0 * fit.nrmse_predicted
+            if fit.nrmse_predicted.is_finite() {
+                format!("{:.2} % predicted", 100.0 * fit.nrmse_predicted)
+            } else {
+                "the prediction does not simulate through".to_string()
+            }
         )?;
         writeln!(
             f,

@@ -175,7 +175,12 @@ impl SpringSlider {
 /// that told them apart.
 #[derive(Debug, Clone, Copy)]
 pub struct Measured<'a> {
+    /// The displacement the legs start from and are cut by (filtered).
     pub x: &'a [f64],
+    /// The displacement the simulation is scored against: despiked but
+    /// not filtered (the filter's smear of a slip is not the block's
+    /// motion, and its noise is white), as long as `x`.
+    pub observed: &'a [f64],
     pub v: &'a [f64],
     pub stick: &'a [bool],
     pub dt_s: f64,
@@ -359,9 +364,12 @@ pub struct Resync {
 }
 
 /// Where leg `j` of `legs` ends its run: through the first half of the
-/// next leg (the last leg at its own end).
-fn leg_end(legs: &[(usize, usize)], j: usize) -> usize {
-    legs.get(j + 1).map_or(legs[j].1, |&(a, b)| a + (b - a) / 2)
+/// next leg (the last leg as far into the samples after it, at most to
+/// the recording's end `n`).
+fn leg_end(legs: &[(usize, usize)], j: usize, n: usize) -> usize {
+    let (k0, k1) = legs[j];
+    legs.get(j + 1)
+        .map_or((k1 + (k1 - k0) / 2).min(n), |&(a, b)| a + (b - a) / 2)
 }
 
 /// One leg's run from its onset to [`leg_end`]: the block's displacement,
@@ -386,7 +394,7 @@ fn run_leg(
     rtol: f64,
 ) -> Result<LegRun, RsfSimError> {
     let (k0, k1) = legs[j];
-    let end = leg_end(legs, j).max(k1);
+    let end = leg_end(legs, j, measured.x.len()).max(k1);
     // A leg of a sound law takes a few steps per sample and a few hundred
     // per slip; far more is a law whose slips the samples cannot follow.
     let settings = RunSettings {
@@ -424,7 +432,7 @@ fn run_leg(
         v: Vec::with_capacity(states.len()),
         theta_s: Vec::with_capacity(states.len()),
         mu: Vec::with_capacity(states.len()),
-        psi_next: states[(k1 - k0).min(states.len() - 1)].psi,
+        psi_next: states[next_onset(&states, k1 - k0, measured)].psi,
     };
     for st in states.iter().take(end - k0) {
         let (x, v) = rig.block(st.stretch_m, st.v_m_per_s);
@@ -435,6 +443,26 @@ fn run_leg(
             .push(law.mu(st.v_m_per_s, &st.psi[..law.states.len()]));
     }
     Ok(out)
+}
+
+/// Where in a leg's run `states` the next leg's state is taken: the
+/// settle after the run's own stick onset nearest the measured one (the
+/// next leg starts `next` samples in, a settle after its onset), the
+/// run's onsets found as the measured ones are (the slip rate falling
+/// below the measured threshold). A run whose slip comes a little early
+/// or late then hands on a young contact's state, as the measured next
+/// leg starts from one, and not the still-aged or the already-healed
+/// state at the measured time; a run that does not slip hands on its
+/// state there.
+fn next_onset(states: &[SliderState], next: usize, measured: &Measured<'_>) -> usize {
+    let last = states.len() - 1;
+    let stuck = |st: &SliderState| st.v_m_per_s.abs() < measured.threshold_m_per_s;
+    let measured_onset = next.saturating_sub(measured.settle);
+    (1..states.len())
+        .filter(|&i| !stuck(&states[i - 1]) && stuck(&states[i]))
+        .min_by_key(|&i| i.abs_diff(measured_onset))
+        .map_or(next, |i| i + measured.settle)
+        .min(last)
 }
 
 /// `law` on `rig` restarted at every large stick onset of `measured`
@@ -587,10 +615,20 @@ pub fn major_legs(
     let mut start = None;
     for (&(k0, k1), &d) in legs.iter().zip(&drops) {
         let s = *start.get_or_insert(k0);
-        if d >= MINOR_SLIP * large || k1 == legs[legs.len() - 1].1 {
+        if d >= MINOR_SLIP * large {
             out.push((s, k1));
             start = None;
         }
+    }
+    // A leg starts where a large slip ended and ends with the next. The
+    // first onset has no slip of the legs' before it: it is kept only if
+    // the recording's start holds one (else it is a flicker of the
+    // stick's creep, and its state is not a young contact's). The samples
+    // after the last large slip are no leg (a stick without its slip
+    // leaves the leg's strength free): they are the last leg's overhang.
+    let (before, _) = cycle_features(rig, measured.x, &[(0, legs[0].0)], measured.dt_s);
+    if before[0] < MINOR_SLIP * large && out.len() > 1 {
+        out.remove(0);
     }
     out
 }
@@ -664,14 +702,15 @@ pub fn fit(
         psi0: Vec::new(),
         range: (hi - lo).max(f64::MIN_POSITIVE),
     };
-    let (x0, start) = starting_point(&mut problem, mu_mean, drop, slip)?;
+    let starts = starting_point(&mut problem, mu_mean, drop, slip)?;
     // The residuals: the legs' samples and their overhangs.
-    let n = start
+    let n = starts[0]
+        .eval
         .1
         .as_ref()
         .map_or(scored.len(), |b| b.iter().map(Vec::len).sum());
-    let p = x0.len();
-    let settings = lsq::Options {
+    let p = starts[0].x.len();
+    let mut settings = lsq::Options {
         max_iters: options.max_iters,
         tolerance: options.tolerance,
         dof: (n.saturating_sub(p)).max(1) as f64,
@@ -680,11 +719,46 @@ pub fn fit(
         cost_floor: 0.5 * n as f64 * (10.0 * options.rtol).powi(2),
         settled: None,
     };
-    let solution = lsq::solve(&mut problem, x0, start, &settings).map_err(|()| {
+    let unbuilt = |()| {
         StateLawError::Start(RsfSimError::Protocol(
             "the normal equations could not be built at the start".to_string(),
         ))
-    })?;
+    };
+    // Each start solved a few iterations, the best solved on.
+    let mut best: Option<(lsq::Solution<Fit<'_>>, Vec<f64>)> = None;
+    let scouting = starts.len() > 1 && options.max_iters > SCOUT_ITERS;
+    for start in starts {
+        problem.psi0 = start.psi0;
+        let solution = if scouting {
+            settings.max_iters = SCOUT_ITERS;
+            match lsq::solve(&mut problem, start.x, start.eval, &settings) {
+                Ok(s) => s,
+                Err(()) => continue,
+            }
+        } else {
+            lsq::solve(&mut problem, start.x, start.eval, &settings).map_err(unbuilt)?
+        };
+        if best.as_ref().is_none_or(|b| solution.cost < b.0.cost) {
+            best = Some((solution, problem.psi0.clone()));
+        }
+        if !scouting {
+            break;
+        }
+    }
+    let (mut solution, psi0) = best.ok_or(()).map_err(unbuilt)?;
+    problem.psi0 = psi0;
+    if scouting && solution.stop == lsq::Stop::MaxIters {
+        settings.max_iters = options.max_iters - SCOUT_ITERS;
+        let scouted = solution.iterations;
+        solution = lsq::solve(
+            &mut problem,
+            solution.x,
+            (solution.cost, solution.eval),
+            &settings,
+        )
+        .map_err(unbuilt)?;
+        solution.iterations += scouted;
+    }
     Ok(summarise(&problem, &solution, n))
 }
 
@@ -743,6 +817,7 @@ pub fn fit_states(
         .collect();
     let measured = Measured {
         x: &states.x,
+        observed: &states.x_raw,
         v: &states.v,
         stick: &stick,
         dt_s: states.dt_s,
@@ -755,7 +830,7 @@ pub fn fit_states(
 
 mod solve;
 
-use solve::{starting_point, summarise, Fit};
+use solve::{starting_point, summarise, Fit, SCOUT_ITERS};
 
 #[cfg(test)]
 mod tests;

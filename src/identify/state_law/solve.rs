@@ -121,7 +121,7 @@ impl Fit<'_> {
             .x
             .iter()
             .enumerate()
-            .map(|(i, xs)| (xs - self.measured.x[k0 + i]) / self.range)
+            .map(|(i, xs)| (xs - self.measured.observed[k0 + i]) / self.range)
             .collect();
         r.iter().all(|v| v.is_finite()).then_some(r)
     }
@@ -319,7 +319,7 @@ pub(super) fn starting_point(
     mu0: f64,
     drop: f64,
     slip: f64,
-) -> Result<(Vec<f64>, Evaluation), StateLawError> {
+) -> Result<Vec<Start>, StateLawError> {
     use lsq::Problem;
     use rayon::prelude::*;
     let mut candidates = Vec::new();
@@ -368,6 +368,7 @@ pub(super) fn starting_point(
         _ => tuned,
     };
     let mut first_error = None;
+    let mut starts = Vec::new();
     let mut ranked = tuned;
     ranked.sort_by(|a, b| a.0.total_cmp(&b.0));
     for (_, globals) in ranked {
@@ -377,7 +378,7 @@ pub(super) fn starting_point(
             &problem.rig,
             &problem.measured,
             &problem.legs,
-            START_PSI,
+            problem.young_psi(&law),
             problem.options.rtol,
         );
         let run = match chained {
@@ -399,8 +400,18 @@ pub(super) fn starting_point(
         x.extend(psi.iter().map(|&p| problem.offset.internal(p)));
         let eval = problem.evaluate(&x);
         if eval.0.is_finite() {
-            return Ok((x, eval));
+            starts.push(Start {
+                x,
+                eval,
+                psi0: problem.psi0.clone(),
+            });
+            if starts.len() == SCOUTED {
+                break;
+            }
         }
+    }
+    if !starts.is_empty() {
+        return Ok(starts);
     }
     Err(StateLawError::Start(first_error.unwrap_or_else(|| {
         RsfSimError::Protocol(
@@ -413,12 +424,40 @@ pub(super) fn starting_point(
 /// A cost and the residual blocks it was evaluated from.
 type Evaluation = (f64, Option<Vec<Vec<f64>>>);
 
+/// A start of the solve: the point (the law's internal coordinates, then
+/// each leg's offset), its evaluation and each leg's ψ at its onset.
+pub(super) struct Start {
+    pub(super) x: Vec<f64>,
+    pub(super) eval: Evaluation,
+    pub(super) psi0: Vec<f64>,
+}
+
+/// The best-ranked starts that are solved a few iterations each
+/// ([`SCOUT_ITERS`]) before the best of them is solved on: the ranking
+/// by a chained run with one μ0 is rough, and the b–Dc and a–b valleys
+/// hold local minima (on a twin the best-ranked start ended at a = 5
+/// times the truth's, at 7000 more in χ² than the third's solve).
+pub(super) const SCOUTED: usize = 3;
+
+/// Iterations of each scouted start.
+pub(super) const SCOUT_ITERS: u64 = 8;
+
 /// Legs the starts are scored on.
 const START_LEGS: usize = 8;
 
-/// ψ at the first onset of a start's chained run: just after a slip the
-/// contact is young, θ ≈ Dc/v_slip, a few units below the steady state's 0.
-const START_PSI: f64 = -3.0;
+impl Fit<'_> {
+    /// ψ at the first leg's start under `law`: a young contact, its state
+    /// in balance with the slip rate at which the onset is declared (θ =
+    /// Dc/w, w the stick threshold: the slip renewed it, and below w it
+    /// lags the stopping block) and aged by the settle since the onset.
+    fn young_psi(&self, law: &RateState) -> f64 {
+        let m = &self.measured;
+        let w = m.threshold_m_per_s.max(self.rig.pulling_speed());
+        let dc = law.states[0].dc_m;
+        let theta = dc / w + m.settle as f64 * m.dt_s;
+        (law.v0_m_per_s * theta / dc).ln()
+    }
+}
 
 /// The start `theta` (the law's parameters) with μ0 bisected, within two
 /// median drops `drop`, to the measured median stick time over `fit`'s
@@ -442,7 +481,7 @@ fn tune_mu0(fit: &Fit<'_>, theta: &[f64], drop: f64, legs: usize) -> Option<(f64
             &fit.rig,
             &fit.measured,
             &fit.legs[..legs],
-            START_PSI,
+            fit.young_psi(&law),
             fit.options.rtol,
         )
         .ok()
@@ -459,7 +498,7 @@ fn tune_mu0(fit: &Fit<'_>, theta: &[f64], drop: f64, legs: usize) -> Option<(f64
         let slips = d.simulated > 0.2 * d.measured;
         if slips {
             let score = (d.simulated / d.measured).ln().abs();
-            let (_, cost) = rmse_nrmse(fit.measured.x, &r.x, &r.scored);
+            let (_, cost) = rmse_nrmse(fit.measured.observed, &r.x, &r.scored);
             if best.is_none_or(|b| score < b.0) {
                 best = Some((score, mid, cost));
             }
@@ -552,7 +591,7 @@ pub(super) fn summarise(fit: &Fit<'_>, solution: &lsq::Solution<Fit<'_>>, n: usi
     }
     let run = fit.run(x).ok();
     let (rmse_m, nrmse_v) = run.as_ref().map_or((f64::NAN, f64::NAN), |r| {
-        rmse_nrmse(fit.measured.x, &r.x, &r.scored)
+        rmse_nrmse(fit.measured.observed, &r.x, &r.scored)
     });
     let (drop, stick_s) = run.as_ref().map_or(
         (
@@ -582,10 +621,15 @@ pub(super) fn summarise(fit: &Fit<'_>, solution: &lsq::Solution<Fit<'_>>, n: usi
         &fit.rig,
         &fit.measured,
         &fit.legs,
-        fit.psi0.first().copied().unwrap_or(START_PSI),
+        fit.psi0
+            .first()
+            .copied()
+            .unwrap_or_else(|| fit.young_psi(&law)),
         fit.options.rtol,
     )
-    .map_or(f64::NAN, |r| rmse_nrmse(fit.measured.x, &r.x, &r.scored).1);
+    .map_or(f64::NAN, |r| {
+        rmse_nrmse(fit.measured.observed, &r.x, &r.scored).1
+    });
     StateLawFit {
         nrmse_predicted,
         cycle_offset_sd,

@@ -73,6 +73,7 @@ impl Twin {
     fn measured(&self) -> Measured<'_> {
         Measured {
             x: &self.x,
+            observed: &self.x,
             v: &self.v,
             stick: &self.stick,
             dt_s: self.dt,
@@ -124,6 +125,33 @@ fn the_law_restarted_at_each_onset_retraces_its_own_twin() {
 }
 
 #[test]
+fn a_leg_that_slips_late_hands_on_a_young_contact() {
+    // The law a little stronger than the twin's (μ0 + 0.004, half a drop's
+    // tenth): each leg's slip comes late, so at the measured next onset the
+    // simulated block still sticks, its contact aged by the whole stick
+    // (ψ ≈ ln(V·t_stick/Dc) ≈ 5.7). The state handed on is the one a
+    // settle after the leg's own onset: a young contact's, as the measured
+    // next leg starts from (the twin's own ψ at its onsets).
+    let law = twin_law();
+    let t = twin(&law, 20.0, 2000.0);
+    let m = t.measured();
+    let mut strong = law.clone();
+    strong.mu0 += 0.004;
+    let r = resync(&strong, &RIG, &m, t.psi_onset, 1e-8).unwrap();
+    let truth = resync(&law, &RIG, &m, t.psi_onset, 1e-8).unwrap();
+    assert!(r.legs.len() >= 4, "{} legs", r.legs.len());
+    let (_, stick) = medians(&RIG, &m, &r);
+    assert!(stick.simulated > stick.measured, "{stick:?}");
+    for (late, own) in r.psi_onsets.iter().zip(&truth.psi_onsets).skip(1) {
+        assert!(
+            (late - own).abs() < 1.0,
+            "ψ {late} against the twin's {own}"
+        );
+        assert!(*own < 0.0, "a young contact: ψ {own}");
+    }
+}
+
+#[test]
 fn minor_slips_do_not_end_a_leg() {
     // A sawtooth of loading at the pulling speed: every 1 s a large slip
     // (drop 0.04 in μ), and half-way through each stick a small one
@@ -148,6 +176,7 @@ fn minor_slips_do_not_end_a_leg() {
     let v = vec![RIG.belt_speed_m_per_s; n];
     let m = Measured {
         x: &x,
+        observed: &x,
         v: &v,
         stick: &stick,
         dt_s: dt,
@@ -159,11 +188,13 @@ fn minor_slips_do_not_end_a_leg() {
     assert_eq!(all.len(), 11, "{all:?}");
     let major = major_legs(&RIG, &m, &all);
     let starts: Vec<usize> = major.iter().map(|l| l.0).collect();
-    assert_eq!(starts, vec![501, 1001, 2001, 3001, 4001, 5001], "{major:?}");
-    // The first leg starts at the first onset (after a small slip) and
-    // runs to the first large one; each later leg is one large cycle.
-    assert_eq!(major[1], (1001, 2001));
-    assert_eq!(major.last().unwrap().1, n);
+    // The first onset follows a small slip only (the recording starts in
+    // a stick): its state is not a young contact's, and no leg starts
+    // there; each leg is one large cycle, and the stick after the last
+    // large slip is no leg.
+    assert_eq!(starts, vec![1001, 2001, 3001, 4001], "{major:?}");
+    assert_eq!(major[0], (1001, 2001));
+    assert_eq!(major.last().unwrap().1, 5001);
 }
 
 #[test]
@@ -198,7 +229,9 @@ fn the_fit_reproduces_a_stick_slip_twin() {
     // truth's: the fit says stick–slip is expected.
     assert!(f.stiffness_per_m < f.critical_stiffness_per_m, "{f:?}");
     assert!(law.critical_stiffness_per_m() > f.stiffness_per_m);
-    assert_eq!(f.legs, t.measured().legs().len());
+    // Every cycle is a leg but the stick after the last slip (no slip
+    // ends it: its strength would be free).
+    assert_eq!(f.legs, t.measured().legs().len() - 1);
     // μ0, the steady friction at the pulling speed, is pinned by the
     // cycles' mean level.
     assert!(
