@@ -8,6 +8,7 @@ use serde::Serialize;
 
 use crate::error::{Error, Result};
 use crate::identify::rsf::{invert as invert_step, InvertOptions, RsfFit, StepData};
+use crate::identify::state_law::TwinStart;
 use crate::model::rsf::{Evolution, RateState, StateParams};
 use crate::simulate::rsf::{run, Protocol, RunSettings, Slider};
 use crate::table::{Column, Table};
@@ -355,6 +356,9 @@ pub struct StickSlipRequest {
     pub start: Option<PathBuf>,
     /// The fit (JSON).
     pub out: PathBuf,
+    /// A report directory: verdict, parameters, figures (SVG, PNG),
+    /// `overlay.csv`, `metrics.json` and `report.html`.
+    pub report: Option<PathBuf>,
 }
 
 /// The law a start file holds (see [`StickSlipRequest::start`]).
@@ -381,6 +385,8 @@ fn start_law(path: &Path) -> Result<RateState> {
 pub struct StickSlipReport {
     pub recording: PathBuf,
     pub out: PathBuf,
+    /// The report's directory, when one was written.
+    pub report: Option<PathBuf>,
     pub fit: crate::identify::state_law::StateLawFit,
 }
 
@@ -444,7 +450,11 @@ impl fmt::Display for StickSlipReport {
         for w in &fit.warnings {
             writeln!(f, "  warning: {w}")?;
         }
-        write!(f, "  fit written to {}", self.out.display())
+        write!(f, "  fit written to {}", self.out.display())?;
+        if let Some(dir) = &self.report {
+            write!(f, "; report in {}", dir.join("report.html").display())?;
+        }
+        Ok(())
     }
 }
 
@@ -478,10 +488,43 @@ pub fn stick_slip(request: &StickSlipRequest) -> Result<StickSlipReport> {
     };
     let fit = crate::identify::state_law::fit_states(&states, &setup.rig, &options)
         .map_err(|e| Error::from(e).at(&request.recording))?;
+    // The report is built before anything is written: a figure that cannot
+    // be drawn leaves no fit behind.
+    let report = match (&request.report, &fit.run) {
+        (Some(dir), Some(run)) => {
+            let context = crate::report::state_law::StickSlipContext {
+                recording: name.clone(),
+                rig: request.rig.display().to_string(),
+                rig_values: crate::identify::state_law::SpringSlider::of(&setup.rig)
+                    .map_err(|e| Error::from(e).at(&request.rig))?,
+                t_s: &states.t,
+                x_m: &states.x_raw,
+                settings: serde_json::json!({
+                    "options": options,
+                    "belt_speed_m_per_s": setup.rig.belt_speed_m_per_s,
+                }),
+            };
+            let r = crate::report::state_law::build(&fit, run, &context)
+                .map_err(|e| Error::from(e).at(dir.display().to_string()))?;
+            Some((dir, r))
+        }
+        (Some(dir), None) => {
+            return Err(Error::setting(
+                "report",
+                dir.display(),
+                "a fit whose law simulates through its legs at the optimum (it did not: no figures to draw)",
+            ))
+        }
+        (None, _) => None,
+    };
     write_fit(&request.out, &fit)?;
+    if let Some((dir, r)) = report {
+        r.write(dir)?;
+    }
     Ok(StickSlipReport {
         recording: request.recording.clone(),
         out: request.out.clone(),
+        report: request.report.clone(),
         fit,
     })
 }
@@ -510,8 +553,13 @@ pub struct EmulateRequest {
     pub belt_speed_m_per_s: Option<f64>,
     pub duration_s: f64,
     pub sample_rate_hz: f64,
-    /// Transient simulated before the recording starts, s.
+    /// Transient simulated before the recording starts, s (a kicked
+    /// start).
     pub warm_s: f64,
+    /// Start from steady sliding at this speed (an aged contact), the load
+    /// point stepping to the pulling speed at the first sample, instead of
+    /// the kick and the transient.
+    pub start_speed_m_per_s: Option<f64>,
     /// Gaussian noise on the channel, volts (standard deviation).
     pub noise_volts: f64,
     pub seed: u64,
@@ -531,6 +579,8 @@ pub struct EmulateTruth {
     pub duration_s: f64,
     pub sample_rate_hz: f64,
     pub warm_s: f64,
+    /// How the twin started.
+    pub start: TwinStart,
     pub noise_volts: f64,
     pub seed: u64,
     /// (v0·θ/Dc of each state) at the first sample.
@@ -602,8 +652,14 @@ pub fn emulate(request: &EmulateRequest) -> Result<EmulateReport> {
         (
             "warm_s",
             request.warm_s,
-            request.warm_s >= 0.05,
+            request.start_speed_m_per_s.is_some() || request.warm_s >= 0.05,
             "a transient of at least 0.05 s (the kick)",
+        ),
+        (
+            "start_speed_m_per_s",
+            request.start_speed_m_per_s.unwrap_or(1.0),
+            request.start_speed_m_per_s.is_none_or(|v| v > 0.0),
+            "a speed > 0 m/s (the steady sliding the contact aged at)",
         ),
         (
             "noise_volts",
@@ -623,9 +679,16 @@ pub fn emulate(request: &EmulateRequest) -> Result<EmulateReport> {
             "the displacement channel the recording holds",
         )
     })?;
+    let start = match request.start_speed_m_per_s {
+        Some(speed_m_per_s) => TwinStart::Aged { speed_m_per_s },
+        None => TwinStart::Kicked {
+            warm_s: request.warm_s,
+        },
+    };
     let run = slider.twin(
         &request.law,
-        (request.duration_s, request.sample_rate_hz, request.warm_s),
+        (request.duration_s, request.sample_rate_hz),
+        start,
         &RunSettings::default(),
     )?;
     let mut noise = crate::acquire::emulate::Noise::new(request.seed);
@@ -654,7 +717,11 @@ pub fn emulate(request: &EmulateRequest) -> Result<EmulateReport> {
         belt_speed_m_per_s: slider.belt_speed_m_per_s,
         duration_s: request.duration_s,
         sample_rate_hz: request.sample_rate_hz,
-        warm_s: request.warm_s,
+        warm_s: match start {
+            TwinStart::Kicked { warm_s } => warm_s,
+            TwinStart::Aged { .. } => 0.0,
+        },
+        start,
         noise_volts: request.noise_volts,
         seed: request.seed,
         psi_start: run.psi.iter().map(|p| p[0]).collect(),

@@ -52,6 +52,12 @@ pub struct EmulateArgs {
     /// from a kick out of steady sliding).
     #[arg(long, default_value_t = 20.0)]
     warm_s: f64,
+    /// Start instead from steady sliding at this speed, m/s (slower than
+    /// the pull: a contact aged there), the load point stepping to the
+    /// pulling speed at the first sample; the loading is recorded (creep,
+    /// then sliding or a slip), with no transient.
+    #[arg(long = "start-speed-m-per-s", conflicts_with = "warm_s")]
+    start_speed_m_per_s: Option<f64>,
     /// Gaussian noise on the channel, volts (standard deviation).
     #[arg(long, default_value_t = 0.0)]
     noise_volts: f64,
@@ -92,6 +98,11 @@ pub struct StickSlipArgs {
     /// grid of starts.
     #[arg(long, value_name = "FILE")]
     start: Option<PathBuf>,
+    /// Also write a report into this directory: the verdict, the
+    /// parameters, the measured and simulated motion, the state and the
+    /// steady-state line (SVG, PNG, overlay.csv, metrics.json, report.html).
+    #[arg(long)]
+    report: Option<PathBuf>,
     /// The fit (JSON).
     #[arg(long)]
     out: PathBuf,
@@ -373,6 +384,7 @@ pub fn rsf(command: RsfCommand) -> Result<()> {
                 },
                 start: a.start.clone(),
                 out: a.out.clone(),
+                report: a.report.clone(),
             };
             emit(&app::stick_slip(&request)?, a.json)
         }
@@ -387,6 +399,7 @@ pub fn rsf(command: RsfCommand) -> Result<()> {
                 duration_s: a.duration_s,
                 sample_rate_hz: a.sample_rate_hz,
                 warm_s: a.warm_s,
+                start_speed_m_per_s: a.start_speed_m_per_s,
                 noise_volts: a.noise_volts,
                 seed: a.seed,
                 out: a.out.clone(),

@@ -42,6 +42,7 @@ use std::f64::consts::PI;
 
 use serde::Serialize;
 
+use super::regime::RESOLVED_SLIP;
 use super::slips::{interpolate_over, Slips};
 use crate::condition::hampel::Hampel;
 use crate::condition::{DesignError, EllipticSpec, OrderSpec, Sos};
@@ -259,17 +260,22 @@ pub fn welch_density(x: &[f64], sample_rate_hz: f64, segment: usize) -> Vec<(f64
 }
 
 /// The slips' time scale: the lower quartile, the shortest and the median
-/// of the durations (samples) of the well-resolved slips (|jump| ≥ 10σ,
-/// all slips when fewer than three are).
+/// of the durations (samples) of the well-resolved slips (|jump| ≥ 10σ;
+/// when fewer than three are, of those one sample resolves, |jump| ≥
+/// [`RESOLVED_SLIP`] σ: steps below it are no slips, see
+/// [`crate::identify::regime`]).
 fn slip_durations(slips: &Slips) -> Option<(usize, usize, usize)> {
-    let mut d: Vec<usize> = slips
-        .events
-        .iter()
-        .filter(|e| e.jump_m.abs() >= 10.0 * slips.sigma_m)
-        .map(|e| e.duration())
-        .collect();
+    let above = |k: f64| -> Vec<usize> {
+        slips
+            .events
+            .iter()
+            .filter(|e| e.jump_m.abs() >= k * slips.sigma_m)
+            .map(|e| e.duration())
+            .collect()
+    };
+    let mut d = above(10.0);
     if d.len() < 3 {
-        d = slips.events.iter().map(|e| e.duration()).collect();
+        d = above(RESOLVED_SLIP);
     }
     if d.is_empty() {
         return None;

@@ -733,7 +733,13 @@ fn fit_recordings_once(
     let (positive, negative, mut fit) = match fit_characteristics(&points, options, guard_used) {
         Err(IdentifyError::NothingToFit) => {
             let steady = map::steady_points(&segments, options.quantity);
-            if steady.is_empty() {
+            // Every recording has its answer: its steady point where it
+            // slides, else its regime (creep, stuck) in the segments. Only
+            // recordings said to stick and slip without slips to fit fail.
+            let answered = segments
+                .values()
+                .all(|s| s.regime.is_some_and(|r| !r.sticks_and_slips()));
+            if steady.is_empty() && !answered {
                 return Err(map::no_stick_slip(recordings));
             }
             return map::sliding_model(

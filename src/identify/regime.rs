@@ -179,18 +179,37 @@ pub fn assess(states: &States, belt: f64, skip: usize) -> Assessment {
         .slips
         .as_ref()
         .is_some_and(|s| s.fluctuation_ratio > slips::FLUCTUATION_LIMIT);
-    let (regime, reason) = classify(
-        verdict,
-        Runs {
-            stick_fraction: seg.stick_fraction,
-            sticks: n_sticks,
-            sticks_follow: follows,
-            median_stick_s,
-            median_motion_s,
-        },
-        follow_ratio,
-    );
     let window = skip.min(states.len())..states.len();
+    // Steps the staircase found that no single sample resolves are a
+    // smooth drift read as small steps (creep, a slow start), not slips.
+    let unresolved = states.slips.as_ref().filter(|s| {
+        s.verdict == Verdict::StickSlip
+            && !s
+                .events
+                .iter()
+                .any(|e| e.jump_m.abs() >= RESOLVED_SLIP * s.sigma_m)
+    });
+    let (regime, reason, follow_ratio) = match unresolved {
+        Some(s) => {
+            let r = drift_ratio(&states.x_raw[window.clone()], states.dt_s, belt, s.sigma_m);
+            let (regime, reason) = drift(r, s.events.len(), s.sigma_m);
+            (regime, reason, r.map(|r| r.0))
+        }
+        None => {
+            let (regime, reason) = classify(
+                verdict,
+                Runs {
+                    stick_fraction: seg.stick_fraction,
+                    sticks: n_sticks,
+                    sticks_follow: follows,
+                    median_stick_s,
+                    median_motion_s,
+                },
+                follow_ratio,
+            );
+            (regime, reason, follow_ratio)
+        }
+    };
     let sigma_m = states.slips.as_ref().map_or(0.0, |s| s.sigma_m);
     let oscillation = (!regime.sticks_and_slips()).then(|| {
         oscillation(
@@ -217,6 +236,61 @@ pub fn assess(states: &States, belt: f64, skip: usize) -> Assessment {
             reason,
         },
         sliding,
+    }
+}
+
+/// A slip moves the block by at least this many standard deviations of
+/// one sample's noise: a step the raw samples show. The staircase detector
+/// finds steps far below it between long plateaus (their means' errors
+/// shrink with √n), which a smooth drift offers too.
+pub const RESOLVED_SLIP: f64 = 5.0;
+
+/// Within this share of the surface's speed (or three standard errors of
+/// the drift, if more), a drifting block follows it.
+const FOLLOWS_WITHIN: f64 = 0.01;
+
+/// The block's mean speed over the surface's, the least-squares slope of
+/// `x` (spacing `dt_s`, white noise `sigma_m`) over `belt`, and its
+/// standard error; `None` when the surface is still or `x` too short.
+fn drift_ratio(x: &[f64], dt_s: f64, belt: f64, sigma_m: f64) -> Option<(f64, f64)> {
+    let n = x.len();
+    if n < 3 || belt == 0.0 {
+        return None;
+    }
+    let tm = 0.5 * (n - 1) as f64;
+    let xm = x.iter().sum::<f64>() / n as f64;
+    let (mut sxy, mut sxx) = (0.0, 0.0);
+    for (i, v) in x.iter().enumerate() {
+        let d = i as f64 - tm;
+        sxy += d * (v - xm);
+        sxx += d * d;
+    }
+    let scale = dt_s * belt;
+    Some((sxy / sxx / scale, sigma_m / sxx.sqrt() / scale.abs()))
+}
+
+/// The regime of a recording whose staircase steps (`steps` of them) are
+/// each below [`RESOLVED_SLIP`] σ (`sigma_m`) of one sample, from its drift
+/// ([`drift_ratio`]): it follows the surface (stuck), lags it (creep) or
+/// is still (steady sliding).
+fn drift(ratio: Option<(f64, f64)>, steps: usize, sigma_m: f64) -> (Regime, String) {
+    let why = format!(
+        "the staircase's {steps} step(s) are each below {RESOLVED_SLIP} σ of one sample (σ = {sigma_m:.3e} m): a smooth drift read as small steps, not slips"
+    );
+    match ratio {
+        Some((r, se)) if r >= 1.0 - FOLLOWS_WITHIN.max(3.0 * se) => (
+            Regime::Stuck,
+            format!("{why}; the block follows the surface (at {r:.3} of its speed)"),
+        ),
+        Some((r, se)) if r > STILL_RATIO => (
+            Regime::Creep,
+            format!("{why}; the block moves at {r:.3} ± {se:.3} of the surface's speed: the contact slides slowly under a rising load"),
+        ),
+        Some((r, _)) => (
+            Regime::SteadySliding,
+            format!("{why}; the block is still (at {r:.3} of the surface's speed): it slides steadily"),
+        ),
+        None => (Regime::Stuck, format!("{why}; the surface is still")),
     }
 }
 

@@ -78,7 +78,7 @@ impl SpringSlider {
     }
 
     /// The slip rate along the pull of a block moving at v (rig frame).
-    fn slip_rate(&self, v: f64) -> f64 {
+    pub fn slip_rate(&self, v: f64) -> f64 {
         self.direction() * (v - self.belt_speed_m_per_s)
     }
 
@@ -89,6 +89,21 @@ impl SpringSlider {
         let e = self.direction();
         (-e * s, self.belt_speed_m_per_s + e * w)
     }
+}
+
+/// How a twin ([`SpringSlider::twin`]) starts.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum TwinStart {
+    /// From steady sliding at 1.2 times the pulling speed for 50 ms, a kick
+    /// that an unstable slider grows into stick–slip, then `warm_s` (≥ the
+    /// kick's 50 ms) of transient not returned.
+    Kicked { warm_s: f64 },
+    /// From steady sliding at `speed_m_per_s` (slower than the pull: a
+    /// contact aged at that speed), the load point stepping to the pulling
+    /// speed at the first sample: the spring's loading from there is
+    /// returned (a contact that creeps before it slides, or slips).
+    Aged { speed_m_per_s: f64 },
 }
 
 /// A stick–slip twin: the slider run with a known law, in the rig's frame.
@@ -127,26 +142,38 @@ impl SpringSlider {
     }
 
     /// `seconds` of the slider with `law` at its pulling speed, sampled at
-    /// `rate_hz`, after `warm_s` of transient (not returned): from steady
-    /// sliding at 1.2 times the pulling speed for 50 ms, a kick that an
-    /// unstable slider grows into stick–slip. Time starts at 0 after the
-    /// transient; x is measured from the spring's unstretched length.
+    /// `rate_hz`, from `start` ([`TwinStart`]): after a kick and a
+    /// transient not returned, or from an aged contact at the first
+    /// sample. Time starts at 0 at the first sample; x is measured from the
+    /// spring's unstretched length.
     ///
     /// # Errors
     /// [`RsfSimError`] for a law or settings the simulator refuses.
     pub fn twin(
         &self,
         law: &RateState,
-        (seconds, rate_hz, warm_s): (f64, f64, f64),
+        (seconds, rate_hz): (f64, f64),
+        start: TwinStart,
         settings: &RunSettings,
     ) -> Result<TwinRun, RsfSimError> {
         let v = self.pulling_speed();
-        let protocol = crate::simulate::rsf::Protocol {
-            segments: vec![(0.05, 1.2 * v), (warm_s - 0.05 + seconds, v)],
+        let (segments, first, warm_s) = match start {
+            TwinStart::Kicked { warm_s } => (
+                vec![(0.05, 1.2 * v), (warm_s - 0.05 + seconds, v)],
+                1.2 * v,
+                warm_s,
+            ),
+            // The step to the pulling speed right after the first sample.
+            TwinStart::Aged { speed_m_per_s } => (
+                vec![(1e-9, speed_m_per_s), (seconds - 1e-9, v)],
+                speed_m_per_s,
+                0.0,
+            ),
         };
+        let protocol = crate::simulate::rsf::Protocol { segments };
         let out =
             crate::simulate::rsf::run(law, &self.slider(), &protocol, 1.0 / rate_hz, settings)?;
-        let s0 = law.steady_mu(1.2 * v) * self.normal_force_n / self.stiffness_n_per_m;
+        let s0 = law.steady_mu(first) * self.normal_force_n / self.stiffness_n_per_m;
         let skip = out.t_s.partition_point(|&t| t < warm_s - 1e-9 / rate_hz);
         let mut run = TwinRun {
             t_s: Vec::new(),
@@ -339,6 +366,10 @@ pub struct StateLawFit {
     /// nuisance), the comparison's resynchronised run for a state law.
     pub nrmse_predicted: f64,
     pub warnings: Vec<String>,
+    /// The resynchronised run at the fit (the report's figures); not in
+    /// the fit's JSON.
+    #[serde(skip)]
+    pub run: Option<Resync>,
 }
 
 /// A resynchronised run of a state law.

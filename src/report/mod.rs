@@ -7,6 +7,7 @@ pub mod driven;
 pub mod figures;
 pub mod html;
 pub mod plot;
+pub mod state_law;
 pub mod tribometer;
 pub mod verdict;
 

@@ -178,7 +178,12 @@ fn emulate(dir: &std::path::Path, name: &str, extra: &[&str]) -> std::path::Path
             .args([
                 "--mu0", "0.35", "--a", "0.005", "--b", "0.008", "--dc-m", "0.5e-6",
             ])
-            .args(["--v0-m-per-s", "42e-6", "--duration-s", "12"])
+            .args(["--v0-m-per-s", "42e-6"])
+            .args(if extra.contains(&"--duration-s") {
+                &[][..]
+            } else {
+                &["--duration-s", "12"][..]
+            })
             .args(extra)
             .arg("--out")
             .arg(&out),
@@ -305,4 +310,130 @@ fn a_start_file_without_a_law_is_refused_by_name_and_nothing_is_written() {
         "{err}"
     );
     assert!(!out.exists());
+}
+
+/// `identify` of an `rsf emulate` twin with `law` (a, b) and `extra`
+/// settings, 0.5 mV of noise (0.9 µm of x): the model file's segment.
+fn regime_of(
+    dir: &std::path::Path,
+    name: &str,
+    law: [&str; 2],
+    extra: &[&str],
+) -> serde_json::Value {
+    let twin = dir.join(name);
+    run_ok(
+        bin()
+            .args(["rsf", "emulate", "--rig"])
+            .arg(repo("fixtures/colas2019/rig.toml"))
+            .args([
+                "--mu0", "0.35", "--a", law[0], "--b", law[1], "--dc-m", "0.5e-6",
+            ])
+            .args(["--v0-m-per-s", "42e-6", "--noise-volts", "0.0005"])
+            .args(extra)
+            .arg("--out")
+            .arg(&twin),
+    );
+    let model = dir.join(format!("{name}.model.json"));
+    run_ok(
+        bin()
+            .arg("identify")
+            .arg(&twin)
+            .arg("--rig")
+            .arg(repo("fixtures/colas2019/rig.toml"))
+            .args(["--time-column", "t_s", "--out"])
+            .arg(&model),
+    );
+    let m: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&model).unwrap()).unwrap();
+    // The model's one segment (keyed by the recording's path).
+    let segments = m["segments"].as_object().expect("segments");
+    assert_eq!(segments.len(), 1);
+    segments.values().next().unwrap().clone()
+}
+
+#[test]
+fn rate_and_state_twins_creep_slide_and_stick_slip_and_each_is_named() {
+    // The paper-on-paper rig at 42 µm/s with a rate-and-state law:
+    // - velocity strengthening (a > b), from a contact aged at V/100, the
+    //   first 0.7 s of the loading: the block lags the surface more and
+    //   more without a slip (creep). The staircase detector reads the
+    //   smooth lag as two steps below the noise of one sample; they are no
+    //   slips, and the recording is an answer, not an error;
+    // - the same law after the kick and 20 s: steady sliding at μss(V) = μ0
+    //   (v0 = V), the friction within 1 % of it;
+    // - velocity weakening (b > a, k below (b − a)/Dc): stick–slip.
+    let dir = scratch("rsf-regimes");
+    let creep = regime_of(
+        &dir,
+        "creep.csv",
+        ["0.008", "0.005"],
+        &["--duration-s", "0.7", "--start-speed-m-per-s", "0.42e-6"],
+    );
+    assert_eq!(creep["regime"], "creep", "{creep}");
+    let r = creep["regime_evidence"]["follow_ratio"].as_f64().unwrap();
+    assert!(r > 0.5 && r < 0.99, "follow ratio {r}");
+    let steady = regime_of(
+        &dir,
+        "steady.csv",
+        ["0.008", "0.005"],
+        &["--duration-s", "10"],
+    );
+    assert_eq!(steady["regime"], "steady-sliding", "{steady}");
+    let mu = steady["sliding_coefficient"]["value"].as_f64().unwrap();
+    assert!((mu.abs() / 0.35 - 1.0).abs() < 0.01, "μ {mu}");
+    let slips = regime_of(
+        &dir,
+        "slips.csv",
+        ["0.005", "0.008"],
+        &["--duration-s", "12"],
+    );
+    assert_eq!(slips["regime"], "stick-slip", "{slips}");
+}
+
+#[test]
+fn a_stick_slip_fit_writes_its_report_verdict_first() {
+    // 20 s of the twin (five stick onsets, four legs), started from its
+    // truth for two iterations: the report's verdict passes (drops and
+    // stick times within 10 %, NRMSE within 5 %, k/N below the law's
+    // critical stiffness), its figures and tables are there, and the fit
+    // file beside it.
+    let dir = scratch("rsf-stick-slip-report");
+    let twin = emulate(
+        &dir,
+        "twin.csv",
+        &["--duration-s", "20", "--noise-volts", "0.0005"],
+    );
+    let report = dir.join("report");
+    let out = run_ok(
+        bin()
+            .args(["rsf", "stick-slip"])
+            .arg(&twin)
+            .arg("--rig")
+            .arg(repo("fixtures/colas2019/rig.toml"))
+            .args(["--time-column", "t_s", "--max-iters", "2", "--start"])
+            .arg(dir.join("twin.csv.truth.json"))
+            .arg("--out")
+            .arg(dir.join("fit.json"))
+            .arg("--report")
+            .arg(&report),
+    );
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert!(text.contains("report.html"), "{text}");
+    let metrics: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(report.join("metrics.json")).unwrap())
+            .unwrap();
+    assert_eq!(metrics["verdict"], "pass", "{}", metrics["criteria"]);
+    assert_eq!(metrics["criteria"].as_array().unwrap().len(), 4);
+    let page = std::fs::read_to_string(report.join("report.html")).unwrap();
+    let verdict = page.find("Verdict").unwrap();
+    assert!(verdict < page.find("state_law_overlay").unwrap());
+    for f in [
+        "state_law_overlay.svg",
+        "state_law_theta.png",
+        "state_law_steady_state.svg",
+        "overlay.csv",
+    ] {
+        assert!(report.join(f).exists(), "{f}");
+    }
+    assert!(dir.join("fit.json").exists());
 }

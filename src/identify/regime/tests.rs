@@ -166,6 +166,39 @@ fn a_slow_drift_without_slips_is_creep_and_a_still_block_slides() {
 }
 
 #[test]
+fn a_drift_ratio_is_a_lines_slope_with_its_white_noise_error() {
+    // x = 0.8·belt·t exactly: the slope's ratio is 0.8; its standard error
+    // is σ/√Σ(tᵢ − t̄)² over belt, Σ(i − ī)² = n(n² − 1)/12 in samples.
+    let (dt, belt, sigma, n) = (1e-3, -42e-6, 1e-6, 701usize);
+    let x: Vec<f64> = (0..n).map(|i| 0.8 * belt * i as f64 * dt).collect();
+    let (r, se) = drift_ratio(&x, dt, belt, sigma).unwrap();
+    assert!((r - 0.8).abs() < 1e-12, "{r}");
+    let sxx = (n * (n * n - 1)) as f64 / 12.0;
+    let want = sigma / sxx.sqrt() / (dt * belt.abs());
+    assert!((se / want - 1.0).abs() < 1e-12, "{se} against {want}");
+    assert!(drift_ratio(&x, dt, 0.0, sigma).is_none());
+    assert!(drift_ratio(&x[..2], dt, belt, sigma).is_none());
+}
+
+#[test]
+fn unresolved_steps_are_a_drift_named_by_how_far_it_follows() {
+    // A block that lags the surface by 4 % (± 0.4 %) creeps; within 1 %
+    // (or three of its errors) it follows (stuck); still, it slides.
+    let creep = drift(Some((0.958, 0.004)), 2, 9e-7);
+    assert_eq!(creep.0, Regime::Creep, "{}", creep.1);
+    assert!(
+        creep.1.contains("2 step(s)") && creep.1.contains("0.958"),
+        "{}",
+        creep.1
+    );
+    assert_eq!(drift(Some((0.995, 0.001)), 2, 9e-7).0, Regime::Stuck);
+    // A noisy drift 3 % short of the surface's speed follows it within 3 σ.
+    assert_eq!(drift(Some((0.97, 0.011)), 2, 9e-7).0, Regime::Stuck);
+    assert_eq!(drift(Some((0.03, 0.004)), 2, 9e-7).0, Regime::SteadySliding);
+    assert_eq!(drift(None, 2, 9e-7).0, Regime::Stuck);
+}
+
+#[test]
 fn runs_at_the_ends_are_not_timed_and_slips_in_a_row_are_one_motion() {
     use super::super::segment::Interval;
     let iv = |motion, start, end| Interval {

@@ -631,6 +631,7 @@ pub(super) fn summarise(fit: &Fit<'_>, solution: &lsq::Solution<Fit<'_>>, n: usi
         rmse_nrmse(fit.measured.observed, &r.x, &r.scored).1
     });
     StateLawFit {
+        run,
         nrmse_predicted,
         cycle_offset_sd,
         critical_stiffness_per_m: law.critical_stiffness_per_m(),

@@ -43,7 +43,8 @@ fn twin(law: &RateState, seconds: f64, rate_hz: f64) -> Twin {
     let run = RIG
         .twin(
             law,
-            (seconds, rate_hz, 20.0),
+            (seconds, rate_hz),
+            TwinStart::Kicked { warm_s: 20.0 },
             &RunSettings {
                 rtol: 1e-10,
                 ..RunSettings::default()
