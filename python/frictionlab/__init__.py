@@ -952,6 +952,10 @@ __all__ = [
     "lyapunov",
     "poincare",
     "read",
+    "rsf_emulate",
+    "rsf_invert",
+    "rsf_simulate",
+    "rsf_stick_slip",
     "run",
     "simulate",
     "sosfilt",
@@ -1043,3 +1047,72 @@ def rsf_invert(
     fit["mu_fitted"] = fitted
     _warn(fit["warnings"])
     return fit
+
+
+def rsf_emulate(
+    rig,
+    out,
+    *,
+    a: float,
+    b,
+    dc_m,
+    mu0: float = 0.6,
+    v0_m_per_s: float = 1e-6,
+    evolution: str = "ageing",
+    belt_speed_m_per_s: Optional[float] = None,
+    duration_s: float = 60.0,
+    sample_rate_hz: float = 1000.0,
+    warm_s: float = 20.0,
+    start_speed_m_per_s: Optional[float] = None,
+    noise_volts: float = 0.0,
+    seed: int = 1,
+) -> Dict[str, Any]:
+    """A block-only rig's recording made by a (regularised) rate-and-state
+    law on its inertial spring-slider, as ``frictionlab rsf emulate``:
+    ``out`` (``t_s`` and the displacement channel in volts, with seeded
+    Gaussian noise) and ``out.truth.json`` beside it. From steady sliding
+    kicked to 1.2 times the pulling speed after ``warm_s`` of transient, or,
+    with ``start_speed_m_per_s``, from a contact aged at that speed, the
+    loading recorded (creep twins). Returns what was written (``samples``,
+    ``truth``, the files).
+    """
+    bs = [float(b)] if np.ndim(b) == 0 else [float(x) for x in b]
+    dcs = [float(dc_m)] if np.ndim(dc_m) == 0 else [float(x) for x in dc_m]
+    return _native.rsf_emulate(
+        _path(rig), _path(out),
+        (float(mu0), float(a), bs, dcs, float(v0_m_per_s), evolution),
+        belt_speed_m_per_s, float(duration_s), float(sample_rate_hz), float(warm_s),
+        start_speed_m_per_s, float(noise_volts), int(seed),
+    )
+
+
+def rsf_stick_slip(
+    recording,
+    rig,
+    out,
+    *,
+    time_column: Optional[str] = None,
+    belt_speed_m_per_s: Optional[float] = None,
+    evolution: str = "ageing",
+    states: int = 1,
+    max_iters: int = 60,
+    start=None,
+    report=None,
+) -> Dict[str, Any]:
+    """Fit a rate-and-state law to a block-only rig's stick-slip recording
+    by output error through the simulator with inertia, as ``frictionlab
+    rsf stick-slip`` (docs/rsf.md): returns ``{"fit": ..., "out": ...,
+    "report": ...}``, the fit with ``law``, ``stderr`` (statistical),
+    ``nrmse``, ``drop`` and ``stick_s`` (measured and simulated medians),
+    ``critical_stiffness_per_m``, ``warnings``. ``start`` is a JSON file
+    holding a law (a twin's truth, an ``rsf invert`` fit) to start from;
+    ``report`` a directory for the report. Warnings are also issued as
+    Python warnings.
+    """
+    done = _native.rsf_stick_slip(
+        _path(recording), _path(rig), _path(out), time_column, belt_speed_m_per_s,
+        evolution, int(states), int(max_iters),
+        None if start is None else _path(start), None if report is None else _path(report),
+    )
+    _warn(done["fit"]["warnings"])
+    return done

@@ -634,6 +634,92 @@ fn rsf_simulate<'py>(
     table_dict(py, table)
 }
 
+/// A stick–slip twin of a rate-and-state law on a block-only rig, as
+/// `rsf emulate` writes it: the report (files, samples, truth) as JSON.
+#[pyfunction]
+#[allow(clippy::too_many_arguments)]
+fn rsf_emulate<'py>(
+    py: Python<'py>,
+    rig: PathBuf,
+    out: PathBuf,
+    law: (f64, f64, Vec<f64>, Vec<f64>, f64, String),
+    belt_speed_m_per_s: Option<f64>,
+    duration_s: f64,
+    sample_rate_hz: f64,
+    warm_s: f64,
+    start_speed_m_per_s: Option<f64>,
+    noise_volts: f64,
+    seed: u64,
+) -> PyResult<Bound<'py, PyAny>> {
+    use frictionlab::app::rsf as app;
+    use frictionlab::model::rsf::Evolution;
+    let raised = |e: Error| raise(py, &e);
+    let (mu0, a, b, dc_m, v0_m_per_s, evolution) = law;
+    let evolution = choice::<Evolution>(py, "evolution", &evolution)?;
+    // The slider has a mass: the law must be defined at v = 0.
+    let law = app::law(mu0, a, &b, &dc_m, v0_m_per_s, evolution, true).map_err(raised)?;
+    let request = app::EmulateRequest {
+        rig,
+        law,
+        belt_speed_m_per_s,
+        duration_s,
+        sample_rate_hz,
+        warm_s,
+        start_speed_m_per_s,
+        noise_volts,
+        seed,
+        out,
+    };
+    let report = detached(py, |_| app::emulate(&request))?;
+    json_value(py, &report)
+}
+
+/// A rate-and-state law fitted to a block-only rig's stick–slip recording
+/// by output error through the simulator, as `rsf stick-slip`: the fit as
+/// JSON (with `report`, a report directory, too).
+#[pyfunction]
+#[allow(clippy::too_many_arguments)]
+fn rsf_stick_slip<'py>(
+    py: Python<'py>,
+    recording: PathBuf,
+    rig: PathBuf,
+    out: PathBuf,
+    time_column: Option<String>,
+    belt_speed_m_per_s: Option<f64>,
+    evolution: &str,
+    states: usize,
+    max_iters: u64,
+    start: Option<PathBuf>,
+    report: Option<PathBuf>,
+) -> PyResult<Bound<'py, PyAny>> {
+    use frictionlab::app::rsf as app;
+    use frictionlab::identify::state_law::StateLawOptions;
+    use frictionlab::model::rsf::Evolution;
+    let request = app::StickSlipRequest {
+        recording,
+        rig,
+        identify: frictionlab::app::identify::IdentifyRequest {
+            belt_speeds_m_per_s: belt_speed_m_per_s.into_iter().collect(),
+            read: frictionlab::acquire::ReadOptions {
+                time_column,
+                ..Default::default()
+            },
+            ..Default::default()
+        },
+        options: StateLawOptions {
+            evolution: choice::<Evolution>(py, "evolution", evolution)?,
+            states,
+            max_iters,
+            ..StateLawOptions::default()
+        },
+        start,
+        out,
+        report,
+    };
+    let done = detached(py, |_| app::stick_slip(&request))?;
+    json_value(py, &done)
+}
+
 /// The inversion of a velocity step: (the fit as `rsf invert --json`
 /// writes it, the fitted friction).
 #[pyfunction]
@@ -1280,6 +1366,8 @@ fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(run, m)?)?;
     m.add_function(wrap_pyfunction!(rsf_simulate, m)?)?;
     m.add_function(wrap_pyfunction!(rsf_invert, m)?)?;
+    m.add_function(wrap_pyfunction!(rsf_emulate, m)?)?;
+    m.add_function(wrap_pyfunction!(rsf_stick_slip, m)?)?;
     m.add_class::<NativeModel>()?;
     Ok(())
 }

@@ -217,10 +217,7 @@ pub fn build(
 ) -> Result<Report, ReportError> {
     let criteria = verdict(model, c);
     let figs = figures(model, rec, c, q)?;
-    let rendered: Vec<(Rendered, String)> = figs
-        .iter()
-        .map(|(f, size, cap)| Ok((Rendered::of(f, *size)?, cap.clone())))
-        .collect::<Result<_, ReportError>>()?;
+    let rendered: Vec<(Rendered, String)> = super::render_captioned(&figs)?;
     let mut warnings = c.warnings.clone();
     for b in [&model.positive, &model.negative].into_iter().flatten() {
         warnings.extend(b.warnings.iter().cloned());
@@ -238,13 +235,7 @@ pub fn build(
         "warnings": warnings,
         "settings": context.settings,
     });
-    Ok(Report {
-        figures: rendered.into_iter().map(|(r, _)| r).collect(),
-        overlay,
-        metrics,
-        html: out,
-        warnings,
-    })
+    Ok(Report::of_page(rendered, overlay, metrics, out, warnings))
 }
 
 /// The page: the verdict and its `criteria`, the `warnings`, what was

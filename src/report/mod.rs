@@ -378,7 +378,38 @@ fn metrics_json(
     })
 }
 
+/// Figures drawn at their sizes, each with its caption.
+///
+/// # Errors
+/// [`ReportError::Plot`] naming a figure that cannot be drawn.
+pub(crate) fn render_captioned(
+    figures: &[(Figure, (u32, u32), String)],
+) -> Result<Vec<(Rendered, String)>, ReportError> {
+    figures
+        .iter()
+        .map(|(f, size, cap)| Ok((Rendered::of(f, *size)?, cap.clone())))
+        .collect()
+}
+
 impl Report {
+    /// A page's report from its figures with their captions (shown in the
+    /// page), the overlay table, `metrics.json`, the page and its warnings.
+    pub(crate) fn of_page(
+        rendered: Vec<(Rendered, String)>,
+        overlay: Table,
+        metrics: serde_json::Value,
+        html: String,
+        warnings: Vec<String>,
+    ) -> Report {
+        Report {
+            figures: rendered.into_iter().map(|(r, _)| r).collect(),
+            overlay,
+            metrics,
+            html,
+            warnings,
+        }
+    }
+
     /// Builds the report of `comparison` (of `model` on the recording whose
     /// conditioned `states` it used; `guard` the samples skipped next to
     /// stick/slip boundaries for the characteristic figures). Nothing is

@@ -252,10 +252,7 @@ pub fn build(
     c: &StickSlipContext<'_>,
 ) -> Result<Report, ReportError> {
     let criteria = verdict(fit);
-    let rendered: Vec<(Rendered, String)> = figures(fit, run, c)
-        .iter()
-        .map(|(f, size, cap)| Ok((Rendered::of(f, *size)?, cap.clone())))
-        .collect::<Result<_, ReportError>>()?;
+    let rendered: Vec<(Rendered, String)> = super::render_captioned(&figures(fit, run, c))?;
     let mut warnings = fit.warnings.clone();
     warnings.push("the standard errors are statistical only: they take the displacement's residuals as white noise and leave out the legs' starts (stretch, state) as the conditioning gives them".into());
     let grade = overall(&criteria);
@@ -308,13 +305,7 @@ pub fn build(
         .with("x_law_m", Column::F64(run.x[..n].to_vec()))
         .with("theta_s", Column::F64(run.theta_s[..n].to_vec()))
         .with("mu_law", Column::F64(run.mu[..n].to_vec()));
-    Ok(Report {
-        figures: rendered.into_iter().map(|(r, _)| r).collect(),
-        overlay,
-        metrics,
-        html: out,
-        warnings,
-    })
+    Ok(Report::of_page(rendered, overlay, metrics, out, warnings))
 }
 
 #[cfg(test)]

@@ -297,10 +297,7 @@ pub fn build(
         Quantity::Force => "N",
         Quantity::Coefficient => "F/N",
     };
-    let rendered: Vec<(Rendered, String)> = figures(c, unit)
-        .iter()
-        .map(|(f, size, cap)| Ok((Rendered::of(f, *size)?, cap.clone())))
-        .collect::<Result<_, ReportError>>()?;
+    let rendered: Vec<(Rendered, String)> = super::render_captioned(&figures(c, unit))?;
     let mut warnings = c.warnings.clone();
     if let Some(d) = &model.dynamic {
         let fit = d.fit.iter().flat_map(|f| f.warnings.iter());
@@ -362,11 +359,5 @@ pub fn build(
             "stroke",
             Column::F64(c.stroke.iter().map(|s| *s as f64).collect()),
         );
-    Ok(Report {
-        figures: rendered.into_iter().map(|(r, _)| r).collect(),
-        overlay,
-        metrics,
-        html: out,
-        warnings,
-    })
+    Ok(Report::of_page(rendered, overlay, metrics, out, warnings))
 }
