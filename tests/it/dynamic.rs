@@ -93,6 +93,47 @@ fn the_real_tribometer_is_far_better_fitted_by_a_dynamic_law() {
 }
 
 #[test]
+fn a_static_curve_the_folds_do_not_determine_is_not_scored() {
+    // LuGre with a shaped Stribeck curve as its static part: the real
+    // tribometer's sliding speeds barely span a fall, and a fold refitted
+    // without its strokes has parameters with errors wider than the
+    // measured forces (`ts` ± 38 N against forces of 2.6 N). Scored where
+    // it extrapolates, such a curve gave a held-out RMS of 1.3e8 N; now the
+    // static candidate is left unscored, with the reason.
+    use frictionlab::identify::select::FormChoice;
+    use frictionlab::model::form::stribeck_shape;
+    let settings = IdentifySettings {
+        read: frictionlab::acquire::ReadOptions {
+            from_s: Some(3.789),
+            ..Default::default()
+        },
+        positive: Some(FormChoice::Form(stribeck_shape::FORM)),
+        negative: Some(FormChoice::Form(stribeck_shape::FORM)),
+        law: Some("lugre".parse().unwrap()),
+        ..IdentifySettings::default()
+    };
+    let r = identify_files(
+        &[recording()],
+        &rig(),
+        &settings.tribometer().unwrap(),
+        &mut frictionlab::app::Quiet,
+    )
+    .unwrap();
+    let d = r.model.dynamic.as_ref().unwrap();
+    let st = &d.candidates[0];
+    assert_eq!(st.name, "static");
+    assert!(st.heldout_rmse.is_none(), "{st:?}");
+    let note = st.note.as_deref().unwrap();
+    assert!(
+        note.contains("not determined") && note.contains("fold"),
+        "{note}"
+    );
+    // The law's own held-out error is a force of the recording's size.
+    let lugre = d.candidates.iter().find(|c| c.name == "lugre").unwrap();
+    assert!(lugre.heldout_rmse.unwrap() < 2.6, "{lugre:?}");
+}
+
+#[test]
 fn identify_and_compare_write_a_model_and_a_report_from_the_command_line() {
     let dir = scratch("cli");
     let model = dir.join("tribo.json");

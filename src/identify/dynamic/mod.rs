@@ -459,9 +459,17 @@ pub fn identify(
         heldout_rmse_se: None,
         note: Some("the static curve alone (memoryless), scored on the moving samples".into()),
     }];
-    if let Some((r, se)) = ctx.static_heldout() {
-        candidates[0].heldout_rmse = Some(r);
-        candidates[0].heldout_rmse_se = Some(se);
+    match ctx.static_heldout() {
+        Ok(Some((r, se))) => {
+            candidates[0].heldout_rmse = Some(r);
+            candidates[0].heldout_rmse_se = Some(se);
+        }
+        Ok(None) => {}
+        Err(why) => {
+            candidates[0].note = Some(format!(
+                "the static curve alone (memoryless): not scored on held-out strokes, a fold's curve is not determined ({why})"
+            ));
+        }
     }
     let wanted: Vec<(Dynamic, usize)> = match settings.law {
         LawChoice::Law(l) => vec![(l, settings.elements.unwrap_or(l.default_elements()))],
@@ -654,8 +662,12 @@ impl Context<'_> {
     }
 
     /// The static curve's held-out error: refitted without each fold's
-    /// sliding samples, scored on the fold's moving samples.
-    fn static_heldout(&self) -> Option<(f64, f64)> {
+    /// sliding samples, scored on the fold's moving samples; `Err` with
+    /// the reason where a fold's curve is not determined (its parameters
+    /// beyond the measured forces or its errors wider than them: scored
+    /// where it extrapolates, such a curve gives numbers that mean
+    /// nothing), `Ok(None)` where it cannot be scored.
+    fn static_heldout(&self) -> Result<Option<(f64, f64)>, String> {
         let mut per = Vec::new();
         for f in 0..self.folds {
             let keep = |s: usize| s % self.folds != f;
@@ -667,9 +679,17 @@ impl Context<'_> {
                     force: &fo,
                     weight: None,
                 };
-                let fit =
-                    fit_branch(form, &data, &FitOptions::default().within_speed_range()).ok()?;
-                curves.push(fit.curve()?);
+                let Ok(fit) = fit_branch(form, &data, &FitOptions::default().within_speed_range())
+                else {
+                    return Ok(None);
+                };
+                if let Some(why) = select::meaningless(&fit, select::max_force(&data)) {
+                    return Err(format!("fold {} of {}: {why}", f + 1, self.folds));
+                }
+                let Some(curve) = fit.curve() else {
+                    return Ok(None);
+                };
+                curves.push(curve);
             }
             let (ss, k) = (0..self.force.len())
                 .filter(|&i| self.moving[i] && self.fold_of(i) == f)
@@ -677,7 +697,7 @@ impl Context<'_> {
                 .fold((0.0, 0usize), |(a, k), v| (a + v, k + 1));
             per.push((ss, k));
         }
-        heldout_of(&per)
+        Ok(heldout_of(&per))
     }
 
     /// Fits `law` with `elements` elements, its uncertainties and its
