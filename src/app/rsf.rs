@@ -438,9 +438,10 @@ impl fmt::Display for StickSlipReport {
         )?;
         writeln!(
             f,
-            "  k/N = {:.4e} /m against the law's critical (b − a)/Dc = {:.4e} /m: stick–slip {}",
+            "  k/N = {:.4e} /m against the law's critical (b − a)/Dc = {:.4e} ± {:.2e} /m: stick–slip {}",
             fit.stiffness_per_m,
             fit.critical_stiffness_per_m,
+            fit.critical_stiffness_stderr_per_m,
             if fit.stiffness_per_m < fit.critical_stiffness_per_m {
                 "expected"
             } else {

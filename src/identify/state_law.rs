@@ -353,6 +353,10 @@ pub struct StateLawFit {
     /// below k_c steady sliding is unstable and stick–slip is expected.
     pub stiffness_per_m: f64,
     pub critical_stiffness_per_m: f64,
+    /// Its standard error from the parameters' errors and correlations
+    /// (the delta method; statistical, as theirs): the combination the
+    /// cycles determine best where a, b and Dc trade off along a valley.
+    pub critical_stiffness_stderr_per_m: f64,
     /// The median force drop (in units of μ, k·Δs/N) and stick time (s) per
     /// cycle, measured and simulated.
     pub drop: Medians,
@@ -627,6 +631,54 @@ fn medians(rig: &SpringSlider, measured: &Measured<'_>, run: &Resync) -> (Median
 /// homogeneous law predicts the large cycle, and the small slips within it
 /// are part of what it must reproduce (as creep or as small slips).
 pub const MINOR_SLIP: f64 = 0.25;
+
+/// The standard error of `law`'s critical stiffness (b_total − a)/Dc_min
+/// by the delta method, from the parameters' standard errors `stderr` and
+/// correlations `correlation` (keys `p:q` in either order, the fit's
+/// names `a`, `b1`, `dc1_m`, `b2`, `dc2_m`); NaN where one is missing.
+pub fn critical_stiffness_stderr(
+    law: &RateState,
+    stderr: &BTreeMap<String, f64>,
+    correlation: &BTreeMap<String, f64>,
+) -> f64 {
+    let (j, dc) = law
+        .states
+        .iter()
+        .enumerate()
+        .fold((0, f64::INFINITY), |m, (i, s)| {
+            if s.dc_m < m.1 {
+                (i, s.dc_m)
+            } else {
+                m
+            }
+        });
+    let weakening = law.b_total() - law.a;
+    // ∂k_c/∂p for each fitted parameter.
+    let mut grad: Vec<(String, f64)> = vec![("a".into(), -1.0 / dc)];
+    for (i, _) in law.states.iter().enumerate() {
+        grad.push((format!("b{}", i + 1), 1.0 / dc));
+    }
+    grad.push((format!("dc{}_m", j + 1), -weakening / (dc * dc)));
+    let r = |p: &str, q: &str| -> Option<f64> {
+        if p == q {
+            return Some(1.0);
+        }
+        correlation
+            .get(&format!("{p}:{q}"))
+            .or_else(|| correlation.get(&format!("{q}:{p}")))
+            .copied()
+    };
+    let mut var = 0.0;
+    for (p, gp) in &grad {
+        for (q, gq) in &grad {
+            let (Some(sp), Some(sq), Some(rpq)) = (stderr.get(p), stderr.get(q), r(p, q)) else {
+                return f64::NAN;
+            };
+            var += gp * gq * rpq * sp * sq;
+        }
+    }
+    var.max(0.0).sqrt()
+}
 
 /// The legs of `legs` merged across minor slips ([`MINOR_SLIP`]).
 pub fn major_legs(

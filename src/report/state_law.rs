@@ -269,7 +269,7 @@ pub fn build(
          Displacement RMSE {:.3e} m, NRMSE {:.2} % with a strength (μ0 offset) per cycle, whose spread (SD {:.2e}) the law does not explain; \
          as a prediction (one μ0, the state carried from cycle to cycle) {}. \
          Median force drop {:.4} measured, {:.4} simulated; median stick {:.4} s measured, {:.4} s simulated. \
-         k/N = {:.4e} /m against the law's (b − a)/Dc = {:.4e} /m.</p>",
+         k/N = {:.4e} /m against the law's (b − a)/Dc = {:.4e} ± {:.2e} /m (statistical; the combination the cycles determine best).</p>",
         escape(&c.recording),
         escape(&c.rig),
         fit.law.evolution.name(),
@@ -287,6 +287,7 @@ pub fn build(
         fit.stick_s.simulated,
         fit.stiffness_per_m,
         fit.critical_stiffness_per_m,
+        fit.critical_stiffness_stderr_per_m,
     );
     super::html::figures_inline(&mut out, &rendered);
     super::html::closing(&mut out, &c.settings);

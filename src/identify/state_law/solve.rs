@@ -635,6 +635,11 @@ pub(super) fn summarise(fit: &Fit<'_>, solution: &lsq::Solution<Fit<'_>>, n: usi
         nrmse_predicted,
         cycle_offset_sd,
         critical_stiffness_per_m: law.critical_stiffness_per_m(),
+        critical_stiffness_stderr_per_m: super::critical_stiffness_stderr(
+            &law,
+            &stderr,
+            &correlation,
+        ),
         law,
         stderr,
         correlation,

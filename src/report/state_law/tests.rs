@@ -24,6 +24,7 @@ fn fit(drop_sim: f64, stick_sim: f64, nrmse: f64, b: f64) -> StateLawFit {
     };
     StateLawFit {
         critical_stiffness_per_m: law.critical_stiffness_per_m(),
+        critical_stiffness_stderr_per_m: 10.0,
         law,
         stderr: [("a".to_string(), 1e-4), ("b1".to_string(), 1e-4)]
             .into_iter()
