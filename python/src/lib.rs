@@ -698,14 +698,10 @@ fn rsf_stick_slip<'py>(
     let request = app::StickSlipRequest {
         recording,
         rig,
-        identify: frictionlab::app::identify::IdentifyRequest {
-            belt_speeds_m_per_s: belt_speed_m_per_s.into_iter().collect(),
-            read: frictionlab::acquire::ReadOptions {
-                time_column,
-                ..Default::default()
-            },
-            ..Default::default()
-        },
+        identify: frictionlab::app::identify::IdentifyRequest::reading(
+            time_column,
+            belt_speed_m_per_s,
+        ),
         options: StateLawOptions {
             evolution: choice::<Evolution>(py, "evolution", evolution)?,
             states,

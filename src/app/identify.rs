@@ -41,6 +41,21 @@ pub struct IdentifyRequest {
 }
 
 impl IdentifyRequest {
+    /// The defaults, reading recordings with `time_column` (a CSV's) at
+    /// `belt_speed_m_per_s` (the rig file's when `None`): how the commands
+    /// that condition one recording as `identify` does (`rsf stick-slip`)
+    /// take it.
+    pub fn reading(time_column: Option<String>, belt_speed_m_per_s: Option<f64>) -> Self {
+        IdentifyRequest {
+            belt_speeds_m_per_s: belt_speed_m_per_s.into_iter().collect(),
+            read: ReadOptions {
+                time_column,
+                ..Default::default()
+            },
+            ..Default::default()
+        }
+    }
+
     /// The settings as the model file's provenance has always recorded
     /// them (the keys older readers look for: `tare_s`,
     /// `belt_speeds_m_per_s`, …).

@@ -657,12 +657,6 @@ pub fn emulate(request: &EmulateRequest) -> Result<EmulateReport> {
             "a transient of at least 0.05 s (the kick)",
         ),
         (
-            "start_speed_m_per_s",
-            request.start_speed_m_per_s.unwrap_or(1.0),
-            request.start_speed_m_per_s.is_none_or(|v| v > 0.0),
-            "a speed > 0 m/s (the steady sliding the contact aged at)",
-        ),
-        (
             "noise_volts",
             request.noise_volts,
             request.noise_volts >= 0.0,
@@ -671,6 +665,15 @@ pub fn emulate(request: &EmulateRequest) -> Result<EmulateReport> {
     ] {
         if !(value.is_finite() && ok) {
             return Err(Error::setting(name, value, expected));
+        }
+    }
+    if let Some(v) = request.start_speed_m_per_s {
+        if !(v.is_finite() && v > 0.0) {
+            return Err(Error::setting(
+                "start_speed_m_per_s",
+                v,
+                "a speed > 0 m/s (the steady sliding the contact aged at)",
+            ));
         }
     }
     let channel = rig_file.channels.displacement.as_ref().ok_or_else(|| {

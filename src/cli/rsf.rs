@@ -368,14 +368,10 @@ pub fn rsf(command: RsfCommand) -> Result<()> {
             let request = app::StickSlipRequest {
                 recording: a.recording.clone(),
                 rig: a.rig.clone(),
-                identify: frictionlab::app::identify::IdentifyRequest {
-                    belt_speeds_m_per_s: a.belt_speed_m_per_s.into_iter().collect(),
-                    read: frictionlab::acquire::ReadOptions {
-                        time_column: a.time_column.clone(),
-                        ..Default::default()
-                    },
-                    ..Default::default()
-                },
+                identify: frictionlab::app::identify::IdentifyRequest::reading(
+                    a.time_column.clone(),
+                    a.belt_speed_m_per_s,
+                ),
                 options: frictionlab::identify::state_law::StateLawOptions {
                     evolution: a.evolution,
                     states: a.states,

@@ -42,8 +42,7 @@ use std::f64::consts::PI;
 
 use serde::Serialize;
 
-use super::regime::RESOLVED_SLIP;
-use super::slips::{interpolate_over, Slips};
+use super::slips::{interpolate_over, Slips, RESOLVED_SLIP};
 use crate::condition::hampel::Hampel;
 use crate::condition::{DesignError, EllipticSpec, OrderSpec, Sos};
 use crate::model::rig::{Auto, FilterSpec};
@@ -262,17 +261,9 @@ pub fn welch_density(x: &[f64], sample_rate_hz: f64, segment: usize) -> Vec<(f64
 /// The slips' time scale: the lower quartile, the shortest and the median
 /// of the durations (samples) of the well-resolved slips (|jump| ≥ 10σ;
 /// when fewer than three are, of those one sample resolves, |jump| ≥
-/// [`RESOLVED_SLIP`] σ: steps below it are no slips, see
-/// [`crate::identify::regime`]).
+/// [`RESOLVED_SLIP`] σ: steps below it are no slips).
 fn slip_durations(slips: &Slips) -> Option<(usize, usize, usize)> {
-    let above = |k: f64| -> Vec<usize> {
-        slips
-            .events
-            .iter()
-            .filter(|e| e.jump_m.abs() >= k * slips.sigma_m)
-            .map(|e| e.duration())
-            .collect()
-    };
+    let above = |k: f64| -> Vec<usize> { slips.resolved(k).map(|e| e.duration()).collect() };
     let mut d = above(10.0);
     if d.len() < 3 {
         d = above(RESOLVED_SLIP);

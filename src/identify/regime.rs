@@ -20,7 +20,7 @@ use serde::{Deserialize, Serialize};
 
 use super::chain::States;
 use super::model_file::driven::Estimate;
-use super::slips::{self, Verdict};
+use super::slips::{self, Verdict, RESOLVED_SLIP};
 use crate::model::Phase;
 
 /// A recording's regime.
@@ -182,13 +182,10 @@ pub fn assess(states: &States, belt: f64, skip: usize) -> Assessment {
     let window = skip.min(states.len())..states.len();
     // Steps the staircase found that no single sample resolves are a
     // smooth drift read as small steps (creep, a slow start), not slips.
-    let unresolved = states.slips.as_ref().filter(|s| {
-        s.verdict == Verdict::StickSlip
-            && !s
-                .events
-                .iter()
-                .any(|e| e.jump_m.abs() >= RESOLVED_SLIP * s.sigma_m)
-    });
+    let unresolved = states
+        .slips
+        .as_ref()
+        .filter(|s| s.verdict == Verdict::StickSlip && s.resolved(RESOLVED_SLIP).next().is_none());
     let (regime, reason, follow_ratio) = match unresolved {
         Some(s) => {
             let r = drift_ratio(&states.x_raw[window.clone()], states.dt_s, belt, s.sigma_m);
@@ -239,12 +236,6 @@ pub fn assess(states: &States, belt: f64, skip: usize) -> Assessment {
     }
 }
 
-/// A slip moves the block by at least this many standard deviations of
-/// one sample's noise: a step the raw samples show. The staircase detector
-/// finds steps far below it between long plateaus (their means' errors
-/// shrink with √n), which a smooth drift offers too.
-pub const RESOLVED_SLIP: f64 = 5.0;
-
 /// Within this share of the surface's speed (or three standard errors of
 /// the drift, if more), a drifting block follows it.
 const FOLLOWS_WITHIN: f64 = 0.01;
@@ -253,20 +244,12 @@ const FOLLOWS_WITHIN: f64 = 0.01;
 /// `x` (spacing `dt_s`, white noise `sigma_m`) over `belt`, and its
 /// standard error; `None` when the surface is still or `x` too short.
 fn drift_ratio(x: &[f64], dt_s: f64, belt: f64, sigma_m: f64) -> Option<(f64, f64)> {
-    let n = x.len();
-    if n < 3 || belt == 0.0 {
+    if x.len() < 3 || belt == 0.0 {
         return None;
     }
-    let tm = 0.5 * (n - 1) as f64;
-    let xm = x.iter().sum::<f64>() / n as f64;
-    let (mut sxy, mut sxx) = (0.0, 0.0);
-    for (i, v) in x.iter().enumerate() {
-        let d = i as f64 - tm;
-        sxy += d * (v - xm);
-        sxx += d * d;
-    }
-    let scale = dt_s * belt;
-    Some((sxy / sxx / scale, sigma_m / sxx.sqrt() / scale.abs()))
+    let t: Vec<f64> = (0..x.len()).map(|i| i as f64 * dt_s).collect();
+    let line = super::statics::Line::fit(&t, x);
+    Some((line.slope / belt, sigma_m / line.sxx.sqrt() / belt.abs()))
 }
 
 /// The regime of a recording whose staircase steps (`steps` of them) are

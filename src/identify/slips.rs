@@ -327,7 +327,21 @@ pub struct Slips {
     pub dt_s: f64,
 }
 
+/// A slip moves the block by at least this many standard deviations of
+/// one sample's noise: a step the raw samples show. The detector finds
+/// steps far below it between long plateaus (their means' errors shrink
+/// with √n), which a smooth drift offers too (see
+/// [`crate::identify::regime`]).
+pub const RESOLVED_SLIP: f64 = 5.0;
+
 impl Slips {
+    /// The events whose jump is at least `k` σ of one sample.
+    pub fn resolved(&self, k: f64) -> impl Iterator<Item = &SlipEvent> {
+        self.events
+            .iter()
+            .filter(move |e| e.jump_m.abs() >= k * self.sigma_m)
+    }
+
     pub fn spikes_rejected(&self) -> usize {
         self.spike_samples.len()
     }

@@ -632,15 +632,10 @@ fn medians(rig: &SpringSlider, measured: &Measured<'_>, run: &Resync) -> (Median
 /// are part of what it must reproduce (as creep or as small slips).
 pub const MINOR_SLIP: f64 = 0.25;
 
-/// The standard error of `law`'s critical stiffness (b_total − a)/Dc_min
-/// by the delta method, from the parameters' standard errors `stderr` and
-/// correlations `correlation` (keys `p:q` in either order, the fit's
-/// names `a`, `b1`, `dc1_m`, `b2`, `dc2_m`); NaN where one is missing.
-pub fn critical_stiffness_stderr(
-    law: &RateState,
-    stderr: &BTreeMap<String, f64>,
-    correlation: &BTreeMap<String, f64>,
-) -> f64 {
+/// ∂k_c/∂θ of `law`'s critical stiffness (b_total − a)/Dc_min over the
+/// fit's parameters `names` (`mu0`, `a`, `b1`, `dc1_m`, `b2`, `dc2_m`):
+/// its standard error is the fit's covariance along it (the delta method).
+pub fn critical_stiffness_gradient(law: &RateState, names: &[&str]) -> Vec<f64> {
     let (j, dc) = law
         .states
         .iter()
@@ -653,31 +648,16 @@ pub fn critical_stiffness_stderr(
             }
         });
     let weakening = law.b_total() - law.a;
-    // ∂k_c/∂p for each fitted parameter.
-    let mut grad: Vec<(String, f64)> = vec![("a".into(), -1.0 / dc)];
-    for (i, _) in law.states.iter().enumerate() {
-        grad.push((format!("b{}", i + 1), 1.0 / dc));
-    }
-    grad.push((format!("dc{}_m", j + 1), -weakening / (dc * dc)));
-    let r = |p: &str, q: &str| -> Option<f64> {
-        if p == q {
-            return Some(1.0);
-        }
-        correlation
-            .get(&format!("{p}:{q}"))
-            .or_else(|| correlation.get(&format!("{q}:{p}")))
-            .copied()
-    };
-    let mut var = 0.0;
-    for (p, gp) in &grad {
-        for (q, gq) in &grad {
-            let (Some(sp), Some(sq), Some(rpq)) = (stderr.get(p), stderr.get(q), r(p, q)) else {
-                return f64::NAN;
-            };
-            var += gp * gq * rpq * sp * sq;
-        }
-    }
-    var.max(0.0).sqrt()
+    let dc_name = format!("dc{}_m", j + 1);
+    names
+        .iter()
+        .map(|&n| match n {
+            "a" => -1.0 / dc,
+            _ if n == dc_name => -weakening / (dc * dc),
+            _ if n.starts_with('b') => 1.0 / dc,
+            _ => 0.0,
+        })
+        .collect()
 }
 
 /// The legs of `legs` merged across minor slips ([`MINOR_SLIP`]).
@@ -785,7 +765,10 @@ pub fn fit(
         psi0: Vec::new(),
         range: (hi - lo).max(f64::MIN_POSITIVE),
     };
-    let starts = starting_point(&mut problem, mu_mean, drop, slip)?;
+    // With iterations to spare, the best few starts are scouted.
+    let scouting = options.max_iters > SCOUT_ITERS;
+    let wanted = if scouting { SCOUTED } else { 1 };
+    let starts = starting_point(&mut problem, (mu_mean, drop, slip), wanted)?;
     // The residuals: the legs' samples and their overhangs.
     let n = starts[0]
         .eval
@@ -809,7 +792,7 @@ pub fn fit(
     };
     // Each start solved a few iterations, the best solved on.
     let mut best: Option<(lsq::Solution<Fit<'_>>, Vec<f64>)> = None;
-    let scouting = starts.len() > 1 && options.max_iters > SCOUT_ITERS;
+    let scouting = scouting && starts.len() > 1;
     for start in starts {
         problem.psi0 = start.psi0;
         let solution = if scouting {
@@ -913,7 +896,7 @@ pub fn fit_states(
 
 mod solve;
 
-use solve::{starting_point, summarise, Fit, SCOUT_ITERS};
+use solve::{starting_point, summarise, Fit, SCOUTED, SCOUT_ITERS};
 
 #[cfg(test)]
 mod tests;

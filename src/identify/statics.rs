@@ -327,19 +327,19 @@ pub fn summarise(stick_s: &[f64], force: &[f64], t_s: &[f64]) -> Option<StaticSu
 }
 
 /// The least-squares line f ≈ intercept + slope·x.
-struct Line {
-    intercept: f64,
-    slope: f64,
+pub(crate) struct Line {
+    pub(crate) intercept: f64,
+    pub(crate) slope: f64,
     /// The mean of f.
-    mean: f64,
+    pub(crate) mean: f64,
     /// Σ(x − x̄)²; 0 when x does not vary (the slope is then 0).
-    sxx: f64,
+    pub(crate) sxx: f64,
     /// The residual sum of squares.
-    rss: f64,
+    pub(crate) rss: f64,
 }
 
 impl Line {
-    fn fit(x: &[f64], f: &[f64]) -> Line {
+    pub(crate) fn fit(x: &[f64], f: &[f64]) -> Line {
         let n = x.len() as f64;
         let (mx, mf) = (x.iter().sum::<f64>() / n, f.iter().sum::<f64>() / n);
         let sxx: f64 = x.iter().map(|xi| (xi - mx).powi(2)).sum();

@@ -271,37 +271,10 @@ impl BranchFit {
         let mut g = [0.0; MAX_FITTED];
         let value = value_grad(&curve, v, &mut g);
         let g = &g[..p];
-        // ∂T/∂(equilibrated coordinates), in which the null vectors are unit
-        // vectors: gᵀu = g'ᵀv.
-        let norm: f64 = g
-            .iter()
-            .zip(&self.equilibration)
-            .map(|(a, e)| (a * e).powi(2))
-            .sum::<f64>()
-            .sqrt();
-        for u in &self.null_space {
-            // A null direction has a variance over 1e12 times that of the
-            // best-determined one, so a relative component above 1e-6
-            // dominates the band.
-            let dot: f64 = g.iter().zip(u).map(|(a, b)| a * b).sum();
-            if dot.abs() > 1e-6 * norm {
-                return (value, f64::INFINITY);
-            }
-        }
-        let mut var = 0.0;
-        for (i, gi) in g.iter().enumerate() {
-            for (j, gj) in g.iter().enumerate() {
-                let c = self
-                    .covariance
-                    .get(i)
-                    .and_then(|row| row.get(j))
-                    .copied()
-                    .unwrap_or(f64::NAN);
-                var += gi * c * gj;
-            }
-        }
-        // Round-off can leave a tiny negative gᵀCg; NaN stays NaN.
-        (value, if var < 0.0 { 0.0 } else { var.sqrt() })
+        (
+            value,
+            lsq::stderr_along(g, &self.covariance, &self.null_space, &self.equilibration),
+        )
     }
 
     pub(crate) fn curve(&self) -> Option<crate::model::laws::Branch> {

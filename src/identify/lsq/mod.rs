@@ -692,7 +692,59 @@ pub(crate) struct BlockUncertainty {
     pub(crate) warnings: Vec<String>,
 }
 
+/// The standard error of gᵀθ, a linear combination of a block's
+/// parameters θ, by the delta method: √(gᵀ·C·g) with C the block's
+/// `covariance`; infinite when g meets an undetermined direction (a
+/// vector of `null_space`, in the parameters: `equilibration ∘ v` for a
+/// unit vector v); NaN where C lacks an entry.
+pub(crate) fn stderr_along(
+    g: &[f64],
+    covariance: &[Vec<f64>],
+    null_space: &[Vec<f64>],
+    equilibration: &[f64],
+) -> f64 {
+    // ∂T/∂(equilibrated coordinates), in which the null vectors are unit
+    // vectors: gᵀu = g'ᵀv.
+    let norm: f64 = g
+        .iter()
+        .zip(equilibration)
+        .map(|(a, e)| (a * e).powi(2))
+        .sum::<f64>()
+        .sqrt();
+    for u in null_space {
+        // A null direction has a variance over 1e12 times that of the
+        // best-determined one, so a relative component above 1e-6
+        // dominates the band.
+        let dot: f64 = g.iter().zip(u).map(|(a, b)| a * b).sum();
+        if dot.abs() > 1e-6 * norm {
+            return f64::INFINITY;
+        }
+    }
+    let mut var = 0.0;
+    for (i, gi) in g.iter().enumerate() {
+        for (j, gj) in g.iter().enumerate() {
+            let c = covariance
+                .get(i)
+                .and_then(|row| row.get(j))
+                .copied()
+                .unwrap_or(f64::NAN);
+            var += gi * c * gj;
+        }
+    }
+    // Round-off can leave a tiny negative gᵀCg; NaN stays NaN.
+    if var < 0.0 {
+        0.0
+    } else {
+        var.sqrt()
+    }
+}
+
 impl BlockUncertainty {
+    /// [`stderr_along`] this block's parameters.
+    pub(crate) fn stderr_along(&self, g: &[f64]) -> f64 {
+        stderr_along(g, &self.covariance, &self.null_space, &self.equilibration)
+    }
+
     /// The correlations keyed `a:b` by their parameters' names.
     pub(crate) fn correlation_by_pair(&self) -> BTreeMap<String, f64> {
         self.correlation

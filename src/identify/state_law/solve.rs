@@ -312,13 +312,12 @@ impl lsq::Problem for Fit<'_> {
 /// fraction of the cycle costs more than no slip at all, so the cost alone
 /// would prefer laws that never slip: among the starts whose median drop is
 /// within 25 % of the measured one the cost ranks them, the others follow
-/// by their drop. The best start's chained run gives each leg's ψ at its
-/// onset, and its full evaluation starts the solve.
+/// by their drop. The `wanted` best that simulate are returned, each with
+/// its chained run's ψ at every leg's onset and its full evaluation.
 pub(super) fn starting_point(
     problem: &mut Fit<'_>,
-    mu0: f64,
-    drop: f64,
-    slip: f64,
+    (mu0, drop, slip): (f64, f64, f64),
+    wanted: usize,
 ) -> Result<Vec<Start>, StateLawError> {
     use lsq::Problem;
     use rayon::prelude::*;
@@ -405,7 +404,7 @@ pub(super) fn starting_point(
                 eval,
                 psi0: problem.psi0.clone(),
             });
-            if starts.len() == SCOUTED {
+            if starts.len() == wanted {
                 break;
             }
         }
@@ -541,7 +540,7 @@ pub(super) fn summarise(fit: &Fit<'_>, solution: &lsq::Solution<Fit<'_>>, n: usi
     let mut warnings = Vec::new();
     let total = x.len();
     let s2 = 2.0 * solution.cost / (n.saturating_sub(total)).max(1) as f64;
-    let (stderr, correlation) = match &solution.eval {
+    let (stderr, correlation, kc_stderr) = match &solution.eval {
         Some(base) => {
             // The solver's last normal equations where they were built at
             // the optimum (it converged or stalled there), else anew.
@@ -560,8 +559,9 @@ pub(super) fn summarise(fit: &Fit<'_>, solution: &lsq::Solution<Fit<'_>>, n: usi
             };
             let u = info.block(s2, &to_theta, &block, &lsq::MOTION);
             let correlation = u.correlation_by_pair();
+            let kc_stderr = u.stderr_along(&super::critical_stiffness_gradient(&law, names));
             warnings.extend(u.warnings);
-            (u.stderr, correlation)
+            (u.stderr, correlation, kc_stderr)
         }
         None => {
             warnings.push(
@@ -574,6 +574,7 @@ pub(super) fn summarise(fit: &Fit<'_>, solution: &lsq::Solution<Fit<'_>>, n: usi
                     .map(|n| (n.to_string(), f64::INFINITY))
                     .collect(),
                 BTreeMap::new(),
+                f64::NAN,
             )
         }
     };
@@ -635,11 +636,7 @@ pub(super) fn summarise(fit: &Fit<'_>, solution: &lsq::Solution<Fit<'_>>, n: usi
         nrmse_predicted,
         cycle_offset_sd,
         critical_stiffness_per_m: law.critical_stiffness_per_m(),
-        critical_stiffness_stderr_per_m: super::critical_stiffness_stderr(
-            &law,
-            &stderr,
-            &correlation,
-        ),
+        critical_stiffness_stderr_per_m: kc_stderr,
         law,
         stderr,
         correlation,

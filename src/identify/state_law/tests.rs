@@ -316,21 +316,32 @@ fn a_fit_started_at_the_truth_stays_there_and_a_start_of_another_law_is_refused(
 #[test]
 fn the_critical_stiffness_error_is_the_delta_methods() {
     // k_c = (b − a)/Dc at a = 0.005, b = 0.008, Dc = 0.5 µm: gradient
-    // (−2e6, 2e6, −1.2e10) in (a, b1, dc1_m); with errors (1e-4, 2e-4,
-    // 1e-8) and correlations a:b1 0.9, a:dc1_m −0.5, b1:dc1_m 0.2 the
-    // variance is, term by term, 4e4 + 1.6e5 + 1.44e4 − 1.44e5 − 2.4e4
-    // − 1.92e4 = 27 200 (/m)².
+    // (0, −2e6, 2e6, −1.2e10) in (mu0, a, b1, dc1_m); with errors (1, 1e-4,
+    // 2e-4, 1e-8) and correlations a:b1 0.9, a:dc1_m −0.5, b1:dc1_m 0.2
+    // (μ0 uncorrelated) the variance is, term by term, 4e4 + 1.6e5 +
+    // 1.44e4 − 1.44e5 − 2.4e4 − 1.92e4 = 27 200 (/m)².
     let law = twin_law();
-    let stderr: BTreeMap<String, f64> = [("a", 1e-4), ("b1", 2e-4), ("dc1_m", 1e-8), ("mu0", 1.0)]
-        .into_iter()
-        .map(|(k, v)| (k.to_string(), v))
+    let names = ["mu0", "a", "b1", "dc1_m"];
+    let g = critical_stiffness_gradient(&law, &names);
+    let want = [0.0, -2e6, 2e6, -1.2e10];
+    for (got, want) in g.iter().zip(want) {
+        assert!((got - want).abs() <= 1e-12 * want.abs(), "{g:?}");
+    }
+    let se = [1.0, 1e-4, 2e-4, 1e-8];
+    let r = [
+        [1.0, 0.0, 0.0, 0.0],
+        [0.0, 1.0, 0.9, -0.5],
+        [0.0, 0.9, 1.0, 0.2],
+        [0.0, -0.5, 0.2, 1.0],
+    ];
+    let cov: Vec<Vec<f64>> = (0..4)
+        .map(|i| (0..4).map(|j| r[i][j] * se[i] * se[j]).collect())
         .collect();
-    let mut corr: BTreeMap<String, f64> = [("a:b1", 0.9), ("a:dc1_m", -0.5), ("dc1_m:b1", 0.2)]
-        .into_iter()
-        .map(|(k, v)| (k.to_string(), v))
-        .collect();
-    let se = critical_stiffness_stderr(&law, &stderr, &corr);
-    assert!((se / 27_200f64.sqrt() - 1.0).abs() < 1e-12, "{se}");
-    corr.remove("a:dc1_m");
-    assert!(critical_stiffness_stderr(&law, &stderr, &corr).is_nan());
+    let equilibration = se.to_vec();
+    let e = crate::identify::lsq::stderr_along(&g, &cov, &[], &equilibration);
+    assert!((e / 27_200f64.sqrt() - 1.0).abs() < 1e-12, "{e}");
+    // An undetermined a (a null direction along it) gives no finite error.
+    let null = vec![vec![0.0, se[1], 0.0, 0.0]];
+    let e = crate::identify::lsq::stderr_along(&g, &cov, &null, &equilibration);
+    assert!(!e.is_finite(), "{e}");
 }
