@@ -683,12 +683,7 @@ pub fn emulate(request: &EmulateRequest) -> Result<EmulateReport> {
             "the displacement channel the recording holds",
         )
     })?;
-    let start = match request.start_speed_m_per_s {
-        Some(speed_m_per_s) => TwinStart::Aged { speed_m_per_s },
-        None => TwinStart::Kicked {
-            warm_s: request.warm_s,
-        },
-    };
+    let start = TwinStart::of(request.start_speed_m_per_s, request.warm_s);
     let run = slider.twin(
         &request.law,
         (request.duration_s, request.sample_rate_hz),
@@ -721,10 +716,7 @@ pub fn emulate(request: &EmulateRequest) -> Result<EmulateReport> {
         belt_speed_m_per_s: slider.belt_speed_m_per_s,
         duration_s: request.duration_s,
         sample_rate_hz: request.sample_rate_hz,
-        warm_s: match start {
-            TwinStart::Kicked { warm_s } => warm_s,
-            TwinStart::Aged { .. } => 0.0,
-        },
+        warm_s: start.warm_s(),
         start,
         noise_volts: request.noise_volts,
         seed: request.seed,

@@ -106,6 +106,25 @@ pub enum TwinStart {
     Aged { speed_m_per_s: f64 },
 }
 
+impl TwinStart {
+    /// A kicked start with `warm_s` of transient, or an aged one from
+    /// `aged_at` (m/s) when given.
+    pub fn of(aged_at: Option<f64>, warm_s: f64) -> TwinStart {
+        match aged_at {
+            Some(speed_m_per_s) => TwinStart::Aged { speed_m_per_s },
+            None => TwinStart::Kicked { warm_s },
+        }
+    }
+
+    /// The transient simulated before the first sample, s.
+    pub fn warm_s(self) -> f64 {
+        match self {
+            TwinStart::Kicked { warm_s } => warm_s,
+            TwinStart::Aged { .. } => 0.0,
+        }
+    }
+}
+
 /// A stick–slip twin: the slider run with a known law, in the rig's frame.
 #[derive(Debug, Clone, PartialEq)]
 pub struct TwinRun {
@@ -157,17 +176,15 @@ impl SpringSlider {
         settings: &RunSettings,
     ) -> Result<TwinRun, RsfSimError> {
         let v = self.pulling_speed();
-        let (segments, first, warm_s) = match start {
-            TwinStart::Kicked { warm_s } => (
-                vec![(0.05, 1.2 * v), (warm_s - 0.05 + seconds, v)],
-                1.2 * v,
-                warm_s,
-            ),
+        let warm_s = start.warm_s();
+        let (segments, first) = match start {
+            TwinStart::Kicked { .. } => {
+                (vec![(0.05, 1.2 * v), (warm_s - 0.05 + seconds, v)], 1.2 * v)
+            }
             // The step to the pulling speed right after the first sample.
             TwinStart::Aged { speed_m_per_s } => (
                 vec![(1e-9, speed_m_per_s), (seconds - 1e-9, v)],
                 speed_m_per_s,
-                0.0,
             ),
         };
         let protocol = crate::simulate::rsf::Protocol { segments };
